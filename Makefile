@@ -1,0 +1,25 @@
+# horde: the two front-door commands.
+#   make run   - the crowd benchmark of the built-in scene (out/crowd.png, per-pass GPU times)
+#   make test  - every test, on lavapipe, with validation layers on
+CARGO ?= cargo
+
+.PHONY: run test setup build fmt clippy
+
+setup:
+	@bash tools/setup-vulkan.sh
+
+build: setup
+	$(CARGO) build --release
+
+run: build
+	mkdir -p out
+	./target/release/horde bench --json out/bench.json --png out/crowd.png
+
+test: setup
+	$(CARGO) test --release -- --test-threads=2
+
+fmt:
+	$(CARGO) fmt --all
+
+clippy:
+	$(CARGO) clippy --all-targets

@@ -1,0 +1,121 @@
+//! Keyframe sampling exactly as glTF 2.0 defines it (specification, Appendix C "Animation
+//! Sampler Interpolation Modes"). Mirrors shaders/sample.wgsl.
+
+use super::quat::slerp_short;
+use crate::asset::{Channel, ChannelPath, Clip, Interpolation, Skeleton, Transform};
+use glam::{Quat, Vec3, Vec4};
+
+/// The time a clip is sampled at for a requested time: clips loop, so a time past the end
+/// wraps (`t mod duration`); the end itself (`t == duration`) samples the last keys. Returns
+/// `None` for NaN, infinite or negative times. Computed in f64 so long run times stay exact.
+pub fn wrap_time(time: f64, duration: f32) -> Option<f32> {
+    if !time.is_finite() || time < 0.0 {
+        return None;
+    }
+    let d = duration as f64;
+    if d <= 0.0 {
+        return Some(0.0);
+    }
+    if time <= d {
+        return Some(time as f32);
+    }
+    Some((time % d) as f32)
+}
+
+/// Find the key interval holding `t`: returns `(k, u)` with `times[k] <= t < times[k+1]` and
+/// `u` the normalised position in it. Before the first key: `(0, 0)`; at or after the last
+/// key: `(last, 0)` (glTF clamps outside the sampler's range). Binary search, as the shader.
+pub fn find_key(times: &[f32], t: f32) -> (usize, f32) {
+    let n = times.len();
+    if n == 0 || t <= times[0] {
+        return (0, 0.0);
+    }
+    if t >= times[n - 1] {
+        return (n - 1, 0.0);
+    }
+    // Invariant: times[lo] <= t < times[hi].
+    let (mut lo, mut hi) = (0usize, n - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if times[mid] <= t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let u = (t - times[lo]) / (times[hi] - times[lo]);
+    (lo, u)
+}
+
+/// Hermite basis of the glTF cubic spline: p(u) = h00 v0 + h10 m0 + h01 v1 + h11 m1,
+/// with m0 = dt * out_tangent(k) and m1 = dt * in_tangent(k+1).
+fn hermite(v0: Vec4, m0: Vec4, v1: Vec4, m1: Vec4, u: f32) -> Vec4 {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    v0 * (2.0 * u3 - 3.0 * u2 + 1.0)
+        + m0 * (u3 - 2.0 * u2 + u)
+        + v1 * (-2.0 * u3 + 3.0 * u2)
+        + m1 * (u3 - u2)
+}
+
+/// Value of one channel at time `t` (seconds, already wrapped). Rotations come back unit length.
+pub fn sample_channel(ch: &Channel, t: f32) -> Vec4 {
+    let (k, u) = find_key(&ch.times, t);
+    let last = ch.times.len() - 1;
+    let rotation = ch.path == ChannelPath::Rotation;
+    let v = match ch.interpolation {
+        Interpolation::Step => ch.values[k],
+        Interpolation::Linear => {
+            if k == last {
+                ch.values[k]
+            } else if rotation {
+                let a = Quat::from_vec4(ch.values[k]);
+                let b = Quat::from_vec4(ch.values[k + 1]);
+                Vec4::from(slerp_short(a, b, u))
+            } else {
+                ch.values[k].lerp(ch.values[k + 1], u)
+            }
+        }
+        Interpolation::CubicSpline => {
+            // values: [in_0, v_0, out_0, in_1, v_1, out_1, ...]
+            if k == last {
+                ch.values[3 * k + 1]
+            } else {
+                let dt = ch.times[k + 1] - ch.times[k];
+                let v0 = ch.values[3 * k + 1];
+                let m0 = ch.values[3 * k + 2] * dt;
+                let v1 = ch.values[3 * (k + 1) + 1];
+                let m1 = ch.values[3 * (k + 1)] * dt;
+                hermite(v0, m0, v1, m1, u)
+            }
+        }
+    };
+    if rotation {
+        let l = v.length();
+        if l > 0.0 {
+            v / l
+        } else {
+            Vec4::W
+        }
+    } else {
+        v
+    }
+}
+
+/// Local transforms of every skeleton node at time `t` (seconds, already wrapped): the rest
+/// transform, overwritten by each channel of `clip`. `out.len()` must equal the node count.
+pub fn sample_clip(skel: &Skeleton, clip: &Clip, t: f32, out: &mut [Transform]) {
+    assert_eq!(out.len(), skel.nodes.len(), "sample_clip: output size");
+    for (o, n) in out.iter_mut().zip(&skel.nodes) {
+        *o = n.rest;
+    }
+    for ch in &clip.channels {
+        let v = sample_channel(ch, t);
+        let o = &mut out[ch.node as usize];
+        match ch.path {
+            ChannelPath::Translation => o.translation = Vec3::new(v.x, v.y, v.z),
+            ChannelPath::Rotation => o.rotation = Quat::from_vec4(v),
+            ChannelPath::Scale => o.scale = Vec3::new(v.x, v.y, v.z),
+        }
+    }
+}

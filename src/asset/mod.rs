@@ -1,0 +1,286 @@
+//! Asset import: runtime types every later stage reads, the glTF importer, and the built-in
+//! procedural character.
+//!
+//! Nothing past this module sees `gltf` crate types. A [`Model`] is immutable once built:
+//! the skeleton is stored so that a parent always precedes its children (FK is one forward
+//! loop), clips are flat per-channel arrays, and every primitive is already expanded into the
+//! vertex layout the skinning pass and the oracle read.
+
+pub mod builtin;
+pub mod export;
+pub mod gltf_import;
+pub mod tangents;
+
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use std::path::{Path, PathBuf};
+
+/// Hard limits of the runtime. Documented in the README; exceeding them is an [`AssetError`].
+pub const MAX_NODES: usize = 256;
+/// Palette entries (skin joints plus rigid mesh nodes) per model.
+pub const MAX_PALETTE: usize = 256;
+/// Vertices per model (all primitives together).
+pub const MAX_VERTICES: usize = 1 << 22;
+
+#[derive(Debug, thiserror::Error)]
+pub enum AssetError {
+    #[error("{path}: {msg}")]
+    Invalid { path: PathBuf, msg: String },
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl AssetError {
+    pub fn invalid(path: &Path, msg: impl Into<String>) -> Self {
+        AssetError::Invalid { path: path.to_path_buf(), msg: msg.into() }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, AssetError>;
+
+/// A local transform: translation, rotation, scale (applied S, then R, then T: glTF order).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    pub translation: Vec3,
+    pub rotation: Quat,
+    pub scale: Vec3,
+}
+
+impl Transform {
+    pub const IDENTITY: Transform =
+        Transform { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE };
+
+    /// The matrix T * R * S (column-major, column vectors), as glTF defines a node's local matrix.
+    pub fn to_mat4(&self) -> Mat4 {
+        Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// One node of a skeleton. `parent` is an index into [`Skeleton::nodes`] and is always smaller
+/// than this node's own index.
+#[derive(Clone, Debug)]
+pub struct SkelNode {
+    pub name: String,
+    /// Index of the node in the source glTF document (for built-ins: its index in the exported file).
+    pub source_node: usize,
+    pub parent: Option<u32>,
+    /// Rest (bind-file) local transform, used for every path a clip does not animate.
+    pub rest: Transform,
+}
+
+/// A glTF skin: which skeleton nodes are its joints and their inverse bind matrices.
+#[derive(Clone, Debug)]
+pub struct Skin {
+    pub name: String,
+    /// Skeleton node index of each joint, in the skin's joint order.
+    pub joints: Vec<u32>,
+    /// Model-space-to-joint-space matrices, one per joint.
+    pub inverse_bind: Vec<Mat4>,
+}
+
+/// A rigid (non-skinned) mesh node: its vertices follow the node's global transform.
+#[derive(Clone, Debug)]
+pub struct RigidBinding {
+    pub node: u32,
+}
+
+/// What one palette entry is computed from. The palette is the per-instance array of matrices
+/// the skinning pass reads: `world * global(joint) * inverse_bind` for a skin joint,
+/// `world * global(node)` for a rigid mesh node.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PaletteEntry {
+    Joint { skin: u32, joint: u32 },
+    Rigid { node: u32 },
+}
+
+/// All nodes of the model's scene, parent before child.
+#[derive(Clone, Debug, Default)]
+pub struct Skeleton {
+    pub nodes: Vec<SkelNode>,
+    pub skins: Vec<Skin>,
+    /// Palette layout: skins' joints first (in skin order, joint order), then rigid mesh nodes.
+    pub palette: Vec<PaletteEntry>,
+}
+
+impl Skeleton {
+    /// Palette matrix for one entry given the nodes' global (model-space) matrices.
+    pub fn palette_node(&self, e: PaletteEntry) -> u32 {
+        match e {
+            PaletteEntry::Joint { skin, joint } => self.skins[skin as usize].joints[joint as usize],
+            PaletteEntry::Rigid { node } => node,
+        }
+    }
+    pub fn palette_inverse_bind(&self, e: PaletteEntry) -> Mat4 {
+        match e {
+            PaletteEntry::Joint { skin, joint } => {
+                self.skins[skin as usize].inverse_bind[joint as usize]
+            }
+            PaletteEntry::Rigid { .. } => Mat4::IDENTITY,
+        }
+    }
+    pub fn find(&self, name: &str) -> Option<u32> {
+        self.nodes.iter().position(|n| n.name == name).map(|i| i as u32)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
+    Step,
+    Linear,
+    CubicSpline,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChannelPath {
+    Translation,
+    Rotation,
+    Scale,
+}
+
+/// One animated property of one node.
+#[derive(Clone, Debug)]
+pub struct Channel {
+    /// Skeleton node index.
+    pub node: u32,
+    pub path: ChannelPath,
+    pub interpolation: Interpolation,
+    /// Key times in seconds, strictly increasing.
+    pub times: Vec<f32>,
+    /// Key values: xyz (w = 0) for translation and scale, xyzw quaternion for rotation.
+    /// For CUBICSPLINE there are three per key, in glTF order: in-tangent, value, out-tangent.
+    pub values: Vec<Vec4>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Clip {
+    /// The clip's name in the file; `None` for unnamed clips (address them by index).
+    pub name: Option<String>,
+    /// Seconds: the largest key time over all channels.
+    pub duration: f32,
+    pub channels: Vec<Channel>,
+}
+
+impl Clip {
+    pub fn label(&self, index: usize) -> String {
+        match &self.name {
+            Some(n) if !n.is_empty() => n.clone(),
+            _ => format!("#{index}"),
+        }
+    }
+}
+
+/// Vertices of one primitive, after import: every attribute present for every vertex.
+/// Joint indices are palette indices (already offset for the primitive's skin).
+#[derive(Clone, Debug, Default)]
+pub struct Primitive {
+    /// glTF node / mesh / primitive indices this came from.
+    pub source_node: usize,
+    pub source_mesh: usize,
+    pub source_primitive: usize,
+    /// `true` if it came from a skinned mesh node (else bound rigidly to one palette entry).
+    pub skinned: bool,
+    /// Mesh-space (bind pose) positions.
+    pub positions: Vec<Vec3>,
+    /// Unit normals (generated as area-weighted face normals when the file has none).
+    pub normals: Vec<Vec3>,
+    /// Unit tangents with handedness in w (+1 or -1).
+    pub tangents: Vec<Vec4>,
+    pub uvs: Vec<Vec2>,
+    /// Palette indices, 4 per vertex.
+    pub joints: Vec<[u16; 4]>,
+    /// Weights, summing to 1.
+    pub weights: Vec<[f32; 4]>,
+    /// Triangle list, indices into this primitive's vertices.
+    pub indices: Vec<u32>,
+    pub material: usize,
+    /// Names of the attributes as the file had them (for `horde info`), plus "(generated)" notes.
+    pub attributes: Vec<String>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    pub base_color: Vec4,
+    pub base_color_texture: Option<usize>,
+    pub normal_texture: Option<usize>,
+    pub normal_scale: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            name: "default".into(),
+            base_color: Vec4::new(0.8, 0.8, 0.8, 1.0),
+            base_color_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
+        }
+    }
+}
+
+/// An RGBA8 image (not yet colour-space tagged: the material slot says sRGB or linear).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// Everything horde needs from one asset.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// What the user named: a path or `builtin:humanoid`.
+    pub source: String,
+    pub skeleton: Skeleton,
+    pub clips: Vec<Clip>,
+    pub primitives: Vec<Primitive>,
+    /// Always at least one (a default material is added when the file has none).
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+}
+
+impl Model {
+    pub fn vertex_count(&self) -> usize {
+        self.primitives.iter().map(|p| p.positions.len()).sum()
+    }
+    pub fn triangle_count(&self) -> usize {
+        self.primitives.iter().map(|p| p.indices.len() / 3).sum()
+    }
+    pub fn has_skin(&self) -> bool {
+        !self.skeleton.skins.is_empty()
+    }
+    /// Bind-pose bounding box over all primitives (mesh space).
+    pub fn bind_bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in &self.primitives {
+            for v in &p.positions {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Find a clip by name, or by index written as a number (unnamed clips), or `#N`.
+    pub fn find_clip(&self, key: &str) -> Option<usize> {
+        if let Some(i) = self.clips.iter().position(|c| c.name.as_deref() == Some(key)) {
+            return Some(i);
+        }
+        let k = key.strip_prefix('#').unwrap_or(key);
+        k.parse::<usize>().ok().filter(|&i| i < self.clips.len())
+    }
+}
+
+/// Load an asset: `builtin:humanoid`, or a `.glb` / `.gltf` path.
+pub fn load(source: &str) -> Result<Model> {
+    if let Some(name) = source.strip_prefix("builtin:") {
+        return builtin::build(name)
+            .ok_or_else(|| AssetError::invalid(Path::new(source), format!("unknown built-in '{name}' (known: {})", builtin::NAMES.join(", "))));
+    }
+    gltf_import::import(Path::new(source))
+}

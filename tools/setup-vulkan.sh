@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Make sure a Vulkan loader and a driver (ICD) are present; install Mesa's lavapipe and the
+# Khronos validation layer with apt-get when they are not and we are root (Debian/Ubuntu).
+# Otherwise stop with the exact command to run. Idempotent and quiet when all is there.
+set -euo pipefail
+
+PKGS="mesa-vulkan-drivers libvulkan1 vulkan-validationlayers"
+
+have_loader() { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
+have_icd() {
+    local d
+    for d in /usr/share/vulkan/icd.d /etc/vulkan/icd.d /usr/local/share/vulkan/icd.d; do
+        ls "$d"/*.json >/dev/null 2>&1 && return 0
+    done
+    [ -n "${VK_ICD_FILENAMES:-}${VK_DRIVER_FILES:-}" ]
+}
+have_layer() { ls /usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json >/dev/null 2>&1; }
+
+if have_loader && have_icd && have_layer; then
+    exit 0
+fi
+
+missing=()
+have_loader || missing+=("Vulkan loader (libvulkan.so.1)")
+have_icd || missing+=("Vulkan driver (ICD)")
+have_layer || missing+=("validation layer")
+echo "setup-vulkan: missing: ${missing[*]}" >&2
+
+if [ "$(id -u)" != 0 ]; then
+    echo "setup-vulkan: run as root: apt-get update && apt-get install -y $PKGS" >&2
+    exit 1
+fi
+if ! command -v apt-get >/dev/null; then
+    echo "setup-vulkan: no apt-get here; install a Vulkan 1.3 loader, driver and VK_LAYER_KHRONOS_validation by hand" >&2
+    exit 1
+fi
+echo "setup-vulkan: installing $PKGS" >&2
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq --no-install-recommends $PKGS >/dev/null
+have_loader && have_icd || { echo "setup-vulkan: install finished but no loader/driver found" >&2; exit 1; }
+echo "setup-vulkan: done" >&2
