@@ -1,3 +1,16 @@
-//! horde: crowds of skinned characters animated and rendered with Vulkan compute.
+//! horde: crowds of skinned characters animated and rendered with Vulkan compute, headless,
+//! first of all on Mesa's lavapipe.
+//!
+//! Layers: [`asset`] (import, built-in character) and [`anim`] (the CPU oracle) know nothing of
+//! Vulkan; [`gpu`] knows nothing of animation; [`passes`] joins them, one file per GPU pass;
+//! [`frame`] orders the passes; [`jobs`] is what users run.
+
 pub mod anim;
 pub mod asset;
+pub mod frame;
+pub mod gpu;
+pub mod error;
+pub mod jobs;
+pub mod passes;
+
+pub use error::{Error, Result};

@@ -1,0 +1,59 @@
+// Shared by every pass (build.rs prepends this file). Host mirrors: src/passes/types.rs.
+
+const WG: u32 = 64u;
+
+// Per-frame constants, one uniform buffer read by every pass.
+struct Frame {
+    view_proj: mat4x4<f32>,
+    camera_pos: vec4<f32>,
+    // xyz: unit vector from the surface towards the light, world space.
+    light_dir: vec4<f32>,
+    // rgb: light colour times intensity; w: ambient strength.
+    light_color: vec4<f32>,
+    instance_count: u32,
+    node_count: u32,
+    palette_count: u32,
+    vertex_count: u32,
+    clip_count: u32,
+    // 0: per-pixel with normal map, 1: per-pixel without normal map.
+    shading: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// One character instance this frame.
+struct Instance {
+    // Model space to world space.
+    world: mat4x4<f32>,
+    // Multiplies the base colour (crowd variety).
+    tint: vec4<f32>,
+    clip: u32,
+    // Seconds, already wrapped into [0, duration] on the CPU.
+    time: f32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).
+fn linear_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * WG;
+}
+
+// Octahedral encoding of a unit vector into two snorm16 (Cigolle et al. 2014).
+fn oct_encode(n: vec3<f32>) -> u32 {
+    let p = n.xy / (abs(n.x) + abs(n.y) + abs(n.z));
+    var e = p;
+    if n.z < 0.0 {
+        e = (1.0 - abs(p.yx)) * select(vec2<f32>(-1.0), vec2<f32>(1.0), p >= vec2<f32>(0.0));
+    }
+    return pack2x16snorm(e);
+}
+
+fn oct_decode(v: u32) -> vec3<f32> {
+    let e = unpack2x16snorm(v);
+    var n = vec3<f32>(e.x, e.y, 1.0 - abs(e.x) - abs(e.y));
+    let t = max(-n.z, 0.0);
+    n.x = n.x + select(t, -t, n.x >= 0.0);
+    n.y = n.y + select(t, -t, n.y >= 0.0);
+    return normalize(n);
+}

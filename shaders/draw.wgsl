@@ -1,0 +1,84 @@
+// Pass 4, draw: vertex pulling from the skinned-vertex buffer, base-colour texture (sRGB),
+// normal-mapped per-pixel lighting (directional light + hemisphere ambient + Blinn-Phong
+// specular), into an sRGB offscreen colour target with a depth buffer.
+
+struct SkinnedVertex {
+    px: f32,
+    py: f32,
+    pz: f32,
+    normal: u32,
+    tangent: u32,
+}
+
+struct Material {
+    base_color: vec4<f32>,
+    normal_scale: f32,
+    has_normal_map: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> skinned: array<SkinnedVertex>;
+// Static per-vertex data: uv in xy, tangent handedness (+1/-1) in z.
+@group(0) @binding(2) var<storage, read> attrs: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> instances: array<Instance>;
+
+@group(1) @binding(0) var<uniform> material: Material;
+@group(1) @binding(1) var base_tex: texture_2d<f32>;
+@group(1) @binding(2) var normal_tex: texture_2d<f32>;
+@group(1) @binding(3) var samp: sampler;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) uv: vec2<f32>,
+    @location(4) @interpolate(flat) inst: u32,
+}
+
+@vertex
+fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
+    // vertex_index already includes the primitive's base vertex (vertexOffset).
+    let s = skinned[ii * frame.vertex_count + vi];
+    let a = attrs[vi];
+    let p = vec3<f32>(s.px, s.py, s.pz);
+    var o: VsOut;
+    o.clip = frame.view_proj * vec4<f32>(p, 1.0);
+    o.world = p;
+    o.normal = oct_decode(s.normal);
+    o.tangent = vec4<f32>(oct_decode(s.tangent), a.z);
+    o.uv = a.xy;
+    o.inst = ii;
+    return o;
+}
+
+// Tangent-space normal map to world space (glTF: bitangent = cross(normal, tangent) * w).
+fn mapped_normal(n: vec3<f32>, t: vec4<f32>, uv: vec2<f32>) -> vec3<f32> {
+    var tn = textureSample(normal_tex, samp, uv).xyz * 2.0 - 1.0;
+    tn = vec3<f32>(tn.xy * material.normal_scale, tn.z);
+    let tt = normalize(t.xyz - n * dot(n, t.xyz));
+    let b = cross(n, tt) * t.w;
+    return normalize(tt * tn.x + b * tn.y + n * tn.z);
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let albedo = textureSample(base_tex, samp, in.uv) * material.base_color * instances[in.inst].tint;
+    var n = normalize(in.normal);
+    if material.has_normal_map != 0u && frame.shading == 0u {
+        n = mapped_normal(n, in.tangent, in.uv);
+    }
+    let l = frame.light_dir.xyz;
+    let v = normalize(frame.camera_pos.xyz - in.world);
+    let h = normalize(l + v);
+    let diffuse = max(dot(n, l), 0.0);
+    let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
+    // Hemisphere ambient: sky from above, warm ground bounce from below.
+    let sky = vec3<f32>(0.55, 0.65, 0.8);
+    let ground = vec3<f32>(0.35, 0.3, 0.25);
+    let ambient = mix(ground, sky, n.y * 0.5 + 0.5) * frame.light_color.w;
+    let rgb = albedo.rgb * (frame.light_color.rgb * diffuse + ambient) + frame.light_color.rgb * spec;
+    return vec4<f32>(rgb, 1.0);
+}

@@ -1,0 +1,70 @@
+// Pass 2, fk: one invocation per instance. Walks the skeleton parent before child,
+// model[i] = model[parent(i)] * local(i), then writes the skinning palette
+// world * model[node] * inverse_bind as three rows of a 3x4 affine matrix.
+// Oracle: anim::fk::local_to_model and anim::fk::model_to_palette.
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> instances: array<Instance>;
+// Parent node index, -1 for roots; parents precede children.
+@group(0) @binding(2) var<storage, read> parents: array<i32>;
+@group(0) @binding(3) var<storage, read> locals: array<vec4<f32>>;
+// Model-space matrix of every node: instance * node_count + node. Scratch for the walk
+// (a storage buffer rather than a private array: lavapipe compiles private arrays indexed
+// dynamically very slowly), also read back by `horde pose`.
+@group(0) @binding(4) var<storage, read_write> globals: array<mat4x4<f32>>;
+// Per palette entry: the node it follows.
+@group(0) @binding(5) var<storage, read> palette_nodes: array<u32>;
+@group(0) @binding(6) var<storage, read> inverse_bind: array<mat4x4<f32>>;
+// Output: (instance * palette_count + entry) * 3 + row.
+@group(0) @binding(7) var<storage, read_write> palette: array<vec4<f32>>;
+
+// T * R * S, the same arithmetic as glam's Mat4::from_scale_rotation_translation.
+fn trs_matrix(t: vec4<f32>, q: vec4<f32>, s: vec4<f32>) -> mat4x4<f32> {
+    let x2 = q.x + q.x;
+    let y2 = q.y + q.y;
+    let z2 = q.z + q.z;
+    let xx = q.x * x2;
+    let xy = q.x * y2;
+    let xz = q.x * z2;
+    let yy = q.y * y2;
+    let yz = q.y * z2;
+    let zz = q.z * z2;
+    let wx = q.w * x2;
+    let wy = q.w * y2;
+    let wz = q.w * z2;
+    return mat4x4<f32>(
+        vec4<f32>(1.0 - (yy + zz), xy + wz, xz - wy, 0.0) * s.x,
+        vec4<f32>(xy - wz, 1.0 - (xx + zz), yz + wx, 0.0) * s.y,
+        vec4<f32>(xz + wy, yz - wx, 1.0 - (xx + yy), 0.0) * s.z,
+        vec4<f32>(t.xyz, 1.0),
+    );
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let inst = linear_index(gid, nwg);
+    if inst >= frame.instance_count {
+        return;
+    }
+    let nodes = frame.node_count;
+    let base = inst * nodes;
+    for (var i = 0u; i < nodes; i++) {
+        let l = (base + i) * 3u;
+        let local = trs_matrix(locals[l], locals[l + 1u], locals[l + 2u]);
+        let p = parents[i];
+        if p < 0 {
+            globals[base + i] = local;
+        } else {
+            globals[base + i] = globals[base + u32(p)] * local;
+        }
+    }
+    let world = instances[inst].world;
+    for (var e = 0u; e < frame.palette_count; e++) {
+        let m = world * globals[base + palette_nodes[e]] * inverse_bind[e];
+        let o = (inst * frame.palette_count + e) * 3u;
+        // Rows of the affine part: row r = (m[0][r], m[1][r], m[2][r], m[3][r]).
+        palette[o] = vec4<f32>(m[0].x, m[1].x, m[2].x, m[3].x);
+        palette[o + 1u] = vec4<f32>(m[0].y, m[1].y, m[2].y, m[3].y);
+        palette[o + 2u] = vec4<f32>(m[0].z, m[1].z, m[2].z, m[3].z);
+    }
+}

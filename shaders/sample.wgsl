@@ -1,0 +1,134 @@
+// Pass 1, sample: one invocation per (instance, node). Local TRS of every node at the
+// instance's clip time: rest pose, overwritten by the clip's channels, sampled as glTF 2.0
+// defines STEP / LINEAR (slerp on the shorter arc) / CUBICSPLINE.
+// Oracle: anim::sample::sample_clip.
+
+// A clip's channel for one (clip, node, path); key_count == 0: not animated (rest value).
+struct ChannelRef {
+    time_offset: u32,
+    value_offset: u32,
+    key_count: u32,
+    // 0 STEP, 1 LINEAR, 2 CUBICSPLINE.
+    interpolation: u32,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> instances: array<Instance>;
+// Index: (clip * node_count + node) * 3 + path (0 translation, 1 rotation, 2 scale).
+@group(0) @binding(2) var<storage, read> channels: array<ChannelRef>;
+@group(0) @binding(3) var<storage, read> times: array<f32>;
+@group(0) @binding(4) var<storage, read> values: array<vec4<f32>>;
+// Rest TRS: node * 3 + path.
+@group(0) @binding(5) var<storage, read> rest: array<vec4<f32>>;
+// Output: (instance * node_count + node) * 3 + path.
+@group(0) @binding(6) var<storage, read_write> locals: array<vec4<f32>>;
+
+// Mirrors anim::quat::slerp_short.
+fn slerp_short(a: vec4<f32>, b_in: vec4<f32>, t: f32) -> vec4<f32> {
+    var b = b_in;
+    var d = dot(a, b);
+    if d < 0.0 {
+        b = -b;
+        d = -d;
+    }
+    if d > 0.9995 {
+        return normalize(mix(a, b, t));
+    }
+    let theta = acos(min(d, 1.0));
+    let s = sin(theta);
+    let wa = sin((1.0 - t) * theta) / s;
+    let wb = sin(t * theta) / s;
+    return normalize(a * wa + b * wb);
+}
+
+// Mirrors anim::sample::find_key: returns (k, u) packed as vec2 (k as f32 bits).
+struct Key {
+    k: u32,
+    u: f32,
+}
+
+fn find_key(off: u32, n: u32, t: f32) -> Key {
+    if t <= times[off] {
+        return Key(0u, 0.0);
+    }
+    if t >= times[off + n - 1u] {
+        return Key(n - 1u, 0.0);
+    }
+    var lo = 0u;
+    var hi = n - 1u;
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if times[off + mid] <= t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let u = (t - times[off + lo]) / (times[off + hi] - times[off + lo]);
+    return Key(lo, u);
+}
+
+fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -> vec4<f32> {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    return v0 * (2.0 * u3 - 3.0 * u2 + 1.0) + m0 * (u3 - 2.0 * u2 + u) + v1 * (-2.0 * u3 + 3.0 * u2) + m1 * (u3 - u2);
+}
+
+fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
+    let key = find_key(ch.time_offset, ch.key_count, t);
+    let k = key.k;
+    let last = ch.key_count - 1u;
+    let vo = ch.value_offset;
+    var v: vec4<f32>;
+    if ch.interpolation == 0u {
+        v = values[vo + k];
+    } else if ch.interpolation == 1u {
+        if k == last {
+            v = values[vo + k];
+        } else if rotation {
+            v = slerp_short(values[vo + k], values[vo + k + 1u], key.u);
+        } else {
+            v = mix(values[vo + k], values[vo + k + 1u], key.u);
+        }
+    } else {
+        if k == last {
+            v = values[vo + 3u * k + 1u];
+        } else {
+            let dt = times[ch.time_offset + k + 1u] - times[ch.time_offset + k];
+            let v0 = values[vo + 3u * k + 1u];
+            let m0 = values[vo + 3u * k + 2u] * dt;
+            let v1 = values[vo + 3u * (k + 1u) + 1u];
+            let m1 = values[vo + 3u * (k + 1u)] * dt;
+            v = hermite(v0, m0, v1, m1, key.u);
+        }
+    }
+    if rotation {
+        let l = length(v);
+        if l > 0.0 {
+            v = v / l;
+        } else {
+            v = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+        }
+    }
+    return v;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let idx = linear_index(gid, nwg);
+    if idx >= frame.instance_count * frame.node_count {
+        return;
+    }
+    let inst = idx / frame.node_count;
+    let node = idx % frame.node_count;
+    let clip = instances[inst].clip;
+    let t = instances[inst].time;
+    for (var path = 0u; path < 3u; path++) {
+        let ch = channels[(clip * frame.node_count + node) * 3u + path];
+        var v = rest[node * 3u + path];
+        if ch.key_count > 0u {
+            v = sample_channel(ch, path == 1u, t);
+        }
+        locals[idx * 3u + path] = v;
+    }
+}

@@ -1,0 +1,85 @@
+//! `horde info ASSET`: joint tree, clips, meshes, materials and textures.
+
+use crate::asset::{ChannelPath, Interpolation, Model, PaletteEntry};
+use crate::error::Result;
+use std::fmt::Write as _;
+
+pub fn run(source: &str) -> Result<()> {
+    let model = crate::asset::load(source)?;
+    print!("{}", describe(&model));
+    Ok(())
+}
+
+fn interp_name(i: Interpolation) -> &'static str {
+    match i {
+        Interpolation::Step => "STEP",
+        Interpolation::Linear => "LINEAR",
+        Interpolation::CubicSpline => "CUBICSPLINE",
+    }
+}
+
+fn path_name(p: ChannelPath) -> &'static str {
+    match p {
+        ChannelPath::Translation => "translation",
+        ChannelPath::Rotation => "rotation",
+        ChannelPath::Scale => "scale",
+    }
+}
+
+pub fn describe(m: &Model) -> String {
+    let mut s = String::new();
+    let skel = &m.skeleton;
+    let _ = writeln!(s, "{}", m.source);
+    let joint_of: std::collections::HashMap<u32, usize> =
+        skel.palette.iter().enumerate().filter_map(|(i, e)| matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i))).collect();
+    let _ = writeln!(s, "nodes: {} ({} skins, {} palette entries)", skel.nodes.len(), skel.skins.len(), skel.palette.len());
+    for (i, n) in skel.nodes.iter().enumerate() {
+        let depth = std::iter::successors(n.parent, |&p| skel.nodes[p as usize].parent).count();
+        let tag = match joint_of.get(&(i as u32)) {
+            Some(j) => format!(" [joint, palette {j}]"),
+            None => String::new(),
+        };
+        let _ = writeln!(s, "  {}{} (node {}){tag}", "  ".repeat(depth), n.name, n.source_node);
+    }
+    let _ = writeln!(s, "clips: {}", m.clips.len());
+    for (i, c) in m.clips.iter().enumerate() {
+        let mut kinds: Vec<String> = c.channels.iter().map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation))).collect();
+        kinds.sort();
+        kinds.dedup();
+        let name = c.name.clone().unwrap_or_else(|| "(unnamed)".into());
+        let _ = writeln!(s, "  {i}: {name}  duration {:.3} s, {} channels: {}", c.duration, c.channels.len(), kinds.join(", "));
+    }
+    let _ = writeln!(s, "meshes: {} primitives, {} vertices, {} triangles", m.primitives.len(), m.vertex_count(), m.triangle_count());
+    for p in &m.primitives {
+        let _ = writeln!(
+            s,
+            "  node {} mesh {} primitive {}: {} vertices, {} triangles, material {}, {}; {}",
+            p.source_node,
+            p.source_mesh,
+            p.source_primitive,
+            p.positions.len(),
+            p.indices.len() / 3,
+            p.material,
+            if p.skinned { "skinned" } else { "rigid" },
+            p.attributes.join(", ")
+        );
+    }
+    let _ = writeln!(s, "materials: {}", m.materials.len());
+    for (i, mat) in m.materials.iter().enumerate() {
+        let tex = |t: Option<usize>| t.map(|i| format!("texture {i}")).unwrap_or_else(|| "none".into());
+        let _ = writeln!(
+            s,
+            "  {i}: {}  base colour {:?} ({}), normal map {} (scale {})",
+            mat.name,
+            mat.base_color.to_array(),
+            tex(mat.base_color_texture),
+            tex(mat.normal_texture),
+            mat.normal_scale
+        );
+    }
+    let _ = writeln!(s, "textures: {}", m.textures.len());
+    for (i, t) in m.textures.iter().enumerate() {
+        let _ = writeln!(s, "  {i}: {} {}x{}", t.name, t.width, t.height);
+    }
+    s
+}

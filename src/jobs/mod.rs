@@ -1,0 +1,107 @@
+//! What users run. Each job checks its inputs before it creates anything, and writes its
+//! outputs only once everything has succeeded.
+
+pub mod bench;
+pub mod devices;
+pub mod export;
+pub mod info;
+pub mod pose;
+pub mod render;
+
+use crate::anim;
+use crate::asset::{Model, Transform};
+use crate::error::{usage, Result};
+use crate::gpu::{Context, ContextOptions};
+use glam::{Mat4, Vec3};
+use std::sync::Arc;
+
+/// How to reach the GPU, from the command line.
+#[derive(Clone, Debug, Default)]
+pub struct GpuArgs {
+    pub device: Option<String>,
+    pub validate: bool,
+}
+
+pub fn open_context(g: &GpuArgs) -> Result<Arc<Context>> {
+    Ok(Context::new(&ContextOptions::from_env(g.device.clone(), g.validate))?)
+}
+
+/// Shut the context down, turning leaks and validation messages into an error.
+pub fn close_context(ctx: Arc<Context>) -> Result<()> {
+    Ok(Context::finish(ctx)?)
+}
+
+/// "1280x720" → (1280, 720); each side 16..=16384.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let bad = || usage(format!("--size '{s}': expected WIDTHxHEIGHT, e.g. 1280x720, each 16 to 16384"));
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if !(16..=16384).contains(&w) || !(16..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+/// A clip by name or index; `None`: clip 0. Errors list the clips there are.
+pub fn pick_clip(model: &Model, clip: Option<&str>) -> Result<Option<usize>> {
+    if model.clips.is_empty() {
+        return match clip {
+            Some(c) => Err(usage(format!("{}: has no animations, so no clip '{c}'", model.source))),
+            None => Ok(None),
+        };
+    }
+    match clip {
+        None => Ok(Some(0)),
+        Some(c) => model.find_clip(c).map(Some).ok_or_else(|| {
+            let names: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| format!("{} ({i})", c.label(i))).collect();
+            usage(format!("{}: no clip '{c}'; clips: {}", model.source, names.join(", ")))
+        }),
+    }
+}
+
+/// The sampling time for a requested time: NaN, infinite and negative are errors; past the end
+/// wraps (clips loop).
+pub fn clip_time(model: &Model, clip: Option<usize>, time: f64) -> Result<f32> {
+    let d = clip.map(|c| model.clips[c].duration).unwrap_or(0.0);
+    anim::wrap_time(time, d).ok_or_else(|| usage(format!("--time {time}: must be a finite number of seconds >= 0")))
+}
+
+/// CPU pose of one instance: local transforms, model matrices and palette.
+pub struct CpuPose {
+    pub local: Vec<Transform>,
+    pub model: Vec<Mat4>,
+    pub palette: Vec<Mat4>,
+}
+
+pub fn cpu_pose(model: &Model, clip: Option<usize>, t: f32, world: Mat4) -> CpuPose {
+    let skel = &model.skeleton;
+    let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
+    match clip {
+        Some(c) => anim::sample_clip(skel, &model.clips[c], t, &mut local),
+        None => local.iter_mut().zip(&skel.nodes).for_each(|(l, n)| *l = n.rest),
+    }
+    let mut m = vec![Mat4::IDENTITY; skel.nodes.len()];
+    anim::local_to_model(skel, &local, &mut m);
+    let mut palette = vec![Mat4::IDENTITY; skel.palette.len()];
+    anim::model_to_palette(skel, &m, world, &mut palette);
+    CpuPose { local, model: m, palette }
+}
+
+/// World-space bounds of one instance (identity world) posed at `t`, by the oracle.
+pub fn posed_bounds(model: &Model, clip: Option<usize>, t: f32) -> (Vec3, Vec3) {
+    let pose = cpu_pose(model, clip, t, Mat4::IDENTITY);
+    let mut out = anim::SkinnedVertices::default();
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in &model.primitives {
+        anim::skin_primitive(p, &pose.palette, &mut out);
+        for v in &out.positions {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if lo.x > hi.x {
+        (Vec3::ZERO, Vec3::ZERO)
+    } else {
+        (lo, hi)
+    }
+}

@@ -1,0 +1,170 @@
+//! `horde pose`: the skinned pose of an asset at an exact time, from the GPU passes or the CPU
+//! oracle, as JSON (and optionally OBJ).
+
+use super::{clip_time, close_context, cpu_pose, open_context, pick_clip, GpuArgs};
+use crate::anim;
+use crate::asset::{Model, PaletteEntry};
+use crate::error::{usage, write_atomic, Result};
+use crate::frame::Renderer;
+use crate::passes::types::{FrameGpu, InstanceGpu};
+use bytemuck::Zeroable;
+use glam::{Mat4, Vec3};
+use serde::Serialize;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    Gpu,
+    Cpu,
+}
+
+pub struct PoseArgs {
+    pub asset: String,
+    pub clip: Option<String>,
+    pub time: f64,
+    pub backend: Backend,
+    pub json: PathBuf,
+    pub obj: Option<PathBuf>,
+    pub gpu: GpuArgs,
+}
+
+#[derive(Serialize)]
+pub struct JointOut {
+    pub name: String,
+    pub node: usize,
+    pub world: [f32; 16],
+}
+
+#[derive(Serialize)]
+pub struct MeshOut {
+    pub node: usize,
+    pub mesh: usize,
+    pub primitive: usize,
+    pub vertex_count: usize,
+    pub positions: Vec<f32>,
+}
+
+#[derive(Serialize)]
+pub struct PoseOut {
+    pub asset: String,
+    pub clip: String,
+    pub clip_index: usize,
+    pub time: f32,
+    pub backend: Backend,
+    pub joints: Vec<JointOut>,
+    pub meshes: Vec<MeshOut>,
+}
+
+/// Model matrices of every node and skinned positions of every primitive (character order).
+pub struct Posed {
+    pub model: Vec<Mat4>,
+    pub positions: Vec<Vec<Vec3>>,
+}
+
+pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32) -> Posed {
+    let p = cpu_pose(model, clip, t, Mat4::IDENTITY);
+    let mut out = anim::SkinnedVertices::default();
+    let positions = model
+        .primitives
+        .iter()
+        .map(|prim| {
+            anim::skin_primitive(prim, &p.palette, &mut out);
+            out.positions.clone()
+        })
+        .collect();
+    Posed { model: p.model, positions }
+}
+
+pub fn pose_gpu(model: &Model, clip: Option<usize>, t: f32, gpu: &GpuArgs) -> Result<Posed> {
+    let ctx = open_context(gpu)?;
+    let posed = (|| {
+        let mut r = Renderer::new(&ctx, model, 1, 16, 16)?;
+        let inst = InstanceGpu::new(Mat4::IDENTITY, clip.unwrap_or(0) as u32, t, [1.0; 4]);
+        r.frame(&FrameGpu::zeroed(), &[inst], false)?;
+        let globals = r.read_globals(1)?;
+        let skinned = r.read_skinned(1)?;
+        let mut positions = Vec::new();
+        let mut base = 0;
+        for p in &model.primitives {
+            positions.push(skinned[base..base + p.positions.len()].iter().map(|v| v.position()).collect());
+            base += p.positions.len();
+        }
+        Ok::<_, crate::Error>(Posed { model: globals, positions })
+    })();
+    close_context(ctx)?;
+    posed
+}
+
+pub fn run(a: &PoseArgs) -> Result<()> {
+    let model = crate::asset::load(&a.asset)?;
+    if !model.has_skin() {
+        return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
+    }
+    let clip = pick_clip(&model, a.clip.as_deref())?;
+    let t = clip_time(&model, clip, a.time)?;
+    let posed = match a.backend {
+        Backend::Cpu => pose_cpu(&model, clip, t),
+        Backend::Gpu => pose_gpu(&model, clip, t, &a.gpu)?,
+    };
+    let out = to_json(&model, clip, t, a.backend, &posed);
+    let json = serde_json::to_vec_pretty(&out).map_err(|e| usage(e.to_string()))?;
+    let obj = a.obj.as_ref().map(|_| to_obj(&model, &posed));
+    write_atomic(&a.json, &json)?;
+    if let (Some(path), Some(obj)) = (&a.obj, obj) {
+        write_atomic(path, obj.as_bytes())?;
+    }
+    Ok(())
+}
+
+pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, posed: &Posed) -> PoseOut {
+    let skel = &model.skeleton;
+    let joints = skel
+        .palette
+        .iter()
+        .filter(|e| matches!(e, PaletteEntry::Joint { .. }))
+        .map(|&e| {
+            let n = skel.palette_node(e) as usize;
+            JointOut { name: skel.nodes[n].name.clone(), node: skel.nodes[n].source_node, world: posed.model[n].to_cols_array() }
+        })
+        .collect();
+    let meshes = model
+        .primitives
+        .iter()
+        .zip(&posed.positions)
+        .filter(|(p, _)| p.skinned)
+        .map(|(p, pos)| MeshOut {
+            node: p.source_node,
+            mesh: p.source_mesh,
+            primitive: p.source_primitive,
+            vertex_count: pos.len(),
+            positions: pos.iter().flat_map(|v| v.to_array()).collect(),
+        })
+        .collect();
+    PoseOut {
+        asset: model.source.clone(),
+        clip: clip.map(|c| model.clips[c].label(c)).unwrap_or_default(),
+        clip_index: clip.unwrap_or(0),
+        time: t,
+        backend,
+        joints,
+        meshes,
+    }
+}
+
+fn to_obj(model: &Model, posed: &Posed) -> String {
+    use std::fmt::Write as _;
+    let mut s = format!("# horde pose of {}\n", model.source);
+    let mut base = 1;
+    for (p, pos) in model.primitives.iter().zip(&posed.positions) {
+        let _ = writeln!(s, "o node{}_mesh{}_prim{}", p.source_node, p.source_mesh, p.source_primitive);
+        for v in pos {
+            let _ = writeln!(s, "v {} {} {}", v.x, v.y, v.z);
+        }
+        for t in p.indices.chunks_exact(3) {
+            let _ = writeln!(s, "f {} {} {}", t[0] as usize + base, t[1] as usize + base, t[2] as usize + base);
+        }
+        base += pos.len();
+    }
+    s
+}

@@ -1,0 +1,191 @@
+//! Per-character GPU data, uploaded once: skeleton, clips, bind-pose vertices, indices,
+//! materials and textures. Read by every pass.
+
+use super::types::{oct_encode, ChannelRefGpu, MaterialGpu, SkinVertexGpu};
+use crate::asset::{ChannelPath, Interpolation, Model};
+use crate::gpu::{Buffer, Context, Image, Result};
+use ash::vk;
+use bytemuck::cast_slice;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// One indexed draw of one primitive (all instances at once).
+#[derive(Clone, Copy, Debug)]
+pub struct DrawRange {
+    pub first_index: u32,
+    pub index_count: u32,
+    /// Base of the primitive's vertices in the character's vertex array.
+    pub vertex_offset: i32,
+    pub material: usize,
+}
+
+pub struct GpuMaterial {
+    pub uniform: Buffer,
+    pub base: Arc<Image>,
+    pub normal: Arc<Image>,
+}
+
+pub struct GpuCharacter {
+    pub node_count: u32,
+    pub palette_count: u32,
+    pub vertex_count: u32,
+    pub clip_count: u32,
+    pub clip_durations: Vec<f32>,
+    pub channels: Buffer,
+    pub times: Buffer,
+    pub values: Buffer,
+    pub rest: Buffer,
+    pub parents: Buffer,
+    pub palette_nodes: Buffer,
+    pub inverse_bind: Buffer,
+    pub vertices: Buffer,
+    pub attrs: Buffer,
+    pub indices: Buffer,
+    pub draws: Vec<DrawRange>,
+    pub materials: Vec<GpuMaterial>,
+    /// Bytes of device memory this character holds.
+    pub bytes: u64,
+}
+
+const STORAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::STORAGE_BUFFER;
+
+fn interp_code(i: Interpolation) -> u32 {
+    match i {
+        Interpolation::Step => 0,
+        Interpolation::Linear => 1,
+        Interpolation::CubicSpline => 2,
+    }
+}
+
+fn path_code(p: ChannelPath) -> usize {
+    match p {
+        ChannelPath::Translation => 0,
+        ChannelPath::Rotation => 1,
+        ChannelPath::Scale => 2,
+    }
+}
+
+/// Flatten clips into the (clip, node, path) channel table and the key arrays.
+pub fn channel_table(model: &Model) -> (Vec<ChannelRefGpu>, Vec<f32>, Vec<[f32; 4]>) {
+    let nodes = model.skeleton.nodes.len();
+    let mut table = vec![ChannelRefGpu::default(); model.clips.len().max(1) * nodes * 3];
+    let (mut times, mut values) = (Vec::new(), Vec::new());
+    for (c, clip) in model.clips.iter().enumerate() {
+        for ch in &clip.channels {
+            table[(c * nodes + ch.node as usize) * 3 + path_code(ch.path)] = ChannelRefGpu {
+                time_offset: times.len() as u32,
+                value_offset: values.len() as u32,
+                key_count: ch.times.len() as u32,
+                interpolation: interp_code(ch.interpolation),
+            };
+            times.extend_from_slice(&ch.times);
+            values.extend(ch.values.iter().map(|v| v.to_array()));
+        }
+    }
+    (table, times, values)
+}
+
+/// Bind-pose vertices in the skinning pass's layout, and (uv, handedness) for the draw pass.
+pub fn pack_vertices(model: &Model) -> (Vec<SkinVertexGpu>, Vec<[f32; 4]>) {
+    let mut verts = Vec::with_capacity(model.vertex_count());
+    let mut attrs = Vec::with_capacity(model.vertex_count());
+    for p in &model.primitives {
+        for i in 0..p.positions.len() {
+            let (pos, j, w) = (p.positions[i], p.joints[i], p.weights[i]);
+            verts.push(SkinVertexGpu {
+                px: pos.x,
+                py: pos.y,
+                pz: pos.z,
+                normal: oct_encode(p.normals[i]),
+                tangent: oct_encode(p.tangents[i].truncate()),
+                joints01: j[0] as u32 | (j[1] as u32) << 16,
+                joints23: j[2] as u32 | (j[3] as u32) << 16,
+                w0: w[0],
+                w1: w[1],
+                w2: w[2],
+                w3: w[3],
+            });
+            let uv = p.uvs[i];
+            attrs.push([uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0]);
+        }
+    }
+    (verts, attrs)
+}
+
+impl GpuCharacter {
+    pub fn new(ctx: &Arc<Context>, model: &Model) -> Result<GpuCharacter> {
+        let skel = &model.skeleton;
+        let (table, times, values) = channel_table(model);
+        let rest: Vec<[f32; 4]> = skel
+            .nodes
+            .iter()
+            .flat_map(|n| [n.rest.translation.extend(0.0).to_array(), n.rest.rotation.to_array(), n.rest.scale.extend(0.0).to_array()])
+            .collect();
+        let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
+        let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
+        let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
+        let (verts, attrs) = pack_vertices(model);
+        let mut indices = Vec::new();
+        let mut draws = Vec::new();
+        let mut base = 0i32;
+        for p in &model.primitives {
+            draws.push(DrawRange { first_index: indices.len() as u32, index_count: p.indices.len() as u32, vertex_offset: base, material: p.material });
+            indices.extend_from_slice(&p.indices);
+            base += p.positions.len() as i32;
+        }
+        let up = |name: &str, data: &[u8], usage| Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage);
+        let mut c = GpuCharacter {
+            node_count: skel.nodes.len() as u32,
+            palette_count: skel.palette.len() as u32,
+            vertex_count: verts.len() as u32,
+            clip_count: model.clips.len() as u32,
+            clip_durations: model.clips.iter().map(|c| c.duration).collect(),
+            channels: up("channel table", cast_slice(&table), STORAGE)?,
+            times: up("key times", cast_slice(&times), STORAGE)?,
+            values: up("key values", cast_slice(&values), STORAGE)?,
+            rest: up("rest pose", cast_slice(&rest), STORAGE)?,
+            parents: up("parents", cast_slice(&parents), STORAGE)?,
+            palette_nodes: up("palette nodes", cast_slice(&palette_nodes), STORAGE)?,
+            inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
+            vertices: up("bind-pose vertices", cast_slice(&verts), STORAGE)?,
+            attrs: up("vertex uv+sign", cast_slice(&attrs), STORAGE)?,
+            indices: up("indices", cast_slice(&indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
+            draws,
+            materials: Vec::new(),
+            bytes: 0,
+        };
+        c.materials = upload_materials(ctx, model)?;
+        c.bytes = [&c.channels, &c.times, &c.values, &c.rest, &c.parents, &c.palette_nodes, &c.inverse_bind, &c.vertices, &c.attrs, &c.indices]
+            .iter()
+            .map(|b| b.size)
+            .sum::<u64>()
+            + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3).sum::<u64>();
+        Ok(c)
+    }
+}
+
+fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial>> {
+    let white = Arc::new(Image::texture_rgba8(ctx, "default base colour (white)", 1, 1, &[255, 255, 255, 255], true)?);
+    let flat = Arc::new(Image::texture_rgba8(ctx, "default normal map (flat)", 1, 1, &[128, 128, 255, 255], false)?);
+    // Each texture is uploaded once per colour space it is used in.
+    let mut cache: std::collections::HashMap<(usize, bool), Arc<Image>> = Default::default();
+    let mut tex = |i: usize, srgb: bool| -> Result<Arc<Image>> {
+        if let Some(t) = cache.get(&(i, srgb)) {
+            return Ok(t.clone());
+        }
+        let t = &model.textures[i];
+        let img = Arc::new(Image::texture_rgba8(ctx, &format!("{}: texture {}", model.source, t.name), t.width, t.height, &t.rgba, srgb)?);
+        cache.insert((i, srgb), img.clone());
+        Ok(img)
+    };
+    let mut out = Vec::new();
+    for m in &model.materials {
+        let base = match m.base_color_texture { Some(i) => tex(i, true)?, None => white.clone() };
+        let normal = match m.normal_texture { Some(i) => tex(i, false)?, None => flat.clone() };
+        let u = MaterialGpu { base_color: m.base_color.to_array(), normal_scale: m.normal_scale, has_normal_map: m.normal_texture.is_some() as u32, _pad0: 0, _pad1: 0 };
+        let mut uniform = Buffer::new(ctx, &format!("{}: material {}", model.source, m.name), std::mem::size_of::<MaterialGpu>() as u64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?;
+        uniform.write(0, bytemuck::bytes_of(&u));
+        out.push(GpuMaterial { uniform, base, normal });
+    }
+    Ok(out)
+}

@@ -1,0 +1,27 @@
+//! The GPU passes, one file each, each owning its pipeline and descriptor layout; and the
+//! per-character GPU data they all read. Each pass names the oracle function it mirrors.
+
+pub mod character;
+pub mod draw;
+pub mod fk;
+pub mod sample;
+pub mod skin;
+pub mod types;
+
+pub use character::GpuCharacter;
+
+/// Workgroup size of every compute shader (`WG` in shaders/common.wgsl).
+pub const WORKGROUP: u32 = 64;
+
+/// SPIR-V built from shaders/*.wgsl by build.rs.
+pub mod spirv {
+    pub const SAMPLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/sample.spv"));
+    pub const FK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fk.spv"));
+    pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));
+    pub const DRAW: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/draw.spv"));
+}
+
+/// Struct sizes and member offsets naga computed for the WGSL structs (build.rs).
+pub mod shader_layouts {
+    include!(concat!(env!("OUT_DIR"), "/shader_layouts.rs"));
+}

@@ -1,0 +1,129 @@
+//! Host mirrors of the WGSL structs in shaders/. `#[repr(C)]` + bytemuck, explicit padding;
+//! tests/layout.rs asserts size and member offsets against what naga reports.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat4, Vec3};
+
+/// `Frame` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct FrameGpu {
+    pub view_proj: [[f32; 4]; 4],
+    pub camera_pos: [f32; 4],
+    pub light_dir: [f32; 4],
+    pub light_color: [f32; 4],
+    pub instance_count: u32,
+    pub node_count: u32,
+    pub palette_count: u32,
+    pub vertex_count: u32,
+    pub clip_count: u32,
+    pub shading: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// `Instance` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct InstanceGpu {
+    pub world: [[f32; 4]; 4],
+    pub tint: [f32; 4],
+    pub clip: u32,
+    pub time: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+impl InstanceGpu {
+    pub fn new(world: Mat4, clip: u32, time: f32, tint: [f32; 4]) -> Self {
+        InstanceGpu { world: world.to_cols_array_2d(), tint, clip, time, _pad0: 0, _pad1: 0 }
+    }
+}
+
+/// `ChannelRef` in shaders/sample.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ChannelRefGpu {
+    pub time_offset: u32,
+    pub value_offset: u32,
+    pub key_count: u32,
+    pub interpolation: u32,
+}
+
+/// `SkinVertex` in shaders/skin.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct SkinVertexGpu {
+    pub px: f32,
+    pub py: f32,
+    pub pz: f32,
+    pub normal: u32,
+    pub tangent: u32,
+    pub joints01: u32,
+    pub joints23: u32,
+    pub w0: f32,
+    pub w1: f32,
+    pub w2: f32,
+    pub w3: f32,
+}
+
+/// `SkinnedVertex` in shaders/skin.wgsl and shaders/draw.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct SkinnedVertexGpu {
+    pub px: f32,
+    pub py: f32,
+    pub pz: f32,
+    pub normal: u32,
+    pub tangent: u32,
+}
+
+impl SkinnedVertexGpu {
+    pub fn position(&self) -> Vec3 {
+        Vec3::new(self.px, self.py, self.pz)
+    }
+}
+
+/// `Material` in shaders/draw.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct MaterialGpu {
+    pub base_color: [f32; 4],
+    pub normal_scale: f32,
+    pub has_normal_map: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+fn snorm16(v: f32) -> u32 {
+    ((v.clamp(-1.0, 1.0) * 32767.0).round() as i16) as u16 as u32
+}
+
+fn from_snorm16(v: u32) -> f32 {
+    ((v as u16 as i16) as f32 / 32767.0).max(-1.0)
+}
+
+/// Octahedral encoding into two snorm16, as `oct_encode` in shaders/common.wgsl.
+pub fn oct_encode(n: Vec3) -> u32 {
+    let l1 = n.x.abs() + n.y.abs() + n.z.abs();
+    if l1 == 0.0 {
+        return snorm16(0.0) | (snorm16(0.0) << 16);
+    }
+    let (mut x, mut y) = (n.x / l1, n.y / l1);
+    if n.z < 0.0 {
+        let (ox, oy) = (x, y);
+        x = (1.0 - oy.abs()) * if ox >= 0.0 { 1.0 } else { -1.0 };
+        y = (1.0 - ox.abs()) * if oy >= 0.0 { 1.0 } else { -1.0 };
+    }
+    snorm16(x) | (snorm16(y) << 16)
+}
+
+/// Inverse of [`oct_encode`], as `oct_decode` in shaders/common.wgsl.
+pub fn oct_decode(v: u32) -> Vec3 {
+    let (ex, ey) = (from_snorm16(v & 0xffff), from_snorm16(v >> 16));
+    let mut n = Vec3::new(ex, ey, 1.0 - ex.abs() - ey.abs());
+    let t = (-n.z).max(0.0);
+    n.x += if n.x >= 0.0 { -t } else { t };
+    n.y += if n.y >= 0.0 { -t } else { t };
+    n.normalize()
+}
