@@ -1,7 +1,1163 @@
-//! glTF 2.0 import (placeholder: being written).
-use super::{AssetError, Model, Result};
+//! glTF 2.0 import: a `.glb` or `.gltf` file into a [`Model`].
+//!
+//! The `gltf` crate parses and validates the JSON (indices in range and so on), but its
+//! accessor readers trust byte offsets (out-of-range data trips `debug_assert`s or slice
+//! panics), so every accessor is decoded here with explicit bounds checks instead. Malformed
+//! input must give an [`AssetError`], never a panic.
+
+use super::{
+    tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry,
+    Primitive, Result, SkelNode, Skeleton, Skin, Texture, Transform, MAX_NODES, MAX_PALETTE,
+    MAX_VERTICES,
+};
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use gltf::accessor::{DataType, Dimensions};
+use std::collections::HashMap;
 use std::path::Path;
 
+/// Upper bound on one accessor's element count: far above any legal model (MAX_VERTICES) but
+/// low enough that a lying `count` on a view-less accessor cannot make us allocate gigabytes.
+const MAX_ACCESSOR_COUNT: usize = 1 << 24;
+
+/// Import a glTF 2.0 file (binary or JSON with embedded or external buffers).
 pub fn import(path: &Path) -> Result<Model> {
-    Err(AssetError::invalid(path, "glTF import not written yet"))
+    let bytes = std::fs::read(path).map_err(|source| AssetError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (doc, blob) = parse(path, &bytes)?;
+    check_uris(path, &doc)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let buffers = gltf::import_buffers(&doc, Some(base), blob)
+        .map_err(|e| AssetError::invalid(path, format!("cannot load buffers: {e}")))?;
+    let cx = Ctx {
+        path,
+        doc: &doc,
+        buffers: &buffers,
+        base,
+    };
+    let model = cx.build()?;
+    model.validate()?;
+    Ok(model)
 }
+
+/// Parse and validate the document. Required extensions are checked before the crate's own
+/// validation so the error names the extension rather than a generic "unsupported".
+fn parse(path: &Path, bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>)> {
+    check_glb_header(path, bytes)?;
+    let g = gltf::Gltf::from_slice_without_validation(bytes)
+        .map_err(|e| AssetError::invalid(path, format!("not a valid glTF file: {e}")))?;
+    if let Some(ext) = g.document.extensions_required().next() {
+        let msg = format!("requires extension {ext}, which horde does not support");
+        return Err(AssetError::invalid(path, msg));
+    }
+    let blob = g.blob;
+    let doc = gltf::Document::from_json(g.document.into_json())
+        .map_err(|e| AssetError::invalid(path, format!("invalid glTF: {e}")))?;
+    Ok((doc, blob))
+}
+
+/// The crate subtracts 12 from the header's length field unchecked (an overflow panic for a
+/// forged header), and a short file deserves a clearer message than a chunk-length error.
+fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok(());
+    }
+    if bytes.len() < 20 {
+        let msg = format!(
+            "truncated GLB: {} bytes, shorter than its headers",
+            bytes.len()
+        );
+        return Err(AssetError::invalid(path, msg));
+    }
+    let declared = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    if declared < 20 {
+        return Err(AssetError::invalid(
+            path,
+            format!("GLB header length {declared} is too small"),
+        ));
+    }
+    if declared > bytes.len() {
+        let msg = format!(
+            "truncated GLB: header says {declared} bytes, file has {}",
+            bytes.len()
+        );
+        return Err(AssetError::invalid(path, msg));
+    }
+    Ok(())
+}
+
+/// The crate `unwrap`s the percent-decoding of relative URIs: reject undecodable ones first.
+fn check_uris(path: &Path, doc: &gltf::Document) -> Result<()> {
+    let json = doc.as_json();
+    let buffers = json.buffers.iter().filter_map(|b| b.uri.as_deref());
+    let images = json.images.iter().filter_map(|i| i.uri.as_deref());
+    for uri in buffers.chain(images) {
+        if !uri.contains(':') && percent_decode(uri).is_none() {
+            return Err(AssetError::invalid(
+                path,
+                format!("URI '{uri}' is not valid percent-encoded UTF-8"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// Everything the readers need: the document, its loaded buffers, where the file lives.
+struct Ctx<'a> {
+    path: &'a Path,
+    doc: &'a gltf::Document,
+    buffers: &'a [gltf::buffer::Data],
+    base: &'a Path,
+}
+
+/// Accessor contents widened to f64 (exact for every glTF component type, u32 included).
+struct Raw {
+    comps: usize,
+    ty: DataType,
+    normalized: bool,
+    data: Vec<f64>,
+}
+
+impl<'a> Ctx<'a> {
+    fn err(&self, msg: impl Into<String>) -> AssetError {
+        AssetError::invalid(self.path, msg)
+    }
+
+    /// The bytes of a buffer view, checked against its buffer.
+    fn view_bytes(&self, view: &gltf::buffer::View) -> Result<&'a [u8]> {
+        let b = view.buffer().index();
+        let data: &'a [u8] = self.buffers.get(b).map(|d| &d.0[..]).unwrap_or(&[]);
+        let (start, len) = (view.offset(), view.length());
+        let end = start.checked_add(len).filter(|&e| e <= data.len());
+        end.map(|e| &data[start..e]).ok_or_else(|| {
+            let i = view.index();
+            self.err(format!(
+                "buffer view {i} (bytes {start}..+{len}) points outside buffer {b} ({} bytes)",
+                data.len()
+            ))
+        })
+    }
+
+    /// Decode `count` elements of `comps` components starting `offset` bytes into a view.
+    #[allow(clippy::too_many_arguments)]
+    fn read_strided(
+        &self,
+        what: &str,
+        view: &gltf::buffer::View,
+        offset: usize,
+        count: usize,
+        comps: usize,
+        ty: DataType,
+        out: &mut [f64],
+    ) -> Result<()> {
+        let bytes = self.view_bytes(view)?;
+        let csize = ty.size();
+        let elem = comps * csize;
+        let stride = view.stride().unwrap_or(elem);
+        if stride < elem {
+            return Err(self.err(format!(
+                "{what}: byteStride {stride} is smaller than its element ({elem} bytes)"
+            )));
+        }
+        let need = stride
+            .checked_mul(count - 1)
+            .and_then(|n| n.checked_add(elem))
+            .and_then(|n| n.checked_add(offset));
+        if need.is_none_or(|n| n > bytes.len()) {
+            let v = view.index();
+            let b = view.buffer().index();
+            return Err(self.err(format!(
+                "{what} points outside buffer view {v} of buffer {b}: {count} x {stride} bytes from offset {offset}, view has {} bytes",
+                bytes.len()
+            )));
+        }
+        for (i, o) in out.chunks_exact_mut(comps).take(count).enumerate() {
+            let at = offset + i * stride;
+            for (c, v) in o.iter_mut().enumerate() {
+                *v = component(&bytes[at + c * csize..], ty);
+            }
+        }
+        Ok(())
+    }
+
+    /// Read any accessor (dense, sparse, or view-less zeros) into f64 components.
+    fn read_raw(&self, acc: &gltf::Accessor) -> Result<Raw> {
+        let what = format!("accessor {}", acc.index());
+        let (count, ty) = (acc.count(), acc.data_type());
+        let comps = match acc.dimensions() {
+            // Only MAT4 f32 is ever read (inverse bind matrices): no column padding to handle.
+            Dimensions::Mat2 | Dimensions::Mat3 => {
+                return Err(self.err(format!("{what}: MAT2/MAT3 accessors are not supported")))
+            }
+            d => d.multiplicity(),
+        };
+        if count == 0 || count > MAX_ACCESSOR_COUNT {
+            return Err(self.err(format!("{what}: count {count} is out of range")));
+        }
+        let mut data = vec![0.0; count * comps];
+        if let Some(view) = acc.view() {
+            self.read_strided(&what, &view, acc.offset(), count, comps, ty, &mut data)?;
+        }
+        if let Some(sparse) = acc.sparse() {
+            self.apply_sparse(&what, &sparse, count, comps, ty, &mut data)?;
+        }
+        Ok(Raw {
+            comps,
+            ty,
+            normalized: acc.normalized(),
+            data,
+        })
+    }
+
+    /// Overwrite the elements a sparse accessor substitutes.
+    fn apply_sparse(
+        &self,
+        what: &str,
+        sparse: &gltf::accessor::sparse::Sparse,
+        count: usize,
+        comps: usize,
+        ty: DataType,
+        data: &mut [f64],
+    ) -> Result<()> {
+        use gltf::accessor::sparse::IndexType;
+        let n = sparse.count();
+        if n == 0 || n > count {
+            return Err(self.err(format!("{what}: sparse count {n} is out of range")));
+        }
+        let (ind, val) = (sparse.indices(), sparse.values());
+        let ity = match ind.index_type() {
+            IndexType::U8 => DataType::U8,
+            IndexType::U16 => DataType::U16,
+            IndexType::U32 => DataType::U32,
+        };
+        let mut idx = vec![0.0; n];
+        let mut vals = vec![0.0; n * comps];
+        let swhat = format!("{what} (sparse)");
+        self.read_strided(&swhat, &ind.view(), ind.offset(), n, 1, ity, &mut idx)?;
+        self.read_strided(&swhat, &val.view(), val.offset(), n, comps, ty, &mut vals)?;
+        for (&i, v) in idx.iter().zip(vals.chunks_exact(comps)) {
+            let i = i as usize;
+            if i >= count {
+                return Err(self.err(format!("{swhat}: index {i} >= count {count}")));
+            }
+            data[i * comps..(i + 1) * comps].copy_from_slice(v);
+        }
+        Ok(())
+    }
+
+    /// Float data of the given shape: f32 as is, normalised integers decoded per the spec
+    /// (when `norm_ok`). Rejects non-finite values, which nothing downstream can use.
+    fn floats(
+        &self,
+        acc: &gltf::Accessor,
+        dims: Dimensions,
+        what: &str,
+        norm_ok: bool,
+    ) -> Result<Vec<f32>> {
+        let raw = self.read_raw(acc)?;
+        let int_ok = norm_ok && raw.normalized && raw.ty != DataType::U32;
+        if acc.dimensions() != dims || (raw.ty != DataType::F32 && !int_ok) {
+            let want = if norm_ok {
+                "float or normalized integer"
+            } else {
+                "float"
+            };
+            return Err(self.err(format!(
+                "{what}: accessor {} is {:?} {:?}{}; expected {want} {dims:?}",
+                acc.index(),
+                raw.ty,
+                acc.dimensions(),
+                if raw.normalized { " (normalized)" } else { "" }
+            )));
+        }
+        let out: Vec<f32> = raw.data.iter().map(|&v| denormalize(v, raw.ty)).collect();
+        if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+            let msg = format!(
+                "{what}: accessor {} has a non-finite value at element {}",
+                acc.index(),
+                k / raw.comps
+            );
+            return Err(self.err(msg));
+        }
+        Ok(out)
+    }
+
+    /// Unsigned integer data (indices, joints) of the given shape and allowed component types.
+    fn uints(
+        &self,
+        acc: &gltf::Accessor,
+        dims: Dimensions,
+        what: &str,
+        allowed: &[DataType],
+    ) -> Result<Vec<u32>> {
+        let raw = self.read_raw(acc)?;
+        if acc.dimensions() != dims || !allowed.contains(&raw.ty) {
+            return Err(self.err(format!(
+                "{what}: accessor {} is {:?} {:?}; expected {allowed:?} {dims:?}",
+                acc.index(),
+                raw.ty,
+                acc.dimensions()
+            )));
+        }
+        Ok(raw.data.iter().map(|&v| v as u32).collect())
+    }
+}
+
+/// One little-endian component. `b` holds at least `ty.size()` bytes (checked by the caller).
+fn component(b: &[u8], ty: DataType) -> f64 {
+    match ty {
+        DataType::I8 => b[0] as i8 as f64,
+        DataType::U8 => b[0] as f64,
+        DataType::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
+        DataType::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
+        DataType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+    }
+}
+
+/// glTF normalised-integer decoding (spec 3.11 "Animations", table of `f = max(c / 127, -1)`
+/// etc.); floats pass through.
+fn denormalize(v: f64, ty: DataType) -> f32 {
+    match ty {
+        DataType::I8 => (v / 127.0).max(-1.0) as f32,
+        DataType::U8 => (v / 255.0) as f32,
+        DataType::I16 => (v / 32767.0).max(-1.0) as f32,
+        DataType::U16 => (v / 65535.0) as f32,
+        _ => v as f32,
+    }
+}
+
+/// How a mesh node's primitives reach the palette.
+#[derive(Clone, Copy)]
+enum Binding {
+    /// Skinned: file joint index + `base`; `joints` is the skin's joint count.
+    Skin { base: u16, joints: usize },
+    /// Rigid: every vertex on this one palette entry.
+    Rigid(u16),
+}
+
+/// Skins and palette, plus how each mesh node (by file index) binds to them.
+struct SkinSetup {
+    skins: Vec<Skin>,
+    palette: Vec<PaletteEntry>,
+    bindings: HashMap<usize, Binding>,
+}
+
+impl<'a> Ctx<'a> {
+    fn build(&self) -> Result<Model> {
+        let scene = self
+            .doc
+            .default_scene()
+            .or_else(|| self.doc.scenes().next());
+        let scene = scene.ok_or_else(|| self.err("the file has no scene"))?;
+        let (nodes, map) = self.skeleton_nodes(&scene)?;
+        // Mesh nodes in skeleton order, so primitives and rigid entries follow the hierarchy.
+        let mesh_nodes: Vec<gltf::Node> = nodes
+            .iter()
+            .map(|n| {
+                self.doc
+                    .nodes()
+                    .nth(n.source_node)
+                    .expect("validated node index")
+            })
+            .filter(|n| n.mesh().is_some())
+            .collect();
+        let setup = self.skins(&mesh_nodes, &map)?;
+        let (mut materials, textures) = self.materials()?;
+        let primitives = self.primitives(&mesh_nodes, &setup, materials.len())?;
+        if materials.is_empty() || primitives.iter().any(|p| p.material == materials.len()) {
+            materials.push(Material::default());
+        }
+        let clips = self
+            .doc
+            .animations()
+            .map(|a| self.clip(&a, &map))
+            .collect::<Result<_>>()?;
+        let skeleton = Skeleton {
+            nodes,
+            skins: setup.skins,
+            palette: setup.palette,
+        };
+        let source = self.path.display().to_string();
+        Ok(Model {
+            source,
+            skeleton,
+            clips,
+            primitives,
+            materials,
+            textures,
+        })
+    }
+
+    /// All nodes of the scene, depth-first pre-order (parent before child), and the map from
+    /// file node index to skeleton index (`None`: not in the scene). An explicit stack, so a
+    /// deep chain cannot overflow ours; a node reached twice (a DAG or cycle) is an error.
+    fn skeleton_nodes(&self, scene: &gltf::Scene) -> Result<(Vec<SkelNode>, Vec<Option<u32>>)> {
+        let mut map = vec![None; self.doc.nodes().len()];
+        let mut nodes = Vec::new();
+        let mut stack: Vec<(gltf::Node, Option<u32>)> = scene.nodes().map(|n| (n, None)).collect();
+        stack.reverse();
+        while let Some((n, parent)) = stack.pop() {
+            if map[n.index()].is_some() {
+                let msg = format!(
+                    "node {} is reached twice from scene {} (node hierarchies must be trees)",
+                    n.index(),
+                    scene.index()
+                );
+                return Err(self.err(msg));
+            }
+            if nodes.len() == MAX_NODES {
+                return Err(self.err(format!(
+                    "scene has more than {MAX_NODES} nodes (the runtime limit)"
+                )));
+            }
+            let me = nodes.len() as u32;
+            map[n.index()] = Some(me);
+            let name = n.name().filter(|s| !s.is_empty()).map(String::from);
+            let name = name.unwrap_or_else(|| format!("node{}", n.index()));
+            nodes.push(SkelNode {
+                name,
+                source_node: n.index(),
+                parent,
+                rest: self.rest(&n)?,
+            });
+            let kids: Vec<_> = n.children().collect();
+            stack.extend(kids.into_iter().rev().map(|c| (c, Some(me))));
+        }
+        Ok((nodes, map))
+    }
+
+    /// A node's local TRS; a `matrix` is decomposed (glTF requires it to be decomposable).
+    fn rest(&self, n: &gltf::Node) -> Result<Transform> {
+        let (t, r, s) = match n.transform() {
+            gltf::scene::Transform::Matrix { matrix } => {
+                let (s, r, t) = Mat4::from_cols_array_2d(&matrix).to_scale_rotation_translation();
+                (t, r, s)
+            }
+            gltf::scene::Transform::Decomposed {
+                translation,
+                rotation,
+                scale,
+            } => (
+                Vec3::from(translation),
+                Quat::from_array(rotation),
+                Vec3::from(scale),
+            ),
+        };
+        // A zero-scale matrix has no defined rotation; any will do.
+        let r = if r.is_finite() && r.length() > 1e-6 {
+            r.normalize()
+        } else {
+            Quat::IDENTITY
+        };
+        if !(t.is_finite() && s.is_finite()) {
+            return Err(self.err(format!("node {} has a non-finite transform", n.index())));
+        }
+        Ok(Transform {
+            translation: t,
+            rotation: r,
+            scale: s,
+        })
+    }
+
+    /// Skins used by mesh nodes (file order), then one rigid entry per unskinned mesh node.
+    fn skins(&self, mesh_nodes: &[gltf::Node], map: &[Option<u32>]) -> Result<SkinSetup> {
+        let mut used: Vec<usize> = mesh_nodes
+            .iter()
+            .filter_map(|n| n.skin())
+            .map(|s| s.index())
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        let mut setup = SkinSetup {
+            skins: Vec::new(),
+            palette: Vec::new(),
+            bindings: HashMap::new(),
+        };
+        let mut skin_binding = HashMap::new();
+        for (si, &file_skin) in used.iter().enumerate() {
+            let skin = self
+                .doc
+                .skins()
+                .nth(file_skin)
+                .expect("validated skin index");
+            let s = self.skin(&skin, map)?;
+            let base = setup.palette.len();
+            let n = s.joints.len();
+            setup
+                .palette
+                .extend((0..n as u32).map(|joint| PaletteEntry::Joint {
+                    skin: si as u32,
+                    joint,
+                }));
+            skin_binding.insert(
+                file_skin,
+                Binding::Skin {
+                    base: base.min(u16::MAX as usize) as u16,
+                    joints: n,
+                },
+            );
+            setup.skins.push(s);
+            self.check_palette(setup.palette.len())?;
+        }
+        for n in mesh_nodes {
+            let b = match n.skin() {
+                Some(s) => skin_binding[&s.index()],
+                None => {
+                    let node = map[n.index()].expect("mesh node is in the scene");
+                    setup.palette.push(PaletteEntry::Rigid { node });
+                    self.check_palette(setup.palette.len())?;
+                    Binding::Rigid((setup.palette.len() - 1) as u16)
+                }
+            };
+            setup.bindings.insert(n.index(), b);
+        }
+        Ok(setup)
+    }
+
+    fn check_palette(&self, len: usize) -> Result<()> {
+        if len > MAX_PALETTE {
+            return Err(self.err(format!("needs {len} palette entries (skin joints + rigid mesh nodes); the limit is {MAX_PALETTE}")));
+        }
+        Ok(())
+    }
+
+    /// One skin: joints as skeleton indices, inverse binds (identity when absent, per spec).
+    fn skin(&self, skin: &gltf::Skin, map: &[Option<u32>]) -> Result<Skin> {
+        let label = format!("skin {}", skin.index());
+        let mut joints = Vec::new();
+        for j in skin.joints() {
+            let s = map[j.index()];
+            joints.push(s.ok_or_else(|| {
+                self.err(format!(
+                    "{label}: joint node {} is not in the scene",
+                    j.index()
+                ))
+            })?);
+        }
+        if joints.is_empty() {
+            return Err(self.err(format!("{label} has no joints")));
+        }
+        let inverse_bind = match skin.inverse_bind_matrices() {
+            None => vec![Mat4::IDENTITY; joints.len()],
+            Some(acc) => {
+                let f = self.floats(
+                    &acc,
+                    Dimensions::Mat4,
+                    &format!("{label} inverseBindMatrices"),
+                    false,
+                )?;
+                if f.len() / 16 < joints.len() {
+                    let msg = format!(
+                        "{label}: {} inverse bind matrices for {} joints",
+                        f.len() / 16,
+                        joints.len()
+                    );
+                    return Err(self.err(msg));
+                }
+                f.chunks_exact(16)
+                    .take(joints.len())
+                    .map(Mat4::from_cols_slice)
+                    .collect()
+            }
+        };
+        let name = skin
+            .name()
+            .map(String::from)
+            .unwrap_or_else(|| label.clone());
+        Ok(Skin {
+            name,
+            joints,
+            inverse_bind,
+        })
+    }
+
+    /// Every primitive of every mesh node. `no_material` is the index the default material
+    /// will get.
+    fn primitives(
+        &self,
+        mesh_nodes: &[gltf::Node],
+        setup: &SkinSetup,
+        no_material: usize,
+    ) -> Result<Vec<Primitive>> {
+        let mut out = Vec::new();
+        let mut total = 0usize;
+        for node in mesh_nodes {
+            let mesh = node.mesh().expect("filtered to mesh nodes");
+            for prim in mesh.primitives() {
+                let p = self.primitive(
+                    node,
+                    &mesh,
+                    &prim,
+                    setup.bindings[&node.index()],
+                    no_material,
+                )?;
+                total += p.positions.len();
+                if total > MAX_VERTICES {
+                    return Err(self.err(format!(
+                        "more than {MAX_VERTICES} vertices (the runtime limit)"
+                    )));
+                }
+                out.push(p);
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn mesh_label(mesh: &gltf::Mesh) -> String {
+    match mesh.name() {
+        Some(n) if !n.is_empty() => format!("mesh {} '{n}'", mesh.index()),
+        _ => format!("mesh {}", mesh.index()),
+    }
+}
+
+fn type_name(ty: DataType) -> &'static str {
+    match ty {
+        DataType::I8 => "i8",
+        DataType::U8 => "u8",
+        DataType::I16 => "i16",
+        DataType::U16 => "u16",
+        DataType::U32 => "u32",
+        DataType::F32 => "f32",
+    }
+}
+
+/// "f32", or "u8 normalized" for quantised data: what `horde info` shows.
+fn float_type_name(acc: &gltf::Accessor) -> String {
+    match acc.data_type() {
+        DataType::F32 => "f32".into(),
+        t => format!("{} normalized", type_name(t)),
+    }
+}
+
+impl<'a> Ctx<'a> {
+    /// One triangle-list primitive with every attribute filled (see [`Primitive`]).
+    fn primitive(
+        &self,
+        node: &gltf::Node,
+        mesh: &gltf::Mesh,
+        prim: &gltf::Primitive,
+        bind: Binding,
+        no_material: usize,
+    ) -> Result<Primitive> {
+        let label = format!("primitive {} of {}", prim.index(), mesh_label(mesh));
+        if prim.mode() != gltf::mesh::Mode::Triangles {
+            let msg = format!(
+                "{label} uses mode {:?}; only TRIANGLES is supported",
+                prim.mode()
+            );
+            return Err(self.err(msg));
+        }
+        let pos = prim.get(&gltf::Semantic::Positions);
+        let pos = pos.ok_or_else(|| self.err(format!("{label} has no POSITION")))?;
+        let positions = self.floats(&pos, Dimensions::Vec3, &format!("{label} POSITION"), false)?;
+        let mut p = Primitive {
+            source_node: node.index(),
+            source_mesh: mesh.index(),
+            source_primitive: prim.index(),
+            skinned: matches!(bind, Binding::Skin { .. }),
+            positions: positions.chunks_exact(3).map(Vec3::from_slice).collect(),
+            material: prim.material().index().unwrap_or(no_material),
+            attributes: vec!["POSITION".into()],
+            ..Default::default()
+        };
+        self.read_indices(prim, &label, &mut p)?;
+        let normals_from_file = self.read_normals(prim, &label, &mut p)?;
+        self.read_uvs(prim, &label, &mut p)?;
+        match bind {
+            Binding::Skin { base, joints } => self.read_skin(prim, &label, base, joints, &mut p)?,
+            Binding::Rigid(e) => {
+                p.joints = vec![[e; 4]; p.positions.len()];
+                p.weights = vec![[1.0, 0.0, 0.0, 0.0]; p.positions.len()];
+            }
+        }
+        self.read_tangents(prim, &label, normals_from_file, &mut p)?;
+        note_ignored(prim, &mut p);
+        Ok(p)
+    }
+
+    /// Indices widened to u32; a non-indexed primitive gets 0..n.
+    fn read_indices(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<()> {
+        let n = p.positions.len();
+        match prim.indices() {
+            Some(acc) => {
+                let allowed = [DataType::U8, DataType::U16, DataType::U32];
+                p.indices = self.uints(
+                    &acc,
+                    Dimensions::Scalar,
+                    &format!("{label} indices"),
+                    &allowed,
+                )?;
+                p.attributes
+                    .push(format!("indices {}", type_name(acc.data_type())));
+            }
+            None => {
+                p.indices = (0..n as u32).collect();
+                p.attributes.push("indices (none: drawn as 0..n)".into());
+            }
+        }
+        if p.indices.len() % 3 != 0 {
+            return Err(self.err(format!(
+                "{label}: {} indices is not a whole number of triangles",
+                p.indices.len()
+            )));
+        }
+        if let Some(&i) = p.indices.iter().find(|&&i| i as usize >= n) {
+            return Err(self.err(format!("{label}: index {i} is out of range ({n} vertices)")));
+        }
+        Ok(())
+    }
+
+    /// An accessor for `sem` whose count matches the vertex count, if present.
+    fn attr(
+        &self,
+        prim: &gltf::Primitive<'a>,
+        sem: gltf::Semantic,
+        label: &str,
+        n: usize,
+    ) -> Result<Option<gltf::Accessor<'a>>> {
+        let Some(acc) = prim.get(&sem) else {
+            return Ok(None);
+        };
+        if acc.count() != n {
+            let msg = format!(
+                "{label}: {} has {} elements but POSITION has {n}",
+                sem.to_string(),
+                acc.count()
+            );
+            return Err(self.err(msg));
+        }
+        Ok(Some(acc))
+    }
+
+    /// File normals (renormalised), or generated ones. Returns whether they came from the file.
+    fn read_normals(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<bool> {
+        let Some(acc) = self.attr(prim, gltf::Semantic::Normals, label, p.positions.len())? else {
+            p.normals = generate_normals(&p.positions, &p.indices);
+            p.attributes.push("NORMAL (generated)".into());
+            return Ok(false);
+        };
+        let f = self.floats(&acc, Dimensions::Vec3, &format!("{label} NORMAL"), false)?;
+        p.normals = f
+            .chunks_exact(3)
+            .map(|c| Vec3::from_slice(c).normalize_or(Vec3::Y))
+            .collect();
+        p.attributes.push("NORMAL".into());
+        Ok(true)
+    }
+
+    fn read_uvs(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<()> {
+        let Some(acc) = self.attr(prim, gltf::Semantic::TexCoords(0), label, p.positions.len())?
+        else {
+            p.uvs = vec![Vec2::ZERO; p.positions.len()];
+            p.attributes.push("TEXCOORD_0 (missing: zeros)".into());
+            return Ok(());
+        };
+        let f = self.floats(&acc, Dimensions::Vec2, &format!("{label} TEXCOORD_0"), true)?;
+        p.uvs = f.chunks_exact(2).map(Vec2::from_slice).collect();
+        p.attributes
+            .push(format!("TEXCOORD_0 {}", float_type_name(&acc)));
+        Ok(())
+    }
+
+    /// File tangents (xyz renormalised, w reduced to its sign), else MikkTSpace. The spec says
+    /// supplied tangents must be ignored when normals are generated, so those are regenerated.
+    fn read_tangents(
+        &self,
+        prim: &gltf::Primitive,
+        label: &str,
+        normals_from_file: bool,
+        p: &mut Primitive,
+    ) -> Result<()> {
+        let acc = self.attr(prim, gltf::Semantic::Tangents, label, p.positions.len())?;
+        match acc.filter(|_| normals_from_file) {
+            Some(acc) => {
+                let f = self.floats(&acc, Dimensions::Vec4, &format!("{label} TANGENT"), false)?;
+                p.tangents = f
+                    .chunks_exact(4)
+                    .zip(&p.normals)
+                    .map(|(c, &n)| {
+                        let w = if c[3] < 0.0 { -1.0 } else { 1.0 };
+                        let t = Vec3::from_slice(c).try_normalize();
+                        t.unwrap_or_else(|| n.any_orthonormal_vector()).extend(w)
+                    })
+                    .collect();
+                p.attributes.push("TANGENT".into());
+            }
+            None => {
+                let before = p.positions.len();
+                tangents::generate(p);
+                let split = p.positions.len() - before;
+                let note = match split {
+                    0 => "TANGENT (MikkTSpace)".to_string(),
+                    k => format!("TANGENT (MikkTSpace; {k} vertices split where corners disagree)"),
+                };
+                p.attributes.push(note);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Attributes horde does not use, listed so `horde info` shows what was dropped.
+fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
+    use gltf::Semantic as S;
+    for (sem, _) in prim.attributes() {
+        let used = matches!(
+            sem,
+            S::Positions
+                | S::Normals
+                | S::Tangents
+                | S::TexCoords(0)
+                | S::Joints(0)
+                | S::Weights(0)
+        );
+        if !used {
+            p.attributes.push(format!("{} (ignored)", sem.to_string()));
+        }
+    }
+    let targets = prim.morph_targets().count();
+    if targets > 0 {
+        p.attributes
+            .push(format!("{targets} morph targets (ignored)"));
+    }
+}
+
+/// Area-weighted vertex normals: each triangle adds its unnormalised cross product (length =
+/// twice its area) to its three vertices. Vertices shared by index come out smooth; a
+/// non-indexed mesh therefore comes out flat, which is what the spec asks for there.
+/// Vertices on no (or only degenerate) triangles get +Y so every normal stays unit length.
+pub(crate) fn generate_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+    let mut acc = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+        let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+        acc[a] += n;
+        acc[b] += n;
+        acc[c] += n;
+    }
+    acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+}
+
+impl<'a> Ctx<'a> {
+    /// JOINTS_0 / WEIGHTS_0 into palette indices and weights summing to 1. A joint with weight
+    /// zero is never used, so an out-of-range index there is mapped to joint 0 rather than
+    /// rejected; an all-zero vertex gets weight 1 on its first joint (noted in `attributes`).
+    fn read_skin(
+        &self,
+        prim: &gltf::Primitive<'a>,
+        label: &str,
+        base: u16,
+        count: usize,
+        p: &mut Primitive,
+    ) -> Result<()> {
+        let n = p.positions.len();
+        let (ja, wa) = match (
+            self.attr(prim, gltf::Semantic::Joints(0), label, n)?,
+            self.attr(prim, gltf::Semantic::Weights(0), label, n)?,
+        ) {
+            (Some(j), Some(w)) => (j, w),
+            _ => {
+                return Err(self.err(format!(
+                    "{label} is skinned but lacks JOINTS_0 or WEIGHTS_0"
+                )))
+            }
+        };
+        let joints = self.uints(
+            &ja,
+            Dimensions::Vec4,
+            &format!("{label} JOINTS_0"),
+            &[DataType::U8, DataType::U16],
+        )?;
+        let weights = self.floats(&wa, Dimensions::Vec4, &format!("{label} WEIGHTS_0"), true)?;
+        p.attributes
+            .push(format!("JOINTS_0 {}", type_name(ja.data_type())));
+        p.attributes
+            .push(format!("WEIGHTS_0 {}", float_type_name(&wa)));
+        let mut zero = 0usize;
+        for (v, (j, w)) in joints
+            .chunks_exact(4)
+            .zip(weights.chunks_exact(4))
+            .enumerate()
+        {
+            if w.iter().any(|&x| x < 0.0) {
+                return Err(self.err(format!("{label}: vertex {v} has a negative weight")));
+            }
+            let sum: f32 = w.iter().sum();
+            let mut wv = [0.0f32; 4];
+            let mut jv = [base; 4];
+            if sum <= 0.0 {
+                zero += 1;
+                wv[0] = 1.0;
+            }
+            for k in 0..4 {
+                if sum > 0.0 {
+                    wv[k] = w[k] / sum;
+                }
+                if wv[k] > 0.0 {
+                    if j[k] as usize >= count {
+                        let msg = format!(
+                            "{label}: vertex {v} uses joint {} but its skin has {count} joints",
+                            j[k]
+                        );
+                        return Err(self.err(msg));
+                    }
+                    jv[k] = base + j[k] as u16;
+                }
+            }
+            p.joints.push(jv);
+            p.weights.push(wv);
+        }
+        if zero > 0 {
+            p.attributes.push(format!(
+                "{zero} vertices with all-zero weights (bound to their first joint)"
+            ));
+        }
+        Ok(())
+    }
+
+    /// One animation. Channels on nodes outside the scene and morph-weight channels are
+    /// skipped, but their key times still count towards the duration, so the clip keeps the
+    /// length the file gives it.
+    fn clip(&self, a: &gltf::Animation, map: &[Option<u32>]) -> Result<Clip> {
+        let label = match a.name() {
+            Some(n) if !n.is_empty() => format!("animation {} '{n}'", a.index()),
+            _ => format!("animation {}", a.index()),
+        };
+        let mut duration = 0.0f32;
+        let mut channels = Vec::new();
+        for ch in a.channels() {
+            let what = format!("{label} channel {}", ch.index());
+            let s = ch.sampler();
+            let times = self.key_times(&s.input(), &what)?;
+            duration = duration.max(times[times.len() - 1]);
+            let path = match ch.target().property() {
+                gltf::animation::Property::Translation => ChannelPath::Translation,
+                gltf::animation::Property::Rotation => ChannelPath::Rotation,
+                gltf::animation::Property::Scale => ChannelPath::Scale,
+                gltf::animation::Property::MorphTargetWeights => continue,
+            };
+            let Some(node) = map[ch.target().node().index()] else {
+                continue;
+            };
+            let interpolation = match s.interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let values = self.key_values(&s.output(), path, interpolation, times.len(), &what)?;
+            channels.push(Channel {
+                node,
+                path,
+                interpolation,
+                times,
+                values,
+            });
+        }
+        let name = a.name().filter(|n| !n.is_empty()).map(String::from);
+        Ok(Clip {
+            name,
+            duration,
+            channels,
+        })
+    }
+
+    /// Sampler input: finite floats, never decreasing. (The spec says strictly increasing;
+    /// equal neighbours occur in exported files and sample fine, so they are tolerated.)
+    fn key_times(&self, acc: &gltf::Accessor, what: &str) -> Result<Vec<f32>> {
+        let times = self.floats(acc, Dimensions::Scalar, &format!("{what} input"), false)?;
+        if let Some(k) = times.windows(2).position(|w| w[1] < w[0]) {
+            let msg = format!(
+                "{what}: key times decrease at key {} ({} after {})",
+                k + 1,
+                times[k + 1],
+                times[k]
+            );
+            return Err(self.err(msg));
+        }
+        Ok(times)
+    }
+
+    /// Sampler output as Vec4s; CUBICSPLINE keeps [in, value, out] per key.
+    fn key_values(
+        &self,
+        acc: &gltf::Accessor,
+        path: ChannelPath,
+        interp: Interpolation,
+        keys: usize,
+        what: &str,
+    ) -> Result<Vec<Vec4>> {
+        let w = format!("{what} output");
+        let values: Vec<Vec4> = match path {
+            ChannelPath::Rotation => {
+                let f = self.floats(acc, Dimensions::Vec4, &w, true)?;
+                f.chunks_exact(4).map(Vec4::from_slice).collect()
+            }
+            _ => {
+                let f = self.floats(acc, Dimensions::Vec3, &w, false)?;
+                f.chunks_exact(3)
+                    .map(|c| Vec3::from_slice(c).extend(0.0))
+                    .collect()
+            }
+        };
+        let per_key = if interp == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
+        if values.len() != keys * per_key {
+            let msg = format!(
+                "{w}: {} values for {keys} keys ({interp:?} needs {per_key} per key)",
+                values.len()
+            );
+            return Err(self.err(msg));
+        }
+        Ok(values)
+    }
+}
+
+impl<'a> Ctx<'a> {
+    /// File materials in order, and the textures they reference (each image decoded once).
+    /// Only the base colour and normal images are kept: nothing else reads the others.
+    fn materials(&self) -> Result<(Vec<Material>, Vec<Texture>)> {
+        let mut textures = Vec::new();
+        let mut by_image = HashMap::new();
+        let mut materials = Vec::new();
+        for (i, m) in self.doc.materials().enumerate() {
+            let pbr = m.pbr_metallic_roughness();
+            let base_tex = pbr.base_color_texture().map(|t| t.texture());
+            let normal = m.normal_texture();
+            let mut tex = |t: Option<gltf::Texture>| -> Result<Option<usize>> {
+                t.map(|t| self.texture(&t, &mut textures, &mut by_image))
+                    .transpose()
+            };
+            let base_color_texture = tex(base_tex)?;
+            let normal_texture = tex(normal.as_ref().map(|n| n.texture()))?;
+            let name = m.name().filter(|s| !s.is_empty()).map(String::from);
+            materials.push(Material {
+                name: name.unwrap_or_else(|| format!("material{i}")),
+                base_color: Vec4::from(pbr.base_color_factor()),
+                base_color_texture,
+                normal_texture,
+                normal_scale: normal.map_or(1.0, |n| n.scale()),
+            });
+        }
+        Ok((materials, textures))
+    }
+
+    /// Index into `textures` of a texture's image, decoding it on first use.
+    fn texture(
+        &self,
+        t: &gltf::Texture,
+        textures: &mut Vec<Texture>,
+        by_image: &mut HashMap<usize, usize>,
+    ) -> Result<usize> {
+        let img = t.source().index();
+        if let Some(&i) = by_image.get(&img) {
+            return Ok(i);
+        }
+        let (width, height, rgba) = self.decode_image(img)?;
+        let json = &self.doc.as_json().images[img];
+        let name = json
+            .name
+            .clone()
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| format!("image{img}"));
+        textures.push(Texture {
+            name,
+            width,
+            height,
+            rgba,
+        });
+        by_image.insert(img, textures.len() - 1);
+        Ok(textures.len() - 1)
+    }
+
+    /// Decode an image to RGBA8. Buffer-view images are sliced here (bounds-checked: the
+    /// crate indexes unchecked); URI images (data: or files) go through the crate.
+    fn decode_image(&self, img: usize) -> Result<(u32, u32, Vec<u8>)> {
+        let json = &self.doc.as_json().images[img];
+        let fail = |e: &dyn std::fmt::Display| self.err(format!("image {img}: cannot decode: {e}"));
+        if let Some(v) = json.buffer_view {
+            let view = self
+                .doc
+                .views()
+                .nth(v.value())
+                .expect("validated view index");
+            let rgba = image::load_from_memory(self.view_bytes(&view)?)
+                .map_err(|e| fail(&e))?
+                .to_rgba8();
+            return Ok((rgba.width(), rgba.height(), rgba.into_raw()));
+        }
+        let uri = json
+            .uri
+            .as_deref()
+            .ok_or_else(|| self.err(format!("image {img} has neither uri nor bufferView")))?;
+        let mime_type = json.mime_type.as_ref().map(|m| m.0.as_str());
+        let src = gltf::image::Source::Uri { uri, mime_type };
+        let data = gltf::image::Data::from_source(src, Some(self.base), self.buffers)
+            .map_err(|e| fail(&e))?;
+        let rgba = data_to_rgba8(&data);
+        Ok((data.width, data.height, rgba))
+    }
+}
+
+/// The crate's decoded pixels (any of its formats) as RGBA8: grey replicated, missing alpha
+/// opaque, 16-bit values by their high byte, floats clamped to [0, 1].
+fn data_to_rgba8(d: &gltf::image::Data) -> Vec<u8> {
+    use gltf::image::Format as F;
+    let (ch, bpc) = match d.format {
+        F::R8 => (1, 1),
+        F::R8G8 => (2, 1),
+        F::R8G8B8 => (3, 1),
+        F::R8G8B8A8 => (4, 1),
+        F::R16 => (1, 2),
+        F::R16G16 => (2, 2),
+        F::R16G16B16 => (3, 2),
+        F::R16G16B16A16 => (4, 2),
+        F::R32G32B32FLOAT => (3, 4),
+        F::R32G32B32A32FLOAT => (4, 4),
+    };
+    let channel = |p: &[u8], k: usize| -> u8 {
+        let b = &p[k * bpc..];
+        match bpc {
+            1 => b[0],
+            2 => (u16::from_ne_bytes([b[0], b[1]]) >> 8) as u8,
+            _ => (f32::from_ne_bytes([b[0], b[1], b[2], b[3]]).clamp(0.0, 1.0) * 255.0 + 0.5) as u8,
+        }
+    };
+    let mut out = Vec::with_capacity(d.pixels.len() / (ch * bpc) * 4);
+    for p in d.pixels.chunks_exact(ch * bpc) {
+        let c = |k| channel(p, k);
+        out.extend_from_slice(&match ch {
+            1 => [c(0), c(0), c(0), 255],
+            2 => [c(0), c(0), c(0), c(1)],
+            3 => [c(0), c(1), c(2), 255],
+            _ => [c(0), c(1), c(2), c(3)],
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+#[path = "gltf_import_tests.rs"]
+mod tests;
