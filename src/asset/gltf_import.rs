@@ -1160,4 +1160,4 @@ fn data_to_rgba8(d: &gltf::image::Data) -> Vec<u8> {
 
 #[cfg(test)]
 #[path = "gltf_import_tests.rs"]
-mod tests;
+pub(crate) mod tests;

@@ -20,21 +20,23 @@ pub fn generate(prim: &mut Primitive) {
     assign(prim, &corners);
 }
 
-/// The primitive's triangles as MikkTSpace sees them, collecting per-corner output.
+/// The primitive's usable triangles as MikkTSpace sees them, collecting per-corner output.
 struct Corners<'a> {
     p: &'a Primitive,
+    /// Triangle numbers (into `p.indices` / 3) handed to MikkTSpace.
+    faces: Vec<usize>,
     out: Vec<Vec4>,
 }
 
 impl Corners<'_> {
     fn vertex(&self, face: usize, vert: usize) -> usize {
-        self.p.indices[face * 3 + vert] as usize
+        self.p.indices[self.faces[face] * 3 + vert] as usize
     }
 }
 
 impl mikktspace::Geometry for Corners<'_> {
     fn num_faces(&self) -> usize {
-        self.p.indices.len() / 3
+        self.faces.len()
     }
     fn num_vertices_of_face(&self, _face: usize) -> usize {
         3
@@ -49,27 +51,71 @@ impl mikktspace::Geometry for Corners<'_> {
         self.p.uvs[self.vertex(face, vert)].to_array()
     }
     fn set_tangent_encoded(&mut self, t: [f32; 4], face: usize, vert: usize) {
-        self.out[face * 3 + vert] = Vec4::from_array(t);
+        let c = self.faces[face] * 3 + vert;
+        self.out[c] = Vec4::from_array(t);
     }
 }
 
-/// One tangent per index (corner). Zero where MikkTSpace could not run: the caller's
+/// Triangles with three distinct vertices and non-zero, finite area. The crate (a machine
+/// translation of the C original) indexes past its hash grid when every position coincides
+/// or the extent overflows, so only triangles with real extent are handed to it.
+fn usable_faces(p: &Primitive) -> Vec<usize> {
+    let n = p.positions.len();
+    if p.normals.len() != n || p.uvs.len() != n || p.indices.iter().any(|&i| i as usize >= n) {
+        return Vec::new();
+    }
+    let ok = |t: &[u32]| {
+        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+        let (pa, pb, pc) = (p.positions[a], p.positions[b], p.positions[c]);
+        let area = (pb - pa).cross(pc - pa).length_squared();
+        let extent = pa.max(pb).max(pc) - pa.min(pb).min(pc);
+        a != b && b != c && a != c && area > 0.0 && area.is_finite() && extent.is_finite()
+    };
+    let faces: Vec<usize> = (0..p.indices.len() / 3)
+        .filter(|&f| ok(&p.indices[f * 3..f * 3 + 3]))
+        .collect();
+    // The grid spans all faces together, so their combined extent must be finite too.
+    let (lo, hi) = faces
+        .iter()
+        .flat_map(|&f| &p.indices[f * 3..f * 3 + 3])
+        .fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), &i| {
+                (
+                    lo.min(p.positions[i as usize]),
+                    hi.max(p.positions[i as usize]),
+                )
+            },
+        );
+    if faces.is_empty() || !(hi - lo).is_finite() {
+        return Vec::new();
+    }
+    faces
+}
+
+/// One tangent per index (corner). Zero where MikkTSpace did not run or gave nothing: the
 /// clean-up turns those into the fallback.
 fn corner_tangents(prim: &Primitive) -> Vec<Vec4> {
-    let n = prim.positions.len();
-    let usable = prim.normals.len() == n
-        && prim.uvs.len() == n
-        && prim.indices.len() >= 3
-        && prim.indices.iter().all(|&i| (i as usize) < n);
+    let faces = usable_faces(prim);
+    let out = vec![Vec4::ZERO; prim.indices.len()];
+    if faces.is_empty() {
+        return out;
+    }
     let mut g = Corners {
         p: prim,
-        out: vec![Vec4::ZERO; prim.indices.len()],
+        faces,
+        out,
     };
-    if usable {
+    // Belt and braces: should the translated C still index out of bounds on some input,
+    // fall back to perpendicular tangents rather than abort the import.
+    let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         // `false` means "unsuitable geometry"; the zeros left behind become fallbacks.
         let _ = mikktspace::generate_tangents(&mut g);
+    }));
+    match ran {
+        Ok(()) => g.out,
+        Err(_) => vec![Vec4::ZERO; prim.indices.len()],
     }
-    g.out
 }
 
 /// A unit vector perpendicular to `n`, w = +1: the tangent when nothing better exists.
@@ -146,4 +192,153 @@ fn duplicate(prim: &mut Primitive, v: usize) -> usize {
     dup(&mut prim.joints, v);
     dup(&mut prim.weights, v);
     prim.positions.len() - 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::generate;
+    use crate::asset::gltf_import::tests::load;
+    use crate::asset::Primitive;
+    use glam::{Vec2, Vec3, Vec4};
+
+    /// Unit, perpendicular to the normal, handedness exactly +-1, finite.
+    fn assert_well_formed(p: &Primitive) {
+        assert_eq!(p.tangents.len(), p.positions.len());
+        for (t, n) in p.tangents.iter().zip(&p.normals) {
+            assert!(t.is_finite(), "tangent {t}");
+            assert!(
+                (t.truncate().length() - 1.0).abs() < 1e-4,
+                "tangent {t} not unit"
+            );
+            assert!(
+                t.truncate().dot(*n).abs() < 1e-3,
+                "tangent {t} not perpendicular to {n}"
+            );
+            assert!(t.w == 1.0 || t.w == -1.0, "w = {}", t.w);
+        }
+    }
+
+    /// Per triangle, dP/du and dP/dv from positions and UVs (None for degenerate UVs).
+    fn uv_gradients(p: &Primitive, tri: &[u32]) -> Option<(Vec3, Vec3)> {
+        let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+        let (e1, e2) = (
+            p.positions[b] - p.positions[a],
+            p.positions[c] - p.positions[a],
+        );
+        let (d1, d2) = (p.uvs[b] - p.uvs[a], p.uvs[c] - p.uvs[a]);
+        let det = d1.x * d2.y - d2.x * d1.y;
+        if det.abs() < 1e-8 {
+            return None;
+        }
+        Some(((e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det))
+    }
+
+    #[test]
+    fn normal_tangent_test_tangents_follow_uvs() {
+        let m = load("NormalTangentTest/NormalTangentTest.glb");
+        let p = &m.primitives[0];
+        assert_well_formed(p);
+        // Direction: tangent along dP/du (projected off the normal); handedness: the glTF
+        // bitangent cross(n, t) * w along dP/dv.
+        let (mut along_u, mut along_v, mut corners) = (0, 0, 0);
+        for tri in p.indices.chunks_exact(3) {
+            let Some((du, dv)) = uv_gradients(p, tri) else {
+                continue;
+            };
+            for &i in tri {
+                let (t, n) = (p.tangents[i as usize], p.normals[i as usize]);
+                let u_dir = (du - n * n.dot(du)).normalize_or_zero();
+                corners += 1;
+                along_u += (t.truncate().dot(u_dir) > 0.7) as usize;
+                along_v += (n.cross(t.truncate()).dot(dv) * t.w > 0.0) as usize;
+            }
+        }
+        assert!(corners > 20_000, "{corners} corners with usable UVs");
+        assert!(
+            along_u * 100 > corners * 97,
+            "{along_u} of {corners} tangents along dP/du"
+        );
+        assert!(
+            along_v * 100 > corners * 97,
+            "{along_v} of {corners} handedness signs agree"
+        );
+    }
+
+    fn quad(uvs: [Vec2; 4]) -> Primitive {
+        let positions = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        Primitive {
+            normals: vec![Vec3::Z; 4],
+            uvs: uvs.to_vec(),
+            joints: vec![[0; 4]; 4],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 4],
+            indices: vec![0, 1, 2, 0, 2, 3],
+            positions,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn flat_quad_tangent_is_plus_x() {
+        let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
+        generate(&mut p);
+        assert_well_formed(&p);
+        assert!(p
+            .tangents
+            .iter()
+            .all(|t| t.abs_diff_eq(Vec4::new(1.0, 0.0, 0.0, 1.0), 1e-5)));
+        assert_eq!(p.positions.len(), 4, "nothing to split");
+    }
+
+    #[test]
+    fn degenerate_uvs_give_perpendicular_fallback() {
+        let mut p = quad([Vec2::ZERO; 4]);
+        generate(&mut p);
+        assert_well_formed(&p);
+        // Also a zero-area triangle and an unreferenced vertex.
+        let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
+        p.indices = vec![0, 0, 0];
+        generate(&mut p);
+        assert_well_formed(&p);
+    }
+
+    #[test]
+    fn collapsed_or_huge_geometry_does_not_reach_the_crate_grid() {
+        // Every position equal: the crate's hash grid has zero extent (it would index out of
+        // bounds); an overflowing extent is the same failure.
+        for positions in [
+            vec![Vec3::ONE; 4],
+            vec![
+                Vec3::splat(-3e38),
+                Vec3::new(3e38, -3e38, 0.0),
+                Vec3::splat(3e38),
+                Vec3::ZERO,
+            ],
+        ] {
+            let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
+            p.positions = positions;
+            assert!(super::usable_faces(&p).is_empty());
+            generate(&mut p);
+            assert_well_formed(&p);
+        }
+    }
+
+    #[test]
+    fn mirrored_corners_split_the_shared_vertices() {
+        // Two triangles on a shared edge (vertices 0 and 2) whose UVs run in opposite
+        // directions: one corner set is right-handed, the other left-handed.
+        // Triangle 0,1,2 has u growing along +x, triangle 0,2,3 has it growing along -x.
+        let mut p = quad([Vec2::new(0.5, 0.0), Vec2::X, Vec2::new(0.5, 1.0), Vec2::ONE]);
+        generate(&mut p);
+        assert_well_formed(&p);
+        let w: Vec<f32> = p
+            .indices
+            .iter()
+            .map(|&i| p.tangents[i as usize].w)
+            .collect();
+        assert!(w[..3].iter().all(|&x| x == w[0]) && w[3..].iter().all(|&x| x == w[3]));
+        assert_ne!(w[0], w[3], "mirrored halves must differ in handedness");
+        assert_eq!(p.positions.len(), 6, "the two shared vertices are split");
+        assert_eq!(p.weights.len(), 6);
+        assert_eq!(p.positions[4], p.positions[p.indices[3] as usize]);
+    }
 }
