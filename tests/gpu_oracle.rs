@@ -1,0 +1,159 @@
+//! GPU passes against the CPU oracle on every skinned asset, several times per clip.
+//!
+//! Each (clip, time) pair is one instance of one frame, so a whole asset is checked in a
+//! single dispatch of each pass; each instance also gets its own world transform, so the
+//! palette's `world *` factor is exercised too.
+//!
+//! Tolerance: 1e-4 of the model's posed bounding-box diagonal for joint translations and
+//! skinned positions, 1e-4 absolute for the rotation/scale part of joint matrices. Both sides
+//! do the same f32 operations in the same order except for the GPU's fused multiply-adds and
+//! its own sin/acos; the differences measured on these assets are around 1e-7 of the diagonal,
+//! so 1e-4 leaves three orders of margin for other drivers and still catches any wrong key,
+//! interpolation, parent or weight (which move vertices by whole percents of the model).
+//! Normals are octahedral snorm16 on the GPU (in and out), so they are compared by angle:
+//! within 0.2 degrees.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use horde::asset::Model;
+use horde::frame::Renderer;
+use horde::jobs::{cpu_pose, posed_bounds};
+use horde::passes::types::{oct_decode, FrameGpu, InstanceGpu};
+use bytemuck::Zeroable;
+
+/// Times to test for a clip: 0, up to 6 key times of its longest channel, the midpoints
+/// after them, the clip end, and a time past the end (wraps).
+fn test_times(model: &Model, clip: usize) -> Vec<f64> {
+    let c = &model.clips[clip];
+    let keys = c.channels.iter().max_by_key(|ch| ch.times.len()).map(|ch| ch.times.clone()).unwrap_or_default();
+    let mut ts = vec![0.0f64];
+    let step = (keys.len() / 6).max(1);
+    for k in (0..keys.len()).step_by(step).take(6) {
+        ts.push(keys[k] as f64);
+        if k + 1 < keys.len() {
+            ts.push(0.5 * (keys[k] as f64 + keys[k + 1] as f64));
+        }
+    }
+    ts.push(c.duration as f64);
+    ts.push(c.duration as f64 * 2.37);
+    ts
+}
+
+struct Case {
+    clip: usize,
+    time: f32,
+    world: Mat4,
+}
+
+fn cases(model: &Model) -> Vec<Case> {
+    let mut v = Vec::new();
+    for clip in 0..model.clips.len() {
+        for t in test_times(model, clip) {
+            let time = horde::anim::wrap_time(t, model.clips[clip].duration).unwrap();
+            let i = v.len() as f32;
+            let world = Mat4::from_rotation_y(0.3 * i) * Mat4::from_translation(Vec3::new(i, 0.0, -0.5 * i));
+            v.push(Case { clip, time, world });
+        }
+    }
+    v
+}
+
+fn check_asset(rel: &str) {
+    let model = horde::asset::load(&common::asset(rel)).expect("load");
+    let (lo, hi) = posed_bounds(&model, Some(0), 0.0);
+    let diag = (hi - lo).length();
+    let tol_pos = 1e-4 * diag;
+    let cases = cases(&model);
+    let n = cases.len() as u32;
+    let ctx = common::context();
+    {
+        let mut r = Renderer::new(&ctx, &model, n, 64, 64).expect("renderer");
+        let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::new(c.world, c.clip as u32, c.time, [1.0; 4])).collect();
+        r.frame(&FrameGpu::zeroed(), &inst, true).expect("frame");
+        let globals = r.read_globals(n).unwrap();
+        let skinned = r.read_skinned(n).unwrap();
+        let nodes = model.skeleton.nodes.len();
+        let verts = model.vertex_count();
+        let (mut worst_m, mut worst_p, mut worst_n) = (0f32, 0f32, 0f32);
+        for (i, c) in cases.iter().enumerate() {
+            let pose = cpu_pose(&model, Some(c.clip), c.time, c.world);
+            for j in 0..nodes {
+                let (g, o) = (globals[i * nodes + j], pose.model[j]);
+                let (dr, dt) = matrix_diff(g, o);
+                assert!(dr <= 1e-4 && dt <= tol_pos, "{rel}: clip {} t={} node {j} ({}): model matrix differs by {dr} (3x3) / {dt} (translation, tol {tol_pos})\ngpu {g:?}\ncpu {o:?}", c.clip, c.time, model.skeleton.nodes[j].name);
+                worst_m = worst_m.max(dt / diag);
+            }
+            let mut out = horde::anim::SkinnedVertices::default();
+            let mut base = i * verts;
+            for (pi, p) in model.primitives.iter().enumerate() {
+                horde::anim::skin_primitive(p, &pose.palette, &mut out);
+                for v in 0..p.positions.len() {
+                    let g = skinned[base + v];
+                    let d = (g.position() - out.positions[v]).length();
+                    assert!(d <= tol_pos, "{rel}: clip {} t={} primitive {pi} vertex {v}: gpu {:?} vs cpu {:?} ({d} > {tol_pos})", c.clip, c.time, g.position(), out.positions[v]);
+                    worst_p = worst_p.max(d / diag);
+                    let cn = out.normals[v];
+                    if cn.length_squared() > 0.5 {
+                        let ang = oct_decode(g.normal).dot(cn).clamp(-1.0, 1.0).acos().to_degrees();
+                        assert!(ang <= 0.2, "{rel}: clip {} t={} primitive {pi} vertex {v}: normal off by {ang} degrees", c.clip, c.time);
+                        worst_n = worst_n.max(ang);
+                    }
+                }
+                base += p.positions.len();
+            }
+        }
+        eprintln!("{rel}: {} cases, worst joint translation {worst_m:.2e} x diag, worst position {worst_p:.2e} x diag, worst normal {worst_n:.3} deg", cases.len());
+    }
+    common::finish(ctx);
+}
+
+/// Largest absolute difference in the 3x3 part and in the translation column.
+fn matrix_diff(a: Mat4, b: Mat4) -> (f32, f32) {
+    let (a, b) = (a.to_cols_array(), b.to_cols_array());
+    let mut r = 0f32;
+    for c in 0..3 {
+        for k in 0..3 {
+            r = r.max((a[c * 4 + k] - b[c * 4 + k]).abs());
+        }
+    }
+    let t = (0..3).map(|k| (a[12 + k] - b[12 + k]).abs()).fold(0.0, f32::max);
+    (r, t)
+}
+
+#[test]
+fn gpu_matches_oracle_fox() {
+    check_asset("Fox/Fox.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_cesium_man() {
+    check_asset("CesiumMan/CesiumMan.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_rigged_figure() {
+    check_asset("RiggedFigure/RiggedFigure.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_rigged_simple() {
+    check_asset("RiggedSimple/RiggedSimple.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_simple_skin() {
+    check_asset("SimpleSkin/SimpleSkin.gltf");
+}
+
+#[test]
+fn gpu_matches_oracle_gobot() {
+    check_asset("Gobot/Gobot.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_interpolation_test() {
+    // Not skinned: every mesh node is a rigid palette entry, and the clips use STEP, LINEAR
+    // and CUBICSPLINE on translation, rotation and scale.
+    check_asset("InterpolationTest/InterpolationTest.glb");
+}
