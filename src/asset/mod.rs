@@ -35,7 +35,10 @@ pub enum AssetError {
 
 impl AssetError {
     pub fn invalid(path: &Path, msg: impl Into<String>) -> Self {
-        AssetError::Invalid { path: path.to_path_buf(), msg: msg.into() }
+        AssetError::Invalid {
+            path: path.to_path_buf(),
+            msg: msg.into(),
+        }
     }
 }
 
@@ -50,8 +53,11 @@ pub struct Transform {
 }
 
 impl Transform {
-    pub const IDENTITY: Transform =
-        Transform { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE };
+    pub const IDENTITY: Transform = Transform {
+        translation: Vec3::ZERO,
+        rotation: Quat::IDENTITY,
+        scale: Vec3::ONE,
+    };
 
     /// The matrix T * R * S (column-major, column vectors), as glTF defines a node's local matrix.
     pub fn to_mat4(&self) -> Mat4 {
@@ -122,7 +128,10 @@ impl Skeleton {
         }
     }
     pub fn find(&self, name: &str) -> Option<u32> {
-        self.nodes.iter().position(|n| n.name == name).map(|i| i as u32)
+        self.nodes
+            .iter()
+            .position(|n| n.name == name)
+            .map(|i| i as u32)
     }
 }
 
@@ -268,7 +277,11 @@ impl Model {
 
     /// Find a clip by name, or by index written as a number (unnamed clips), or `#N`.
     pub fn find_clip(&self, key: &str) -> Option<usize> {
-        if let Some(i) = self.clips.iter().position(|c| c.name.as_deref() == Some(key)) {
+        if let Some(i) = self
+            .clips
+            .iter()
+            .position(|c| c.name.as_deref() == Some(key))
+        {
             return Some(i);
         }
         let k = key.strip_prefix('#').unwrap_or(key);
@@ -279,8 +292,15 @@ impl Model {
 /// Load an asset: `builtin:humanoid`, or a `.glb` / `.gltf` path.
 pub fn load(source: &str) -> Result<Model> {
     if let Some(name) = source.strip_prefix("builtin:") {
-        return builtin::build(name)
-            .ok_or_else(|| AssetError::invalid(Path::new(source), format!("unknown built-in '{name}' (known: {})", builtin::NAMES.join(", "))));
+        return builtin::build(name).ok_or_else(|| {
+            AssetError::invalid(
+                Path::new(source),
+                format!(
+                    "unknown built-in '{name}' (known: {})",
+                    builtin::NAMES.join(", ")
+                ),
+            )
+        });
     }
     gltf_import::import(Path::new(source))
 }
