@@ -155,11 +155,7 @@ fn joint_defs() -> Vec<(String, Option<usize>, Vec3)> {
         j.push((format!("thigh.{tag}"), Some(HIPS), hip));
         j.push((format!("shin.{tag}"), Some(leg(s, 0)), knee));
         j.push((format!("foot.{tag}"), Some(leg(s, 1)), ankle));
-        j.push((
-            format!("toe.{tag}"),
-            Some(leg(s, 2)),
-            ankle + BALL + Vec3::Y * 0.06,
-        ));
+        j.push((format!("toe.{tag}"), Some(leg(s, 2)), ankle + BALL));
     }
     j
 }
@@ -1229,8 +1225,8 @@ mod tests {
         }
     }
 
-    /// Lowest skinned vertex of each foot (y, z) at `t`.
-    fn feet(m: &Model, clip: usize, t: f32) -> [Vec2; 2] {
+    /// Skinned (model-space) positions of the primitive at time `t` of clip `clip`.
+    fn skinned(m: &Model, clip: usize, t: f32) -> Vec<Vec3> {
         let sk = &m.skeleton;
         let n = sk.nodes.len();
         let mut l = vec![Transform::IDENTITY; n];
@@ -1239,15 +1235,21 @@ mod tests {
         sample_clip(sk, &m.clips[clip], t, &mut l);
         local_to_model(sk, &l, &mut g);
         model_to_palette(sk, &g, Mat4::IDENTITY, &mut pal);
-        let p = &m.primitives[0];
         let mut out = SkinnedVertices::default();
-        skin_primitive(p, &pal, &mut out);
-        let mut low = [Vec2::new(f32::INFINITY, 0.0); 2];
-        for (i, v) in out.positions.iter().enumerate() {
-            let j = p.joints[i][0] as usize;
+        skin_primitive(&m.primitives[0], &pal, &mut out);
+        out.positions
+    }
+
+    /// Index of the lowest vertex of each foot (vertices whose main joint is foot or toe).
+    fn lowest(m: &Model, pos: &[Vec3]) -> [usize; 2] {
+        let p = &m.primitives[0];
+        let mut low = [usize::MAX; 2];
+        for (i, v) in pos.iter().enumerate() {
             for s in 0..2 {
-                if (j == leg(s, 2) || j == leg(s, 3)) && v.y < low[s].x {
-                    low[s] = Vec2::new(v.y, v.z);
+                let j = p.joints[i][0] as usize;
+                let on_foot = j == leg(s, 2) || j == leg(s, 3);
+                if on_foot && (low[s] == usize::MAX || v.y < pos[low[s]].y) {
+                    low[s] = i;
                 }
             }
         }
@@ -1263,32 +1265,32 @@ mod tests {
             ("run", RUN_SPEED_MPS),
         ] {
             let c = m.find_clip(name).unwrap();
-            let d = m.clips[c].duration;
             let steps = 100;
-            let mut prev: Option<[Vec2; 2]> = None;
-            for k in 0..steps {
-                let t = d * k as f32 / steps as f32;
-                let f = feet(&m, c, t);
-                let low = f[0].x.min(f[1].x);
-                assert!(low > -0.03, "{name} t={t}: foot sinks to {low}");
+            let dt = m.clips[c].duration / steps as f32;
+            let mut prev = skinned(&m, c, 0.0);
+            let mut worst: f32 = 0.0;
+            for k in 1..=steps {
+                let pos = skinned(&m, c, dt * k as f32);
+                let low = lowest(&m, &pos).map(|i| pos[i].y);
+                let y = low[0].min(low[1]);
+                assert!(y > -0.03, "{name} step {k}: foot sinks to {y}");
                 if name != "run" {
-                    assert!(low < 0.03, "{name} t={t}: both feet in the air ({low})");
+                    assert!(y < 0.03, "{name} step {k}: both feet in the air ({y})");
                 }
-                // A foot on the ground moves back at the body's speed (world-fixed).
-                if let Some(p) = prev {
-                    for s in 0..2 {
-                        if f[s].x < 0.005 && p[s].x < 0.005 {
-                            let v = (f[s].y - p[s].y) / (d / steps as f32);
-                            assert!(
-                                (v + speed).abs() < 0.35 * speed.max(1.0),
-                                "{name} t={t} foot {s} slides: {v} vs {}",
-                                -speed
-                            );
-                        }
+                // A vertex on the ground moves back at the body's speed (fixed in the world).
+                for i in lowest(&m, &prev) {
+                    if prev[i].y < 0.002 && pos[i].y < 0.002 {
+                        let v = (pos[i].z - prev[i].z) / dt;
+                        worst = worst.max((v + speed).abs());
                     }
                 }
-                prev = Some(f);
+                prev = pos;
             }
+            // Rolling over heel and ball moves the lowest vertex a little around the pivot.
+            assert!(
+                worst < 0.15 * speed.max(1.0),
+                "{name}: ground contact slides at {worst} m/s"
+            );
         }
     }
 
