@@ -1,1 +1,711 @@
-//! Writing a [`Model`] as a glTF 2.0 binary (placeholder: being written).
+//! Writing a [`Model`] as a glTF 2.0 binary (`.glb`).
+//!
+//! Layout of the file: skeleton node `i` is glTF node `i` (same names and rest transforms,
+//! children arrays rebuilt from the parents); one extra root node per skin that skinned
+//! primitives use carries that mesh and skin. Rigid primitives become a mesh on the node of
+//! their palette entry. Every accessor has its own tightly packed bufferView (no byteStride),
+//! textures are embedded as PNG. The material's metallic factor is written as 0 (the runtime
+//! model has no metallic / roughness; glTF's default metallic of 1 would look like chrome).
+
+use super::{ChannelPath, Interpolation, Model, PaletteEntry, Primitive};
+use glam::{Vec3, Vec4};
+use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+const FLOAT: u32 = 5126;
+const U16: u32 = 5123;
+const U32: u32 = 5125;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+
+/// Write `model` to `path` as GLB. Goes through a temporary file in the same directory and a
+/// rename, so a failure never leaves a partial file at `path`.
+pub fn write_glb(model: &Model, path: &Path) -> std::io::Result<()> {
+    let bytes = to_glb_bytes(model);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// The GLB file of `model`: 12-byte header, JSON chunk (space padded), BIN chunk (zero padded).
+pub fn to_glb_bytes(model: &Model) -> Vec<u8> {
+    let mut bin = Bin::default();
+    let doc = document(model, &mut bin);
+    let mut json = serde_json::to_vec(&doc).expect("JSON of plain values");
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.data.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.data.len() as u32).to_le_bytes());
+    out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
+    out.extend_from_slice(&bin.data);
+    out
+}
+
+/// The binary chunk being built, with its bufferViews and accessors.
+#[derive(Default)]
+struct Bin {
+    data: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Bin {
+    /// Append bytes as a new bufferView (4-byte aligned, as every component type needs).
+    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+        let offset = self.data.len();
+        self.data.extend_from_slice(bytes);
+        while self.data.len() % 4 != 0 {
+            self.data.push(0);
+        }
+        let mut v = json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()});
+        if let Some(t) = target {
+            v["target"] = json!(t);
+        }
+        self.views.push(v);
+        self.views.len() - 1
+    }
+
+    /// An accessor over a fresh bufferView; `comps` floats per element of glTF type `ty`.
+    fn floats(
+        &mut self,
+        data: &[f32],
+        ty: &str,
+        comps: usize,
+        target: Option<u32>,
+        bounds: bool,
+    ) -> usize {
+        let view = self.view(bytemuck::cast_slice(data), target);
+        let count = data.len() / comps;
+        let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": count, "type": ty});
+        if bounds && count > 0 {
+            let (mut lo, mut hi) = (vec![f32::INFINITY; comps], vec![f32::NEG_INFINITY; comps]);
+            for e in data.chunks(comps) {
+                for k in 0..comps {
+                    lo[k] = lo[k].min(e[k]);
+                    hi[k] = hi[k].max(e[k]);
+                }
+            }
+            a["min"] = json!(lo);
+            a["max"] = json!(hi);
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    /// An integer accessor (u16 or u32 components) of glTF type `ty`.
+    fn ints(
+        &mut self,
+        data: &[u32],
+        ty: &str,
+        comps: usize,
+        wide: bool,
+        target: Option<u32>,
+    ) -> usize {
+        let view = if wide {
+            self.view(bytemuck::cast_slice(data), target)
+        } else {
+            let narrow: Vec<u16> = data.iter().map(|&v| v as u16).collect();
+            self.view(bytemuck::cast_slice(&narrow), target)
+        };
+        let ct = if wide { U32 } else { U16 };
+        let count = data.len() / comps;
+        self.accessors
+            .push(json!({"bufferView": view, "componentType": ct, "count": count, "type": ty}));
+        self.accessors.len() - 1
+    }
+}
+
+/// The whole JSON document; fills `bin` as it goes.
+fn document(model: &Model, bin: &mut Bin) -> Value {
+    let mut nodes = skeleton_nodes(model);
+    let meshes = meshes(model, bin, &mut nodes);
+    let skins = skins(model, bin);
+    let animations: Vec<Value> = model.clips.iter().map(|c| animation(c, bin)).collect();
+    let (images, textures) = images(model, bin);
+    let materials: Vec<Value> = model.materials.iter().map(material).collect();
+    let roots: Vec<usize> = (0..nodes.len()).filter(|&i| !is_child(&nodes, i)).collect();
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": "horde export"},
+        "scene": 0,
+        "scenes": [{"nodes": roots}],
+        "nodes": nodes,
+        "buffers": [{"byteLength": bin.data.len()}],
+    });
+    let o = doc.as_object_mut().expect("object");
+    let mut put = |k: &str, v: Vec<Value>| {
+        if !v.is_empty() {
+            o.insert(k.into(), Value::Array(v));
+        }
+    };
+    put("meshes", meshes);
+    put("skins", skins);
+    put("animations", animations);
+    put("materials", materials);
+    put("images", images);
+    if !textures.is_empty() {
+        put("textures", textures);
+        // Trilinear, repeating: what the renderer samples with.
+        put(
+            "samplers",
+            vec![json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497})],
+        );
+    }
+    put("bufferViews", std::mem::take(&mut bin.views));
+    put("accessors", std::mem::take(&mut bin.accessors));
+    doc
+}
+
+fn is_child(nodes: &[Value], i: usize) -> bool {
+    nodes.iter().any(|n| {
+        n["children"]
+            .as_array()
+            .is_some_and(|c| c.iter().any(|v| v.as_u64() == Some(i as u64)))
+    })
+}
+
+/// One glTF node per skeleton node: name, non-default TRS, children.
+fn skeleton_nodes(model: &Model) -> Vec<Value> {
+    let sk = &model.skeleton;
+    let mut nodes: Vec<Value> = sk
+        .nodes
+        .iter()
+        .map(|n| {
+            let mut v = json!({"name": n.name});
+            let r = n.rest;
+            if r.translation != Vec3::ZERO {
+                v["translation"] = json!(r.translation.to_array());
+            }
+            if r.rotation != glam::Quat::IDENTITY {
+                v["rotation"] = json!(r.rotation.to_array());
+            }
+            if r.scale != Vec3::ONE {
+                v["scale"] = json!(r.scale.to_array());
+            }
+            v
+        })
+        .collect();
+    for (i, n) in sk.nodes.iter().enumerate() {
+        if let Some(p) = n.parent {
+            let c = nodes[p as usize]
+                .as_object_mut()
+                .expect("object")
+                .entry("children")
+                .or_insert(json!([]));
+            c.as_array_mut().expect("array").push(json!(i));
+        }
+    }
+    nodes
+}
+
+/// Where a primitive goes: the skin it is bound to, or the node it rigidly follows.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Binding {
+    Skin(u32),
+    Rigid(u32),
+}
+
+fn binding(model: &Model, p: &Primitive) -> Binding {
+    let entry = p.joints.first().map_or(0, |j| j[0] as usize);
+    match model.skeleton.palette.get(entry) {
+        Some(PaletteEntry::Joint { skin, .. }) => Binding::Skin(*skin),
+        Some(PaletteEntry::Rigid { node }) => Binding::Rigid(*node),
+        None => Binding::Rigid(0),
+    }
+}
+
+/// One mesh per binding. Skinned meshes get a new root node with `mesh` and `skin`; rigid
+/// meshes are set on their node (appending a root node if the model has no nodes).
+fn meshes(model: &Model, bin: &mut Bin, nodes: &mut Vec<Value>) -> Vec<Value> {
+    let mut groups: BTreeMap<Binding, Vec<&Primitive>> = BTreeMap::new();
+    for p in &model.primitives {
+        groups.entry(binding(model, p)).or_default().push(p);
+    }
+    let mut meshes = Vec::new();
+    for (b, prims) in groups {
+        let skin = match b {
+            Binding::Skin(s) => Some(&model.skeleton.skins[s as usize]),
+            Binding::Rigid(_) => None,
+        };
+        let body: Vec<Value> = prims
+            .iter()
+            .map(|p| primitive(model, p, skin.is_some(), bin))
+            .collect();
+        let m = meshes.len();
+        match b {
+            Binding::Skin(s) => {
+                let name = format!("{}_mesh", skin.map_or("skin", |k| k.name.as_str()));
+                meshes.push(json!({"name": name, "primitives": body}));
+                nodes.push(json!({"name": name, "mesh": m, "skin": s}));
+            }
+            Binding::Rigid(n) => {
+                meshes.push(json!({"primitives": body}));
+                if nodes.is_empty() {
+                    nodes.push(json!({"name": "mesh"}));
+                }
+                let last = nodes.len() - 1;
+                nodes[(n as usize).min(last)]["mesh"] = json!(m);
+            }
+        }
+    }
+    meshes
+}
+
+/// A primitive's attributes and indices. Skinned joints are converted from palette indices to
+/// the skin's joint indices.
+fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Value {
+    let n = p.positions.len();
+    let mut attr = Map::new();
+    let pos: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
+    attr.insert(
+        "POSITION".into(),
+        json!(bin.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER), true)),
+    );
+    if p.normals.len() == n {
+        let v: Vec<f32> = p.normals.iter().flat_map(|v| v.to_array()).collect();
+        attr.insert(
+            "NORMAL".into(),
+            json!(bin.floats(&v, "VEC3", 3, Some(ARRAY_BUFFER), false)),
+        );
+    }
+    if p.tangents.len() == n {
+        let v: Vec<f32> = p.tangents.iter().flat_map(|v| v.to_array()).collect();
+        attr.insert(
+            "TANGENT".into(),
+            json!(bin.floats(&v, "VEC4", 4, Some(ARRAY_BUFFER), false)),
+        );
+    }
+    if p.uvs.len() == n {
+        let v: Vec<f32> = p.uvs.iter().flat_map(|v| v.to_array()).collect();
+        attr.insert(
+            "TEXCOORD_0".into(),
+            json!(bin.floats(&v, "VEC2", 2, Some(ARRAY_BUFFER), false)),
+        );
+    }
+    if skinned && p.joints.len() == n && p.weights.len() == n {
+        let pal = &model.skeleton.palette;
+        let j: Vec<u32> = p
+            .joints
+            .iter()
+            .flatten()
+            .map(|&e| match pal.get(e as usize) {
+                Some(PaletteEntry::Joint { joint, .. }) => *joint,
+                _ => 0,
+            })
+            .collect();
+        let w: Vec<f32> = p.weights.iter().flatten().copied().collect();
+        attr.insert(
+            "JOINTS_0".into(),
+            json!(bin.ints(&j, "VEC4", 4, false, Some(ARRAY_BUFFER))),
+        );
+        attr.insert(
+            "WEIGHTS_0".into(),
+            json!(bin.floats(&w, "VEC4", 4, Some(ARRAY_BUFFER), false)),
+        );
+    }
+    let wide = n > u16::MAX as usize;
+    let idx = bin.ints(&p.indices, "SCALAR", 1, wide, Some(ELEMENT_ARRAY_BUFFER));
+    let mut v = json!({"attributes": attr, "indices": idx, "mode": 4});
+    if p.material < model.materials.len() {
+        v["material"] = json!(p.material);
+    }
+    v
+}
+
+/// One glTF skin per model skin; `skeleton` is the joints' deepest common ancestor.
+fn skins(model: &Model, bin: &mut Bin) -> Vec<Value> {
+    let sk = &model.skeleton;
+    let chain = |mut n: u32| {
+        let mut c = vec![n];
+        while let Some(p) = sk.nodes[n as usize].parent {
+            c.push(p);
+            n = p;
+        }
+        c.reverse();
+        c
+    };
+    sk.skins
+        .iter()
+        .map(|s| {
+            let m: Vec<f32> = s
+                .inverse_bind
+                .iter()
+                .flat_map(|m| m.to_cols_array())
+                .collect();
+            let ibm = bin.floats(&m, "MAT4", 16, None, false);
+            let mut v = json!({"name": s.name, "joints": s.joints, "inverseBindMatrices": ibm});
+            let mut common = s.joints.first().map(|&j| chain(j)).unwrap_or_default();
+            for &j in &s.joints {
+                let c = chain(j);
+                let k = common.iter().zip(&c).take_while(|(a, b)| a == b).count();
+                common.truncate(k);
+            }
+            if let Some(root) = common.last() {
+                v["skeleton"] = json!(root);
+            }
+            v
+        })
+        .collect()
+}
+
+/// One animation: a sampler per channel (times with min/max, values as given).
+fn animation(clip: &super::Clip, bin: &mut Bin) -> Value {
+    let mut samplers = Vec::new();
+    let mut channels = Vec::new();
+    for (i, ch) in clip.channels.iter().enumerate() {
+        let input = bin.floats(&ch.times, "SCALAR", 1, None, true);
+        let (ty, comps, path) = match ch.path {
+            ChannelPath::Translation => ("VEC3", 3, "translation"),
+            ChannelPath::Rotation => ("VEC4", 4, "rotation"),
+            ChannelPath::Scale => ("VEC3", 3, "scale"),
+        };
+        let vals: Vec<f32> = ch
+            .values
+            .iter()
+            .flat_map(|v: &Vec4| v.to_array()[..comps].to_vec())
+            .collect();
+        let output = bin.floats(&vals, ty, comps, None, false);
+        let interp = match ch.interpolation {
+            Interpolation::Step => "STEP",
+            Interpolation::Linear => "LINEAR",
+            Interpolation::CubicSpline => "CUBICSPLINE",
+        };
+        samplers.push(json!({"input": input, "output": output, "interpolation": interp}));
+        channels.push(json!({"sampler": i, "target": {"node": ch.node, "path": path}}));
+    }
+    let mut v = json!({"samplers": samplers, "channels": channels});
+    if let Some(n) = &clip.name {
+        v["name"] = json!(n);
+    }
+    v
+}
+
+fn material(m: &super::Material) -> Value {
+    let mut pbr = json!({"baseColorFactor": m.base_color.to_array(), "metallicFactor": 0.0, "roughnessFactor": 1.0});
+    if let Some(t) = m.base_color_texture {
+        pbr["baseColorTexture"] = json!({"index": t});
+    }
+    let mut v = json!({"name": m.name, "pbrMetallicRoughness": pbr});
+    if let Some(t) = m.normal_texture {
+        v["normalTexture"] = json!({"index": t, "scale": m.normal_scale});
+    }
+    v
+}
+
+/// Images as embedded PNGs and one texture per image, all with sampler 0.
+fn images(model: &Model, bin: &mut Bin) -> (Vec<Value>, Vec<Value>) {
+    let mut images = Vec::new();
+    let mut textures = Vec::new();
+    for (i, t) in model.textures.iter().enumerate() {
+        let view = bin.view(&png(t), None);
+        images.push(json!({"name": t.name, "bufferView": view, "mimeType": "image/png"}));
+        textures.push(json!({"source": i, "sampler": 0}));
+    }
+    (images, textures)
+}
+
+fn png(t: &super::Texture) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(
+        &mut out,
+        &t.rgba,
+        t.width,
+        t.height,
+        image::ExtendedColorType::Rgba8,
+        image::ImageFormat::Png,
+    )
+    .expect("PNG encoding of an in-memory RGBA8 image");
+    out.into_inner()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::asset::{builtin, Channel, Clip, Material, SkelNode, Skeleton, Transform};
+    use glam::{Mat4, Quat, Vec2};
+
+    fn parse(
+        bytes: &[u8],
+    ) -> (
+        gltf::Document,
+        Vec<gltf::buffer::Data>,
+        Vec<gltf::image::Data>,
+    ) {
+        gltf::Gltf::from_slice(bytes).expect("GLB parses");
+        gltf::import_slice(bytes).expect("GLB imports")
+    }
+
+    #[test]
+    fn glb_layout_is_aligned() {
+        let b = to_glb_bytes(&builtin::build_humanoid());
+        assert_eq!(&b[0..4], b"glTF");
+        assert_eq!(
+            u32::from_le_bytes(b[8..12].try_into().unwrap()) as usize,
+            b.len()
+        );
+        let json_len = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+        assert_eq!(json_len % 4, 0);
+        assert_eq!(b.len() % 4, 0);
+        let json: Value = serde_json::from_slice(&b[20..20 + json_len]).unwrap();
+        assert_eq!(json["asset"]["version"], "2.0");
+        for v in json["bufferViews"].as_array().unwrap() {
+            assert!(v.get("byteStride").is_none());
+            assert_eq!(v["byteOffset"].as_u64().unwrap() % 4, 0);
+        }
+    }
+
+    #[test]
+    fn builtin_round_trips() {
+        let m = builtin::build_humanoid();
+        let (doc, buffers, images) = parse(&to_glb_bytes(&m));
+        let sk = &m.skeleton;
+        assert_eq!(doc.nodes().count(), sk.nodes.len() + 1);
+        for (n, s) in doc.nodes().zip(&sk.nodes) {
+            assert_eq!(n.name(), Some(s.name.as_str()));
+            let (t, r, sc) = n.transform().decomposed();
+            assert_eq!(Vec3::from(t), s.rest.translation);
+            assert_eq!(Quat::from_array(r), s.rest.rotation);
+            assert_eq!(Vec3::from(sc), s.rest.scale);
+            for c in n.children() {
+                assert_eq!(sk.nodes[c.index()].parent, Some(n.index() as u32));
+            }
+        }
+        let skin = doc.skins().next().unwrap();
+        assert_eq!(skin.joints().count(), sk.skins[0].joints.len());
+        assert_eq!(skin.skeleton().map(|n| n.index()), Some(0));
+        let ibm: Vec<Mat4> = skin
+            .reader(|b| Some(&buffers[b.index()]))
+            .read_inverse_bind_matrices()
+            .unwrap()
+            .map(|c| Mat4::from_cols_array_2d(&c))
+            .collect();
+        for (a, b) in ibm.iter().zip(&sk.skins[0].inverse_bind) {
+            assert!(a.abs_diff_eq(*b, 1e-6));
+        }
+        let mesh_node = doc.nodes().last().unwrap();
+        assert!(mesh_node.mesh().is_some() && mesh_node.skin().is_some());
+        check_primitive(
+            &m.primitives[0],
+            &mesh_node.mesh().unwrap().primitives().next().unwrap(),
+            &buffers,
+        );
+        check_clips(&m.clips, &doc, &buffers);
+        assert_eq!(images.len(), 1);
+        assert_eq!((images[0].width, images[0].height), (256, 256));
+        assert_eq!(images[0].pixels, m.textures[0].rgba);
+        let mat = doc.materials().next().unwrap();
+        assert_eq!(
+            mat.pbr_metallic_roughness()
+                .base_color_texture()
+                .map(|t| t.texture().index()),
+            Some(0)
+        );
+    }
+
+    fn check_primitive(p: &Primitive, g: &gltf::Primitive, buffers: &[gltf::buffer::Data]) {
+        let r = g.reader(|b| Some(&buffers[b.index()]));
+        let pos: Vec<Vec3> = r.read_positions().unwrap().map(Vec3::from).collect();
+        assert_eq!(pos.len(), p.positions.len());
+        assert!(pos
+            .iter()
+            .zip(&p.positions)
+            .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+        let nrm: Vec<Vec3> = r.read_normals().unwrap().map(Vec3::from).collect();
+        assert!(nrm
+            .iter()
+            .zip(&p.normals)
+            .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+        let uv: Vec<Vec2> = r
+            .read_tex_coords(0)
+            .unwrap()
+            .into_f32()
+            .map(Vec2::from)
+            .collect();
+        assert!(uv.iter().zip(&p.uvs).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+        let tan: Vec<Vec4> = r.read_tangents().unwrap().map(Vec4::from).collect();
+        assert_eq!(tan, p.tangents);
+        let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+        assert_eq!(idx, p.indices);
+        if p.skinned {
+            let j: Vec<[u16; 4]> = r.read_joints(0).unwrap().into_u16().collect();
+            assert_eq!(j, p.joints);
+            let w: Vec<[f32; 4]> = r.read_weights(0).unwrap().into_f32().collect();
+            assert_eq!(w, p.weights);
+        }
+    }
+
+    fn check_clips(clips: &[Clip], doc: &gltf::Document, buffers: &[gltf::buffer::Data]) {
+        assert_eq!(doc.animations().count(), clips.len());
+        for (a, c) in doc.animations().zip(clips) {
+            assert_eq!(a.name(), c.name.as_deref());
+            assert_eq!(a.channels().count(), c.channels.len());
+            for (g, ch) in a.channels().zip(&c.channels) {
+                assert_eq!(g.target().node().index(), ch.node as usize);
+                let r = g.reader(|b| Some(&buffers[b.index()]));
+                let t: Vec<f32> = r.read_inputs().unwrap().collect();
+                assert_eq!(t, ch.times);
+                let v: Vec<Vec4> = match r.read_outputs().unwrap() {
+                    gltf::animation::util::ReadOutputs::Translations(i) => {
+                        i.map(|v| Vec3::from(v).extend(0.0)).collect()
+                    }
+                    gltf::animation::util::ReadOutputs::Scales(i) => {
+                        i.map(|v| Vec3::from(v).extend(0.0)).collect()
+                    }
+                    gltf::animation::util::ReadOutputs::Rotations(i) => {
+                        i.into_f32().map(Vec4::from).collect()
+                    }
+                    _ => panic!("morph weights"),
+                };
+                assert_eq!(v.len(), ch.values.len());
+                assert!(v
+                    .iter()
+                    .zip(&ch.values)
+                    .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+                let want = match ch.interpolation {
+                    Interpolation::Step => gltf::animation::Interpolation::Step,
+                    Interpolation::Linear => gltf::animation::Interpolation::Linear,
+                    Interpolation::CubicSpline => gltf::animation::Interpolation::CubicSpline,
+                };
+                assert_eq!(g.sampler().interpolation(), want);
+            }
+        }
+    }
+
+    /// A model with no skin: a rigid box on node 1, an unnamed clip with STEP and
+    /// CUBICSPLINE channels, a normal texture slot, no textures.
+    fn rigid_model() -> Model {
+        let node = |name: &str, parent, t: Vec3| SkelNode {
+            name: name.into(),
+            source_node: 0,
+            parent,
+            rest: Transform {
+                translation: t,
+                rotation: Quat::from_rotation_y(0.3),
+                scale: Vec3::splat(2.0),
+            },
+        };
+        let skeleton = Skeleton {
+            nodes: vec![
+                node("base", None, Vec3::ZERO),
+                node("arm", Some(0), Vec3::Y),
+            ],
+            skins: vec![],
+            palette: vec![PaletteEntry::Rigid { node: 1 }],
+        };
+        let prim = Primitive {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            normals: vec![Vec3::Z; 3],
+            joints: vec![[0; 4]; 3],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+            indices: vec![0, 1, 2],
+            ..Default::default()
+        };
+        let ch = |path, interpolation, times: Vec<f32>, values: Vec<Vec4>| Channel {
+            node: 1,
+            path,
+            interpolation,
+            times,
+            values,
+        };
+        let clip = Clip {
+            name: None,
+            duration: 1.0,
+            channels: vec![
+                ch(
+                    ChannelPath::Scale,
+                    Interpolation::Step,
+                    vec![0.0, 1.0],
+                    vec![Vec4::ONE, Vec4::splat(2.0)],
+                ),
+                ch(
+                    ChannelPath::Rotation,
+                    Interpolation::CubicSpline,
+                    vec![0.0, 1.0],
+                    vec![
+                        Vec4::ZERO,
+                        Vec4::W,
+                        Vec4::ZERO,
+                        Vec4::ZERO,
+                        Vec4::W,
+                        Vec4::ZERO,
+                    ],
+                ),
+            ],
+        };
+        let mat = Material {
+            normal_texture: None,
+            ..Default::default()
+        };
+        Model {
+            source: "test".into(),
+            skeleton,
+            clips: vec![clip],
+            primitives: vec![prim],
+            materials: vec![mat],
+            textures: vec![],
+        }
+    }
+
+    #[test]
+    fn rigid_model_round_trips() {
+        let m = rigid_model();
+        let (doc, buffers, _) = parse(&to_glb_bytes(&m));
+        assert_eq!(doc.nodes().count(), 2);
+        assert_eq!(doc.skins().count(), 0);
+        let arm = doc.nodes().nth(1).unwrap();
+        assert!(arm.mesh().is_some() && arm.skin().is_none());
+        assert_eq!(
+            doc.scenes()
+                .next()
+                .unwrap()
+                .nodes()
+                .map(|n| n.index())
+                .collect::<Vec<_>>(),
+            vec![0]
+        );
+        check_primitive(
+            &m.primitives[0],
+            &arm.mesh().unwrap().primitives().next().unwrap(),
+            &buffers,
+        );
+        check_clips(&m.clips, &doc, &buffers);
+    }
+
+    #[test]
+    fn write_glb_replaces_atomically() {
+        let dir = std::env::temp_dir().join(format!("horde_export_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("rigid.glb");
+        write_glb(&rigid_model(), &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(bytes, to_glb_bytes(&rigid_model()));
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
+        assert!(write_glb(&rigid_model(), &dir.join("missing/x.glb")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
