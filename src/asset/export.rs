@@ -538,12 +538,12 @@ mod tests {
             .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
         let uv: Vec<Vec2> = r
             .read_tex_coords(0)
-            .unwrap()
-            .into_f32()
-            .map(Vec2::from)
-            .collect();
+            .map_or(vec![], |i| i.into_f32().map(Vec2::from).collect());
+        assert_eq!(uv.len(), p.uvs.len());
         assert!(uv.iter().zip(&p.uvs).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
-        let tan: Vec<Vec4> = r.read_tangents().unwrap().map(Vec4::from).collect();
+        let tan: Vec<Vec4> = r
+            .read_tangents()
+            .map_or(vec![], |i| i.map(Vec4::from).collect());
         assert_eq!(tan, p.tangents);
         let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
         assert_eq!(idx, p.indices);
@@ -636,7 +636,7 @@ mod tests {
                     ChannelPath::Scale,
                     Interpolation::Step,
                     vec![0.0, 1.0],
-                    vec![Vec4::ONE, Vec4::splat(2.0)],
+                    vec![Vec4::new(1.0, 1.0, 1.0, 0.0), Vec4::new(2.0, 2.0, 2.0, 0.0)],
                 ),
                 ch(
                     ChannelPath::Rotation,
