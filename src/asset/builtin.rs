@@ -1024,7 +1024,7 @@ fn clip_from(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose)
 }
 
 fn idle_clip(_skel: &Skeleton) -> Clip {
-    clip_from("idle", IDLE_CYCLE_S, 30, idle_pose)
+    clip_from("idle", IDLE_CYCLE_S, 28, idle_pose)
 }
 
 fn gait_clip(_skel: &Skeleton, name: &str, g: &Gait) -> Clip {
