@@ -51,12 +51,12 @@ pub fn build(name: &str) -> Option<Model> {
 /// The procedural humanoid: 22 joints, one skinned primitive, a 256x256 texture, 3 clips.
 pub fn build_humanoid() -> Model {
     let skeleton = skeleton();
-    let mut prim = mesh(&skeleton);
+    let mut prim = mesh();
     super::tangents::generate(&mut prim);
     let clips = vec![
-        idle_clip(&skeleton),
-        gait_clip(&skeleton, "walk", &WALK),
-        gait_clip(&skeleton, "run", &RUN),
+        idle_clip(),
+        gait_clip("walk", &WALK),
+        gait_clip("run", &RUN),
     ];
     Model {
         source: "builtin:humanoid".into(),
@@ -638,7 +638,7 @@ fn pieces() -> Vec<Piece> {
 }
 
 /// The single skinned primitive (tangents are filled by the caller).
-fn mesh(_skel: &Skeleton) -> Primitive {
+fn mesh() -> Primitive {
     let mut prim = Primitive {
         skinned: true,
         source_node: JOINT_COUNT,
@@ -1023,11 +1023,11 @@ fn clip_from(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose)
     }
 }
 
-fn idle_clip(_skel: &Skeleton) -> Clip {
+fn idle_clip() -> Clip {
     clip_from("idle", IDLE_CYCLE_S, 28, idle_pose)
 }
 
-fn gait_clip(_skel: &Skeleton, name: &str, g: &Gait) -> Clip {
+fn gait_clip(name: &str, g: &Gait) -> Clip {
     clip_from(name, g.period, if g.period > 0.9 { 26 } else { 20 }, |ph| {
         gait_pose(g, ph)
     })

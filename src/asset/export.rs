@@ -592,35 +592,8 @@ mod tests {
         }
     }
 
-    /// A model with no skin: a rigid box on node 1, an unnamed clip with STEP and
-    /// CUBICSPLINE channels, a normal texture slot, no textures.
-    fn rigid_model() -> Model {
-        let node = |name: &str, parent, t: Vec3| SkelNode {
-            name: name.into(),
-            source_node: 0,
-            parent,
-            rest: Transform {
-                translation: t,
-                rotation: Quat::from_rotation_y(0.3),
-                scale: Vec3::splat(2.0),
-            },
-        };
-        let skeleton = Skeleton {
-            nodes: vec![
-                node("base", None, Vec3::ZERO),
-                node("arm", Some(0), Vec3::Y),
-            ],
-            skins: vec![],
-            palette: vec![PaletteEntry::Rigid { node: 1 }],
-        };
-        let prim = Primitive {
-            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
-            normals: vec![Vec3::Z; 3],
-            joints: vec![[0; 4]; 3],
-            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
-            indices: vec![0, 1, 2],
-            ..Default::default()
-        };
+    /// An unnamed clip on node 1 with a STEP scale and a CUBICSPLINE rotation channel.
+    fn step_and_spline_clip() -> Clip {
         let ch = |path, interpolation, times: Vec<f32>, values: Vec<Vec4>| Channel {
             node: 1,
             path,
@@ -653,6 +626,39 @@ mod tests {
                 ),
             ],
         };
+        clip
+    }
+
+    /// A model with no skin: a rigid box on node 1, an unnamed clip with STEP and
+    /// CUBICSPLINE channels, a normal texture slot, no textures.
+    fn rigid_model() -> Model {
+        let node = |name: &str, parent, t: Vec3| SkelNode {
+            name: name.into(),
+            source_node: 0,
+            parent,
+            rest: Transform {
+                translation: t,
+                rotation: Quat::from_rotation_y(0.3),
+                scale: Vec3::splat(2.0),
+            },
+        };
+        let skeleton = Skeleton {
+            nodes: vec![
+                node("base", None, Vec3::ZERO),
+                node("arm", Some(0), Vec3::Y),
+            ],
+            skins: vec![],
+            palette: vec![PaletteEntry::Rigid { node: 1 }],
+        };
+        let prim = Primitive {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            normals: vec![Vec3::Z; 3],
+            joints: vec![[0; 4]; 3],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+            indices: vec![0, 1, 2],
+            ..Default::default()
+        };
+        let clip = step_and_spline_clip();
         let mat = Material {
             normal_texture: None,
             ..Default::default()
