@@ -4,11 +4,13 @@
 //! Jobs follow ozz-animation's shape: borrowed inputs, caller-owned output slices, nothing
 //! allocated per call.
 
+pub mod blend;
 pub mod fk;
 pub mod quat;
 pub mod sample;
 pub mod skin;
 
+pub use blend::{sample_blended, Layer, MAX_LAYERS};
 pub use fk::{local_to_model, model_to_palette};
 pub use sample::{sample_clip, wrap_time};
 pub use skin::{skin_primitive, SkinnedVertices};
