@@ -715,7 +715,7 @@ impl<'a> Ctx<'a> {
                 p.attributes.push("indices (none: drawn as 0..n)".into());
             }
         }
-        if p.indices.len() % 3 != 0 {
+        if !p.indices.len().is_multiple_of(3) {
             return Err(self.err(format!(
                 "{label}: {} indices is not a whole number of triangles",
                 p.indices.len()

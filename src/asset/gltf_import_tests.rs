@@ -314,7 +314,7 @@ fn split_glb(b: &[u8]) -> (serde_json::Value, Vec<u8>) {
 
 fn pack_glb(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let total = 12 + 8 + j.len() + 8 + bin.len();
@@ -517,4 +517,71 @@ fn print_asset_summary() {
             );
         }
     }
+}
+
+#[test]
+fn hierarchy_errors_and_skipped_targets() {
+    let bytes = edited(|j| j["nodes"][4]["children"] = serde_json::json!([1]));
+    assert_err_names("cycle", &bytes, "node 1 is reached twice");
+    let bytes = edited(|j| {
+        j.as_object_mut().unwrap().remove("scene");
+        j.as_object_mut().unwrap().remove("scenes");
+    });
+    assert_err_names("no-scene", &bytes, "no scene");
+    // A channel on a node outside the scene is skipped; unnamed nodes get `node{index}`.
+    let bytes = edited(|j| {
+        j["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({ "name": "outside" }));
+        j["animations"][0]["channels"][0]["target"]["node"] = 5.into();
+        j["nodes"][4].as_object_mut().unwrap().remove("name");
+    });
+    let (_, r) = import_bytes("outside", &bytes);
+    let m = r.unwrap();
+    assert_eq!(m.clips[0].channels.len(), 2);
+    assert!(m.skeleton.find("outside").is_none() && m.skeleton.find("node4").is_some());
+    assert_eq!(
+        m.skeleton
+            .nodes
+            .iter()
+            .map(|n| n.source_node)
+            .collect::<Vec<_>>(),
+        [0, 1, 3, 4, 2]
+    );
+}
+
+#[test]
+fn skin_and_animation_data_errors() {
+    let bytes = edited(|j| j["skins"][0]["joints"] = serde_json::json!([3]));
+    assert_err_names(
+        "joint-range",
+        &bytes,
+        "uses joint 1 but its skin has 1 joints",
+    );
+    let bytes = edited(|j| {
+        let out = j["animations"][0]["samplers"][0]["output"]
+            .as_u64()
+            .unwrap() as usize;
+        let c = j["accessors"][out]["count"].as_u64().unwrap();
+        j["accessors"][out]["count"] = (c - 1).into();
+    });
+    assert_err_names("key-count", &bytes, "values for");
+    // Second key time of the first sampler set below the first one.
+    let b = std::fs::read(asset("RiggedSimple/RiggedSimple.glb")).unwrap();
+    let (json, mut bin) = split_glb(&b);
+    let input = &json["accessors"][json["animations"][0]["samplers"][0]["input"]
+        .as_u64()
+        .unwrap() as usize];
+    let view = &json["bufferViews"][input["bufferView"].as_u64().unwrap() as usize];
+    let at =
+        view["byteOffset"].as_u64().unwrap_or(0) + input["byteOffset"].as_u64().unwrap_or(0) + 4;
+    bin[at as usize..at as usize + 4].copy_from_slice(&(-1.0f32).to_le_bytes());
+    assert_err_names(
+        "key-order",
+        &pack_glb(&json, &bin),
+        "key times decrease at key 1",
+    );
+    bin[at as usize..at as usize + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert_err_names("key-nan", &pack_glb(&json, &bin), "non-finite");
 }

@@ -459,7 +459,7 @@ fn validate_primitive(
     if lens.iter().any(|&l| l != n) {
         return Err(format!("attribute arrays differ in length: {n} positions, [normals, tangents, uvs, joints, weights] = {lens:?}"));
     }
-    if p.indices.len() % 3 != 0 {
+    if !p.indices.len().is_multiple_of(3) {
         return Err(format!(
             "{} indices is not a triangle list",
             p.indices.len()
