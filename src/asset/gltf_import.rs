@@ -818,6 +818,39 @@ impl<'a> Ctx<'a> {
     }
 }
 
+/// One vertex's file joints and weights as palette indices and weights summing to 1.
+fn bind_vertex(
+    j: &[u32],
+    w: &[f32],
+    base: u16,
+    count: usize,
+) -> std::result::Result<([u16; 4], [f32; 4]), String> {
+    if w.iter().any(|&x| x < 0.0) {
+        return Err("has a negative weight".into());
+    }
+    let sum: f32 = w.iter().sum();
+    if !sum.is_finite() {
+        return Err("has weights too large to normalise".into());
+    }
+    let mut wv = [1.0, 0.0, 0.0, 0.0];
+    if sum > 0.0 {
+        wv = [w[0] / sum, w[1] / sum, w[2] / sum, w[3] / sum];
+    }
+    let mut jv = [base; 4];
+    for k in 0..4 {
+        if wv[k] > 0.0 {
+            if j[k] as usize >= count {
+                return Err(format!(
+                    "uses joint {} but its skin has {count} joints",
+                    j[k]
+                ));
+            }
+            jv[k] = base + j[k] as u16;
+        }
+    }
+    Ok((jv, wv))
+}
+
 /// Attributes horde does not use, listed so `horde info` shows what was dropped.
 fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
     use gltf::Semantic as S;
@@ -894,36 +927,11 @@ impl<'a> Ctx<'a> {
         p.attributes
             .push(format!("WEIGHTS_0 {}", float_type_name(&wa)));
         let mut zero = 0usize;
-        for (v, (j, w)) in joints
-            .chunks_exact(4)
-            .zip(weights.chunks_exact(4))
-            .enumerate()
-        {
-            if w.iter().any(|&x| x < 0.0) {
-                return Err(self.err(format!("{label}: vertex {v} has a negative weight")));
-            }
-            let sum: f32 = w.iter().sum();
-            let mut wv = [0.0f32; 4];
-            let mut jv = [base; 4];
-            if sum <= 0.0 {
-                zero += 1;
-                wv[0] = 1.0;
-            }
-            for k in 0..4 {
-                if sum > 0.0 {
-                    wv[k] = w[k] / sum;
-                }
-                if wv[k] > 0.0 {
-                    if j[k] as usize >= count {
-                        let msg = format!(
-                            "{label}: vertex {v} uses joint {} but its skin has {count} joints",
-                            j[k]
-                        );
-                        return Err(self.err(msg));
-                    }
-                    jv[k] = base + j[k] as u16;
-                }
-            }
+        let pairs = joints.chunks_exact(4).zip(weights.chunks_exact(4));
+        for (v, (j, w)) in pairs.enumerate() {
+            zero += (w.iter().sum::<f32>() <= 0.0) as usize;
+            let (jv, wv) = bind_vertex(j, w, base, count)
+                .map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
             p.joints.push(jv);
             p.weights.push(wv);
         }
