@@ -15,18 +15,25 @@ fn main() {
     let common_path = Path::new("shaders/common.wgsl");
     let common = std::fs::read_to_string(common_path).expect("shaders/common.wgsl");
     println!("cargo:rerun-if-changed=shaders/common.wgsl");
-    let mut layouts = String::from("pub const LAYOUTS: &[(&str, &str, u32, &[(&str, u32)])] = &[\n");
+    let mut layouts =
+        String::from("pub const LAYOUTS: &[(&str, &str, u32, &[(&str, u32)])] = &[\n");
     for pass in PASSES {
         let path = format!("shaders/{pass}.wgsl");
         println!("cargo:rerun-if-changed={path}");
         let body = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
         let src = format!("{common}\n{body}");
-        let label = format!("{path} (lines 1-{} are shaders/common.wgsl)", common.lines().count() + 1);
+        let label = format!(
+            "{path} (lines 1-{} are shaders/common.wgsl)",
+            common.lines().count() + 1
+        );
         let module = match naga::front::wgsl::parse_str(&src) {
             Ok(m) => m,
             Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
         };
-        let mut validator = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
+        let mut validator = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        );
         let info = match validator.validate(&module) {
             Ok(i) => i,
             Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
@@ -37,13 +44,22 @@ fn main() {
             force_loop_bounding: false,
             ..Default::default()
         };
-        let words = naga::back::spv::write_vec(&module, &info, &options, None).unwrap_or_else(|e| fail(&format!("{path}: SPIR-V: {e}")));
+        let words = naga::back::spv::write_vec(&module, &info, &options, None)
+            .unwrap_or_else(|e| fail(&format!("{path}: SPIR-V: {e}")));
         let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         std::fs::write(Path::new(&out).join(format!("{pass}.spv")), bytes).unwrap();
         for (_, ty) in module.types.iter() {
             if let (Some(name), naga::TypeInner::Struct { members, span }) = (&ty.name, &ty.inner) {
-                let m: Vec<String> = members.iter().map(|m| format!("(\"{}\", {})", m.name.as_deref().unwrap_or("?"), m.offset)).collect();
-                writeln!(layouts, "    (\"{pass}\", \"{name}\", {span}, &[{}]),", m.join(", ")).unwrap();
+                let m: Vec<String> = members
+                    .iter()
+                    .map(|m| format!("(\"{}\", {})", m.name.as_deref().unwrap_or("?"), m.offset))
+                    .collect();
+                writeln!(
+                    layouts,
+                    "    (\"{pass}\", \"{name}\", {span}, &[{}]),",
+                    m.join(", ")
+                )
+                .unwrap();
             }
         }
     }

@@ -7,9 +7,9 @@
 
 pub mod anim;
 pub mod asset;
+pub mod error;
 pub mod frame;
 pub mod gpu;
-pub mod error;
 pub mod jobs;
 pub mod passes;
 

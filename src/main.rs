@@ -1,11 +1,17 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
-use horde::jobs::{self, bench::BenchArgs, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
+use horde::jobs::{
+    self, bench::BenchArgs, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs,
+};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "horde", version, about = "Crowds of skinned characters animated and rendered with Vulkan compute, headless (lavapipe or any Vulkan 1.3 device).")]
+#[command(
+    name = "horde",
+    version,
+    about = "Crowds of skinned characters animated and rendered with Vulkan compute, headless (lavapipe or any Vulkan 1.3 device)."
+)]
 struct Cli {
     /// Use the Vulkan device whose name contains this (case-insensitive); default: HORDE_DEVICE,
     /// else the first discrete GPU, else integrated, else a CPU device such as lavapipe.
@@ -90,15 +96,65 @@ enum Cmd {
 }
 
 fn run(cli: Cli) -> horde::Result<()> {
-    let gpu = GpuArgs { device: cli.device, validate: cli.validate };
+    let gpu = GpuArgs {
+        device: cli.device,
+        validate: cli.validate,
+    };
     match cli.cmd {
         Cmd::Devices => jobs::devices::run(),
         Cmd::Info { asset } => jobs::info::run(&asset),
-        Cmd::Pose { asset, clip, time, backend, json, obj } => jobs::pose::run(&PoseArgs { asset, clip, time, backend, json, obj, gpu }),
-        Cmd::Render { asset, clip, time, instances, size, out } => jobs::render::run(&RenderArgs { asset, clip, time, instances, size, out, gpu }),
-        Cmd::Bench { asset, clip, instances, frames, warmup, size, json, png } => {
-            jobs::bench::run(&BenchArgs { asset, clip, instances, frames, warmup, size, json, png, gpu })
-        }
+        Cmd::Pose {
+            asset,
+            clip,
+            time,
+            backend,
+            json,
+            obj,
+        } => jobs::pose::run(&PoseArgs {
+            asset,
+            clip,
+            time,
+            backend,
+            json,
+            obj,
+            gpu,
+        }),
+        Cmd::Render {
+            asset,
+            clip,
+            time,
+            instances,
+            size,
+            out,
+        } => jobs::render::run(&RenderArgs {
+            asset,
+            clip,
+            time,
+            instances,
+            size,
+            out,
+            gpu,
+        }),
+        Cmd::Bench {
+            asset,
+            clip,
+            instances,
+            frames,
+            warmup,
+            size,
+            json,
+            png,
+        } => jobs::bench::run(&BenchArgs {
+            asset,
+            clip,
+            instances,
+            frames,
+            warmup,
+            size,
+            json,
+            png,
+            gpu,
+        }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),
     }
 }

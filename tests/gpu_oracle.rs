@@ -15,18 +15,23 @@
 
 mod common;
 
+use bytemuck::Zeroable;
 use glam::{Mat4, Vec3};
 use horde::asset::Model;
 use horde::frame::Renderer;
 use horde::jobs::{cpu_pose, posed_bounds};
 use horde::passes::types::{oct_decode, FrameGpu, InstanceGpu};
-use bytemuck::Zeroable;
 
 /// Times to test for a clip: 0, up to 6 key times of its longest channel, the midpoints
 /// after them, the clip end, and a time past the end (wraps).
 fn test_times(model: &Model, clip: usize) -> Vec<f64> {
     let c = &model.clips[clip];
-    let keys = c.channels.iter().max_by_key(|ch| ch.times.len()).map(|ch| ch.times.clone()).unwrap_or_default();
+    let keys = c
+        .channels
+        .iter()
+        .max_by_key(|ch| ch.times.len())
+        .map(|ch| ch.times.clone())
+        .unwrap_or_default();
     let mut ts = vec![0.0f64];
     let step = (keys.len() / 6).max(1);
     for k in (0..keys.len()).step_by(step).take(6) {
@@ -52,7 +57,8 @@ fn cases(model: &Model) -> Vec<Case> {
         for t in test_times(model, clip) {
             let time = horde::anim::wrap_time(t, model.clips[clip].duration).unwrap();
             let i = v.len() as f32;
-            let world = Mat4::from_rotation_y(0.3 * i) * Mat4::from_translation(Vec3::new(i, 0.0, -0.5 * i));
+            let world = Mat4::from_rotation_y(0.3 * i)
+                * Mat4::from_translation(Vec3::new(i, 0.0, -0.5 * i));
             v.push(Case { clip, time, world });
         }
     }
@@ -60,7 +66,12 @@ fn cases(model: &Model) -> Vec<Case> {
 }
 
 fn check_asset(rel: &str) {
-    let model = horde::asset::load(&common::asset(rel)).expect("load");
+    let path = if rel.starts_with("builtin:") {
+        rel.to_string()
+    } else {
+        common::asset(rel)
+    };
+    let model = horde::asset::load(&path).expect("load");
     let (lo, hi) = posed_bounds(&model, Some(0), 0.0);
     let diag = (hi - lo).length();
     let tol_pos = 1e-4 * diag;
@@ -69,7 +80,10 @@ fn check_asset(rel: &str) {
     let ctx = common::context();
     {
         let mut r = Renderer::new(&ctx, &model, n, 64, 64).expect("renderer");
-        let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::new(c.world, c.clip as u32, c.time, [1.0; 4])).collect();
+        let inst: Vec<_> = cases
+            .iter()
+            .map(|c| InstanceGpu::new(c.world, c.clip as u32, c.time, [1.0; 4]))
+            .collect();
         r.frame(&FrameGpu::zeroed(), &inst, true).expect("frame");
         let globals = r.read_globals(n).unwrap();
         let skinned = r.read_skinned(n).unwrap();
@@ -95,7 +109,11 @@ fn check_asset(rel: &str) {
                     worst_p = worst_p.max(d / diag);
                     let cn = out.normals[v];
                     if cn.length_squared() > 0.5 {
-                        let ang = oct_decode(g.normal).dot(cn).clamp(-1.0, 1.0).acos().to_degrees();
+                        let ang = oct_decode(g.normal)
+                            .dot(cn)
+                            .clamp(-1.0, 1.0)
+                            .acos()
+                            .to_degrees();
                         assert!(ang <= 0.2, "{rel}: clip {} t={} primitive {pi} vertex {v}: normal off by {ang} degrees", c.clip, c.time);
                         worst_n = worst_n.max(ang);
                     }
@@ -117,7 +135,9 @@ fn matrix_diff(a: Mat4, b: Mat4) -> (f32, f32) {
             r = r.max((a[c * 4 + k] - b[c * 4 + k]).abs());
         }
     }
-    let t = (0..3).map(|k| (a[12 + k] - b[12 + k]).abs()).fold(0.0, f32::max);
+    let t = (0..3)
+        .map(|k| (a[12 + k] - b[12 + k]).abs())
+        .fold(0.0, f32::max);
     (r, t)
 }
 
@@ -156,4 +176,9 @@ fn gpu_matches_oracle_interpolation_test() {
     // Not skinned: every mesh node is a rigid palette entry, and the clips use STEP, LINEAR
     // and CUBICSPLINE on translation, rotation and scale.
     check_asset("InterpolationTest/InterpolationTest.glb");
+}
+
+#[test]
+fn gpu_matches_oracle_builtin_humanoid() {
+    check_asset("builtin:humanoid");
 }

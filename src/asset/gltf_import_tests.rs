@@ -462,63 +462,6 @@ fn generated_normals_are_area_weighted() {
     assert!(n[3].abs_diff_eq(Vec3::new(0.0, 1.0, 1.0).normalize(), 1e-6));
 }
 
-/// `cargo test --lib print_asset_summary -- --ignored --nocapture`: what each asset imports as.
-#[test]
-#[ignore]
-fn print_asset_summary() {
-    let all = [
-        "Fox/Fox.glb",
-        "CesiumMan/CesiumMan.glb",
-        "RiggedFigure/RiggedFigure.glb",
-        "RiggedSimple/RiggedSimple.glb",
-        "SimpleSkin/SimpleSkin.gltf",
-        "AnimatedMorphCube/AnimatedMorphCube.glb",
-        "NormalTangentMirrorTest/NormalTangentMirrorTest.glb",
-        "NormalTangentTest/NormalTangentTest.glb",
-        "InterpolationTest/InterpolationTest.glb",
-        "Gobot/Gobot.glb",
-    ];
-    for rel in all {
-        let m = load(rel);
-        let s = &m.skeleton;
-        println!(
-            "{rel}: {} nodes, {} skins, palette {}, {} verts, {} tris",
-            s.nodes.len(),
-            s.skins.len(),
-            s.palette.len(),
-            m.vertex_count(),
-            m.triangle_count()
-        );
-        for p in &m.primitives {
-            println!(
-                "  prim {}/{}: {} verts, material {}: {:?}",
-                p.source_mesh,
-                p.source_primitive,
-                p.positions.len(),
-                p.material,
-                p.attributes
-            );
-        }
-        for (i, c) in m.clips.iter().enumerate() {
-            println!(
-                "  clip {}: {:.3}s, {} channels",
-                c.label(i),
-                c.duration,
-                c.channels.len()
-            );
-        }
-        for t in &m.textures {
-            println!("  texture {}: {}x{}", t.name, t.width, t.height);
-        }
-        for mat in &m.materials {
-            println!(
-                "  material {}: base tex {:?}, normal tex {:?} scale {}",
-                mat.name, mat.base_color_texture, mat.normal_texture, mat.normal_scale
-            );
-        }
-    }
-}
-
 #[test]
 fn hierarchy_errors_and_skipped_targets() {
     let bytes = edited(|j| j["nodes"][4]["children"] = serde_json::json!([1]));

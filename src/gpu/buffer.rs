@@ -16,11 +16,21 @@ pub struct Buffer {
 
 impl Buffer {
     /// A buffer of `size` bytes (at least 4). Host-visible locations come back mapped.
-    pub fn new(ctx: &Arc<Context>, name: &str, size: u64, usage: vk::BufferUsageFlags, location: MemoryLocation) -> Result<Buffer> {
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
         let size = size.max(4);
-        let ci = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let ci = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: live device, valid create info.
-        let raw = unsafe { ctx.device.create_buffer(&ci, None) }.what(format!("vkCreateBuffer '{name}'"))?;
+        let raw = unsafe { ctx.device.create_buffer(&ci, None) }
+            .what(format!("vkCreateBuffer '{name}'"))?;
         // SAFETY: raw is a live buffer.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
         let alloc = ctx.allocator().allocate(&AllocationCreateDesc {
@@ -35,38 +45,77 @@ impl Buffer {
             Err(e) => {
                 // SAFETY: the buffer has no memory bound and is not in use.
                 unsafe { ctx.device.destroy_buffer(raw, None) };
-                return Err(GpuError::Alloc { name: name.into(), bytes: size, msg: e.to_string() });
+                return Err(GpuError::Alloc {
+                    name: name.into(),
+                    bytes: size,
+                    msg: e.to_string(),
+                });
             }
         };
         // SAFETY: memory from the allocator matches the buffer's requirements.
-        unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
-            .what(format!("vkBindBufferMemory '{name}'"))?;
-        Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.into(), allocation: Some(allocation) })
+        unsafe {
+            ctx.device
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+        }
+        .what(format!("vkBindBufferMemory '{name}'"))?;
+        Ok(Buffer {
+            ctx: ctx.clone(),
+            raw,
+            size,
+            name: name.into(),
+            allocation: Some(allocation),
+        })
     }
 
     /// A device-local buffer filled with `data` through a staging copy.
-    pub fn with_data(ctx: &Arc<Context>, name: &str, data: &[u8], usage: vk::BufferUsageFlags) -> Result<Buffer> {
-        let dst = Buffer::new(ctx, name, data.len() as u64, usage | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
+    pub fn with_data(
+        ctx: &Arc<Context>,
+        name: &str,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+    ) -> Result<Buffer> {
+        let dst = Buffer::new(
+            ctx,
+            name,
+            data.len() as u64,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+        )?;
         if data.is_empty() {
             return Ok(dst);
         }
-        let mut staging = Buffer::new(ctx, &format!("{name} (staging)"), data.len() as u64, vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu)?;
+        let mut staging = Buffer::new(
+            ctx,
+            &format!("{name} (staging)"),
+            data.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
         staging.write(0, data);
         ctx.one_shot(&format!("upload '{name}'"), |cmd| {
             let region = vk::BufferCopy::default().size(data.len() as u64);
             // SAFETY: both buffers are live and large enough.
-            unsafe { ctx.device.cmd_copy_buffer(cmd, staging.raw, dst.raw, &[region]) };
+            unsafe {
+                ctx.device
+                    .cmd_copy_buffer(cmd, staging.raw, dst.raw, &[region])
+            };
         })?;
         Ok(dst)
     }
 
     /// The mapped bytes of a host-visible buffer.
     pub fn mapped(&self) -> &[u8] {
-        self.allocation.as_ref().and_then(|a| a.mapped_slice()).expect("buffer is not host-visible")
+        self.allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .expect("buffer is not host-visible")
     }
 
     pub fn mapped_mut(&mut self) -> &mut [u8] {
-        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut()).expect("buffer is not host-visible")
+        self.allocation
+            .as_mut()
+            .and_then(|a| a.mapped_slice_mut())
+            .expect("buffer is not host-visible")
     }
 
     /// Copy `data` into a host-visible buffer at `offset` bytes.
@@ -75,7 +124,10 @@ impl Buffer {
     }
 
     pub fn descriptor(&self) -> vk::DescriptorBufferInfo {
-        vk::DescriptorBufferInfo::default().buffer(self.raw).offset(0).range(vk::WHOLE_SIZE)
+        vk::DescriptorBufferInfo::default()
+            .buffer(self.raw)
+            .offset(0)
+            .range(vk::WHOLE_SIZE)
     }
 }
 
@@ -92,7 +144,13 @@ impl Drop for Buffer {
 /// Copy `size` bytes at `offset` of a device buffer (created with TRANSFER_SRC) back to the
 /// host. Blocks until done. For tests, `horde pose` and one-off read-backs, not per frame.
 pub fn download(ctx: &Arc<Context>, src: &Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
-    let dst = Buffer::new(ctx, &format!("{} (read-back)", src.name), size, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
+    let dst = Buffer::new(
+        ctx,
+        &format!("{} (read-back)", src.name),
+        size,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
     ctx.one_shot(&format!("download '{}'", src.name), |cmd| {
         let region = vk::BufferCopy::default().src_offset(offset).size(size);
         // SAFETY: both buffers live; the range lies inside `src` (caller's contract).

@@ -36,12 +36,26 @@ pub fn stats(xs: &[f64]) -> Stats {
     let mut v = xs.to_vec();
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() {
-        return Stats { median_ms: 0.0, p95_ms: 0.0, min_ms: 0.0, max_ms: 0.0 };
+        return Stats {
+            median_ms: 0.0,
+            p95_ms: 0.0,
+            min_ms: 0.0,
+            max_ms: 0.0,
+        };
     }
     let n = v.len();
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
     let p95 = v[((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1];
-    Stats { median_ms: median, p95_ms: p95, min_ms: v[0], max_ms: v[n - 1] }
+    Stats {
+        median_ms: median,
+        p95_ms: p95,
+        min_ms: v[0],
+        max_ms: v[n - 1],
+    }
 }
 
 #[derive(Serialize)]
@@ -78,7 +92,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             for (i, inst) in instances.iter_mut().enumerate() {
                 // Each instance its own phase, so the crowd does not move in lock-step.
                 let phase = (i as f32 * 0.6180339).fract() * duration;
-                inst.time = if duration > 0.0 { (t + phase) % duration } else { 0.0 };
+                inst.time = if duration > 0.0 {
+                    (t + phase) % duration
+                } else {
+                    0.0
+                };
             }
             let start = Instant::now();
             let times = r.frame(&consts, &instances, true)?;
@@ -93,7 +111,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             eprint!("\rframe {}/{}", f + 1, a.warmup + a.frames);
         }
         eprintln!();
-        let passes = PASS_NAMES.iter().zip(&per_pass).map(|(n, v)| (n.to_string(), stats(v))).collect();
+        let passes = PASS_NAMES
+            .iter()
+            .zip(&per_pass)
+            .map(|(n, v)| (n.to_string(), stats(v)))
+            .collect();
         let report = Report {
             device: ctx.info.clone(),
             scene: a.asset.clone(),
@@ -111,7 +133,10 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let (report, img) = result?;
     print_table(&report);
     if let Some(p) = &a.json {
-        write_atomic(p, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
+        write_atomic(
+            p,
+            &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?,
+        )?;
     }
     if let Some(p) = &a.png {
         write_png(p, &img)?;
@@ -120,10 +145,24 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 }
 
 fn print_table(r: &Report) {
-    println!("device: {} ({} {}), Vulkan {}", r.device.name, r.device.driver_name, r.device.driver_info, r.device.api_version);
-    println!("{} instances of {}, {}x{}, {} frames", r.instances, r.scene, r.resolution[0], r.resolution[1], r.frames);
-    println!("{:<10} {:>10} {:>10} {:>10} {:>10}", "pass", "median ms", "p95 ms", "min ms", "max ms");
-    let row = |n: &str, s: &Stats| println!("{n:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}", s.median_ms, s.p95_ms, s.min_ms, s.max_ms);
+    println!(
+        "device: {} ({} {}), Vulkan {}",
+        r.device.name, r.device.driver_name, r.device.driver_info, r.device.api_version
+    );
+    println!(
+        "{} instances of {}, {}x{}, {} frames",
+        r.instances, r.scene, r.resolution[0], r.resolution[1], r.frames
+    );
+    println!(
+        "{:<10} {:>10} {:>10} {:>10} {:>10}",
+        "pass", "median ms", "p95 ms", "min ms", "max ms"
+    );
+    let row = |n: &str, s: &Stats| {
+        println!(
+            "{n:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            s.median_ms, s.p95_ms, s.min_ms, s.max_ms
+        )
+    };
     for n in PASS_NAMES {
         row(n, &r.passes[n]);
     }

@@ -30,26 +30,60 @@ pub fn describe(m: &Model) -> String {
     let mut s = String::new();
     let skel = &m.skeleton;
     let _ = writeln!(s, "{}", m.source);
-    let joint_of: std::collections::HashMap<u32, usize> =
-        skel.palette.iter().enumerate().filter_map(|(i, e)| matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i))).collect();
-    let _ = writeln!(s, "nodes: {} ({} skins, {} palette entries)", skel.nodes.len(), skel.skins.len(), skel.palette.len());
+    let joint_of: std::collections::HashMap<u32, usize> = skel
+        .palette
+        .iter()
+        .enumerate()
+        .filter_map(|(i, e)| {
+            matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "nodes: {} ({} skins, {} palette entries)",
+        skel.nodes.len(),
+        skel.skins.len(),
+        skel.palette.len()
+    );
     for (i, n) in skel.nodes.iter().enumerate() {
         let depth = std::iter::successors(n.parent, |&p| skel.nodes[p as usize].parent).count();
         let tag = match joint_of.get(&(i as u32)) {
             Some(j) => format!(" [joint, palette {j}]"),
             None => String::new(),
         };
-        let _ = writeln!(s, "  {}{} (node {}){tag}", "  ".repeat(depth), n.name, n.source_node);
+        let _ = writeln!(
+            s,
+            "  {}{} (node {}){tag}",
+            "  ".repeat(depth),
+            n.name,
+            n.source_node
+        );
     }
     let _ = writeln!(s, "clips: {}", m.clips.len());
     for (i, c) in m.clips.iter().enumerate() {
-        let mut kinds: Vec<String> = c.channels.iter().map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation))).collect();
+        let mut kinds: Vec<String> = c
+            .channels
+            .iter()
+            .map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation)))
+            .collect();
         kinds.sort();
         kinds.dedup();
         let name = c.name.clone().unwrap_or_else(|| "(unnamed)".into());
-        let _ = writeln!(s, "  {i}: {name}  duration {:.3} s, {} channels: {}", c.duration, c.channels.len(), kinds.join(", "));
+        let _ = writeln!(
+            s,
+            "  {i}: {name}  duration {:.3} s, {} channels: {}",
+            c.duration,
+            c.channels.len(),
+            kinds.join(", ")
+        );
     }
-    let _ = writeln!(s, "meshes: {} primitives, {} vertices, {} triangles", m.primitives.len(), m.vertex_count(), m.triangle_count());
+    let _ = writeln!(
+        s,
+        "meshes: {} primitives, {} vertices, {} triangles",
+        m.primitives.len(),
+        m.vertex_count(),
+        m.triangle_count()
+    );
     for p in &m.primitives {
         let _ = writeln!(
             s,
@@ -66,7 +100,10 @@ pub fn describe(m: &Model) -> String {
     }
     let _ = writeln!(s, "materials: {}", m.materials.len());
     for (i, mat) in m.materials.iter().enumerate() {
-        let tex = |t: Option<usize>| t.map(|i| format!("texture {i}")).unwrap_or_else(|| "none".into());
+        let tex = |t: Option<usize>| {
+            t.map(|i| format!("texture {i}"))
+                .unwrap_or_else(|| "none".into())
+        };
         let _ = writeln!(
             s,
             "  {i}: {}  base colour {:?} ({}), normal map {} (scale {})",

@@ -106,7 +106,12 @@ pub fn pack_vertices(model: &Model) -> (Vec<SkinVertexGpu>, Vec<[f32; 4]>) {
                 w3: w[3],
             });
             let uv = p.uvs[i];
-            attrs.push([uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0]);
+            attrs.push([
+                uv.x,
+                uv.y,
+                if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 },
+                0.0,
+            ]);
         }
     }
     (verts, attrs)
@@ -119,21 +124,42 @@ impl GpuCharacter {
         let rest: Vec<[f32; 4]> = skel
             .nodes
             .iter()
-            .flat_map(|n| [n.rest.translation.extend(0.0).to_array(), n.rest.rotation.to_array(), n.rest.scale.extend(0.0).to_array()])
+            .flat_map(|n| {
+                [
+                    n.rest.translation.extend(0.0).to_array(),
+                    n.rest.rotation.to_array(),
+                    n.rest.scale.extend(0.0).to_array(),
+                ]
+            })
             .collect();
-        let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
+        let parents: Vec<i32> = skel
+            .nodes
+            .iter()
+            .map(|n| n.parent.map(|p| p as i32).unwrap_or(-1))
+            .collect();
         let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
-        let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
+        let ibm: Vec<[f32; 16]> = skel
+            .palette
+            .iter()
+            .map(|&e| skel.palette_inverse_bind(e).to_cols_array())
+            .collect();
         let (verts, attrs) = pack_vertices(model);
         let mut indices = Vec::new();
         let mut draws = Vec::new();
         let mut base = 0i32;
         for p in &model.primitives {
-            draws.push(DrawRange { first_index: indices.len() as u32, index_count: p.indices.len() as u32, vertex_offset: base, material: p.material });
+            draws.push(DrawRange {
+                first_index: indices.len() as u32,
+                index_count: p.indices.len() as u32,
+                vertex_offset: base,
+                material: p.material,
+            });
             indices.extend_from_slice(&p.indices);
             base += p.positions.len() as i32;
         }
-        let up = |name: &str, data: &[u8], usage| Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage);
+        let up = |name: &str, data: &[u8], usage| {
+            Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage)
+        };
         let mut c = GpuCharacter {
             node_count: skel.nodes.len() as u32,
             palette_count: skel.palette.len() as u32,
@@ -149,24 +175,57 @@ impl GpuCharacter {
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
             vertices: up("bind-pose vertices", cast_slice(&verts), STORAGE)?,
             attrs: up("vertex uv+sign", cast_slice(&attrs), STORAGE)?,
-            indices: up("indices", cast_slice(&indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
+            indices: up(
+                "indices",
+                cast_slice(&indices),
+                vk::BufferUsageFlags::INDEX_BUFFER,
+            )?,
             draws,
             materials: Vec::new(),
             bytes: 0,
         };
         c.materials = upload_materials(ctx, model)?;
-        c.bytes = [&c.channels, &c.times, &c.values, &c.rest, &c.parents, &c.palette_nodes, &c.inverse_bind, &c.vertices, &c.attrs, &c.indices]
-            .iter()
-            .map(|b| b.size)
-            .sum::<u64>()
-            + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3).sum::<u64>();
+        c.bytes = [
+            &c.channels,
+            &c.times,
+            &c.values,
+            &c.rest,
+            &c.parents,
+            &c.palette_nodes,
+            &c.inverse_bind,
+            &c.vertices,
+            &c.attrs,
+            &c.indices,
+        ]
+        .iter()
+        .map(|b| b.size)
+        .sum::<u64>()
+            + model
+                .textures
+                .iter()
+                .map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3)
+                .sum::<u64>();
         Ok(c)
     }
 }
 
 fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial>> {
-    let white = Arc::new(Image::texture_rgba8(ctx, "default base colour (white)", 1, 1, &[255, 255, 255, 255], true)?);
-    let flat = Arc::new(Image::texture_rgba8(ctx, "default normal map (flat)", 1, 1, &[128, 128, 255, 255], false)?);
+    let white = Arc::new(Image::texture_rgba8(
+        ctx,
+        "default base colour (white)",
+        1,
+        1,
+        &[255, 255, 255, 255],
+        true,
+    )?);
+    let flat = Arc::new(Image::texture_rgba8(
+        ctx,
+        "default normal map (flat)",
+        1,
+        1,
+        &[128, 128, 255, 255],
+        false,
+    )?);
     // Each texture is uploaded once per colour space it is used in.
     let mut cache: std::collections::HashMap<(usize, bool), Arc<Image>> = Default::default();
     let mut tex = |i: usize, srgb: bool| -> Result<Arc<Image>> {
@@ -174,18 +233,47 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
             return Ok(t.clone());
         }
         let t = &model.textures[i];
-        let img = Arc::new(Image::texture_rgba8(ctx, &format!("{}: texture {}", model.source, t.name), t.width, t.height, &t.rgba, srgb)?);
+        let img = Arc::new(Image::texture_rgba8(
+            ctx,
+            &format!("{}: texture {}", model.source, t.name),
+            t.width,
+            t.height,
+            &t.rgba,
+            srgb,
+        )?);
         cache.insert((i, srgb), img.clone());
         Ok(img)
     };
     let mut out = Vec::new();
     for m in &model.materials {
-        let base = match m.base_color_texture { Some(i) => tex(i, true)?, None => white.clone() };
-        let normal = match m.normal_texture { Some(i) => tex(i, false)?, None => flat.clone() };
-        let u = MaterialGpu { base_color: m.base_color.to_array(), normal_scale: m.normal_scale, has_normal_map: m.normal_texture.is_some() as u32, _pad0: 0, _pad1: 0 };
-        let mut uniform = Buffer::new(ctx, &format!("{}: material {}", model.source, m.name), std::mem::size_of::<MaterialGpu>() as u64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?;
+        let base = match m.base_color_texture {
+            Some(i) => tex(i, true)?,
+            None => white.clone(),
+        };
+        let normal = match m.normal_texture {
+            Some(i) => tex(i, false)?,
+            None => flat.clone(),
+        };
+        let u = MaterialGpu {
+            base_color: m.base_color.to_array(),
+            normal_scale: m.normal_scale,
+            has_normal_map: m.normal_texture.is_some() as u32,
+            _pad0: 0,
+            _pad1: 0,
+        };
+        let mut uniform = Buffer::new(
+            ctx,
+            &format!("{}: material {}", model.source, m.name),
+            std::mem::size_of::<MaterialGpu>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
         uniform.write(0, bytemuck::bytes_of(&u));
-        out.push(GpuMaterial { uniform, base, normal });
+        out.push(GpuMaterial {
+            uniform,
+            base,
+            normal,
+        });
     }
     Ok(out)
 }

@@ -22,10 +22,34 @@ pub struct DrawPass {
 impl DrawPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
         use vk::DescriptorType as T;
-        let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
-        let set1: &[T] = &[T::UNIFORM_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
-        let layout = Layout::new(ctx, "draw", &[set0, set1], vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT, max_sets)?;
-        let desc = GraphicsDesc { name: "draw", spirv: spirv::DRAW, vs_entry: c"vs_main", fs_entry: c"fs_main", color_format: COLOR_FORMAT, depth_format: DEPTH_FORMAT, cull: vk::CullModeFlags::BACK };
+        let set0: &[T] = &[
+            T::UNIFORM_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+        ];
+        let set1: &[T] = &[
+            T::UNIFORM_BUFFER,
+            T::SAMPLED_IMAGE,
+            T::SAMPLED_IMAGE,
+            T::SAMPLER,
+        ];
+        let layout = Layout::new(
+            ctx,
+            "draw",
+            &[set0, set1],
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            max_sets,
+        )?;
+        let desc = GraphicsDesc {
+            name: "draw",
+            spirv: spirv::DRAW,
+            vs_entry: c"vs_main",
+            fs_entry: c"fs_main",
+            color_format: COLOR_FORMAT,
+            depth_format: DEPTH_FORMAT,
+            cull: vk::CullModeFlags::BACK,
+        };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
         let sci = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::LINEAR)
@@ -36,14 +60,34 @@ impl DrawPass {
             .max_lod(vk::LOD_CLAMP_NONE);
         // SAFETY: live device.
         let sampler = unsafe { ctx.device.create_sampler(&sci, None) }.what("vkCreateSampler")?;
-        Ok(DrawPass { ctx: ctx.clone(), layout, pipeline, sampler })
+        Ok(DrawPass {
+            ctx: ctx.clone(),
+            layout,
+            pipeline,
+            sampler,
+        })
     }
 
     /// Set 0: frame, skinned vertices, static attributes, instances.
-    pub fn bind_frame(&self, frame: &Buffer, skinned: &Buffer, ch: &GpuCharacter, instances: &Buffer) -> Result<vk::DescriptorSet> {
+    pub fn bind_frame(
+        &self,
+        frame: &Buffer,
+        skinned: &Buffer,
+        ch: &GpuCharacter,
+        instances: &Buffer,
+    ) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
-        write_buffers(&self.ctx, set, &[(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, skinned), (2, s, &ch.attrs), (3, s, instances)]);
+        write_buffers(
+            &self.ctx,
+            set,
+            &[
+                (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
+                (1, s, skinned),
+                (2, s, &ch.attrs),
+                (3, s, instances),
+            ],
+        );
         Ok(set)
     }
 
@@ -53,14 +97,34 @@ impl DrawPass {
             .iter()
             .map(|m| {
                 let set = self.layout.alloc(1)?;
-                write_buffers(&self.ctx, set, &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform)]);
-                let img = |v: vk::ImageView| [vk::DescriptorImageInfo::default().image_view(v).image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
+                write_buffers(
+                    &self.ctx,
+                    set,
+                    &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform)],
+                );
+                let img = |v: vk::ImageView| {
+                    [vk::DescriptorImageInfo::default()
+                        .image_view(v)
+                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]
+                };
                 let (b, n) = (img(m.base.view), img(m.normal.view));
                 let s = [vk::DescriptorImageInfo::default().sampler(self.sampler)];
                 let w = [
-                    vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLED_IMAGE).image_info(&b),
-                    vk::WriteDescriptorSet::default().dst_set(set).dst_binding(2).descriptor_type(vk::DescriptorType::SAMPLED_IMAGE).image_info(&n),
-                    vk::WriteDescriptorSet::default().dst_set(set).dst_binding(3).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&s),
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(set)
+                        .dst_binding(1)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(&b),
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(set)
+                        .dst_binding(2)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(&n),
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(set)
+                        .dst_binding(3)
+                        .descriptor_type(vk::DescriptorType::SAMPLER)
+                        .image_info(&s),
                 ];
                 // SAFETY: set, views and sampler are live; types match the layout.
                 unsafe { self.ctx.device.update_descriptor_sets(&w, &[]) };
@@ -71,7 +135,16 @@ impl DrawPass {
 
     /// Record the render pass: clear, then one instanced indexed draw per primitive.
     /// `color` must be in COLOR_ATTACHMENT_OPTIMAL, `depth` in DEPTH_ATTACHMENT_OPTIMAL.
-    pub fn record(&self, cmd: vk::CommandBuffer, color: &Image, depth: &Image, frame_set: vk::DescriptorSet, material_sets: &[vk::DescriptorSet], ch: &GpuCharacter, instances: u32) {
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        color: &Image,
+        depth: &Image,
+        frame_set: vk::DescriptorSet,
+        material_sets: &[vk::DescriptorSet],
+        ch: &GpuCharacter,
+        instances: u32,
+    ) {
         let d = &self.ctx.device;
         let ext = color.extent;
         let ca = [vk::RenderingAttachmentInfo::default()
@@ -79,16 +152,34 @@ impl DrawPass {
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: CLEAR } })];
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue { float32: CLEAR },
+            })];
         let da = vk::RenderingAttachmentInfo::default()
             .image_view(depth.view)
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
-        let ri = vk::RenderingInfo::default().render_area(ext.into()).layer_count(1).color_attachments(&ca).depth_attachment(&da);
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            });
+        let ri = vk::RenderingInfo::default()
+            .render_area(ext.into())
+            .layer_count(1)
+            .color_attachments(&ca)
+            .depth_attachment(&da);
         // Negative height: clip-space y up, as glTF/OpenGL, with counter-clockwise front faces.
-        let vp = vk::Viewport { x: 0.0, y: ext.height as f32, width: ext.width as f32, height: -(ext.height as f32), min_depth: 0.0, max_depth: 1.0 };
+        let vp = vk::Viewport {
+            x: 0.0,
+            y: ext.height as f32,
+            width: ext.width as f32,
+            height: -(ext.height as f32),
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
         // SAFETY: recording command buffer; all handles live; layouts as documented above.
         unsafe {
             d.cmd_begin_rendering(cmd, &ri);
@@ -96,11 +187,32 @@ impl DrawPass {
             d.cmd_set_scissor(cmd, 0, &[ext.into()]);
             if instances > 0 {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.layout.pipeline_layout, 0, &[frame_set], &[]);
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout.pipeline_layout,
+                    0,
+                    &[frame_set],
+                    &[],
+                );
                 d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
                 for r in &ch.draws {
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.layout.pipeline_layout, 1, &[material_sets[r.material]], &[]);
-                    d.cmd_draw_indexed(cmd, r.index_count, instances, r.first_index, r.vertex_offset, 0);
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        self.layout.pipeline_layout,
+                        1,
+                        &[material_sets[r.material]],
+                        &[],
+                    );
+                    d.cmd_draw_indexed(
+                        cmd,
+                        r.index_count,
+                        instances,
+                        r.first_index,
+                        r.vertex_offset,
+                        0,
+                    );
                 }
             }
             d.cmd_end_rendering(cmd);

@@ -36,7 +36,14 @@ pub struct InstanceGpu {
 
 impl InstanceGpu {
     pub fn new(world: Mat4, clip: u32, time: f32, tint: [f32; 4]) -> Self {
-        InstanceGpu { world: world.to_cols_array_2d(), tint, clip, time, _pad0: 0, _pad1: 0 }
+        InstanceGpu {
+            world: world.to_cols_array_2d(),
+            tint,
+            clip,
+            time,
+            _pad0: 0,
+            _pad1: 0,
+        }
     }
 }
 

@@ -1,0 +1,185 @@
+//! Rendered images against reference PNGs made by horde (tests/reference/), and a check that
+//! every character is where the camera says it should be.
+//!
+//! Tolerance: at most 0.5 % of pixels may differ by more than 24 (of 255) in any channel, and
+//! the mean absolute difference must stay below 1.5. lavapipe renders the same image bit for
+//! bit on the same build; the margin is for other rasterisers (edge coverage rules, texture
+//! filtering precision), while a misplaced limb, a wrong texture or wrong lighting changes
+//! several percent of the character's pixels. On failure the test writes the rendered image and
+//! a difference image (red where pixels differ) to target/image-failures/. Set HORDE_BLESS=1 to
+//! rewrite the references after a deliberate change, then look at them.
+
+mod common;
+
+use glam::{Mat4, Vec3, Vec4};
+use horde::frame::Renderer;
+use horde::jobs::render::{frame_constants, grid_scene};
+use horde::passes::draw::CLEAR;
+use image::RgbaImage;
+use std::path::PathBuf;
+
+const MAX_BAD_FRACTION: f64 = 0.005;
+const BAD_DELTA: u8 = 24;
+const MAX_MEAN_DIFF: f64 = 1.5;
+
+fn render(
+    asset: &str,
+    clip: &str,
+    time: f32,
+    n: u32,
+    w: u32,
+    h: u32,
+) -> (RgbaImage, Vec<Vec3>, Mat4) {
+    let model = horde::asset::load(asset).expect("load");
+    let clip = model.find_clip(clip).expect("clip");
+    let aspect = w as f32 / h as f32;
+    let (instances, view) = grid_scene(&model, Some(clip), time, n, aspect);
+    let consts = frame_constants(&view, aspect);
+    let ctx = common::context();
+    let img = {
+        let mut r = Renderer::new(&ctx, &model, n, w, h).expect("renderer");
+        r.frame(&consts, &instances, true).expect("frame");
+        r.image()
+    };
+    common::finish(ctx);
+    let (lo, hi) = horde::jobs::posed_bounds(&model, Some(clip), time);
+    let centres = instances
+        .iter()
+        .map(|i| Mat4::from_cols_array_2d(&i.world).transform_point3((lo + hi) * 0.5))
+        .collect();
+    (img, centres, Mat4::from_cols_array_2d(&consts.view_proj))
+}
+
+fn srgb_clear() -> [u8; 3] {
+    let enc = |c: f32| {
+        let s = if c <= 0.0031308 {
+            c * 12.92
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        };
+        (s * 255.0).round() as u8
+    };
+    [enc(CLEAR[0]), enc(CLEAR[1]), enc(CLEAR[2])]
+}
+
+/// Every instance's posed centre projects onto character pixels (not background).
+fn assert_characters_where_expected(img: &RgbaImage, centres: &[Vec3], view_proj: Mat4) {
+    let bg = srgb_clear();
+    let (w, h) = (img.width() as f32, img.height() as f32);
+    for (i, c) in centres.iter().enumerate() {
+        let p = view_proj * Vec4::new(c.x, c.y, c.z, 1.0);
+        let (x, y) = (((p.x / p.w) * 0.5 + 0.5) * w, (0.5 - (p.y / p.w) * 0.5) * h);
+        assert!(
+            x >= 0.0 && x < w && y >= 0.0 && y < h,
+            "instance {i} projects outside the image ({x}, {y})"
+        );
+        // Look in a small window: the centre of the bounds may fall between the legs.
+        let r = (w.min(h) * 0.01).max(2.0) as i32;
+        let hit = (-r..=r)
+            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+            .any(|(dx, dy)| {
+                let (px, py) = (
+                    (x as i32 + dx).clamp(0, w as i32 - 1) as u32,
+                    (y as i32 + dy).clamp(0, h as i32 - 1) as u32,
+                );
+                let q = img.get_pixel(px, py).0;
+                (0..3).any(|k| (q[k] as i32 - bg[k] as i32).abs() > 3)
+            });
+        assert!(
+            hit,
+            "no character pixels around instance {i}'s centre at ({x:.0}, {y:.0})"
+        );
+    }
+}
+
+fn compare_with_reference(name: &str, img: &RgbaImage) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let reference = root.join("tests/reference").join(format!("{name}.png"));
+    if std::env::var("HORDE_BLESS").is_ok_and(|v| v == "1") {
+        img.save(&reference).unwrap();
+        eprintln!("wrote {}", reference.display());
+        return;
+    }
+    let want = image::open(&reference)
+        .unwrap_or_else(|e| {
+            panic!(
+                "reference {}: {e} (make it with HORDE_BLESS=1)",
+                reference.display()
+            )
+        })
+        .to_rgba8();
+    assert_eq!(
+        want.dimensions(),
+        img.dimensions(),
+        "{name}: size differs from the reference"
+    );
+    let mut diff = RgbaImage::new(img.width(), img.height());
+    let (mut bad, mut sum) = (0usize, 0u64);
+    for (x, y, p) in img.enumerate_pixels() {
+        let q = want.get_pixel(x, y);
+        let d = (0..3)
+            .map(|k| (p[k] as i32 - q[k] as i32).unsigned_abs() as u8)
+            .max()
+            .unwrap();
+        sum += d as u64;
+        if d > BAD_DELTA {
+            bad += 1;
+        }
+        let g = p[1] / 3;
+        diff.put_pixel(
+            x,
+            y,
+            if d > BAD_DELTA {
+                image::Rgba([255, 0, 0, 255])
+            } else {
+                image::Rgba([g, g, g, 255])
+            },
+        );
+    }
+    let total = (img.width() * img.height()) as f64;
+    let (frac, mean) = (bad as f64 / total, sum as f64 / total);
+    eprintln!(
+        "{name}: {:.4} % of pixels differ by more than {BAD_DELTA}, mean difference {mean:.3}",
+        frac * 100.0
+    );
+    if frac > MAX_BAD_FRACTION || mean > MAX_MEAN_DIFF {
+        let out = root.join("target/image-failures");
+        std::fs::create_dir_all(&out).unwrap();
+        img.save(out.join(format!("{name}.png"))).unwrap();
+        diff.save(out.join(format!("{name}.diff.png"))).unwrap();
+        panic!(
+            "{name}: differs from {} ({:.3} % bad pixels, mean {mean:.3}); see {}",
+            reference.display(),
+            frac * 100.0,
+            out.display()
+        );
+    }
+}
+
+#[test]
+fn builtin_crowd_matches_reference() {
+    let (img, centres, vp) = render("builtin:humanoid", "walk", 0.35, 16, 480, 270);
+    assert_characters_where_expected(&img, &centres, vp);
+    compare_with_reference("builtin_crowd", &img);
+}
+
+#[test]
+fn gobot_normal_mapped_matches_reference() {
+    let (img, centres, vp) = render(&common::asset("Gobot/Gobot.glb"), "Idle", 0.5, 1, 320, 320);
+    assert_characters_where_expected(&img, &centres, vp);
+    compare_with_reference("gobot", &img);
+}
+
+#[test]
+fn cesium_man_crowd_matches_reference() {
+    let (img, centres, vp) = render(
+        &common::asset("CesiumMan/CesiumMan.glb"),
+        "0",
+        1.0,
+        4,
+        320,
+        240,
+    );
+    assert_characters_where_expected(&img, &centres, vp);
+    compare_with_reference("cesium_man", &img);
+}
