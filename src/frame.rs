@@ -108,6 +108,33 @@ fn frame_buffers(ctx: &Arc<Context>, ch: &GpuCharacter, n: u64) -> Result<FrameB
     })
 }
 
+/// Storage writes of one compute pass made visible to the next compute pass.
+fn compute_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
+    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+    memory_barrier(
+        ctx,
+        cmd,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_WRITE,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_READ,
+    );
+}
+
+/// Skinned vertices (and every other compute result) to the vertex shader and to transfers.
+fn compute_to_vertex_and_transfer(ctx: &Context, cmd: vk::CommandBuffer) {
+    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+    let dst_access = A::SHADER_STORAGE_READ | A::TRANSFER_READ;
+    memory_barrier(
+        ctx,
+        cmd,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_WRITE,
+        S::VERTEX_SHADER | S::TRANSFER,
+        dst_access,
+    );
+}
+
 impl Renderer {
     pub fn new(
         ctx: &Arc<Context>,
@@ -270,41 +297,22 @@ impl Renderer {
         let (ctx, cmd, ch) = (&*self.ctx, self.cmd, &self.character);
         use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         self.timestamps.reset(cmd);
+        // Each timestamp follows the barrier that ends its pass, so a driver that completes
+        // work at barriers (lavapipe) charges it to the pass that did it.
         self.timestamps.mark(cmd);
         self.sample.record(ctx, cmd, self.sets[0], n, ch.node_count);
-        self.timestamps.mark(cmd);
         // sample → fk: local poses written, read by the hierarchy walk.
-        memory_barrier(
-            ctx,
-            cmd,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_READ,
-        );
+        compute_to_compute(ctx, cmd);
+        self.timestamps.mark(cmd);
         self.fk.record(ctx, cmd, self.sets[1], n);
-        self.timestamps.mark(cmd);
         // fk → skin: palettes written, read per vertex.
-        memory_barrier(
-            ctx,
-            cmd,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_READ,
-        );
-        self.skin.record(ctx, cmd, self.sets[2], n, ch.vertex_count);
+        compute_to_compute(ctx, cmd);
         self.timestamps.mark(cmd);
+        self.skin.record(ctx, cmd, self.sets[2], n, ch.vertex_count);
         // skin → draw: skinned vertices written by compute, pulled by the vertex shader;
         // also makes every compute result visible to transfers (read-back).
-        memory_barrier(
-            ctx,
-            cmd,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_WRITE,
-            S::VERTEX_SHADER | S::TRANSFER,
-            A::SHADER_STORAGE_READ | A::TRANSFER_READ,
-        );
+        compute_to_vertex_and_transfer(ctx, cmd);
+        self.timestamps.mark(cmd);
         if draw {
             let (cr, dr) = (Image::range(COLOR_FORMAT, 1), Image::range(DEPTH_FORMAT, 1));
             barrier(
