@@ -30,7 +30,9 @@ pub fn slerp_long(a: Quat, b: Quat, t: f32) -> Quat {
     let a = Vec4::from(a);
     let b = Vec4::from(b);
     let d = a.dot(b).clamp(-1.0, 1.0);
-    if d.abs() > 0.9995 {
+    // Only near-parallel inputs are a short arc where lerp is close to slerp; near-antipodal
+    // ones (d near -1) are an arc of almost 180 degrees, which lerp would cut straight across.
+    if d > 0.9995 {
         return Quat::from_vec4(a.lerp(b, t).normalize());
     }
     let theta = d.acos();
