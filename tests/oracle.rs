@@ -1,0 +1,512 @@
+//! The CPU oracle (`horde::anim`) pinned to answers worked out by hand.
+//!
+//! Every GPU pass is tested against the oracle, so the oracle itself is tested here against
+//! numbers that do not come from the code: each expected value has its formula and its
+//! arithmetic written next to it. Shape follows ozz-animation's tests: invalid inputs first,
+//! then behaviour on tiny skeletons (drawn as trees), then degenerate cases by name.
+//!
+//! Tolerances:
+//!   EXACT = 1e-6: results of exact arithmetic (sums and products of short binary fractions,
+//!                 values copied unchanged from a key).
+//!   TRIG  = 1e-5: results through sin/cos/acos/sqrt/normalise, or hand arithmetic rounded
+//!                 to 7-8 significant digits, or f32 key times whose `u` is only close to the
+//!                 intended fraction.
+//!
+//! Conventions: glam matrices are column-major with column vectors, so `Mat4::from_cols`
+//! takes (x_axis, y_axis, z_axis, w_axis), w_axis being the translation. A rotation of `a`
+//! about unit axis n is the quaternion (n sin(a/2), cos(a/2)), written (x, y, z, w).
+//! Rz(a) below is such a rotation about +Z: it maps +X to (cos a, sin a, 0).
+
+use glam::{Mat4, Quat, Vec3, Vec4};
+use horde::anim::fk::{local_to_model, model_to_palette};
+use horde::anim::quat::{nlerp_short, slerp_long, slerp_short};
+use horde::anim::sample::{find_key, sample_channel, sample_clip, wrap_time};
+use horde::anim::skin::{blend_matrix, skin_primitive, SkinnedVertices};
+use horde::asset::{
+    Channel, ChannelPath, Clip, Interpolation, Model, PaletteEntry, Primitive, SkelNode, Skeleton,
+    Skin, Transform,
+};
+
+const EXACT: f32 = 1e-6;
+const TRIG: f32 = 1e-5;
+
+// sin and cos of the angles used below, to 8-9 digits (from tables / a calculator, not code):
+const S45: f32 = 0.707_106_78; // sin 45° = cos 45° = 1/√2
+const S22_5: f32 = 0.382_683_43; // sin 22.5°  = cos 67.5°
+const C22_5: f32 = 0.923_879_53; // cos 22.5°  = sin 67.5°
+const S11_25: f32 = 0.195_090_32; // sin 11.25° = cos 78.75°
+const C11_25: f32 = 0.980_785_28; // cos 11.25° = sin 78.75°
+const S33_75: f32 = 0.555_570_23; // sin 33.75°
+const C33_75: f32 = 0.831_469_61; // cos 33.75°
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+// ---------------------------------------------------------------------------------------------
+
+#[track_caller]
+fn close(what: &str, got: f32, want: f32, tol: f32) {
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got}, want {want} (tolerance {tol})"
+    );
+}
+
+#[track_caller]
+fn close3(what: &str, got: Vec3, want: Vec3, tol: f32) {
+    assert!(
+        got.abs_diff_eq(want, tol),
+        "{what}: got {got}, want {want} (tolerance {tol})"
+    );
+}
+
+#[track_caller]
+fn close4(what: &str, got: Vec4, want: Vec4, tol: f32) {
+    assert!(
+        got.abs_diff_eq(want, tol),
+        "{what}: got {got}, want {want} (tolerance {tol})"
+    );
+}
+
+#[track_caller]
+fn closeq(what: &str, got: Quat, want: [f32; 4], tol: f32) {
+    close4(what, Vec4::from(got), Vec4::from_array(want), tol);
+}
+
+/// Same rotation: q and -q are equal as rotations, so compare |dot| with 1.
+#[track_caller]
+fn same_rotation(what: &str, got: Quat, want: Quat, tol: f32) {
+    let d = Vec4::from(got).dot(Vec4::from(want)).abs();
+    assert!(
+        (d - 1.0).abs() <= tol,
+        "{what}: {got} and {want} are not the same rotation (|dot| = {d})"
+    );
+}
+
+#[track_caller]
+fn close_mat(what: &str, got: Mat4, want: Mat4, tol: f32) {
+    assert!(
+        got.abs_diff_eq(want, tol),
+        "{what}:\n got  {got}\n want {want} (tolerance {tol})"
+    );
+}
+
+fn v4(x: f32, y: f32, z: f32) -> Vec4 {
+    Vec4::new(x, y, z, 0.0)
+}
+
+fn q4(q: [f32; 4]) -> Vec4 {
+    Vec4::from_array(q)
+}
+
+/// Rotation of `deg` degrees about +Z (glam builds it; expected values are never built so).
+fn rz(deg: f32) -> Quat {
+    Quat::from_rotation_z(deg.to_radians())
+}
+
+fn trs(t: Vec3, r: Quat, s: Vec3) -> Transform {
+    Transform {
+        translation: t,
+        rotation: r,
+        scale: s,
+    }
+}
+
+fn at(t: Vec3) -> Transform {
+    trs(t, Quat::IDENTITY, Vec3::ONE)
+}
+
+fn node(name: &str, parent: Option<u32>, rest: Transform) -> SkelNode {
+    SkelNode {
+        name: name.into(),
+        source_node: 0,
+        parent,
+        rest,
+    }
+}
+
+fn skeleton(nodes: Vec<SkelNode>) -> Skeleton {
+    Skeleton {
+        nodes,
+        skins: vec![],
+        palette: vec![],
+    }
+}
+
+fn channel(
+    path: ChannelPath,
+    interpolation: Interpolation,
+    times: &[f32],
+    values: &[Vec4],
+) -> Channel {
+    Channel {
+        node: 0,
+        path,
+        interpolation,
+        times: times.to_vec(),
+        values: values.to_vec(),
+    }
+}
+
+fn rest_locals(skel: &Skeleton) -> Vec<Transform> {
+    skel.nodes.iter().map(|n| n.rest).collect()
+}
+
+fn model_of(skel: &Skeleton, local: &[Transform]) -> Vec<Mat4> {
+    let mut out = vec![Mat4::ZERO; skel.nodes.len()];
+    local_to_model(skel, local, &mut out);
+    out
+}
+
+fn palette_of(skel: &Skeleton, model: &[Mat4], world: Mat4) -> Vec<Mat4> {
+    let mut out = vec![Mat4::ZERO; skel.palette.len()];
+    model_to_palette(skel, model, world, &mut out);
+    out
+}
+
+/// Rotation angle of a unit quaternion in degrees, in [0, 360): 2 acos(w).
+fn angle_deg(q: Quat) -> f32 {
+    2.0 * q.w.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+// ---------------------------------------------------------------------------------------------
+// wrap_time
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn wrap_time_rejects_nan_infinite_and_negative_times() {
+    assert_eq!(wrap_time(f64::NAN, 2.0), None);
+    assert_eq!(wrap_time(f64::INFINITY, 2.0), None);
+    assert_eq!(wrap_time(f64::NEG_INFINITY, 2.0), None);
+    assert_eq!(wrap_time(-0.5, 2.0), None);
+    assert_eq!(wrap_time(-1e-12, 2.0), None);
+}
+
+#[test]
+fn wrap_time_zero_is_zero() {
+    assert_eq!(wrap_time(0.0, 2.0), Some(0.0));
+}
+
+#[test]
+fn wrap_time_inside_the_clip_is_unchanged() {
+    // 0.75 < 2: no wrap. 0.75 is exact in binary.
+    assert_eq!(wrap_time(0.75, 2.0), Some(0.75));
+}
+
+#[test]
+fn wrap_time_at_duration_is_duration_so_the_end_samples_the_last_keys() {
+    // t == d must not wrap to 0: the last frame of a clip shows the last keys.
+    assert_eq!(wrap_time(2.0, 2.0), Some(2.0));
+    // Also for a duration that is not a short binary fraction (the f32 nearest 5/3).
+    let d = 1.666_666_6_f32;
+    assert_eq!(wrap_time(d as f64, d), Some(d));
+}
+
+#[test]
+fn wrap_time_past_the_end_wraps_modulo_duration() {
+    // t = 2.5 d with d = 2: 5.0 mod 2.0 = 1.0 = 0.5 d (all exact in binary).
+    assert_eq!(wrap_time(5.0, 2.0), Some(1.0));
+    // d = 0.25, t = 2.5 d = 0.625: 0.625 - 2 * 0.25 = 0.125 = 0.5 d.
+    assert_eq!(wrap_time(0.625, 0.25), Some(0.125));
+    // Long run times stay exact (computed in f64): 1e6 + 0.5 seconds into a 2 s clip is
+    // 1e6 = 500000 * 2 whole loops plus 0.5.
+    assert_eq!(wrap_time(1_000_000.5, 2.0), Some(0.5));
+}
+
+#[test]
+fn wrap_time_zero_duration_is_zero() {
+    // A clip of one key at t = 0 (or no keys): every time samples t = 0.
+    assert_eq!(wrap_time(0.0, 0.0), Some(0.0));
+    assert_eq!(wrap_time(3.7, 0.0), Some(0.0));
+    assert_eq!(wrap_time(1e9, 0.0), Some(0.0));
+}
+
+// ---------------------------------------------------------------------------------------------
+// find_key
+// ---------------------------------------------------------------------------------------------
+
+// Keys at 0, 1, 3, 6 (intervals of 1, 2 and 3 seconds).
+const TIMES: [f32; 4] = [0.0, 1.0, 3.0, 6.0];
+
+#[test]
+fn find_key_empty_times_is_key_zero() {
+    // Not a valid channel (validate() refuses it), but find_key must not index out of range.
+    assert_eq!(find_key(&[], 1.0), (0, 0.0));
+}
+
+#[test]
+fn find_key_before_first_key_clamps_to_key_zero() {
+    assert_eq!(find_key(&TIMES, -1.0), (0, 0.0));
+    assert_eq!(find_key(&[0.5, 1.0], 0.25), (0, 0.0));
+}
+
+#[test]
+fn find_key_exactly_on_each_key() {
+    // On key k: interval k, u = 0; on the last key: (last, 0).
+    assert_eq!(find_key(&TIMES, 0.0), (0, 0.0));
+    assert_eq!(find_key(&TIMES, 1.0), (1, 0.0));
+    assert_eq!(find_key(&TIMES, 3.0), (2, 0.0));
+    assert_eq!(find_key(&TIMES, 6.0), (3, 0.0));
+}
+
+#[test]
+fn find_key_between_keys_gives_normalised_u() {
+    // u = (t - t_k) / (t_{k+1} - t_k)
+    // t = 0.25: (0.25 - 0) / 1 = 0.25
+    // t = 2.0:  (2 - 1) / 2   = 0.5
+    // t = 4.5:  (4.5 - 3) / 3 = 0.5
+    // t = 5.25: (5.25 - 3) / 3 = 0.75
+    let (k, u) = find_key(&TIMES, 0.25);
+    assert_eq!(k, 0);
+    close("u at 0.25", u, 0.25, EXACT);
+    let (k, u) = find_key(&TIMES, 2.0);
+    assert_eq!(k, 1);
+    close("u at 2", u, 0.5, EXACT);
+    let (k, u) = find_key(&TIMES, 4.5);
+    assert_eq!(k, 2);
+    close("u at 4.5", u, 0.5, EXACT);
+    let (k, u) = find_key(&TIMES, 5.25);
+    assert_eq!(k, 2);
+    close("u at 5.25", u, 0.75, EXACT);
+}
+
+#[test]
+fn find_key_at_or_after_last_key_clamps_to_last() {
+    assert_eq!(find_key(&TIMES, 6.0), (3, 0.0));
+    assert_eq!(find_key(&TIMES, 100.0), (3, 0.0));
+}
+
+#[test]
+fn find_key_many_keys_agrees_with_a_linear_scan() {
+    // 100 keys at t_i = i * 0.5 (exact). For t = j * 0.5 + 0.125 the interval is j and
+    // u = 0.125 / 0.5 = 0.25.
+    let times: Vec<f32> = (0..100).map(|i| i as f32 * 0.5).collect();
+    for j in 0..99 {
+        let (k, u) = find_key(&times, j as f32 * 0.5 + 0.125);
+        assert_eq!(k, j);
+        close("u", u, 0.25, EXACT);
+    }
+}
+
+#[test]
+fn find_key_single_key() {
+    assert_eq!(find_key(&[2.0], 1.0), (0, 0.0));
+    assert_eq!(find_key(&[2.0], 2.0), (0, 0.0));
+    assert_eq!(find_key(&[2.0], 3.0), (0, 0.0));
+}
+
+#[test]
+fn find_key_repeated_key_time_has_no_zero_length_interval() {
+    // Keys 0, 1, 1, 2 (the importer tolerates equal neighbours). At t = 1 the interval must be
+    // [1, 2) (k = 2), never the empty [1, 1), whose u would be 0/0.
+    let times = [0.0, 1.0, 1.0, 2.0];
+    assert_eq!(find_key(&times, 1.0), (2, 0.0));
+    let (k, u) = find_key(&times, 0.5);
+    assert_eq!((k, u), (0, 0.5));
+    let (k, u) = find_key(&times, 1.5);
+    assert_eq!((k, u), (2, 0.5));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Quaternion interpolation
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn slerp_short_endpoints_are_exact() {
+    // q0 = Rz(30°) = (0, 0, sin 15°, cos 15°), q1 = Rz(100°) = (0, 0, sin 50°, cos 50°).
+    // sin 15° = 0.25881905, cos 15° = 0.96592583, sin 50° = 0.76604444, cos 50° = 0.64278761.
+    // Slerp weights at t = 0: sin(Ω)/sin(Ω) = 1 and sin(0) = 0, so the result is q0; at t = 1
+    // it is q1.
+    let (q0, q1) = (rz(30.0), rz(100.0));
+    closeq(
+        "t=0",
+        slerp_short(q0, q1, 0.0),
+        [0.0, 0.0, 0.258_819_05, 0.965_925_83],
+        EXACT,
+    );
+    closeq(
+        "t=1",
+        slerp_short(q0, q1, 1.0),
+        [0.0, 0.0, 0.766_044_44, 0.642_787_61],
+        EXACT,
+    );
+}
+
+#[test]
+fn slerp_short_endpoint_of_a_negated_target_is_the_same_rotation() {
+    // dot(q0, -q1) < 0, so slerp_short goes to q1 instead: at t = 1 it returns +q1, which is
+    // the same rotation as -q1.
+    let (q0, q1) = (rz(30.0), rz(100.0));
+    closeq(
+        "t=1",
+        slerp_short(q0, -q1, 1.0),
+        [0.0, 0.0, 0.766_044_44, 0.642_787_61],
+        EXACT,
+    );
+}
+
+#[test]
+fn slerp_short_90_to_180_about_z_halfway_is_135_about_z() {
+    // q0 = Rz(90°)  = (0, 0, sin 45°, cos 45°) = (0, 0, 0.70710678, 0.70710678)
+    // q1 = Rz(180°) = (0, 0, 1, 0)
+    // cos Ω = q0·q1 = 0.70710678, Ω = 45°. At t = 1/2 both weights are
+    //   sin(22.5°) / sin(45°) = 0.38268343 / 0.70710678 = 0.54119610
+    // z = (0.70710678 + 1) * 0.54119610 = 0.92387953 = sin 67.5°
+    // w = (0.70710678 + 0) * 0.54119610 = 0.38268343 = cos 67.5°
+    // i.e. Rz(135°).
+    let q0 = Quat::from_xyzw(0.0, 0.0, S45, S45);
+    let q1 = Quat::from_xyzw(0.0, 0.0, 1.0, 0.0);
+    let m = slerp_short(q0, q1, 0.5);
+    closeq("Rz(135°)", m, [0.0, 0.0, C22_5, S22_5], TRIG);
+    // Applied to +X: (cos 135°, sin 135°, 0) = (-0.70710678, 0.70710678, 0).
+    close3("x axis", m * Vec3::X, Vec3::new(-S45, S45, 0.0), TRIG);
+}
+
+#[test]
+fn slerp_short_quarter_of_90_about_z_is_22_5() {
+    // Identity to Rz(90°) at t = 1/4: the rotation angle grows linearly, 90° / 4 = 22.5°:
+    // (0, 0, sin 11.25°, cos 11.25°) = (0, 0, 0.19509032, 0.98078528).
+    let m = slerp_short(Quat::IDENTITY, rz(90.0), 0.25);
+    closeq("Rz(22.5°)", m, [0.0, 0.0, S11_25, C11_25], TRIG);
+}
+
+#[test]
+fn slerp_short_q_and_minus_q_give_the_same_rotation_at_all_t() {
+    // -q1 is the same rotation as q1, so interpolating q0 -> -q1 on the shorter arc must be
+    // the same rotation as q0 -> q1 at every t (and likewise -q0 -> q1). Since slerp_short
+    // negates the target when the dot is negative, q0 -> -q1 is in fact the identical
+    // quaternion; -q0 -> q1 is its negation.
+    let q0 = Quat::from_rotation_z(0.5);
+    let q1 = Quat::from_axis_angle(Vec3::new(1.0, 2.0, 2.0) / 3.0, 1.9);
+    for i in 0..=10 {
+        let t = i as f32 / 10.0;
+        let a = slerp_short(q0, q1, t);
+        let b = slerp_short(q0, -q1, t);
+        let c = slerp_short(-q0, q1, t);
+        same_rotation("q0 -> -q1", b, a, TRIG);
+        same_rotation("-q0 -> q1", c, a, TRIG);
+        // Same rotation: same image of a test vector.
+        let v = Vec3::new(0.3, -1.0, 2.0);
+        close3("q0 -> -q1 rotates alike", b * v, a * v, TRIG);
+        close3("-q0 -> q1 rotates alike", c * v, a * v, TRIG);
+    }
+}
+
+#[test]
+fn slerp_short_takes_the_shorter_arc_for_a_negative_dot() {
+    // q0 = identity, q1 = -Rz(90°) = (0, 0, -0.70710678, -0.70710678); dot = -0.707 < 0.
+    // The shorter arc is the 90° one, so halfway is Rz(45°) = (0, 0, sin 22.5°, cos 22.5°),
+    // rotation angle 45°.
+    let q1 = Quat::from_xyzw(0.0, 0.0, -S45, -S45);
+    let m = slerp_short(Quat::IDENTITY, q1, 0.5);
+    closeq("Rz(45°)", m, [0.0, 0.0, S22_5, C22_5], TRIG);
+    close("angle", angle_deg(m), 45.0, 1e-3);
+}
+
+#[test]
+fn slerp_long_goes_the_long_way_for_a_negative_dot() {
+    // Same inputs as above: q0 = (0,0,0,1), q1 = (0,0,-0.70710678,-0.70710678).
+    // Without the sign flip cos Ω = -0.70710678, Ω = 135°. At t = 1/2 both weights are
+    //   sin(67.5°) / sin(135°) = 0.92387953 / 0.70710678 = 1.30656296
+    // z = (0 - 0.70710678) * 1.30656296 = -0.92387953 = -sin 67.5°
+    // w = (1 - 0.70710678) * 1.30656296 =  0.38268343 =  cos 67.5°
+    // i.e. a rotation of 135° about -Z (Rz(-135°)), not the 45° of the shorter arc.
+    let q1 = Quat::from_xyzw(0.0, 0.0, -S45, -S45);
+    let m = slerp_long(Quat::IDENTITY, q1, 0.5);
+    closeq("Rz(-135°)", m, [0.0, 0.0, -C22_5, S22_5], TRIG);
+    close("angle", angle_deg(m), 135.0, 1e-3);
+    // +X goes to (cos -135°, sin -135°, 0) = (-0.70710678, -0.70710678, 0); the short arc
+    // sends it to (cos 45°, sin 45°, 0).
+    close3("x long", m * Vec3::X, Vec3::new(-S45, -S45, 0.0), TRIG);
+    let s = slerp_short(Quat::IDENTITY, q1, 0.5);
+    close3("x short", s * Vec3::X, Vec3::new(S45, S45, 0.0), TRIG);
+}
+
+#[test]
+fn slerp_long_equals_slerp_short_for_a_positive_dot() {
+    // dot >= 0: no flip in either, so the two are the same formula. Rz(0) -> Rz(90) at 1/4
+    // is Rz(22.5°) (see slerp_short_quarter_of_90_about_z_is_22_5).
+    let m = slerp_long(Quat::IDENTITY, rz(90.0), 0.25);
+    closeq("Rz(22.5°)", m, [0.0, 0.0, S11_25, C11_25], TRIG);
+}
+
+#[test]
+fn slerp_long_endpoints_are_exact() {
+    // t = 0: q0; t = 1: q1 itself (not -q1), even with a negative dot.
+    let q1 = Quat::from_xyzw(0.0, 0.0, -S45, -S45);
+    closeq(
+        "t=0",
+        slerp_long(Quat::IDENTITY, q1, 0.0),
+        [0.0, 0.0, 0.0, 1.0],
+        EXACT,
+    );
+    closeq(
+        "t=1",
+        slerp_long(Quat::IDENTITY, q1, 1.0),
+        [0.0, 0.0, -S45, -S45],
+        EXACT,
+    );
+}
+
+#[test]
+fn slerp_long_near_antipodal_goes_the_long_way_at_constant_speed() {
+    // q0 = identity, q1 = -Rz(2°) = (0, 0, -sin 1°, -cos 1°) = (0, 0, -0.01745241, -0.99984770).
+    // dot = -0.99984770, so the long arc is Ω = 180° - 1° = 179° on the 4-sphere (a rotation
+    // of 358° about -Z). A quarter of the way along it the quaternion is 179°/4 = 44.75° from
+    // q0, i.e. a rotation of 89.5° about -Z:
+    //   (0, 0, -sin 44.75°, cos 44.75°) = (0, 0, -0.70401433, 0.71018534)
+    // (Slerp: weights sin(134.25°)/sin(179°) = 0.71630256/0.01745241 = 41.0430 and
+    //  sin(44.75°)/sin(179°) = 0.70401433/0.01745241 = 40.3389;
+    //  z = 40.3389 * -0.01745241 = -0.70401, w = 41.0430 - 40.3389 * 0.99984770 = 0.71018.)
+    let q1 = Quat::from_xyzw(0.0, 0.0, -0.017_452_41, -0.999_847_7);
+    let m = slerp_long(Quat::IDENTITY, q1, 0.25);
+    closeq(
+        "89.5° about -Z",
+        m,
+        [0.0, 0.0, -0.704_014_33, 0.710_185_34],
+        1e-4,
+    );
+    close("angle", angle_deg(m), 89.5, 1e-2);
+}
+
+#[test]
+fn nlerp_short_halfway_is_the_slerp_midpoint() {
+    // By symmetry nlerp and slerp agree at t = 1/2. Identity -> Rz(90°):
+    // (0, 0, 0.70710678, 1.70710678) / 2, normalised: length² = 0.5 + 2.91421356 = 3.41421356
+    // (/4), so the result is (0, 0, 0.70710678, 1.70710678) / 1.84775907
+    //  = (0, 0, 0.38268343, 0.92387953) = Rz(45°).
+    let m = nlerp_short(Quat::IDENTITY, rz(90.0), 0.5);
+    closeq("Rz(45°)", m, [0.0, 0.0, S22_5, C22_5], TRIG);
+    // And with the target negated it still takes the shorter arc.
+    let m = nlerp_short(Quat::IDENTITY, -rz(90.0), 0.5);
+    closeq("Rz(45°) via -q", m, [0.0, 0.0, S22_5, C22_5], TRIG);
+}
+
+#[test]
+fn slerp_short_nearly_identical_quaternions_stay_unit() {
+    // Rz(0.01°) and Rz(0.02°): dot = cos(0.005°) > 0.9995, the nlerp fallback. The result must
+    // be unit length and lie between them: Rz(0.015°) at t = 1/2, i.e. z = sin(0.0075°)
+    // = 1.3089969e-4 (0.0075° = 1.3089969e-4 rad; sin x ≈ x here).
+    let (a, b) = (rz(0.01), rz(0.02));
+    for i in 0..=8 {
+        let t = i as f32 / 8.0;
+        let m = slerp_short(a, b, t);
+        close("unit", m.length(), 1.0, EXACT);
+        assert!(
+            m.z >= a.z - EXACT && m.z <= b.z + EXACT,
+            "outside the arc at t={t}: {m}"
+        );
+    }
+    close("z at 1/2", slerp_short(a, b, 0.5).z, 1.308_996_9e-4, 1e-7);
+    // Identical inputs: the same quaternion at every t (no 0/0 from sin Ω = 0).
+    let q = rz(37.0);
+    for t in [0.0, 0.3, 1.0] {
+        let m = slerp_short(q, q, t);
+        assert!(m.is_finite());
+        same_rotation("q with itself", m, q, EXACT);
+        close("unit", m.length(), 1.0, EXACT);
+    }
+    // q with -q: the same rotation, so the shorter arc has zero length.
+    let m = slerp_short(q, -q, 0.5);
+    assert!(m.is_finite());
+    same_rotation("q with -q", m, q, EXACT);
+}
