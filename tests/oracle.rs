@@ -510,3 +510,295 @@ fn slerp_short_nearly_identical_quaternions_stay_unit() {
     assert!(m.is_finite());
     same_rotation("q with -q", m, q, EXACT);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Channel sampling
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn step_holds_the_previous_key_and_jumps_exactly_at_key_times() {
+    // Keys at 0, 1, 3 (non-uniform), values A, B, C.
+    let (a, b, c) = (v4(1.0, 2.0, 3.0), v4(4.0, 5.0, 6.0), v4(7.0, 8.0, 9.0));
+    let ch = channel(
+        ChannelPath::Translation,
+        Interpolation::Step,
+        &[0.0, 1.0, 3.0],
+        &[a, b, c],
+    );
+    assert_eq!(sample_channel(&ch, -1.0), a, "before the first key");
+    assert_eq!(sample_channel(&ch, 0.0), a);
+    assert_eq!(
+        sample_channel(&ch, 0.999),
+        a,
+        "just before key 1 still holds key 0"
+    );
+    assert_eq!(sample_channel(&ch, 1.0), b, "jumps exactly at key 1");
+    assert_eq!(sample_channel(&ch, 2.9), b);
+    assert_eq!(sample_channel(&ch, 3.0), c, "the last key");
+    assert_eq!(sample_channel(&ch, 10.0), c, "after the last key");
+}
+
+#[test]
+fn linear_translation_lerps() {
+    // Keys: t=1 (0, 0, 0), t=3 (4, -2, 8), t=4 (4, 6, 8).
+    // t = 1.5: u = 0.5/2 = 0.25, 0.25 * (4, -2, 8) = (1, -0.5, 2)
+    // t = 3.5: u = 0.5, (4, -2, 8) + 0.5 * (0, 8, 0) = (4, 2, 8)
+    let ch = channel(
+        ChannelPath::Translation,
+        Interpolation::Linear,
+        &[1.0, 3.0, 4.0],
+        &[v4(0.0, 0.0, 0.0), v4(4.0, -2.0, 8.0), v4(4.0, 6.0, 8.0)],
+    );
+    close4("t=1.5", sample_channel(&ch, 1.5), v4(1.0, -0.5, 2.0), EXACT);
+    close4("t=3.5", sample_channel(&ch, 3.5), v4(4.0, 2.0, 8.0), EXACT);
+    close4(
+        "on key 1",
+        sample_channel(&ch, 3.0),
+        v4(4.0, -2.0, 8.0),
+        EXACT,
+    );
+    close4("before", sample_channel(&ch, 0.0), v4(0.0, 0.0, 0.0), EXACT);
+    close4("after", sample_channel(&ch, 9.0), v4(4.0, 6.0, 8.0), EXACT);
+}
+
+#[test]
+fn linear_scale_lerps() {
+    // Keys: t=0 (1, 1, 1), t=1 (2, 2, 2), t=3 (0.5, 1, 4).
+    // t = 0.5: (1.5, 1.5, 1.5)
+    // t = 2:   u = (2-1)/2 = 0.5: ((2+0.5)/2, (2+1)/2, (2+4)/2) = (1.25, 1.5, 3)
+    // t = 2.5: u = 0.75: 2 + 0.75*(-1.5, -1, 2) = (0.875, 1.25, 3.5)
+    let ch = channel(
+        ChannelPath::Scale,
+        Interpolation::Linear,
+        &[0.0, 1.0, 3.0],
+        &[v4(1.0, 1.0, 1.0), v4(2.0, 2.0, 2.0), v4(0.5, 1.0, 4.0)],
+    );
+    close4("t=0.5", sample_channel(&ch, 0.5), v4(1.5, 1.5, 1.5), EXACT);
+    close4("t=2", sample_channel(&ch, 2.0), v4(1.25, 1.5, 3.0), EXACT);
+    close4(
+        "t=2.5",
+        sample_channel(&ch, 2.5),
+        v4(0.875, 1.25, 3.5),
+        EXACT,
+    );
+}
+
+#[test]
+fn linear_rotation_slerps() {
+    // Keys: t=0 identity, t=2 Rz(90°) = (0, 0, 0.70710678, 0.70710678).
+    // t = 0.5: u = 0.25, angle 22.5°: (0, 0, sin 11.25°, cos 11.25°) = (0,0,0.19509032,0.98078528)
+    // t = 1:   u = 0.5,  angle 45°:   (0, 0, sin 22.5°, cos 22.5°)   = (0,0,0.38268343,0.92387953)
+    // (A plain lerp normalised would give 22.98° at u = 0.25, z = 0.19891237; slerp is
+    //  what the spec asks for.)
+    let ch = channel(
+        ChannelPath::Rotation,
+        Interpolation::Linear,
+        &[0.0, 2.0],
+        &[q4([0.0, 0.0, 0.0, 1.0]), q4([0.0, 0.0, S45, S45])],
+    );
+    close4(
+        "t=0.5",
+        sample_channel(&ch, 0.5),
+        q4([0.0, 0.0, S11_25, C11_25]),
+        TRIG,
+    );
+    close4(
+        "t=1",
+        sample_channel(&ch, 1.0),
+        q4([0.0, 0.0, S22_5, C22_5]),
+        TRIG,
+    );
+    // Second key stored as -Rz(90°): the same rotation; the shorter arc gives the same values.
+    let ch = channel(
+        ChannelPath::Rotation,
+        Interpolation::Linear,
+        &[0.0, 2.0],
+        &[q4([0.0, 0.0, 0.0, 1.0]), q4([0.0, 0.0, -S45, -S45])],
+    );
+    close4(
+        "t=0.5, -q",
+        sample_channel(&ch, 0.5),
+        q4([0.0, 0.0, S11_25, C11_25]),
+        TRIG,
+    );
+}
+
+#[test]
+fn linear_rotation_keys_that_are_not_unit_come_back_unit() {
+    // A key of (0, 0, 0, 2) is identity scaled by 2; on the key the sample is (0, 0, 0, 1).
+    let ch = channel(
+        ChannelPath::Rotation,
+        Interpolation::Linear,
+        &[0.0, 1.0],
+        &[q4([0.0, 0.0, 0.0, 2.0]), q4([0.0, 0.0, S45, S45])],
+    );
+    close4(
+        "on key 0",
+        sample_channel(&ch, 0.0),
+        q4([0.0, 0.0, 0.0, 1.0]),
+        EXACT,
+    );
+    close(
+        "unit between",
+        sample_channel(&ch, 0.3).length(),
+        1.0,
+        EXACT,
+    );
+}
+
+/// Cubic spline channel used below. Key times 0, 2, 3 (dt = 2 then 1). Per key, in glTF order
+/// (in-tangent a_k, value v_k, out-tangent b_k), x component:
+///   key 0: a0 = 0,  v0 = 1, b0 = 2
+///   key 1: a1 = -1, v1 = 3, b1 = 0.5
+///   key 2: a2 = 4,  v2 = 0, b2 = 9 (never used: nothing follows key 2)
+/// y is 5 at every key with zero tangents; z is 0.
+fn cubic_x() -> Channel {
+    channel(
+        ChannelPath::Translation,
+        Interpolation::CubicSpline,
+        &[0.0, 2.0, 3.0],
+        &[
+            v4(0.0, 0.0, 0.0),
+            v4(1.0, 5.0, 0.0),
+            v4(2.0, 0.0, 0.0),
+            v4(-1.0, 0.0, 0.0),
+            v4(3.0, 5.0, 0.0),
+            v4(0.5, 0.0, 0.0),
+            v4(4.0, 0.0, 0.0),
+            v4(0.0, 5.0, 0.0),
+            v4(9.0, 0.0, 0.0),
+        ],
+    )
+}
+
+#[test]
+fn cubic_translation_first_interval_uses_dt() {
+    // glTF 2.0 Appendix C: p(t) = (2t³-3t²+1) v_k + (t³-2t²+t) dt b_k + (-2t³+3t²) v_{k+1}
+    //                             + (t³-t²) dt a_{k+1}
+    // Interval 0, dt = 2, at time 1: t = 0.5, t² = 0.25, t³ = 0.125:
+    //   h00 = 0.25 - 0.75 + 1 = 0.5,  h10 = 0.125 - 0.5 + 0.5 = 0.125,
+    //   h01 = -0.25 + 0.75 = 0.5,     h11 = 0.125 - 0.25 = -0.125
+    //   x = 0.5*1 + 0.125*2*2 + 0.5*3 + (-0.125)*2*(-1) = 0.5 + 0.5 + 1.5 + 0.25 = 2.75
+    //   (with dt left out it would be 0.5 + 0.25 + 1.5 + 0.125 = 2.375)
+    //   y = (h00 + h01) * 5 = 5
+    close4(
+        "t=1",
+        sample_channel(&cubic_x(), 1.0),
+        v4(2.75, 5.0, 0.0),
+        EXACT,
+    );
+}
+
+#[test]
+fn cubic_translation_second_interval_uses_its_own_dt() {
+    // Interval 1, dt = 1, at time 2.25: t = 0.25, t² = 0.0625, t³ = 0.015625:
+    //   h00 = 0.03125 - 0.1875 + 1 = 0.84375,  h10 = 0.015625 - 0.125 + 0.25 = 0.140625,
+    //   h01 = -0.03125 + 0.1875 = 0.15625,     h11 = 0.015625 - 0.0625 = -0.046875
+    //   x = 0.84375*3 + 0.140625*1*0.5 + 0.15625*0 + (-0.046875)*1*4
+    //     = 2.53125 + 0.0703125 + 0 - 0.1875 = 2.4140625
+    close4(
+        "t=2.25",
+        sample_channel(&cubic_x(), 2.25),
+        v4(2.414_062_5, 5.0, 0.0),
+        EXACT,
+    );
+    // Time 2.5 (t = 0.5): h = (0.5, 0.125, 0.5, -0.125):
+    //   x = 0.5*3 + 0.125*0.5 + 0 + (-0.125)*4 = 1.5 + 0.0625 - 0.5 = 1.0625
+    close4(
+        "t=2.5",
+        sample_channel(&cubic_x(), 2.5),
+        v4(1.0625, 5.0, 0.0),
+        EXACT,
+    );
+}
+
+#[test]
+fn cubic_translation_on_keys_and_outside_is_the_key_value_not_a_tangent() {
+    let ch = cubic_x();
+    close4(
+        "before",
+        sample_channel(&ch, -1.0),
+        v4(1.0, 5.0, 0.0),
+        EXACT,
+    );
+    close4("key 0", sample_channel(&ch, 0.0), v4(1.0, 5.0, 0.0), EXACT);
+    close4("key 1", sample_channel(&ch, 2.0), v4(3.0, 5.0, 0.0), EXACT);
+    close4("key 2", sample_channel(&ch, 3.0), v4(0.0, 5.0, 0.0), EXACT);
+    close4("after", sample_channel(&ch, 7.0), v4(0.0, 5.0, 0.0), EXACT);
+}
+
+#[test]
+fn cubic_rotation_is_normalised() {
+    // Keys t=0 identity, t=1 Rz(90°) = (0,0,0.70710678,0.70710678), all tangents zero.
+    // At time 0.5: h00 = h01 = 0.5, the tangent terms vanish:
+    //   p = 0.5*(0,0,0,1) + 0.5*(0,0,0.70710678,0.70710678) = (0, 0, 0.35355339, 0.85355339)
+    //   |p| = sqrt(0.125 + 0.72855339) = sqrt(0.85355339) = 0.92387953
+    //   p/|p| = (0, 0, 0.38268343, 0.92387953) = Rz(45°)
+    let z = Vec4::ZERO;
+    let ch = channel(
+        ChannelPath::Rotation,
+        Interpolation::CubicSpline,
+        &[0.0, 1.0],
+        &[
+            z,
+            q4([0.0, 0.0, 0.0, 1.0]),
+            z,
+            z,
+            q4([0.0, 0.0, S45, S45]),
+            z,
+        ],
+    );
+    let m = sample_channel(&ch, 0.5);
+    close4("Rz(45°)", m, q4([0.0, 0.0, S22_5, C22_5]), TRIG);
+    close("unit", m.length(), 1.0, EXACT);
+}
+
+#[test]
+fn sample_clip_writes_animated_paths_over_the_rest_pose() {
+    // Skeleton:
+    //   0 root   rest T=(1,2,3)
+    //   └── 1 arm  rest T=(0,1,0), S=(2,2,2)
+    // Clip: a LINEAR translation on root, t=0 (0,0,0) -> t=2 (2,0,0); a STEP rotation on arm.
+    // At t = 1: root.translation = (1,0,0), root rotation/scale stay rest;
+    //           arm.rotation = key 0 = Rz(90°), arm translation/scale stay rest.
+    let skel = skeleton(vec![
+        node("root", None, at(Vec3::new(1.0, 2.0, 3.0))),
+        node(
+            "arm",
+            Some(0),
+            trs(Vec3::Y, Quat::IDENTITY, Vec3::splat(2.0)),
+        ),
+    ]);
+    let mut tr = channel(
+        ChannelPath::Translation,
+        Interpolation::Linear,
+        &[0.0, 2.0],
+        &[v4(0.0, 0.0, 0.0), v4(2.0, 0.0, 0.0)],
+    );
+    tr.node = 0;
+    let mut rot = channel(
+        ChannelPath::Rotation,
+        Interpolation::Step,
+        &[0.0, 1.5],
+        &[q4([0.0, 0.0, S45, S45]), q4([0.0, 0.0, 1.0, 0.0])],
+    );
+    rot.node = 1;
+    let clip = Clip {
+        name: Some("c".into()),
+        duration: 2.0,
+        channels: vec![tr, rot],
+    };
+    let mut out = vec![Transform::IDENTITY; 2];
+    sample_clip(&skel, &clip, 1.0, &mut out);
+    close3(
+        "root t",
+        out[0].translation,
+        Vec3::new(1.0, 0.0, 0.0),
+        EXACT,
+    );
+    closeq("root r", out[0].rotation, [0.0, 0.0, 0.0, 1.0], EXACT);
+    close3("root s", out[0].scale, Vec3::ONE, EXACT);
+    close3("arm t", out[1].translation, Vec3::Y, EXACT);
+    closeq("arm r", out[1].rotation, [0.0, 0.0, S45, S45], EXACT);
+    close3("arm s", out[1].scale, Vec3::splat(2.0), EXACT);
+}
