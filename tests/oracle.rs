@@ -802,3 +802,456 @@ fn sample_clip_writes_animated_paths_over_the_rest_pose() {
     closeq("arm r", out[1].rotation, [0.0, 0.0, S45, S45], EXACT);
     close3("arm s", out[1].scale, Vec3::splat(2.0), EXACT);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Forward kinematics
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+#[should_panic]
+fn local_to_model_refuses_a_local_array_of_the_wrong_size() {
+    let skel = skeleton(vec![node("a", None, Transform::IDENTITY)]);
+    let mut out = vec![Mat4::ZERO; 1];
+    local_to_model(&skel, &[Transform::IDENTITY; 2], &mut out);
+}
+
+#[test]
+#[should_panic]
+fn sample_clip_refuses_an_output_of_the_wrong_size() {
+    let skel = skeleton(vec![node("a", None, Transform::IDENTITY)]);
+    let clip = Clip {
+        name: None,
+        duration: 0.0,
+        channels: vec![],
+    };
+    sample_clip(&skel, &clip, 0.0, &mut [Transform::IDENTITY; 3]);
+}
+
+#[test]
+fn fk_three_node_chain_with_a_90_degree_root_rotation() {
+    // 0 root        T=(1,0,0), R=Rz(90°)
+    // └── 1 child   T=(2,0,0)
+    //     └── 2 tip T=(0,1,0)
+    //
+    // Rz(90°) maps +X -> +Y, +Y -> -X, +Z -> +Z, so its columns are (0,1,0), (-1,0,0), (0,0,1).
+    // model(root)  = T(1,0,0) Rz(90°): origin (1,0,0)
+    // model(child) = model(root) T(2,0,0): origin = Rz(90°)(2,0,0) + (1,0,0) = (0,2,0) + (1,0,0)
+    //              = (1,2,0); axes those of Rz(90°)
+    // model(tip)   = model(child) T(0,1,0): origin = Rz(90°)(0,1,0) + (1,2,0) = (-1,0,0)+(1,2,0)
+    //              = (0,2,0)
+    // The point (1,0,0) in the tip's space lands at Rz(90°)(1,0,0) + (0,2,0) = (0,3,0).
+    let skel = skeleton(vec![
+        node("root", None, trs(Vec3::X, rz(90.0), Vec3::ONE)),
+        node("child", Some(0), at(Vec3::new(2.0, 0.0, 0.0))),
+        node("tip", Some(1), at(Vec3::Y)),
+    ]);
+    let m = model_of(&skel, &rest_locals(&skel));
+    let cols = |o: [f32; 3]| {
+        Mat4::from_cols(
+            Vec4::new(0.0, 1.0, 0.0, 0.0),
+            Vec4::new(-1.0, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, 1.0, 0.0),
+            Vec4::new(o[0], o[1], o[2], 1.0),
+        )
+    };
+    close_mat("root", m[0], cols([1.0, 0.0, 0.0]), TRIG);
+    close_mat("child", m[1], cols([1.0, 2.0, 0.0]), TRIG);
+    close_mat("tip", m[2], cols([0.0, 2.0, 0.0]), TRIG);
+    close3(
+        "tip point",
+        m[2].transform_point3(Vec3::X),
+        Vec3::new(0.0, 3.0, 0.0),
+        TRIG,
+    );
+}
+
+#[test]
+fn fk_two_roots_do_not_chain() {
+    // Two trees, interleaved in the node array (parents still first):
+    // 0 A T=(5,0,0)         1 B S=(2,2,2)
+    // └── 2 A1 T=(0,1,0)    └── 3 B1 T=(1,1,1)
+    // model(A1) = T(5,0,0) T(0,1,0): origin (5,1,0)
+    // model(B)  = S(2): a root takes its own local, nothing of A
+    // model(B1) = S(2) T(1,1,1): origin (2,2,2), axes scaled by 2
+    let skel = skeleton(vec![
+        node("A", None, at(Vec3::new(5.0, 0.0, 0.0))),
+        node("B", None, trs(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(2.0))),
+        node("A1", Some(0), at(Vec3::Y)),
+        node("B1", Some(1), at(Vec3::ONE)),
+    ]);
+    let m = model_of(&skel, &rest_locals(&skel));
+    close_mat(
+        "A1",
+        m[2],
+        Mat4::from_translation(Vec3::new(5.0, 1.0, 0.0)),
+        EXACT,
+    );
+    close_mat(
+        "B",
+        m[1],
+        Mat4::from_diagonal(Vec4::new(2.0, 2.0, 2.0, 1.0)),
+        EXACT,
+    );
+    close_mat(
+        "B1",
+        m[3],
+        Mat4::from_cols(
+            Vec4::new(2.0, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 2.0, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, 2.0, 0.0),
+            Vec4::new(2.0, 2.0, 2.0, 1.0),
+        ),
+        EXACT,
+    );
+}
+
+#[test]
+fn fk_non_uniform_scale_at_a_parent_scales_the_child_in_parent_space() {
+    // 0 P     S=(2,1,1)
+    // └── 1 C T=(1,1,0), R=Rz(90°)
+    // glTF composes matrices: model(C) = S(2,1,1) T(1,1,0) Rz(90°).
+    //   origin = S(2,1,1)(1,1,0) = (2,1,0)
+    //   x axis = S(2,1,1) Rz(90°)(1,0,0) = S(2,1,1)(0,1,0)  = (0,1,0)
+    //   y axis = S(2,1,1) Rz(90°)(0,1,0) = S(2,1,1)(-1,0,0) = (-2,0,0)
+    //   z axis = (0,0,1)
+    // So the child's own y axis is stretched (P's x), its x axis is not.
+    // Point (0,1,0) of C: (2,1,0) + (-2,0,0) = (0,1,0); point (1,0,0) of C: (2,2,0).
+    let skel = skeleton(vec![
+        node(
+            "P",
+            None,
+            trs(Vec3::ZERO, Quat::IDENTITY, Vec3::new(2.0, 1.0, 1.0)),
+        ),
+        node(
+            "C",
+            Some(0),
+            trs(Vec3::new(1.0, 1.0, 0.0), rz(90.0), Vec3::ONE),
+        ),
+    ]);
+    let m = model_of(&skel, &rest_locals(&skel));
+    close_mat(
+        "C",
+        m[1],
+        Mat4::from_cols(
+            Vec4::new(0.0, 1.0, 0.0, 0.0),
+            Vec4::new(-2.0, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, 1.0, 0.0),
+            Vec4::new(2.0, 1.0, 0.0, 1.0),
+        ),
+        TRIG,
+    );
+    close3(
+        "C y point",
+        m[1].transform_point3(Vec3::Y),
+        Vec3::new(0.0, 1.0, 0.0),
+        TRIG,
+    );
+    close3(
+        "C x point",
+        m[1].transform_point3(Vec3::X),
+        Vec3::new(2.0, 2.0, 0.0),
+        TRIG,
+    );
+}
+
+#[test]
+fn fk_local_is_scale_then_rotation_then_translation() {
+    // One node, T=(1,2,3), R=Rz(90°), S=(2,3,4). T R S applied to (1,1,1):
+    //   S: (2,3,4); R: (x,y,z) -> (-y,x,z) = (-3,2,4); T: (-2,4,7)
+    let skel = skeleton(vec![node(
+        "n",
+        None,
+        trs(Vec3::new(1.0, 2.0, 3.0), rz(90.0), Vec3::new(2.0, 3.0, 4.0)),
+    )]);
+    let m = model_of(&skel, &rest_locals(&skel));
+    close3(
+        "TRS",
+        m[0].transform_point3(Vec3::ONE),
+        Vec3::new(-2.0, 4.0, 7.0),
+        TRIG,
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Palette and linear blend skinning
+// ---------------------------------------------------------------------------------------------
+
+/// 0 mesh          T=(0,0,50), S=3   the skinned mesh node (its transform must be ignored)
+/// 1 hip           T=(0,1,0)
+/// └── 2 knee      T=(0,1,0)         bind pose: knee at (0,2,0)
+///     └── 3 prop  T=(1,0,0)         a rigid mesh node attached to the knee
+///
+/// Skin joints in the order [knee, hip] (palette order follows the skin, not the skeleton);
+/// inverse binds: knee T(0,-2,0), hip T(0,-1,0). Palette: [knee, hip, prop (rigid)].
+fn leg() -> Skeleton {
+    let mut s = skeleton(vec![
+        node(
+            "mesh",
+            None,
+            trs(Vec3::new(0.0, 0.0, 50.0), Quat::IDENTITY, Vec3::splat(3.0)),
+        ),
+        node("hip", None, at(Vec3::Y)),
+        node("knee", Some(1), at(Vec3::Y)),
+        node("prop", Some(2), at(Vec3::X)),
+    ]);
+    s.skins = vec![Skin {
+        name: "leg".into(),
+        joints: vec![2, 1],
+        inverse_bind: vec![
+            Mat4::from_translation(Vec3::new(0.0, -2.0, 0.0)),
+            Mat4::from_translation(Vec3::new(0.0, -1.0, 0.0)),
+        ],
+    }];
+    s.palette = vec![
+        PaletteEntry::Joint { skin: 0, joint: 0 },
+        PaletteEntry::Joint { skin: 0, joint: 1 },
+        PaletteEntry::Rigid { node: 3 },
+    ];
+    s
+}
+
+/// The leg posed with the knee bent 90° about Z, placed in the world at T(10,0,0).
+fn bent_leg_palette(skel: &Skeleton) -> Vec<Mat4> {
+    let mut local = rest_locals(skel);
+    local[2].rotation = rz(90.0);
+    let model = model_of(skel, &local);
+    palette_of(
+        skel,
+        &model,
+        Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)),
+    )
+}
+
+#[test]
+fn palette_is_world_times_global_joint_times_inverse_bind() {
+    // W = T(10,0,0).
+    // hip:  W * T(0,1,0) * T(0,-1,0) = W                       (the hip did not move)
+    // knee: W * [T(0,1,0) T(0,1,0) Rz(90°)] * T(0,-2,0) = W T(0,2,0) Rz(90°) T(0,-2,0)
+    //       columns: Rz(90°) axes (0,1,0), (-1,0,0), (0,0,1); origin:
+    //       Rz(90°)(0,-2,0) + (0,2,0) + (10,0,0) = (2,0,0) + (0,2,0) + (10,0,0) = (12,2,0)
+    // prop (rigid, no inverse bind): W * T(0,2,0) Rz(90°) T(1,0,0):
+    //       origin Rz(90°)(1,0,0) + (0,2,0) + (10,0,0) = (10,3,0), axes those of Rz(90°)
+    let skel = leg();
+    let p = bent_leg_palette(&skel);
+    let rz90 = |o: [f32; 3]| {
+        Mat4::from_cols(
+            Vec4::new(0.0, 1.0, 0.0, 0.0),
+            Vec4::new(-1.0, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, 1.0, 0.0),
+            Vec4::new(o[0], o[1], o[2], 1.0),
+        )
+    };
+    close_mat("knee", p[0], rz90([12.0, 2.0, 0.0]), TRIG);
+    close_mat(
+        "hip",
+        p[1],
+        Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)),
+        EXACT,
+    );
+    close_mat("prop", p[2], rz90([10.0, 3.0, 0.0]), TRIG);
+}
+
+#[test]
+fn palette_ignores_the_skinned_mesh_nodes_transform() {
+    // glTF: a skinned mesh is placed by its joints alone; the node holding the mesh does not
+    // move it. None of the joints descends from node 0, so moving node 0 anywhere (and
+    // rotating and scaling it) must leave every palette entry as it was; the hand values of
+    // palette_is_world_times_global_joint_times_inverse_bind contain no T(0,0,50) or S(3).
+    let skel = leg();
+    let before = bent_leg_palette(&skel);
+    let mut moved = skel.clone();
+    moved.nodes[0].rest = trs(
+        Vec3::new(-7.0, 3.0, 1.0),
+        rz(33.0),
+        Vec3::new(0.5, 4.0, 2.0),
+    );
+    let after = bent_leg_palette(&moved);
+    for (i, (a, b)) in before.iter().zip(&after).enumerate() {
+        close_mat(&format!("palette {i}"), *b, *a, EXACT);
+    }
+    // And in the bind pose with W = identity every joint's palette entry is the identity
+    // (global(joint) * inverse_bind = I), whatever node 0 holds.
+    let model = model_of(&moved, &rest_locals(&moved));
+    let p = palette_of(&moved, &model, Mat4::IDENTITY);
+    close_mat("knee bind", p[0], Mat4::IDENTITY, EXACT);
+    close_mat("hip bind", p[1], Mat4::IDENTITY, EXACT);
+}
+
+/// One vertex at bind position (0,3,0) (a unit above the knee), normal +X, tangent +Y (w=-1).
+fn shin_vertex(joints: [u16; 4], weights: [f32; 4]) -> Primitive {
+    Primitive {
+        skinned: true,
+        positions: vec![Vec3::new(0.0, 3.0, 0.0)],
+        normals: vec![Vec3::X],
+        tangents: vec![Vec4::new(0.0, 1.0, 0.0, -1.0)],
+        uvs: vec![glam::Vec2::ZERO],
+        joints: vec![joints],
+        weights: vec![weights],
+        indices: vec![],
+        ..Default::default()
+    }
+}
+
+fn skin_one(prim: &Primitive, palette: &[Mat4]) -> SkinnedVertices {
+    let mut out = SkinnedVertices::default();
+    skin_primitive(prim, palette, &mut out);
+    out
+}
+
+#[test]
+fn lbs_vertex_weighted_half_and_half_between_a_rotated_and_a_still_joint() {
+    // Palette (see above): knee = W T(0,2,0) Rz(90°) T(0,-2,0), hip = W, W = T(10,0,0).
+    // Position (0,3,0):
+    //   knee: T(0,-2,0) -> (0,1,0); Rz(90°) -> (-1,0,0); T(0,2,0) -> (-1,2,0); W -> (9,2,0)
+    //   hip:  (10,3,0)
+    //   blend 0.5/0.5: (9.5, 2.5, 0)
+    // Normal +X through the blended 3x3 0.5 (Rz(90°) + I): 0.5((0,1,0) + (1,0,0)) = (0.5,0.5,0),
+    //   normalised (0.70710678, 0.70710678, 0).
+    // Tangent +Y: 0.5((-1,0,0) + (0,1,0)) = (-0.5,0.5,0) -> (-0.70710678, 0.70710678, 0), w -1.
+    let skel = leg();
+    let p = bent_leg_palette(&skel);
+    let out = skin_one(&shin_vertex([0, 1, 0, 0], [0.5, 0.5, 0.0, 0.0]), &p);
+    close3("position", out.positions[0], Vec3::new(9.5, 2.5, 0.0), TRIG);
+    close3("normal", out.normals[0], Vec3::new(S45, S45, 0.0), TRIG);
+    close4(
+        "tangent",
+        out.tangents[0],
+        Vec4::new(-S45, S45, 0.0, -1.0),
+        TRIG,
+    );
+}
+
+#[test]
+fn lbs_vertex_with_weight_one_follows_its_joint_exactly() {
+    // Weight 1 on the knee: the blended matrix is the knee's palette matrix, so the vertex is
+    // palette[knee] * (0,3,0) = (9,2,0) (see above) and the normal Rz(90°) +X = +Y.
+    let skel = leg();
+    let p = bent_leg_palette(&skel);
+    let v = shin_vertex([0, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]);
+    let out = skin_one(&v, &p);
+    close3("position", out.positions[0], Vec3::new(9.0, 2.0, 0.0), TRIG);
+    close3(
+        "= palette",
+        out.positions[0],
+        p[0].transform_point3(v.positions[0]),
+        EXACT,
+    );
+    close3("normal", out.normals[0], Vec3::Y, TRIG);
+    close4(
+        "tangent",
+        out.tangents[0],
+        Vec4::new(-1.0, 0.0, 0.0, -1.0),
+        TRIG,
+    );
+    // The weight-one slot need not be the first.
+    let out = skin_one(&shin_vertex([1, 1, 0, 1], [0.0, 0.0, 1.0, 0.0]), &p);
+    close3("slot 2", out.positions[0], Vec3::new(9.0, 2.0, 0.0), TRIG);
+}
+
+#[test]
+fn blend_matrix_is_the_weighted_sum_and_skips_zero_weights() {
+    // Weights 0.25 on palette[0] = 4 I and 0.75 on palette[1] = 8 I: 1 I + 6 I = 7 I.
+    // Joint index 9 has weight 0: it must not be read (it is out of range).
+    let pal = [Mat4::IDENTITY * 4.0, Mat4::IDENTITY * 8.0];
+    let m = blend_matrix(&pal, [0, 1, 9, 9], [0.25, 0.75, 0.0, 0.0]);
+    close_mat("7 I", m, Mat4::IDENTITY * 7.0, EXACT);
+}
+
+#[test]
+fn lbs_bind_pose_with_identity_world_leaves_vertices_where_they_are() {
+    // In the bind pose every joint's palette is identity, so any weights give back the
+    // bind-pose vertex, normal and tangent.
+    let skel = leg();
+    let model = model_of(&skel, &rest_locals(&skel));
+    let p = palette_of(&skel, &model, Mat4::IDENTITY);
+    let out = skin_one(&shin_vertex([0, 1, 0, 0], [0.3, 0.7, 0.0, 0.0]), &p);
+    close3(
+        "position",
+        out.positions[0],
+        Vec3::new(0.0, 3.0, 0.0),
+        EXACT,
+    );
+    close3("normal", out.normals[0], Vec3::X, EXACT);
+    close4(
+        "tangent",
+        out.tangents[0],
+        Vec4::new(0.0, 1.0, 0.0, -1.0),
+        EXACT,
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Degenerate cases
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn single_key_channel_is_constant_in_every_mode() {
+    let v = v4(1.0, -2.0, 3.0);
+    for interp in [Interpolation::Step, Interpolation::Linear] {
+        let ch = channel(ChannelPath::Translation, interp, &[0.5], &[v]);
+        for t in [0.0, 0.5, 9.0] {
+            assert_eq!(sample_channel(&ch, t), v, "{interp:?} at {t}");
+        }
+    }
+    // Cubic: [in, value, out]; the value, never a tangent.
+    let ch = channel(
+        ChannelPath::Translation,
+        Interpolation::CubicSpline,
+        &[0.5],
+        &[v4(9.0, 9.0, 9.0), v, v4(7.0, 7.0, 7.0)],
+    );
+    for t in [0.0, 0.5, 9.0] {
+        assert_eq!(sample_channel(&ch, t), v, "cubic at {t}");
+    }
+}
+
+#[test]
+fn repeated_key_time_jumps_to_the_later_key() {
+    // LINEAR keys (0: 0), (1: 10), (1: 20), (2: 30) in x: a discontinuity at t = 1.
+    // t = 0.5: 5; t = 1: the later key, 20; t = 1.5: 25. Never NaN.
+    let ch = channel(
+        ChannelPath::Translation,
+        Interpolation::Linear,
+        &[0.0, 1.0, 1.0, 2.0],
+        &[
+            v4(0.0, 0.0, 0.0),
+            v4(10.0, 0.0, 0.0),
+            v4(20.0, 0.0, 0.0),
+            v4(30.0, 0.0, 0.0),
+        ],
+    );
+    close4("t=0.5", sample_channel(&ch, 0.5), v4(5.0, 0.0, 0.0), EXACT);
+    close4("t=1", sample_channel(&ch, 1.0), v4(20.0, 0.0, 0.0), EXACT);
+    close4("t=1.5", sample_channel(&ch, 1.5), v4(25.0, 0.0, 0.0), EXACT);
+}
+
+#[test]
+fn cubic_rotation_through_zero_falls_back_to_identity() {
+    // Keys q = Rz(90°) and -q with zero tangents: at t = 1/2, p = 0.5 q + 0.5 (-q) = 0, which
+    // has no direction; the oracle returns the identity (0,0,0,1) rather than NaN.
+    let z = Vec4::ZERO;
+    let q = q4([0.0, 0.0, S45, S45]);
+    let ch = channel(
+        ChannelPath::Rotation,
+        Interpolation::CubicSpline,
+        &[0.0, 1.0],
+        &[z, q, z, z, -q, z],
+    );
+    assert_eq!(sample_channel(&ch, 0.5), Vec4::W);
+}
+
+#[test]
+fn empty_skeleton_runs_every_job_on_nothing() {
+    let skel = Skeleton::default();
+    let clip = Clip {
+        name: None,
+        duration: 0.0,
+        channels: vec![],
+    };
+    let mut local: Vec<Transform> = vec![];
+    sample_clip(&skel, &clip, 0.0, &mut local);
+    let model = model_of(&skel, &local);
+    assert!(palette_of(&skel, &model, Mat4::IDENTITY).is_empty());
+    let out = skin_one(&Primitive::default(), &[]);
+    assert!(out.positions.is_empty());
+}
