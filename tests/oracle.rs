@@ -1255,3 +1255,361 @@ fn empty_skeleton_runs_every_job_on_nothing() {
     let out = skin_one(&Primitive::default(), &[]);
     assert!(out.positions.is_empty());
 }
+
+// ---------------------------------------------------------------------------------------------
+// InterpolationTest.glb (Khronos sample): each clip samples like a plain reading of the spec
+// ---------------------------------------------------------------------------------------------
+
+fn interpolation_test() -> Model {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/assets/gltf/InterpolationTest/InterpolationTest.glb");
+    assert!(
+        p.is_file(),
+        "InterpolationTest.glb missing: looked for {}",
+        p.display()
+    );
+    horde::asset::load(p.to_str().expect("utf-8 path"))
+        .unwrap_or_else(|e| panic!("loading {}: {e}", p.display()))
+}
+
+/// The single channel of the clip named `name`.
+fn only_channel<'a>(m: &'a Model, name: &str) -> &'a Channel {
+    let i = m
+        .find_clip(name)
+        .unwrap_or_else(|| panic!("no clip named {name:?}"));
+    let c = &m.clips[i];
+    assert_eq!(c.channels.len(), 1, "{name}: channels");
+    &c.channels[0]
+}
+
+// An independent reading of glTF 2.0 Appendix C, in f64, written from the formulas (no horde
+// code): linear scan for the interval, lerp, slerp with the sign flip for the shorter path,
+// the Hermite form for CUBICSPLINE; rotations normalised at the end.
+
+type V = [f64; 4];
+
+fn to_v(x: Vec4) -> V {
+    [x.x as f64, x.y as f64, x.z as f64, x.w as f64]
+}
+
+fn add(a: V, b: V) -> V {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+}
+
+fn mul(a: V, s: f64) -> V {
+    [a[0] * s, a[1] * s, a[2] * s, a[3] * s]
+}
+
+fn dot(a: V, b: V) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+}
+
+fn spec_lerp(a: V, b: V, t: f64) -> V {
+    add(mul(a, 1.0 - t), mul(b, t))
+}
+
+/// slerp(q_a, q_b, t) = sin(a (1-t))/sin(a) q_a + s sin(a t)/sin(a) q_b, a = acos|d|,
+/// s = sign(d), d = q_a·q_b; a plain lerp when sin(a) is ~0.
+fn spec_slerp(qa: V, qb: V, t: f64) -> V {
+    let d = dot(qa, qb);
+    let s = if d < 0.0 { -1.0 } else { 1.0 };
+    let a = d.abs().min(1.0).acos();
+    if a.sin().abs() < 1e-9 {
+        return spec_lerp(qa, mul(qb, s), t);
+    }
+    add(
+        mul(qa, (a * (1.0 - t)).sin() / a.sin()),
+        mul(qb, s * (a * t).sin() / a.sin()),
+    )
+}
+
+/// p(t) = (2t³-3t²+1) v_k + (t³-2t²+t) dt b_k + (-2t³+3t²) v_{k+1} + (t³-t²) dt a_{k+1}
+fn spec_cubic(vk: V, bk: V, vk1: V, ak1: V, dt: f64, t: f64) -> V {
+    let (t2, t3) = (t * t, t * t * t);
+    let mut p = mul(vk, 2.0 * t3 - 3.0 * t2 + 1.0);
+    p = add(p, mul(bk, (t3 - 2.0 * t2 + t) * dt));
+    p = add(p, mul(vk1, -2.0 * t3 + 3.0 * t2));
+    add(p, mul(ak1, (t3 - t2) * dt))
+}
+
+fn normalise(q: V) -> V {
+    mul(q, 1.0 / dot(q, q).sqrt())
+}
+
+fn spec_sample(ch: &Channel, t: f32) -> V {
+    let times: Vec<f64> = ch.times.iter().map(|&x| x as f64).collect();
+    let t = t as f64;
+    let n = times.len();
+    let cubic = ch.interpolation == Interpolation::CubicSpline;
+    let value = |k: usize| to_v(ch.values[if cubic { 3 * k + 1 } else { k }]);
+    // Outside the key range the sampler clamps to the first / last key value.
+    let raw = if t <= times[0] {
+        value(0)
+    } else if t >= times[n - 1] {
+        value(n - 1)
+    } else {
+        let mut k = 0;
+        while !(times[k] <= t && t < times[k + 1]) {
+            k += 1;
+        }
+        let dt = times[k + 1] - times[k];
+        let u = (t - times[k]) / dt;
+        match ch.interpolation {
+            Interpolation::Step => value(k),
+            Interpolation::Linear if ch.path == ChannelPath::Rotation => {
+                spec_slerp(value(k), value(k + 1), u)
+            }
+            Interpolation::Linear => spec_lerp(value(k), value(k + 1), u),
+            Interpolation::CubicSpline => {
+                let b_k = to_v(ch.values[3 * k + 2]);
+                let a_k1 = to_v(ch.values[3 * (k + 1)]);
+                spec_cubic(value(k), b_k, value(k + 1), a_k1, dt, u)
+            }
+        }
+    };
+    if ch.path == ChannelPath::Rotation {
+        normalise(raw)
+    } else {
+        raw
+    }
+}
+
+/// Times to probe a channel at: before the first key, on every key, at u = 0.25 / 0.5 / 0.9
+/// in every interval, and after the last key.
+fn probe_times(ch: &Channel) -> Vec<f32> {
+    let mut ts = vec![ch.times[0] - 0.5];
+    for w in ch.times.windows(2) {
+        ts.push(w[0]);
+        for u in [0.25, 0.5, 0.9] {
+            ts.push(w[0] + (w[1] - w[0]) * u);
+        }
+    }
+    ts.push(*ch.times.last().unwrap());
+    ts.push(ch.times.last().unwrap() + 1.0);
+    ts
+}
+
+#[test]
+fn interpolation_test_has_the_nine_clips_each_with_one_channel() {
+    let m = interpolation_test();
+    assert_eq!(m.clips.len(), 9);
+    for interp in ["Step", "Linear", "CubicSpline"] {
+        for path in ["Scale", "Rotation", "Translation"] {
+            let name = format!("{interp} {path}");
+            let ch = only_channel(&m, &name);
+            let want_interp = match interp {
+                "Step" => Interpolation::Step,
+                "Linear" => Interpolation::Linear,
+                _ => Interpolation::CubicSpline,
+            };
+            let want_path = match path {
+                "Scale" => ChannelPath::Scale,
+                "Rotation" => ChannelPath::Rotation,
+                _ => ChannelPath::Translation,
+            };
+            assert_eq!(ch.interpolation, want_interp, "{name}");
+            assert_eq!(ch.path, want_path, "{name}");
+            // The file has five keys per channel.
+            assert_eq!(ch.times.len(), 5, "{name}");
+        }
+    }
+}
+
+#[test]
+fn interpolation_test_every_clip_matches_the_spec_formulas() {
+    let m = interpolation_test();
+    for c in &m.clips {
+        let name = c.name.clone().unwrap_or_default();
+        let ch = &c.channels[0];
+        for t in probe_times(ch) {
+            let got = sample_channel(ch, t);
+            let want = spec_sample(ch, t);
+            let want = Vec4::new(
+                want[0] as f32,
+                want[1] as f32,
+                want[2] as f32,
+                want[3] as f32,
+            );
+            let (got, want) = if ch.path == ChannelPath::Rotation && got.dot(want) < 0.0 {
+                (got, -want) // q and -q: the same rotation
+            } else {
+                (got, want)
+            };
+            close4(&format!("{name} at t={t}"), got, want, TRIG);
+        }
+    }
+}
+
+// Hand-read values. The keys below were read from the file (printed once with
+// `cargo test --release --test oracle -- --nocapture` from the loaded Model's channels):
+//   Step/Linear Scale: times 0.041666668, 0.41666666, 0.875, 1.25, 1.6666666,
+//                      values 1, 0.5, 1, 0.5, 1 (all three components)
+//   CubicSpline Scale: same times and values, all tangents 0
+//   Step/Linear Rotation: times 0, 0.41666666, 0.875, 1.25, 1.7083334, values Rz(0°), Rz(-45°),
+//                      Rz(-90°), Rz(-135°), Rz(-180°): (0,0,-0.38268346,0.92387956),
+//                      (0,0,-0.7071068,0.7071068), (0,0,-0.9238795,0.3826835),
+//                      (0,0,-1,-4.371139e-8)
+//   CubicSpline Rotation: same times and values; key 0 out-tangent (0,0,0,1),
+//                      key 1 in-tangent (0,0,-0.0478909,0.99885267)
+//   Step Translation:  times 0, 0.45833334, 0.8333333, 1.2916666, 1.7083334,
+//                      values y = 6.6652265, 10, 6, 10, 6 (x = 0, z = 0)
+//   Linear Translation: times 0, 0.41666666, 0.8333333, 1.25, 1.6666666,
+//                      x = -3.2975807, y = 6.6210146, 10, 6, 10, 6
+//   CubicSpline Translation: same times, x = 3.3051798, y = 6.640117, 10, 6, 10, 6,
+//                      all tangents 0
+
+#[test]
+fn interpolation_test_step_translation_holds_key_1_at_0_6() {
+    // 0.6 is between key 1 (0.45833334) and key 2 (0.8333333): key 1's value (0, 10, 0).
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Step Translation");
+    close4("t=0.6", sample_channel(ch, 0.6), v4(0.0, 10.0, 0.0), EXACT);
+    // Exactly on key 2 it has jumped to key 2's (0, 6, 0).
+    close4(
+        "on key 2",
+        sample_channel(ch, ch.times[2]),
+        v4(0.0, 6.0, 0.0),
+        EXACT,
+    );
+}
+
+#[test]
+fn interpolation_test_step_scale_before_first_and_between() {
+    // Before key 0 (t = 0 < 0.041666668): key 0's 1. At 0.5 (after key 1 at 0.41666666): 0.5.
+    // After the last key (1.6666666): 1.
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Step Scale");
+    close4("t=0", sample_channel(ch, 0.0), v4(1.0, 1.0, 1.0), EXACT);
+    close4("t=0.5", sample_channel(ch, 0.5), v4(0.5, 0.5, 0.5), EXACT);
+    close4("t=3", sample_channel(ch, 3.0), v4(1.0, 1.0, 1.0), EXACT);
+}
+
+#[test]
+fn interpolation_test_linear_translation_midpoint_of_keys_0_and_1() {
+    // Keys 0 (t=0, y=6.6210146) and 1 (t=0.41666666, y=10); t = 0.20833333, u = 0.5:
+    // y = (6.6210146 + 10) / 2 = 8.3105073; x stays -3.2975807.
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Linear Translation");
+    close4(
+        "t=0.2083",
+        sample_channel(ch, 0.208_333_33),
+        v4(-3.297_580_7, 8.310_507_3, 0.0),
+        TRIG,
+    );
+}
+
+#[test]
+fn interpolation_test_linear_scale_midpoint_of_keys_1_and_2() {
+    // Keys 1 (0.41666666: 0.5) and 2 (0.875: 1); t = (0.41666666 + 0.875)/2 = 0.64583333,
+    // u = 0.5: (0.5 + 1)/2 = 0.75.
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Linear Scale");
+    close4(
+        "t=0.6458",
+        sample_channel(ch, 0.645_833_3),
+        v4(0.75, 0.75, 0.75),
+        TRIG,
+    );
+}
+
+#[test]
+fn interpolation_test_linear_rotation_midpoints() {
+    // Keys 1 and 2: Rz(-45°) and Rz(-90°); halfway is Rz(-67.5°) = (0,0,-sin 33.75°, cos 33.75°)
+    // = (0, 0, -0.55557023, 0.83146961); t = (0.41666666 + 0.875)/2 = 0.64583333.
+    // Keys 3 and 4: Rz(-135°) and Rz(-180°) (dot = 0.9238795 > 0, no flip); halfway is
+    // Rz(-157.5°) = (0,0,-sin 78.75°, cos 78.75°) = (0, 0, -0.98078528, 0.19509032);
+    // t = (1.25 + 1.7083334)/2 = 1.4791667.
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Linear Rotation");
+    close4(
+        "Rz(-67.5°)",
+        sample_channel(ch, 0.645_833_3),
+        q4([0.0, 0.0, -S33_75, C33_75]),
+        TRIG,
+    );
+    close4(
+        "Rz(-157.5°)",
+        sample_channel(ch, 1.479_166_7),
+        q4([0.0, 0.0, -C11_25, S11_25]),
+        TRIG,
+    );
+}
+
+#[test]
+fn interpolation_test_step_rotation_holds_key_2() {
+    // t = 1.0 is between key 2 (0.875) and key 3 (1.25): key 2, Rz(-90°) = (0,0,-0.7071068,0.7071068).
+    let m = interpolation_test();
+    let ch = only_channel(&m, "Step Rotation");
+    close4(
+        "t=1",
+        sample_channel(ch, 1.0),
+        q4([0.0, 0.0, -0.707_106_8, 0.707_106_8]),
+        EXACT,
+    );
+}
+
+#[test]
+fn interpolation_test_cubic_translation_with_zero_tangents() {
+    // Keys 0 (t=0, y=6.640117) and 1 (t=0.41666666, y=10), tangents 0, so only the value terms:
+    // u = 0.5: h00 = h01 = 0.5, y = (6.640117 + 10)/2 = 8.3200585
+    // u = 0.25 (t = 0.10416667): h00 = 0.84375, h01 = 0.15625,
+    //   y = 0.84375 * 6.640117 + 0.15625 * 10 = 5.6025987 + 1.5625 = 7.1650987
+    // x = 3.3051798 throughout.
+    let m = interpolation_test();
+    let ch = only_channel(&m, "CubicSpline Translation");
+    close4(
+        "u=0.5",
+        sample_channel(ch, 0.208_333_33),
+        v4(3.305_179_8, 8.320_058_5, 0.0),
+        TRIG,
+    );
+    close4(
+        "u=0.25",
+        sample_channel(ch, 0.104_166_67),
+        v4(3.305_179_8, 7.165_098_7, 0.0),
+        TRIG,
+    );
+}
+
+#[test]
+fn interpolation_test_cubic_scale_on_a_key_and_after_the_last() {
+    // On key 1 (0.41666666): 0.5. After the last key: the last value 1 (not its tangent 0).
+    let m = interpolation_test();
+    let ch = only_channel(&m, "CubicSpline Scale");
+    close4(
+        "key 1",
+        sample_channel(ch, ch.times[1]),
+        v4(0.5, 0.5, 0.5),
+        EXACT,
+    );
+    close4("after", sample_channel(ch, 5.0), v4(1.0, 1.0, 1.0), EXACT);
+}
+
+#[test]
+fn interpolation_test_cubic_rotation_between_keys_0_and_1() {
+    // Keys 0 (t=0) and 1 (t=0.41666666), dt = 0.41666666:
+    //   v0 = (0,0,0,1), b0 = out-tangent of key 0 = (0,0,0,1),
+    //   v1 = (0,0,-0.38268346,0.92387956), a1 = in-tangent of key 1 = (0,0,-0.0478909,0.99885267)
+    // u = 0.5: h00 = 0.5, h10 = 0.125, h01 = 0.5, h11 = -0.125; 0.125 dt = 0.052083333
+    //   z = 0.5*(-0.38268346) - 0.052083333*(-0.0478909) = -0.19134173 + 0.00249432
+    //     = -0.18884741
+    //   w = 0.5 + 0.052083333*1 + 0.5*0.92387956 - 0.052083333*0.99885267
+    //     = 0.5 + 0.05208333 + 0.46193978 - 0.05202358 = 0.96199953
+    //   |p| = sqrt(0.18884741² + 0.96199953²) = sqrt(0.03566335 + 0.92544310) = 0.98036043
+    //   p/|p| = (0, 0, -0.1926306, 0.9812713)
+    let m = interpolation_test();
+    let ch = only_channel(&m, "CubicSpline Rotation");
+    close4(
+        "u=0.5",
+        sample_channel(ch, 0.208_333_33),
+        q4([0.0, 0.0, -0.192_630_6, 0.981_271_3]),
+        TRIG,
+    );
+    // On key 1 it is the key's value.
+    close4(
+        "key 1",
+        sample_channel(ch, ch.times[1]),
+        q4([0.0, 0.0, -0.382_683_46, 0.923_879_56]),
+        EXACT,
+    );
+}
