@@ -21,17 +21,25 @@ struct Frame {
     _pad1: u32,
 }
 
+const MAX_LAYERS: u32 = 4u;
+
+// One clip layer of an instance (host: anim::blend::Layer).
+struct Layer {
+    clip: u32,
+    // Seconds, already wrapped into [0, duration] on the CPU.
+    time: f32,
+    // Blend weight; layers with weight 0 are skipped.
+    weight: f32,
+    _pad: u32,
+}
+
 // One character instance this frame.
 struct Instance {
     // Model space to world space.
     world: mat4x4<f32>,
     // Multiplies the base colour (crowd variety).
     tint: vec4<f32>,
-    clip: u32,
-    // Seconds, already wrapped into [0, duration] on the CPU.
-    time: f32,
-    _pad0: u32,
-    _pad1: u32,
+    layers: array<Layer, 4>,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

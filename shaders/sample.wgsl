@@ -1,7 +1,8 @@
-// Pass 1, sample: one invocation per (instance, node). Local TRS of every node at the
-// instance's clip time: rest pose, overwritten by the clip's channels, sampled as glTF 2.0
-// defines STEP / LINEAR (slerp on the shorter arc) / CUBICSPLINE.
-// Oracle: anim::sample::sample_clip.
+// Pass 1, sample: one invocation per (instance, node). Local TRS of every node: each of the
+// instance's clip layers sampled as glTF 2.0 defines STEP / LINEAR (slerp on the shorter arc)
+// / CUBICSPLINE (rest value where a clip does not animate a path), then blended by weight:
+// weighted mean of translations and scales, hemisphere-aligned weighted sum of rotations,
+// normalised. Oracle: anim::blend::sample_blended (and anim::sample::sample_channel).
 
 // A clip's channel for one (clip, node, path); key_count == 0: not animated (rest value).
 struct ChannelRef {
@@ -113,6 +114,15 @@ fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
     return v;
 }
 
+// A node's path under one clip: its channel's sample, else the rest value.
+fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
+    let ch = channels[(clip * frame.node_count + node) * 3u + path];
+    if ch.key_count == 0u {
+        return rest[node * 3u + path];
+    }
+    return sample_channel(ch, path == 1u, t);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let idx = linear_index(gid, nwg);
@@ -121,14 +131,34 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let inst = idx / frame.node_count;
     let node = idx % frame.node_count;
-    let clip = instances[inst].clip;
-    let t = instances[inst].time;
-    for (var path = 0u; path < 3u; path++) {
-        let ch = channels[(clip * frame.node_count + node) * 3u + path];
-        var v = rest[node * 3u + path];
-        if ch.key_count > 0u {
-            v = sample_channel(ch, path == 1u, t);
+    var total = 0.0;
+    var t = vec4<f32>(0.0);
+    var r = vec4<f32>(0.0);
+    var s = vec4<f32>(0.0);
+    var first = vec4<f32>(0.0);
+    var have_first = false;
+    for (var l = 0u; l < MAX_LAYERS; l++) {
+        let layer = instances[inst].layers[l];
+        total += layer.weight;
+        if layer.weight > 0.0 {
+            t += layer_value(layer.clip, node, 0u, layer.time) * layer.weight;
+            s += layer_value(layer.clip, node, 2u, layer.time) * layer.weight;
+            let q = layer_value(layer.clip, node, 1u, layer.time);
+            if !have_first {
+                first = q;
+                have_first = true;
+            }
+            r += select(q, -q, dot(q, first) < 0.0) * layer.weight;
         }
-        locals[idx * 3u + path] = v;
     }
+    let o = idx * 3u;
+    if total <= 0.0 {
+        locals[o] = rest[node * 3u];
+        locals[o + 1u] = rest[node * 3u + 1u];
+        locals[o + 2u] = rest[node * 3u + 2u];
+        return;
+    }
+    locals[o] = t / total;
+    locals[o + 1u] = normalize(r);
+    locals[o + 2u] = s / total;
 }

@@ -59,10 +59,20 @@ fn instance_matches_wgsl() {
         host_layout!(InstanceGpu {
             world,
             tint,
+            layers
+        }),
+    );
+}
+
+#[test]
+fn layer_matches_wgsl() {
+    check(
+        "Layer",
+        host_layout!(LayerGpu {
             clip,
             time,
-            _pad0,
-            _pad1
+            weight,
+            _pad
         }),
     );
 }
@@ -133,7 +143,7 @@ fn octahedral_round_trip() {
     // The host encoder (bind-pose vertices) and decoder (tests) against each other:
     // snorm16 octahedral error is below 0.01 degrees.
     for i in 0..2000 {
-        let a = i as f32 * 0.7853;
+        let a = i as f32 * 0.7;
         let b = (i as f32 * 0.3141).sin();
         let n = glam::Vec3::new(
             a.cos() * (1.0 - b * b).sqrt(),

@@ -92,11 +92,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             for (i, inst) in instances.iter_mut().enumerate() {
                 // Each instance its own phase, so the crowd does not move in lock-step.
                 let phase = (i as f32 * 0.6180339).fract() * duration;
-                inst.time = if duration > 0.0 {
-                    (t + phase) % duration
-                } else {
-                    0.0
-                };
+                inst.set_time(
+                    0,
+                    if duration > 0.0 {
+                        (t + phase) % duration
+                    } else {
+                        0.0
+                    },
+                );
             }
             let start = Instant::now();
             let times = r.frame(&consts, &instances, true)?;

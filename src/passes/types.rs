@@ -1,6 +1,7 @@
 //! Host mirrors of the WGSL structs in shaders/. `#[repr(C)]` + bytemuck, explicit padding;
 //! tests/layout.rs asserts size and member offsets against what naga reports.
 
+use crate::anim::{Layer, MAX_LAYERS};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 
@@ -22,28 +23,60 @@ pub struct FrameGpu {
     pub _pad1: u32,
 }
 
+/// `Layer` in shaders/common.wgsl (host side: [`crate::anim::Layer`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct LayerGpu {
+    pub clip: u32,
+    pub time: f32,
+    pub weight: f32,
+    pub _pad: u32,
+}
+
 /// `Instance` in shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct InstanceGpu {
     pub world: [[f32; 4]; 4],
     pub tint: [f32; 4],
-    pub clip: u32,
-    pub time: f32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    pub layers: [LayerGpu; 4],
 }
 
 impl InstanceGpu {
+    /// One clip at full weight.
     pub fn new(world: Mat4, clip: u32, time: f32, tint: [f32; 4]) -> Self {
+        Self::with_layers(
+            world,
+            &[Layer {
+                clip,
+                time,
+                weight: 1.0,
+            }],
+            tint,
+        )
+    }
+
+    /// Up to [`MAX_LAYERS`] blended layers (the rest get weight 0).
+    pub fn with_layers(world: Mat4, layers: &[Layer], tint: [f32; 4]) -> Self {
+        assert!(layers.len() <= MAX_LAYERS, "at most {MAX_LAYERS} layers");
+        let mut l = [LayerGpu::default(); 4];
+        for (o, i) in l.iter_mut().zip(layers) {
+            *o = LayerGpu {
+                clip: i.clip,
+                time: i.time,
+                weight: i.weight,
+                _pad: 0,
+            };
+        }
         InstanceGpu {
             world: world.to_cols_array_2d(),
             tint,
-            clip,
-            time,
-            _pad0: 0,
-            _pad1: 0,
+            layers: l,
         }
+    }
+
+    pub fn set_time(&mut self, layer: usize, time: f32) {
+        self.layers[layer].time = time;
     }
 }
 
