@@ -9,6 +9,7 @@
 pub mod builtin;
 pub mod export;
 pub mod gltf_import;
+pub mod lod;
 pub mod tangents;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
