@@ -25,6 +25,16 @@
 //! Open borders in position space (a neck hole, a separate eyeball shell) are locked with
 //! [`meshopt::SimplifyOptions::LockBorder`], so a LOD never moves an open border either.
 //!
+//! Strict seams cost reach: on CesiumMan the strict simplifier stops near 600 triangles for a
+//! 280 target, on RiggedFigure near 116 for 15, because vertices where three or more attribute
+//! sets meet (UV chart corners, hard-edge corners) are locked. When a strict result misses its
+//! target by more than an eighth, that LOD is made again with
+//! [`meshopt::SimplifyOptions::Permissive`] ([`Lod::permissive`] says so): meshoptimizer may
+//! then collapse seam and corner vertices too, but always moves every wedge of a position to
+//! the same target position, so the seams still do not crack; what they may lose is attribute
+//! exactness across the seam (a UV chart edge can shift by a collapse). Tests check, on every
+//! asset and LOD, that the open edges in position space are exactly the original ones.
+//!
 //! Before simplification the vertices are welded where they are identical in every attribute
 //! (`generate_vertex_remap` over a key of all attributes), because more than two identical
 //! vertices at one position would make meshoptimizer lock that position.
@@ -46,8 +56,8 @@
 //! so a collapse that would smear a joint's influence across a bend costs attribute error.
 //!
 //! The reported [`Lod::error`] is meshoptimizer's result error, relative to the mesh extent; with
-//! attributes it includes their (weighted) error as well. [`lod_stats`] also measures a purely
-//! geometric deviation in mesh units.
+//! attributes it includes their (weighted) error as well, so it can exceed 1 on a drastic LOD
+//! (the Fox at 6 %). [`lod_stats`] also measures a purely geometric deviation in mesh units.
 
 use super::Primitive;
 use glam::Vec3;
@@ -68,7 +78,8 @@ pub struct Lod {
     pub target_ratio: f32,
     /// The triangle count asked for: `round(original triangles * target_ratio)`.
     pub target_triangles: usize,
-    /// meshoptimizer's result error, relative to the mesh extent (includes attribute error).
+    /// meshoptimizer's result error, relative to the mesh extent (includes the weighted
+    /// attribute error, so it is not purely geometric and may exceed 1).
     pub error: f32,
     /// `error` times meshoptimizer's error scale: mesh units.
     pub error_abs: f32,
