@@ -519,8 +519,9 @@ pub fn lod_stats(prim: &Primitive, lod: &Lod) -> LodStats {
     let mut max_deviation = 0.0f32;
     if !tris.is_empty() {
         // One vertex per position is enough.
+        let mut done = vec![false; prim.positions.len()];
         for (v, p) in prim.positions.iter().enumerate() {
-            if !used[v] || ids[v] != v as u32 {
+            if !used[v] || std::mem::replace(&mut done[ids[v] as usize], true) {
                 continue;
             }
             let d = tris
