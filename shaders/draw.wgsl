@@ -70,15 +70,6 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     if material.has_normal_map != 0u && frame.shading == 0u {
         n = mapped_normal(n, in.tangent, in.uv);
     }
-    let l = frame.light_dir.xyz;
-    let v = normalize(frame.camera_pos.xyz - in.world);
-    let h = normalize(l + v);
-    let diffuse = max(dot(n, l), 0.0);
-    let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
-    // Hemisphere ambient: sky from above, warm ground bounce from below.
-    let sky = vec3<f32>(0.55, 0.65, 0.8);
-    let ground = vec3<f32>(0.35, 0.3, 0.25);
-    let ambient = mix(ground, sky, n.y * 0.5 + 0.5) * frame.light_color.w;
-    let rgb = albedo.rgb * (frame.light_color.rgb * diffuse + ambient) + frame.light_color.rgb * spec;
+    let rgb = shade(albedo.rgb, n, in.world);
     return vec4<f32>(rgb, 1.0);
 }

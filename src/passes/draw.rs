@@ -133,91 +133,105 @@ impl DrawPass {
             .collect()
     }
 
-    /// Record the render pass: clear, then one instanced indexed draw per primitive.
-    /// `color` must be in COLOR_ATTACHMENT_OPTIMAL, `depth` in DEPTH_ATTACHMENT_OPTIMAL.
+    /// One instanced indexed draw per primitive, inside [`begin_rendering`].
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
-        color: &Image,
-        depth: &Image,
         frame_set: vk::DescriptorSet,
         material_sets: &[vk::DescriptorSet],
         ch: &GpuCharacter,
         instances: u32,
     ) {
+        if instances == 0 {
+            return;
+        }
         let d = &self.ctx.device;
-        let ext = color.extent;
-        let ca = [vk::RenderingAttachmentInfo::default()
-            .image_view(color.view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue { float32: CLEAR },
-            })];
-        let da = vk::RenderingAttachmentInfo::default()
-            .image_view(depth.view)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: 1.0,
-                    stencil: 0,
-                },
-            });
-        let ri = vk::RenderingInfo::default()
-            .render_area(ext.into())
-            .layer_count(1)
-            .color_attachments(&ca)
-            .depth_attachment(&da);
-        // Negative height: clip-space y up, as glTF/OpenGL, with counter-clockwise front faces.
-        let vp = vk::Viewport {
-            x: 0.0,
-            y: ext.height as f32,
-            width: ext.width as f32,
-            height: -(ext.height as f32),
-            min_depth: 0.0,
-            max_depth: 1.0,
-        };
-        // SAFETY: recording command buffer; all handles live; layouts as documented above.
+        let layout = self.layout.pipeline_layout;
+        // SAFETY: recording inside a dynamic rendering scope; all handles live.
         unsafe {
-            d.cmd_begin_rendering(cmd, &ri);
-            d.cmd_set_viewport(cmd, 0, &[vp]);
-            d.cmd_set_scissor(cmd, 0, &[ext.into()]);
-            if instances > 0 {
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                layout,
+                0,
+                &[frame_set],
+                &[],
+            );
+            d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
+            for r in &ch.draws {
+                let set = [material_sets[r.material]];
                 d.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,
-                    self.layout.pipeline_layout,
-                    0,
-                    &[frame_set],
+                    layout,
+                    1,
+                    &set,
                     &[],
                 );
-                d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
-                for r in &ch.draws {
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::GRAPHICS,
-                        self.layout.pipeline_layout,
-                        1,
-                        &[material_sets[r.material]],
-                        &[],
-                    );
-                    d.cmd_draw_indexed(
-                        cmd,
-                        r.index_count,
-                        instances,
-                        r.first_index,
-                        r.vertex_offset,
-                        0,
-                    );
-                }
+                d.cmd_draw_indexed(
+                    cmd,
+                    r.index_count,
+                    instances,
+                    r.first_index,
+                    r.vertex_offset,
+                    0,
+                );
             }
-            d.cmd_end_rendering(cmd);
         }
     }
+}
+
+/// Begin dynamic rendering into `color` (cleared to [`CLEAR`]) and `depth` (cleared to 1),
+/// with the viewport flipped (negative height) so clip-space y points up as in glTF/OpenGL
+/// and counter-clockwise triangles are front faces. `color` must be in
+/// COLOR_ATTACHMENT_OPTIMAL, `depth` in DEPTH_ATTACHMENT_OPTIMAL.
+pub fn begin_rendering(ctx: &Context, cmd: vk::CommandBuffer, color: &Image, depth: &Image) {
+    let ext = color.extent;
+    let ca = [vk::RenderingAttachmentInfo::default()
+        .image_view(color.view)
+        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(vk::ClearValue {
+            color: vk::ClearColorValue { float32: CLEAR },
+        })];
+    let da = vk::RenderingAttachmentInfo::default()
+        .image_view(depth.view)
+        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::DONT_CARE)
+        .clear_value(vk::ClearValue {
+            depth_stencil: vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
+        });
+    let ri = vk::RenderingInfo::default()
+        .render_area(ext.into())
+        .layer_count(1)
+        .color_attachments(&ca)
+        .depth_attachment(&da);
+    let (w, h) = (ext.width as f32, ext.height as f32);
+    let vp = vk::Viewport {
+        x: 0.0,
+        y: h,
+        width: w,
+        height: -h,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    };
+    // SAFETY: recording command buffer; attachments live and in the documented layouts.
+    unsafe {
+        ctx.device.cmd_begin_rendering(cmd, &ri);
+        ctx.device.cmd_set_viewport(cmd, 0, &[vp]);
+        ctx.device.cmd_set_scissor(cmd, 0, &[ext.into()]);
+    }
+}
+
+pub fn end_rendering(ctx: &Context, cmd: vk::CommandBuffer) {
+    // SAFETY: matches begin_rendering.
+    unsafe { ctx.device.cmd_end_rendering(cmd) };
 }
 
 impl Drop for DrawPass {

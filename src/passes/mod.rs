@@ -6,6 +6,7 @@ pub mod draw;
 pub mod fk;
 pub mod sample;
 pub mod skin;
+pub mod terrain;
 pub mod types;
 
 pub use character::GpuCharacter;
@@ -19,6 +20,7 @@ pub mod spirv {
     pub const FK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fk.spv"));
     pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));
     pub const DRAW: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/draw.spv"));
+    pub const TERRAIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/terrain.spv"));
 }
 
 /// Struct sizes and member offsets naga computed for the WGSL structs (build.rs).

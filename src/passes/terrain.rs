@@ -1,0 +1,110 @@
+//! The terrain's draw (shaders/terrain.wgsl), in the same render pass as the characters.
+//! Static geometry, uploaded once.
+
+use super::draw::{COLOR_FORMAT, DEPTH_FORMAT};
+use super::spirv;
+use crate::gpu::pipeline::{graphics_pipeline, write_buffers, GraphicsDesc, Layout, Pipeline};
+use crate::gpu::{Buffer, Context, Result};
+use ash::vk;
+use glam::Vec3;
+use std::sync::Arc;
+
+pub struct TerrainPass {
+    ctx: Arc<Context>,
+    layout: Layout,
+    pipeline: Pipeline,
+    /// Read by the vertex shader through `sets`; kept alive here.
+    _vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+    sets: Vec<vk::DescriptorSet>,
+    pub bytes: u64,
+}
+
+impl TerrainPass {
+    /// Upload a triangle mesh (counter-clockwise seen from above); one descriptor set per
+    /// frame constants buffer in `frames`.
+    pub fn new(
+        ctx: &Arc<Context>,
+        positions: &[Vec3],
+        normals: &[Vec3],
+        indices: &[u32],
+        frames: &[&Buffer],
+    ) -> Result<Self> {
+        use vk::DescriptorType as T;
+        let layout = Layout::new(
+            ctx,
+            "terrain",
+            &[&[T::UNIFORM_BUFFER, T::STORAGE_BUFFER]],
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            frames.len() as u32,
+        )?;
+        let desc = GraphicsDesc {
+            name: "terrain",
+            spirv: spirv::TERRAIN,
+            vs_entry: c"vs_main",
+            fs_entry: c"fs_main",
+            color_format: COLOR_FORMAT,
+            depth_format: DEPTH_FORMAT,
+            cull: vk::CullModeFlags::BACK,
+        };
+        let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
+        let verts: Vec<[f32; 6]> = positions
+            .iter()
+            .zip(normals)
+            .map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z])
+            .collect();
+        let vertices = Buffer::with_data(
+            ctx,
+            "terrain vertices",
+            bytemuck::cast_slice(&verts),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
+        let indices_buf = Buffer::with_data(
+            ctx,
+            "terrain indices",
+            bytemuck::cast_slice(indices),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+        )?;
+        let mut sets = Vec::new();
+        for f in frames {
+            let set = layout.alloc(0)?;
+            write_buffers(
+                ctx,
+                set,
+                &[(0, T::UNIFORM_BUFFER, f), (1, T::STORAGE_BUFFER, &vertices)],
+            );
+            sets.push(set);
+        }
+        let bytes = vertices.size + indices_buf.size;
+        Ok(TerrainPass {
+            ctx: ctx.clone(),
+            layout,
+            pipeline,
+            _vertices: vertices,
+            indices: indices_buf,
+            index_count: indices.len() as u32,
+            sets,
+            bytes,
+        })
+    }
+
+    /// Draw inside the render pass, with the descriptor set of frame slot `slot`.
+    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize) {
+        let d = &self.ctx.device;
+        // SAFETY: inside a dynamic rendering scope; handles live.
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout.pipeline_layout,
+                0,
+                &[self.sets[slot]],
+                &[],
+            );
+            d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
+            d.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0);
+        }
+    }
+}
