@@ -6,6 +6,7 @@
 
 pub mod blend;
 pub mod fk;
+pub mod ik;
 pub mod quat;
 pub mod sample;
 pub mod skin;
