@@ -632,6 +632,37 @@ mod tests {
         assert!((out.effector() - Vec3::Y).length() < 1e-5);
     }
 
+    /// Two free links along +X, effector at (2,0,0), target (1,1,0).
+    ///
+    /// ```text
+    ///        o target (1,1)
+    ///        |
+    ///   o----o----o
+    ///   0    1    effector
+    /// ```
+    /// The sweep starts at joint 1, at (1,0,0): effector direction +X, target direction +Y, so
+    /// it turns +90 degrees about Z and the effector lands on the target. Joint 0 then has
+    /// nothing left to do: one iteration, joint 0 untouched.
+    #[test]
+    fn first_sweep_turns_the_end_joint_first() {
+        let local = straight_chain(2);
+        let limits = free(2);
+        let mut out = Out::new(2);
+        let r = job(
+            &local,
+            &limits,
+            &[1.0; 2],
+            Vec3::new(1.0, 1.0, 0.0),
+            &mut out,
+        )
+        .run()
+        .unwrap();
+        assert_eq!(r.iterations, 1);
+        assert!(r.reached && r.error < 1e-5);
+        assert!(out.rotations[0].dot(Quat::IDENTITY).abs() > 1.0 - 1e-6);
+        assert!(out.rotations[1].dot(Quat::from_rotation_z(FRAC_PI_2)).abs() > 1.0 - 1e-6);
+    }
+
     /// A hinge about Z limited to [0, 45] degrees, target (0,1,0): the joint stops at 45
     /// degrees, effector at (cos 45, sin 45, 0).
     #[test]

@@ -350,9 +350,13 @@ mod tests {
     }
 
     /// Five free links along +X, target (2,3,0) (distance 3.6 of reach 5). CCD starts every
-    /// sweep at the end effector, so the last links take most of the turn; FABRIK moves every
-    /// point each pass and spreads the turn along the chain. Measured: CCD's rotation centre
-    /// sits further out along the chain and its last joint turns more than FABRIK's.
+    /// sweep at the end effector, so the last links take most of the turn and the chain curls;
+    /// FABRIK moves every point each pass and spreads the turn along the chain. Measured
+    /// (radians, joint 0 first): CCD [0.15, 0.31, 0.58, 1.43, 1.31], FABRIK [0.07, 0.20, 0.63,
+    /// 0.75, 0.43]. So: CCD's rotation centre sits further out, its last joint takes a larger
+    /// share of the total, and it turns more in all (3.8 rad against 2.1). Note FABRIK does not
+    /// make the turns equal either: the root moves least in both, since a small turn there
+    /// moves the effector most.
     #[test]
     fn ccd_favours_end_links_fabrik_spreads_rotation() {
         let n = 5;
@@ -387,16 +391,14 @@ mod tests {
             cc > fc,
             "ccd {ccd:?} (centre {cc}) vs fabrik {fabrik:?} (centre {fc})"
         );
+        let total = |a: &[f32]| a.iter().sum::<f32>();
+        let last_share = |a: &[f32]| a[n - 1] / total(a);
         assert!(
-            ccd[n - 1] > fabrik[n - 1],
+            last_share(&ccd) > last_share(&fabrik),
             "ccd {ccd:?} vs fabrik {fabrik:?}"
         );
-        // FABRIK's largest and smallest joint turns are closer together than CCD's.
-        let spread = |a: &[f32]| {
-            a.iter().cloned().fold(0.0f32, f32::max) - a.iter().cloned().fold(f32::MAX, f32::min)
-        };
         assert!(
-            spread(&fabrik) < spread(&ccd),
+            total(&ccd) > total(&fabrik),
             "ccd {ccd:?} vs fabrik {fabrik:?}"
         );
     }

@@ -47,6 +47,8 @@ pub struct TwoBoneJob {
     pub pole: Vec3,
     /// The mid joint's hinge axis, in mid-joint local space (any non-zero length). The limb
     /// bends the way that keeps `cross(axis, start-to-mid)` on the pole's side, as in ozz.
+    /// It should be the limb's true hinge (perpendicular to both bones); any other axis bends
+    /// the limb out of its plane and the end misses the target, as in ozz.
     /// `None`: the axis is the normal of the current bend (`(mid - start) x (end - mid)` turned
     /// round to ozz's sign), or for a straight limb `(mid - start) x pole`.
     pub mid_axis: Option<Vec3>,
