@@ -151,7 +151,7 @@ pub fn rotation_of(m: &Mat4) -> Quat {
     ];
     if cols
         .iter()
-        .any(|c| !(c.length() > LENGTH_EPSILON) || !c.is_finite())
+        .any(|c| !c.is_finite() || c.length() <= LENGTH_EPSILON)
     {
         return Quat::IDENTITY;
     }

@@ -379,7 +379,7 @@ mod tests {
                 1 => j.mid = bad,
                 _ => j.end = bad,
             }
-            assert_eq!(j.run(), Err(IkError::NonFinite { what: *what }));
+            assert_eq!(j.run(), Err(IkError::NonFinite { what }));
         }
     }
 
