@@ -17,9 +17,11 @@ mod common;
 
 use bytemuck::Zeroable;
 use glam::{Mat4, Vec3};
+use horde::anim::Layer;
 use horde::asset::Model;
+use horde::asset::Transform;
 use horde::frame::Renderer;
-use horde::jobs::{cpu_pose, posed_bounds};
+use horde::jobs::posed_bounds;
 use horde::passes::types::{oct_decode, FrameGpu, InstanceGpu};
 
 /// Times to test for a clip: 0, up to 6 key times of its longest channel, the midpoints
@@ -46,9 +48,13 @@ fn test_times(model: &Model, clip: usize) -> Vec<f64> {
 }
 
 struct Case {
-    clip: usize,
-    time: f32,
+    layers: Vec<Layer>,
     world: Mat4,
+}
+
+fn world_for(i: usize) -> Mat4 {
+    let i = i as f32;
+    Mat4::from_rotation_y(0.3 * i) * Mat4::from_translation(Vec3::new(i, 0.0, -0.5 * i))
 }
 
 fn cases(model: &Model) -> Vec<Case> {
@@ -56,33 +62,58 @@ fn cases(model: &Model) -> Vec<Case> {
     for clip in 0..model.clips.len() {
         for t in test_times(model, clip) {
             let time = horde::anim::wrap_time(t, model.clips[clip].duration).unwrap();
-            let i = v.len() as f32;
-            let world = Mat4::from_rotation_y(0.3 * i)
-                * Mat4::from_translation(Vec3::new(i, 0.0, -0.5 * i));
-            v.push(Case { clip, time, world });
+            let world = world_for(v.len());
+            v.push(Case {
+                layers: vec![Layer {
+                    clip: clip as u32,
+                    time,
+                    weight: 1.0,
+                }],
+                world,
+            });
         }
     }
     v
 }
 
-fn check_asset(rel: &str) {
+fn load(rel: &str) -> Model {
     let path = if rel.starts_with("builtin:") {
         rel.to_string()
     } else {
         common::asset(rel)
     };
-    let model = horde::asset::load(&path).expect("load");
-    let (lo, hi) = posed_bounds(&model, Some(0), 0.0);
+    horde::asset::load(&path).expect("load")
+}
+
+fn check_asset(rel: &str) {
+    let model = load(rel);
+    let cases = cases(&model);
+    check_cases(rel, &model, &cases);
+}
+
+/// The oracle's pose for one case: blend, FK, palette.
+fn oracle_pose(model: &Model, c: &Case) -> (Vec<Mat4>, Vec<Mat4>) {
+    let skel = &model.skeleton;
+    let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
+    horde::anim::sample_blended(skel, &model.clips, &c.layers, &mut local);
+    let mut m = vec![Mat4::IDENTITY; skel.nodes.len()];
+    horde::anim::local_to_model(skel, &local, &mut m);
+    let mut palette = vec![Mat4::IDENTITY; skel.palette.len()];
+    horde::anim::model_to_palette(skel, &m, c.world, &mut palette);
+    (m, palette)
+}
+
+fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
+    let (lo, hi) = posed_bounds(model, Some(0), 0.0);
     let diag = (hi - lo).length();
     let tol_pos = 1e-4 * diag;
-    let cases = cases(&model);
     let n = cases.len() as u32;
     let ctx = common::context();
     {
-        let mut r = Renderer::new(&ctx, &model, n, 64, 64).expect("renderer");
+        let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
         let inst: Vec<_> = cases
             .iter()
-            .map(|c| InstanceGpu::new(c.world, c.clip as u32, c.time, [1.0; 4]))
+            .map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4]))
             .collect();
         r.frame(&FrameGpu::zeroed(), &inst, true).expect("frame");
         let globals = r.read_globals(n).unwrap();
@@ -91,21 +122,21 @@ fn check_asset(rel: &str) {
         let verts = model.vertex_count();
         let (mut worst_m, mut worst_p, mut worst_n) = (0f32, 0f32, 0f32);
         for (i, c) in cases.iter().enumerate() {
-            let pose = cpu_pose(&model, Some(c.clip), c.time, c.world);
+            let (pose_model, pose_palette) = oracle_pose(model, c);
             for j in 0..nodes {
-                let (g, o) = (globals[i * nodes + j], pose.model[j]);
+                let (g, o) = (globals[i * nodes + j], pose_model[j]);
                 let (dr, dt) = matrix_diff(g, o);
-                assert!(dr <= 1e-4 && dt <= tol_pos, "{rel}: clip {} t={} node {j} ({}): model matrix differs by {dr} (3x3) / {dt} (translation, tol {tol_pos})\ngpu {g:?}\ncpu {o:?}", c.clip, c.time, model.skeleton.nodes[j].name);
+                assert!(dr <= 1e-4 && dt <= tol_pos, "{rel}: layers {:?} node {j} ({}): model matrix differs by {dr} (3x3) / {dt} (translation, tol {tol_pos})\ngpu {g:?}\ncpu {o:?}", c.layers, model.skeleton.nodes[j].name);
                 worst_m = worst_m.max(dt / diag);
             }
             let mut out = horde::anim::SkinnedVertices::default();
             let mut base = i * verts;
             for (pi, p) in model.primitives.iter().enumerate() {
-                horde::anim::skin_primitive(p, &pose.palette, &mut out);
+                horde::anim::skin_primitive(p, &pose_palette, &mut out);
                 for v in 0..p.positions.len() {
                     let g = skinned[base + v];
                     let d = (g.position() - out.positions[v]).length();
-                    assert!(d <= tol_pos, "{rel}: clip {} t={} primitive {pi} vertex {v}: gpu {:?} vs cpu {:?} ({d} > {tol_pos})", c.clip, c.time, g.position(), out.positions[v]);
+                    assert!(d <= tol_pos, "{rel}: layers {:?} primitive {pi} vertex {v}: gpu {:?} vs cpu {:?} ({d} > {tol_pos})", c.layers, g.position(), out.positions[v]);
                     worst_p = worst_p.max(d / diag);
                     let cn = out.normals[v];
                     if cn.length_squared() > 0.5 {
@@ -114,7 +145,7 @@ fn check_asset(rel: &str) {
                             .clamp(-1.0, 1.0)
                             .acos()
                             .to_degrees();
-                        assert!(ang <= 0.2, "{rel}: clip {} t={} primitive {pi} vertex {v}: normal off by {ang} degrees", c.clip, c.time);
+                        assert!(ang <= 0.2, "{rel}: layers {:?} primitive {pi} vertex {v}: normal off by {ang} degrees", c.layers);
                         worst_n = worst_n.max(ang);
                     }
                 }
@@ -181,4 +212,56 @@ fn gpu_matches_oracle_interpolation_test() {
 #[test]
 fn gpu_matches_oracle_builtin_humanoid() {
     check_asset("builtin:humanoid");
+}
+
+/// Blended layers: pairs and triples of clips at assorted weights and times, a zero-weight
+/// layer among live ones, all weights zero (rest pose), and four layers at once.
+fn blend_cases(model: &Model) -> Vec<Case> {
+    let n = model.clips.len() as u32;
+    let l = |clip: u32, frac: f32, weight: f32| {
+        let clip = clip % n;
+        Layer {
+            clip,
+            time: model.clips[clip as usize].duration * frac,
+            weight,
+        }
+    };
+    let sets = vec![
+        vec![l(0, 0.1, 0.3), l(1, 0.6, 0.7)],
+        vec![l(1, 0.25, 0.5), l(2, 0.25, 0.5)],
+        vec![l(0, 0.9, 0.2), l(1, 0.4, 0.3), l(2, 0.7, 0.5)],
+        vec![l(1, 0.3, 0.0), l(2, 0.8, 2.0)],
+        vec![l(0, 0.5, 0.0), l(1, 0.5, 0.0)],
+        vec![
+            l(0, 0.05, 0.1),
+            l(1, 0.35, 0.2),
+            l(2, 0.65, 0.3),
+            l(0, 0.95, 0.4),
+        ],
+    ];
+    sets.into_iter()
+        .enumerate()
+        .map(|(i, layers)| Case {
+            layers,
+            world: world_for(i),
+        })
+        .collect()
+}
+
+#[test]
+fn gpu_blend_matches_oracle_builtin_humanoid() {
+    let model = load("builtin:humanoid");
+    check_cases("builtin:humanoid (blend)", &model, &blend_cases(&model));
+}
+
+#[test]
+fn gpu_blend_matches_oracle_fox() {
+    let model = load("Fox/Fox.glb");
+    check_cases("Fox (blend)", &model, &blend_cases(&model));
+}
+
+#[test]
+fn gpu_blend_matches_oracle_gobot() {
+    let model = load("Gobot/Gobot.glb");
+    check_cases("Gobot (blend)", &model, &blend_cases(&model));
 }
