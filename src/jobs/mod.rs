@@ -2,9 +2,11 @@
 //! outputs only once everything has succeeded.
 
 pub mod bench;
+pub mod cpu_path;
 pub mod devices;
 pub mod export;
 pub mod info;
+pub mod plot;
 pub mod pose;
 pub mod render;
 
