@@ -7,6 +7,7 @@
 
 pub mod anim;
 pub mod asset;
+pub mod crowd;
 pub mod frame;
 pub mod gpu;
 pub mod error;
