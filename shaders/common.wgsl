@@ -8,8 +8,10 @@ struct Frame {
     camera_pos: vec4<f32>,
     // xyz: unit vector from the surface towards the light, world space.
     light_dir: vec4<f32>,
-    // rgb: light colour times intensity; w: ambient strength.
+    // rgb: light colour times intensity; w unused.
     light_color: vec4<f32>,
+    // rgb: ambient light colour (scales the sky/ground hemisphere); w unused.
+    ambient: vec4<f32>,
     instance_count: u32,
     node_count: u32,
     palette_count: u32,
@@ -75,8 +77,8 @@ fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>) -> vec3<f32> {
     let diffuse = max(dot(n, l), 0.0);
     let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
     // Hemisphere ambient: sky from above, warm ground bounce from below.
-    let sky = vec3<f32>(0.55, 0.65, 0.8);
-    let ground = vec3<f32>(0.35, 0.3, 0.25);
-    let ambient = mix(ground, sky, n.y * 0.5 + 0.5) * frame.light_color.w;
+    let sky = vec3<f32>(1.1, 1.1, 1.2);
+    let ground = vec3<f32>(0.7, 0.6, 0.5);
+    let ambient = mix(ground, sky, n.y * 0.5 + 0.5) * frame.ambient.rgb;
     return albedo * (frame.light_color.rgb * diffuse + ambient) + frame.light_color.rgb * spec;
 }

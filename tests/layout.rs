@@ -40,6 +40,7 @@ fn frame_matches_wgsl() {
             camera_pos,
             light_dir,
             light_color,
+            ambient,
             instance_count,
             node_count,
             palette_count,

@@ -86,7 +86,8 @@ pub fn frame_constants(v: &View, aspect: f32) -> FrameGpu {
         .normalize()
         .extend(0.0)
         .to_array();
-    f.light_color = [1.5, 1.42, 1.3, 0.5];
+    f.light_color = [1.5, 1.42, 1.3, 0.0];
+    f.ambient = [0.27, 0.29, 0.33, 0.0];
     f
 }
 

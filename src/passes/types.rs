@@ -13,6 +13,7 @@ pub struct FrameGpu {
     pub camera_pos: [f32; 4],
     pub light_dir: [f32; 4],
     pub light_color: [f32; 4],
+    pub ambient: [f32; 4],
     pub instance_count: u32,
     pub node_count: u32,
     pub palette_count: u32,
