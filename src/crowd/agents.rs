@@ -17,17 +17,21 @@ use std::f32::consts::{PI, TAU};
 /// Seconds over which the wander turning rate decorrelates.
 const WANDER_TAU_S: f32 = 2.5;
 /// Typical (one standard deviation) wander turning rate, rad/s.
-const WANDER_SIGMA: f32 = 0.25;
+const WANDER_SIGMA: f32 = 0.1;
 /// Largest wander turning rate, rad/s.
-const WANDER_MAX: f32 = 0.6;
+const WANDER_MAX: f32 = 0.3;
 /// Heading controller gain (1/s): turn rate = gain * angle to the desired direction.
-const TURN_GAIN: f32 = 2.5;
+const TURN_GAIN: f32 = 2.0;
+/// Seconds ahead the collision avoidance looks.
+const LOOKAHEAD_S: f32 = 2.0;
+/// Neighbours within this many personal spaces are considered for avoidance.
+const AVOID_RANGE: f32 = 2.5;
 /// Weight of the separation push against the desired direction.
-const SEPARATION_GAIN: f32 = 1.5;
+const SEPARATION_GAIN: f32 = 1.0;
 /// Slowest fraction of the target speed braking for an agent ahead leaves.
 const BRAKE_FLOOR: f32 = 0.3;
 /// Fastest sideways correction (m/s) that pushes overlapping agents apart.
-const PUSH_MPS: f32 = 0.6;
+const PUSH_MPS: f32 = 0.3;
 
 /// One agent's state.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,6 +76,8 @@ struct Params {
     turn_rate: f32,
     /// m
     space: f32,
+    /// Slowest speed (m/s) braking leaves: 0.75 of the walk's reference speed.
+    stroll: f32,
     /// Distance (m) below which agents are pushed apart.
     min_dist: f32,
     walk_time: [f32; 2],
@@ -90,6 +96,8 @@ pub struct Crowd {
     /// Half the terrain side (m).
     half: f32,
     scratch: Vec<Vec2>,
+    /// Ground-plane velocities (m/s) at the start of the step.
+    vel: Vec<Vec2>,
 }
 
 /// (x, z) direction of a heading: (sin h, cos h).
@@ -128,7 +136,8 @@ impl Crowd {
             accel: desc.acceleration,
             turn_rate: desc.turn_rate_deg.to_radians(),
             space: desc.personal_space,
-            min_dist: 0.55 * desc.personal_space,
+            min_dist: 0.45 * desc.personal_space,
+            stroll: 0.75 * space.entries[1].speed,
             walk_time: desc.walk_time,
             stop_time: desc.stop_time,
             margin: (3.0 * desc.personal_space)
@@ -149,6 +158,7 @@ impl Crowd {
             grid: SpatialGrid::default(),
             half,
             scratch: Vec::new(),
+            vel: Vec::new(),
         }
     }
 
@@ -177,11 +187,20 @@ impl Crowd {
         }
         self.scratch.clear();
         self.scratch.extend(self.agents.iter().map(|a| a.pos));
-        self.grid.build(&self.scratch, self.params.space);
+        self.vel.clear();
+        self.vel
+            .extend(self.agents.iter().map(|a| forward(a.heading) * a.speed));
+        self.grid
+            .build(&self.scratch, AVOID_RANGE * self.params.space);
         let (p, half) = (&self.params, self.half);
+        let near = Near {
+            pos: &self.scratch,
+            vel: &self.vel,
+            grid: &self.grid,
+        };
         for (i, a) in self.agents.iter_mut().enumerate() {
             decide(a, p, dt, half);
-            steer(a, i, &self.scratch, &self.grid, p, dt, half);
+            steer(a, i, &near, p, dt, half);
         }
         self.separate(dt);
         let fade = self.params.crossfade_s;
@@ -388,15 +407,14 @@ fn toggle_stop(a: &mut Agent, p: &Params, stop: bool) {
 }
 
 /// Desired direction, separation, heading and speed control, then the move.
-fn steer(
-    a: &mut Agent,
-    i: usize,
-    pos: &[Vec2],
-    grid: &SpatialGrid,
-    p: &Params,
-    dt: f32,
-    half: f32,
-) {
+/// The other agents at the start of the step: positions, velocities, and their grid.
+struct Near<'a> {
+    pos: &'a [Vec2],
+    vel: &'a [Vec2],
+    grid: &'a SpatialGrid,
+}
+
+fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, dt: f32, half: f32) {
     let fwd = forward(a.heading);
     let mut desired = match p.behaviour {
         Behaviour::Wander => {
@@ -410,7 +428,7 @@ fn steer(
         Behaviour::Idle => fwd,
     };
     desired += edge_push(a.pos, half, p.margin);
-    let (sep, brake) = neighbours(a, i, pos, grid, p);
+    let (sep, brake) = neighbours(a, i, near, p);
     desired += sep * SEPARATION_GAIN;
     if let Some(d) = desired.try_normalize() {
         if !a.stopped || a.speed > 0.05 {
@@ -419,7 +437,8 @@ fn steer(
             a.heading = angle_diff(a.heading + turn * dt, 0.0);
         }
     }
-    let target = a.target_speed * brake;
+    // Braking never slows a walker below a comfortable stroll (a shuffle would slide).
+    let target = (a.target_speed * brake).max(a.target_speed.min(p.stroll));
     a.speed = approach(a.speed, target, p.accel * dt).max(0.0);
     a.pos += forward(a.heading) * a.speed * dt;
 }
@@ -433,25 +452,34 @@ fn edge_push(pos: Vec2, half: f32, margin: f32) -> Vec2 {
     Vec2::new(k(pos.x), k(pos.y))
 }
 
-/// Separation push (sum of unit offsets away from neighbours within personal space, weighted
-/// by (1 - d / space)^2) and the braking factor for a neighbour straight ahead.
-fn neighbours(a: &Agent, i: usize, pos: &[Vec2], grid: &SpatialGrid, p: &Params) -> (Vec2, f32) {
-    let (fwd, me) = (forward(a.heading), pos[i]);
-    let (mut sep, mut brake) = (Vec2::ZERO, 1.0f32);
-    grid.for_each_near(me, |j| {
-        let off = me - pos[j];
-        let d = off.length();
-        if j == i || d >= p.space || d <= 1e-6 {
+/// Avoidance push and braking factor. Push: for each neighbour within
+/// `AVOID_RANGE` personal spaces, the offset at the time of closest approach (within
+/// `LOOKAHEAD_S`, velocities held) pushes away when it is inside personal space, weighted by
+/// how deep and how soon. Brake: a neighbour ahead inside personal space slows the agent.
+fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params) -> (Vec2, f32) {
+    let (fwd, me, my_v) = (forward(a.heading), near.pos[i], near.vel[i]);
+    let (mut push, mut brake) = (Vec2::ZERO, 1.0f32);
+    let range = AVOID_RANGE * p.space;
+    near.grid.for_each_near(me, |j| {
+        let dp = near.pos[j] - me;
+        let d = dp.length();
+        if j == i || d >= range || d <= 1e-6 {
             return;
         }
-        let dir = off / d;
-        sep += dir * (1.0 - d / p.space).powi(2);
-        if fwd.dot(-dir) > 0.7 {
+        let dv = near.vel[j] - my_v;
+        let t = (-dp.dot(dv) / dv.length_squared().max(1e-6)).clamp(0.0, LOOKAHEAD_S);
+        let closest = dp + dv * t;
+        let c = closest.length();
+        if c < p.space {
+            let away = -closest.try_normalize().unwrap_or(dp / d);
+            push += away * (1.0 - c / p.space) * (1.0 - t / LOOKAHEAD_S);
+        }
+        if d < p.space && fwd.dot(dp / d) > 0.7 {
             let k = ((d - p.min_dist) / (p.space - p.min_dist)).clamp(0.0, 1.0);
             brake = brake.min(BRAKE_FLOOR + (1.0 - BRAKE_FLOOR) * k);
         }
     });
-    (sep, brake)
+    (push, brake)
 }
 
 /// Blend weights follow the speed's weights, crossfaded at most `dt / crossfade_s` per frame;
@@ -462,4 +490,211 @@ fn animate(a: &mut Agent, space: &BlendSpace, crossfade_s: f32, dt: f32) {
     let rate = space.cycle_rate(a.speed, &a.weights);
     a.phase = (a.phase + rate * dt).rem_euclid(1.0);
     a.idle_t = (a.idle_t + dt).rem_euclid(space.entries[0].duration);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::{local_to_model, sample_blended};
+    use crate::asset::{builtin, Model, Transform};
+    use crate::crowd::scene::{parse, Scene};
+    use std::path::Path;
+
+    const DT: f32 = 1.0 / 60.0;
+
+    fn scene(extra: &str) -> Scene {
+        let text = format!(
+            "[terrain]\nsize = 60.0\nheight = 2.0\nhills = 20.0\n[[crowd]]\ncharacter = \"builtin:humanoid\"\n{extra}"
+        );
+        parse(&text, Path::new("t.toml")).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn crowd(s: &Scene, seed: u64) -> (Crowd, Terrain) {
+        let terrain = Terrain::new(&s.terrain);
+        let model = builtin::build_humanoid();
+        let space = BlendSpace::from_model(&model, &s.crowds[0]).unwrap();
+        (Crowd::new(&s.crowds[0], &terrain, space, seed), terrain)
+    }
+
+    /// Model-space joint positions of the built-in posed with `layers`, by the oracle.
+    fn joints(m: &Model, layers: &[Layer]) -> Vec<Vec3> {
+        let n = m.skeleton.nodes.len();
+        let mut local = vec![Transform::IDENTITY; n];
+        let mut model = vec![Mat4::IDENTITY; n];
+        sample_blended(&m.skeleton, &m.clips, layers, &mut local);
+        local_to_model(&m.skeleton, &local, &mut model);
+        model.iter().map(|x| x.w_axis.truncate()).collect()
+    }
+
+    fn max_jump(a: &[Vec3], b: &[Vec3]) -> f32 {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn agents_stay_inside_terrain_and_on_surface() {
+        let s = scene("count = 300\nplacement = \"random\"\nspacing = 2.5\nspeed = [1.0, 3.0]\n");
+        let (mut c, t) = crowd(&s, 3);
+        for frame in 0..1800 {
+            c.update(DT, &t);
+            for i in 0..c.len() {
+                let w = c.world(i).w_axis;
+                assert!(t.contains(w.x, w.z, 0.0), "frame {frame}: agent {i} at {w}");
+                assert_eq!(w.y, t.height(w.x, w.z));
+                // Upright: the character's up axis stays world up.
+                assert!((c.world(i).y_axis.truncate() - Vec3::Y).length() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn agents_separation_keeps_minimum_distance() {
+        let s = scene("count = 400\nplacement = \"disc\"\nspacing = 1.2\nspeed = [1.0, 2.0]\n");
+        let (mut c, t) = crowd(&s, 5);
+        let (mut close, mut total) = (0usize, 0usize);
+        for frame in 0..900 {
+            c.update(DT, &t);
+            if frame % 30 != 29 {
+                continue;
+            }
+            for (i, a) in c.agents().iter().enumerate() {
+                let near = c
+                    .agents()
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, b)| *j != i && b.pos.distance(a.pos) < 0.35);
+                close += near.count().min(1);
+                total += 1;
+            }
+        }
+        let share = close as f32 / total as f32;
+        assert!(
+            share < 0.02,
+            "{:.1} % of agents closer than 0.35 m to another",
+            share * 100.0
+        );
+    }
+
+    #[test]
+    fn agents_are_deterministic() {
+        let s = scene("count = 200\nplacement = \"random\"\nbehaviour = \"goals\"\n");
+        let run = |seed| {
+            let (mut c, t) = crowd(&s, seed);
+            (0..300).for_each(|_| c.update(DT, &t));
+            c.agents().to_vec()
+        };
+        assert_eq!(run(9), run(9));
+        assert_ne!(run(9), run(10));
+    }
+
+    #[test]
+    fn agents_stop_and_start_when_wandering() {
+        let s = scene("count = 100\nwalk_time = [2.0, 4.0]\nstop_time = [1.0, 2.0]\n");
+        let (mut c, t) = crowd(&s, 1);
+        let (mut stops, mut starts) = (0, 0);
+        let mut prev: Vec<bool> = c.agents().iter().map(|a| a.speed > 0.0).collect();
+        for _ in 0..600 {
+            c.update(DT, &t);
+            for (a, p) in c.agents().iter().zip(&mut prev) {
+                let moving = a.speed > 0.0;
+                stops += (*p && !moving) as usize;
+                starts += (!*p && moving) as usize;
+                *p = moving;
+            }
+        }
+        assert!(stops > 50 && starts > 50, "{stops} stops, {starts} starts");
+    }
+
+    #[test]
+    fn agents_phase_sync_across_speed_changes() {
+        let s = scene(
+            "count = 50\nspeed = [0.5, 3.5]\nwalk_time = [1.0, 3.0]\nstop_time = [0.5, 1.0]\n",
+        );
+        let (mut c, t) = crowd(&s, 2);
+        let (wd, rd) = (builtin::WALK_CYCLE_S, builtin::RUN_CYCLE_S);
+        let mut blended = 0;
+        for _ in 0..600 {
+            c.update(DT, &t);
+            for i in 0..c.len() {
+                let l = c.layers(i);
+                let off = s.crowds[0].roles()[2].phase;
+                let d = (l[2].time / rd - l[1].time / wd - off).rem_euclid(1.0);
+                assert!(d < 1e-4 || d > 1.0 - 1e-4, "{l:?}");
+                let sum: f32 = l.iter().map(|l| l.weight).sum();
+                assert!((sum - 1.0).abs() < 1e-5);
+                assert!(l
+                    .iter()
+                    .zip([builtin::IDLE_CYCLE_S, wd, rd, 0.0])
+                    .all(|(l, d)| l.time >= 0.0 && l.time <= d));
+                blended += (l[1].weight > 0.0 && l[2].weight > 0.0) as usize;
+            }
+        }
+        assert!(blended > 1000, "walk/run blends seen: {blended}");
+    }
+
+    /// Max per-frame joint jump of one agent over `frames`, and the weights' largest step.
+    fn track(c: &mut Crowd, t: &Terrain, m: &Model, frames: usize) -> (f32, f32) {
+        let (mut jump, mut dw) = (0.0f32, 0.0f32);
+        let mut prev = (joints(m, &c.layers(0)), c.agents()[0].weights);
+        for _ in 0..frames {
+            c.update(DT, t);
+            let now = (joints(m, &c.layers(0)), c.agents()[0].weights);
+            jump = jump.max(max_jump(&prev.0, &now.0));
+            dw = dw.max(
+                prev.1
+                    .iter()
+                    .zip(&now.1)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f32::max),
+            );
+            prev = now;
+        }
+        (jump, dw)
+    }
+
+    #[test]
+    fn agents_crossfade_has_no_pop() {
+        let m = builtin::build_humanoid();
+        // Fast acceleration, so the crossfade (not the speed ramp) limits the transition.
+        let s = scene("count = 1\nspeed = [1.4, 1.4]\nacceleration = 50.0\ncrossfade = 0.25\nstop_time = [0.0, 0.0]\n");
+        let (mut c, t) = crowd(&s, 4);
+        c.set_stopped(0, false, 100.0);
+        let (walk_jump, _) = track(&mut c, &t, &m, 120);
+        c.set_stopped(0, true, 100.0);
+        let (stop_jump, stop_dw) = track(&mut c, &t, &m, 120);
+        c.set_stopped(0, false, 100.0);
+        let (start_jump, start_dw) = track(&mut c, &t, &m, 120);
+        // An instant switch between the idle and walk poses at the same clocks.
+        let mut l = c.layers(0);
+        let mut instant: f32 = 0.0;
+        for k in 0..40 {
+            l[1].time = k as f32 / 40.0 * builtin::WALK_CYCLE_S;
+            let idle = [Layer {
+                weight: 1.0,
+                ..l[0]
+            }];
+            let walk = [Layer {
+                weight: 1.0,
+                ..l[1]
+            }];
+            instant = instant.max(max_jump(&joints(&m, &idle), &joints(&m, &walk)));
+        }
+        let limit = DT / 0.25 + 1e-5;
+        assert!(
+            stop_dw <= limit && start_dw <= limit,
+            "weights step {stop_dw} / {start_dw}"
+        );
+        for (what, j) in [("stop", stop_jump), ("start", start_jump)] {
+            assert!(
+                j < 1.5 * walk_jump,
+                "{what}: {j} m per frame, walking alone {walk_jump}"
+            );
+            assert!(
+                j < 0.25 * instant,
+                "{what}: {j} m per frame vs an instant switch's {instant}"
+            );
+        }
+    }
 }

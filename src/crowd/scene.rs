@@ -11,6 +11,12 @@ use std::path::{Path, PathBuf};
 /// The scene shipped with the program (5,000 built-in humanoids on hilly terrain).
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/default.toml");
 
+/// Phase offset of the built-in run against the built-in walk. Both clips start at the left
+/// heel strike, but the run's stance is 38 % of its cycle and the walk's 60 %; shifting the run
+/// back by 0.14 cycles puts its stance inside the walk's (mid-stance alignment would be 0.89),
+/// which a sweep of the foot-sliding measure over 1.4 to 3.0 m/s found best (0.82 to 0.90).
+pub const BUILTIN_RUN_PHASE: f32 = 0.86;
+
 /// Name of the built-in character crowds use by default.
 pub const BUILTIN_HUMANOID: &str = "builtin:humanoid";
 
@@ -179,8 +185,8 @@ pub struct ClipDesc {
     /// Built-in: defaults to the clip's documented speed times `scale`.
     pub speed: Option<f32>,
     /// Normalised phase (0 to 1) of this clip's cycle at the crowd's phase 0, to line up
-    /// walk and run foot contacts of clips authored with different starting feet.
-    pub phase: f32,
+    /// walk and run foot contacts. Default 0; built-in run: [`BUILTIN_RUN_PHASE`].
+    pub phase: Option<f32>,
 }
 
 /// `clips`: the clips the blend space uses for each role.
@@ -253,8 +259,8 @@ impl Default for CrowdDesc {
             behaviour: Behaviour::Wander,
             clips: ClipsDesc::default(),
             crossfade: 0.25,
-            acceleration: 2.0,
-            turn_rate_deg: 90.0,
+            acceleration: 4.0,
+            turn_rate_deg: 40.0,
             personal_space: 0.9,
             walk_time: [6.0, 20.0],
             stop_time: [1.5, 5.0],
@@ -310,7 +316,7 @@ fn role(c: &ClipDesc, default_speed: f32) -> ClipRole {
     ClipRole {
         name: c.name.clone(),
         speed: c.speed.unwrap_or(default_speed),
-        phase: c.phase,
+        phase: c.phase.unwrap_or(0.0),
     }
 }
 
@@ -717,9 +723,15 @@ fn resolve_character(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), In
 
 fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     if c.is_builtin() {
-        fill_builtin(&mut c.clips.idle, "idle", 0.0);
-        fill_builtin(&mut c.clips.walk, "walk", builtin::WALK_SPEED_MPS * c.scale);
-        fill_builtin(&mut c.clips.run, "run", builtin::RUN_SPEED_MPS * c.scale);
+        fill_builtin(&mut c.clips.idle, "idle", 0.0, 0.0);
+        fill_builtin(
+            &mut c.clips.walk,
+            "walk",
+            builtin::WALK_SPEED_MPS * c.scale,
+            0.0,
+        );
+        let (run_speed, run_phase) = (builtin::RUN_SPEED_MPS * c.scale, BUILTIN_RUN_PHASE);
+        fill_builtin(&mut c.clips.run, "run", run_speed, run_phase);
         if c.feet.is_empty() {
             c.feet = vec!["toe.L".into(), "toe.R".into()];
         }
@@ -735,7 +747,9 @@ fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
         }
     }
     for (role, d) in [("idle", idle), ("walk", walk), ("run", run)] {
-        if !(d.phase.is_finite() && (0.0..=1.0).contains(&d.phase)) {
+        if d.phase
+            .is_some_and(|p| !(p.is_finite() && (0.0..=1.0).contains(&p)))
+        {
             return Err(bad(
                 t.clone(),
                 &format!("clips.{role}.phase"),
@@ -771,7 +785,10 @@ fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     Ok(())
 }
 
-fn fill_builtin(d: &mut ClipDesc, name: &str, speed: f32) {
+fn fill_builtin(d: &mut ClipDesc, name: &str, speed: f32, phase: f32) {
+    if d.name.is_empty() && d.phase.is_none() {
+        d.phase = Some(phase);
+    }
     if d.name.is_empty() {
         d.name = name.into();
     }
