@@ -697,4 +697,20 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn agents_fox_scene_resolves_clips_and_runs() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let s = crate::crowd::load(&dir.join("fox.toml")).unwrap();
+        let model = crate::asset::load(&s.crowds[0].character).unwrap();
+        let space = BlendSpace::from_model(&model, &s.crowds[0]).unwrap();
+        assert_eq!(space.len(), 3);
+        let t = Terrain::new(&s.terrain);
+        let mut c = Crowd::new(&s.crowds[0], &t, space, s.crowd_seed(0));
+        (0..60).for_each(|_| c.update(DT, &t));
+        let mut out = Vec::new();
+        c.write_instances(&mut out);
+        assert_eq!(out.len(), 200);
+        assert!((out[0].0.x_axis.length() - 0.01).abs() < 1e-6);
+    }
 }

@@ -5,8 +5,7 @@
 //! `PLANT_HEIGHT_M` (scaled by the character's size) of the terrain's height at its own (x, z)
 //! above its rest-pose height (and as close to the agent's own ground plane, so a swing foot
 //! over rising ground does not count), and its height relative to the agent's root changes
-//! slower than
-//! `PLANT_VY_MPS`. (Relative to the root, because walking up a slope raises the whole
+//! slower than `PLANT_VY_MPS`. (Relative to the root, because walking up a slope raises the whole
 //! character, planted feet included: that is the missing foot IK, not sliding.) For a foot
 //! planted in two consecutive frames, the sample is its world-space horizontal speed.
 
