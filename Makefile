@@ -1,5 +1,6 @@
 # horde: the two front-door commands.
-#   make run   - the crowd benchmark of the built-in scene (out/crowd.png, per-pass GPU times)
+#   make run   - the crowd benchmark of the built-in default scene: out/bench.json,
+#                out/frame.png (the last frame) and out/sweep.png (cost against instances)
 #   make test  - every test, on lavapipe, with validation layers on
 CARGO ?= cargo
 
@@ -13,7 +14,8 @@ build: setup
 
 run: build
 	mkdir -p out
-	./target/release/horde bench --json out/bench.json --png out/crowd.png
+	./target/release/horde bench --json out/bench.json --png out/frame.png \
+		--sweep 1000,2000,5000,10000,20000 --plot out/sweep.png
 
 test: setup
 	$(CARGO) test --release -- --test-threads=2

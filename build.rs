@@ -15,25 +15,19 @@ fn main() {
     let common_path = Path::new("shaders/common.wgsl");
     let common = std::fs::read_to_string(common_path).expect("shaders/common.wgsl");
     println!("cargo:rerun-if-changed=shaders/common.wgsl");
-    let mut layouts =
-        String::from("pub const LAYOUTS: &[(&str, &str, u32, &[(&str, u32)])] = &[\n");
+    let mut layouts = String::from("pub const LAYOUTS: &[(&str, &str, u32, &[(&str, u32)])] = &[\n");
     for pass in PASSES {
         let path = format!("shaders/{pass}.wgsl");
         println!("cargo:rerun-if-changed={path}");
         let body = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
         let src = format!("{common}\n{body}");
-        let label = format!(
-            "{path} (lines 1-{} are shaders/common.wgsl)",
-            common.lines().count() + 1
-        );
+        let label = format!("{path} (lines 1-{} are shaders/common.wgsl)", common.lines().count() + 1);
         let module = match naga::front::wgsl::parse_str(&src) {
             Ok(m) => m,
             Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
         };
-        let mut validator = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::empty(),
-        );
+        let mut validator =
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
         let info = match validator.validate(&module) {
             Ok(i) => i,
             Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
@@ -54,12 +48,7 @@ fn main() {
                     .iter()
                     .map(|m| format!("(\"{}\", {})", m.name.as_deref().unwrap_or("?"), m.offset))
                     .collect();
-                writeln!(
-                    layouts,
-                    "    (\"{pass}\", \"{name}\", {span}, &[{}]),",
-                    m.join(", ")
-                )
-                .unwrap();
+                writeln!(layouts, "    (\"{pass}\", \"{name}\", {span}, &[{}]),", m.join(", ")).unwrap();
             }
         }
     }

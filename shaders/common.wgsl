@@ -70,12 +70,12 @@ fn oct_decode(v: u32) -> vec3<f32> {
 
 // Directional light (Lambert + Blinn-Phong specular) and hemisphere ambient, in linear RGB.
 // Every shader that includes this file declares `frame` (group 0, binding 0).
-fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>) -> vec3<f32> {
+fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, specular: f32) -> vec3<f32> {
     let l = frame.light_dir.xyz;
     let v = normalize(frame.camera_pos.xyz - world);
     let h = normalize(l + v);
     let diffuse = max(dot(n, l), 0.0);
-    let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
+    let spec = pow(max(dot(n, h), 0.0), 48.0) * specular * step(0.0, dot(n, l));
     // Hemisphere ambient: sky from above, warm ground bounce from below.
     let sky = vec3<f32>(1.1, 1.1, 1.2);
     let ground = vec3<f32>(0.7, 0.6, 0.5);

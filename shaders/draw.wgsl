@@ -70,6 +70,6 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     if material.has_normal_map != 0u && frame.shading == 0u {
         n = mapped_normal(n, in.tangent, in.uv);
     }
-    let rgb = shade(albedo.rgb, n, in.world);
+    let rgb = shade(albedo.rgb, n, in.world, 0.25);
     return vec4<f32>(rgb, 1.0);
 }

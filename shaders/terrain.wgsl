@@ -40,5 +40,5 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let line = 1.0 - min(min(g.x, g.y), 1.0);
     let fade = 1.0 - smoothstep(0.05, 0.3, max(fwidth(in.world.x), fwidth(in.world.z)));
     albedo = albedo * (1.0 - 0.25 * line * fade);
-    return vec4<f32>(shade(albedo, n, in.world), 1.0);
+    return vec4<f32>(shade(albedo, n, in.world, 0.03), 1.0);
 }

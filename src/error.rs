@@ -25,29 +25,17 @@ pub fn usage(msg: impl Into<String>) -> Error {
 /// Write `bytes` to `path` through a temporary file in the same folder and a rename, so a
 /// failure never leaves a partial file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let err = |e: std::io::Error| Error::Output {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let err = |e: std::io::Error| Error::Output { path: path.to_path_buf(), msg: e.to_string() };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     if !dir.is_dir() {
         return Err(Error::Output {
             path: path.to_path_buf(),
             msg: format!("folder {} does not exist", dir.display()),
         });
     }
-    let name = path.file_name().ok_or_else(|| Error::Output {
-        path: path.to_path_buf(),
-        msg: "not a file name".into(),
-    })?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let name =
+        path.file_name().ok_or_else(|| Error::Output { path: path.to_path_buf(), msg: "not a file name".into() })?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
     std::fs::write(&tmp, bytes).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
@@ -58,13 +46,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Encode an RGBA image as PNG and write it atomically.
 pub fn write_png(path: &Path, img: &image::RgbaImage) -> Result<()> {
     let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| Error::Output {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
-    })?;
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::Output { path: path.to_path_buf(), msg: e.to_string() })?;
     write_atomic(path, &bytes)
 }

@@ -67,39 +67,23 @@ impl MemoryUse {
 fn batch_sizes(nodes: u64, palette: u64, vertices: u64, n: u64) -> (u64, u64, u64, u64, u64) {
     let inst = n * std::mem::size_of::<InstanceGpu>() as u64;
     let skinned = n * vertices * std::mem::size_of::<SkinnedVertexGpu>() as u64;
-    (
-        inst,
-        n * nodes * 48,
-        n * nodes * 64,
-        n * palette * 48,
-        skinned,
-    )
+    (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, skinned)
 }
 
 /// Device memory a renderer for these characters and target size will allocate, computed
 /// before anything is allocated (so a scene that does not fit fails with a clear message).
 pub fn estimate_memory(chars: &[(&Model, u32)], width: u32, height: u32) -> MemoryUse {
-    let mut m = MemoryUse {
-        targets: width as u64 * height as u64 * (8 + 4 * FRAMES_IN_FLIGHT as u64),
-        ..Default::default()
-    };
+    let mut m =
+        MemoryUse { targets: width as u64 * height as u64 * (8 + 4 * FRAMES_IN_FLIGHT as u64), ..Default::default() };
     for (model, n) in chars {
-        let (nodes, pal, verts) = (
-            model.skeleton.nodes.len() as u64,
-            model.skeleton.palette.len() as u64,
-            model.vertex_count() as u64,
-        );
-        let (inst, locals, globals, palette, skinned) =
-            batch_sizes(nodes, pal, verts, (*n).max(1) as u64);
+        let (nodes, pal, verts) =
+            (model.skeleton.nodes.len() as u64, model.skeleton.palette.len() as u64, model.vertex_count() as u64);
+        let (inst, locals, globals, palette, skinned) = batch_sizes(nodes, pal, verts, (*n).max(1) as u64);
         m.per_frame += inst * FRAMES_IN_FLIGHT as u64 + locals + globals + palette;
         m.skinned_vertices += skinned;
         m.character += verts * 60
             + model.triangle_count() as u64 * 12
-            + model
-                .textures
-                .iter()
-                .map(|t| t.width as u64 * t.height as u64 * 16 / 3)
-                .sum::<u64>();
+            + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum::<u64>();
     }
     m
 }
@@ -155,28 +139,14 @@ pub struct Renderer {
 /// Storage writes of one compute pass made visible to the next compute pass.
 fn compute_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
     use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-    memory_barrier(
-        ctx,
-        cmd,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_WRITE,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_READ,
-    );
+    memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
 }
 
 /// Skinned vertices (and every other compute result) to the vertex shader and to transfers.
 fn compute_to_vertex_and_transfer(ctx: &Context, cmd: vk::CommandBuffer) {
     use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
     let dst_access = A::SHADER_STORAGE_READ | A::TRANSFER_READ;
-    memory_barrier(
-        ctx,
-        cmd,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_WRITE,
-        S::VERTEX_SHADER | S::TRANSFER,
-        dst_access,
-    );
+    memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::VERTEX_SHADER | S::TRANSFER, dst_access);
 }
 
 /// Start of a frame: the previous frame's readers of the shared intermediates (vertex
@@ -184,33 +154,17 @@ fn compute_to_vertex_and_transfer(ctx: &Context, cmd: vk::CommandBuffer) {
 fn previous_frame_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
     use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
     let src = S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER | S::TRANSFER;
-    memory_barrier(
-        ctx,
-        cmd,
-        src,
-        A::NONE,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ,
-    );
+    memory_barrier(ctx, cmd, src, A::NONE, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ);
 }
 
 impl Batch {
     fn new(ctx: &Arc<Context>, model: &Model, n: u32) -> Result<Batch> {
         let character = GpuCharacter::new(ctx, model)?;
-        let (nodes, pal, verts) = (
-            character.node_count as u64,
-            character.palette_count as u64,
-            character.vertex_count as u64,
-        );
+        let (nodes, pal, verts) =
+            (character.node_count as u64, character.palette_count as u64, character.vertex_count as u64);
         let (_, locals, globals, palette, skinned) = batch_sizes(nodes, pal, verts, n as u64);
         let gpu = |name: &str, bytes: u64| {
-            Buffer::new(
-                ctx,
-                &format!("{}: {name}", model.source),
-                bytes,
-                STORAGE_SRC,
-                MemoryLocation::GpuOnly,
-            )
+            Buffer::new(ctx, &format!("{}: {name}", model.source), bytes, STORAGE_SRC, MemoryLocation::GpuOnly)
         };
         Ok(Batch {
             max_instances: n,
@@ -225,12 +179,7 @@ impl Batch {
     }
 }
 
-fn new_slot(
-    ctx: &Arc<Context>,
-    i: usize,
-    chars: &[(&Model, u32)],
-    extent: vk::Extent2D,
-) -> Result<Slot> {
+fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::Extent2D) -> Result<Slot> {
     let frames = chars
         .iter()
         .map(|(m, _)| {
@@ -265,18 +214,12 @@ fn new_slot(
         MemoryLocation::GpuToCpu,
     )?;
     let pool = *ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
-    let ai = vk::CommandBufferAllocateInfo::default()
-        .command_pool(pool)
-        .command_buffer_count(1);
+    let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
     // SAFETY: pool access serialised by the context's mutex (held above only for the copy of
     // the handle; allocation is externally synchronised by this single-threaded owner).
     let cmd = unsafe { ctx.device.allocate_command_buffers(&ai) }.what("frame command buffer")?[0];
     // SAFETY: live device.
-    let fence = unsafe {
-        ctx.device
-            .create_fence(&vk::FenceCreateInfo::default(), None)
-    }
-    .what("frame fence")?;
+    let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
     Ok(Slot {
         frames,
         instances,
@@ -291,32 +234,16 @@ fn new_slot(
 
 impl Renderer {
     /// A renderer for up to `max_instances` instances of one character.
-    pub fn new(
-        ctx: &Arc<Context>,
-        model: &Model,
-        max_instances: u32,
-        width: u32,
-        height: u32,
-    ) -> Result<Renderer> {
+    pub fn new(ctx: &Arc<Context>, model: &Model, max_instances: u32, width: u32, height: u32) -> Result<Renderer> {
         Self::with_characters(ctx, &[(model, max_instances.max(1))], width, height)
     }
 
     /// A renderer for several character types, each with its instance capacity.
-    pub fn with_characters(
-        ctx: &Arc<Context>,
-        chars: &[(&Model, u32)],
-        width: u32,
-        height: u32,
-    ) -> Result<Renderer> {
+    pub fn with_characters(ctx: &Arc<Context>, chars: &[(&Model, u32)], width: u32, height: u32) -> Result<Renderer> {
         let chars: Vec<(&Model, u32)> = chars.iter().map(|(m, n)| (*m, (*n).max(1))).collect();
         let extent = vk::Extent2D { width, height };
-        let mut batches = chars
-            .iter()
-            .map(|(m, n)| Batch::new(ctx, m, *n))
-            .collect::<Result<Vec<_>>>()?;
-        let slots = (0..FRAMES_IN_FLIGHT)
-            .map(|i| new_slot(ctx, i, &chars, extent))
-            .collect::<Result<Vec<_>>>()?;
+        let mut batches = chars.iter().map(|(m, n)| Batch::new(ctx, m, *n)).collect::<Result<Vec<_>>>()?;
+        let slots = (0..FRAMES_IN_FLIGHT).map(|i| new_slot(ctx, i, &chars, extent)).collect::<Result<Vec<_>>>()?;
         let color = Image::new(
             ctx,
             "colour target",
@@ -325,32 +252,18 @@ impl Renderer {
             vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
             1,
         )?;
-        let depth = Image::new(
-            ctx,
-            "depth target",
-            extent,
-            DEPTH_FORMAT,
-            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-            1,
-        )?;
+        let depth =
+            Image::new(ctx, "depth target", extent, DEPTH_FORMAT, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT, 1)?;
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
         let materials: usize = batches.iter().map(|b| b.character.materials.len()).sum();
-        let (sample, fk, skin) = (
-            SamplePass::new(ctx, sets_per)?,
-            FkPass::new(ctx, sets_per)?,
-            SkinPass::new(ctx, sets_per)?,
-        );
+        let (sample, fk, skin) =
+            (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
         for (bi, b) in batches.iter_mut().enumerate() {
             for s in &slots {
                 let (inst, frame) = (&s.instances[bi], &s.frames[bi]);
-                let fb = FkBuffers {
-                    frame,
-                    instances: inst,
-                    locals: &b.locals,
-                    globals: &b.globals,
-                    palette: &b.palette,
-                };
+                let fb =
+                    FkBuffers { frame, instances: inst, locals: &b.locals, globals: &b.globals, palette: &b.palette };
                 b.sets.push([
                     sample.bind(ctx, frame, inst, &b.character, &b.locals)?,
                     fk.bind(ctx, &fb, &b.character)?,
@@ -381,12 +294,7 @@ impl Renderer {
     }
 
     /// Draw this static mesh (counter-clockwise seen from above) under the characters.
-    pub fn set_terrain(
-        &mut self,
-        positions: &[Vec3],
-        normals: &[Vec3],
-        indices: &[u32],
-    ) -> Result<()> {
+    pub fn set_terrain(&mut self, positions: &[Vec3], normals: &[Vec3], indices: &[u32]) -> Result<()> {
         self.wait_all()?;
         // The terrain reads only the camera and light, the same in every batch's constants.
         let frames: Vec<&Buffer> = self.slots.iter().map(|s| &s.frames[0]).collect();
@@ -402,25 +310,13 @@ impl Renderer {
 
     /// Submit one frame without waiting for it: `instances[b]` for batch `b`. Waits first for
     /// the frame that last used the slot, and returns that frame's times (if there was one).
-    pub fn submit(
-        &mut self,
-        frame: &FrameGpu,
-        instances: &[&[InstanceGpu]],
-        draw: bool,
-    ) -> Result<Option<FrameTimes>> {
-        assert_eq!(
-            instances.len(),
-            self.batches.len(),
-            "one instance list per character"
-        );
+    pub fn submit(&mut self, frame: &FrameGpu, instances: &[&[InstanceGpu]], draw: bool) -> Result<Option<FrameTimes>> {
+        assert_eq!(instances.len(), self.batches.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
         let s = &mut self.slots[k];
         for (b, (inst, batch)) in instances.iter().zip(&self.batches).enumerate() {
-            assert!(
-                inst.len() <= batch.max_instances as usize,
-                "more instances than the renderer was built for"
-            );
+            assert!(inst.len() <= batch.max_instances as usize, "more instances than the renderer was built for");
             s.instances[b].write(0, bytemuck::cast_slice(inst));
             s.counts[b] = inst.len() as u32;
             let ch = &batch.character;
@@ -455,12 +351,7 @@ impl Renderer {
     }
 
     /// Submit one frame of one character and wait for it.
-    pub fn frame(
-        &mut self,
-        frame: &FrameGpu,
-        instances: &[InstanceGpu],
-        draw: bool,
-    ) -> Result<FrameTimes> {
+    pub fn frame(&mut self, frame: &FrameGpu, instances: &[InstanceGpu], draw: bool) -> Result<FrameTimes> {
         self.submit(frame, &[instances], draw)?;
         Ok(self.wait_all()?.pop().unwrap_or_default())
     }
@@ -473,14 +364,11 @@ impl Renderer {
         let d = &self.ctx.device;
         // SAFETY: the fence belongs to a submitted frame.
         unsafe {
-            d.wait_for_fences(&[s.fence], true, u64::MAX)
-                .what("wait for frame")?;
+            d.wait_for_fences(&[s.fence], true, u64::MAX).what("wait for frame")?;
             d.reset_fences(&[s.fence]).what("reset frame fence")?;
         }
         s.pending = false;
-        Ok(Some(FrameTimes {
-            pass_ms: s.timestamps.intervals_ms()?,
-        }))
+        Ok(Some(FrameTimes { pass_ms: s.timestamps.intervals_ms()? }))
     }
 }
 
@@ -497,12 +385,9 @@ impl Renderer {
         let cmd = self.slots[k].cmd;
         // SAFETY: the slot's previous submission completed (waited in `submit`).
         unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
-                .what("reset frame commands")?;
-            let bi = vk::CommandBufferBeginInfo::default()
-                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-            d.begin_command_buffer(cmd, &bi)
-                .what("begin frame commands")?;
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).what("reset frame commands")?;
+            let bi = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            d.begin_command_buffer(cmd, &bi).what("begin frame commands")?;
         }
         self.record_compute(k);
         if draw {
@@ -512,12 +397,8 @@ impl Renderer {
         unsafe {
             d.end_command_buffer(cmd).what("end frame commands")?;
             let cmds = [cmd];
-            d.queue_submit(
-                ctx.queue,
-                &[vk::SubmitInfo::default().command_buffers(&cmds)],
-                self.slots[k].fence,
-            )
-            .what("submit frame")?;
+            d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[k].fence)
+                .what("submit frame")?;
         }
         self.slots[k].pending = true;
         Ok(())
@@ -531,13 +412,7 @@ impl Renderer {
         s.timestamps.mark(cmd);
         previous_frame_to_compute(ctx, cmd);
         for (b, batch) in self.batches.iter().enumerate() {
-            self.sample.record(
-                ctx,
-                cmd,
-                batch.sets[k][0],
-                s.counts[b],
-                batch.character.node_count,
-            );
+            self.sample.record(ctx, cmd, batch.sets[k][0], s.counts[b], batch.character.node_count);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
@@ -547,13 +422,7 @@ impl Renderer {
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
         for (b, batch) in self.batches.iter().enumerate() {
-            self.skin.record(
-                ctx,
-                cmd,
-                batch.sets[k][2],
-                s.counts[b],
-                batch.character.vertex_count,
-            );
+            self.skin.record(ctx, cmd, batch.sets[k][2], s.counts[b], batch.character.vertex_count);
         }
         s.timestamps.mark(cmd);
         compute_to_vertex_and_transfer(ctx, cmd);
@@ -585,13 +454,7 @@ impl Renderer {
             t.record(cmd, k);
         }
         for (b, batch) in self.batches.iter().enumerate() {
-            self.draw.record(
-                cmd,
-                batch.sets[k][3],
-                &batch.material_sets,
-                &batch.character,
-                s.counts[b],
-            );
+            self.draw.record(cmd, batch.sets[k][3], &batch.material_sets, &batch.character, s.counts[b]);
         }
         end_rendering(ctx, cmd);
         s.timestamps.mark(cmd);
@@ -606,15 +469,9 @@ impl Renderer {
         );
         let copy = vk::BufferImageCopy::default()
             .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
+                vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
             )
-            .image_extent(vk::Extent3D {
-                width: self.extent.width,
-                height: self.extent.height,
-                depth: 1,
-            });
+            .image_extent(vk::Extent3D { width: self.extent.width, height: self.extent.height, depth: 1 });
         // SAFETY: image in TRANSFER_SRC layout; the read-back holds w*h*4 bytes.
         unsafe {
             ctx.device.cmd_copy_image_to_buffer(
@@ -627,14 +484,7 @@ impl Renderer {
         };
         use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         // transfer → host: the read-back is mapped and read after the fence.
-        memory_barrier(
-            ctx,
-            cmd,
-            S::TRANSFER,
-            A::TRANSFER_WRITE,
-            S::HOST,
-            A::HOST_READ,
-        );
+        memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }
 
     /// The last drawn frame as RGBA8 (sRGB-encoded), top row first. Call after the frame
@@ -642,10 +492,7 @@ impl Renderer {
     pub fn image(&self) -> image::RgbaImage {
         let (w, h) = (self.extent.width, self.extent.height);
         let k = self.last_drawn.expect("no frame was drawn");
-        assert!(
-            !self.slots[k].pending,
-            "frame still in flight: call wait_all first"
-        );
+        assert!(!self.slots[k].pending, "frame still in flight: call wait_all first");
         let bytes = self.slots[k].readback.mapped()[..(w * h * 4) as usize].to_vec();
         image::RgbaImage::from_raw(w, h, bytes).expect("read-back size")
     }
@@ -654,34 +501,20 @@ impl Renderer {
     /// (instance-major), from the last completed frame.
     pub fn read_globals(&self, n: u32) -> Result<Vec<Mat4>> {
         let b = &self.batches[0];
-        let bytes = download(
-            &self.ctx,
-            &b.globals,
-            0,
-            n as u64 * b.character.node_count as u64 * 64,
-        )?;
-        Ok(bytemuck::pod_collect_to_vec::<u8, [f32; 16]>(&bytes)
-            .iter()
-            .map(Mat4::from_cols_array)
-            .collect())
+        let bytes = download(&self.ctx, &b.globals, 0, n as u64 * b.character.node_count as u64 * 64)?;
+        Ok(bytemuck::pod_collect_to_vec::<u8, [f32; 16]>(&bytes).iter().map(Mat4::from_cols_array).collect())
     }
 
     /// Palette matrices (affine, as 4x4) of the first `n` instances of batch 0.
     pub fn read_palette(&self, n: u32) -> Result<Vec<Mat4>> {
         let b = &self.batches[0];
-        let bytes = download(
-            &self.ctx,
-            &b.palette,
-            0,
-            n as u64 * b.character.palette_count as u64 * 48,
-        )?;
+        let bytes = download(&self.ctx, &b.palette, 0, n as u64 * b.character.palette_count as u64 * 48)?;
         let rows: Vec<[f32; 12]> = bytemuck::pod_collect_to_vec(&bytes);
         Ok(rows
             .iter()
             .map(|r| {
                 Mat4::from_cols_array(&[
-                    r[0], r[4], r[8], 0.0, r[1], r[5], r[9], 0.0, r[2], r[6], r[10], 0.0, r[3],
-                    r[7], r[11], 1.0,
+                    r[0], r[4], r[8], 0.0, r[1], r[5], r[9], 0.0, r[2], r[6], r[10], 0.0, r[3], r[7], r[11], 1.0,
                 ])
             })
             .collect())
@@ -691,12 +524,7 @@ impl Renderer {
     pub fn read_skinned(&self, n: u32) -> Result<Vec<SkinnedVertexGpu>> {
         let b = &self.batches[0];
         let sz = std::mem::size_of::<SkinnedVertexGpu>() as u64;
-        let bytes = download(
-            &self.ctx,
-            &b.skinned,
-            0,
-            n as u64 * b.character.vertex_count as u64 * sz,
-        )?;
+        let bytes = download(&self.ctx, &b.skinned, 0, n as u64 * b.character.vertex_count as u64 * sz)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 }
@@ -704,11 +532,7 @@ impl Renderer {
 impl Drop for Renderer {
     fn drop(&mut self) {
         self.ctx.wait_idle();
-        let pool = *self
-            .ctx
-            .command_pool
-            .lock()
-            .unwrap_or_else(|p| p.into_inner());
+        let pool = *self.ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
         // SAFETY: device idle; handles owned by us.
         unsafe {
             for s in &self.slots {

@@ -1,9 +1,8 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
-use horde::jobs::{
-    self, bench::BenchArgs, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs,
-};
+use horde::jobs::bench::{BenchArgs, BenchBackend};
+use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -66,26 +65,48 @@ enum Cmd {
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
-    /// Crowd benchmark: per-pass GPU times (timestamp queries), median/p95/min/max, JSON report.
+    /// The crowd benchmark (the main job): frames of a scene with the CPU crowd update,
+    /// per-pass GPU times from timestamp queries (median, p95, min, max), frame wall time,
+    /// optionally the CPU path beside the GPU, memory by category, foot sliding, and a sweep
+    /// over instance counts with a plot. A progress bar runs on stderr; a table ends it.
     Bench {
-        /// Character: builtin:humanoid or a glTF path.
-        #[arg(default_value = "builtin:humanoid")]
-        asset: String,
+        /// Scene file (TOML, see scenes/); default: the built-in default scene
+        /// (5,000 humanoids over hilly terrain, identical to scenes/default.toml).
+        scene: Option<PathBuf>,
+        /// Measured frames (default: the scene's `frames`).
         #[arg(long)]
-        clip: Option<String>,
-        #[arg(long, default_value_t = 1000)]
-        instances: u32,
-        #[arg(long, default_value_t = 30)]
-        frames: u32,
-        #[arg(long, default_value_t = 3)]
-        warmup: u32,
-        #[arg(long, default_value = "1280x720")]
-        size: String,
+        frames: Option<u32>,
+        /// Frames run before measuring (default: the scene's `warmup`).
+        #[arg(long)]
+        warmup: Option<u32>,
+        /// Total instances, shared among the scene's crowds in proportion (default: as the scene says).
+        #[arg(long)]
+        instances: Option<u32>,
+        /// Also measure these total instance counts, e.g. 1000,2000,5000,10000,20000.
+        #[arg(long, value_delimiter = ',')]
+        sweep: Vec<u32>,
+        /// Measured frames per sweep point.
+        #[arg(long, default_value_t = 5)]
+        sweep_frames: u32,
+        /// Image size WIDTHxHEIGHT (default: the scene's `resolution`).
+        #[arg(long)]
+        size: Option<String>,
+        /// Write the report as JSON (schema in the README).
         #[arg(long, value_name = "OUT.json")]
         json: Option<PathBuf>,
-        /// The last frame as PNG.
+        /// Write the last frame as PNG.
         #[arg(long, value_name = "OUT.png")]
         png: Option<PathBuf>,
+        /// Write the sweep plot (per-pass median ms against instances) as PNG.
+        #[arg(long, value_name = "OUT.png")]
+        plot: Option<PathBuf>,
+        /// gpu: the Vulkan passes; cpu: the oracle on the CPU (rayon); both: each on the same frames.
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: BenchBackend,
+        /// Refuse to run when the estimated device memory exceeds this many MiB
+        /// (default: 90 % of the largest device-local heap).
+        #[arg(long, value_name = "MIB")]
+        memory_budget: Option<u64>,
     },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
@@ -96,63 +117,42 @@ enum Cmd {
 }
 
 fn run(cli: Cli) -> horde::Result<()> {
-    let gpu = GpuArgs {
-        device: cli.device,
-        validate: cli.validate,
-    };
+    let gpu = GpuArgs { device: cli.device, validate: cli.validate };
     match cli.cmd {
         Cmd::Devices => jobs::devices::run(),
         Cmd::Info { asset } => jobs::info::run(&asset),
-        Cmd::Pose {
-            asset,
-            clip,
-            time,
-            backend,
-            json,
-            obj,
-        } => jobs::pose::run(&PoseArgs {
-            asset,
-            clip,
-            time,
-            backend,
-            json,
-            obj,
-            gpu,
-        }),
-        Cmd::Render {
-            asset,
-            clip,
-            time,
-            instances,
-            size,
-            out,
-        } => jobs::render::run(&RenderArgs {
-            asset,
-            clip,
-            time,
-            instances,
-            size,
-            out,
-            gpu,
-        }),
+        Cmd::Pose { asset, clip, time, backend, json, obj } => {
+            jobs::pose::run(&PoseArgs { asset, clip, time, backend, json, obj, gpu })
+        }
+        Cmd::Render { asset, clip, time, instances, size, out } => {
+            jobs::render::run(&RenderArgs { asset, clip, time, instances, size, out, gpu })
+        }
         Cmd::Bench {
-            asset,
-            clip,
-            instances,
+            scene,
             frames,
             warmup,
+            instances,
+            sweep,
+            sweep_frames,
             size,
             json,
             png,
+            plot,
+            backend,
+            memory_budget,
         } => jobs::bench::run(&BenchArgs {
-            asset,
-            clip,
-            instances,
+            scene,
             frames,
             warmup,
+            instances,
+            sweep,
+            sweep_frames,
             size,
             json,
             png,
+            plot,
+            backend,
+            memory_budget_mib: memory_budget,
             gpu,
         }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),

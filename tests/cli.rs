@@ -7,11 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn horde(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_horde"))
-        .args(args)
-        .env("HORDE_VALIDATE", "1")
-        .output()
-        .expect("run horde")
+    Command::new(env!("CARGO_BIN_EXE_horde")).args(args).env("HORDE_VALIDATE", "1").output().expect("run horde")
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -28,28 +24,13 @@ fn expect_error(args: &[&str], needles: &[&str], out: &Path) {
     assert!(!o.status.success(), "{args:?} succeeded; stderr: {err}");
     assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
     let lines: Vec<_> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "{args:?}: expected a one-line error, got:\n{err}"
-    );
+    assert_eq!(lines.len(), 1, "{args:?}: expected a one-line error, got:\n{err}");
     for n in needles {
-        assert!(
-            lines[0].contains(n),
-            "{args:?}: error '{}' does not mention '{n}'",
-            lines[0]
-        );
+        assert!(lines[0].contains(n), "{args:?}: error '{}' does not mention '{n}'", lines[0]);
     }
-    assert!(
-        !out.exists(),
-        "{args:?} left an output file {}",
-        out.display()
-    );
+    assert!(!out.exists(), "{args:?} left an output file {}", out.display());
     let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap()).unwrap().collect();
-    assert!(
-        leftovers.is_empty(),
-        "{args:?} left files behind: {leftovers:?}"
-    );
+    assert!(leftovers.is_empty(), "{args:?} left files behind: {leftovers:?}");
 }
 
 /// A GLB's JSON and BIN chunks.
@@ -84,14 +65,7 @@ fn missing_file_is_one_line_error() {
     let d = scratch("missing");
     let out = d.join("pose.json");
     expect_error(
-        &[
-            "pose",
-            "/nonexistent/model.glb",
-            "--time",
-            "0",
-            "--json",
-            out.to_str().unwrap(),
-        ],
+        &["pose", "/nonexistent/model.glb", "--time", "0", "--json", out.to_str().unwrap()],
         &["/nonexistent/model.glb"],
         &out,
     );
@@ -107,14 +81,7 @@ fn truncated_glb_is_rejected() {
     let out = d.join("out").join("pose.json");
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
     expect_error(
-        &[
-            "pose",
-            bad.to_str().unwrap(),
-            "--time",
-            "0",
-            "--json",
-            out.to_str().unwrap(),
-        ],
+        &["pose", bad.to_str().unwrap(), "--time", "0", "--json", out.to_str().unwrap()],
         &["truncated.glb"],
         &out,
     );
@@ -132,12 +99,7 @@ fn accessor_outside_buffer_is_rejected() {
     let out = d.join("out").join("x.png");
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
     expect_error(
-        &[
-            "render",
-            bad.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
+        &["render", bad.to_str().unwrap(), "--out", out.to_str().unwrap()],
         &["accessor.glb", "accessor"],
         &out,
     );
@@ -161,16 +123,7 @@ fn unknown_clip_is_rejected() {
     let out = d.join("pose.json");
     let a = common::asset("Fox/Fox.glb");
     expect_error(
-        &[
-            "pose",
-            &a,
-            "--clip",
-            "Moonwalk",
-            "--time",
-            "0",
-            "--json",
-            out.to_str().unwrap(),
-        ],
+        &["pose", &a, "--clip", "Moonwalk", "--time", "0", "--json", out.to_str().unwrap()],
         &["Fox.glb", "Moonwalk", "Survey"],
         &out,
     );
@@ -182,11 +135,7 @@ fn nan_and_negative_times_are_rejected() {
     let out = d.join("pose.json");
     let a = common::asset("Fox/Fox.glb");
     for t in ["nan", "NaN", "-1", "inf", "-0.001"] {
-        expect_error(
-            &["pose", &a, "--time", t, "--json", out.to_str().unwrap()],
-            &["--time"],
-            &out,
-        );
+        expect_error(&["pose", &a, "--time", t, "--json", out.to_str().unwrap()], &["--time"], &out);
     }
 }
 
@@ -195,14 +144,7 @@ fn zero_instances_is_rejected() {
     let d = scratch("zero");
     let out = d.join("x.png");
     expect_error(
-        &[
-            "render",
-            "builtin:humanoid",
-            "--instances",
-            "0",
-            "--out",
-            out.to_str().unwrap(),
-        ],
+        &["render", "builtin:humanoid", "--instances", "0", "--out", out.to_str().unwrap()],
         &["--instances"],
         &out,
     );
@@ -213,14 +155,7 @@ fn unknown_device_is_rejected() {
     let d = scratch("device");
     let out = d.join("x.png");
     expect_error(
-        &[
-            "--device",
-            "no-such-gpu-9000",
-            "render",
-            "builtin:humanoid",
-            "--out",
-            out.to_str().unwrap(),
-        ],
+        &["--device", "no-such-gpu-9000", "render", "builtin:humanoid", "--out", out.to_str().unwrap()],
         &["no-such-gpu-9000", "llvmpipe"],
         &out,
     );
@@ -230,57 +165,23 @@ fn unknown_device_is_rejected() {
 fn bad_size_is_rejected() {
     let d = scratch("size");
     let out = d.join("x.png");
-    expect_error(
-        &[
-            "render",
-            "builtin:humanoid",
-            "--size",
-            "12x",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &["--size"],
-        &out,
-    );
+    expect_error(&["render", "builtin:humanoid", "--size", "12x", "--out", out.to_str().unwrap()], &["--size"], &out);
 }
 
 #[test]
 fn output_into_missing_folder_is_rejected() {
     let d = scratch("folder");
     let out = d.join("nope").join("x.json");
-    let o = horde(&[
-        "pose",
-        "builtin:humanoid",
-        "--time",
-        "0",
-        "--backend",
-        "cpu",
-        "--json",
-        out.to_str().unwrap(),
-    ]);
+    let o = horde(&["pose", "builtin:humanoid", "--time", "0", "--backend", "cpu", "--json", out.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("does not exist"));
 }
 
 fn pose_json(asset: &str, clip: &str, time: &str, backend: &str, dir: &Path) -> serde_json::Value {
     let out = dir.join(format!("{backend}.json"));
-    let o = horde(&[
-        "pose",
-        asset,
-        "--clip",
-        clip,
-        "--time",
-        time,
-        "--backend",
-        backend,
-        "--json",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "pose failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o =
+        horde(&["pose", asset, "--clip", clip, "--time", time, "--backend", backend, "--json", out.to_str().unwrap()]);
+    assert!(o.status.success(), "pose failed: {}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
 }
 
@@ -291,16 +192,11 @@ fn max_diff(a: &serde_json::Value, b: &serde_json::Value) -> f64 {
         }
         (serde_json::Value::Array(x), serde_json::Value::Array(y)) => {
             assert_eq!(x.len(), y.len());
-            x.iter()
-                .zip(y)
-                .map(|(p, q)| max_diff(p, q))
-                .fold(0.0, f64::max)
+            x.iter().zip(y).map(|(p, q)| max_diff(p, q)).fold(0.0, f64::max)
         }
-        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => x
-            .iter()
-            .filter(|(k, _)| *k != "backend")
-            .map(|(k, v)| max_diff(v, &y[k]))
-            .fold(0.0, f64::max),
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+            x.iter().filter(|(k, _)| *k != "backend").map(|(k, v)| max_diff(v, &y[k])).fold(0.0, f64::max)
+        }
         (p, q) => {
             assert_eq!(p, q);
             0.0
@@ -318,11 +214,7 @@ fn pose_json_has_schema_and_gpu_equals_cpu() {
     assert_eq!(cpu["backend"], "cpu");
     assert_eq!(gpu["clip_index"], 0);
     // 3.3 s wraps to 1.3 s in the 2 s clip.
-    assert!(
-        (gpu["time"].as_f64().unwrap() - 1.3).abs() < 1e-5,
-        "time {}",
-        gpu["time"]
-    );
+    assert!((gpu["time"].as_f64().unwrap() - 1.3).abs() < 1e-5, "time {}", gpu["time"]);
     assert_eq!(gpu["joints"].as_array().unwrap().len(), 19);
     assert_eq!(gpu["joints"][0]["world"].as_array().unwrap().len(), 16);
     let m = &gpu["meshes"][0];
@@ -353,16 +245,9 @@ fn export_builtin_round_trips_through_the_importer() {
 fn info_describes_every_asset() {
     for rel in common::SKINNED {
         let o = horde(&["info", &common::asset(rel)]);
-        assert!(
-            o.status.success(),
-            "{rel}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert!(o.status.success(), "{rel}: {}", String::from_utf8_lossy(&o.stderr));
         let s = String::from_utf8_lossy(&o.stdout);
-        assert!(
-            s.contains("clips:") && s.contains("joint") && s.contains("triangles"),
-            "{rel}: {s}"
-        );
+        assert!(s.contains("clips:") && s.contains("joint") && s.contains("triangles"), "{rel}: {s}");
     }
 }
 

@@ -28,12 +28,7 @@ use horde::passes::types::{oct_decode, FrameGpu, InstanceGpu};
 /// after them, the clip end, and a time past the end (wraps).
 fn test_times(model: &Model, clip: usize) -> Vec<f64> {
     let c = &model.clips[clip];
-    let keys = c
-        .channels
-        .iter()
-        .max_by_key(|ch| ch.times.len())
-        .map(|ch| ch.times.clone())
-        .unwrap_or_default();
+    let keys = c.channels.iter().max_by_key(|ch| ch.times.len()).map(|ch| ch.times.clone()).unwrap_or_default();
     let mut ts = vec![0.0f64];
     let step = (keys.len() / 6).max(1);
     for k in (0..keys.len()).step_by(step).take(6) {
@@ -63,25 +58,14 @@ fn cases(model: &Model) -> Vec<Case> {
         for t in test_times(model, clip) {
             let time = horde::anim::wrap_time(t, model.clips[clip].duration).unwrap();
             let world = world_for(v.len());
-            v.push(Case {
-                layers: vec![Layer {
-                    clip: clip as u32,
-                    time,
-                    weight: 1.0,
-                }],
-                world,
-            });
+            v.push(Case { layers: vec![Layer { clip: clip as u32, time, weight: 1.0 }], world });
         }
     }
     v
 }
 
 fn load(rel: &str) -> Model {
-    let path = if rel.starts_with("builtin:") {
-        rel.to_string()
-    } else {
-        common::asset(rel)
-    };
+    let path = if rel.starts_with("builtin:") { rel.to_string() } else { common::asset(rel) };
     horde::asset::load(&path).expect("load")
 }
 
@@ -111,10 +95,7 @@ fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
     let ctx = common::context();
     {
         let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
-        let inst: Vec<_> = cases
-            .iter()
-            .map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4]))
-            .collect();
+        let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
         r.frame(&FrameGpu::zeroed(), &inst, true).expect("frame");
         let globals = r.read_globals(n).unwrap();
         let skinned = r.read_skinned(n).unwrap();
@@ -136,16 +117,22 @@ fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
                 for v in 0..p.positions.len() {
                     let g = skinned[base + v];
                     let d = (g.position() - out.positions[v]).length();
-                    assert!(d <= tol_pos, "{rel}: layers {:?} primitive {pi} vertex {v}: gpu {:?} vs cpu {:?} ({d} > {tol_pos})", c.layers, g.position(), out.positions[v]);
+                    assert!(
+                        d <= tol_pos,
+                        "{rel}: layers {:?} primitive {pi} vertex {v}: gpu {:?} vs cpu {:?} ({d} > {tol_pos})",
+                        c.layers,
+                        g.position(),
+                        out.positions[v]
+                    );
                     worst_p = worst_p.max(d / diag);
                     let cn = out.normals[v];
                     if cn.length_squared() > 0.5 {
-                        let ang = oct_decode(g.normal)
-                            .dot(cn)
-                            .clamp(-1.0, 1.0)
-                            .acos()
-                            .to_degrees();
-                        assert!(ang <= 0.2, "{rel}: layers {:?} primitive {pi} vertex {v}: normal off by {ang} degrees", c.layers);
+                        let ang = oct_decode(g.normal).dot(cn).clamp(-1.0, 1.0).acos().to_degrees();
+                        assert!(
+                            ang <= 0.2,
+                            "{rel}: layers {:?} primitive {pi} vertex {v}: normal off by {ang} degrees",
+                            c.layers
+                        );
                         worst_n = worst_n.max(ang);
                     }
                 }
@@ -166,9 +153,7 @@ fn matrix_diff(a: Mat4, b: Mat4) -> (f32, f32) {
             r = r.max((a[c * 4 + k] - b[c * 4 + k]).abs());
         }
     }
-    let t = (0..3)
-        .map(|k| (a[12 + k] - b[12 + k]).abs())
-        .fold(0.0, f32::max);
+    let t = (0..3).map(|k| (a[12 + k] - b[12 + k]).abs()).fold(0.0, f32::max);
     (r, t)
 }
 
@@ -220,11 +205,7 @@ fn blend_cases(model: &Model) -> Vec<Case> {
     let n = model.clips.len() as u32;
     let l = |clip: u32, frac: f32, weight: f32| {
         let clip = clip % n;
-        Layer {
-            clip,
-            time: model.clips[clip as usize].duration * frac,
-            weight,
-        }
+        Layer { clip, time: model.clips[clip as usize].duration * frac, weight }
     };
     let sets = vec![
         vec![l(0, 0.1, 0.3), l(1, 0.6, 0.7)],
@@ -232,20 +213,9 @@ fn blend_cases(model: &Model) -> Vec<Case> {
         vec![l(0, 0.9, 0.2), l(1, 0.4, 0.3), l(2, 0.7, 0.5)],
         vec![l(1, 0.3, 0.0), l(2, 0.8, 2.0)],
         vec![l(0, 0.5, 0.0), l(1, 0.5, 0.0)],
-        vec![
-            l(0, 0.05, 0.1),
-            l(1, 0.35, 0.2),
-            l(2, 0.65, 0.3),
-            l(0, 0.95, 0.4),
-        ],
+        vec![l(0, 0.05, 0.1), l(1, 0.35, 0.2), l(2, 0.65, 0.3), l(0, 0.95, 0.4)],
     ];
-    sets.into_iter()
-        .enumerate()
-        .map(|(i, layers)| Case {
-            layers,
-            world: world_for(i),
-        })
-        .collect()
+    sets.into_iter().enumerate().map(|(i, layers)| Case { layers, world: world_for(i) }).collect()
 }
 
 #[test]

@@ -22,14 +22,7 @@ const MAX_BAD_FRACTION: f64 = 0.005;
 const BAD_DELTA: u8 = 24;
 const MAX_MEAN_DIFF: f64 = 1.5;
 
-fn render(
-    asset: &str,
-    clip: &str,
-    time: f32,
-    n: u32,
-    w: u32,
-    h: u32,
-) -> (RgbaImage, Vec<Vec3>, Mat4) {
+fn render(asset: &str, clip: &str, time: f32, n: u32, w: u32, h: u32) -> (RgbaImage, Vec<Vec3>, Mat4) {
     let model = horde::asset::load(asset).expect("load");
     let clip = model.find_clip(clip).expect("clip");
     let aspect = w as f32 / h as f32;
@@ -43,20 +36,14 @@ fn render(
     };
     common::finish(ctx);
     let (lo, hi) = horde::jobs::posed_bounds(&model, Some(clip), time);
-    let centres = instances
-        .iter()
-        .map(|i| Mat4::from_cols_array_2d(&i.world).transform_point3((lo + hi) * 0.5))
-        .collect();
+    let centres =
+        instances.iter().map(|i| Mat4::from_cols_array_2d(&i.world).transform_point3((lo + hi) * 0.5)).collect();
     (img, centres, Mat4::from_cols_array_2d(&consts.view_proj))
 }
 
 fn srgb_clear() -> [u8; 3] {
     let enc = |c: f32| {
-        let s = if c <= 0.0031308 {
-            c * 12.92
-        } else {
-            1.055 * c.powf(1.0 / 2.4) - 0.055
-        };
+        let s = if c <= 0.0031308 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
         (s * 255.0).round() as u8
     };
     [enc(CLEAR[0]), enc(CLEAR[1]), enc(CLEAR[2])]
@@ -69,26 +56,16 @@ fn assert_characters_where_expected(img: &RgbaImage, centres: &[Vec3], view_proj
     for (i, c) in centres.iter().enumerate() {
         let p = view_proj * Vec4::new(c.x, c.y, c.z, 1.0);
         let (x, y) = (((p.x / p.w) * 0.5 + 0.5) * w, (0.5 - (p.y / p.w) * 0.5) * h);
-        assert!(
-            x >= 0.0 && x < w && y >= 0.0 && y < h,
-            "instance {i} projects outside the image ({x}, {y})"
-        );
+        assert!(x >= 0.0 && x < w && y >= 0.0 && y < h, "instance {i} projects outside the image ({x}, {y})");
         // Look in a small window: the centre of the bounds may fall between the legs.
         let r = (w.min(h) * 0.01).max(2.0) as i32;
-        let hit = (-r..=r)
-            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
-            .any(|(dx, dy)| {
-                let (px, py) = (
-                    (x as i32 + dx).clamp(0, w as i32 - 1) as u32,
-                    (y as i32 + dy).clamp(0, h as i32 - 1) as u32,
-                );
-                let q = img.get_pixel(px, py).0;
-                (0..3).any(|k| (q[k] as i32 - bg[k] as i32).abs() > 3)
-            });
-        assert!(
-            hit,
-            "no character pixels around instance {i}'s centre at ({x:.0}, {y:.0})"
-        );
+        let hit = (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).any(|(dx, dy)| {
+            let (px, py) =
+                ((x as i32 + dx).clamp(0, w as i32 - 1) as u32, (y as i32 + dy).clamp(0, h as i32 - 1) as u32);
+            let q = img.get_pixel(px, py).0;
+            (0..3).any(|k| (q[k] as i32 - bg[k] as i32).abs() > 3)
+        });
+        assert!(hit, "no character pixels around instance {i}'s centre at ({x:.0}, {y:.0})");
     }
 }
 
@@ -101,47 +78,24 @@ fn compare_with_reference(name: &str, img: &RgbaImage) {
         return;
     }
     let want = image::open(&reference)
-        .unwrap_or_else(|e| {
-            panic!(
-                "reference {}: {e} (make it with HORDE_BLESS=1)",
-                reference.display()
-            )
-        })
+        .unwrap_or_else(|e| panic!("reference {}: {e} (make it with HORDE_BLESS=1)", reference.display()))
         .to_rgba8();
-    assert_eq!(
-        want.dimensions(),
-        img.dimensions(),
-        "{name}: size differs from the reference"
-    );
+    assert_eq!(want.dimensions(), img.dimensions(), "{name}: size differs from the reference");
     let mut diff = RgbaImage::new(img.width(), img.height());
     let (mut bad, mut sum) = (0usize, 0u64);
     for (x, y, p) in img.enumerate_pixels() {
         let q = want.get_pixel(x, y);
-        let d = (0..3)
-            .map(|k| (p[k] as i32 - q[k] as i32).unsigned_abs() as u8)
-            .max()
-            .unwrap();
+        let d = (0..3).map(|k| (p[k] as i32 - q[k] as i32).unsigned_abs() as u8).max().unwrap();
         sum += d as u64;
         if d > BAD_DELTA {
             bad += 1;
         }
         let g = p[1] / 3;
-        diff.put_pixel(
-            x,
-            y,
-            if d > BAD_DELTA {
-                image::Rgba([255, 0, 0, 255])
-            } else {
-                image::Rgba([g, g, g, 255])
-            },
-        );
+        diff.put_pixel(x, y, if d > BAD_DELTA { image::Rgba([255, 0, 0, 255]) } else { image::Rgba([g, g, g, 255]) });
     }
     let total = (img.width() * img.height()) as f64;
     let (frac, mean) = (bad as f64 / total, sum as f64 / total);
-    eprintln!(
-        "{name}: {:.4} % of pixels differ by more than {BAD_DELTA}, mean difference {mean:.3}",
-        frac * 100.0
-    );
+    eprintln!("{name}: {:.4} % of pixels differ by more than {BAD_DELTA}, mean difference {mean:.3}", frac * 100.0);
     if frac > MAX_BAD_FRACTION || mean > MAX_MEAN_DIFF {
         let out = root.join("target/image-failures");
         std::fs::create_dir_all(&out).unwrap();
@@ -172,14 +126,7 @@ fn gobot_normal_mapped_matches_reference() {
 
 #[test]
 fn cesium_man_crowd_matches_reference() {
-    let (img, centres, vp) = render(
-        &common::asset("CesiumMan/CesiumMan.glb"),
-        "0",
-        1.0,
-        4,
-        320,
-        240,
-    );
+    let (img, centres, vp) = render(&common::asset("CesiumMan/CesiumMan.glb"), "0", 1.0, 4, 320, 240);
     assert_characters_where_expected(&img, &centres, vp);
     compare_with_reference("cesium_man", &img);
 }

@@ -13,21 +13,11 @@ macro_rules! host_layout {
 
 fn check(wgsl_name: &str, host: (u32, Vec<(&str, u32)>)) {
     let found: Vec<_> = LAYOUTS.iter().filter(|l| l.1 == wgsl_name).collect();
-    assert!(
-        !found.is_empty(),
-        "struct {wgsl_name} not found in any shader"
-    );
+    assert!(!found.is_empty(), "struct {wgsl_name} not found in any shader");
     for (pass, name, size, members) in found {
-        assert_eq!(
-            *size, host.0,
-            "{pass}.wgsl {name}: WGSL size {size}, host size {}",
-            host.0
-        );
+        assert_eq!(*size, host.0, "{pass}.wgsl {name}: WGSL size {size}, host size {}", host.0);
         let wgsl: Vec<(&str, u32)> = members.to_vec();
-        assert_eq!(
-            wgsl, host.1,
-            "{pass}.wgsl {name}: member offsets differ (WGSL vs host)"
-        );
+        assert_eq!(wgsl, host.1, "{pass}.wgsl {name}: member offsets differ (WGSL vs host)");
     }
 }
 
@@ -55,88 +45,35 @@ fn frame_matches_wgsl() {
 
 #[test]
 fn instance_matches_wgsl() {
-    check(
-        "Instance",
-        host_layout!(InstanceGpu {
-            world,
-            tint,
-            layers
-        }),
-    );
+    check("Instance", host_layout!(InstanceGpu { world, tint, layers }));
 }
 
 #[test]
 fn layer_matches_wgsl() {
-    check(
-        "Layer",
-        host_layout!(LayerGpu {
-            clip,
-            time,
-            weight,
-            _pad
-        }),
-    );
+    check("Layer", host_layout!(LayerGpu { clip, time, weight, _pad }));
 }
 
 #[test]
 fn channel_ref_matches_wgsl() {
-    check(
-        "ChannelRef",
-        host_layout!(ChannelRefGpu {
-            time_offset,
-            value_offset,
-            key_count,
-            interpolation
-        }),
-    );
+    check("ChannelRef", host_layout!(ChannelRefGpu { time_offset, value_offset, key_count, interpolation }));
 }
 
 #[test]
 fn skin_vertex_matches_wgsl() {
     check(
         "SkinVertex",
-        host_layout!(SkinVertexGpu {
-            px,
-            py,
-            pz,
-            normal,
-            tangent,
-            joints01,
-            joints23,
-            w0,
-            w1,
-            w2,
-            w3
-        }),
+        host_layout!(SkinVertexGpu { px, py, pz, normal, tangent, joints01, joints23, w0, w1, w2, w3 }),
     );
 }
 
 #[test]
 fn skinned_vertex_matches_wgsl() {
-    check(
-        "SkinnedVertex",
-        host_layout!(SkinnedVertexGpu {
-            px,
-            py,
-            pz,
-            normal,
-            tangent
-        }),
-    );
+    check("SkinnedVertex", host_layout!(SkinnedVertexGpu { px, py, pz, normal, tangent }));
 }
 
 #[test]
 fn material_matches_wgsl() {
-    check(
-        "Material",
-        host_layout!(MaterialGpu {
-            base_color,
-            normal_scale,
-            has_normal_map,
-            _pad0,
-            _pad1
-        }),
-    );
+    check("Material", host_layout!(MaterialGpu { base_color, normal_scale, has_normal_map, _pad0, _pad1 }));
 }
 
 #[test]
@@ -146,12 +83,7 @@ fn octahedral_round_trip() {
     for i in 0..2000 {
         let a = i as f32 * 0.7;
         let b = (i as f32 * 0.3141).sin();
-        let n = glam::Vec3::new(
-            a.cos() * (1.0 - b * b).sqrt(),
-            b,
-            a.sin() * (1.0 - b * b).sqrt(),
-        )
-        .normalize();
+        let n = glam::Vec3::new(a.cos() * (1.0 - b * b).sqrt(), b, a.sin() * (1.0 - b * b).sqrt()).normalize();
         let d = oct_decode(oct_encode(n));
         assert!(d.dot(n) > 0.99999, "{n:?} -> {d:?}");
     }

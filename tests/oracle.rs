@@ -23,8 +23,7 @@ use horde::anim::quat::{nlerp_short, slerp_long, slerp_short};
 use horde::anim::sample::{find_key, sample_channel, sample_clip, wrap_time};
 use horde::anim::skin::{blend_matrix, skin_primitive, SkinnedVertices};
 use horde::asset::{
-    Channel, ChannelPath, Clip, Interpolation, Model, PaletteEntry, Primitive, SkelNode, Skeleton,
-    Skin, Transform,
+    Channel, ChannelPath, Clip, Interpolation, Model, PaletteEntry, Primitive, SkelNode, Skeleton, Skin, Transform,
 };
 
 const EXACT: f32 = 1e-6;
@@ -45,26 +44,17 @@ const C33_75: f32 = 0.831_469_61; // cos 33.75°
 
 #[track_caller]
 fn close(what: &str, got: f32, want: f32, tol: f32) {
-    assert!(
-        (got - want).abs() <= tol,
-        "{what}: got {got}, want {want} (tolerance {tol})"
-    );
+    assert!((got - want).abs() <= tol, "{what}: got {got}, want {want} (tolerance {tol})");
 }
 
 #[track_caller]
 fn close3(what: &str, got: Vec3, want: Vec3, tol: f32) {
-    assert!(
-        got.abs_diff_eq(want, tol),
-        "{what}: got {got}, want {want} (tolerance {tol})"
-    );
+    assert!(got.abs_diff_eq(want, tol), "{what}: got {got}, want {want} (tolerance {tol})");
 }
 
 #[track_caller]
 fn close4(what: &str, got: Vec4, want: Vec4, tol: f32) {
-    assert!(
-        got.abs_diff_eq(want, tol),
-        "{what}: got {got}, want {want} (tolerance {tol})"
-    );
+    assert!(got.abs_diff_eq(want, tol), "{what}: got {got}, want {want} (tolerance {tol})");
 }
 
 #[track_caller]
@@ -76,18 +66,12 @@ fn closeq(what: &str, got: Quat, want: [f32; 4], tol: f32) {
 #[track_caller]
 fn same_rotation(what: &str, got: Quat, want: Quat, tol: f32) {
     let d = Vec4::from(got).dot(Vec4::from(want)).abs();
-    assert!(
-        (d - 1.0).abs() <= tol,
-        "{what}: {got} and {want} are not the same rotation (|dot| = {d})"
-    );
+    assert!((d - 1.0).abs() <= tol, "{what}: {got} and {want} are not the same rotation (|dot| = {d})");
 }
 
 #[track_caller]
 fn close_mat(what: &str, got: Mat4, want: Mat4, tol: f32) {
-    assert!(
-        got.abs_diff_eq(want, tol),
-        "{what}:\n got  {got}\n want {want} (tolerance {tol})"
-    );
+    assert!(got.abs_diff_eq(want, tol), "{what}:\n got  {got}\n want {want} (tolerance {tol})");
 }
 
 fn v4(x: f32, y: f32, z: f32) -> Vec4 {
@@ -104,11 +88,7 @@ fn rz(deg: f32) -> Quat {
 }
 
 fn trs(t: Vec3, r: Quat, s: Vec3) -> Transform {
-    Transform {
-        translation: t,
-        rotation: r,
-        scale: s,
-    }
+    Transform { translation: t, rotation: r, scale: s }
 }
 
 fn at(t: Vec3) -> Transform {
@@ -116,35 +96,15 @@ fn at(t: Vec3) -> Transform {
 }
 
 fn node(name: &str, parent: Option<u32>, rest: Transform) -> SkelNode {
-    SkelNode {
-        name: name.into(),
-        source_node: 0,
-        parent,
-        rest,
-    }
+    SkelNode { name: name.into(), source_node: 0, parent, rest }
 }
 
 fn skeleton(nodes: Vec<SkelNode>) -> Skeleton {
-    Skeleton {
-        nodes,
-        skins: vec![],
-        palette: vec![],
-    }
+    Skeleton { nodes, skins: vec![], palette: vec![] }
 }
 
-fn channel(
-    path: ChannelPath,
-    interpolation: Interpolation,
-    times: &[f32],
-    values: &[Vec4],
-) -> Channel {
-    Channel {
-        node: 0,
-        path,
-        interpolation,
-        times: times.to_vec(),
-        values: values.to_vec(),
-    }
+fn channel(path: ChannelPath, interpolation: Interpolation, times: &[f32], values: &[Vec4]) -> Channel {
+    Channel { node: 0, path, interpolation, times: times.to_vec(), values: values.to_vec() }
 }
 
 fn rest_locals(skel: &Skeleton) -> Vec<Transform> {
@@ -317,18 +277,8 @@ fn slerp_short_endpoints_are_exact() {
     // Slerp weights at t = 0: sin(Ω)/sin(Ω) = 1 and sin(0) = 0, so the result is q0; at t = 1
     // it is q1.
     let (q0, q1) = (rz(30.0), rz(100.0));
-    closeq(
-        "t=0",
-        slerp_short(q0, q1, 0.0),
-        [0.0, 0.0, 0.258_819_05, 0.965_925_83],
-        EXACT,
-    );
-    closeq(
-        "t=1",
-        slerp_short(q0, q1, 1.0),
-        [0.0, 0.0, 0.766_044_44, 0.642_787_61],
-        EXACT,
-    );
+    closeq("t=0", slerp_short(q0, q1, 0.0), [0.0, 0.0, 0.258_819_05, 0.965_925_83], EXACT);
+    closeq("t=1", slerp_short(q0, q1, 1.0), [0.0, 0.0, 0.766_044_44, 0.642_787_61], EXACT);
 }
 
 #[test]
@@ -336,12 +286,7 @@ fn slerp_short_endpoint_of_a_negated_target_is_the_same_rotation() {
     // dot(q0, -q1) < 0, so slerp_short goes to q1 instead: at t = 1 it returns +q1, which is
     // the same rotation as -q1.
     let (q0, q1) = (rz(30.0), rz(100.0));
-    closeq(
-        "t=1",
-        slerp_short(q0, -q1, 1.0),
-        [0.0, 0.0, 0.766_044_44, 0.642_787_61],
-        EXACT,
-    );
+    closeq("t=1", slerp_short(q0, -q1, 1.0), [0.0, 0.0, 0.766_044_44, 0.642_787_61], EXACT);
 }
 
 #[test]
@@ -433,18 +378,8 @@ fn slerp_long_equals_slerp_short_for_a_positive_dot() {
 fn slerp_long_endpoints_are_exact() {
     // t = 0: q0; t = 1: q1 itself (not -q1), even with a negative dot.
     let q1 = Quat::from_xyzw(0.0, 0.0, -S45, -S45);
-    closeq(
-        "t=0",
-        slerp_long(Quat::IDENTITY, q1, 0.0),
-        [0.0, 0.0, 0.0, 1.0],
-        EXACT,
-    );
-    closeq(
-        "t=1",
-        slerp_long(Quat::IDENTITY, q1, 1.0),
-        [0.0, 0.0, -S45, -S45],
-        EXACT,
-    );
+    closeq("t=0", slerp_long(Quat::IDENTITY, q1, 0.0), [0.0, 0.0, 0.0, 1.0], EXACT);
+    closeq("t=1", slerp_long(Quat::IDENTITY, q1, 1.0), [0.0, 0.0, -S45, -S45], EXACT);
 }
 
 #[test]
@@ -459,12 +394,7 @@ fn slerp_long_near_antipodal_goes_the_long_way_at_constant_speed() {
     //  z = 40.3389 * -0.01745241 = -0.70401, w = 41.0430 - 40.3389 * 0.99984770 = 0.71018.)
     let q1 = Quat::from_xyzw(0.0, 0.0, -0.017_452_41, -0.999_847_7);
     let m = slerp_long(Quat::IDENTITY, q1, 0.25);
-    closeq(
-        "89.5° about -Z",
-        m,
-        [0.0, 0.0, -0.704_014_33, 0.710_185_34],
-        1e-4,
-    );
+    closeq("89.5° about -Z", m, [0.0, 0.0, -0.704_014_33, 0.710_185_34], 1e-4);
     close("angle", angle_deg(m), 89.5, 1e-2);
 }
 
@@ -491,10 +421,7 @@ fn slerp_short_nearly_identical_quaternions_stay_unit() {
         let t = i as f32 / 8.0;
         let m = slerp_short(a, b, t);
         close("unit", m.length(), 1.0, EXACT);
-        assert!(
-            m.z >= a.z - EXACT && m.z <= b.z + EXACT,
-            "outside the arc at t={t}: {m}"
-        );
+        assert!(m.z >= a.z - EXACT && m.z <= b.z + EXACT, "outside the arc at t={t}: {m}");
     }
     close("z at 1/2", slerp_short(a, b, 0.5).z, 1.308_996_9e-4, 1e-7);
     // Identical inputs: the same quaternion at every t (no 0/0 from sin Ω = 0).
@@ -519,19 +446,10 @@ fn slerp_short_nearly_identical_quaternions_stay_unit() {
 fn step_holds_the_previous_key_and_jumps_exactly_at_key_times() {
     // Keys at 0, 1, 3 (non-uniform), values A, B, C.
     let (a, b, c) = (v4(1.0, 2.0, 3.0), v4(4.0, 5.0, 6.0), v4(7.0, 8.0, 9.0));
-    let ch = channel(
-        ChannelPath::Translation,
-        Interpolation::Step,
-        &[0.0, 1.0, 3.0],
-        &[a, b, c],
-    );
+    let ch = channel(ChannelPath::Translation, Interpolation::Step, &[0.0, 1.0, 3.0], &[a, b, c]);
     assert_eq!(sample_channel(&ch, -1.0), a, "before the first key");
     assert_eq!(sample_channel(&ch, 0.0), a);
-    assert_eq!(
-        sample_channel(&ch, 0.999),
-        a,
-        "just before key 1 still holds key 0"
-    );
+    assert_eq!(sample_channel(&ch, 0.999), a, "just before key 1 still holds key 0");
     assert_eq!(sample_channel(&ch, 1.0), b, "jumps exactly at key 1");
     assert_eq!(sample_channel(&ch, 2.9), b);
     assert_eq!(sample_channel(&ch, 3.0), c, "the last key");
@@ -551,12 +469,7 @@ fn linear_translation_lerps() {
     );
     close4("t=1.5", sample_channel(&ch, 1.5), v4(1.0, -0.5, 2.0), EXACT);
     close4("t=3.5", sample_channel(&ch, 3.5), v4(4.0, 2.0, 8.0), EXACT);
-    close4(
-        "on key 1",
-        sample_channel(&ch, 3.0),
-        v4(4.0, -2.0, 8.0),
-        EXACT,
-    );
+    close4("on key 1", sample_channel(&ch, 3.0), v4(4.0, -2.0, 8.0), EXACT);
     close4("before", sample_channel(&ch, 0.0), v4(0.0, 0.0, 0.0), EXACT);
     close4("after", sample_channel(&ch, 9.0), v4(4.0, 6.0, 8.0), EXACT);
 }
@@ -575,12 +488,7 @@ fn linear_scale_lerps() {
     );
     close4("t=0.5", sample_channel(&ch, 0.5), v4(1.5, 1.5, 1.5), EXACT);
     close4("t=2", sample_channel(&ch, 2.0), v4(1.25, 1.5, 3.0), EXACT);
-    close4(
-        "t=2.5",
-        sample_channel(&ch, 2.5),
-        v4(0.875, 1.25, 3.5),
-        EXACT,
-    );
+    close4("t=2.5", sample_channel(&ch, 2.5), v4(0.875, 1.25, 3.5), EXACT);
 }
 
 #[test]
@@ -596,18 +504,8 @@ fn linear_rotation_slerps() {
         &[0.0, 2.0],
         &[q4([0.0, 0.0, 0.0, 1.0]), q4([0.0, 0.0, S45, S45])],
     );
-    close4(
-        "t=0.5",
-        sample_channel(&ch, 0.5),
-        q4([0.0, 0.0, S11_25, C11_25]),
-        TRIG,
-    );
-    close4(
-        "t=1",
-        sample_channel(&ch, 1.0),
-        q4([0.0, 0.0, S22_5, C22_5]),
-        TRIG,
-    );
+    close4("t=0.5", sample_channel(&ch, 0.5), q4([0.0, 0.0, S11_25, C11_25]), TRIG);
+    close4("t=1", sample_channel(&ch, 1.0), q4([0.0, 0.0, S22_5, C22_5]), TRIG);
     // Second key stored as -Rz(90°): the same rotation; the shorter arc gives the same values.
     let ch = channel(
         ChannelPath::Rotation,
@@ -615,12 +513,7 @@ fn linear_rotation_slerps() {
         &[0.0, 2.0],
         &[q4([0.0, 0.0, 0.0, 1.0]), q4([0.0, 0.0, -S45, -S45])],
     );
-    close4(
-        "t=0.5, -q",
-        sample_channel(&ch, 0.5),
-        q4([0.0, 0.0, S11_25, C11_25]),
-        TRIG,
-    );
+    close4("t=0.5, -q", sample_channel(&ch, 0.5), q4([0.0, 0.0, S11_25, C11_25]), TRIG);
 }
 
 #[test]
@@ -632,18 +525,8 @@ fn linear_rotation_keys_that_are_not_unit_come_back_unit() {
         &[0.0, 1.0],
         &[q4([0.0, 0.0, 0.0, 2.0]), q4([0.0, 0.0, S45, S45])],
     );
-    close4(
-        "on key 0",
-        sample_channel(&ch, 0.0),
-        q4([0.0, 0.0, 0.0, 1.0]),
-        EXACT,
-    );
-    close(
-        "unit between",
-        sample_channel(&ch, 0.3).length(),
-        1.0,
-        EXACT,
-    );
+    close4("on key 0", sample_channel(&ch, 0.0), q4([0.0, 0.0, 0.0, 1.0]), EXACT);
+    close("unit between", sample_channel(&ch, 0.3).length(), 1.0, EXACT);
 }
 
 /// Cubic spline channel used below. Key times 0, 2, 3 (dt = 2 then 1). Per key, in glTF order
@@ -681,12 +564,7 @@ fn cubic_translation_first_interval_uses_dt() {
     //   x = 0.5*1 + 0.125*2*2 + 0.5*3 + (-0.125)*2*(-1) = 0.5 + 0.5 + 1.5 + 0.25 = 2.75
     //   (with dt left out it would be 0.5 + 0.25 + 1.5 + 0.125 = 2.375)
     //   y = (h00 + h01) * 5 = 5
-    close4(
-        "t=1",
-        sample_channel(&cubic_x(), 1.0),
-        v4(2.75, 5.0, 0.0),
-        EXACT,
-    );
+    close4("t=1", sample_channel(&cubic_x(), 1.0), v4(2.75, 5.0, 0.0), EXACT);
 }
 
 #[test]
@@ -696,31 +574,16 @@ fn cubic_translation_second_interval_uses_its_own_dt() {
     //   h01 = -0.03125 + 0.1875 = 0.15625,     h11 = 0.015625 - 0.0625 = -0.046875
     //   x = 0.84375*3 + 0.140625*1*0.5 + 0.15625*0 + (-0.046875)*1*4
     //     = 2.53125 + 0.0703125 + 0 - 0.1875 = 2.4140625
-    close4(
-        "t=2.25",
-        sample_channel(&cubic_x(), 2.25),
-        v4(2.414_062_5, 5.0, 0.0),
-        EXACT,
-    );
+    close4("t=2.25", sample_channel(&cubic_x(), 2.25), v4(2.414_062_5, 5.0, 0.0), EXACT);
     // Time 2.5 (t = 0.5): h = (0.5, 0.125, 0.5, -0.125):
     //   x = 0.5*3 + 0.125*0.5 + 0 + (-0.125)*4 = 1.5 + 0.0625 - 0.5 = 1.0625
-    close4(
-        "t=2.5",
-        sample_channel(&cubic_x(), 2.5),
-        v4(1.0625, 5.0, 0.0),
-        EXACT,
-    );
+    close4("t=2.5", sample_channel(&cubic_x(), 2.5), v4(1.0625, 5.0, 0.0), EXACT);
 }
 
 #[test]
 fn cubic_translation_on_keys_and_outside_is_the_key_value_not_a_tangent() {
     let ch = cubic_x();
-    close4(
-        "before",
-        sample_channel(&ch, -1.0),
-        v4(1.0, 5.0, 0.0),
-        EXACT,
-    );
+    close4("before", sample_channel(&ch, -1.0), v4(1.0, 5.0, 0.0), EXACT);
     close4("key 0", sample_channel(&ch, 0.0), v4(1.0, 5.0, 0.0), EXACT);
     close4("key 1", sample_channel(&ch, 2.0), v4(3.0, 5.0, 0.0), EXACT);
     close4("key 2", sample_channel(&ch, 3.0), v4(0.0, 5.0, 0.0), EXACT);
@@ -739,14 +602,7 @@ fn cubic_rotation_is_normalised() {
         ChannelPath::Rotation,
         Interpolation::CubicSpline,
         &[0.0, 1.0],
-        &[
-            z,
-            q4([0.0, 0.0, 0.0, 1.0]),
-            z,
-            z,
-            q4([0.0, 0.0, S45, S45]),
-            z,
-        ],
+        &[z, q4([0.0, 0.0, 0.0, 1.0]), z, z, q4([0.0, 0.0, S45, S45]), z],
     );
     let m = sample_channel(&ch, 0.5);
     close4("Rz(45°)", m, q4([0.0, 0.0, S22_5, C22_5]), TRIG);
@@ -763,18 +619,10 @@ fn sample_clip_writes_animated_paths_over_the_rest_pose() {
     //           arm.rotation = key 0 = Rz(90°), arm translation/scale stay rest.
     let skel = skeleton(vec![
         node("root", None, at(Vec3::new(1.0, 2.0, 3.0))),
-        node(
-            "arm",
-            Some(0),
-            trs(Vec3::Y, Quat::IDENTITY, Vec3::splat(2.0)),
-        ),
+        node("arm", Some(0), trs(Vec3::Y, Quat::IDENTITY, Vec3::splat(2.0))),
     ]);
-    let mut tr = channel(
-        ChannelPath::Translation,
-        Interpolation::Linear,
-        &[0.0, 2.0],
-        &[v4(0.0, 0.0, 0.0), v4(2.0, 0.0, 0.0)],
-    );
+    let mut tr =
+        channel(ChannelPath::Translation, Interpolation::Linear, &[0.0, 2.0], &[v4(0.0, 0.0, 0.0), v4(2.0, 0.0, 0.0)]);
     tr.node = 0;
     let mut rot = channel(
         ChannelPath::Rotation,
@@ -783,19 +631,10 @@ fn sample_clip_writes_animated_paths_over_the_rest_pose() {
         &[q4([0.0, 0.0, S45, S45]), q4([0.0, 0.0, 1.0, 0.0])],
     );
     rot.node = 1;
-    let clip = Clip {
-        name: Some("c".into()),
-        duration: 2.0,
-        channels: vec![tr, rot],
-    };
+    let clip = Clip { name: Some("c".into()), duration: 2.0, channels: vec![tr, rot] };
     let mut out = vec![Transform::IDENTITY; 2];
     sample_clip(&skel, &clip, 1.0, &mut out);
-    close3(
-        "root t",
-        out[0].translation,
-        Vec3::new(1.0, 0.0, 0.0),
-        EXACT,
-    );
+    close3("root t", out[0].translation, Vec3::new(1.0, 0.0, 0.0), EXACT);
     closeq("root r", out[0].rotation, [0.0, 0.0, 0.0, 1.0], EXACT);
     close3("root s", out[0].scale, Vec3::ONE, EXACT);
     close3("arm t", out[1].translation, Vec3::Y, EXACT);
@@ -819,11 +658,7 @@ fn local_to_model_refuses_a_local_array_of_the_wrong_size() {
 #[should_panic]
 fn sample_clip_refuses_an_output_of_the_wrong_size() {
     let skel = skeleton(vec![node("a", None, Transform::IDENTITY)]);
-    let clip = Clip {
-        name: None,
-        duration: 0.0,
-        channels: vec![],
-    };
+    let clip = Clip { name: None, duration: 0.0, channels: vec![] };
     sample_clip(&skel, &clip, 0.0, &mut [Transform::IDENTITY; 3]);
 }
 
@@ -857,12 +692,7 @@ fn fk_three_node_chain_with_a_90_degree_root_rotation() {
     close_mat("root", m[0], cols([1.0, 0.0, 0.0]), TRIG);
     close_mat("child", m[1], cols([1.0, 2.0, 0.0]), TRIG);
     close_mat("tip", m[2], cols([0.0, 2.0, 0.0]), TRIG);
-    close3(
-        "tip point",
-        m[2].transform_point3(Vec3::X),
-        Vec3::new(0.0, 3.0, 0.0),
-        TRIG,
-    );
+    close3("tip point", m[2].transform_point3(Vec3::X), Vec3::new(0.0, 3.0, 0.0), TRIG);
 }
 
 #[test]
@@ -880,18 +710,8 @@ fn fk_two_roots_do_not_chain() {
         node("B1", Some(1), at(Vec3::ONE)),
     ]);
     let m = model_of(&skel, &rest_locals(&skel));
-    close_mat(
-        "A1",
-        m[2],
-        Mat4::from_translation(Vec3::new(5.0, 1.0, 0.0)),
-        EXACT,
-    );
-    close_mat(
-        "B",
-        m[1],
-        Mat4::from_diagonal(Vec4::new(2.0, 2.0, 2.0, 1.0)),
-        EXACT,
-    );
+    close_mat("A1", m[2], Mat4::from_translation(Vec3::new(5.0, 1.0, 0.0)), EXACT);
+    close_mat("B", m[1], Mat4::from_diagonal(Vec4::new(2.0, 2.0, 2.0, 1.0)), EXACT);
     close_mat(
         "B1",
         m[3],
@@ -917,16 +737,8 @@ fn fk_non_uniform_scale_at_a_parent_scales_the_child_in_parent_space() {
     // So the child's own y axis is stretched (P's x), its x axis is not.
     // Point (0,1,0) of C: (2,1,0) + (-2,0,0) = (0,1,0); point (1,0,0) of C: (2,2,0).
     let skel = skeleton(vec![
-        node(
-            "P",
-            None,
-            trs(Vec3::ZERO, Quat::IDENTITY, Vec3::new(2.0, 1.0, 1.0)),
-        ),
-        node(
-            "C",
-            Some(0),
-            trs(Vec3::new(1.0, 1.0, 0.0), rz(90.0), Vec3::ONE),
-        ),
+        node("P", None, trs(Vec3::ZERO, Quat::IDENTITY, Vec3::new(2.0, 1.0, 1.0))),
+        node("C", Some(0), trs(Vec3::new(1.0, 1.0, 0.0), rz(90.0), Vec3::ONE)),
     ]);
     let m = model_of(&skel, &rest_locals(&skel));
     close_mat(
@@ -940,36 +752,17 @@ fn fk_non_uniform_scale_at_a_parent_scales_the_child_in_parent_space() {
         ),
         TRIG,
     );
-    close3(
-        "C y point",
-        m[1].transform_point3(Vec3::Y),
-        Vec3::new(0.0, 1.0, 0.0),
-        TRIG,
-    );
-    close3(
-        "C x point",
-        m[1].transform_point3(Vec3::X),
-        Vec3::new(2.0, 2.0, 0.0),
-        TRIG,
-    );
+    close3("C y point", m[1].transform_point3(Vec3::Y), Vec3::new(0.0, 1.0, 0.0), TRIG);
+    close3("C x point", m[1].transform_point3(Vec3::X), Vec3::new(2.0, 2.0, 0.0), TRIG);
 }
 
 #[test]
 fn fk_local_is_scale_then_rotation_then_translation() {
     // One node, T=(1,2,3), R=Rz(90°), S=(2,3,4). T R S applied to (1,1,1):
     //   S: (2,3,4); R: (x,y,z) -> (-y,x,z) = (-3,2,4); T: (-2,4,7)
-    let skel = skeleton(vec![node(
-        "n",
-        None,
-        trs(Vec3::new(1.0, 2.0, 3.0), rz(90.0), Vec3::new(2.0, 3.0, 4.0)),
-    )]);
+    let skel = skeleton(vec![node("n", None, trs(Vec3::new(1.0, 2.0, 3.0), rz(90.0), Vec3::new(2.0, 3.0, 4.0)))]);
     let m = model_of(&skel, &rest_locals(&skel));
-    close3(
-        "TRS",
-        m[0].transform_point3(Vec3::ONE),
-        Vec3::new(-2.0, 4.0, 7.0),
-        TRIG,
-    );
+    close3("TRS", m[0].transform_point3(Vec3::ONE), Vec3::new(-2.0, 4.0, 7.0), TRIG);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -985,11 +778,7 @@ fn fk_local_is_scale_then_rotation_then_translation() {
 /// inverse binds: knee T(0,-2,0), hip T(0,-1,0). Palette: [knee, hip, prop (rigid)].
 fn leg() -> Skeleton {
     let mut s = skeleton(vec![
-        node(
-            "mesh",
-            None,
-            trs(Vec3::new(0.0, 0.0, 50.0), Quat::IDENTITY, Vec3::splat(3.0)),
-        ),
+        node("mesh", None, trs(Vec3::new(0.0, 0.0, 50.0), Quat::IDENTITY, Vec3::splat(3.0))),
         node("hip", None, at(Vec3::Y)),
         node("knee", Some(1), at(Vec3::Y)),
         node("prop", Some(2), at(Vec3::X)),
@@ -1015,11 +804,7 @@ fn bent_leg_palette(skel: &Skeleton) -> Vec<Mat4> {
     let mut local = rest_locals(skel);
     local[2].rotation = rz(90.0);
     let model = model_of(skel, &local);
-    palette_of(
-        skel,
-        &model,
-        Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)),
-    )
+    palette_of(skel, &model, Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)))
 }
 
 #[test]
@@ -1042,12 +827,7 @@ fn palette_is_world_times_global_joint_times_inverse_bind() {
         )
     };
     close_mat("knee", p[0], rz90([12.0, 2.0, 0.0]), TRIG);
-    close_mat(
-        "hip",
-        p[1],
-        Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)),
-        EXACT,
-    );
+    close_mat("hip", p[1], Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)), EXACT);
     close_mat("prop", p[2], rz90([10.0, 3.0, 0.0]), TRIG);
 }
 
@@ -1060,11 +840,7 @@ fn palette_ignores_the_skinned_mesh_nodes_transform() {
     let skel = leg();
     let before = bent_leg_palette(&skel);
     let mut moved = skel.clone();
-    moved.nodes[0].rest = trs(
-        Vec3::new(-7.0, 3.0, 1.0),
-        rz(33.0),
-        Vec3::new(0.5, 4.0, 2.0),
-    );
+    moved.nodes[0].rest = trs(Vec3::new(-7.0, 3.0, 1.0), rz(33.0), Vec3::new(0.5, 4.0, 2.0));
     let after = bent_leg_palette(&moved);
     for (i, (a, b)) in before.iter().zip(&after).enumerate() {
         close_mat(&format!("palette {i}"), *b, *a, EXACT);
@@ -1113,12 +889,7 @@ fn lbs_vertex_weighted_half_and_half_between_a_rotated_and_a_still_joint() {
     let out = skin_one(&shin_vertex([0, 1, 0, 0], [0.5, 0.5, 0.0, 0.0]), &p);
     close3("position", out.positions[0], Vec3::new(9.5, 2.5, 0.0), TRIG);
     close3("normal", out.normals[0], Vec3::new(S45, S45, 0.0), TRIG);
-    close4(
-        "tangent",
-        out.tangents[0],
-        Vec4::new(-S45, S45, 0.0, -1.0),
-        TRIG,
-    );
+    close4("tangent", out.tangents[0], Vec4::new(-S45, S45, 0.0, -1.0), TRIG);
 }
 
 #[test]
@@ -1130,19 +901,9 @@ fn lbs_vertex_with_weight_one_follows_its_joint_exactly() {
     let v = shin_vertex([0, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]);
     let out = skin_one(&v, &p);
     close3("position", out.positions[0], Vec3::new(9.0, 2.0, 0.0), TRIG);
-    close3(
-        "= palette",
-        out.positions[0],
-        p[0].transform_point3(v.positions[0]),
-        EXACT,
-    );
+    close3("= palette", out.positions[0], p[0].transform_point3(v.positions[0]), EXACT);
     close3("normal", out.normals[0], Vec3::Y, TRIG);
-    close4(
-        "tangent",
-        out.tangents[0],
-        Vec4::new(-1.0, 0.0, 0.0, -1.0),
-        TRIG,
-    );
+    close4("tangent", out.tangents[0], Vec4::new(-1.0, 0.0, 0.0, -1.0), TRIG);
     // The weight-one slot need not be the first.
     let out = skin_one(&shin_vertex([1, 1, 0, 1], [0.0, 0.0, 1.0, 0.0]), &p);
     close3("slot 2", out.positions[0], Vec3::new(9.0, 2.0, 0.0), TRIG);
@@ -1165,19 +926,9 @@ fn lbs_bind_pose_with_identity_world_leaves_vertices_where_they_are() {
     let model = model_of(&skel, &rest_locals(&skel));
     let p = palette_of(&skel, &model, Mat4::IDENTITY);
     let out = skin_one(&shin_vertex([0, 1, 0, 0], [0.3, 0.7, 0.0, 0.0]), &p);
-    close3(
-        "position",
-        out.positions[0],
-        Vec3::new(0.0, 3.0, 0.0),
-        EXACT,
-    );
+    close3("position", out.positions[0], Vec3::new(0.0, 3.0, 0.0), EXACT);
     close3("normal", out.normals[0], Vec3::X, EXACT);
-    close4(
-        "tangent",
-        out.tangents[0],
-        Vec4::new(0.0, 1.0, 0.0, -1.0),
-        EXACT,
-    );
+    close4("tangent", out.tangents[0], Vec4::new(0.0, 1.0, 0.0, -1.0), EXACT);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1213,12 +964,7 @@ fn repeated_key_time_jumps_to_the_later_key() {
         ChannelPath::Translation,
         Interpolation::Linear,
         &[0.0, 1.0, 1.0, 2.0],
-        &[
-            v4(0.0, 0.0, 0.0),
-            v4(10.0, 0.0, 0.0),
-            v4(20.0, 0.0, 0.0),
-            v4(30.0, 0.0, 0.0),
-        ],
+        &[v4(0.0, 0.0, 0.0), v4(10.0, 0.0, 0.0), v4(20.0, 0.0, 0.0), v4(30.0, 0.0, 0.0)],
     );
     close4("t=0.5", sample_channel(&ch, 0.5), v4(5.0, 0.0, 0.0), EXACT);
     close4("t=1", sample_channel(&ch, 1.0), v4(20.0, 0.0, 0.0), EXACT);
@@ -1231,23 +977,14 @@ fn cubic_rotation_through_zero_falls_back_to_identity() {
     // has no direction; the oracle returns the identity (0,0,0,1) rather than NaN.
     let z = Vec4::ZERO;
     let q = q4([0.0, 0.0, S45, S45]);
-    let ch = channel(
-        ChannelPath::Rotation,
-        Interpolation::CubicSpline,
-        &[0.0, 1.0],
-        &[z, q, z, z, -q, z],
-    );
+    let ch = channel(ChannelPath::Rotation, Interpolation::CubicSpline, &[0.0, 1.0], &[z, q, z, z, -q, z]);
     assert_eq!(sample_channel(&ch, 0.5), Vec4::W);
 }
 
 #[test]
 fn empty_skeleton_runs_every_job_on_nothing() {
     let skel = Skeleton::default();
-    let clip = Clip {
-        name: None,
-        duration: 0.0,
-        channels: vec![],
-    };
+    let clip = Clip { name: None, duration: 0.0, channels: vec![] };
     let mut local: Vec<Transform> = vec![];
     sample_clip(&skel, &clip, 0.0, &mut local);
     let model = model_of(&skel, &local);
@@ -1263,20 +1000,13 @@ fn empty_skeleton_runs_every_job_on_nothing() {
 fn interpolation_test() -> Model {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/assets/gltf/InterpolationTest/InterpolationTest.glb");
-    assert!(
-        p.is_file(),
-        "InterpolationTest.glb missing: looked for {}",
-        p.display()
-    );
-    horde::asset::load(p.to_str().expect("utf-8 path"))
-        .unwrap_or_else(|e| panic!("loading {}: {e}", p.display()))
+    assert!(p.is_file(), "InterpolationTest.glb missing: looked for {}", p.display());
+    horde::asset::load(p.to_str().expect("utf-8 path")).unwrap_or_else(|e| panic!("loading {}: {e}", p.display()))
 }
 
 /// The single channel of the clip named `name`.
 fn only_channel<'a>(m: &'a Model, name: &str) -> &'a Channel {
-    let i = m
-        .find_clip(name)
-        .unwrap_or_else(|| panic!("no clip named {name:?}"));
+    let i = m.find_clip(name).unwrap_or_else(|| panic!("no clip named {name:?}"));
     let c = &m.clips[i];
     assert_eq!(c.channels.len(), 1, "{name}: channels");
     &c.channels[0]
@@ -1317,10 +1047,7 @@ fn spec_slerp(qa: V, qb: V, t: f64) -> V {
     if a.sin().abs() < 1e-9 {
         return spec_lerp(qa, mul(qb, s), t);
     }
-    add(
-        mul(qa, (a * (1.0 - t)).sin() / a.sin()),
-        mul(qb, s * (a * t).sin() / a.sin()),
-    )
+    add(mul(qa, (a * (1.0 - t)).sin() / a.sin()), mul(qb, s * (a * t).sin() / a.sin()))
 }
 
 /// p(t) = (2t³-3t²+1) v_k + (t³-2t²+t) dt b_k + (-2t³+3t²) v_{k+1} + (t³-t²) dt a_{k+1}
@@ -1356,9 +1083,7 @@ fn spec_sample(ch: &Channel, t: f32) -> V {
         let u = (t - times[k]) / dt;
         match ch.interpolation {
             Interpolation::Step => value(k),
-            Interpolation::Linear if ch.path == ChannelPath::Rotation => {
-                spec_slerp(value(k), value(k + 1), u)
-            }
+            Interpolation::Linear if ch.path == ChannelPath::Rotation => spec_slerp(value(k), value(k + 1), u),
             Interpolation::Linear => spec_lerp(value(k), value(k + 1), u),
             Interpolation::CubicSpline => {
                 let b_k = to_v(ch.values[3 * k + 2]);
@@ -1424,12 +1149,7 @@ fn interpolation_test_every_clip_matches_the_spec_formulas() {
         for t in probe_times(ch) {
             let got = sample_channel(ch, t);
             let want = spec_sample(ch, t);
-            let want = Vec4::new(
-                want[0] as f32,
-                want[1] as f32,
-                want[2] as f32,
-                want[3] as f32,
-            );
+            let want = Vec4::new(want[0] as f32, want[1] as f32, want[2] as f32, want[3] as f32);
             let (got, want) = if ch.path == ChannelPath::Rotation && got.dot(want) < 0.0 {
                 (got, -want) // q and -q: the same rotation
             } else {
@@ -1465,12 +1185,7 @@ fn interpolation_test_step_translation_holds_key_1_at_0_6() {
     let ch = only_channel(&m, "Step Translation");
     close4("t=0.6", sample_channel(ch, 0.6), v4(0.0, 10.0, 0.0), EXACT);
     // Exactly on key 2 it has jumped to key 2's (0, 6, 0).
-    close4(
-        "on key 2",
-        sample_channel(ch, ch.times[2]),
-        v4(0.0, 6.0, 0.0),
-        EXACT,
-    );
+    close4("on key 2", sample_channel(ch, ch.times[2]), v4(0.0, 6.0, 0.0), EXACT);
 }
 
 #[test]
@@ -1490,12 +1205,7 @@ fn interpolation_test_linear_translation_midpoint_of_keys_0_and_1() {
     // y = (6.6210146 + 10) / 2 = 8.3105073; x stays -3.2975807.
     let m = interpolation_test();
     let ch = only_channel(&m, "Linear Translation");
-    close4(
-        "t=0.2083",
-        sample_channel(ch, 0.208_333_33),
-        v4(-3.297_580_7, 8.310_507_3, 0.0),
-        TRIG,
-    );
+    close4("t=0.2083", sample_channel(ch, 0.208_333_33), v4(-3.297_580_7, 8.310_507_3, 0.0), TRIG);
 }
 
 #[test]
@@ -1504,12 +1214,7 @@ fn interpolation_test_linear_scale_midpoint_of_keys_1_and_2() {
     // u = 0.5: (0.5 + 1)/2 = 0.75.
     let m = interpolation_test();
     let ch = only_channel(&m, "Linear Scale");
-    close4(
-        "t=0.6458",
-        sample_channel(ch, 0.645_833_3),
-        v4(0.75, 0.75, 0.75),
-        TRIG,
-    );
+    close4("t=0.6458", sample_channel(ch, 0.645_833_3), v4(0.75, 0.75, 0.75), TRIG);
 }
 
 #[test]
@@ -1521,18 +1226,8 @@ fn interpolation_test_linear_rotation_midpoints() {
     // t = (1.25 + 1.7083334)/2 = 1.4791667.
     let m = interpolation_test();
     let ch = only_channel(&m, "Linear Rotation");
-    close4(
-        "Rz(-67.5°)",
-        sample_channel(ch, 0.645_833_3),
-        q4([0.0, 0.0, -S33_75, C33_75]),
-        TRIG,
-    );
-    close4(
-        "Rz(-157.5°)",
-        sample_channel(ch, 1.479_166_7),
-        q4([0.0, 0.0, -C11_25, S11_25]),
-        TRIG,
-    );
+    close4("Rz(-67.5°)", sample_channel(ch, 0.645_833_3), q4([0.0, 0.0, -S33_75, C33_75]), TRIG);
+    close4("Rz(-157.5°)", sample_channel(ch, 1.479_166_7), q4([0.0, 0.0, -C11_25, S11_25]), TRIG);
 }
 
 #[test]
@@ -1540,12 +1235,7 @@ fn interpolation_test_step_rotation_holds_key_2() {
     // t = 1.0 is between key 2 (0.875) and key 3 (1.25): key 2, Rz(-90°) = (0,0,-0.7071068,0.7071068).
     let m = interpolation_test();
     let ch = only_channel(&m, "Step Rotation");
-    close4(
-        "t=1",
-        sample_channel(ch, 1.0),
-        q4([0.0, 0.0, -0.707_106_8, 0.707_106_8]),
-        EXACT,
-    );
+    close4("t=1", sample_channel(ch, 1.0), q4([0.0, 0.0, -0.707_106_8, 0.707_106_8]), EXACT);
 }
 
 #[test]
@@ -1557,18 +1247,8 @@ fn interpolation_test_cubic_translation_with_zero_tangents() {
     // x = 3.3051798 throughout.
     let m = interpolation_test();
     let ch = only_channel(&m, "CubicSpline Translation");
-    close4(
-        "u=0.5",
-        sample_channel(ch, 0.208_333_33),
-        v4(3.305_179_8, 8.320_058_5, 0.0),
-        TRIG,
-    );
-    close4(
-        "u=0.25",
-        sample_channel(ch, 0.104_166_67),
-        v4(3.305_179_8, 7.165_098_7, 0.0),
-        TRIG,
-    );
+    close4("u=0.5", sample_channel(ch, 0.208_333_33), v4(3.305_179_8, 8.320_058_5, 0.0), TRIG);
+    close4("u=0.25", sample_channel(ch, 0.104_166_67), v4(3.305_179_8, 7.165_098_7, 0.0), TRIG);
 }
 
 #[test]
@@ -1576,12 +1256,7 @@ fn interpolation_test_cubic_scale_on_a_key_and_after_the_last() {
     // On key 1 (0.41666666): 0.5. After the last key: the last value 1 (not its tangent 0).
     let m = interpolation_test();
     let ch = only_channel(&m, "CubicSpline Scale");
-    close4(
-        "key 1",
-        sample_channel(ch, ch.times[1]),
-        v4(0.5, 0.5, 0.5),
-        EXACT,
-    );
+    close4("key 1", sample_channel(ch, ch.times[1]), v4(0.5, 0.5, 0.5), EXACT);
     close4("after", sample_channel(ch, 5.0), v4(1.0, 1.0, 1.0), EXACT);
 }
 
@@ -1599,17 +1274,7 @@ fn interpolation_test_cubic_rotation_between_keys_0_and_1() {
     //   p/|p| = (0, 0, -0.1926306, 0.9812713)
     let m = interpolation_test();
     let ch = only_channel(&m, "CubicSpline Rotation");
-    close4(
-        "u=0.5",
-        sample_channel(ch, 0.208_333_33),
-        q4([0.0, 0.0, -0.192_630_6, 0.981_271_3]),
-        TRIG,
-    );
+    close4("u=0.5", sample_channel(ch, 0.208_333_33), q4([0.0, 0.0, -0.192_630_6, 0.981_271_3]), TRIG);
     // On key 1 it is the key's value.
-    close4(
-        "key 1",
-        sample_channel(ch, ch.times[1]),
-        q4([0.0, 0.0, -0.382_683_46, 0.923_879_56]),
-        EXACT,
-    );
+    close4("key 1", sample_channel(ch, ch.times[1]), q4([0.0, 0.0, -0.382_683_46, 0.923_879_56]), EXACT);
 }

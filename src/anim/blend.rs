@@ -24,11 +24,7 @@ pub struct Layer {
 
 /// The value of one node's path under one clip: its channel's sample, else the rest value.
 fn layer_value(skel: &Skeleton, clip: &Clip, node: usize, path: ChannelPath, t: f32) -> Vec4 {
-    match clip
-        .channels
-        .iter()
-        .find(|c| c.node as usize == node && c.path == path)
-    {
+    match clip.channels.iter().find(|c| c.node as usize == node && c.path == path) {
         Some(ch) => sample_channel(ch, t),
         None => rest_value(skel, node, path),
     }

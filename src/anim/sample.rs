@@ -52,10 +52,7 @@ pub fn find_key(times: &[f32], t: f32) -> (usize, f32) {
 fn hermite(v0: Vec4, m0: Vec4, v1: Vec4, m1: Vec4, u: f32) -> Vec4 {
     let u2 = u * u;
     let u3 = u2 * u;
-    v0 * (2.0 * u3 - 3.0 * u2 + 1.0)
-        + m0 * (u3 - 2.0 * u2 + u)
-        + v1 * (-2.0 * u3 + 3.0 * u2)
-        + m1 * (u3 - u2)
+    v0 * (2.0 * u3 - 3.0 * u2 + 1.0) + m0 * (u3 - 2.0 * u2 + u) + v1 * (-2.0 * u3 + 3.0 * u2) + m1 * (u3 - u2)
 }
 
 /// Value of one channel at time `t` (seconds, already wrapped). Rotations come back unit length.

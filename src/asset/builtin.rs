@@ -15,8 +15,8 @@
 //! world while the character moves at the documented speed.
 
 use super::{
-    Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, SkelNode,
-    Skeleton, Skin, Texture, Transform,
+    Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, SkelNode, Skeleton, Skin,
+    Texture, Transform,
 };
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::f32::consts::{PI, TAU};
@@ -53,11 +53,7 @@ pub fn build_humanoid() -> Model {
     let skeleton = skeleton();
     let mut prim = mesh();
     super::tangents::generate(&mut prim);
-    let clips = vec![
-        idle_clip(),
-        gait_clip("walk", &WALK),
-        gait_clip("run", &RUN),
-    ];
+    let clips = vec![idle_clip(), gait_clip("walk", &WALK), gait_clip("run", &RUN)];
     Model {
         source: "builtin:humanoid".into(),
         skeleton,
@@ -138,11 +134,7 @@ fn joint_defs() -> Vec<(String, Option<usize>, Vec3)> {
         let upper = mirror(s, Vec3::new(0.18, 1.42, 0.0));
         let elbow = upper + arm_dir(s) * UPPER_ARM_LEN;
         let wrist = elbow + arm_dir(s) * FOREARM_LEN;
-        j.push((
-            format!("shoulder.{tag}"),
-            Some(CHEST),
-            mirror(s, Vec3::new(0.04, 1.42, 0.0)),
-        ));
+        j.push((format!("shoulder.{tag}"), Some(CHEST), mirror(s, Vec3::new(0.04, 1.42, 0.0))));
         j.push((format!("upper_arm.{tag}"), Some(arm(s, 0)), upper));
         j.push((format!("forearm.{tag}"), Some(arm(s, 1)), elbow));
         j.push((format!("hand.{tag}"), Some(arm(s, 2)), wrist));
@@ -173,28 +165,15 @@ fn skeleton() -> Skeleton {
                 name: name.clone(),
                 source_node: i,
                 parent: parent.map(|p| p as u32),
-                rest: Transform {
-                    translation: *pos - base,
-                    ..Transform::IDENTITY
-                },
+                rest: Transform { translation: *pos - base, ..Transform::IDENTITY },
             }
         })
         .collect();
     // Bind globals are pure translations (identity rest rotations), so the inverse is exact.
     let inverse_bind = defs.iter().map(|d| Mat4::from_translation(-d.2)).collect();
-    let skin = Skin {
-        name: "humanoid".into(),
-        joints: (0..JOINT_COUNT as u32).collect(),
-        inverse_bind,
-    };
-    let palette = (0..JOINT_COUNT as u32)
-        .map(|j| PaletteEntry::Joint { skin: 0, joint: j })
-        .collect();
-    Skeleton {
-        nodes,
-        skins: vec![skin],
-        palette,
-    }
+    let skin = Skin { name: "humanoid".into(), joints: (0..JOINT_COUNT as u32).collect(), inverse_bind };
+    let palette = (0..JOINT_COUNT as u32).map(|j| PaletteEntry::Joint { skin: 0, joint: j }).collect();
+    Skeleton { nodes, skins: vec![skin], palette }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -255,36 +234,16 @@ fn frame(axis: Vec3, hint: Vec3) -> (Vec3, Vec3, Vec3) {
 /// Rings for a body between t = 0 and `len` with a piecewise-linear profile `(s, r1, r2, o2)`
 /// (s in [0, 1] along the body), closed by ellipsoidal caps `cap0` / `cap1` metres deep.
 /// Returns (rings, start pole t, end pole t).
-fn profile(
-    len: f32,
-    table: &[[f32; 4]],
-    body: usize,
-    cap: usize,
-    cap0: f32,
-    cap1: f32,
-) -> (Vec<Ring>, f32, f32) {
+fn profile(len: f32, table: &[[f32; 4]], body: usize, cap: usize, cap0: f32, cap1: f32) -> (Vec<Ring>, f32, f32) {
     let at = |s: f32| -> [f32; 3] {
-        let k = table
-            .iter()
-            .rposition(|e| e[0] <= s)
-            .unwrap_or(0)
-            .min(table.len() - 2);
+        let k = table.iter().rposition(|e| e[0] <= s).unwrap_or(0).min(table.len() - 2);
         let (p, q) = (table[k], table[k + 1]);
         let u = ((s - p[0]) / (q[0] - p[0])).clamp(0.0, 1.0);
-        [
-            p[1] + (q[1] - p[1]) * u,
-            p[2] + (q[2] - p[2]) * u,
-            p[3] + (q[3] - p[3]) * u,
-        ]
+        [p[1] + (q[1] - p[1]) * u, p[2] + (q[2] - p[2]) * u, p[3] + (q[3] - p[3]) * u]
     };
     let ring = |t: f32, s: f32, k: f32| {
         let r = at(s);
-        Ring {
-            t,
-            r1: r[0] * k,
-            r2: r[1] * k,
-            o2: r[2],
-        }
+        Ring { t, r1: r[0] * k, r2: r[1] * k, o2: r[2] }
     };
     let mut rings = Vec::new();
     for c in 1..cap {
@@ -378,37 +337,26 @@ fn emit(p: &Piece, prim: &mut Primitive) {
         let (j, wt) = chain_weights(p, (pos[w] - p.a).dot(p.axis));
         prim.positions.push(pos[w]);
         prim.normals.push(nrm[w]);
-        prim.uvs
-            .push(Vec2::new(u0 + (u1 - u0) * u, v0 + (v1 - v0) * v));
+        prim.uvs.push(Vec2::new(u0 + (u1 - u0) * u, v0 + (v1 - v0) * v));
         prim.joints.push(j);
         prim.weights.push(wt);
     };
     let rows = (n + 1) as f32;
     (0..s).for_each(|i| push(0, (i as f32 + 0.5) / s as f32, 0.0));
     for k in 0..n {
-        (0..=s).for_each(|i| {
-            push(
-                1 + k * s + i % s,
-                i as f32 / s as f32,
-                (k + 1) as f32 / rows,
-            )
-        });
+        (0..=s).for_each(|i| push(1 + k * s + i % s, i as f32 / s as f32, (k + 1) as f32 / rows));
     }
     (0..s).for_each(|i| push(1 + n * s, (i as f32 + 0.5) / s as f32, 1.0));
     // Expanded ids: start pole copies 0..s, ring k column i, end pole copies.
     let ring = |k: usize, i: usize| base + (s + k * (s + 1) + i) as u32;
     let end = base + (s + n * (s + 1)) as u32;
     for i in 0..s {
-        prim.indices
-            .extend([base + i as u32, ring(0, i + 1), ring(0, i)]);
+        prim.indices.extend([base + i as u32, ring(0, i + 1), ring(0, i)]);
         for k in 0..n - 1 {
-            prim.indices
-                .extend([ring(k, i), ring(k, i + 1), ring(k + 1, i + 1)]);
-            prim.indices
-                .extend([ring(k, i), ring(k + 1, i + 1), ring(k + 1, i)]);
+            prim.indices.extend([ring(k, i), ring(k, i + 1), ring(k + 1, i + 1)]);
+            prim.indices.extend([ring(k, i), ring(k + 1, i + 1), ring(k + 1, i)]);
         }
-        prim.indices
-            .extend([ring(n - 1, i), ring(n - 1, i + 1), end + i as u32]);
+        prim.indices.extend([ring(n - 1, i), ring(n - 1, i + 1), end + i as u32]);
     }
 }
 
@@ -417,12 +365,7 @@ fn emit(p: &Piece, prim: &mut Primitive) {
 fn cell(c0: u32, r0: u32, c1: u32, r1: u32) -> [f32; 4] {
     let g = 1.0 / 8.0;
     let pad = 2.0 / 256.0;
-    [
-        c0 as f32 * g + pad,
-        r0 as f32 * g + pad,
-        c1 as f32 * g - pad,
-        r1 as f32 * g - pad,
-    ]
+    [c0 as f32 * g + pad, r0 as f32 * g + pad, c1 as f32 * g - pad, r1 as f32 * g - pad]
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -438,29 +381,8 @@ fn piece(
     paint: Paint,
 ) -> Piece {
     let (axis, e1, e2) = frame(b - a, hint);
-    let (rings, t0, t1) = profile(
-        (b - a).length(),
-        table,
-        rings[0],
-        rings[1],
-        caps[0],
-        caps[1],
-    );
-    Piece {
-        a,
-        axis,
-        e1,
-        e2,
-        rings,
-        t0,
-        t1,
-        segs,
-        square: 2.0,
-        first: ROOT,
-        chain: vec![],
-        rect,
-        paint,
-    }
+    let (rings, t0, t1) = profile((b - a).length(), table, rings[0], rings[1], caps[0], caps[1]);
+    Piece { a, axis, e1, e2, rings, t0, t1, segs, square: 2.0, first: ROOT, chain: vec![], rect, paint }
 }
 
 /// Torso, neck and head (centre line x = 0).
@@ -474,17 +396,8 @@ fn core_pieces() -> Vec<Piece> {
         [1.0, 0.15, 0.085, 0.0],
     ];
     let (y0, y1) = (0.86, 1.46);
-    let mut torso = piece(
-        Vec3::Y * y0,
-        Vec3::Y * y1,
-        Vec3::X,
-        &torso_t,
-        [16, 4],
-        [0.07, 0.06],
-        24,
-        cell(0, 0, 4, 4),
-        Paint::Torso,
-    );
+    let mut torso =
+        piece(Vec3::Y * y0, Vec3::Y * y1, Vec3::X, &torso_t, [16, 4], [0.07, 0.06], 24, cell(0, 0, 4, 4), Paint::Torso);
     torso.first = HIPS;
     torso.chain = vec![(SPINE, 1.02 - y0, 0.07), (CHEST, 1.20 - y0, 0.07)];
     let neck_t = [[0.0, 0.055, 0.06, 0.0], [1.0, 0.05, 0.055, 0.0]];
@@ -502,23 +415,9 @@ fn core_pieces() -> Vec<Piece> {
     neck.first = CHEST;
     neck.chain = vec![(NECK, 0.07, 0.03), (HEAD, 0.17, 0.02)];
     // Head seam at the back: e1 = -Z, so u = 0.5 is the face (+Z).
-    let head_t = [
-        [0.0, 0.09, 0.08, 0.0],
-        [0.5, 0.105, 0.095, 0.0],
-        [1.0, 0.095, 0.085, 0.0],
-    ];
+    let head_t = [[0.0, 0.09, 0.08, 0.0], [0.5, 0.105, 0.095, 0.0], [1.0, 0.095, 0.085, 0.0]];
     let (ha, hb) = (Vec3::new(0.0, 1.58, 0.01), Vec3::new(0.0, 1.74, 0.01));
-    let mut head = piece(
-        ha,
-        hb,
-        -Vec3::Z,
-        &head_t,
-        [8, 4],
-        [0.05, 0.06],
-        20,
-        cell(4, 0, 6, 2),
-        Paint::Head,
-    );
+    let mut head = piece(ha, hb, -Vec3::Z, &head_t, [8, 4], [0.05, 0.06], 20, cell(4, 0, 6, 2), Paint::Head);
     head.first = HEAD;
     vec![torso, neck, head]
 }
@@ -551,11 +450,7 @@ fn arm_pieces(s: usize, j: &[(String, Option<usize>, Vec3)]) -> Vec<Piece> {
         (arm(s, 3), UPPER_ARM_LEN + FOREARM_LEN, 0.03),
     ];
     // Palm faces the thigh: wide along Z (r1), thin along X (r2).
-    let hand_t = [
-        [0.0, 0.03, 0.018, 0.0],
-        [0.4, 0.045, 0.02, 0.0],
-        [1.0, 0.035, 0.015, 0.0],
-    ];
+    let hand_t = [[0.0, 0.03, 0.018, 0.0], [0.4, 0.045, 0.02, 0.0], [1.0, 0.035, 0.015, 0.0]];
     let ha = wrist - d * 0.02;
     let mut h = piece(
         ha,
@@ -597,10 +492,7 @@ fn leg_pieces(s: usize, j: &[(String, Option<usize>, Vec3)]) -> Vec<Piece> {
         Paint::Leg,
     );
     l.first = leg(s, 0);
-    l.chain = vec![
-        (leg(s, 1), THIGH_LEN, 0.05),
-        (leg(s, 2), THIGH_LEN + SHIN_LEN, 0.02),
-    ];
+    l.chain = vec![(leg(s, 1), THIGH_LEN, 0.05), (leg(s, 2), THIGH_LEN + SHIN_LEN, 0.02)];
     // Foot along +Z with the axis 5 cm up; o2 keeps the sole on y = 0 as the foot thins.
     let foot_t = [
         [0.0, 0.042, 0.05, 0.0],
@@ -639,24 +531,12 @@ fn pieces() -> Vec<Piece> {
 
 /// The single skinned primitive (tangents are filled by the caller).
 fn mesh() -> Primitive {
-    let mut prim = Primitive {
-        skinned: true,
-        source_node: JOINT_COUNT,
-        ..Default::default()
-    };
+    let mut prim = Primitive { skinned: true, source_node: JOINT_COUNT, ..Default::default() };
     for p in pieces() {
         emit(&p, &mut prim);
     }
-    prim.attributes = [
-        "POSITION",
-        "NORMAL",
-        "TEXCOORD_0",
-        "JOINTS_0",
-        "WEIGHTS_0",
-        "TANGENT (generated)",
-    ]
-    .map(String::from)
-    .to_vec();
+    prim.attributes =
+        ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "TANGENT (generated)"].map(String::from).to_vec();
     prim
 }
 
@@ -729,12 +609,7 @@ fn texture() -> Texture {
             }
         }
     }
-    Texture {
-        name: "humanoid_base_color".into(),
-        width: TEX,
-        height: TEX,
-        rgba,
-    }
+    Texture { name: "humanoid_base_color".into(), width: TEX, height: TEX, rgba }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -749,10 +624,7 @@ struct Pose {
 
 impl Pose {
     fn rest() -> Pose {
-        Pose {
-            rot: [Quat::IDENTITY; JOINT_COUNT],
-            hips: Vec3::new(0.0, HIPS_Y, 0.0),
-        }
+        Pose { rot: [Quat::IDENTITY; JOINT_COUNT], hips: Vec3::new(0.0, HIPS_Y, 0.0) }
     }
 }
 
@@ -880,10 +752,7 @@ fn foot_at(g: &Gait, ph: f32) -> (Vec3, f32, f32) {
     let (p1, a1, _) = stance_foot(g, 0.0);
     let m = -g.stance_len() * (1.0 - g.stance) / g.stance;
     let (u2, u3) = (u * u, u * u * u);
-    let z = p0.z * (2.0 * u3 - 3.0 * u2 + 1.0)
-        + m * (u3 - 2.0 * u2 + u)
-        + p1.z * (3.0 * u2 - 2.0 * u3)
-        + m * (u3 - u2);
+    let z = p0.z * (2.0 * u3 - 3.0 * u2 + 1.0) + m * (u3 - 2.0 * u2 + u) + p1.z * (3.0 * u2 - 2.0 * u3) + m * (u3 - u2);
     let y = p0.y + (p1.y - p0.y) * ease(u) + g.lift * (PI * u.powf(g.lift_shape)).sin();
     let pitch = a0 + (a1 - a0) * ease(u);
     let toe = -g.toe_pitch * (1.0 - ease(u / 0.4));
@@ -895,13 +764,8 @@ fn foot_at(g: &Gait, ph: f32) -> (Vec3, f32, f32) {
 fn leg_ik(rel: Vec3) -> (Quat, Quat) {
     let (l1, l2) = (THIGH_LEN, SHIN_LEN);
     let d = rel.length().clamp(0.05, l1 + l2 - 1e-4);
-    let knee = PI
-        - ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
-            .clamp(-1.0, 1.0)
-            .acos();
-    let gamma = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
-        .clamp(-1.0, 1.0)
-        .acos();
+    let knee = PI - ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2)).clamp(-1.0, 1.0).acos();
+    let gamma = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d)).clamp(-1.0, 1.0).acos();
     let aim = Quat::from_rotation_arc(-Vec3::Y, rel.normalize());
     (aim * rot_x(-gamma), rot_x(knee))
 }
@@ -931,11 +795,7 @@ fn gait_pose(g: &Gait, ph: f32) -> Pose {
     let mut pose = Pose::rest();
     let c = (TAU * ph).cos();
     let mid = ph - g.stance * 0.5;
-    pose.hips = Vec3::new(
-        g.sway * (TAU * mid).cos(),
-        g.hips_y + g.bob_sign * g.bob * (2.0 * TAU * mid).cos(),
-        0.0,
-    );
+    pose.hips = Vec3::new(g.sway * (TAU * mid).cos(), g.hips_y + g.bob_sign * g.bob * (2.0 * TAU * mid).cos(), 0.0);
     // Pelvis yaw brings the forward leg's hip forward; the chest counter-rotates.
     let hips_rot = rot_y(-g.yaw * c) * rot_x(g.lean * 0.3);
     pose.rot[HIPS] = hips_rot;
@@ -949,13 +809,7 @@ fn gait_pose(g: &Gait, ph: f32) -> Pose {
         place_leg(&mut pose, hips_rot, s, ankle, pitch, toe);
         // The left arm swings forward with the right leg (phase 0.5).
         let fwd = -g.arm_swing * c * side_sign(s);
-        place_arm(
-            &mut pose,
-            s,
-            fwd,
-            g.elbow + g.elbow_swing * fwd.max(0.0) / g.arm_swing.max(1e-3),
-            0.0,
-        );
+        place_arm(&mut pose, s, fwd, g.elbow + g.elbow_swing * fwd.max(0.0) / g.arm_swing.max(1e-3), 0.0);
     }
     pose
 }
@@ -974,13 +828,7 @@ fn idle_pose(ph: f32) -> Pose {
     for s in 0..2 {
         let ankle = Vec3::new(0.11 * side_sign(s), 0.08, 0.0);
         place_leg(&mut pose, hips_rot, s, ankle, 0.0, 0.0);
-        place_arm(
-            &mut pose,
-            s,
-            0.04 + 0.03 * s1 * side_sign(s),
-            0.2 + 0.03 * c1,
-            0.02 * s1.max(0.0),
-        );
+        place_arm(&mut pose, s, 0.04 + 0.03 * s1 * side_sign(s), 0.2 + 0.03 * c1, 0.02 * s1.max(0.0));
     }
     pose
 }
@@ -990,9 +838,7 @@ fn idle_pose(ph: f32) -> Pose {
 /// small rotations).
 fn clip_from(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose) -> Clip {
     let poses: Vec<Pose> = (0..keys).map(|k| pose(k as f32 / keys as f32)).collect();
-    let times: Vec<f32> = (0..=keys)
-        .map(|k| duration * k as f32 / keys as f32)
-        .collect();
+    let times: Vec<f32> = (0..=keys).map(|k| duration * k as f32 / keys as f32).collect();
     let key = |k: usize| &poses[k % keys];
     let mut channels = vec![Channel {
         node: HIPS as u32,
@@ -1016,11 +862,7 @@ fn clip_from(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose)
             values,
         });
     }
-    Clip {
-        name: Some(name.into()),
-        duration,
-        channels,
-    }
+    Clip { name: Some(name.into()), duration, channels }
 }
 
 fn idle_clip() -> Clip {
@@ -1028,17 +870,13 @@ fn idle_clip() -> Clip {
 }
 
 fn gait_clip(name: &str, g: &Gait) -> Clip {
-    clip_from(name, g.period, if g.period > 0.9 { 26 } else { 20 }, |ph| {
-        gait_pose(g, ph)
-    })
+    clip_from(name, g.period, if g.period > 0.9 { 26 } else { 20 }, |ph| gait_pose(g, ph))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::anim::{
-        local_to_model, model_to_palette, sample_clip, skin_primitive, SkinnedVertices,
-    };
+    use crate::anim::{local_to_model, model_to_palette, sample_clip, skin_primitive, SkinnedVertices};
     use std::collections::HashMap;
 
     fn model() -> Model {
@@ -1053,21 +891,9 @@ mod tests {
         for name in ["hips", "spine", "chest", "neck", "head"] {
             assert!(sk.find(name).is_some(), "{name}");
         }
-        for part in [
-            "shoulder",
-            "upper_arm",
-            "forearm",
-            "hand",
-            "thigh",
-            "shin",
-            "foot",
-            "toe",
-        ] {
+        for part in ["shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe"] {
             for side in ["L", "R"] {
-                assert!(
-                    sk.find(&format!("{part}.{side}")).is_some(),
-                    "{part}.{side}"
-                );
+                assert!(sk.find(&format!("{part}.{side}")).is_some(), "{part}.{side}");
             }
         }
         for (i, n) in sk.nodes.iter().enumerate() {
@@ -1094,22 +920,14 @@ mod tests {
         let tris = m.triangle_count();
         assert!((2000..=8000).contains(&tris), "{tris} triangles");
         let n = p.positions.len();
-        for v in [
-            p.normals.len(),
-            p.uvs.len(),
-            p.joints.len(),
-            p.weights.len(),
-            p.tangents.len(),
-        ] {
+        for v in [p.normals.len(), p.uvs.len(), p.joints.len(), p.weights.len(), p.tangents.len()] {
             assert_eq!(v, n);
         }
         for i in 0..n {
             let w = p.weights[i];
             assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-5);
             assert!(w.iter().all(|&x| x >= 0.0));
-            assert!(p.joints[i]
-                .iter()
-                .all(|&j| (j as usize) < m.skeleton.palette.len()));
+            assert!(p.joints[i].iter().all(|&j| (j as usize) < m.skeleton.palette.len()));
             assert!((p.normals[i].length() - 1.0).abs() < 1e-4);
             let uv = p.uvs[i];
             assert!((0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y));
@@ -1161,10 +979,7 @@ mod tests {
         }
         for t in p.indices.chunks(3) {
             for k in 1..3 {
-                let (a, b) = (
-                    root(&mut up, w[t[0] as usize]),
-                    root(&mut up, w[t[k] as usize]),
-                );
+                let (a, b) = (root(&mut up, w[t[0] as usize]), root(&mut up, w[t[k] as usize]));
                 up[a] = b;
             }
         }
@@ -1259,11 +1074,7 @@ mod tests {
     #[test]
     fn feet_touch_ground_and_do_not_slide() {
         let m = model();
-        for (name, speed) in [
-            ("idle", 0.0),
-            ("walk", WALK_SPEED_MPS),
-            ("run", RUN_SPEED_MPS),
-        ] {
+        for (name, speed) in [("idle", 0.0), ("walk", WALK_SPEED_MPS), ("run", RUN_SPEED_MPS)] {
             let c = m.find_clip(name).unwrap();
             let steps = 100;
             let dt = m.clips[c].duration / steps as f32;
@@ -1287,10 +1098,7 @@ mod tests {
                 prev = pos;
             }
             // Rolling over heel and ball moves the lowest vertex a little around the pivot.
-            assert!(
-                worst < 0.15 * speed.max(1.0),
-                "{name}: ground contact slides at {worst} m/s"
-            );
+            assert!(worst < 0.15 * speed.max(1.0), "{name}: ground contact slides at {worst} m/s");
         }
     }
 

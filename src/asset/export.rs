@@ -24,10 +24,7 @@ const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 /// rename, so a failure never leaves a partial file at `path`.
 pub fn write_glb(model: &Model, path: &Path) -> std::io::Result<()> {
     let bytes = to_glb_bytes(model);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -88,14 +85,7 @@ impl Bin {
     }
 
     /// An accessor over a fresh bufferView; `comps` floats per element of glTF type `ty`.
-    fn floats(
-        &mut self,
-        data: &[f32],
-        ty: &str,
-        comps: usize,
-        target: Option<u32>,
-        bounds: bool,
-    ) -> usize {
+    fn floats(&mut self, data: &[f32], ty: &str, comps: usize, target: Option<u32>, bounds: bool) -> usize {
         let view = self.view(bytemuck::cast_slice(data), target);
         let count = data.len() / comps;
         let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": count, "type": ty});
@@ -115,14 +105,7 @@ impl Bin {
     }
 
     /// An integer accessor (u16 or u32 components) of glTF type `ty`.
-    fn ints(
-        &mut self,
-        data: &[u32],
-        ty: &str,
-        comps: usize,
-        wide: bool,
-        target: Option<u32>,
-    ) -> usize {
+    fn ints(&mut self, data: &[u32], ty: &str, comps: usize, wide: bool, target: Option<u32>) -> usize {
         let view = if wide {
             self.view(bytemuck::cast_slice(data), target)
         } else {
@@ -131,8 +114,7 @@ impl Bin {
         };
         let ct = if wide { U32 } else { U16 };
         let count = data.len() / comps;
-        self.accessors
-            .push(json!({"bufferView": view, "componentType": ct, "count": count, "type": ty}));
+        self.accessors.push(json!({"bufferView": view, "componentType": ct, "count": count, "type": ty}));
         self.accessors.len() - 1
     }
 }
@@ -167,10 +149,7 @@ fn document(model: &Model, bin: &mut Bin) -> Value {
     if !textures.is_empty() {
         put("textures", textures);
         // Trilinear, repeating: what the renderer samples with.
-        put(
-            "samplers",
-            vec![json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497})],
-        );
+        put("samplers", vec![json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497})]);
     }
     put("bufferViews", std::mem::take(&mut bin.views));
     put("accessors", std::mem::take(&mut bin.accessors));
@@ -178,11 +157,7 @@ fn document(model: &Model, bin: &mut Bin) -> Value {
 }
 
 fn is_child(nodes: &[Value], i: usize) -> bool {
-    nodes.iter().any(|n| {
-        n["children"]
-            .as_array()
-            .is_some_and(|c| c.iter().any(|v| v.as_u64() == Some(i as u64)))
-    })
+    nodes.iter().any(|n| n["children"].as_array().is_some_and(|c| c.iter().any(|v| v.as_u64() == Some(i as u64))))
 }
 
 /// One glTF node per skeleton node: name, non-default TRS, children.
@@ -208,11 +183,7 @@ fn skeleton_nodes(model: &Model) -> Vec<Value> {
         .collect();
     for (i, n) in sk.nodes.iter().enumerate() {
         if let Some(p) = n.parent {
-            let c = nodes[p as usize]
-                .as_object_mut()
-                .expect("object")
-                .entry("children")
-                .or_insert(json!([]));
+            let c = nodes[p as usize].as_object_mut().expect("object").entry("children").or_insert(json!([]));
             c.as_array_mut().expect("array").push(json!(i));
         }
     }
@@ -248,10 +219,7 @@ fn meshes(model: &Model, bin: &mut Bin, nodes: &mut Vec<Value>) -> Vec<Value> {
             Binding::Skin(s) => Some(&model.skeleton.skins[s as usize]),
             Binding::Rigid(_) => None,
         };
-        let body: Vec<Value> = prims
-            .iter()
-            .map(|p| primitive(model, p, skin.is_some(), bin))
-            .collect();
+        let body: Vec<Value> = prims.iter().map(|p| primitive(model, p, skin.is_some(), bin)).collect();
         let m = meshes.len();
         match b {
             Binding::Skin(s) => {
@@ -278,30 +246,18 @@ fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Valu
     let n = p.positions.len();
     let mut attr = Map::new();
     let pos: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
-    attr.insert(
-        "POSITION".into(),
-        json!(bin.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER), true)),
-    );
+    attr.insert("POSITION".into(), json!(bin.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER), true)));
     if p.normals.len() == n {
         let v: Vec<f32> = p.normals.iter().flat_map(|v| v.to_array()).collect();
-        attr.insert(
-            "NORMAL".into(),
-            json!(bin.floats(&v, "VEC3", 3, Some(ARRAY_BUFFER), false)),
-        );
+        attr.insert("NORMAL".into(), json!(bin.floats(&v, "VEC3", 3, Some(ARRAY_BUFFER), false)));
     }
     if p.tangents.len() == n {
         let v: Vec<f32> = p.tangents.iter().flat_map(|v| v.to_array()).collect();
-        attr.insert(
-            "TANGENT".into(),
-            json!(bin.floats(&v, "VEC4", 4, Some(ARRAY_BUFFER), false)),
-        );
+        attr.insert("TANGENT".into(), json!(bin.floats(&v, "VEC4", 4, Some(ARRAY_BUFFER), false)));
     }
     if p.uvs.len() == n {
         let v: Vec<f32> = p.uvs.iter().flat_map(|v| v.to_array()).collect();
-        attr.insert(
-            "TEXCOORD_0".into(),
-            json!(bin.floats(&v, "VEC2", 2, Some(ARRAY_BUFFER), false)),
-        );
+        attr.insert("TEXCOORD_0".into(), json!(bin.floats(&v, "VEC2", 2, Some(ARRAY_BUFFER), false)));
     }
     if skinned && p.joints.len() == n && p.weights.len() == n {
         let pal = &model.skeleton.palette;
@@ -315,14 +271,8 @@ fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Valu
             })
             .collect();
         let w: Vec<f32> = p.weights.iter().flatten().copied().collect();
-        attr.insert(
-            "JOINTS_0".into(),
-            json!(bin.ints(&j, "VEC4", 4, false, Some(ARRAY_BUFFER))),
-        );
-        attr.insert(
-            "WEIGHTS_0".into(),
-            json!(bin.floats(&w, "VEC4", 4, Some(ARRAY_BUFFER), false)),
-        );
+        attr.insert("JOINTS_0".into(), json!(bin.ints(&j, "VEC4", 4, false, Some(ARRAY_BUFFER))));
+        attr.insert("WEIGHTS_0".into(), json!(bin.floats(&w, "VEC4", 4, Some(ARRAY_BUFFER), false)));
     }
     let wide = n > u16::MAX as usize;
     let idx = bin.ints(&p.indices, "SCALAR", 1, wide, Some(ELEMENT_ARRAY_BUFFER));
@@ -348,11 +298,7 @@ fn skins(model: &Model, bin: &mut Bin) -> Vec<Value> {
     sk.skins
         .iter()
         .map(|s| {
-            let m: Vec<f32> = s
-                .inverse_bind
-                .iter()
-                .flat_map(|m| m.to_cols_array())
-                .collect();
+            let m: Vec<f32> = s.inverse_bind.iter().flat_map(|m| m.to_cols_array()).collect();
             let ibm = bin.floats(&m, "MAT4", 16, None, false);
             let mut v = json!({"name": s.name, "joints": s.joints, "inverseBindMatrices": ibm});
             let mut common = s.joints.first().map(|&j| chain(j)).unwrap_or_default();
@@ -380,11 +326,7 @@ fn animation(clip: &super::Clip, bin: &mut Bin) -> Value {
             ChannelPath::Rotation => ("VEC4", 4, "rotation"),
             ChannelPath::Scale => ("VEC3", 3, "scale"),
         };
-        let vals: Vec<f32> = ch
-            .values
-            .iter()
-            .flat_map(|v: &Vec4| v.to_array()[..comps].to_vec())
-            .collect();
+        let vals: Vec<f32> = ch.values.iter().flat_map(|v: &Vec4| v.to_array()[..comps].to_vec()).collect();
         let output = bin.floats(&vals, ty, comps, None, false);
         let interp = match ch.interpolation {
             Interpolation::Step => "STEP",
@@ -445,13 +387,7 @@ mod tests {
     use crate::asset::{builtin, Channel, Clip, Material, SkelNode, Skeleton, Transform};
     use glam::{Mat4, Quat, Vec2};
 
-    fn parse(
-        bytes: &[u8],
-    ) -> (
-        gltf::Document,
-        Vec<gltf::buffer::Data>,
-        Vec<gltf::image::Data>,
-    ) {
+    fn parse(bytes: &[u8]) -> (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>) {
         gltf::Gltf::from_slice(bytes).expect("GLB parses");
         gltf::import_slice(bytes).expect("GLB imports")
     }
@@ -460,10 +396,7 @@ mod tests {
     fn glb_layout_is_aligned() {
         let b = to_glb_bytes(&builtin::build_humanoid());
         assert_eq!(&b[0..4], b"glTF");
-        assert_eq!(
-            u32::from_le_bytes(b[8..12].try_into().unwrap()) as usize,
-            b.len()
-        );
+        assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()) as usize, b.len());
         let json_len = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
         assert_eq!(json_len % 4, 0);
         assert_eq!(b.len() % 4, 0);
@@ -505,45 +438,26 @@ mod tests {
         }
         let mesh_node = doc.nodes().last().unwrap();
         assert!(mesh_node.mesh().is_some() && mesh_node.skin().is_some());
-        check_primitive(
-            &m.primitives[0],
-            &mesh_node.mesh().unwrap().primitives().next().unwrap(),
-            &buffers,
-        );
+        check_primitive(&m.primitives[0], &mesh_node.mesh().unwrap().primitives().next().unwrap(), &buffers);
         check_clips(&m.clips, &doc, &buffers);
         assert_eq!(images.len(), 1);
         assert_eq!((images[0].width, images[0].height), (256, 256));
         assert_eq!(images[0].pixels, m.textures[0].rgba);
         let mat = doc.materials().next().unwrap();
-        assert_eq!(
-            mat.pbr_metallic_roughness()
-                .base_color_texture()
-                .map(|t| t.texture().index()),
-            Some(0)
-        );
+        assert_eq!(mat.pbr_metallic_roughness().base_color_texture().map(|t| t.texture().index()), Some(0));
     }
 
     fn check_primitive(p: &Primitive, g: &gltf::Primitive, buffers: &[gltf::buffer::Data]) {
         let r = g.reader(|b| Some(&buffers[b.index()]));
         let pos: Vec<Vec3> = r.read_positions().unwrap().map(Vec3::from).collect();
         assert_eq!(pos.len(), p.positions.len());
-        assert!(pos
-            .iter()
-            .zip(&p.positions)
-            .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+        assert!(pos.iter().zip(&p.positions).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
         let nrm: Vec<Vec3> = r.read_normals().unwrap().map(Vec3::from).collect();
-        assert!(nrm
-            .iter()
-            .zip(&p.normals)
-            .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
-        let uv: Vec<Vec2> = r
-            .read_tex_coords(0)
-            .map_or(vec![], |i| i.into_f32().map(Vec2::from).collect());
+        assert!(nrm.iter().zip(&p.normals).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+        let uv: Vec<Vec2> = r.read_tex_coords(0).map_or(vec![], |i| i.into_f32().map(Vec2::from).collect());
         assert_eq!(uv.len(), p.uvs.len());
         assert!(uv.iter().zip(&p.uvs).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
-        let tan: Vec<Vec4> = r
-            .read_tangents()
-            .map_or(vec![], |i| i.map(Vec4::from).collect());
+        let tan: Vec<Vec4> = r.read_tangents().map_or(vec![], |i| i.map(Vec4::from).collect());
         assert_eq!(tan, p.tangents);
         let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
         assert_eq!(idx, p.indices);
@@ -569,19 +483,12 @@ mod tests {
                     gltf::animation::util::ReadOutputs::Translations(i) => {
                         i.map(|v| Vec3::from(v).extend(0.0)).collect()
                     }
-                    gltf::animation::util::ReadOutputs::Scales(i) => {
-                        i.map(|v| Vec3::from(v).extend(0.0)).collect()
-                    }
-                    gltf::animation::util::ReadOutputs::Rotations(i) => {
-                        i.into_f32().map(Vec4::from).collect()
-                    }
+                    gltf::animation::util::ReadOutputs::Scales(i) => i.map(|v| Vec3::from(v).extend(0.0)).collect(),
+                    gltf::animation::util::ReadOutputs::Rotations(i) => i.into_f32().map(Vec4::from).collect(),
                     _ => panic!("morph weights"),
                 };
                 assert_eq!(v.len(), ch.values.len());
-                assert!(v
-                    .iter()
-                    .zip(&ch.values)
-                    .all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
+                assert!(v.iter().zip(&ch.values).all(|(a, b)| a.abs_diff_eq(*b, 1e-6)));
                 let want = match ch.interpolation {
                     Interpolation::Step => gltf::animation::Interpolation::Step,
                     Interpolation::Linear => gltf::animation::Interpolation::Linear,
@@ -615,14 +522,7 @@ mod tests {
                     ChannelPath::Rotation,
                     Interpolation::CubicSpline,
                     vec![0.0, 1.0],
-                    vec![
-                        Vec4::ZERO,
-                        Vec4::W,
-                        Vec4::ZERO,
-                        Vec4::ZERO,
-                        Vec4::W,
-                        Vec4::ZERO,
-                    ],
+                    vec![Vec4::ZERO, Vec4::W, Vec4::ZERO, Vec4::ZERO, Vec4::W, Vec4::ZERO],
                 ),
             ],
         };
@@ -636,17 +536,10 @@ mod tests {
             name: name.into(),
             source_node: 0,
             parent,
-            rest: Transform {
-                translation: t,
-                rotation: Quat::from_rotation_y(0.3),
-                scale: Vec3::splat(2.0),
-            },
+            rest: Transform { translation: t, rotation: Quat::from_rotation_y(0.3), scale: Vec3::splat(2.0) },
         };
         let skeleton = Skeleton {
-            nodes: vec![
-                node("base", None, Vec3::ZERO),
-                node("arm", Some(0), Vec3::Y),
-            ],
+            nodes: vec![node("base", None, Vec3::ZERO), node("arm", Some(0), Vec3::Y)],
             skins: vec![],
             palette: vec![PaletteEntry::Rigid { node: 1 }],
         };
@@ -659,10 +552,7 @@ mod tests {
             ..Default::default()
         };
         let clip = step_and_spline_clip();
-        let mat = Material {
-            normal_texture: None,
-            ..Default::default()
-        };
+        let mat = Material { normal_texture: None, ..Default::default() };
         Model {
             source: "test".into(),
             skeleton,
@@ -681,20 +571,8 @@ mod tests {
         assert_eq!(doc.skins().count(), 0);
         let arm = doc.nodes().nth(1).unwrap();
         assert!(arm.mesh().is_some() && arm.skin().is_none());
-        assert_eq!(
-            doc.scenes()
-                .next()
-                .unwrap()
-                .nodes()
-                .map(|n| n.index())
-                .collect::<Vec<_>>(),
-            vec![0]
-        );
-        check_primitive(
-            &m.primitives[0],
-            &arm.mesh().unwrap().primitives().next().unwrap(),
-            &buffers,
-        );
+        assert_eq!(doc.scenes().next().unwrap().nodes().map(|n| n.index()).collect::<Vec<_>>(), vec![0]);
+        check_primitive(&m.primitives[0], &arm.mesh().unwrap().primitives().next().unwrap(), &buffers);
         check_clips(&m.clips, &doc, &buffers);
     }
 
@@ -706,11 +584,7 @@ mod tests {
         write_glb(&rigid_model(), &path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(bytes, to_glb_bytes(&rigid_model()));
-        assert_eq!(
-            std::fs::read_dir(&dir).unwrap().count(),
-            1,
-            "no temporary file left"
-        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "no temporary file left");
         assert!(write_glb(&rigid_model(), &dir.join("missing/x.glb")).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }

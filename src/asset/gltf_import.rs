@@ -6,9 +6,8 @@
 //! input must give an [`AssetError`], never a panic.
 
 use super::{
-    tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry,
-    Primitive, Result, SkelNode, Skeleton, Skin, Texture, Transform, MAX_NODES, MAX_PALETTE,
-    MAX_VERTICES,
+    tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, Result,
+    SkelNode, Skeleton, Skin, Texture, Transform, MAX_NODES, MAX_PALETTE, MAX_VERTICES,
 };
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
@@ -21,21 +20,13 @@ const MAX_ACCESSOR_COUNT: usize = 1 << 24;
 
 /// Import a glTF 2.0 file (binary or JSON with embedded or external buffers).
 pub fn import(path: &Path) -> Result<Model> {
-    let bytes = std::fs::read(path).map_err(|source| AssetError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(|source| AssetError::Io { path: path.to_path_buf(), source })?;
     let (doc, blob) = parse(path, &bytes)?;
     check_uris(path, &doc)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&doc, Some(base), blob)
         .map_err(|e| AssetError::invalid(path, format!("cannot load buffers: {e}")))?;
-    let cx = Ctx {
-        path,
-        doc: &doc,
-        buffers: &buffers,
-        base,
-    };
+    let cx = Ctx { path, doc: &doc, buffers: &buffers, base };
     let model = cx.build()?;
     model.validate()?;
     Ok(model)
@@ -64,24 +55,15 @@ fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
         return Ok(());
     }
     if bytes.len() < 20 {
-        let msg = format!(
-            "truncated GLB: {} bytes, shorter than its headers",
-            bytes.len()
-        );
+        let msg = format!("truncated GLB: {} bytes, shorter than its headers", bytes.len());
         return Err(AssetError::invalid(path, msg));
     }
     let declared = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
     if declared < 20 {
-        return Err(AssetError::invalid(
-            path,
-            format!("GLB header length {declared} is too small"),
-        ));
+        return Err(AssetError::invalid(path, format!("GLB header length {declared} is too small")));
     }
     if declared > bytes.len() {
-        let msg = format!(
-            "truncated GLB: header says {declared} bytes, file has {}",
-            bytes.len()
-        );
+        let msg = format!("truncated GLB: header says {declared} bytes, file has {}", bytes.len());
         return Err(AssetError::invalid(path, msg));
     }
     Ok(())
@@ -94,10 +76,7 @@ fn check_uris(path: &Path, doc: &gltf::Document) -> Result<()> {
     let images = json.images.iter().filter_map(|i| i.uri.as_deref());
     for uri in buffers.chain(images) {
         if !uri.contains(':') && percent_decode(uri).is_none() {
-            return Err(AssetError::invalid(
-                path,
-                format!("URI '{uri}' is not valid percent-encoded UTF-8"),
-            ));
+            return Err(AssetError::invalid(path, format!("URI '{uri}' is not valid percent-encoded UTF-8")));
         }
     }
     Ok(())
@@ -173,14 +152,9 @@ impl<'a> Ctx<'a> {
         let elem = comps * csize;
         let stride = view.stride().unwrap_or(elem);
         if stride < elem {
-            return Err(self.err(format!(
-                "{what}: byteStride {stride} is smaller than its element ({elem} bytes)"
-            )));
+            return Err(self.err(format!("{what}: byteStride {stride} is smaller than its element ({elem} bytes)")));
         }
-        let need = stride
-            .checked_mul(count - 1)
-            .and_then(|n| n.checked_add(elem))
-            .and_then(|n| n.checked_add(offset));
+        let need = stride.checked_mul(count - 1).and_then(|n| n.checked_add(elem)).and_then(|n| n.checked_add(offset));
         if need.is_none_or(|n| n > bytes.len()) {
             let v = view.index();
             let b = view.buffer().index();
@@ -219,12 +193,7 @@ impl<'a> Ctx<'a> {
         if let Some(sparse) = acc.sparse() {
             self.apply_sparse(&what, &sparse, count, comps, ty, &mut data)?;
         }
-        Ok(Raw {
-            comps,
-            ty,
-            normalized: acc.normalized(),
-            data,
-        })
+        Ok(Raw { comps, ty, normalized: acc.normalized(), data })
     }
 
     /// Overwrite the elements a sparse accessor substitutes.
@@ -265,21 +234,11 @@ impl<'a> Ctx<'a> {
 
     /// Float data of the given shape: f32 as is, normalised integers decoded per the spec
     /// (when `norm_ok`). Rejects non-finite values, which nothing downstream can use.
-    fn floats(
-        &self,
-        acc: &gltf::Accessor,
-        dims: Dimensions,
-        what: &str,
-        norm_ok: bool,
-    ) -> Result<Vec<f32>> {
+    fn floats(&self, acc: &gltf::Accessor, dims: Dimensions, what: &str, norm_ok: bool) -> Result<Vec<f32>> {
         let raw = self.read_raw(acc)?;
         let int_ok = norm_ok && raw.normalized && raw.ty != DataType::U32;
         if acc.dimensions() != dims || (raw.ty != DataType::F32 && !int_ok) {
-            let want = if norm_ok {
-                "float or normalized integer"
-            } else {
-                "float"
-            };
+            let want = if norm_ok { "float or normalized integer" } else { "float" };
             return Err(self.err(format!(
                 "{what}: accessor {} is {:?} {:?}{}; expected {want} {dims:?}",
                 acc.index(),
@@ -290,24 +249,14 @@ impl<'a> Ctx<'a> {
         }
         let out: Vec<f32> = raw.data.iter().map(|&v| denormalize(v, raw.ty)).collect();
         if let Some(k) = out.iter().position(|v| !v.is_finite()) {
-            let msg = format!(
-                "{what}: accessor {} has a non-finite value at element {}",
-                acc.index(),
-                k / raw.comps
-            );
+            let msg = format!("{what}: accessor {} has a non-finite value at element {}", acc.index(), k / raw.comps);
             return Err(self.err(msg));
         }
         Ok(out)
     }
 
     /// Unsigned integer data (indices, joints) of the given shape and allowed component types.
-    fn uints(
-        &self,
-        acc: &gltf::Accessor,
-        dims: Dimensions,
-        what: &str,
-        allowed: &[DataType],
-    ) -> Result<Vec<u32>> {
+    fn uints(&self, acc: &gltf::Accessor, dims: Dimensions, what: &str, allowed: &[DataType]) -> Result<Vec<u32>> {
         let raw = self.read_raw(acc)?;
         if acc.dimensions() != dims || !allowed.contains(&raw.ty) {
             return Err(self.err(format!(
@@ -363,21 +312,13 @@ struct SkinSetup {
 
 impl<'a> Ctx<'a> {
     fn build(&self) -> Result<Model> {
-        let scene = self
-            .doc
-            .default_scene()
-            .or_else(|| self.doc.scenes().next());
+        let scene = self.doc.default_scene().or_else(|| self.doc.scenes().next());
         let scene = scene.ok_or_else(|| self.err("the file has no scene"))?;
         let (nodes, map) = self.skeleton_nodes(&scene)?;
         // Mesh nodes in skeleton order, so primitives and rigid entries follow the hierarchy.
         let mesh_nodes: Vec<gltf::Node> = nodes
             .iter()
-            .map(|n| {
-                self.doc
-                    .nodes()
-                    .nth(n.source_node)
-                    .expect("validated node index")
-            })
+            .map(|n| self.doc.nodes().nth(n.source_node).expect("validated node index"))
             .filter(|n| n.mesh().is_some())
             .collect();
         let setup = self.skins(&mesh_nodes, &map)?;
@@ -386,25 +327,10 @@ impl<'a> Ctx<'a> {
         if materials.is_empty() || primitives.iter().any(|p| p.material == materials.len()) {
             materials.push(Material::default());
         }
-        let clips = self
-            .doc
-            .animations()
-            .map(|a| self.clip(&a, &map))
-            .collect::<Result<_>>()?;
-        let skeleton = Skeleton {
-            nodes,
-            skins: setup.skins,
-            palette: setup.palette,
-        };
+        let clips = self.doc.animations().map(|a| self.clip(&a, &map)).collect::<Result<_>>()?;
+        let skeleton = Skeleton { nodes, skins: setup.skins, palette: setup.palette };
         let source = self.path.display().to_string();
-        Ok(Model {
-            source,
-            skeleton,
-            clips,
-            primitives,
-            materials,
-            textures,
-        })
+        Ok(Model { source, skeleton, clips, primitives, materials, textures })
     }
 
     /// All nodes of the scene, depth-first pre-order (parent before child), and the map from
@@ -425,20 +351,13 @@ impl<'a> Ctx<'a> {
                 return Err(self.err(msg));
             }
             if nodes.len() == MAX_NODES {
-                return Err(self.err(format!(
-                    "scene has more than {MAX_NODES} nodes (the runtime limit)"
-                )));
+                return Err(self.err(format!("scene has more than {MAX_NODES} nodes (the runtime limit)")));
             }
             let me = nodes.len() as u32;
             map[n.index()] = Some(me);
             let name = n.name().filter(|s| !s.is_empty()).map(String::from);
             let name = name.unwrap_or_else(|| format!("node{}", n.index()));
-            nodes.push(SkelNode {
-                name,
-                source_node: n.index(),
-                parent,
-                rest: self.rest(&n)?,
-            });
+            nodes.push(SkelNode { name, source_node: n.index(), parent, rest: self.rest(&n)? });
             let kids: Vec<_> = n.children().collect();
             stack.extend(kids.into_iter().rev().map(|c| (c, Some(me))));
         }
@@ -452,69 +371,32 @@ impl<'a> Ctx<'a> {
                 let (s, r, t) = Mat4::from_cols_array_2d(&matrix).to_scale_rotation_translation();
                 (t, r, s)
             }
-            gltf::scene::Transform::Decomposed {
-                translation,
-                rotation,
-                scale,
-            } => (
-                Vec3::from(translation),
-                Quat::from_array(rotation),
-                Vec3::from(scale),
-            ),
+            gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                (Vec3::from(translation), Quat::from_array(rotation), Vec3::from(scale))
+            }
         };
         // A zero-scale matrix has no defined rotation; any will do.
-        let r = if r.is_finite() && r.length() > 1e-6 {
-            r.normalize()
-        } else {
-            Quat::IDENTITY
-        };
+        let r = if r.is_finite() && r.length() > 1e-6 { r.normalize() } else { Quat::IDENTITY };
         if !(t.is_finite() && s.is_finite()) {
             return Err(self.err(format!("node {} has a non-finite transform", n.index())));
         }
-        Ok(Transform {
-            translation: t,
-            rotation: r,
-            scale: s,
-        })
+        Ok(Transform { translation: t, rotation: r, scale: s })
     }
 
     /// Skins used by mesh nodes (file order), then one rigid entry per unskinned mesh node.
     fn skins(&self, mesh_nodes: &[gltf::Node], map: &[Option<u32>]) -> Result<SkinSetup> {
-        let mut used: Vec<usize> = mesh_nodes
-            .iter()
-            .filter_map(|n| n.skin())
-            .map(|s| s.index())
-            .collect();
+        let mut used: Vec<usize> = mesh_nodes.iter().filter_map(|n| n.skin()).map(|s| s.index()).collect();
         used.sort_unstable();
         used.dedup();
-        let mut setup = SkinSetup {
-            skins: Vec::new(),
-            palette: Vec::new(),
-            bindings: HashMap::new(),
-        };
+        let mut setup = SkinSetup { skins: Vec::new(), palette: Vec::new(), bindings: HashMap::new() };
         let mut skin_binding = HashMap::new();
         for (si, &file_skin) in used.iter().enumerate() {
-            let skin = self
-                .doc
-                .skins()
-                .nth(file_skin)
-                .expect("validated skin index");
+            let skin = self.doc.skins().nth(file_skin).expect("validated skin index");
             let s = self.skin(&skin, map)?;
             let base = setup.palette.len();
             let n = s.joints.len();
-            setup
-                .palette
-                .extend((0..n as u32).map(|joint| PaletteEntry::Joint {
-                    skin: si as u32,
-                    joint,
-                }));
-            skin_binding.insert(
-                file_skin,
-                Binding::Skin {
-                    base: base.min(u16::MAX as usize) as u16,
-                    joints: n,
-                },
-            );
+            setup.palette.extend((0..n as u32).map(|joint| PaletteEntry::Joint { skin: si as u32, joint }));
+            skin_binding.insert(file_skin, Binding::Skin { base: base.min(u16::MAX as usize) as u16, joints: n });
             setup.skins.push(s);
             self.check_palette(setup.palette.len())?;
         }
@@ -535,7 +417,9 @@ impl<'a> Ctx<'a> {
 
     fn check_palette(&self, len: usize) -> Result<()> {
         if len > MAX_PALETTE {
-            return Err(self.err(format!("needs {len} palette entries (skin joints + rigid mesh nodes); the limit is {MAX_PALETTE}")));
+            return Err(self.err(format!(
+                "needs {len} palette entries (skin joints + rigid mesh nodes); the limit is {MAX_PALETTE}"
+            )));
         }
         Ok(())
     }
@@ -546,12 +430,7 @@ impl<'a> Ctx<'a> {
         let mut joints = Vec::new();
         for j in skin.joints() {
             let s = map[j.index()];
-            joints.push(s.ok_or_else(|| {
-                self.err(format!(
-                    "{label}: joint node {} is not in the scene",
-                    j.index()
-                ))
-            })?);
+            joints.push(s.ok_or_else(|| self.err(format!("{label}: joint node {} is not in the scene", j.index())))?);
         }
         if joints.is_empty() {
             return Err(self.err(format!("{label} has no joints")));
@@ -559,62 +438,30 @@ impl<'a> Ctx<'a> {
         let inverse_bind = match skin.inverse_bind_matrices() {
             None => vec![Mat4::IDENTITY; joints.len()],
             Some(acc) => {
-                let f = self.floats(
-                    &acc,
-                    Dimensions::Mat4,
-                    &format!("{label} inverseBindMatrices"),
-                    false,
-                )?;
+                let f = self.floats(&acc, Dimensions::Mat4, &format!("{label} inverseBindMatrices"), false)?;
                 if f.len() / 16 < joints.len() {
-                    let msg = format!(
-                        "{label}: {} inverse bind matrices for {} joints",
-                        f.len() / 16,
-                        joints.len()
-                    );
+                    let msg = format!("{label}: {} inverse bind matrices for {} joints", f.len() / 16, joints.len());
                     return Err(self.err(msg));
                 }
-                f.chunks_exact(16)
-                    .take(joints.len())
-                    .map(Mat4::from_cols_slice)
-                    .collect()
+                f.chunks_exact(16).take(joints.len()).map(Mat4::from_cols_slice).collect()
             }
         };
-        let name = skin
-            .name()
-            .map(String::from)
-            .unwrap_or_else(|| label.clone());
-        Ok(Skin {
-            name,
-            joints,
-            inverse_bind,
-        })
+        let name = skin.name().map(String::from).unwrap_or_else(|| label.clone());
+        Ok(Skin { name, joints, inverse_bind })
     }
 
     /// Every primitive of every mesh node. `no_material` is the index the default material
     /// will get.
-    fn primitives(
-        &self,
-        mesh_nodes: &[gltf::Node],
-        setup: &SkinSetup,
-        no_material: usize,
-    ) -> Result<Vec<Primitive>> {
+    fn primitives(&self, mesh_nodes: &[gltf::Node], setup: &SkinSetup, no_material: usize) -> Result<Vec<Primitive>> {
         let mut out = Vec::new();
         let mut total = 0usize;
         for node in mesh_nodes {
             let mesh = node.mesh().expect("filtered to mesh nodes");
             for prim in mesh.primitives() {
-                let p = self.primitive(
-                    node,
-                    &mesh,
-                    &prim,
-                    setup.bindings[&node.index()],
-                    no_material,
-                )?;
+                let p = self.primitive(node, &mesh, &prim, setup.bindings[&node.index()], no_material)?;
                 total += p.positions.len();
                 if total > MAX_VERTICES {
-                    return Err(self.err(format!(
-                        "more than {MAX_VERTICES} vertices (the runtime limit)"
-                    )));
+                    return Err(self.err(format!("more than {MAX_VERTICES} vertices (the runtime limit)")));
                 }
                 out.push(p);
             }
@@ -661,10 +508,7 @@ impl<'a> Ctx<'a> {
     ) -> Result<Primitive> {
         let label = format!("primitive {} of {}", prim.index(), mesh_label(mesh));
         if prim.mode() != gltf::mesh::Mode::Triangles {
-            let msg = format!(
-                "{label} uses mode {:?}; only TRIANGLES is supported",
-                prim.mode()
-            );
+            let msg = format!("{label} uses mode {:?}; only TRIANGLES is supported", prim.mode());
             return Err(self.err(msg));
         }
         let pos = prim.get(&gltf::Semantic::Positions);
@@ -701,14 +545,8 @@ impl<'a> Ctx<'a> {
         match prim.indices() {
             Some(acc) => {
                 let allowed = [DataType::U8, DataType::U16, DataType::U32];
-                p.indices = self.uints(
-                    &acc,
-                    Dimensions::Scalar,
-                    &format!("{label} indices"),
-                    &allowed,
-                )?;
-                p.attributes
-                    .push(format!("indices {}", type_name(acc.data_type())));
+                p.indices = self.uints(&acc, Dimensions::Scalar, &format!("{label} indices"), &allowed)?;
+                p.attributes.push(format!("indices {}", type_name(acc.data_type())));
             }
             None => {
                 p.indices = (0..n as u32).collect();
@@ -716,10 +554,7 @@ impl<'a> Ctx<'a> {
             }
         }
         if !p.indices.len().is_multiple_of(3) {
-            return Err(self.err(format!(
-                "{label}: {} indices is not a whole number of triangles",
-                p.indices.len()
-            )));
+            return Err(self.err(format!("{label}: {} indices is not a whole number of triangles", p.indices.len())));
         }
         if let Some(&i) = p.indices.iter().find(|&&i| i as usize >= n) {
             return Err(self.err(format!("{label}: index {i} is out of range ({n} vertices)")));
@@ -739,11 +574,7 @@ impl<'a> Ctx<'a> {
             return Ok(None);
         };
         if acc.count() != n {
-            let msg = format!(
-                "{label}: {} has {} elements but POSITION has {n}",
-                sem.to_string(),
-                acc.count()
-            );
+            let msg = format!("{label}: {} has {} elements but POSITION has {n}", sem.to_string(), acc.count());
             return Err(self.err(msg));
         }
         Ok(Some(acc))
@@ -757,25 +588,20 @@ impl<'a> Ctx<'a> {
             return Ok(false);
         };
         let f = self.floats(&acc, Dimensions::Vec3, &format!("{label} NORMAL"), false)?;
-        p.normals = f
-            .chunks_exact(3)
-            .map(|c| Vec3::from_slice(c).normalize_or(Vec3::Y))
-            .collect();
+        p.normals = f.chunks_exact(3).map(|c| Vec3::from_slice(c).normalize_or(Vec3::Y)).collect();
         p.attributes.push("NORMAL".into());
         Ok(true)
     }
 
     fn read_uvs(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<()> {
-        let Some(acc) = self.attr(prim, gltf::Semantic::TexCoords(0), label, p.positions.len())?
-        else {
+        let Some(acc) = self.attr(prim, gltf::Semantic::TexCoords(0), label, p.positions.len())? else {
             p.uvs = vec![Vec2::ZERO; p.positions.len()];
             p.attributes.push("TEXCOORD_0 (missing: zeros)".into());
             return Ok(());
         };
         let f = self.floats(&acc, Dimensions::Vec2, &format!("{label} TEXCOORD_0"), true)?;
         p.uvs = f.chunks_exact(2).map(Vec2::from_slice).collect();
-        p.attributes
-            .push(format!("TEXCOORD_0 {}", float_type_name(&acc)));
+        p.attributes.push(format!("TEXCOORD_0 {}", float_type_name(&acc)));
         Ok(())
     }
 
@@ -819,12 +645,7 @@ impl<'a> Ctx<'a> {
 }
 
 /// One vertex's file joints and weights as palette indices and weights summing to 1.
-fn bind_vertex(
-    j: &[u32],
-    w: &[f32],
-    base: u16,
-    count: usize,
-) -> std::result::Result<([u16; 4], [f32; 4]), String> {
+fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Result<([u16; 4], [f32; 4]), String> {
     if w.iter().any(|&x| x < 0.0) {
         return Err("has a negative weight".into());
     }
@@ -840,10 +661,7 @@ fn bind_vertex(
     for k in 0..4 {
         if wv[k] > 0.0 {
             if j[k] as usize >= count {
-                return Err(format!(
-                    "uses joint {} but its skin has {count} joints",
-                    j[k]
-                ));
+                return Err(format!("uses joint {} but its skin has {count} joints", j[k]));
             }
             jv[k] = base + j[k] as u16;
         }
@@ -855,23 +673,15 @@ fn bind_vertex(
 fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
     use gltf::Semantic as S;
     for (sem, _) in prim.attributes() {
-        let used = matches!(
-            sem,
-            S::Positions
-                | S::Normals
-                | S::Tangents
-                | S::TexCoords(0)
-                | S::Joints(0)
-                | S::Weights(0)
-        );
+        let used =
+            matches!(sem, S::Positions | S::Normals | S::Tangents | S::TexCoords(0) | S::Joints(0) | S::Weights(0));
         if !used {
             p.attributes.push(format!("{} (ignored)", sem.to_string()));
         }
     }
     let targets = prim.morph_targets().count();
     if targets > 0 {
-        p.attributes
-            .push(format!("{targets} morph targets (ignored)"));
+        p.attributes.push(format!("{targets} morph targets (ignored)"));
     }
 }
 
@@ -909,36 +719,22 @@ impl<'a> Ctx<'a> {
             self.attr(prim, gltf::Semantic::Weights(0), label, n)?,
         ) {
             (Some(j), Some(w)) => (j, w),
-            _ => {
-                return Err(self.err(format!(
-                    "{label} is skinned but lacks JOINTS_0 or WEIGHTS_0"
-                )))
-            }
+            _ => return Err(self.err(format!("{label} is skinned but lacks JOINTS_0 or WEIGHTS_0"))),
         };
-        let joints = self.uints(
-            &ja,
-            Dimensions::Vec4,
-            &format!("{label} JOINTS_0"),
-            &[DataType::U8, DataType::U16],
-        )?;
+        let joints = self.uints(&ja, Dimensions::Vec4, &format!("{label} JOINTS_0"), &[DataType::U8, DataType::U16])?;
         let weights = self.floats(&wa, Dimensions::Vec4, &format!("{label} WEIGHTS_0"), true)?;
-        p.attributes
-            .push(format!("JOINTS_0 {}", type_name(ja.data_type())));
-        p.attributes
-            .push(format!("WEIGHTS_0 {}", float_type_name(&wa)));
+        p.attributes.push(format!("JOINTS_0 {}", type_name(ja.data_type())));
+        p.attributes.push(format!("WEIGHTS_0 {}", float_type_name(&wa)));
         let mut zero = 0usize;
         let pairs = joints.chunks_exact(4).zip(weights.chunks_exact(4));
         for (v, (j, w)) in pairs.enumerate() {
             zero += (w.iter().sum::<f32>() <= 0.0) as usize;
-            let (jv, wv) = bind_vertex(j, w, base, count)
-                .map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
+            let (jv, wv) = bind_vertex(j, w, base, count).map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
             p.joints.push(jv);
             p.weights.push(wv);
         }
         if zero > 0 {
-            p.attributes.push(format!(
-                "{zero} vertices with all-zero weights (bound to their first joint)"
-            ));
+            p.attributes.push(format!("{zero} vertices with all-zero weights (bound to their first joint)"));
         }
         Ok(())
     }
@@ -973,20 +769,10 @@ impl<'a> Ctx<'a> {
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
             let values = self.key_values(&s.output(), path, interpolation, times.len(), &what)?;
-            channels.push(Channel {
-                node,
-                path,
-                interpolation,
-                times,
-                values,
-            });
+            channels.push(Channel { node, path, interpolation, times, values });
         }
         let name = a.name().filter(|n| !n.is_empty()).map(String::from);
-        Ok(Clip {
-            name,
-            duration,
-            channels,
-        })
+        Ok(Clip { name, duration, channels })
     }
 
     /// Sampler input: finite floats, never decreasing. (The spec says strictly increasing;
@@ -994,12 +780,7 @@ impl<'a> Ctx<'a> {
     fn key_times(&self, acc: &gltf::Accessor, what: &str) -> Result<Vec<f32>> {
         let times = self.floats(acc, Dimensions::Scalar, &format!("{what} input"), false)?;
         if let Some(k) = times.windows(2).position(|w| w[1] < w[0]) {
-            let msg = format!(
-                "{what}: key times decrease at key {} ({} after {})",
-                k + 1,
-                times[k + 1],
-                times[k]
-            );
+            let msg = format!("{what}: key times decrease at key {} ({} after {})", k + 1, times[k + 1], times[k]);
             return Err(self.err(msg));
         }
         Ok(times)
@@ -1022,21 +803,12 @@ impl<'a> Ctx<'a> {
             }
             _ => {
                 let f = self.floats(acc, Dimensions::Vec3, &w, false)?;
-                f.chunks_exact(3)
-                    .map(|c| Vec3::from_slice(c).extend(0.0))
-                    .collect()
+                f.chunks_exact(3).map(|c| Vec3::from_slice(c).extend(0.0)).collect()
             }
         };
-        let per_key = if interp == Interpolation::CubicSpline {
-            3
-        } else {
-            1
-        };
+        let per_key = if interp == Interpolation::CubicSpline { 3 } else { 1 };
         if values.len() != keys * per_key {
-            let msg = format!(
-                "{w}: {} values for {keys} keys ({interp:?} needs {per_key} per key)",
-                values.len()
-            );
+            let msg = format!("{w}: {} values for {keys} keys ({interp:?} needs {per_key} per key)", values.len());
             return Err(self.err(msg));
         }
         Ok(values)
@@ -1055,8 +827,7 @@ impl<'a> Ctx<'a> {
             let base_tex = pbr.base_color_texture().map(|t| t.texture());
             let normal = m.normal_texture();
             let mut tex = |t: Option<gltf::Texture>| -> Result<Option<usize>> {
-                t.map(|t| self.texture(&t, &mut textures, &mut by_image))
-                    .transpose()
+                t.map(|t| self.texture(&t, &mut textures, &mut by_image)).transpose()
             };
             let base_color_texture = tex(base_tex)?;
             let normal_texture = tex(normal.as_ref().map(|n| n.texture()))?;
@@ -1085,17 +856,8 @@ impl<'a> Ctx<'a> {
         }
         let (width, height, rgba) = self.decode_image(img)?;
         let json = &self.doc.as_json().images[img];
-        let name = json
-            .name
-            .clone()
-            .filter(|s| !s.is_empty())
-            .unwrap_or_else(|| format!("image{img}"));
-        textures.push(Texture {
-            name,
-            width,
-            height,
-            rgba,
-        });
+        let name = json.name.clone().filter(|s| !s.is_empty()).unwrap_or_else(|| format!("image{img}"));
+        textures.push(Texture { name, width, height, rgba });
         by_image.insert(img, textures.len() - 1);
         Ok(textures.len() - 1)
     }
@@ -1106,24 +868,14 @@ impl<'a> Ctx<'a> {
         let json = &self.doc.as_json().images[img];
         let fail = |e: &dyn std::fmt::Display| self.err(format!("image {img}: cannot decode: {e}"));
         if let Some(v) = json.buffer_view {
-            let view = self
-                .doc
-                .views()
-                .nth(v.value())
-                .expect("validated view index");
-            let rgba = image::load_from_memory(self.view_bytes(&view)?)
-                .map_err(|e| fail(&e))?
-                .to_rgba8();
+            let view = self.doc.views().nth(v.value()).expect("validated view index");
+            let rgba = image::load_from_memory(self.view_bytes(&view)?).map_err(|e| fail(&e))?.to_rgba8();
             return Ok((rgba.width(), rgba.height(), rgba.into_raw()));
         }
-        let uri = json
-            .uri
-            .as_deref()
-            .ok_or_else(|| self.err(format!("image {img} has neither uri nor bufferView")))?;
+        let uri = json.uri.as_deref().ok_or_else(|| self.err(format!("image {img} has neither uri nor bufferView")))?;
         let mime_type = json.mime_type.as_ref().map(|m| m.0.as_str());
         let src = gltf::image::Source::Uri { uri, mime_type };
-        let data = gltf::image::Data::from_source(src, Some(self.base), self.buffers)
-            .map_err(|e| fail(&e))?;
+        let data = gltf::image::Data::from_source(src, Some(self.base), self.buffers).map_err(|e| fail(&e))?;
         let rgba = data_to_rgba8(&data);
         Ok((data.width, data.height, rgba))
     }

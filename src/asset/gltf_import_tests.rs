@@ -7,14 +7,8 @@ use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 pub(crate) fn asset(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets/gltf")
-        .join(rel);
-    assert!(
-        p.is_file(),
-        "test asset missing: looked for {}",
-        p.display()
-    );
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/gltf").join(rel);
+    assert!(p.is_file(), "test asset missing: looked for {}", p.display());
     p
 }
 
@@ -23,9 +17,7 @@ pub(crate) fn load(rel: &str) -> Model {
 }
 
 fn has_attr(m: &Model, prefix: &str) -> bool {
-    m.primitives
-        .iter()
-        .all(|p| p.attributes.iter().any(|a| a.starts_with(prefix)))
+    m.primitives.iter().all(|p| p.attributes.iter().any(|a| a.starts_with(prefix)))
 }
 
 fn clip_names(m: &Model) -> Vec<Option<&str>> {
@@ -47,11 +39,7 @@ fn fox_counts_non_indexed_and_generated_normals() {
     assert!(p.skinned);
     // Non-indexed: indices made up as 0..n. Tangents may split vertices, so compare the
     // original 1,728 through the split count noted in the attributes.
-    assert!(
-        p.attributes.iter().any(|a| a.starts_with("indices (none")),
-        "{:?}",
-        p.attributes
-    );
+    assert!(p.attributes.iter().any(|a| a.starts_with("indices (none")), "{:?}", p.attributes);
     assert_eq!(p.indices.len(), 1728);
     assert_eq!(m.vertex_count() - split_count(&m), 1728);
     assert!(has_attr(&m, "NORMAL (generated)") && has_attr(&m, "JOINTS_0 u16"));
@@ -77,25 +65,13 @@ fn assert_outward_unit_normals(m: &Model) {
             out += (n.dot(*v - centre) > 0.0) as usize;
         }
     }
-    assert!(
-        out * 10 > all * 7,
-        "only {out} of {all} normals point outwards"
-    );
+    assert!(out * 10 > all * 7, "only {out} of {all} normals point outwards");
 }
 
 /// Vertices added by tangent generation, as noted in the attributes.
 fn split_count(m: &Model) -> usize {
-    let split = |a: &String| {
-        a.strip_prefix("TANGENT (MikkTSpace; ")?
-            .split(' ')
-            .next()?
-            .parse::<usize>()
-            .ok()
-    };
-    m.primitives
-        .iter()
-        .flat_map(|p| p.attributes.iter().filter_map(split))
-        .sum::<usize>()
+    let split = |a: &String| a.strip_prefix("TANGENT (MikkTSpace; ")?.split(' ').next()?.parse::<usize>().ok();
+    m.primitives.iter().flat_map(|p| p.attributes.iter().filter_map(split)).sum::<usize>()
 }
 
 #[test]
@@ -152,19 +128,8 @@ fn morph_cube_is_rigid_and_notes_targets() {
     assert!(!m.has_skin());
     let p = &m.primitives[0];
     assert!(!p.skinned);
-    assert_eq!(
-        m.skeleton.palette,
-        [PaletteEntry::Rigid {
-            node: p.joints[0][0] as u32
-        }]
-    );
-    assert!(
-        p.attributes
-            .iter()
-            .any(|a| a == "2 morph targets (ignored)"),
-        "{:?}",
-        p.attributes
-    );
+    assert_eq!(m.skeleton.palette, [PaletteEntry::Rigid { node: p.joints[0][0] as u32 }]);
+    assert!(p.attributes.iter().any(|a| a == "2 morph targets (ignored)"), "{:?}", p.attributes);
     assert!(p.attributes.iter().any(|a| a == "TANGENT"));
     assert!(p.weights.iter().all(|w| *w == [1.0, 0.0, 0.0, 0.0]));
     // The only channel animates morph weights: skipped, but the clip keeps its length.
@@ -182,27 +147,14 @@ fn interpolation_test_u8_indices_and_all_modes() {
     for interp in ["Step", "Linear", "CubicSpline"] {
         for path in ["Scale", "Rotation", "Translation"] {
             let name = format!("{interp} {path}");
-            assert!(
-                m.find_clip(&name).is_some(),
-                "no clip '{name}' in {:?}",
-                clip_names(&m)
-            );
+            assert!(m.find_clip(&name).is_some(), "no clip '{name}' in {:?}", clip_names(&m));
         }
     }
     for c in &m.clips {
-        assert!(
-            c.duration > 1.66 && c.duration < 1.71,
-            "{:?} {}",
-            c.name,
-            c.duration
-        );
+        assert!(c.duration > 1.66 && c.duration < 1.71, "{:?} {}", c.name, c.duration);
         assert_eq!(c.channels.len(), 1);
         let ch = &c.channels[0];
-        let per_key = if ch.interpolation == Interpolation::CubicSpline {
-            3
-        } else {
-            1
-        };
+        let per_key = if ch.interpolation == Interpolation::CubicSpline { 3 } else { 1 };
         assert_eq!(ch.values.len(), ch.times.len() * per_key);
         let want = c.name.as_deref().unwrap().split(' ').next().unwrap();
         assert_eq!(format!("{:?}", ch.interpolation), want);
@@ -222,25 +174,9 @@ fn gobot_three_primitives_normal_map_u8_joints() {
     assert!(m.textures[nt].width > 0);
     let mut names: Vec<_> = m.clips.iter().map(|c| c.name.clone().unwrap()).collect();
     names.sort();
-    let want = [
-        "EdgeGrab",
-        "Fall",
-        "Flip",
-        "Idle",
-        "Jump",
-        "Run",
-        "VictorySign",
-        "Walk",
-        "WallSlide",
-    ];
+    let want = ["EdgeGrab", "Fall", "Flip", "Idle", "Jump", "Run", "VictorySign", "Walk", "WallSlide"];
     assert_eq!(names, want);
-    for (name, d) in [
-        ("Idle", 2.0),
-        ("Run", 0.6),
-        ("Walk", 0.8),
-        ("Flip", 0.533),
-        ("Jump", 0.133),
-    ] {
+    for (name, d) in [("Idle", 2.0), ("Run", 0.6), ("Walk", 0.8), ("Flip", 0.533), ("Jump", 0.133)] {
         let c = &m.clips[m.find_clip(name).unwrap()];
         assert!((c.duration - d).abs() < 2e-3, "{name} {}", c.duration);
         assert_eq!(c.channels.len(), 75);
@@ -250,11 +186,7 @@ fn gobot_three_primitives_normal_map_u8_joints() {
 #[test]
 fn mirror_test_keeps_supplied_tangents() {
     let m = load("NormalTangentMirrorTest/NormalTangentMirrorTest.glb");
-    assert_eq!(
-        m.vertex_count(),
-        2770,
-        "supplied tangents: no vertex may be split"
-    );
+    assert_eq!(m.vertex_count(), 2770, "supplied tangents: no vertex may be split");
     assert!(has_attr(&m, "TANGENT") && !has_attr(&m, "TANGENT (MikkTSpace"));
     let t = &m.primitives[0].tangents;
     assert!(t.iter().any(|t| t.w == -1.0) && t.iter().any(|t| t.w == 1.0));
@@ -269,9 +201,7 @@ fn normal_tangent_test_generates_tangents() {
     let m = load("NormalTangentTest/NormalTangentTest.glb");
     assert_eq!(m.vertex_count() - split_count(&m), 3983);
     assert!(has_attr(&m, "TANGENT (MikkTSpace"));
-    assert!(m.materials[m.primitives[0].material]
-        .normal_texture
-        .is_some());
+    assert!(m.materials[m.primitives[0].material].normal_texture.is_some());
 }
 
 // ---- Broken input: every case must be an Err naming the file, never a panic. ----
@@ -291,14 +221,8 @@ fn import_bytes(name: &str, bytes: &[u8]) -> (PathBuf, Result<Model, AssetError>
 
 fn assert_err_names(name: &str, bytes: &[u8], needle: &str) {
     let (p, r) = import_bytes(name, bytes);
-    let e = r
-        .err()
-        .unwrap_or_else(|| panic!("{name}: imported without error"))
-        .to_string();
-    assert!(
-        e.contains(&p.display().to_string()),
-        "{name}: path missing from '{e}'"
-    );
+    let e = r.err().unwrap_or_else(|| panic!("{name}: imported without error")).to_string();
+    assert!(e.contains(&p.display().to_string()), "{name}: path missing from '{e}'");
     assert!(e.contains(needle), "{name}: expected '{needle}' in '{e}'");
 }
 
@@ -363,35 +287,22 @@ fn truncated_and_garbage_files_fail_cleanly() {
     assert_err_names("forged-length", &forged, "too small");
     // Every cut point: Err or (for none) Ok, but never a panic.
     for cut in (0..b.len()).step_by(251) {
-        assert!(
-            import_bytes("cuts", &b[..cut]).1.is_err(),
-            "cut at {cut} imported"
-        );
+        assert!(import_bytes("cuts", &b[..cut]).1.is_err(), "cut at {cut} imported");
     }
 }
 
 #[test]
 fn accessor_outside_buffer_is_rejected() {
     let bytes = edited(|j| j["accessors"][0]["byteOffset"] = 1_000_000.into());
-    assert_err_names(
-        "acc-offset",
-        &bytes,
-        "accessor 0 points outside buffer view",
-    );
+    assert_err_names("acc-offset", &bytes, "accessor 0 points outside buffer view");
     // Grow the POSITION accessor (it sets the vertex count, so no count mismatch fires first).
     let mut pos = 0;
     let bytes = edited(|j| {
-        pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
-            .as_u64()
-            .unwrap() as usize;
+        pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize;
         let c = j["accessors"][pos]["count"].as_u64().unwrap();
         j["accessors"][pos]["count"] = (c * 50).into();
     });
-    assert_err_names(
-        "acc-count",
-        &bytes,
-        &format!("accessor {pos} points outside"),
-    );
+    assert_err_names("acc-count", &bytes, &format!("accessor {pos} points outside"));
     let bytes = edited(|j| j["bufferViews"][0]["byteLength"] = 10_000_000.into());
     assert_err_names("view-length", &bytes, "outside buffer 0");
     let bytes = edited(|j| j["accessors"][0]["count"] = 0.into());
@@ -402,11 +313,7 @@ fn accessor_outside_buffer_is_rejected() {
 #[test]
 fn unsupported_features_are_named() {
     let bytes = edited(|j| j["meshes"][0]["primitives"][0]["mode"] = 1.into());
-    assert_err_names(
-        "lines",
-        &bytes,
-        "uses mode Lines; only TRIANGLES is supported",
-    );
+    assert_err_names("lines", &bytes, "uses mode Lines; only TRIANGLES is supported");
     let bytes = edited(|j| {
         j["extensionsUsed"] = serde_json::json!(["KHR_draco_mesh_compression"]);
         j["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
@@ -440,8 +347,7 @@ fn corrupted_bin_chunks_never_panic() {
         }
         // Ok or Err are both fine; a panic fails the test. Validation must hold if Ok.
         if let (_, Ok(m)) = import_bytes("bitflip", &pack_glb(&json, &bin)) {
-            m.validate()
-                .unwrap_or_else(|e| panic!("round {round}: {e}"));
+            m.validate().unwrap_or_else(|e| panic!("round {round}: {e}"));
         }
     }
 }
@@ -449,12 +355,7 @@ fn corrupted_bin_chunks_never_panic() {
 #[test]
 fn generated_normals_are_area_weighted() {
     // Two triangles sharing an edge: a big one in z=0 and a small one tilted up.
-    let pos = [
-        Vec3::ZERO,
-        Vec3::X * 10.0,
-        Vec3::Y * 10.0,
-        Vec3::new(0.0, -1.0, 1.0),
-    ];
+    let pos = [Vec3::ZERO, Vec3::X * 10.0, Vec3::Y * 10.0, Vec3::new(0.0, -1.0, 1.0)];
     let n = super::generate_normals(&pos, &[0, 1, 2, 0, 3, 1]);
     assert!(n[2].abs_diff_eq(Vec3::Z, 1e-6));
     // Cross products (0,0,100) and (0,10,10): the big face dominates.
@@ -473,10 +374,7 @@ fn hierarchy_errors_and_skipped_targets() {
     assert_err_names("no-scene", &bytes, "no scene");
     // A channel on a node outside the scene is skipped; unnamed nodes get `node{index}`.
     let bytes = edited(|j| {
-        j["nodes"]
-            .as_array_mut()
-            .unwrap()
-            .push(serde_json::json!({ "name": "outside" }));
+        j["nodes"].as_array_mut().unwrap().push(serde_json::json!({ "name": "outside" }));
         j["animations"][0]["channels"][0]["target"]["node"] = 5.into();
         j["nodes"][4].as_object_mut().unwrap().remove("name");
     });
@@ -484,28 +382,15 @@ fn hierarchy_errors_and_skipped_targets() {
     let m = r.unwrap();
     assert_eq!(m.clips[0].channels.len(), 2);
     assert!(m.skeleton.find("outside").is_none() && m.skeleton.find("node4").is_some());
-    assert_eq!(
-        m.skeleton
-            .nodes
-            .iter()
-            .map(|n| n.source_node)
-            .collect::<Vec<_>>(),
-        [0, 1, 3, 4, 2]
-    );
+    assert_eq!(m.skeleton.nodes.iter().map(|n| n.source_node).collect::<Vec<_>>(), [0, 1, 3, 4, 2]);
 }
 
 #[test]
 fn skin_and_animation_data_errors() {
     let bytes = edited(|j| j["skins"][0]["joints"] = serde_json::json!([3]));
-    assert_err_names(
-        "joint-range",
-        &bytes,
-        "uses joint 1 but its skin has 1 joints",
-    );
+    assert_err_names("joint-range", &bytes, "uses joint 1 but its skin has 1 joints");
     let bytes = edited(|j| {
-        let out = j["animations"][0]["samplers"][0]["output"]
-            .as_u64()
-            .unwrap() as usize;
+        let out = j["animations"][0]["samplers"][0]["output"].as_u64().unwrap() as usize;
         let c = j["accessors"][out]["count"].as_u64().unwrap();
         j["accessors"][out]["count"] = (c - 1).into();
     });
@@ -513,18 +398,11 @@ fn skin_and_animation_data_errors() {
     // Second key time of the first sampler set below the first one.
     let b = std::fs::read(asset("RiggedSimple/RiggedSimple.glb")).unwrap();
     let (json, mut bin) = split_glb(&b);
-    let input = &json["accessors"][json["animations"][0]["samplers"][0]["input"]
-        .as_u64()
-        .unwrap() as usize];
+    let input = &json["accessors"][json["animations"][0]["samplers"][0]["input"].as_u64().unwrap() as usize];
     let view = &json["bufferViews"][input["bufferView"].as_u64().unwrap() as usize];
-    let at =
-        view["byteOffset"].as_u64().unwrap_or(0) + input["byteOffset"].as_u64().unwrap_or(0) + 4;
+    let at = view["byteOffset"].as_u64().unwrap_or(0) + input["byteOffset"].as_u64().unwrap_or(0) + 4;
     bin[at as usize..at as usize + 4].copy_from_slice(&(-1.0f32).to_le_bytes());
-    assert_err_names(
-        "key-order",
-        &pack_glb(&json, &bin),
-        "key times decrease at key 1",
-    );
+    assert_err_names("key-order", &pack_glb(&json, &bin), "key times decrease at key 1");
     bin[at as usize..at as usize + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     assert_err_names("key-nan", &pack_glb(&json, &bin), "non-finite");
 }

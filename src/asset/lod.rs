@@ -192,10 +192,7 @@ fn weld(prim: &Primitive) -> Welded {
             let (normal, tangent) = if unshared {
                 ([0; 3], [0; 4])
             } else {
-                (
-                    prim.normals[v].to_array().map(bits),
-                    prim.tangents[v].to_array().map(bits),
-                )
+                (prim.normals[v].to_array().map(bits), prim.tangents[v].to_array().map(bits))
             };
             Key {
                 position: prim.positions[v].to_array().map(bits),
@@ -222,16 +219,8 @@ fn weld(prim: &Primitive) -> Welded {
         }
     }
     let indices = prim.indices.iter().map(|&i| remap[i as usize]).collect();
-    let positions = rep
-        .iter()
-        .map(|&v| prim.positions[v as usize].to_array())
-        .collect();
-    Welded {
-        rep,
-        indices,
-        positions,
-        groups: unshared.then_some(groups),
-    }
+    let positions = rep.iter().map(|&v| prim.positions[v as usize].to_array()).collect();
+    Welded { rep, indices, positions, groups: unshared.then_some(groups) }
 }
 
 /// Number of floats per welded vertex in the attribute stream: normal 3, UV 2, skin 4.
@@ -294,17 +283,10 @@ pub fn generate_lods_with(prim: &Primitive, ratios: &[f32], opts: &LodOptions) -
     let triangles = prim.indices.len() / 3;
     let welded = weld(prim);
     let attrs = attributes(prim, &welded);
-    let weights: Vec<f32> = [opts.normal_weight; 3]
-        .into_iter()
-        .chain([opts.uv_weight; 2])
-        .chain([opts.skin_weight; 4])
-        .collect();
+    let weights: Vec<f32> =
+        [opts.normal_weight; 3].into_iter().chain([opts.uv_weight; 2]).chain([opts.skin_weight; 4]).collect();
     let locks = vec![false; welded.rep.len()];
-    let options = if opts.lock_border {
-        SimplifyOptions::LockBorder
-    } else {
-        SimplifyOptions::None
-    };
+    let options = if opts.lock_border { SimplifyOptions::LockBorder } else { SimplifyOptions::None };
     let position_bytes = bytemuck::cast_slice::<[f32; 3], u8>(&welded.positions);
     let scale = if welded.positions.is_empty() {
         0.0
@@ -316,11 +298,7 @@ pub fn generate_lods_with(prim: &Primitive, ratios: &[f32], opts: &LodOptions) -
     ratios
         .iter()
         .map(|&ratio| {
-            let ratio = if ratio.is_nan() {
-                1.0
-            } else {
-                ratio.clamp(0.0, 1.0)
-            };
+            let ratio = if ratio.is_nan() { 1.0 } else { ratio.clamp(0.0, 1.0) };
             let target = (triangles as f64 * ratio as f64).round() as usize;
             let mut error = 0.0f32;
             let mut permissive = false;
@@ -335,8 +313,7 @@ pub fn generate_lods_with(prim: &Primitive, ratios: &[f32], opts: &LodOptions) -
                     .collect()
             } else {
                 let run = |options: SimplifyOptions| {
-                    let adapter =
-                        VertexDataAdapter::new(position_bytes, 12, 0).expect("12-byte positions");
+                    let adapter = VertexDataAdapter::new(position_bytes, 12, 0).expect("12-byte positions");
                     let mut error = 0.0f32;
                     let out = meshopt::simplify_with_attributes_and_locks(
                         &welded.indices,
@@ -429,11 +406,7 @@ fn compact(indices: &[u32]) -> (Vec<u32>, Vec<u32>) {
 /// Canonical vertex per position (bit-exact, -0.0 = +0.0): the first vertex with that position.
 fn position_ids(positions: &[Vec3]) -> Vec<u32> {
     let mut first: HashMap<[u32; 3], u32> = HashMap::new();
-    positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| *first.entry(p.to_array().map(bits)).or_insert(i as u32))
-        .collect()
+    positions.iter().enumerate().map(|(i, p)| *first.entry(p.to_array().map(bits)).or_insert(i as u32)).collect()
 }
 
 /// Undirected edges used by exactly one triangle, vertices welded by position (`ids` from
@@ -448,11 +421,7 @@ fn open_edges(ids: &[u32], indices: &[u32]) -> Vec<(u32, u32)> {
             }
         }
     }
-    let mut open: Vec<(u32, u32)> = count
-        .into_iter()
-        .filter(|&(_, c)| c == 1)
-        .map(|(e, _)| e)
-        .collect();
+    let mut open: Vec<(u32, u32)> = count.into_iter().filter(|&(_, c)| c == 1).map(|(e, _)| e).collect();
     open.sort_unstable();
     open
 }
@@ -498,24 +467,14 @@ fn point_triangle_distance(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f32 {
 /// Analyse one LOD of `prim` (meshoptimizer-analyzer style).
 pub fn lod_stats(prim: &Primitive, lod: &Lod) -> LodStats {
     let ids = position_ids(&prim.positions);
-    let degenerate_triangles = lod
-        .indices
-        .as_chunks::<3>()
-        .0
-        .iter()
-        .filter(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
-        .count();
+    let degenerate_triangles =
+        lod.indices.as_chunks::<3>().0.iter().filter(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2]).count();
     let mut used = vec![false; prim.positions.len()];
     for &i in &prim.indices {
         used[i as usize] = true;
     }
-    let tris: Vec<[Vec3; 3]> = lod
-        .indices
-        .as_chunks::<3>()
-        .0
-        .iter()
-        .map(|t| t.map(|i| prim.positions[i as usize]))
-        .collect();
+    let tris: Vec<[Vec3; 3]> =
+        lod.indices.as_chunks::<3>().0.iter().map(|t| t.map(|i| prim.positions[i as usize])).collect();
     let mut max_deviation = 0.0f32;
     if !tris.is_empty() {
         // One vertex per position is enough.
@@ -524,10 +483,7 @@ pub fn lod_stats(prim: &Primitive, lod: &Lod) -> LodStats {
             if !used[v] || std::mem::replace(&mut done[ids[v] as usize], true) {
                 continue;
             }
-            let d = tris
-                .iter()
-                .map(|t| point_triangle_distance(*p, t[0], t[1], t[2]))
-                .fold(f32::INFINITY, f32::min);
+            let d = tris.iter().map(|t| point_triangle_distance(*p, t[0], t[1], t[2])).fold(f32::INFINITY, f32::min);
             max_deviation = max_deviation.max(d);
         }
     }
@@ -535,10 +491,7 @@ pub fn lod_stats(prim: &Primitive, lod: &Lod) -> LodStats {
         triangles: lod.indices.len() / 3,
         vertices_used: {
             let mut seen = vec![false; prim.positions.len()];
-            lod.indices
-                .iter()
-                .filter(|&&i| !std::mem::replace(&mut seen[i as usize], true))
-                .count()
+            lod.indices.iter().filter(|&&i| !std::mem::replace(&mut seen[i as usize], true)).count()
         },
         error: lod.error,
         boundary_edges: open_edges(&ids, &lod.indices).len(),
@@ -558,14 +511,8 @@ mod tests {
         if name.starts_with("builtin:") {
             return asset::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
-        let path = format!(
-            "{}/../shared/assets/gltf/{name}",
-            env!("CARGO_MANIFEST_DIR")
-        );
-        assert!(
-            std::path::Path::new(&path).exists(),
-            "test asset missing: {path}"
-        );
+        let path = format!("{}/../shared/assets/gltf/{name}", env!("CARGO_MANIFEST_DIR"));
+        assert!(std::path::Path::new(&path).exists(), "test asset missing: {path}");
         asset::load(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
     }
 
@@ -715,10 +662,7 @@ mod tests {
                 sides.entry(key).or_default().push(v);
             }
         }
-        sides
-            .values()
-            .filter(|s| s.len() == 2 && s[0] != s[1])
-            .count()
+        sides.values().filter(|s| s.len() == 2 && s[0] != s[1]).count()
     }
 
     #[test]
@@ -730,16 +674,10 @@ mod tests {
             let original = open_edges(&ids, &prim.indices);
             let seams = seam_edges(prim);
             total_seams += seams;
-            eprintln!(
-                "{name} prim {pi}: {seams} seam edges, {} open edges in position space",
-                original.len()
-            );
+            eprintln!("{name} prim {pi}: {seams} seam edges, {} open edges in position space", original.len());
             for (l, lod) in lods.iter().enumerate() {
                 let open = open_edges(&ids, &lod.indices);
-                let cracks: Vec<_> = open
-                    .iter()
-                    .filter(|e| original.binary_search(e).is_err())
-                    .collect();
+                let cracks: Vec<_> = open.iter().filter(|e| original.binary_search(e).is_err()).collect();
                 assert!(
                     cracks.is_empty(),
                     "{name} prim {pi} LOD{}: {} new open edges (cracks), e.g. {:?}",
@@ -748,12 +686,7 @@ mod tests {
                     &cracks[..cracks.len().min(4)]
                 );
                 // Locked borders: every original open edge is still there.
-                assert_eq!(
-                    open.len(),
-                    original.len(),
-                    "{name} prim {pi} LOD{}: open borders changed",
-                    l + 1
-                );
+                assert_eq!(open.len(), original.len(), "{name} prim {pi} LOD{}: open borders changed", l + 1);
                 assert_eq!(lod_stats(prim, lod).boundary_edges, open.len());
             }
         }
@@ -765,11 +698,7 @@ mod tests {
         for name in ["CesiumMan/CesiumMan.glb", "Fox/Fox.glb", "builtin:humanoid"] {
             let model = load(name);
             let prim = &model.primitives[0];
-            assert_eq!(
-                generate_lods(prim, &DEFAULT_LOD_RATIOS),
-                generate_lods(prim, &DEFAULT_LOD_RATIOS),
-                "{name}"
-            );
+            assert_eq!(generate_lods(prim, &DEFAULT_LOD_RATIOS), generate_lods(prim, &DEFAULT_LOD_RATIOS), "{name}");
         }
     }
 
@@ -782,20 +711,8 @@ mod tests {
         assert_eq!(lods[0].error, 0.0);
         assert!(lods[1].triangle_count < lods[0].triangle_count);
         assert!(lods[2].triangle_count < lods[1].triangle_count);
-        let mut a: Vec<[u32; 3]> = lods[0]
-            .indices
-            .as_chunks::<3>()
-            .0
-            .iter()
-            .map(|t| [t[0], t[1], t[2]])
-            .collect();
-        let mut b: Vec<[u32; 3]> = prim
-            .indices
-            .as_chunks::<3>()
-            .0
-            .iter()
-            .map(|t| [t[0], t[1], t[2]])
-            .collect();
+        let mut a: Vec<[u32; 3]> = lods[0].indices.as_chunks::<3>().0.iter().map(|t| [t[0], t[1], t[2]]).collect();
+        let mut b: Vec<[u32; 3]> = prim.indices.as_chunks::<3>().0.iter().map(|t| [t[0], t[1], t[2]]).collect();
         // Vertex-cache optimisation reorders triangles and may rotate them.
         let canon = |t: &mut [u32; 3]| {
             let m = (0..3).min_by_key(|&k| t[k]).unwrap();
@@ -814,10 +731,7 @@ mod tests {
     #[test]
     fn lod_skin_influences_steer_collapses() {
         let n = 21usize;
-        let mut prim = Primitive {
-            skinned: true,
-            ..Default::default()
-        };
+        let mut prim = Primitive { skinned: true, ..Default::default() };
         for y in 0..n {
             for x in 0..n {
                 let (fx, fy) = (x as f32 / (n - 1) as f32, y as f32 / (n - 1) as f32);
@@ -838,8 +752,7 @@ mod tests {
             for x in 0..n - 1 {
                 let i = (y * n + x) as u32;
                 let m = n as u32;
-                prim.indices
-                    .extend_from_slice(&[i, i + 1, i + m + 1, i, i + m + 1, i + m]);
+                prim.indices.extend_from_slice(&[i, i + 1, i + m + 1, i, i + m + 1, i + m]);
             }
         }
         let spanning = |lod: &Lod| {
@@ -855,14 +768,7 @@ mod tests {
         };
         let ratios = [0.5, 0.3, 0.2];
         let aware = generate_lods(&prim, &ratios);
-        let blind = generate_lods_with(
-            &prim,
-            &ratios,
-            &LodOptions {
-                skin_weight: 0.0,
-                ..LodOptions::default()
-            },
-        );
+        let blind = generate_lods_with(&prim, &ratios, &LodOptions { skin_weight: 0.0, ..LodOptions::default() });
         for l in 0..ratios.len() {
             eprintln!(
                 "grid ratio {}: skin-aware {} tris, {} spanning, err {}; skin-blind {} tris, {} spanning",
@@ -891,17 +797,10 @@ mod tests {
     fn lod_unindexed_mesh_is_welded_and_stays_flat() {
         let model = load("Fox/Fox.glb");
         let prim = &model.primitives[0];
-        assert_eq!(
-            prim.indices,
-            (0..prim.positions.len() as u32).collect::<Vec<_>>()
-        );
+        assert_eq!(prim.indices, (0..prim.positions.len() as u32).collect::<Vec<_>>());
         let welded = weld(prim);
         assert!(welded.groups.is_some());
-        assert!(
-            welded.rep.len() * 3 < prim.positions.len(),
-            "{}",
-            welded.rep.len()
-        );
+        assert!(welded.rep.len() * 3 < prim.positions.len(), "{}", welded.rep.len());
         for lod in generate_lods(prim, &DEFAULT_LOD_RATIOS) {
             let (mut worst, mut sum, mut away) = (1.0f32, 0.0f32, 0);
             for t in lod.indices.as_chunks::<3>().0 {
@@ -932,8 +831,6 @@ mod tests {
     fn lod_of_empty_primitive_is_empty() {
         let lods = generate_lods(&Primitive::default(), &DEFAULT_LOD_RATIOS);
         assert_eq!(lods.len(), 3);
-        assert!(lods
-            .iter()
-            .all(|l| l.indices.is_empty() && l.vertices.is_empty()));
+        assert!(lods.iter().all(|l| l.indices.is_empty() && l.vertices.is_empty()));
     }
 }

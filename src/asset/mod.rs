@@ -36,10 +36,7 @@ pub enum AssetError {
 
 impl AssetError {
     pub fn invalid(path: &Path, msg: impl Into<String>) -> Self {
-        AssetError::Invalid {
-            path: path.to_path_buf(),
-            msg: msg.into(),
-        }
+        AssetError::Invalid { path: path.to_path_buf(), msg: msg.into() }
     }
 }
 
@@ -54,11 +51,7 @@ pub struct Transform {
 }
 
 impl Transform {
-    pub const IDENTITY: Transform = Transform {
-        translation: Vec3::ZERO,
-        rotation: Quat::IDENTITY,
-        scale: Vec3::ONE,
-    };
+    pub const IDENTITY: Transform = Transform { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE };
 
     /// The matrix T * R * S (column-major, column vectors), as glTF defines a node's local matrix.
     pub fn to_mat4(&self) -> Mat4 {
@@ -122,17 +115,12 @@ impl Skeleton {
     }
     pub fn palette_inverse_bind(&self, e: PaletteEntry) -> Mat4 {
         match e {
-            PaletteEntry::Joint { skin, joint } => {
-                self.skins[skin as usize].inverse_bind[joint as usize]
-            }
+            PaletteEntry::Joint { skin, joint } => self.skins[skin as usize].inverse_bind[joint as usize],
             PaletteEntry::Rigid { .. } => Mat4::IDENTITY,
         }
     }
     pub fn find(&self, name: &str) -> Option<u32> {
-        self.nodes
-            .iter()
-            .position(|n| n.name == name)
-            .map(|i| i as u32)
+        self.nodes.iter().position(|n| n.name == name).map(|i| i as u32)
     }
 }
 
@@ -278,11 +266,7 @@ impl Model {
 
     /// Find a clip by name, or by index written as a number (unnamed clips), or `#N`.
     pub fn find_clip(&self, key: &str) -> Option<usize> {
-        if let Some(i) = self
-            .clips
-            .iter()
-            .position(|c| c.name.as_deref() == Some(key))
-        {
+        if let Some(i) = self.clips.iter().position(|c| c.name.as_deref() == Some(key)) {
             return Some(i);
         }
         let k = key.strip_prefix('#').unwrap_or(key);
@@ -296,10 +280,7 @@ pub fn load(source: &str) -> Result<Model> {
         return builtin::build(name).ok_or_else(|| {
             AssetError::invalid(
                 Path::new(source),
-                format!(
-                    "unknown built-in '{name}' (known: {})",
-                    builtin::NAMES.join(", ")
-                ),
+                format!("unknown built-in '{name}' (known: {})", builtin::NAMES.join(", ")),
             )
         });
     }
@@ -321,38 +302,23 @@ impl Model {
             return Err(err("no materials (a default one must be added)".into()));
         }
         for (mi, m) in self.materials.iter().enumerate() {
-            for t in [m.base_color_texture, m.normal_texture]
-                .into_iter()
-                .flatten()
-            {
+            for t in [m.base_color_texture, m.normal_texture].into_iter().flatten() {
                 if t >= self.textures.len() {
-                    return Err(err(format!(
-                        "material {mi} uses texture {t} of {}",
-                        self.textures.len()
-                    )));
+                    return Err(err(format!("material {mi} uses texture {t} of {}", self.textures.len())));
                 }
             }
         }
         for (ti, t) in self.textures.iter().enumerate() {
             if t.rgba.len() != t.width as usize * t.height as usize * 4 {
-                return Err(err(format!(
-                    "texture {ti} has {} bytes for {}x{} RGBA8",
-                    t.rgba.len(),
-                    t.width,
-                    t.height
-                )));
+                return Err(err(format!("texture {ti} has {} bytes for {}x{} RGBA8", t.rgba.len(), t.width, t.height)));
             }
         }
         let palette = self.skeleton.palette.len();
         for (pi, p) in self.primitives.iter().enumerate() {
-            validate_primitive(p, palette, self.materials.len())
-                .map_err(|m| err(format!("primitive {pi}: {m}")))?;
+            validate_primitive(p, palette, self.materials.len()).map_err(|m| err(format!("primitive {pi}: {m}")))?;
         }
         if self.vertex_count() > MAX_VERTICES {
-            return Err(err(format!(
-                "{} vertices; the limit is {MAX_VERTICES}",
-                self.vertex_count()
-            )));
+            return Err(err(format!("{} vertices; the limit is {MAX_VERTICES}", self.vertex_count())));
         }
         Ok(())
     }
@@ -368,36 +334,25 @@ impl Skeleton {
         }
         for (i, node) in self.nodes.iter().enumerate() {
             if node.parent.is_some_and(|p| p as usize >= i) {
-                return Err(format!(
-                    "node {i} '{}' does not come after its parent",
-                    node.name
-                ));
+                return Err(format!("node {i} '{}' does not come after its parent", node.name));
             }
         }
         for (si, s) in self.skins.iter().enumerate() {
             if s.joints.len() != s.inverse_bind.len() {
-                return Err(format!(
-                    "skin {si}: {} joints, {} inverse binds",
-                    s.joints.len(),
-                    s.inverse_bind.len()
-                ));
+                return Err(format!("skin {si}: {} joints, {} inverse binds", s.joints.len(), s.inverse_bind.len()));
             }
             if s.joints.iter().any(|&j| j as usize >= n) {
                 return Err(format!("skin {si} has a joint outside the skeleton"));
             }
         }
         if self.palette.len() > MAX_PALETTE {
-            return Err(format!(
-                "{} palette entries; the limit is {MAX_PALETTE}",
-                self.palette.len()
-            ));
+            return Err(format!("{} palette entries; the limit is {MAX_PALETTE}", self.palette.len()));
         }
         for (i, &e) in self.palette.iter().enumerate() {
             let ok = match e {
-                PaletteEntry::Joint { skin, joint } => self
-                    .skins
-                    .get(skin as usize)
-                    .is_some_and(|s| (joint as usize) < s.joints.len()),
+                PaletteEntry::Joint { skin, joint } => {
+                    self.skins.get(skin as usize).is_some_and(|s| (joint as usize) < s.joints.len())
+                }
                 PaletteEntry::Rigid { node } => (node as usize) < n,
             };
             if !ok {
@@ -410,10 +365,7 @@ impl Skeleton {
 
 fn validate_clip(clip: &Clip, nodes: usize) -> std::result::Result<(), String> {
     if !(clip.duration.is_finite() && clip.duration >= 0.0) {
-        return Err(format!(
-            "duration {} is not a finite non-negative number",
-            clip.duration
-        ));
+        return Err(format!("duration {} is not a finite non-negative number", clip.duration));
     }
     for (i, ch) in clip.channels.iter().enumerate() {
         if ch.node as usize >= nodes {
@@ -425,17 +377,9 @@ fn validate_clip(clip: &Clip, nodes: usize) -> std::result::Result<(), String> {
         if ch.times.windows(2).any(|w| w[1] < w[0]) {
             return Err(format!("channel {i} has decreasing key times"));
         }
-        let per_key = if ch.interpolation == Interpolation::CubicSpline {
-            3
-        } else {
-            1
-        };
+        let per_key = if ch.interpolation == Interpolation::CubicSpline { 3 } else { 1 };
         if ch.values.len() != ch.times.len() * per_key {
-            return Err(format!(
-                "channel {i}: {} values for {} keys",
-                ch.values.len(),
-                ch.times.len()
-            ));
+            return Err(format!("channel {i}: {} values for {} keys", ch.values.len(), ch.times.len()));
         }
         if ch.values.iter().any(|v| !v.is_finite()) {
             return Err(format!("channel {i} has a non-finite value"));
@@ -444,27 +388,16 @@ fn validate_clip(clip: &Clip, nodes: usize) -> std::result::Result<(), String> {
     Ok(())
 }
 
-fn validate_primitive(
-    p: &Primitive,
-    palette: usize,
-    materials: usize,
-) -> std::result::Result<(), String> {
+fn validate_primitive(p: &Primitive, palette: usize, materials: usize) -> std::result::Result<(), String> {
     let n = p.positions.len();
-    let lens = [
-        p.normals.len(),
-        p.tangents.len(),
-        p.uvs.len(),
-        p.joints.len(),
-        p.weights.len(),
-    ];
+    let lens = [p.normals.len(), p.tangents.len(), p.uvs.len(), p.joints.len(), p.weights.len()];
     if lens.iter().any(|&l| l != n) {
-        return Err(format!("attribute arrays differ in length: {n} positions, [normals, tangents, uvs, joints, weights] = {lens:?}"));
+        return Err(format!(
+            "attribute arrays differ in length: {n} positions, [normals, tangents, uvs, joints, weights] = {lens:?}"
+        ));
     }
     if !p.indices.len().is_multiple_of(3) {
-        return Err(format!(
-            "{} indices is not a triangle list",
-            p.indices.len()
-        ));
+        return Err(format!("{} indices is not a triangle list", p.indices.len()));
     }
     if let Some(i) = p.indices.iter().find(|&&i| i as usize >= n) {
         return Err(format!("index {i} >= vertex count {n}"));
@@ -473,16 +406,12 @@ fn validate_primitive(
         return Err(format!("material {} of {materials}", p.material));
     }
     if p.joints.iter().flatten().any(|&j| j as usize >= palette) {
-        return Err(format!(
-            "a joint index is outside the palette ({palette} entries)"
-        ));
+        return Err(format!("a joint index is outside the palette ({palette} entries)"));
     }
     for (v, w) in p.weights.iter().enumerate() {
         let sum: f32 = w.iter().sum();
         if w.iter().any(|x| !x.is_finite()) || (sum - 1.0).abs() > 1e-3 {
-            return Err(format!(
-                "vertex {v} has weights {w:?} (must be finite and sum to 1)"
-            ));
+            return Err(format!("vertex {v} has weights {w:?} (must be finite and sum to 1)"));
         }
     }
     Ok(())

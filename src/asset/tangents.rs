@@ -71,22 +71,14 @@ fn usable_faces(p: &Primitive) -> Vec<usize> {
         let extent = pa.max(pb).max(pc) - pa.min(pb).min(pc);
         a != b && b != c && a != c && area > 0.0 && area.is_finite() && extent.is_finite()
     };
-    let faces: Vec<usize> = (0..p.indices.len() / 3)
-        .filter(|&f| ok(&p.indices[f * 3..f * 3 + 3]))
-        .collect();
+    let faces: Vec<usize> = (0..p.indices.len() / 3).filter(|&f| ok(&p.indices[f * 3..f * 3 + 3])).collect();
     // The grid spans all faces together, so their combined extent must be finite too.
     let (lo, hi) = faces
         .iter()
         .flat_map(|&f| &p.indices[f * 3..f * 3 + 3])
-        .fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(lo, hi), &i| {
-                (
-                    lo.min(p.positions[i as usize]),
-                    hi.max(p.positions[i as usize]),
-                )
-            },
-        );
+        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &i| {
+            (lo.min(p.positions[i as usize]), hi.max(p.positions[i as usize]))
+        });
     if faces.is_empty() || !(hi - lo).is_finite() {
         return Vec::new();
     }
@@ -101,11 +93,7 @@ fn corner_tangents(prim: &Primitive) -> Vec<Vec4> {
     if faces.is_empty() {
         return out;
     }
-    let mut g = Corners {
-        p: prim,
-        faces,
-        out,
-    };
+    let mut g = Corners { p: prim, faces, out };
     // Belt and braces: should the translated C still index out of bounds on some input,
     // fall back to perpendicular tangents rather than abort the import.
     let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -120,10 +108,7 @@ fn corner_tangents(prim: &Primitive) -> Vec<Vec4> {
 
 /// A unit vector perpendicular to `n`, w = +1: the tangent when nothing better exists.
 fn fallback(n: Vec3) -> Vec4 {
-    n.try_normalize()
-        .unwrap_or(Vec3::Z)
-        .any_orthonormal_vector()
-        .extend(1.0)
+    n.try_normalize().unwrap_or(Vec3::Z).any_orthonormal_vector().extend(1.0)
 }
 
 /// Make a corner tangent exactly what the renderer expects: perpendicular to the normal
@@ -158,10 +143,7 @@ fn assign(prim: &mut Primitive, corners: &[Vec4]) {
             Some(t0) if same(t0, t) => {}
             Some(_) => {
                 let list = copies.entry(v).or_default();
-                let k = match list
-                    .iter()
-                    .find(|&&k| tangents[k].is_some_and(|tk| same(tk, t)))
-                {
+                let k = match list.iter().find(|&&k| tangents[k].is_some_and(|tk| same(tk, t))) {
                     Some(&k) => k,
                     None => {
                         let k = duplicate(prim, v);
@@ -174,9 +156,7 @@ fn assign(prim: &mut Primitive, corners: &[Vec4]) {
             }
         }
     }
-    prim.tangents = (0..tangents.len())
-        .map(|i| tangents[i].unwrap_or_else(|| fallback(normal(prim, i))))
-        .collect();
+    prim.tangents = (0..tangents.len()).map(|i| tangents[i].unwrap_or_else(|| fallback(normal(prim, i)))).collect();
 }
 
 /// Append a copy of vertex `v` (every per-vertex array that has it) and return its index.
@@ -206,14 +186,8 @@ mod tests {
         assert_eq!(p.tangents.len(), p.positions.len());
         for (t, n) in p.tangents.iter().zip(&p.normals) {
             assert!(t.is_finite(), "tangent {t}");
-            assert!(
-                (t.truncate().length() - 1.0).abs() < 1e-4,
-                "tangent {t} not unit"
-            );
-            assert!(
-                t.truncate().dot(*n).abs() < 1e-3,
-                "tangent {t} not perpendicular to {n}"
-            );
+            assert!((t.truncate().length() - 1.0).abs() < 1e-4, "tangent {t} not unit");
+            assert!(t.truncate().dot(*n).abs() < 1e-3, "tangent {t} not perpendicular to {n}");
             assert!(t.w == 1.0 || t.w == -1.0, "w = {}", t.w);
         }
     }
@@ -221,10 +195,7 @@ mod tests {
     /// Per triangle, dP/du and dP/dv from positions and UVs (None for degenerate UVs).
     fn uv_gradients(p: &Primitive, tri: &[u32]) -> Option<(Vec3, Vec3)> {
         let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
-        let (e1, e2) = (
-            p.positions[b] - p.positions[a],
-            p.positions[c] - p.positions[a],
-        );
+        let (e1, e2) = (p.positions[b] - p.positions[a], p.positions[c] - p.positions[a]);
         let (d1, d2) = (p.uvs[b] - p.uvs[a], p.uvs[c] - p.uvs[a]);
         let det = d1.x * d2.y - d2.x * d1.y;
         if det.abs() < 1e-8 {
@@ -254,14 +225,8 @@ mod tests {
             }
         }
         assert!(corners > 20_000, "{corners} corners with usable UVs");
-        assert!(
-            along_u * 100 > corners * 97,
-            "{along_u} of {corners} tangents along dP/du"
-        );
-        assert!(
-            along_v * 100 > corners * 97,
-            "{along_v} of {corners} handedness signs agree"
-        );
+        assert!(along_u * 100 > corners * 97, "{along_u} of {corners} tangents along dP/du");
+        assert!(along_v * 100 > corners * 97, "{along_v} of {corners} handedness signs agree");
     }
 
     fn quad(uvs: [Vec2; 4]) -> Primitive {
@@ -282,10 +247,7 @@ mod tests {
         let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
         generate(&mut p);
         assert_well_formed(&p);
-        assert!(p
-            .tangents
-            .iter()
-            .all(|t| t.abs_diff_eq(Vec4::new(1.0, 0.0, 0.0, 1.0), 1e-5)));
+        assert!(p.tangents.iter().all(|t| t.abs_diff_eq(Vec4::new(1.0, 0.0, 0.0, 1.0), 1e-5)));
         assert_eq!(p.positions.len(), 4, "nothing to split");
     }
 
@@ -305,15 +267,9 @@ mod tests {
     fn collapsed_or_huge_geometry_does_not_reach_the_crate_grid() {
         // Every position equal: the crate's hash grid has zero extent (it would index out of
         // bounds); an overflowing extent is the same failure.
-        for positions in [
-            vec![Vec3::ONE; 4],
-            vec![
-                Vec3::splat(-3e38),
-                Vec3::new(3e38, -3e38, 0.0),
-                Vec3::splat(3e38),
-                Vec3::ZERO,
-            ],
-        ] {
+        for positions in
+            [vec![Vec3::ONE; 4], vec![Vec3::splat(-3e38), Vec3::new(3e38, -3e38, 0.0), Vec3::splat(3e38), Vec3::ZERO]]
+        {
             let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
             p.positions = positions;
             assert!(super::usable_faces(&p).is_empty());
@@ -330,11 +286,7 @@ mod tests {
         let mut p = quad([Vec2::new(0.5, 0.0), Vec2::X, Vec2::new(0.5, 1.0), Vec2::ONE]);
         generate(&mut p);
         assert_well_formed(&p);
-        let w: Vec<f32> = p
-            .indices
-            .iter()
-            .map(|&i| p.tangents[i as usize].w)
-            .collect();
+        let w: Vec<f32> = p.indices.iter().map(|&i| p.tangents[i as usize].w).collect();
         assert!(w[..3].iter().all(|&x| x == w[0]) && w[3..].iter().all(|&x| x == w[3]));
         assert_ne!(w[0], w[3], "mirrored halves must differ in handedness");
         assert_eq!(p.positions.len(), 6, "the two shared vertices are split");

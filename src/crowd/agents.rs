@@ -140,9 +140,7 @@ impl Crowd {
             stroll: 0.75 * space.entries[1].speed,
             walk_time: desc.walk_time,
             stop_time: desc.stop_time,
-            margin: (3.0 * desc.personal_space)
-                .max(4.0 * desc.scale)
-                .min(0.25 * half),
+            margin: (3.0 * desc.personal_space).max(4.0 * desc.scale).min(0.25 * half),
         };
         let mut place_rng = Rng::new(seed, u64::MAX);
         let positions = place(desc, &mut place_rng);
@@ -151,15 +149,7 @@ impl Crowd {
             .enumerate()
             .map(|(i, p)| new_agent(desc, &params, &space, terrain, p, Rng::new(seed, i as u64)))
             .collect();
-        Crowd {
-            agents,
-            space,
-            params,
-            grid: SpatialGrid::default(),
-            half,
-            scratch: Vec::new(),
-            vel: Vec::new(),
-        }
+        Crowd { agents, space, params, grid: SpatialGrid::default(), half, scratch: Vec::new(), vel: Vec::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -188,16 +178,10 @@ impl Crowd {
         self.scratch.clear();
         self.scratch.extend(self.agents.iter().map(|a| a.pos));
         self.vel.clear();
-        self.vel
-            .extend(self.agents.iter().map(|a| forward(a.heading) * a.speed));
-        self.grid
-            .build(&self.scratch, AVOID_RANGE * self.params.space);
+        self.vel.extend(self.agents.iter().map(|a| forward(a.heading) * a.speed));
+        self.grid.build(&self.scratch, AVOID_RANGE * self.params.space);
         let (p, half) = (&self.params, self.half);
-        let near = Near {
-            pos: &self.scratch,
-            vel: &self.vel,
-            grid: &self.grid,
-        };
+        let near = Near { pos: &self.scratch, vel: &self.vel, grid: &self.grid };
         for (i, a) in self.agents.iter_mut().enumerate() {
             decide(a, p, dt, half);
             steer(a, i, &near, p, dt, half);
@@ -216,10 +200,7 @@ impl Crowd {
         self.scratch.clear();
         self.scratch.extend(self.agents.iter().map(|a| a.pos));
         self.grid.build(&self.scratch, self.params.space);
-        let (min_d, limit) = (
-            self.params.min_dist,
-            PUSH_MPS * self.params.scale.max(0.3) * dt,
-        );
+        let (min_d, limit) = (self.params.min_dist, PUSH_MPS * self.params.scale.max(0.3) * dt);
         let inner = self.half - 0.25 * self.params.margin;
         for (i, a) in self.agents.iter_mut().enumerate() {
             let p = self.scratch[i];
@@ -228,16 +209,11 @@ impl Crowd {
                 let off = p - self.scratch[j];
                 let d = off.length();
                 if j != i && d < min_d {
-                    let dir = if d > 1e-6 {
-                        off / d
-                    } else {
-                        forward(i as f32 - j as f32)
-                    };
+                    let dir = if d > 1e-6 { off / d } else { forward(i as f32 - j as f32) };
                     push += dir * 0.5 * (min_d - d);
                 }
             });
-            a.pos =
-                (p + push.clamp_length_max(limit)).clamp(Vec2::splat(-inner), Vec2::splat(inner));
+            a.pos = (p + push.clamp_length_max(limit)).clamp(Vec2::splat(-inner), Vec2::splat(inner));
         }
     }
 
@@ -265,14 +241,8 @@ impl Crowd {
 
     /// Ground-plane bounds (min, max) of all agents (world x, z).
     pub fn bounds(&self) -> (Vec2, Vec2) {
-        let lo = self
-            .agents
-            .iter()
-            .fold(Vec2::splat(f32::MAX), |m, a| m.min(a.pos));
-        let hi = self
-            .agents
-            .iter()
-            .fold(Vec2::splat(f32::MIN), |m, a| m.max(a.pos));
+        let lo = self.agents.iter().fold(Vec2::splat(f32::MAX), |m, a| m.min(a.pos));
+        let hi = self.agents.iter().fold(Vec2::splat(f32::MIN), |m, a| m.max(a.pos));
         (lo, hi)
     }
 
@@ -304,38 +274,23 @@ fn place(desc: &CrowdDesc, rng: &mut Rng) -> Vec<Vec2> {
         Placement::Disc => {
             let r = desc.placement_radius();
             let golden = PI * (3.0 - 5f32.sqrt());
-            (0..n)
-                .map(|i| c + forward(i as f32 * golden) * r * ((i as f32 + 0.5) / n as f32).sqrt())
-                .collect()
+            (0..n).map(|i| c + forward(i as f32 * golden) * r * ((i as f32 + 0.5) / n as f32).sqrt()).collect()
         }
         Placement::Random => {
             let r = desc.placement_radius();
-            (0..n)
-                .map(|_| c + forward(rng.range(0.0, TAU)) * r * rng.unit().sqrt())
-                .collect()
+            (0..n).map(|_| c + forward(rng.range(0.0, TAU)) * r * rng.unit().sqrt()).collect()
         }
     }
 }
 
-fn new_agent(
-    desc: &CrowdDesc,
-    p: &Params,
-    space: &BlendSpace,
-    terrain: &Terrain,
-    pos: Vec2,
-    mut rng: Rng,
-) -> Agent {
+fn new_agent(desc: &CrowdDesc, p: &Params, space: &BlendSpace, terrain: &Terrain, pos: Vec2, mut rng: Rng) -> Agent {
     let inner = terrain.half_size() - 0.25 * p.margin;
     let pos = pos.clamp(Vec2::splat(-inner), Vec2::splat(inner));
     let cruise = rng.range(desc.speed[0], desc.speed[1]);
     let (wt, st) = (p.walk_time, p.stop_time);
     let stop_share = (st[0] + st[1]) / (st[0] + st[1] + wt[0] + wt[1]).max(1e-6);
     let stopped = p.behaviour == Behaviour::Idle || cruise <= 0.0 || rng.unit() < stop_share;
-    let timer = if stopped {
-        rng.range(0.0, st[1])
-    } else {
-        rng.range(0.0, wt[1])
-    };
+    let timer = if stopped { rng.range(0.0, st[1]) } else { rng.range(0.0, wt[1]) };
     let speed = if stopped { 0.0 } else { cruise };
     let goal = random_goal(&mut rng, terrain.half_size() - p.margin);
     let mut weights = space.weights(speed);
@@ -392,11 +347,7 @@ fn decide(a: &mut Agent, p: &Params, dt: f32, half: f32) {
 }
 
 fn toggle_stop(a: &mut Agent, p: &Params, stop: bool) {
-    let (lo, hi) = if stop {
-        (p.stop_time[0], p.stop_time[1])
-    } else {
-        (p.walk_time[0], p.walk_time[1])
-    };
+    let (lo, hi) = if stop { (p.stop_time[0], p.stop_time[1]) } else { (p.walk_time[0], p.walk_time[1]) };
     if stop && hi <= 0.0 {
         a.timer = a.rng.range(p.walk_time[0], p.walk_time[1]);
         return;
@@ -432,8 +383,7 @@ fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, dt: f32, half: f32) {
     desired += sep * SEPARATION_GAIN;
     if let Some(d) = desired.try_normalize() {
         if !a.stopped || a.speed > 0.05 {
-            let turn =
-                (angle_diff(heading_of(d), a.heading) * TURN_GAIN).clamp(-p.turn_rate, p.turn_rate);
+            let turn = (angle_diff(heading_of(d), a.heading) * TURN_GAIN).clamp(-p.turn_rate, p.turn_rate);
             a.heading = angle_diff(a.heading + turn * dt, 0.0);
         }
     }
@@ -527,10 +477,7 @@ mod tests {
     }
 
     fn max_jump(a: &[Vec3], b: &[Vec3]) -> f32 {
-        a.iter()
-            .zip(b)
-            .map(|(p, q)| p.distance(*q))
-            .fold(0.0, f32::max)
+        a.iter().zip(b).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max)
     }
 
     #[test]
@@ -560,21 +507,13 @@ mod tests {
                 continue;
             }
             for (i, a) in c.agents().iter().enumerate() {
-                let near = c
-                    .agents()
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, b)| *j != i && b.pos.distance(a.pos) < 0.35);
+                let near = c.agents().iter().enumerate().filter(|(j, b)| *j != i && b.pos.distance(a.pos) < 0.35);
                 close += near.count().min(1);
                 total += 1;
             }
         }
         let share = close as f32 / total as f32;
-        assert!(
-            share < 0.02,
-            "{:.1} % of agents closer than 0.35 m to another",
-            share * 100.0
-        );
+        assert!(share < 0.02, "{:.1} % of agents closer than 0.35 m to another", share * 100.0);
     }
 
     #[test]
@@ -609,9 +548,7 @@ mod tests {
 
     #[test]
     fn agents_phase_sync_across_speed_changes() {
-        let s = scene(
-            "count = 50\nspeed = [0.5, 3.5]\nwalk_time = [1.0, 3.0]\nstop_time = [0.5, 1.0]\n",
-        );
+        let s = scene("count = 50\nspeed = [0.5, 3.5]\nwalk_time = [1.0, 3.0]\nstop_time = [0.5, 1.0]\n");
         let (mut c, t) = crowd(&s, 2);
         let (wd, rd) = (builtin::WALK_CYCLE_S, builtin::RUN_CYCLE_S);
         let mut blended = 0;
@@ -624,10 +561,7 @@ mod tests {
                 assert!(d < 1e-4 || d > 1.0 - 1e-4, "{l:?}");
                 let sum: f32 = l.iter().map(|l| l.weight).sum();
                 assert!((sum - 1.0).abs() < 1e-5);
-                assert!(l
-                    .iter()
-                    .zip([builtin::IDLE_CYCLE_S, wd, rd, 0.0])
-                    .all(|(l, d)| l.time >= 0.0 && l.time <= d));
+                assert!(l.iter().zip([builtin::IDLE_CYCLE_S, wd, rd, 0.0]).all(|(l, d)| l.time >= 0.0 && l.time <= d));
                 blended += (l[1].weight > 0.0 && l[2].weight > 0.0) as usize;
             }
         }
@@ -642,13 +576,7 @@ mod tests {
             c.update(DT, t);
             let now = (joints(m, &c.layers(0)), c.agents()[0].weights);
             jump = jump.max(max_jump(&prev.0, &now.0));
-            dw = dw.max(
-                prev.1
-                    .iter()
-                    .zip(&now.1)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f32::max),
-            );
+            dw = dw.max(prev.1.iter().zip(&now.1).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max));
             prev = now;
         }
         (jump, dw)
@@ -671,30 +599,15 @@ mod tests {
         let mut instant: f32 = 0.0;
         for k in 0..40 {
             l[1].time = k as f32 / 40.0 * builtin::WALK_CYCLE_S;
-            let idle = [Layer {
-                weight: 1.0,
-                ..l[0]
-            }];
-            let walk = [Layer {
-                weight: 1.0,
-                ..l[1]
-            }];
+            let idle = [Layer { weight: 1.0, ..l[0] }];
+            let walk = [Layer { weight: 1.0, ..l[1] }];
             instant = instant.max(max_jump(&joints(&m, &idle), &joints(&m, &walk)));
         }
         let limit = DT / 0.25 + 1e-5;
-        assert!(
-            stop_dw <= limit && start_dw <= limit,
-            "weights step {stop_dw} / {start_dw}"
-        );
+        assert!(stop_dw <= limit && start_dw <= limit, "weights step {stop_dw} / {start_dw}");
         for (what, j) in [("stop", stop_jump), ("start", start_jump)] {
-            assert!(
-                j < 1.5 * walk_jump,
-                "{what}: {j} m per frame, walking alone {walk_jump}"
-            );
-            assert!(
-                j < 0.25 * instant,
-                "{what}: {j} m per frame vs an instant switch's {instant}"
-            );
+            assert!(j < 1.5 * walk_jump, "{what}: {j} m per frame, walking alone {walk_jump}");
+            assert!(j < 0.25 * instant, "{what}: {j} m per frame vs an instant switch's {instant}");
         }
     }
 

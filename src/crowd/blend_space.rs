@@ -73,12 +73,7 @@ impl BlendSpace {
                     msg: format!("clip '{}' has no duration", r.name),
                 });
             }
-            entries.push(Entry {
-                clip: clip as u32,
-                duration,
-                speed: r.speed,
-                phase: r.phase,
-            });
+            entries.push(Entry { clip: clip as u32, duration, speed: r.speed, phase: r.phase });
         }
         Ok(BlendSpace::new(entries))
     }
@@ -132,39 +127,23 @@ impl BlendSpace {
     pub fn layers(&self, w: &[f32; MAX_LAYERS], phase: f32, idle_t: f32) -> [Layer; MAX_LAYERS] {
         let mut out = [Layer::default(); MAX_LAYERS];
         for (i, e) in self.entries.iter().enumerate() {
-            let time = if i == 0 {
-                idle_t.rem_euclid(e.duration)
-            } else {
-                (phase + e.phase).rem_euclid(1.0) * e.duration
-            };
-            out[i] = Layer {
-                clip: e.clip,
-                time: time.min(e.duration),
-                weight: w[i],
-            };
+            let time =
+                if i == 0 { idle_t.rem_euclid(e.duration) } else { (phase + e.phase).rem_euclid(1.0) * e.duration };
+            out[i] = Layer { clip: e.clip, time: time.min(e.duration), weight: w[i] };
         }
         out
     }
 }
 
 fn clip_names(model: &Model) -> String {
-    let names: Vec<String> = model
-        .clips
-        .iter()
-        .enumerate()
-        .map(|(i, c)| c.label(i))
-        .collect();
+    let names: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
     names.join(", ")
 }
 
 /// Move weights `w` towards `target` along the straight line between them by at most
 /// `max_step` in any component (both sum to 1, so the result does too).
 pub fn crossfade(w: &mut [f32; MAX_LAYERS], target: &[f32; MAX_LAYERS], max_step: f32) {
-    let d = w
-        .iter()
-        .zip(target)
-        .map(|(a, b)| (b - a).abs())
-        .fold(0.0, f32::max);
+    let d = w.iter().zip(target).map(|(a, b)| (b - a).abs()).fold(0.0, f32::max);
     if d <= max_step || d == 0.0 {
         *w = *target;
         return;
@@ -178,30 +157,13 @@ pub fn crossfade(w: &mut [f32; MAX_LAYERS], target: &[f32; MAX_LAYERS], max_step
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::asset::builtin::{
-        IDLE_CYCLE_S, RUN_CYCLE_S, RUN_SPEED_MPS, WALK_CYCLE_S, WALK_SPEED_MPS,
-    };
+    use crate::asset::builtin::{IDLE_CYCLE_S, RUN_CYCLE_S, RUN_SPEED_MPS, WALK_CYCLE_S, WALK_SPEED_MPS};
 
     pub(crate) fn builtin_space() -> BlendSpace {
         BlendSpace::new(vec![
-            Entry {
-                clip: 0,
-                duration: IDLE_CYCLE_S,
-                speed: 0.0,
-                phase: 0.0,
-            },
-            Entry {
-                clip: 1,
-                duration: WALK_CYCLE_S,
-                speed: WALK_SPEED_MPS,
-                phase: 0.0,
-            },
-            Entry {
-                clip: 2,
-                duration: RUN_CYCLE_S,
-                speed: RUN_SPEED_MPS,
-                phase: 0.0,
-            },
+            Entry { clip: 0, duration: IDLE_CYCLE_S, speed: 0.0, phase: 0.0 },
+            Entry { clip: 1, duration: WALK_CYCLE_S, speed: WALK_SPEED_MPS, phase: 0.0 },
+            Entry { clip: 2, duration: RUN_CYCLE_S, speed: RUN_SPEED_MPS, phase: 0.0 },
         ])
     }
 
@@ -236,12 +198,7 @@ mod tests {
             let v = k as f32 * 0.1;
             let w = bs.weights(v);
             let c = bs.cycle_rate(v, &w);
-            let stride: f32 = bs
-                .entries
-                .iter()
-                .zip(&w)
-                .map(|(e, wi)| e.stride() * wi)
-                .sum();
+            let stride: f32 = bs.entries.iter().zip(&w).map(|(e, wi)| e.stride() * wi).sum();
             assert!((stride * c - v).abs() < 1e-4, "at {v}: {stride} m x {c} /s");
         }
         let w = bs.weights(WALK_SPEED_MPS);

@@ -50,10 +50,7 @@ impl SpatialGrid {
     }
 
     fn cell_of(&self, p: Vec2) -> (i32, i32) {
-        (
-            (p.x / self.cell).floor() as i32,
-            (p.y / self.cell).floor() as i32,
-        )
+        ((p.x / self.cell).floor() as i32, (p.y / self.cell).floor() as i32)
     }
 
     /// Call `f(j)` for every point j in the 3x3 cells around `p` (a superset of those within
@@ -82,9 +79,7 @@ mod tests {
     #[test]
     fn grid_finds_exactly_the_brute_force_neighbours() {
         let mut r = Rng::new(5, 0);
-        let pts: Vec<Vec2> = (0..500)
-            .map(|_| Vec2::new(r.range(-20.0, 20.0), r.range(-20.0, 20.0)))
-            .collect();
+        let pts: Vec<Vec2> = (0..500).map(|_| Vec2::new(r.range(-20.0, 20.0), r.range(-20.0, 20.0))).collect();
         let mut g = SpatialGrid::default();
         g.build(&pts, 1.5);
         for (i, p) in pts.iter().enumerate() {
@@ -95,9 +90,7 @@ mod tests {
                 }
             });
             near.sort();
-            let brute: Vec<usize> = (0..pts.len())
-                .filter(|&j| j != i && pts[j].distance(*p) < 1.5)
-                .collect();
+            let brute: Vec<usize> = (0..pts.len()).filter(|&j| j != i && pts[j].distance(*p) < 1.5).collect();
             assert_eq!(near, brute);
         }
     }

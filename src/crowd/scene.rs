@@ -50,9 +50,7 @@ pub struct Scene {
 impl Scene {
     /// Seed of crowd `i`: its own `seed`, else the scene's seed plus `i`.
     pub fn crowd_seed(&self, i: usize) -> u64 {
-        self.crowds[i]
-            .seed
-            .unwrap_or(self.seed.wrapping_add(i as u64))
+        self.crowds[i].seed.unwrap_or(self.seed.wrapping_add(i as u64))
     }
 }
 
@@ -89,12 +87,7 @@ pub struct CameraDesc {
 
 impl Default for CameraDesc {
     fn default() -> Self {
-        CameraDesc {
-            auto: true,
-            eye: [0.0, 30.0, -60.0],
-            target: [0.0, 0.0, 0.0],
-            fov_y_deg: 50.0,
-        }
+        CameraDesc { auto: true, eye: [0.0, 30.0, -60.0], target: [0.0, 0.0, 0.0], fov_y_deg: 50.0 }
     }
 }
 
@@ -114,12 +107,7 @@ pub struct LightDesc {
 
 impl Default for LightDesc {
     fn default() -> Self {
-        LightDesc {
-            direction: [0.4, 1.0, 0.3],
-            color: [1.0, 0.96, 0.9],
-            intensity: 1.0,
-            ambient: [0.18, 0.2, 0.24],
-        }
+        LightDesc { direction: [0.4, 1.0, 0.3], color: [1.0, 0.96, 0.9], intensity: 1.0, ambient: [0.18, 0.2, 0.24] }
     }
 }
 
@@ -141,13 +129,7 @@ pub struct TerrainDesc {
 
 impl Default for TerrainDesc {
     fn default() -> Self {
-        TerrainDesc {
-            size: 200.0,
-            resolution: 128,
-            height: 4.0,
-            hills: 60.0,
-            seed: 1,
-        }
+        TerrainDesc { size: 200.0, resolution: 128, height: 4.0, hills: 60.0, seed: 1 }
     }
 }
 
@@ -295,9 +277,7 @@ impl CrowdDesc {
 
     /// Radius of the disc the agents start in (m).
     pub fn placement_radius(&self) -> f32 {
-        self.radius.unwrap_or_else(|| {
-            self.spacing * (self.count as f32 / std::f32::consts::PI).sqrt() * 1.05
-        })
+        self.radius.unwrap_or_else(|| self.spacing * (self.count as f32 / std::f32::consts::PI).sqrt() * 1.05)
     }
 
     /// Half the side (grid) or the radius (disc, random) of the start area (m).
@@ -313,23 +293,14 @@ impl CrowdDesc {
 }
 
 fn role(c: &ClipDesc, default_speed: f32) -> ClipRole {
-    ClipRole {
-        name: c.name.clone(),
-        speed: c.speed.unwrap_or(default_speed),
-        phase: c.phase.unwrap_or(0.0),
-    }
+    ClipRole { name: c.name.clone(), speed: c.speed.unwrap_or(default_speed), phase: c.phase.unwrap_or(0.0) }
 }
 
 /// A scene error, displayed as one line: `FILE:LINE[:COL]: MESSAGE`.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("{}:{line}{}: {msg}", path.display(), col.map(|c| format!(":{c}")).unwrap_or_default())]
-    At {
-        path: PathBuf,
-        line: usize,
-        col: Option<usize>,
-        msg: String,
-    },
+    At { path: PathBuf, line: usize, col: Option<usize>, msg: String },
     #[error("{}: cannot read: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -340,10 +311,7 @@ pub enum SceneError {
 
 /// Read and check a scene file.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
     parse(&text, path)
 }
 
@@ -354,20 +322,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let base = path.parent().unwrap_or(Path::new(""));
     validate(&mut scene, base).map_err(|(table, key, msg)| {
         let (line, key) = locate(text, &table, &key);
-        SceneError::At {
-            path: path.to_path_buf(),
-            line,
-            col: None,
-            msg: format!("{key}: {msg}"),
-        }
+        SceneError::At { path: path.to_path_buf(), line, col: None, msg: format!("{key}: {msg}") }
     })?;
     Ok(scene)
 }
 
 /// The shipped default scene (its character is built in, so no file is read).
 pub fn default_scene() -> Scene {
-    parse(DEFAULT_SCENE_TOML, Path::new("scenes/default.toml"))
-        .expect("the shipped default scene is valid")
+    parse(DEFAULT_SCENE_TOML, Path::new("scenes/default.toml")).expect("the shipped default scene is valid")
 }
 
 /// Where the camera goes for `auto = true`: (eye, target) seeing a square of half-side
@@ -435,12 +397,7 @@ fn syntax_error(text: &str, path: &Path, e: &toml::de::Error) -> SceneError {
     } else {
         raw
     };
-    SceneError::At {
-        path: path.to_path_buf(),
-        line,
-        col: Some(col),
-        msg,
-    }
+    SceneError::At { path: path.to_path_buf(), line, col: Some(col), msg }
 }
 
 /// Which table a validation error is about.
@@ -489,26 +446,16 @@ fn section(text: &str, table: &Table) -> (String, Option<(usize, usize)>) {
         pos += line.len();
     }
     let end_after = |s: usize, name: &str| {
-        starts
-            .iter()
-            .find(|(p, h)| *p > s && !(h.starts_with(name) && h != name))
-            .map_or(text.len(), |(p, _)| *p)
+        starts.iter().find(|(p, h)| *p > s && !(h.starts_with(name) && h != name)).map_or(text.len(), |(p, _)| *p)
     };
     match table {
-        Table::Top => (
-            String::new(),
-            Some((0, starts.first().map_or(text.len(), |s| s.0))),
-        ),
+        Table::Top => (String::new(), Some((0, starts.first().map_or(text.len(), |s| s.0)))),
         Table::Named(name) => {
             let s = starts.iter().find(|(_, h)| h == name).map(|s| s.0);
             (name.to_string(), s.map(|s| (s, end_after(s, name))))
         }
         Table::Crowd(i) => {
-            let s = starts
-                .iter()
-                .filter(|(_, h)| h == "crowd")
-                .nth(*i)
-                .map(|s| s.0);
+            let s = starts.iter().filter(|(_, h)| h == "crowd").nth(*i).map(|s| s.0);
             ("crowd".into(), s.map(|s| (s, end_after(s, "crowd"))))
         }
     }
@@ -519,11 +466,7 @@ fn find_key(s: &str, key: &str) -> Option<usize> {
     let bytes = s.as_bytes();
     let mut from = 0;
     while let Some(i) = s[from..].find(key).map(|i| i + from) {
-        let before_ok = i == 0
-            || matches!(
-                bytes[i - 1],
-                b' ' | b'\t' | b'\n' | b'{' | b',' | b'.' | b'['
-            );
+        let before_ok = i == 0 || matches!(bytes[i - 1], b' ' | b'\t' | b'\n' | b'{' | b',' | b'.' | b'[');
         let after = s[i + key.len()..].trim_start_matches([' ', '\t']);
         let after_ok = after.starts_with('=') || after.starts_with('.') || after.starts_with(']');
         if before_ok && after_ok {
@@ -552,11 +495,7 @@ fn validate(scene: &mut Scene, base: &Path) -> Result<(), Invalid> {
     validate_light(&scene.light)?;
     validate_terrain(&scene.terrain)?;
     if scene.crowds.is_empty() {
-        return Err(bad(
-            Table::Top,
-            "crowd",
-            "at least one [[crowd]] is required",
-        ));
+        return Err(bad(Table::Top, "crowd", "at least one [[crowd]] is required"));
     }
     let half = 0.5 * scene.terrain.size;
     for (i, c) in scene.crowds.iter_mut().enumerate() {
@@ -567,21 +506,13 @@ fn validate(scene: &mut Scene, base: &Path) -> Result<(), Invalid> {
 
 fn validate_top(s: &Scene) -> Result<(), Invalid> {
     if s.resolution.iter().any(|r| !(16..=16384).contains(r)) {
-        return Err(bad(
-            Table::Top,
-            "resolution",
-            "each side must be 16 to 16384",
-        ));
+        return Err(bad(Table::Top, "resolution", "each side must be 16 to 16384"));
     }
     if s.frames < 1 {
         return Err(bad(Table::Top, "frames", "must be at least 1"));
     }
     if !(s.time_step.is_finite() && s.time_step > 0.0 && s.time_step <= 1.0) {
-        return Err(bad(
-            Table::Top,
-            "time_step",
-            "must be a number of seconds in (0, 1]",
-        ));
+        return Err(bad(Table::Top, "time_step", "must be a number of seconds in (0, 1]"));
     }
     Ok(())
 }
@@ -635,11 +566,7 @@ fn validate_terrain(d: &TerrainDesc) -> Result<(), Invalid> {
 
 fn check_range(t: &Table, key: &str, r: [f32; 2], what: &str) -> Result<(), Invalid> {
     if !finite_all(&r) || r[0] < 0.0 || r[1] < r[0] {
-        return Err(bad(
-            t.clone(),
-            key,
-            format!("must be [min, max] {what} with 0 <= min <= max"),
-        ));
+        return Err(bad(t.clone(), key, format!("must be [min, max] {what} with 0 <= min <= max")));
     }
     Ok(())
 }
@@ -676,14 +603,8 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
     }
     let reach = c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs());
     if reach > half {
-        let msg = format!(
-            "the start area reaches {reach:.1} m from the origin; terrain.size allows {half:.1} m"
-        );
-        let key = if c.placement == Placement::Grid {
-            "spacing"
-        } else {
-            "radius"
-        };
+        let msg = format!("the start area reaches {reach:.1} m from the origin; terrain.size allows {half:.1} m");
+        let key = if c.placement == Placement::Grid { "spacing" } else { "radius" };
         return Err(bad(t, key, msg));
     }
     validate_clips(c, &t)
@@ -692,30 +613,18 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
 /// Builtin names stay as they are; paths are made relative to the scene folder and must exist.
 fn resolve_character(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {
     if c.character.is_empty() {
-        return Err(bad(
-            t.clone(),
-            "character",
-            format!("required ('{BUILTIN_HUMANOID}' or a .glb/.gltf path)"),
-        ));
+        return Err(bad(t.clone(), "character", format!("required ('{BUILTIN_HUMANOID}' or a .glb/.gltf path)")));
     }
     if let Some(name) = c.character.strip_prefix("builtin:") {
         if !builtin::NAMES.contains(&name) {
             let known = builtin::NAMES.join(", ");
-            return Err(bad(
-                t.clone(),
-                "character",
-                format!("unknown built-in '{name}' (known: {known})"),
-            ));
+            return Err(bad(t.clone(), "character", format!("unknown built-in '{name}' (known: {known})")));
         }
         return Ok(());
     }
     let p = base.join(&c.character);
     if !p.is_file() {
-        return Err(bad(
-            t.clone(),
-            "character",
-            format!("no such file: {}", p.display()),
-        ));
+        return Err(bad(t.clone(), "character", format!("no such file: {}", p.display())));
     }
     c.character = p.to_string_lossy().into_owned();
     Ok(())
@@ -724,12 +633,7 @@ fn resolve_character(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), In
 fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     if c.is_builtin() {
         fill_builtin(&mut c.clips.idle, "idle", 0.0, 0.0);
-        fill_builtin(
-            &mut c.clips.walk,
-            "walk",
-            builtin::WALK_SPEED_MPS * c.scale,
-            0.0,
-        );
+        fill_builtin(&mut c.clips.walk, "walk", builtin::WALK_SPEED_MPS * c.scale, 0.0);
         let (run_speed, run_phase) = (builtin::RUN_SPEED_MPS * c.scale, BUILTIN_RUN_PHASE);
         fill_builtin(&mut c.clips.run, "run", run_speed, run_phase);
         if c.feet.is_empty() {
@@ -739,47 +643,25 @@ fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     let (idle, walk, run) = (&c.clips.idle, &c.clips.walk, &c.clips.run);
     for (role, d) in [("idle", idle), ("walk", walk)] {
         if d.name.is_empty() {
-            return Err(bad(
-                t.clone(),
-                &format!("clips.{role}"),
-                "a clip name is required for a glTF character",
-            ));
+            return Err(bad(t.clone(), &format!("clips.{role}"), "a clip name is required for a glTF character"));
         }
     }
     for (role, d) in [("idle", idle), ("walk", walk), ("run", run)] {
-        if d.phase
-            .is_some_and(|p| !(p.is_finite() && (0.0..=1.0).contains(&p)))
-        {
-            return Err(bad(
-                t.clone(),
-                &format!("clips.{role}.phase"),
-                "must be 0 to 1",
-            ));
+        if d.phase.is_some_and(|p| !(p.is_finite() && (0.0..=1.0).contains(&p))) {
+            return Err(bad(t.clone(), &format!("clips.{role}.phase"), "must be 0 to 1"));
         }
     }
     if idle.speed.is_some_and(|s| s != 0.0) {
-        return Err(bad(
-            t.clone(),
-            "clips.idle.speed",
-            "must be 0 (idle stands still)",
-        ));
+        return Err(bad(t.clone(), "clips.idle.speed", "must be 0 (idle stands still)"));
     }
     let ws = walk.speed.unwrap_or(0.0);
     if !(ws.is_finite() && ws > 0.0) {
-        return Err(bad(
-            t.clone(),
-            "clips.walk.speed",
-            "required, a speed in m/s > 0",
-        ));
+        return Err(bad(t.clone(), "clips.walk.speed", "required, a speed in m/s > 0"));
     }
     if !run.name.is_empty() {
         let rs = run.speed.unwrap_or(0.0);
         if !(rs.is_finite() && rs > ws) {
-            return Err(bad(
-                t.clone(),
-                "clips.run.speed",
-                "required, a speed in m/s above the walk's",
-            ));
+            return Err(bad(t.clone(), "clips.run.speed", "required, a speed in m/s above the walk's"));
         }
     }
     Ok(())
@@ -802,9 +684,7 @@ mod tests {
     use super::*;
 
     fn err(text: &str) -> String {
-        parse(text, Path::new("scenes/bad.toml"))
-            .unwrap_err()
-            .to_string()
+        parse(text, Path::new("scenes/bad.toml")).unwrap_err().to_string()
     }
 
     const MINIMAL: &str = "[[crowd]]\ncharacter = \"builtin:humanoid\"\n";
@@ -835,117 +715,62 @@ mod tests {
         assert_eq!(s.resolution, [1280, 720]);
         assert_eq!(s.crowds[0].placement, Placement::Grid);
         let r = s.crowds[0].roles();
-        assert_eq!(
-            r.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(),
-            ["idle", "walk", "run"]
-        );
+        assert_eq!(r.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(), ["idle", "walk", "run"]);
         assert_eq!(r[2].speed, builtin::RUN_SPEED_MPS);
     }
 
     #[test]
     fn scene_unknown_key_names_file_line_and_key() {
         let text = format!("name = \"x\"\n\n{MINIMAL}count = 3\nspeeed = [1.0, 2.0]\n");
-        assert_eq!(
-            err(&text),
-            "scenes/bad.toml:6:1: unknown key 'speeed' in [[crowd]]"
-        );
+        assert_eq!(err(&text), "scenes/bad.toml:6:1: unknown key 'speeed' in [[crowd]]");
         let e = err("[camera]\neye = [0.0, 1.0, 2.0]\nfov = 3.0\n");
         assert_eq!(e, "scenes/bad.toml:3:1: unknown key 'fov' in [camera]");
         let e = err("colour = 1\n");
-        assert_eq!(
-            e,
-            "scenes/bad.toml:1:1: unknown key 'colour' in the top level"
-        );
+        assert_eq!(e, "scenes/bad.toml:1:1: unknown key 'colour' in the top level");
     }
 
     #[test]
     fn scene_wrong_type_names_key() {
         let e = err(&format!("{MINIMAL}count = \"ten\"\n"));
-        assert!(
-            e.starts_with("scenes/bad.toml:3:9: crowd.count: invalid type: string"),
-            "{e}"
-        );
+        assert!(e.starts_with("scenes/bad.toml:3:9: crowd.count: invalid type: string"), "{e}");
         let e = err("[terrain]\nsize = true\n");
-        assert!(
-            e.starts_with("scenes/bad.toml:2:8: terrain.size: invalid type: boolean"),
-            "{e}"
-        );
+        assert!(e.starts_with("scenes/bad.toml:2:8: terrain.size: invalid type: boolean"), "{e}");
     }
 
     #[test]
     fn scene_bad_values_name_line_and_key() {
         let e = err(&format!("seed = 3\n{MINIMAL}count = 0\n"));
-        assert_eq!(
-            e,
-            "scenes/bad.toml:4: crowd.count: must be at least 1 (and at most 1000000)"
-        );
+        assert_eq!(e, "scenes/bad.toml:4: crowd.count: must be at least 1 (and at most 1000000)");
         let e = err(&format!("{MINIMAL}speed = [-1.0, 2.0]\n"));
-        assert_eq!(
-            e,
-            "scenes/bad.toml:3: crowd.speed: must be [min, max] m/s with 0 <= min <= max"
-        );
+        assert_eq!(e, "scenes/bad.toml:3: crowd.speed: must be [min, max] m/s with 0 <= min <= max");
         let e = err(&format!("{MINIMAL}speed = [2.0, 1.0]\n"));
         assert!(e.contains(":3: crowd.speed:"), "{e}");
         let e = err(&format!("{MINIMAL}placement = \"hex\"\n"));
-        assert!(
-            e.starts_with("scenes/bad.toml:3:13: crowd.placement: unknown variant `hex`"),
-            "{e}"
-        );
-        assert!(
-            e.contains("grid") && e.contains("disc") && e.contains("random"),
-            "{e}"
-        );
-        let e = err(
-            "[terrain]\nsize = 10.0\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 400\n",
-        );
-        assert!(
-            e.starts_with("scenes/bad.toml:3: crowd.spacing: the start area reaches"),
-            "{e}"
-        );
+        assert!(e.starts_with("scenes/bad.toml:3:13: crowd.placement: unknown variant `hex`"), "{e}");
+        assert!(e.contains("grid") && e.contains("disc") && e.contains("random"), "{e}");
+        let e = err("[terrain]\nsize = 10.0\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 400\n");
+        assert!(e.starts_with("scenes/bad.toml:3: crowd.spacing: the start area reaches"), "{e}");
         let e = err(&format!("[light]\nintensity = -1.0\n{MINIMAL}"));
-        assert_eq!(
-            e,
-            "scenes/bad.toml:2: light.intensity: must be finite and >= 0"
-        );
-        assert_eq!(
-            err("name = \"x\"\n"),
-            "scenes/bad.toml:1: crowd: at least one [[crowd]] is required"
-        );
+        assert_eq!(e, "scenes/bad.toml:2: light.intensity: must be finite and >= 0");
+        assert_eq!(err("name = \"x\"\n"), "scenes/bad.toml:1: crowd: at least one [[crowd]] is required");
     }
 
     #[test]
     fn scene_second_crowd_errors_point_at_it() {
         let text = format!("{MINIMAL}count = 5\n{MINIMAL}count = 0\n");
-        assert!(
-            err(&text).starts_with("scenes/bad.toml:6: crowd.count:"),
-            "{}",
-            err(&text)
-        );
+        assert!(err(&text).starts_with("scenes/bad.toml:6: crowd.count:"), "{}", err(&text));
         let text = format!("{MINIMAL}[crowd.clips]\nwalk = {{ speed = -1.0 }}\n");
-        assert!(
-            err(&text).starts_with("scenes/bad.toml:4: crowd.clips.walk.speed:"),
-            "{}",
-            err(&text)
-        );
+        assert!(err(&text).starts_with("scenes/bad.toml:4: crowd.clips.walk.speed:"), "{}", err(&text));
     }
 
     #[test]
     fn scene_missing_character_file() {
         let e = err("[[crowd]]\ncharacter = \"nope/missing.glb\"\n");
-        assert_eq!(
-            e,
-            "scenes/bad.toml:2: crowd.character: no such file: scenes/nope/missing.glb"
-        );
+        assert_eq!(e, "scenes/bad.toml:2: crowd.character: no such file: scenes/nope/missing.glb");
         let e = err("[[crowd]]\ncharacter = \"builtin:robot\"\n");
-        assert!(
-            e.contains(":2: crowd.character: unknown built-in 'robot'"),
-            "{e}"
-        );
+        assert!(e.contains(":2: crowd.character: unknown built-in 'robot'"), "{e}");
         let e = err("[[crowd]]\ncount = 3\n");
-        assert!(
-            e.starts_with("scenes/bad.toml:1: crowd.character: required"),
-            "{e}"
-        );
+        assert!(e.starts_with("scenes/bad.toml:1: crowd.character: required"), "{e}");
     }
 
     #[test]
@@ -953,10 +778,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
         let text = "[[crowd]]\ncharacter = \"../../shared/assets/gltf/Fox/Fox.glb\"\n";
         let e = parse(text, &dir.join("t.toml")).unwrap_err().to_string();
-        assert!(
-            e.ends_with(":1: crowd.clips.idle: a clip name is required for a glTF character"),
-            "{e}"
-        );
+        assert!(e.ends_with(":1: crowd.clips.idle: a clip name is required for a glTF character"), "{e}");
     }
 
     #[test]

@@ -79,11 +79,7 @@ pub fn measure_foot_sliding(
                 if let Some(t) = prev.filter(|t| t.planted && planted) {
                     speeds.push(Vec2::new(p.x - t.pos.x, p.z - t.pos.z).length() / dt);
                 }
-                tracks[k * feet.len() + f] = Some(FootTrack {
-                    pos: p,
-                    rel_y,
-                    planted,
-                });
+                tracks[k * feet.len() + f] = Some(FootTrack { pos: p, rel_y, planted });
             }
         }
     }
@@ -91,33 +87,20 @@ pub fn measure_foot_sliding(
 }
 
 fn foot_joints(model: &Model, desc: &CrowdDesc) -> Result<Vec<usize>, ClipError> {
-    let err = |msg: String| ClipError {
-        model: model.source.clone(),
-        msg,
-    };
+    let err = |msg: String| ClipError { model: model.source.clone(), msg };
     if desc.feet.is_empty() {
         return Err(err("no foot joints to watch (set crowd.feet)".into()));
     }
     desc.feet
         .iter()
-        .map(|name| {
-            model
-                .skeleton
-                .find(name)
-                .map(|j| j as usize)
-                .ok_or_else(|| err(format!("no joint '{name}'")))
-        })
+        .map(|name| model.skeleton.find(name).map(|j| j as usize).ok_or_else(|| err(format!("no joint '{name}'"))))
         .collect()
 }
 
 /// The character's height relative to 1.8 m (bind pose, scaled), within [0.05, 20].
 fn character_size(model: &Model, scale: f32) -> f32 {
     let (lo, hi) = model.bind_bounds();
-    let h = if hi.y > lo.y {
-        (hi.y - lo.y) * scale
-    } else {
-        1.8
-    };
+    let h = if hi.y > lo.y { (hi.y - lo.y) * scale } else { 1.8 };
     (h / 1.8).clamp(0.05, 20.0)
 }
 
@@ -127,9 +110,7 @@ fn rest_heights(model: &Model, feet: &[usize], scale: f32) -> Vec<f32> {
     let local: Vec<Transform> = skel.nodes.iter().map(|n| n.rest).collect();
     let mut m = vec![Mat4::IDENTITY; local.len()];
     local_to_model(skel, &local, &mut m);
-    feet.iter()
-        .map(|&j| (m[j].w_axis.y * scale).max(0.0))
-        .collect()
+    feet.iter().map(|&j| (m[j].w_axis.y * scale).max(0.0)).collect()
 }
 
 /// Buffers for posing one instance with the oracle.
@@ -141,10 +122,7 @@ struct Poser {
 impl Poser {
     fn new(model: &Model) -> Poser {
         let n = model.skeleton.nodes.len();
-        Poser {
-            local: vec![Transform::IDENTITY; n],
-            model: vec![Mat4::IDENTITY; n],
-        }
+        Poser { local: vec![Transform::IDENTITY; n], model: vec![Mat4::IDENTITY; n] }
     }
 
     /// Model-space matrices of every node for `layers`.
@@ -161,12 +139,7 @@ fn stats(mut v: Vec<f32>) -> FootSlideStats {
     }
     v.sort_by(f32::total_cmp);
     let at = |q: f32| v[((v.len() - 1) as f32 * q).round() as usize];
-    FootSlideStats {
-        median_mps: at(0.5),
-        p95_mps: at(0.95),
-        max_mps: v[v.len() - 1],
-        planted_samples: v.len(),
-    }
+    FootSlideStats { median_mps: at(0.5), p95_mps: at(0.95), max_mps: v[v.len() - 1], planted_samples: v.len() }
 }
 
 #[cfg(test)]
@@ -180,8 +153,7 @@ mod tests {
         let scene = default_scene();
         let terrain = Terrain::new(&scene.terrain);
         let model = builtin::build_humanoid();
-        let s = measure_foot_sliding(&model, &scene.crowds[0], &terrain, 900, scene.time_step, 60)
-            .unwrap();
+        let s = measure_foot_sliding(&model, &scene.crowds[0], &terrain, 900, scene.time_step, 60).unwrap();
         println!("foot sliding (default scene, 60 agents, 15 s): {s:?}");
         assert!(s.planted_samples > 10_000, "{s:?}");
         assert!(s.median_mps < 0.05, "{s:?}");
@@ -194,9 +166,7 @@ mod tests {
     #[test]
     fn foot_sliding_small_at_steady_speeds() {
         let model = builtin::build_humanoid();
-        for v in [
-            1.0f32, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.2,
-        ] {
+        for v in [1.0f32, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.2] {
             let text = format!(
                 "[terrain]\nheight = 0.0\n[[crowd]]\ncharacter = \"builtin:humanoid\"\n\
                  count = 1\nspeed = [{v}, {v}]\nstop_time = [0.0, 0.0]\nwalk_time = [100.0, 100.0]\n"

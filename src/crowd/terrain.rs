@@ -58,10 +58,7 @@ fn value_noise(p: Vec2, seed: u64) -> (f32, Vec2) {
 impl Terrain {
     pub fn new(desc: &TerrainDesc) -> Terrain {
         let a = hash01(17, 29, desc.seed) * std::f32::consts::TAU;
-        Terrain {
-            desc: desc.clone(),
-            tilt: Vec2::new(a.cos(), a.sin()),
-        }
+        Terrain { desc: desc.clone(), tilt: Vec2::new(a.cos(), a.sin()) }
     }
 
     pub fn desc(&self) -> &TerrainDesc {
@@ -119,8 +116,7 @@ impl Terrain {
                 let (x, z) = (-half + i as f32 * step, -half + j as f32 * step);
                 m.positions.push(Vec3::new(x, self.height(x, z), z));
                 m.normals.push(self.normal(x, z));
-                m.uvs
-                    .push(Vec2::new(i as f32 / n as f32, j as f32 / n as f32));
+                m.uvs.push(Vec2::new(i as f32 / n as f32, j as f32 / n as f32));
             }
         }
         let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
@@ -128,8 +124,7 @@ impl Terrain {
             for i in 0..n {
                 // (i, j) -> (i, j+1) -> (i+1, j) turns counter-clockwise seen from +Y.
                 m.indices.extend([v(i, j), v(i, j + 1), v(i + 1, j)]);
-                m.indices
-                    .extend([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
+                m.indices.extend([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
             }
         }
         m
@@ -141,13 +136,7 @@ mod tests {
     use super::*;
 
     fn terrain() -> Terrain {
-        Terrain::new(&TerrainDesc {
-            size: 100.0,
-            resolution: 16,
-            height: 5.0,
-            hills: 30.0,
-            seed: 3,
-        })
+        Terrain::new(&TerrainDesc { size: 100.0, resolution: 16, height: 5.0, hills: 30.0, seed: 3 })
     }
 
     #[test]
@@ -193,10 +182,7 @@ mod tests {
         }
         for tri in m.indices.chunks(3) {
             let [a, b, c] = [0, 1, 2].map(|k| m.positions[tri[k] as usize]);
-            assert!(
-                (b - a).cross(c - a).y > 0.0,
-                "triangle {tri:?} is clockwise"
-            );
+            assert!((b - a).cross(c - a).y > 0.0, "triangle {tri:?} is clockwise");
         }
     }
 }

@@ -24,13 +24,9 @@ impl Buffer {
         location: MemoryLocation,
     ) -> Result<Buffer> {
         let size = size.max(4);
-        let ci = vk::BufferCreateInfo::default()
-            .size(size)
-            .usage(usage)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let ci = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: live device, valid create info.
-        let raw = unsafe { ctx.device.create_buffer(&ci, None) }
-            .what(format!("vkCreateBuffer '{name}'"))?;
+        let raw = unsafe { ctx.device.create_buffer(&ci, None) }.what(format!("vkCreateBuffer '{name}'"))?;
         // SAFETY: raw is a live buffer.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
         let alloc = ctx.allocator().allocate(&AllocationCreateDesc {
@@ -45,35 +41,17 @@ impl Buffer {
             Err(e) => {
                 // SAFETY: the buffer has no memory bound and is not in use.
                 unsafe { ctx.device.destroy_buffer(raw, None) };
-                return Err(GpuError::Alloc {
-                    name: name.into(),
-                    bytes: size,
-                    msg: e.to_string(),
-                });
+                return Err(GpuError::Alloc { name: name.into(), bytes: size, msg: e.to_string() });
             }
         };
         // SAFETY: memory from the allocator matches the buffer's requirements.
-        unsafe {
-            ctx.device
-                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
-        }
-        .what(format!("vkBindBufferMemory '{name}'"))?;
-        Ok(Buffer {
-            ctx: ctx.clone(),
-            raw,
-            size,
-            name: name.into(),
-            allocation: Some(allocation),
-        })
+        unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
+            .what(format!("vkBindBufferMemory '{name}'"))?;
+        Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.into(), allocation: Some(allocation) })
     }
 
     /// A device-local buffer filled with `data` through a staging copy.
-    pub fn with_data(
-        ctx: &Arc<Context>,
-        name: &str,
-        data: &[u8],
-        usage: vk::BufferUsageFlags,
-    ) -> Result<Buffer> {
+    pub fn with_data(ctx: &Arc<Context>, name: &str, data: &[u8], usage: vk::BufferUsageFlags) -> Result<Buffer> {
         let dst = Buffer::new(
             ctx,
             name,
@@ -95,27 +73,18 @@ impl Buffer {
         ctx.one_shot(&format!("upload '{name}'"), |cmd| {
             let region = vk::BufferCopy::default().size(data.len() as u64);
             // SAFETY: both buffers are live and large enough.
-            unsafe {
-                ctx.device
-                    .cmd_copy_buffer(cmd, staging.raw, dst.raw, &[region])
-            };
+            unsafe { ctx.device.cmd_copy_buffer(cmd, staging.raw, dst.raw, &[region]) };
         })?;
         Ok(dst)
     }
 
     /// The mapped bytes of a host-visible buffer.
     pub fn mapped(&self) -> &[u8] {
-        self.allocation
-            .as_ref()
-            .and_then(|a| a.mapped_slice())
-            .expect("buffer is not host-visible")
+        self.allocation.as_ref().and_then(|a| a.mapped_slice()).expect("buffer is not host-visible")
     }
 
     pub fn mapped_mut(&mut self) -> &mut [u8] {
-        self.allocation
-            .as_mut()
-            .and_then(|a| a.mapped_slice_mut())
-            .expect("buffer is not host-visible")
+        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut()).expect("buffer is not host-visible")
     }
 
     /// Copy `data` into a host-visible buffer at `offset` bytes.
@@ -124,10 +93,7 @@ impl Buffer {
     }
 
     pub fn descriptor(&self) -> vk::DescriptorBufferInfo {
-        vk::DescriptorBufferInfo::default()
-            .buffer(self.raw)
-            .offset(0)
-            .range(vk::WHOLE_SIZE)
+        vk::DescriptorBufferInfo::default().buffer(self.raw).offset(0).range(vk::WHOLE_SIZE)
     }
 }
 

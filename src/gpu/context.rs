@@ -22,9 +22,7 @@ pub struct ContextOptions {
 impl ContextOptions {
     /// Validation on in debug builds and tests, or when `HORDE_VALIDATE=1`.
     pub fn from_env(device: Option<String>, validate_flag: bool) -> Self {
-        let env = std::env::var("HORDE_VALIDATE")
-            .map(|v| v != "0")
-            .unwrap_or(false);
+        let env = std::env::var("HORDE_VALIDATE").map(|v| v != "0").unwrap_or(false);
         ContextOptions {
             device: device.or_else(|| std::env::var("HORDE_DEVICE").ok().filter(|s| !s.is_empty())),
             validate: validate_flag || env || cfg!(debug_assertions),
@@ -96,11 +94,7 @@ unsafe extern "system" fn on_validation_message(
 fn layer_available(entry: &ash::Entry) -> bool {
     // SAFETY: plain enumeration call on a loaded entry.
     let layers = unsafe { entry.enumerate_instance_layer_properties() }.unwrap_or_default();
-    layers.iter().any(|l| {
-        l.layer_name_as_c_str()
-            .map(|n| n == VALIDATION_LAYER)
-            .unwrap_or(false)
-    })
+    layers.iter().any(|l| l.layer_name_as_c_str().map(|n| n == VALIDATION_LAYER).unwrap_or(false))
 }
 
 fn create_instance(entry: &ash::Entry, validate: bool) -> Result<ash::Instance> {
@@ -113,9 +107,7 @@ fn create_instance(entry: &ash::Entry, validate: bool) -> Result<ash::Instance> 
     let exts = [debug_utils::NAME.as_ptr()];
     let mut ci = vk::InstanceCreateInfo::default().application_info(&app);
     if validate {
-        ci = ci
-            .enabled_layer_names(&layers)
-            .enabled_extension_names(&exts);
+        ci = ci.enabled_layer_names(&layers).enabled_extension_names(&exts);
     }
     // SAFETY: create info points to live locals.
     unsafe { entry.create_instance(&ci, None) }.what("vkCreateInstance")
@@ -139,26 +131,12 @@ fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceInfo {
     let p = props2.properties;
     let v = p.api_version;
     DeviceInfo {
-        name: p
-            .device_name_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        name: p.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         device_type: device_type_name(p.device_type).into(),
-        driver_name: driver
-            .driver_name_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        driver_info: driver
-            .driver_info_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        driver_name: driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        driver_info: driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         driver_version: p.driver_version,
-        api_version: format!(
-            "{}.{}.{}",
-            vk::api_version_major(v),
-            vk::api_version_minor(v),
-            vk::api_version_patch(v)
-        ),
+        api_version: format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v)),
         vendor_id: p.vendor_id,
         device_id: p.device_id,
     }
@@ -170,9 +148,7 @@ fn pick_queue_family(instance: &ash::Instance, pd: vk::PhysicalDevice) -> Option
     let fams = unsafe { instance.get_physical_device_queue_family_properties(pd) };
     fams.iter()
         .position(|f| {
-            f.queue_flags
-                .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
-                && f.timestamp_valid_bits > 0
+            f.queue_flags.contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE) && f.timestamp_valid_bits > 0
         })
         .map(|i| i as u32)
 }
@@ -188,12 +164,9 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
 }
 
 /// Every physical device with its description, whether it qualifies, and its queue family.
-pub fn enumerate(
-    instance: &ash::Instance,
-) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo, Option<u32>)>> {
+pub fn enumerate(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo, Option<u32>)>> {
     // SAFETY: live instance.
-    let pds =
-        unsafe { instance.enumerate_physical_devices() }.what("vkEnumeratePhysicalDevices")?;
+    let pds = unsafe { instance.enumerate_physical_devices() }.what("vkEnumeratePhysicalDevices")?;
     Ok(pds
         .into_iter()
         .map(|pd| {
@@ -201,41 +174,23 @@ pub fn enumerate(
             // SAFETY: valid physical device.
             let api = unsafe { instance.get_physical_device_properties(pd) }.api_version;
             let ok = vk::api_version_major(api) > 1 || vk::api_version_minor(api) >= 3;
-            let q = if ok {
-                pick_queue_family(instance, pd)
-            } else {
-                None
-            };
+            let q = if ok { pick_queue_family(instance, pd) } else { None };
             (pd, info, q)
         })
         .collect())
 }
 
-fn choose_device(
-    instance: &ash::Instance,
-    wanted: Option<&str>,
-) -> Result<(vk::PhysicalDevice, DeviceInfo, u32)> {
+fn choose_device(instance: &ash::Instance, wanted: Option<&str>) -> Result<(vk::PhysicalDevice, DeviceInfo, u32)> {
     let all = enumerate(instance)?;
-    let names = all
-        .iter()
-        .map(|(_, i, _)| i.name.clone())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let mut ok: Vec<_> = all
-        .into_iter()
-        .filter_map(|(pd, i, q)| q.map(|q| (pd, i, q)))
-        .collect();
+    let names = all.iter().map(|(_, i, _)| i.name.clone()).collect::<Vec<_>>().join(", ");
+    let mut ok: Vec<_> = all.into_iter().filter_map(|(pd, i, q)| q.map(|q| (pd, i, q))).collect();
     if let Some(w) = wanted {
         let lw = w.to_lowercase();
         ok.retain(|(_, i, _)| i.name.to_lowercase().contains(&lw));
         if ok.is_empty() {
             return Err(GpuError::NoDevice {
                 wanted: w.to_string(),
-                available: if names.is_empty() {
-                    "none".into()
-                } else {
-                    names
-                },
+                available: if names.is_empty() { "none".into() } else { names },
             });
         }
     }
@@ -243,13 +198,7 @@ fn choose_device(
         // SAFETY: valid physical device.
         type_rank(unsafe { instance.get_physical_device_properties(*pd) }.device_type)
     });
-    ok.into_iter()
-        .next()
-        .ok_or(GpuError::NoSuitableDevice(if names.is_empty() {
-            "none".into()
-        } else {
-            names
-        }))
+    ok.into_iter().next().ok_or(GpuError::NoSuitableDevice(if names.is_empty() { "none".into() } else { names }))
 }
 
 pub fn load_entry() -> Result<ash::Entry> {
@@ -266,13 +215,8 @@ impl Context {
         }
         let instance = create_instance(&entry, validate)?;
         let validation = Box::<ValidationLog>::default();
-        let debug = if validate {
-            Some(create_messenger(&entry, &instance, &validation)?)
-        } else {
-            None
-        };
-        let (physical, info, queue_family) = match choose_device(&instance, opts.device.as_deref())
-        {
+        let debug = if validate { Some(create_messenger(&entry, &instance, &validation)?) } else { None };
+        let (physical, info, queue_family) = match choose_device(&instance, opts.device.as_deref()) {
             Ok(x) => x,
             Err(e) => {
                 // SAFETY: nothing created from the instance is alive except the messenger.
@@ -302,17 +246,12 @@ impl Context {
             buffer_device_address: false,
             allocation_sizes: AllocationSizes::default(),
         })
-        .map_err(|e| GpuError::Alloc {
-            name: "allocator".into(),
-            bytes: 0,
-            msg: e.to_string(),
-        })?;
+        .map_err(|e| GpuError::Alloc { name: "allocator".into(), bytes: 0, msg: e.to_string() })?;
         let pool_ci = vk::CommandPoolCreateInfo::default()
             .queue_family_index(queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: live device.
-        let command_pool =
-            unsafe { device.create_command_pool(&pool_ci, None) }.what("vkCreateCommandPool")?;
+        let command_pool = unsafe { device.create_command_pool(&pool_ci, None) }.what("vkCreateCommandPool")?;
         Ok(Arc::new(Context {
             entry,
             instance,
@@ -335,13 +274,21 @@ impl Context {
         self.allocator.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// Size in bytes of the largest device-local memory heap (on lavapipe: system memory).
+    pub fn device_local_heap(&self) -> u64 {
+        // SAFETY: valid physical device.
+        let mp = unsafe { self.instance.get_physical_device_memory_properties(self.physical) };
+        mp.memory_heaps[..mp.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Validation messages so far.
     pub fn validation_messages(&self) -> Vec<String> {
-        self.validation
-            .messages
-            .lock()
-            .map(|m| m.clone())
-            .unwrap_or_default()
+        self.validation.messages.lock().map(|m| m.clone()).unwrap_or_default()
     }
 
     /// Clean shutdown. Fails when a resource still holds the context, when gpu-allocator
@@ -357,23 +304,11 @@ impl Context {
         let messages = ctx.validation_messages();
         let mut problems = Vec::new();
         if !report.allocations.is_empty() {
-            let names: Vec<_> = report
-                .allocations
-                .iter()
-                .map(|a| format!("{} ({} bytes)", a.name, a.size))
-                .collect();
-            problems.push(format!(
-                "gpu-allocator leak report: {} live allocations: {}",
-                names.len(),
-                names.join(", ")
-            ));
+            let names: Vec<_> = report.allocations.iter().map(|a| format!("{} ({} bytes)", a.name, a.size)).collect();
+            problems.push(format!("gpu-allocator leak report: {} live allocations: {}", names.len(), names.join(", ")));
         }
         if !messages.is_empty() {
-            problems.push(format!(
-                "{} validation messages, first: {}",
-                messages.len(),
-                messages[0]
-            ));
+            problems.push(format!("{} validation messages, first: {}", messages.len(), messages[0]));
         }
         drop(ctx);
         if problems.is_empty() {
@@ -386,14 +321,11 @@ impl Context {
     /// Record commands into a fresh command buffer, submit, and wait for completion.
     pub fn one_shot(&self, what: &str, record: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
         let pool = self.command_pool.lock().unwrap_or_else(|p| p.into_inner());
-        let ai = vk::CommandBufferAllocateInfo::default()
-            .command_pool(*pool)
-            .command_buffer_count(1);
+        let ai = vk::CommandBufferAllocateInfo::default().command_pool(*pool).command_buffer_count(1);
         // SAFETY: pool is externally synchronised by the mutex we hold.
         let cmd = unsafe { self.device.allocate_command_buffers(&ai) }.what(what)?[0];
         let result = (|| {
-            let bi = vk::CommandBufferBeginInfo::default()
-                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            let bi = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             // SAFETY: freshly allocated command buffer.
             unsafe { self.device.begin_command_buffer(cmd, &bi) }.what(what)?;
             record(cmd);
@@ -410,21 +342,14 @@ impl Context {
     pub fn submit_and_wait(&self, cmd: vk::CommandBuffer, what: &str) -> Result<()> {
         // SAFETY: live device; fence destroyed below after the wait.
         unsafe {
-            let fence = self
-                .device
-                .create_fence(&vk::FenceCreateInfo::default(), None)
-                .what(what)?;
+            let fence = self.device.create_fence(&vk::FenceCreateInfo::default(), None).what(what)?;
             let cmds = [cmd];
             let submit = vk::SubmitInfo::default().command_buffers(&cmds);
             let r = self
                 .device
                 .queue_submit(self.queue, &[submit], fence)
                 .what(format!("{what}: vkQueueSubmit"))
-                .and_then(|_| {
-                    self.device
-                        .wait_for_fences(&[fence], true, u64::MAX)
-                        .what(format!("{what}: wait"))
-                });
+                .and_then(|_| self.device.wait_for_fences(&[fence], true, u64::MAX).what(format!("{what}: wait")));
             self.device.destroy_fence(fence, None);
             r
         }
@@ -443,10 +368,7 @@ fn create_messenger(
 ) -> Result<(debug_utils::Instance, vk::DebugUtilsMessengerEXT)> {
     let du = debug_utils::Instance::new(entry, instance);
     let ci = vk::DebugUtilsMessengerCreateInfoEXT::default()
-        .message_severity(
-            vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
-                | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
-        )
+        .message_severity(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
         .message_type(
             vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
                 | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
@@ -455,23 +377,14 @@ fn create_messenger(
         .pfn_user_callback(Some(on_validation_message))
         .user_data(log as *const ValidationLog as *mut c_void);
     // SAFETY: `log` is boxed by the caller and outlives the messenger.
-    let m = unsafe { du.create_debug_utils_messenger(&ci, None) }
-        .what("vkCreateDebugUtilsMessengerEXT")?;
+    let m = unsafe { du.create_debug_utils_messenger(&ci, None) }.what("vkCreateDebugUtilsMessengerEXT")?;
     Ok((du, m))
 }
 
-fn create_device(
-    instance: &ash::Instance,
-    pd: vk::PhysicalDevice,
-    family: u32,
-) -> Result<ash::Device> {
+fn create_device(instance: &ash::Instance, pd: vk::PhysicalDevice, family: u32) -> Result<ash::Device> {
     let prio = [1.0f32];
-    let qci = [vk::DeviceQueueCreateInfo::default()
-        .queue_family_index(family)
-        .queue_priorities(&prio)];
-    let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
-        .dynamic_rendering(true)
-        .synchronization2(true);
+    let qci = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&prio)];
+    let mut f13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
     let mut f12 = vk::PhysicalDeviceVulkan12Features::default().host_query_reset(true);
     let features = vk::PhysicalDeviceFeatures::default();
     let ci = vk::DeviceCreateInfo::default()
@@ -489,10 +402,7 @@ impl Drop for Context {
         // creation order, the allocator before the device.
         unsafe {
             let _ = self.device.device_wait_idle();
-            let pool = *self
-                .command_pool
-                .get_mut()
-                .unwrap_or_else(|p| p.into_inner());
+            let pool = *self.command_pool.get_mut().unwrap_or_else(|p| p.into_inner());
             self.device.destroy_command_pool(pool, None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);

@@ -35,11 +35,7 @@ impl Image {
         let ci = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
-            .extent(vk::Extent3D {
-                width: extent.width,
-                height: extent.height,
-                depth: 1,
-            })
+            .extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 })
             .mip_levels(mip_levels)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -47,8 +43,7 @@ impl Image {
             .usage(usage)
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: live device, valid create info.
-        let raw = unsafe { ctx.device.create_image(&ci, None) }
-            .what(format!("vkCreateImage '{name}'"))?;
+        let raw = unsafe { ctx.device.create_image(&ci, None) }.what(format!("vkCreateImage '{name}'"))?;
         // SAFETY: raw is live.
         let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
         let allocation = ctx
@@ -63,42 +58,23 @@ impl Image {
             .map_err(|e| {
                 // SAFETY: no memory bound, not in use.
                 unsafe { ctx.device.destroy_image(raw, None) };
-                GpuError::Alloc {
-                    name: name.into(),
-                    bytes: requirements.size,
-                    msg: e.to_string(),
-                }
+                GpuError::Alloc { name: name.into(), bytes: requirements.size, msg: e.to_string() }
             })?;
         // SAFETY: memory matches requirements.
-        unsafe {
-            ctx.device
-                .bind_image_memory(raw, allocation.memory(), allocation.offset())
-        }
-        .what(format!("vkBindImageMemory '{name}'"))?;
+        unsafe { ctx.device.bind_image_memory(raw, allocation.memory(), allocation.offset()) }
+            .what(format!("vkBindImageMemory '{name}'"))?;
         let vci = vk::ImageViewCreateInfo::default()
             .image(raw)
             .view_type(vk::ImageViewType::TYPE_2D)
             .format(format)
             .subresource_range(Self::range(format, mip_levels));
         // SAFETY: raw has memory bound.
-        let view = unsafe { ctx.device.create_image_view(&vci, None) }
-            .what(format!("vkCreateImageView '{name}'"))?;
-        Ok(Image {
-            ctx: ctx.clone(),
-            raw,
-            view,
-            format,
-            extent,
-            mip_levels,
-            allocation: Some(allocation),
-        })
+        let view = unsafe { ctx.device.create_image_view(&vci, None) }.what(format!("vkCreateImageView '{name}'"))?;
+        Ok(Image { ctx: ctx.clone(), raw, view, format, extent, mip_levels, allocation: Some(allocation) })
     }
 
     pub fn range(format: vk::Format, mips: u32) -> vk::ImageSubresourceRange {
-        vk::ImageSubresourceRange::default()
-            .aspect_mask(aspect_of(format))
-            .level_count(mips)
-            .layer_count(1)
+        vk::ImageSubresourceRange::default().aspect_mask(aspect_of(format)).level_count(mips).layer_count(1)
     }
 
     /// A sampled RGBA8 texture with a full mip chain (built with blits), in
@@ -112,23 +88,11 @@ impl Image {
         rgba: &[u8],
         srgb: bool,
     ) -> Result<Image> {
-        let format = if srgb {
-            vk::Format::R8G8B8A8_SRGB
-        } else {
-            vk::Format::R8G8B8A8_UNORM
-        };
+        let format = if srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
         let mips = 32 - width.max(height).max(1).leading_zeros();
-        let usage = vk::ImageUsageFlags::SAMPLED
-            | vk::ImageUsageFlags::TRANSFER_DST
-            | vk::ImageUsageFlags::TRANSFER_SRC;
-        let img = Image::new(
-            ctx,
-            name,
-            vk::Extent2D { width, height },
-            format,
-            usage,
-            mips,
-        )?;
+        let usage =
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC;
+        let img = Image::new(ctx, name, vk::Extent2D { width, height }, format, usage, mips)?;
         let mut staging = Buffer::new(
             ctx,
             &format!("{name} (staging)"),
@@ -149,24 +113,12 @@ impl Image {
             );
             let copy = vk::BufferImageCopy::default()
                 .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(1),
+                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
                 )
-                .image_extent(vk::Extent3D {
-                    width,
-                    height,
-                    depth: 1,
-                });
+                .image_extent(vk::Extent3D { width, height, depth: 1 });
             // SAFETY: image in TRANSFER_DST layout, staging holds width*height*4 bytes.
             unsafe {
-                d.cmd_copy_buffer_to_image(
-                    cmd,
-                    staging.raw,
-                    img.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[copy],
-                )
+                d.cmd_copy_buffer_to_image(cmd, staging.raw, img.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[copy])
             };
             build_mips(d, cmd, &img);
         })?;
@@ -194,12 +146,7 @@ pub fn barrier(
         .image(image)
         .subresource_range(range)];
     // SAFETY: recording command buffer; image is live.
-    unsafe {
-        d.cmd_pipeline_barrier2(
-            cmd,
-            &vk::DependencyInfo::default().image_memory_barriers(&b),
-        )
-    };
+    unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&b)) };
 }
 
 /// Downsample mip i-1 into mip i with linear blits; leaves every level SHADER_READ_ONLY.
@@ -223,10 +170,7 @@ fn build_mips(d: &ash::Device, cmd: vk::CommandBuffer, img: &Image) {
         );
         let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
         let sub = |m: u32| {
-            vk::ImageSubresourceLayers::default()
-                .aspect_mask(vk::ImageAspectFlags::COLOR)
-                .mip_level(m)
-                .layer_count(1)
+            vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).mip_level(m).layer_count(1)
         };
         let blit = vk::ImageBlit::default()
             .src_subresource(sub(l - 1))

@@ -30,11 +30,7 @@ pub enum GpuError {
     #[error("no Vulkan 1.3 device with a graphics+compute queue and timestamps found (devices: {0}); run tools/setup-vulkan.sh")]
     NoSuitableDevice(String),
     #[error("allocating '{name}' ({bytes} bytes): {msg}")]
-    Alloc {
-        name: String,
-        bytes: u64,
-        msg: String,
-    },
+    Alloc { name: String, bytes: u64, msg: String },
     #[error("{0}")]
     Shutdown(String),
 }
@@ -48,10 +44,7 @@ pub(crate) trait VkContext<T> {
 
 impl<T> VkContext<T> for std::result::Result<T, vk::Result> {
     fn what(self, what: impl Into<String>) -> Result<T> {
-        self.map_err(|result| GpuError::Vk {
-            what: what.into(),
-            result,
-        })
+        self.map_err(|result| GpuError::Vk { what: what.into(), result })
     }
 }
 

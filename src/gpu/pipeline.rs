@@ -7,18 +7,14 @@ use std::sync::Arc;
 /// SPIR-V words from bytes embedded with `include_bytes!` (which guarantees no alignment).
 pub fn spirv_words(bytes: &[u8]) -> Vec<u32> {
     assert!(bytes.len() % 4 == 0, "SPIR-V length is not a multiple of 4");
-    bytes
-        .chunks_exact(4)
-        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    bytes.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
 pub fn shader_module(ctx: &Context, name: &str, spirv: &[u8]) -> Result<vk::ShaderModule> {
     let words = spirv_words(spirv);
     let ci = vk::ShaderModuleCreateInfo::default().code(&words);
     // SAFETY: SPIR-V validated by naga at build time.
-    unsafe { ctx.device.create_shader_module(&ci, None) }
-        .what(format!("vkCreateShaderModule '{name}'"))
+    unsafe { ctx.device.create_shader_module(&ci, None) }.what(format!("vkCreateShaderModule '{name}'"))
 }
 
 /// A descriptor set layout, its pipeline layout and a pool sized for `max_sets` sets.
@@ -55,72 +51,43 @@ impl Layout {
                 })
                 .collect();
             for &t in types.iter() {
-                sizes.push(vk::DescriptorPoolSize {
-                    ty: t,
-                    descriptor_count: max_sets,
-                });
+                sizes.push(vk::DescriptorPoolSize { ty: t, descriptor_count: max_sets });
             }
             // SAFETY: live device.
             let sl = unsafe {
-                d.create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                    None,
-                )
+                d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
             }
             .what(format!("descriptor set layout '{name}'"))?;
             set_layouts.push(sl);
         }
         // SAFETY: set layouts are live.
         let pipeline_layout = unsafe {
-            d.create_pipeline_layout(
-                &vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts),
-                None,
-            )
+            d.create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts), None)
         }
         .what(format!("pipeline layout '{name}'"))?;
-        let pci = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(max_sets * sets.len() as u32)
-            .pool_sizes(&sizes);
+        let pci = vk::DescriptorPoolCreateInfo::default().max_sets(max_sets * sets.len() as u32).pool_sizes(&sizes);
         // SAFETY: live device.
-        let pool = unsafe { d.create_descriptor_pool(&pci, None) }
-            .what(format!("descriptor pool '{name}'"))?;
-        Ok(Layout {
-            ctx: ctx.clone(),
-            set_layouts,
-            pipeline_layout,
-            pool,
-        })
+        let pool = unsafe { d.create_descriptor_pool(&pci, None) }.what(format!("descriptor pool '{name}'"))?;
+        Ok(Layout { ctx: ctx.clone(), set_layouts, pipeline_layout, pool })
     }
 
     /// Allocate one descriptor set of layout `set`.
     pub fn alloc(&self, set: usize) -> Result<vk::DescriptorSet> {
         let layouts = [self.set_layouts[set]];
-        let ai = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(self.pool)
-            .set_layouts(&layouts);
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
         // SAFETY: pool sized for max_sets of each layout.
-        Ok(unsafe { self.ctx.device.allocate_descriptor_sets(&ai) }
-            .what("vkAllocateDescriptorSets")?[0])
+        Ok(unsafe { self.ctx.device.allocate_descriptor_sets(&ai) }.what("vkAllocateDescriptorSets")?[0])
     }
 }
 
 /// Point bindings of `set` at whole buffers: `(binding, type, buffer)`.
-pub fn write_buffers(
-    ctx: &Context,
-    set: vk::DescriptorSet,
-    bufs: &[(u32, vk::DescriptorType, &Buffer)],
-) {
-    let infos: Vec<[vk::DescriptorBufferInfo; 1]> =
-        bufs.iter().map(|(_, _, b)| [b.descriptor()]).collect();
+pub fn write_buffers(ctx: &Context, set: vk::DescriptorSet, bufs: &[(u32, vk::DescriptorType, &Buffer)]) {
+    let infos: Vec<[vk::DescriptorBufferInfo; 1]> = bufs.iter().map(|(_, _, b)| [b.descriptor()]).collect();
     let writes: Vec<_> = bufs
         .iter()
         .zip(&infos)
         .map(|((binding, ty, _), info)| {
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(*binding)
-                .descriptor_type(*ty)
-                .buffer_info(info)
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(*binding).descriptor_type(*ty).buffer_info(info)
         })
         .collect();
     // SAFETY: set and buffers are live; types match the layout (caller's contract).
@@ -130,10 +97,7 @@ pub fn write_buffers(
 /// Storage buffers at bindings 1.., uniform at 0: the shape every compute pass here uses.
 pub fn compute_types(storage: usize) -> Vec<vk::DescriptorType> {
     let mut v = vec![vk::DescriptorType::UNIFORM_BUFFER];
-    v.extend(std::iter::repeat_n(
-        vk::DescriptorType::STORAGE_BUFFER,
-        storage,
-    ));
+    v.extend(std::iter::repeat_n(vk::DescriptorType::STORAGE_BUFFER, storage));
     v
 }
 
@@ -172,26 +136,14 @@ pub fn compute_pipeline(
     layout: &Layout,
 ) -> Result<Pipeline> {
     let module = shader_module(ctx, name, spirv)?;
-    let stage = vk::PipelineShaderStageCreateInfo::default()
-        .stage(vk::ShaderStageFlags::COMPUTE)
-        .module(module)
-        .name(entry);
-    let ci = [vk::ComputePipelineCreateInfo::default()
-        .stage(stage)
-        .layout(layout.pipeline_layout)];
+    let stage =
+        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::COMPUTE).module(module).name(entry);
+    let ci = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.pipeline_layout)];
     // SAFETY: module and layout live; module destroyed after creation (allowed).
-    let r = unsafe {
-        ctx.device
-            .create_compute_pipelines(vk::PipelineCache::null(), &ci, None)
-    };
+    let r = unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &ci, None) };
     unsafe { ctx.device.destroy_shader_module(module, None) };
-    let raw = r
-        .map_err(|(_, e)| e)
-        .what(format!("compute pipeline '{name}'"))?[0];
-    Ok(Pipeline {
-        ctx: ctx.clone(),
-        raw,
-    })
+    let raw = r.map_err(|(_, e)| e).what(format!("compute pipeline '{name}'"))?[0];
+    Ok(Pipeline { ctx: ctx.clone(), raw })
 }
 
 /// What a graphics pipeline needs to know that is not in its shaders.
@@ -208,11 +160,7 @@ pub struct GraphicsDesc<'a> {
 /// A vertex-pulling graphics pipeline (no vertex input) for dynamic rendering, with dynamic
 /// viewport and scissor. Front faces are counter-clockwise (glTF), seen through a viewport
 /// with negative height (y up in clip space, as in glTF/OpenGL).
-pub fn graphics_pipeline(
-    ctx: &Arc<Context>,
-    desc: &GraphicsDesc,
-    layout: &Layout,
-) -> Result<Pipeline> {
+pub fn graphics_pipeline(ctx: &Arc<Context>, desc: &GraphicsDesc, layout: &Layout) -> Result<Pipeline> {
     let module = shader_module(ctx, desc.name, desc.spirv)?;
     let stages = [
         vk::PipelineShaderStageCreateInfo::default()
@@ -225,24 +173,19 @@ pub fn graphics_pipeline(
             .name(desc.fs_entry),
     ];
     let vi = vk::PipelineVertexInputStateCreateInfo::default();
-    let ia = vk::PipelineInputAssemblyStateCreateInfo::default()
-        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-    let vp = vk::PipelineViewportStateCreateInfo::default()
-        .viewport_count(1)
-        .scissor_count(1);
+    let ia = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let vp = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
     let rs = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(desc.cull)
         .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(1.0);
-    let ms = vk::PipelineMultisampleStateCreateInfo::default()
-        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let ds = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
-    let att = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA)];
+    let att = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
     let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&att);
     let dyn_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dy = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dyn_states);
@@ -263,18 +206,10 @@ pub fn graphics_pipeline(
         .layout(layout.pipeline_layout)
         .push_next(&mut rendering)];
     // SAFETY: everything referenced lives until the call returns.
-    let r = unsafe {
-        ctx.device
-            .create_graphics_pipelines(vk::PipelineCache::null(), &ci, None)
-    };
+    let r = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &ci, None) };
     unsafe { ctx.device.destroy_shader_module(module, None) };
-    let raw = r
-        .map_err(|(_, e)| e)
-        .what(format!("graphics pipeline '{}'", desc.name))?[0];
-    Ok(Pipeline {
-        ctx: ctx.clone(),
-        raw,
-    })
+    let raw = r.map_err(|(_, e)| e).what(format!("graphics pipeline '{}'", desc.name))?[0];
+    Ok(Pipeline { ctx: ctx.clone(), raw })
 }
 
 /// Bind a compute pipeline with one set and dispatch a grid.
@@ -290,14 +225,7 @@ pub fn dispatch(
     // SAFETY: recording command buffer; pipeline/layout/set compatible (caller's contract).
     unsafe {
         d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.raw);
-        d.cmd_bind_descriptor_sets(
-            cmd,
-            vk::PipelineBindPoint::COMPUTE,
-            layout.pipeline_layout,
-            0,
-            &[set],
-            &[],
-        );
+        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout.pipeline_layout, 0, &[set], &[]);
         d.cmd_dispatch(cmd, grid[0], grid[1], grid[2]);
     }
 }
@@ -317,8 +245,5 @@ pub fn memory_barrier(
         .dst_stage_mask(dst)
         .dst_access_mask(dst_access)];
     // SAFETY: recording command buffer.
-    unsafe {
-        ctx.device
-            .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b))
-    };
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b)) };
 }

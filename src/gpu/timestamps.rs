@@ -13,28 +13,16 @@ pub struct Timestamps {
 
 impl Timestamps {
     pub fn new(ctx: &Arc<Context>, capacity: u32) -> Result<Timestamps> {
-        let ci = vk::QueryPoolCreateInfo::default()
-            .query_type(vk::QueryType::TIMESTAMP)
-            .query_count(capacity);
+        let ci = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(capacity);
         // SAFETY: live device.
-        let pool =
-            unsafe { ctx.device.create_query_pool(&ci, None) }.what("timestamp query pool")?;
-        Ok(Timestamps {
-            ctx: ctx.clone(),
-            pool,
-            capacity,
-            used: 0,
-        })
+        let pool = unsafe { ctx.device.create_query_pool(&ci, None) }.what("timestamp query pool")?;
+        Ok(Timestamps { ctx: ctx.clone(), pool, capacity, used: 0 })
     }
 
     /// Reset all queries (records into `cmd`; must precede any `mark`).
     pub fn reset(&mut self, cmd: vk::CommandBuffer) {
         // SAFETY: recording command buffer, pool live.
-        unsafe {
-            self.ctx
-                .device
-                .cmd_reset_query_pool(cmd, self.pool, 0, self.capacity)
-        };
+        unsafe { self.ctx.device.cmd_reset_query_pool(cmd, self.pool, 0, self.capacity) };
         self.used = 0;
     }
 
@@ -43,12 +31,7 @@ impl Timestamps {
         assert!(self.used < self.capacity, "timestamp pool too small");
         // SAFETY: recording command buffer, query index in range and reset.
         unsafe {
-            self.ctx.device.cmd_write_timestamp2(
-                cmd,
-                vk::PipelineStageFlags2::ALL_COMMANDS,
-                self.pool,
-                self.used,
-            )
+            self.ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.pool, self.used)
         };
         self.used += 1;
     }
@@ -70,10 +53,7 @@ impl Timestamps {
         }
         .what("vkGetQueryPoolResults")?;
         let ns = self.ctx.timestamp_period;
-        Ok(ticks
-            .windows(2)
-            .map(|w| w[1].wrapping_sub(w[0]) as f64 * ns / 1e6)
-            .collect())
+        Ok(ticks.windows(2).map(|w| w[1].wrapping_sub(w[0]) as f64 * ns / 1e6).collect())
     }
 }
 

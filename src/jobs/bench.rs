@@ -1,29 +1,46 @@
-//! `horde bench`: frames of a crowd of the built-in character, per-pass GPU times
-//! (timestamp queries), medians and p95, a JSON report and the last frame as PNG.
+//! `horde bench`: the main job. Frames of a crowd scene with the CPU crowd update, per-pass
+//! GPU times from timestamp queries, frame wall time, the CPU path beside the GPU, device
+//! memory by category, foot sliding, and a sweep over instance counts with a plot.
 
-use super::render::{frame_constants, grid_scene};
-use super::{close_context, open_context, parse_size, pick_clip, GpuArgs};
+use super::cpu_path::{CpuCrowd, CpuInstance, CPU_STAGES};
+use super::plot::{line_plot, Series};
+use super::scene_run::{load_scene, scene_label, set_total_instances, SceneRun};
+use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Result};
-use crate::frame::{MemoryUse, Renderer, PASS_NAMES};
-use crate::gpu::DeviceInfo;
+use crate::frame::{estimate_memory, FrameTimes, MemoryUse, Renderer, PASS_NAMES};
+use crate::gpu::{Context, DeviceInfo};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BenchBackend {
+    Gpu,
+    Cpu,
+    Both,
+}
+
 pub struct BenchArgs {
-    pub asset: String,
-    pub clip: Option<String>,
-    pub instances: u32,
-    pub frames: u32,
-    pub warmup: u32,
-    pub size: String,
+    pub scene: Option<PathBuf>,
+    pub frames: Option<u32>,
+    pub warmup: Option<u32>,
+    pub instances: Option<u32>,
+    pub sweep: Vec<u32>,
+    pub sweep_frames: u32,
+    pub size: Option<String>,
     pub json: Option<PathBuf>,
     pub png: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+    pub backend: BenchBackend,
+    pub memory_budget_mib: Option<u64>,
     pub gpu: GpuArgs,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct Stats {
     pub median_ms: f64,
     pub p95_ms: f64,
@@ -36,139 +53,456 @@ pub fn stats(xs: &[f64]) -> Stats {
     let mut v = xs.to_vec();
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() {
-        return Stats {
-            median_ms: 0.0,
-            p95_ms: 0.0,
-            min_ms: 0.0,
-            max_ms: 0.0,
-        };
+        return Stats::default();
     }
     let n = v.len();
-    let median = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
+    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
     let p95 = v[((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1];
-    Stats {
-        median_ms: median,
-        p95_ms: p95,
-        min_ms: v[0],
-        max_ms: v[n - 1],
+    Stats { median_ms: median, p95_ms: p95, min_ms: v[0], max_ms: v[n - 1] }
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct FrameMs {
+    pub median: f64,
+    pub p95: f64,
+}
+
+/// The CPU path's figures for one run.
+#[derive(Clone, Debug, Serialize)]
+pub struct CpuReport {
+    pub threads: usize,
+    pub stages: BTreeMap<String, Stats>,
+    pub total: Stats,
+    /// GPU median / CPU median per stage: below 1, the GPU is faster.
+    pub gpu_over_cpu: BTreeMap<String, f64>,
+}
+
+/// What one measured run (one instance count) produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointReport {
+    pub instances: u32,
+    pub frames: u32,
+    pub passes: BTreeMap<String, Stats>,
+    pub gpu_total: Stats,
+    pub frame_ms: FrameMs,
+    pub frame_wall: Stats,
+    pub cpu_crowd_update: Stats,
+    pub cpu_ik: IkReport,
+    pub cpu: Option<CpuReport>,
+    pub memory: MemoryReport,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct IkReport {
+    pub implemented: bool,
+    pub median_ms: f64,
+    pub p95_ms: f64,
+    pub note: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct MemoryReport {
+    pub character: u64,
+    pub per_frame: u64,
+    pub skinned_vertices: u64,
+    pub targets: u64,
+    pub total: u64,
+}
+
+impl From<&MemoryUse> for MemoryReport {
+    fn from(m: &MemoryUse) -> Self {
+        MemoryReport {
+            character: m.character,
+            per_frame: m.per_frame,
+            skinned_vertices: m.skinned_vertices,
+            targets: m.targets,
+            total: m.total(),
+        }
     }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SlidingReport {
+    pub median_mps: f32,
+    pub p95_mps: f32,
+    pub max_mps: f32,
+    pub planted_samples: usize,
+    pub agents: usize,
+    pub seconds: f32,
 }
 
 #[derive(Serialize)]
 pub struct Report {
-    pub device: DeviceInfo,
+    pub horde_version: &'static str,
+    pub device: String,
+    pub driver: String,
+    pub vulkan: String,
+    pub device_info: DeviceInfo,
+    pub cpu_model: String,
     pub scene: String,
+    pub backend: BenchBackend,
     pub instances: u32,
     pub frames: u32,
+    pub warmup: u32,
     pub resolution: [u32; 2],
     pub passes: BTreeMap<String, Stats>,
     pub gpu_total: Stats,
+    pub frame_ms: FrameMs,
     pub frame_wall: Stats,
-    pub memory: MemoryUse,
+    pub cpu_crowd_update: Stats,
+    pub cpu_ik: IkReport,
+    pub cpu: Option<CpuReport>,
+    pub memory: MemoryReport,
+    pub foot_sliding: Option<SlidingReport>,
+    pub sweep: Vec<PointReport>,
+}
+
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+/// Refuse before allocating when the renderer would not fit the budget.
+fn check_memory(ctx: &Context, run: &SceneRun, w: u32, h: u32, budget_mib: Option<u64>) -> Result<MemoryUse> {
+    let need = estimate_memory(&run.characters(), w, h);
+    let heap = ctx.device_local_heap();
+    let budget = budget_mib.map(|m| m << 20).unwrap_or(heap / 10 * 9);
+    if need.total() > budget {
+        return Err(usage(format!(
+            "{} instances at {w}x{h} need {:.0} MiB of device memory (skinned vertices {:.0} MiB, per-frame {:.0} MiB), over the budget of {:.0} MiB{}",
+            run.total_instances(),
+            need.total() as f64 / 1048576.0,
+            need.skinned_vertices as f64 / 1048576.0,
+            need.per_frame as f64 / 1048576.0,
+            budget as f64 / 1048576.0,
+            if budget_mib.is_some() { " (--memory-budget)" } else { " (90 % of the device-local heap)" }
+        )));
+    }
+    Ok(need)
+}
+
+struct Measured {
+    point: PointReport,
+    image: Option<image::RgbaImage>,
+}
+
+fn progress(total: u64, label: String) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} frames, {elapsed} elapsed, eta {eta}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(label);
+    pb
+}
+
+/// Run `warmup + frames` frames of `run` and measure them.
+fn measure(
+    ctx: &Arc<Context>,
+    run: &mut SceneRun,
+    a: &BenchArgs,
+    frames: u32,
+    warmup: u32,
+    w: u32,
+    h: u32,
+    want_image: bool,
+) -> Result<Measured> {
+    let memory = check_memory(ctx, run, w, h, a.memory_budget_mib)?;
+    let gpu_on = a.backend != BenchBackend::Cpu;
+    let cpu_on = a.backend != BenchBackend::Gpu;
+    let aspect = w as f32 / h as f32;
+    let dt = run.scene.time_step;
+    let mut renderer = if gpu_on { Some(Renderer::with_characters(ctx, &run.characters(), w, h)?) } else { None };
+    if let Some(r) = renderer.as_mut() {
+        let mesh = run.terrain.mesh();
+        r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    }
+    let mut cpu: Vec<CpuCrowd> = if cpu_on {
+        run.models.iter().zip(&run.crowds).map(|(m, c)| CpuCrowd::new(m, c.len())).collect()
+    } else {
+        Vec::new()
+    };
+    let mut cpu_inst: Vec<CpuInstance> = Vec::new();
+    let (mut gpu_times, mut starts, mut updates) = (Vec::<FrameTimes>::new(), Vec::new(), Vec::new());
+    let mut cpu_stage: Vec<Vec<f64>> = vec![Vec::new(); CPU_STAGES.len()];
+    let pb = progress((warmup + frames) as u64, format!("{} instances", run.total_instances()));
+    for f in 0..warmup + frames {
+        let measured = f >= warmup;
+        let t0 = Instant::now();
+        starts.push(t0);
+        run.update(dt);
+        let t_update = t0.elapsed().as_secs_f64() * 1e3;
+        if let Some(r) = renderer.as_mut() {
+            let consts = run.frame_constants(aspect);
+            // A frame's times arrive when its slot is reused (two frames in flight), or at the
+            // final wait; frame f's submit returns frame f-2's times.
+            if let Some(t) = r.submit(&consts, &run.instance_slices(), true)? {
+                if f >= warmup + 2 {
+                    gpu_times.push(t);
+                }
+            }
+        }
+        if cpu_on {
+            if let Some(r) = renderer.as_mut() {
+                // Keep the CPU path off the cores while the GPU (lavapipe) works: wait first.
+                for t in r.wait_all()? {
+                    if f >= warmup {
+                        gpu_times.push(t);
+                    }
+                }
+            }
+            let mut stage = [0.0; 3];
+            for (ci, c) in cpu.iter_mut().enumerate() {
+                run.cpu_instances(ci, &mut cpu_inst);
+                let s = c.run(&run.models[ci], &cpu_inst);
+                for k in 0..3 {
+                    stage[k] += s[k];
+                }
+            }
+            if measured {
+                for k in 0..3 {
+                    cpu_stage[k].push(stage[k]);
+                }
+            }
+        }
+        if measured {
+            updates.push(t_update);
+        }
+        pb.inc(1);
+    }
+    let mut image = None;
+    if let Some(r) = renderer.as_mut() {
+        for t in r.wait_all()? {
+            gpu_times.push(t);
+        }
+        if want_image {
+            image = Some(r.image());
+        }
+    }
+    pb.finish_and_clear();
+    starts.push(Instant::now());
+    // Frame wall time: from one frame's start to the next one's. With two frames in flight
+    // that is the steady-state frame period; the last frame, which drains the pipeline, is
+    // left out unless it is the only one.
+    let periods: Vec<f64> = starts.windows(2).map(|w| (w[1] - w[0]).as_secs_f64() * 1e3).collect();
+    let walls: Vec<f64> = match frames {
+        1 => periods[warmup as usize..].to_vec(),
+        _ => periods[warmup as usize..periods.len() - 1].to_vec(),
+    };
+    gpu_times.truncate(frames as usize);
+    let per_pass: Vec<Vec<f64>> =
+        (0..PASS_NAMES.len()).map(|p| gpu_times.iter().filter_map(|t| t.pass_ms.get(p).copied()).collect()).collect();
+    let passes: BTreeMap<String, Stats> =
+        PASS_NAMES.iter().zip(&per_pass).map(|(n, v)| (n.to_string(), stats(v))).collect();
+    let totals: Vec<f64> = gpu_times.iter().map(|t| t.pass_ms.iter().sum()).collect();
+    let wall = stats(&walls);
+    let cpu_report = cpu_on.then(|| {
+        let st: BTreeMap<String, Stats> =
+            CPU_STAGES.iter().zip(&cpu_stage).map(|(n, v)| (n.to_string(), stats(v))).collect();
+        let sums: Vec<f64> = (0..cpu_stage[0].len()).map(|i| cpu_stage.iter().map(|v| v[i]).sum()).collect();
+        let ratio = CPU_STAGES
+            .iter()
+            .filter(|_| gpu_on)
+            .map(|n| (n.to_string(), passes[*n].median_ms / st[*n].median_ms.max(1e-9)))
+            .collect();
+        CpuReport { threads: rayon::current_num_threads(), stages: st, total: stats(&sums), gpu_over_cpu: ratio }
+    });
+    let point = PointReport {
+        instances: run.total_instances(),
+        frames,
+        passes,
+        gpu_total: stats(&totals),
+        frame_ms: FrameMs { median: wall.median_ms, p95: wall.p95_ms },
+        frame_wall: wall,
+        cpu_crowd_update: stats(&updates),
+        cpu_ik: IkReport {
+            implemented: false,
+            median_ms: 0.0,
+            p95_ms: 0.0,
+            note: "IK corrections are not implemented yet: zero by construction".into(),
+        },
+        cpu: cpu_report,
+        memory: MemoryReport::from(renderer.as_ref().map(|r| &r.memory).unwrap_or(&memory)),
+    };
+    Ok(Measured { point, image })
+}
+
+fn sliding(run: &SceneRun) -> Option<SlidingReport> {
+    let (model, desc) = (run.models.first()?, run.scene.crowds.first()?);
+    let (frames, agents) = (600usize, 40usize.min(desc.count as usize));
+    let st = crate::crowd::measure_foot_sliding(model, desc, &run.terrain, frames, run.scene.time_step, agents).ok()?;
+    Some(SlidingReport {
+        median_mps: st.median_mps,
+        p95_mps: st.p95_mps,
+        max_mps: st.max_mps,
+        planted_samples: st.planted_samples,
+        agents,
+        seconds: frames as f32 * run.scene.time_step,
+    })
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
-    let (w, h) = parse_size(&a.size)?;
-    if a.instances == 0 || a.frames == 0 {
-        return Err(usage("--instances and --frames must be at least 1"));
+    let mut scene = load_scene(a.scene.as_deref())?;
+    let label = scene_label(a.scene.as_deref());
+    if let Some(n) = a.instances {
+        if n == 0 {
+            return Err(usage("--instances 0: need at least one instance"));
+        }
+        set_total_instances(&mut scene, n);
     }
-    let model = crate::asset::load(&a.asset)?;
-    let clip = pick_clip(&model, a.clip.as_deref())?;
-    let aspect = w as f32 / h as f32;
-    let duration = clip.map(|c| model.clips[c].duration).unwrap_or(0.0);
-    let (mut instances, view) = grid_scene(&model, clip, 0.0, a.instances, aspect);
-    let consts = frame_constants(&view, aspect);
+    let (w, h) = match &a.size {
+        Some(s) => parse_size(s)?,
+        None => (scene.resolution[0], scene.resolution[1]),
+    };
+    let frames = a.frames.unwrap_or(scene.frames).max(1);
+    let warmup = a.warmup.unwrap_or(scene.warmup);
+    if a.sweep.iter().any(|&n| n == 0) {
+        return Err(usage("--sweep: instance counts must be at least 1"));
+    }
+    let base = scene.clone();
+    let mut run = SceneRun::new(scene)?;
     let ctx = open_context(&a.gpu)?;
     let result = (|| {
-        let mut r = Renderer::new(&ctx, &model, a.instances, w, h)?;
-        let mut per_pass: Vec<Vec<f64>> = vec![Vec::new(); PASS_NAMES.len()];
-        let (mut totals, mut walls) = (Vec::new(), Vec::new());
-        for f in 0..a.warmup + a.frames {
-            let t = f as f32 / 30.0;
-            for (i, inst) in instances.iter_mut().enumerate() {
-                // Each instance its own phase, so the crowd does not move in lock-step.
-                let phase = (i as f32 * 0.6180339).fract() * duration;
-                inst.set_time(
-                    0,
-                    if duration > 0.0 {
-                        (t + phase) % duration
-                    } else {
-                        0.0
-                    },
-                );
-            }
-            let start = Instant::now();
-            let times = r.frame(&consts, &instances, true)?;
-            let wall = start.elapsed().as_secs_f64() * 1e3;
-            if f >= a.warmup {
-                for (p, ms) in per_pass.iter_mut().zip(&times.pass_ms) {
-                    p.push(*ms);
-                }
-                totals.push(times.pass_ms.iter().sum());
-                walls.push(wall);
-            }
-            eprint!("\rframe {}/{}", f + 1, a.warmup + a.frames);
+        let main = measure(&ctx, &mut run, a, frames, warmup, w, h, true)?;
+        let mut sweep = Vec::new();
+        for &n in &a.sweep {
+            let mut sc = base.clone();
+            set_total_instances(&mut sc, n);
+            let mut r = SceneRun::new(sc)?;
+            sweep.push(measure(&ctx, &mut r, a, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
         }
-        eprintln!();
-        let passes = PASS_NAMES
-            .iter()
-            .zip(&per_pass)
-            .map(|(n, v)| (n.to_string(), stats(v)))
-            .collect();
-        let report = Report {
-            device: ctx.info.clone(),
-            scene: a.asset.clone(),
-            instances: a.instances,
-            frames: a.frames,
-            resolution: [w, h],
-            passes,
-            gpu_total: stats(&totals),
-            frame_wall: stats(&walls),
-            memory: r.memory.clone(),
-        };
-        Ok::<_, crate::Error>((report, r.image()))
+        Ok::<_, crate::Error>((main, sweep))
     })();
+    let info = ctx.info.clone();
     close_context(ctx)?;
-    let (report, img) = result?;
-    print_table(&report);
-    if let Some(p) = &a.json {
-        write_atomic(
-            p,
-            &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?,
-        )?;
+    let (main, sweep) = result?;
+    let p = main.point;
+    let report = Report {
+        horde_version: env!("CARGO_PKG_VERSION"),
+        device: info.name.clone(),
+        driver: format!("{} {}", info.driver_name, info.driver_info),
+        vulkan: info.api_version.clone(),
+        device_info: info,
+        cpu_model: cpu_model(),
+        scene: label,
+        backend: a.backend,
+        instances: p.instances,
+        frames,
+        warmup,
+        resolution: [w, h],
+        passes: p.passes,
+        gpu_total: p.gpu_total,
+        frame_ms: p.frame_ms,
+        frame_wall: p.frame_wall,
+        cpu_crowd_update: p.cpu_crowd_update,
+        cpu_ik: p.cpu_ik,
+        cpu: p.cpu,
+        memory: p.memory,
+        foot_sliding: sliding(&run),
+        sweep,
+    };
+    print_report(&report);
+    if let Some(path) = &a.json {
+        write_atomic(path, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
     }
-    if let Some(p) = &a.png {
-        write_png(p, &img)?;
+    if let (Some(path), Some(img)) = (&a.png, &main.image) {
+        write_png(path, img)?;
+    }
+    if let Some(path) = &a.plot {
+        if report.sweep.len() >= 2 {
+            write_sweep_plot(path, &report)?;
+        }
     }
     Ok(())
 }
 
-fn print_table(r: &Report) {
+fn write_sweep_plot(path: &std::path::Path, r: &Report) -> Result<()> {
+    let mut series: Vec<Series> = PASS_NAMES
+        .iter()
+        .map(|n| Series {
+            name: format!("{n} (GPU)"),
+            points: r.sweep.iter().map(|p| (p.instances as f64, p.passes[*n].median_ms)).collect(),
+        })
+        .collect();
+    series.push(Series {
+        name: "frame wall".into(),
+        points: r.sweep.iter().map(|p| (p.instances as f64, p.frame_wall.median_ms)).collect(),
+    });
+    let title =
+        format!("horde: median ms per pass vs instances ({}, {}x{})", r.device, r.resolution[0], r.resolution[1]);
+    line_plot(path, &title, "instances", "milliseconds (median)", &series)
+}
+
+fn print_report(r: &Report) {
+    println!("device: {} ({}), Vulkan {}; CPU: {}", r.device, r.driver, r.vulkan, r.cpu_model);
     println!(
-        "device: {} ({} {}), Vulkan {}",
-        r.device.name, r.device.driver_name, r.device.driver_info, r.device.api_version
+        "scene {}: {} instances, {}x{}, {} frames after {} warm-up",
+        r.scene, r.instances, r.resolution[0], r.resolution[1], r.frames, r.warmup
     );
-    println!(
-        "{} instances of {}, {}x{}, {} frames",
-        r.instances, r.scene, r.resolution[0], r.resolution[1], r.frames
-    );
-    println!(
-        "{:<10} {:>10} {:>10} {:>10} {:>10}",
-        "pass", "median ms", "p95 ms", "min ms", "max ms"
-    );
+    println!("{:<18} {:>10} {:>10} {:>10} {:>10}", "", "median ms", "p95 ms", "min ms", "max ms");
     let row = |n: &str, s: &Stats| {
-        println!(
-            "{n:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
-            s.median_ms, s.p95_ms, s.min_ms, s.max_ms
-        )
+        println!("{n:<18} {:>10.3} {:>10.3} {:>10.3} {:>10.3}", s.median_ms, s.p95_ms, s.min_ms, s.max_ms)
     };
     for n in PASS_NAMES {
-        row(n, &r.passes[n]);
+        if let Some(s) = r.passes.get(n) {
+            row(&format!("gpu {n}"), s);
+        }
     }
     row("gpu total", &r.gpu_total);
     row("frame wall", &r.frame_wall);
+    row("cpu crowd update", &r.cpu_crowd_update);
+    println!("{:<18} {:>10} (not implemented yet)", "cpu ik", "0");
+    if let Some(c) = &r.cpu {
+        for (n, s) in CPU_STAGES.iter().filter_map(|n| c.stages.get(*n).map(|s| (n, s))) {
+            let ratio = c.gpu_over_cpu.get(*n).map(|x| format!("  gpu/cpu {x:.2}")).unwrap_or_default();
+            println!(
+                "{:<18} {:>10.3} {:>10.3} {:>10.3} {:>10.3}{ratio}",
+                format!("cpu {n} ({}t)", c.threads),
+                s.median_ms,
+                s.p95_ms,
+                s.min_ms,
+                s.max_ms
+            );
+        }
+    }
+    let mib = |b: u64| b as f64 / 1048576.0;
+    let m = &r.memory;
+    println!(
+        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, targets {:.1}, total {:.1}",
+        mib(m.character),
+        mib(m.per_frame),
+        mib(m.skinned_vertices),
+        mib(m.targets),
+        mib(m.total)
+    );
+    if let Some(s) = &r.foot_sliding {
+        println!(
+            "foot sliding (planted feet, {} agents, {:.0} s): median {:.3} m/s, p95 {:.3} m/s",
+            s.agents, s.seconds, s.median_mps, s.p95_mps
+        );
+    }
+    if !r.sweep.is_empty() {
+        println!("sweep (median ms):");
+        println!("{:>10} {:>9} {:>9} {:>9} {:>9} {:>10}", "instances", "sample", "fk", "skin", "draw", "frame");
+        for p in &r.sweep {
+            let g = |n: &str| p.passes.get(n).map(|s| s.median_ms).unwrap_or(0.0);
+            println!(
+                "{:>10} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2}",
+                p.instances,
+                g("sample"),
+                g("fk"),
+                g("skin"),
+                g("draw"),
+                p.frame_wall.median_ms
+            );
+        }
+    }
 }

@@ -34,7 +34,8 @@ pub struct CpuCrowd {
 
 impl CpuCrowd {
     pub fn new(model: &Model, capacity: usize) -> CpuCrowd {
-        let (nodes, palette, vertices) = (model.skeleton.nodes.len(), model.skeleton.palette.len(), model.vertex_count());
+        let (nodes, palette, vertices) =
+            (model.skeleton.nodes.len(), model.skeleton.palette.len(), model.vertex_count());
         CpuCrowd {
             nodes,
             palette,
@@ -57,10 +58,14 @@ impl CpuCrowd {
         });
         let t1 = Instant::now();
         let locals = &self.locals;
-        self.models[..n * nodes].par_chunks_mut(nodes).zip(self.palettes[..n * pal].par_chunks_mut(pal)).enumerate().for_each(|(k, (m, p))| {
-            anim::local_to_model(skel, &locals[k * nodes..(k + 1) * nodes], m);
-            anim::model_to_palette(skel, m, inst[k].world, p);
-        });
+        self.models[..n * nodes]
+            .par_chunks_mut(nodes)
+            .zip(self.palettes[..n * pal].par_chunks_mut(pal))
+            .enumerate()
+            .for_each(|(k, (m, p))| {
+                anim::local_to_model(skel, &locals[k * nodes..(k + 1) * nodes], m);
+                anim::model_to_palette(skel, m, inst[k].world, p);
+            });
         let t2 = Instant::now();
         let palettes = &self.palettes;
         self.skinned[..n * verts].par_chunks_mut(verts).enumerate().for_each(|(k, out)| {
@@ -88,7 +93,8 @@ fn skin_into(model: &Model, palette: &[Mat4], out: &mut [SkinnedVertexGpu]) {
             let pos = m.transform_point3(p.positions[v]);
             let n = (m3 * p.normals[v]).normalize_or_zero();
             let t = (m3 * p.tangents[v].truncate()).normalize_or_zero();
-            out[o] = SkinnedVertexGpu { px: pos.x, py: pos.y, pz: pos.z, normal: oct_encode(n), tangent: oct_encode(t) };
+            out[o] =
+                SkinnedVertexGpu { px: pos.x, py: pos.y, pz: pos.z, normal: oct_encode(n), tangent: oct_encode(t) };
             o += 1;
         }
     }

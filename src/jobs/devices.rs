@@ -9,16 +9,8 @@ pub fn run() -> Result<()> {
     let entry = load_entry()?;
     let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
     // SAFETY: loaded entry; the instance is destroyed below.
-    let instance = unsafe {
-        entry.create_instance(
-            &vk::InstanceCreateInfo::default().application_info(&app),
-            None,
-        )
-    }
-    .map_err(|result| GpuError::Vk {
-        what: "vkCreateInstance".into(),
-        result,
-    })?;
+    let instance = unsafe { entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None) }
+        .map_err(|result| GpuError::Vk { what: "vkCreateInstance".into(), result })?;
     let list = enumerate(&instance);
     // SAFETY: nothing else was created from the instance.
     unsafe { instance.destroy_instance(None) };
@@ -27,11 +19,8 @@ pub fn run() -> Result<()> {
         println!("no Vulkan devices (run tools/setup-vulkan.sh to install lavapipe)");
     }
     for (i, (_, d, q)) in list.iter().enumerate() {
-        let usable = if q.is_some() {
-            "usable"
-        } else {
-            "not usable (needs Vulkan 1.3, graphics+compute queue, timestamps)"
-        };
+        let usable =
+            if q.is_some() { "usable" } else { "not usable (needs Vulkan 1.3, graphics+compute queue, timestamps)" };
         println!(
             "{i}: {} [{}] Vulkan {} driver {} ({}) - {usable}",
             d.name, d.device_type, d.api_version, d.driver_name, d.driver_info

@@ -34,38 +34,22 @@ pub fn describe(m: &Model) -> String {
         .palette
         .iter()
         .enumerate()
-        .filter_map(|(i, e)| {
-            matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i))
-        })
+        .filter_map(|(i, e)| matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i)))
         .collect();
-    let _ = writeln!(
-        s,
-        "nodes: {} ({} skins, {} palette entries)",
-        skel.nodes.len(),
-        skel.skins.len(),
-        skel.palette.len()
-    );
+    let _ =
+        writeln!(s, "nodes: {} ({} skins, {} palette entries)", skel.nodes.len(), skel.skins.len(), skel.palette.len());
     for (i, n) in skel.nodes.iter().enumerate() {
         let depth = std::iter::successors(n.parent, |&p| skel.nodes[p as usize].parent).count();
         let tag = match joint_of.get(&(i as u32)) {
             Some(j) => format!(" [joint, palette {j}]"),
             None => String::new(),
         };
-        let _ = writeln!(
-            s,
-            "  {}{} (node {}){tag}",
-            "  ".repeat(depth),
-            n.name,
-            n.source_node
-        );
+        let _ = writeln!(s, "  {}{} (node {}){tag}", "  ".repeat(depth), n.name, n.source_node);
     }
     let _ = writeln!(s, "clips: {}", m.clips.len());
     for (i, c) in m.clips.iter().enumerate() {
-        let mut kinds: Vec<String> = c
-            .channels
-            .iter()
-            .map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation)))
-            .collect();
+        let mut kinds: Vec<String> =
+            c.channels.iter().map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation))).collect();
         kinds.sort();
         kinds.dedup();
         let name = c.name.clone().unwrap_or_else(|| "(unnamed)".into());
@@ -100,10 +84,7 @@ pub fn describe(m: &Model) -> String {
     }
     let _ = writeln!(s, "materials: {}", m.materials.len());
     for (i, mat) in m.materials.iter().enumerate() {
-        let tex = |t: Option<usize>| {
-            t.map(|i| format!("texture {i}"))
-                .unwrap_or_else(|| "none".into())
-        };
+        let tex = |t: Option<usize>| t.map(|i| format!("texture {i}")).unwrap_or_else(|| "none".into());
         let _ = writeln!(
             s,
             "  {i}: {}  base colour {:?} ({}), normal map {} (scale {})",

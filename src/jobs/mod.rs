@@ -9,6 +9,7 @@ pub mod info;
 pub mod plot;
 pub mod pose;
 pub mod render;
+pub mod scene_run;
 
 use crate::anim;
 use crate::asset::{Model, Transform};
@@ -25,10 +26,7 @@ pub struct GpuArgs {
 }
 
 pub fn open_context(g: &GpuArgs) -> Result<Arc<Context>> {
-    Ok(Context::new(&ContextOptions::from_env(
-        g.device.clone(),
-        g.validate,
-    ))?)
+    Ok(Context::new(&ContextOptions::from_env(g.device.clone(), g.validate))?)
 }
 
 /// Shut the context down, turning leaks and validation messages into an error.
@@ -38,16 +36,9 @@ pub fn close_context(ctx: Arc<Context>) -> Result<()> {
 
 /// "1280x720" → (1280, 720); each side 16..=16384.
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let bad = || {
-        usage(format!(
-            "--size '{s}': expected WIDTHxHEIGHT, e.g. 1280x720, each 16 to 16384"
-        ))
-    };
+    let bad = || usage(format!("--size '{s}': expected WIDTHxHEIGHT, e.g. 1280x720, each 16 to 16384"));
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (
-        w.trim().parse().map_err(|_| bad())?,
-        h.trim().parse().map_err(|_| bad())?,
-    );
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
     if !(16..=16384).contains(&w) || !(16..=16384).contains(&h) {
         return Err(bad());
     }
@@ -58,27 +49,16 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 pub fn pick_clip(model: &Model, clip: Option<&str>) -> Result<Option<usize>> {
     if model.clips.is_empty() {
         return match clip {
-            Some(c) => Err(usage(format!(
-                "{}: has no animations, so no clip '{c}'",
-                model.source
-            ))),
+            Some(c) => Err(usage(format!("{}: has no animations, so no clip '{c}'", model.source))),
             None => Ok(None),
         };
     }
     match clip {
         None => Ok(Some(0)),
         Some(c) => model.find_clip(c).map(Some).ok_or_else(|| {
-            let names: Vec<String> = model
-                .clips
-                .iter()
-                .enumerate()
-                .map(|(i, c)| format!("{} ({i})", c.label(i)))
-                .collect();
-            usage(format!(
-                "{}: no clip '{c}'; clips: {}",
-                model.source,
-                names.join(", ")
-            ))
+            let names: Vec<String> =
+                model.clips.iter().enumerate().map(|(i, c)| format!("{} ({i})", c.label(i))).collect();
+            usage(format!("{}: no clip '{c}'; clips: {}", model.source, names.join(", ")))
         }),
     }
 }
@@ -87,11 +67,7 @@ pub fn pick_clip(model: &Model, clip: Option<&str>) -> Result<Option<usize>> {
 /// wraps (clips loop).
 pub fn clip_time(model: &Model, clip: Option<usize>, time: f64) -> Result<f32> {
     let d = clip.map(|c| model.clips[c].duration).unwrap_or(0.0);
-    anim::wrap_time(time, d).ok_or_else(|| {
-        usage(format!(
-            "--time {time}: must be a finite number of seconds >= 0"
-        ))
-    })
+    anim::wrap_time(time, d).ok_or_else(|| usage(format!("--time {time}: must be a finite number of seconds >= 0")))
 }
 
 /// CPU pose of one instance: local transforms, model matrices and palette.
@@ -106,20 +82,13 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, t: f32, world: Mat4) -> CpuP
     let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
     match clip {
         Some(c) => anim::sample_clip(skel, &model.clips[c], t, &mut local),
-        None => local
-            .iter_mut()
-            .zip(&skel.nodes)
-            .for_each(|(l, n)| *l = n.rest),
+        None => local.iter_mut().zip(&skel.nodes).for_each(|(l, n)| *l = n.rest),
     }
     let mut m = vec![Mat4::IDENTITY; skel.nodes.len()];
     anim::local_to_model(skel, &local, &mut m);
     let mut palette = vec![Mat4::IDENTITY; skel.palette.len()];
     anim::model_to_palette(skel, &m, world, &mut palette);
-    CpuPose {
-        local,
-        model: m,
-        palette,
-    }
+    CpuPose { local, model: m, palette }
 }
 
 /// World-space bounds of one instance (identity world) posed at `t`, by the oracle.

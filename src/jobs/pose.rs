@@ -73,10 +73,7 @@ pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32) -> Posed {
             out.positions.clone()
         })
         .collect();
-    Posed {
-        model: p.model,
-        positions,
-    }
+    Posed { model: p.model, positions }
 }
 
 pub fn pose_gpu(model: &Model, clip: Option<usize>, t: f32, gpu: &GpuArgs) -> Result<Posed> {
@@ -90,18 +87,10 @@ pub fn pose_gpu(model: &Model, clip: Option<usize>, t: f32, gpu: &GpuArgs) -> Re
         let mut positions = Vec::new();
         let mut base = 0;
         for p in &model.primitives {
-            positions.push(
-                skinned[base..base + p.positions.len()]
-                    .iter()
-                    .map(|v| v.position())
-                    .collect(),
-            );
+            positions.push(skinned[base..base + p.positions.len()].iter().map(|v| v.position()).collect());
             base += p.positions.len();
         }
-        Ok::<_, crate::Error>(Posed {
-            model: globals,
-            positions,
-        })
+        Ok::<_, crate::Error>(Posed { model: globals, positions })
     })();
     close_context(ctx)?;
     posed
@@ -110,10 +99,7 @@ pub fn pose_gpu(model: &Model, clip: Option<usize>, t: f32, gpu: &GpuArgs) -> Re
 pub fn run(a: &PoseArgs) -> Result<()> {
     let model = crate::asset::load(&a.asset)?;
     if !model.has_skin() {
-        return Err(usage(format!(
-            "{}: has no skin, so there is no skinned pose to compute",
-            a.asset
-        )));
+        return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
     }
     let clip = pick_clip(&model, a.clip.as_deref())?;
     let t = clip_time(&model, clip, a.time)?;
@@ -131,13 +117,7 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn to_json(
-    model: &Model,
-    clip: Option<usize>,
-    t: f32,
-    backend: Backend,
-    posed: &Posed,
-) -> PoseOut {
+pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, posed: &Posed) -> PoseOut {
     let skel = &model.skeleton;
     let joints = skel
         .palette
@@ -181,22 +161,12 @@ fn to_obj(model: &Model, posed: &Posed) -> String {
     let mut s = format!("# horde pose of {}\n", model.source);
     let mut base = 1;
     for (p, pos) in model.primitives.iter().zip(&posed.positions) {
-        let _ = writeln!(
-            s,
-            "o node{}_mesh{}_prim{}",
-            p.source_node, p.source_mesh, p.source_primitive
-        );
+        let _ = writeln!(s, "o node{}_mesh{}_prim{}", p.source_node, p.source_mesh, p.source_primitive);
         for v in pos {
             let _ = writeln!(s, "v {} {} {}", v.x, v.y, v.z);
         }
         for t in p.indices.chunks_exact(3) {
-            let _ = writeln!(
-                s,
-                "f {} {} {}",
-                t[0] as usize + base,
-                t[1] as usize + base,
-                t[2] as usize + base
-            );
+            let _ = writeln!(s, "f {} {} {}", t[0] as usize + base, t[1] as usize + base, t[2] as usize + base);
         }
         base += pos.len();
     }

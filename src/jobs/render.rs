@@ -31,10 +31,7 @@ pub struct View {
 
 /// A small hash-based tint so a crowd is not one colour: ±12 % per channel, deterministic.
 pub fn tint(i: u32) -> [f32; 4] {
-    let h = i
-        .wrapping_mul(0x9E37_79B9)
-        .rotate_left(13)
-        .wrapping_mul(0x85EB_CA6B);
+    let h = i.wrapping_mul(0x9E37_79B9).rotate_left(13).wrapping_mul(0x85EB_CA6B);
     let c = |s: u32| 0.88 + 0.24 * ((h >> s) & 0xff) as f32 / 255.0;
     [c(0), c(8), c(16), 1.0]
 }
@@ -59,11 +56,7 @@ pub fn frame_box(lo: Vec3, hi: Vec3, aspect: f32) -> View {
     let centre = (lo + hi) * 0.5;
     let radius = ((hi - lo).length() * 0.5).max(1e-3);
     let fov_y = 35f32.to_radians();
-    let fov = if aspect < 1.0 {
-        2.0 * ((fov_y * 0.5).tan() * aspect).atan()
-    } else {
-        fov_y
-    };
+    let fov = if aspect < 1.0 { 2.0 * ((fov_y * 0.5).tan() * aspect).atan() } else { fov_y };
     let dist = radius / (fov * 0.5).sin() * 1.02;
     let dir = Vec3::new(0.3, 0.42, 1.0).normalize();
     View {
@@ -82,23 +75,14 @@ pub fn frame_constants(v: &View, aspect: f32) -> FrameGpu {
     let mut f = FrameGpu::zeroed();
     f.view_proj = (proj * view).to_cols_array_2d();
     f.camera_pos = v.eye.extend(1.0).to_array();
-    f.light_dir = Vec3::new(0.45, 0.8, 0.55)
-        .normalize()
-        .extend(0.0)
-        .to_array();
+    f.light_dir = Vec3::new(0.45, 0.8, 0.55).normalize().extend(0.0).to_array();
     f.light_color = [1.5, 1.42, 1.3, 0.0];
     f.ambient = [0.27, 0.29, 0.33, 0.0];
     f
 }
 
 /// Instances on a grid and a view framing them, for `model` posed at `t`.
-pub fn grid_scene(
-    model: &Model,
-    clip: Option<usize>,
-    t: f32,
-    n: u32,
-    aspect: f32,
-) -> (Vec<InstanceGpu>, View) {
+pub fn grid_scene(model: &Model, clip: Option<usize>, t: f32, n: u32, aspect: f32) -> (Vec<InstanceGpu>, View) {
     let (lo, hi) = posed_bounds(model, clip, t);
     let size = hi - lo;
     let spacing = size.x.max(size.z).max(size.y * 0.35) * 1.3;
@@ -110,11 +94,7 @@ pub fn grid_scene(
         .collect();
     let cols = (n as f32).sqrt().ceil();
     let rows = (n as f32 / cols).ceil();
-    let half = Vec3::new(
-        (cols - 1.0) * spacing * 0.5,
-        0.0,
-        (rows - 1.0) * spacing * 0.5,
-    );
+    let half = Vec3::new((cols - 1.0) * spacing * 0.5, 0.0, (rows - 1.0) * spacing * 0.5);
     (instances, frame_box(lo - half, hi + half, aspect))
 }
 
@@ -132,13 +112,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     let img = (|| {
         let mut r = Renderer::new(&ctx, &model, a.instances, w, h)?;
         let times = r.frame(&frame_constants(&view, aspect), &instances, true)?;
-        eprintln!(
-            "{} instances, {}x{}: {}",
-            a.instances,
-            w,
-            h,
-            format_times(&times.pass_ms)
-        );
+        eprintln!("{} instances, {}x{}: {}", a.instances, w, h, format_times(&times.pass_ms));
         Ok::<_, crate::Error>(r.image())
     })();
     close_context(ctx)?;
@@ -146,10 +120,5 @@ pub fn run(a: &RenderArgs) -> Result<()> {
 }
 
 pub fn format_times(ms: &[f64]) -> String {
-    crate::frame::PASS_NAMES
-        .iter()
-        .zip(ms)
-        .map(|(n, t)| format!("{n} {t:.3} ms"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    crate::frame::PASS_NAMES.iter().zip(ms).map(|(n, t)| format!("{n} {t:.3} ms")).collect::<Vec<_>>().join(", ")
 }

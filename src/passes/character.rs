@@ -106,12 +106,7 @@ pub fn pack_vertices(model: &Model) -> (Vec<SkinVertexGpu>, Vec<[f32; 4]>) {
                 w3: w[3],
             });
             let uv = p.uvs[i];
-            attrs.push([
-                uv.x,
-                uv.y,
-                if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 },
-                0.0,
-            ]);
+            attrs.push([uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0]);
         }
     }
     (verts, attrs)
@@ -132,17 +127,9 @@ impl GpuCharacter {
                 ]
             })
             .collect();
-        let parents: Vec<i32> = skel
-            .nodes
-            .iter()
-            .map(|n| n.parent.map(|p| p as i32).unwrap_or(-1))
-            .collect();
+        let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
         let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
-        let ibm: Vec<[f32; 16]> = skel
-            .palette
-            .iter()
-            .map(|&e| skel.palette_inverse_bind(e).to_cols_array())
-            .collect();
+        let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
         let (verts, attrs) = pack_vertices(model);
         let mut indices = Vec::new();
         let mut draws = Vec::new();
@@ -157,9 +144,8 @@ impl GpuCharacter {
             indices.extend_from_slice(&p.indices);
             base += p.positions.len() as i32;
         }
-        let up = |name: &str, data: &[u8], usage| {
-            Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage)
-        };
+        let up =
+            |name: &str, data: &[u8], usage| Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage);
         let mut c = GpuCharacter {
             node_count: skel.nodes.len() as u32,
             palette_count: skel.palette.len() as u32,
@@ -175,11 +161,7 @@ impl GpuCharacter {
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
             vertices: up("bind-pose vertices", cast_slice(&verts), STORAGE)?,
             attrs: up("vertex uv+sign", cast_slice(&attrs), STORAGE)?,
-            indices: up(
-                "indices",
-                cast_slice(&indices),
-                vk::BufferUsageFlags::INDEX_BUFFER,
-            )?,
+            indices: up("indices", cast_slice(&indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
             draws,
             materials: Vec::new(),
             bytes: 0,
@@ -200,32 +182,14 @@ impl GpuCharacter {
         .iter()
         .map(|b| b.size)
         .sum::<u64>()
-            + model
-                .textures
-                .iter()
-                .map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3)
-                .sum::<u64>();
+            + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3).sum::<u64>();
         Ok(c)
     }
 }
 
 fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial>> {
-    let white = Arc::new(Image::texture_rgba8(
-        ctx,
-        "default base colour (white)",
-        1,
-        1,
-        &[255, 255, 255, 255],
-        true,
-    )?);
-    let flat = Arc::new(Image::texture_rgba8(
-        ctx,
-        "default normal map (flat)",
-        1,
-        1,
-        &[128, 128, 255, 255],
-        false,
-    )?);
+    let white = Arc::new(Image::texture_rgba8(ctx, "default base colour (white)", 1, 1, &[255, 255, 255, 255], true)?);
+    let flat = Arc::new(Image::texture_rgba8(ctx, "default normal map (flat)", 1, 1, &[128, 128, 255, 255], false)?);
     // Each texture is uploaded once per colour space it is used in.
     let mut cache: std::collections::HashMap<(usize, bool), Arc<Image>> = Default::default();
     let mut tex = |i: usize, srgb: bool| -> Result<Arc<Image>> {
@@ -269,11 +233,7 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
             MemoryLocation::CpuToGpu,
         )?;
         uniform.write(0, bytemuck::bytes_of(&u));
-        out.push(GpuMaterial {
-            uniform,
-            base,
-            normal,
-        });
+        out.push(GpuMaterial { uniform, base, normal });
     }
     Ok(out)
 }

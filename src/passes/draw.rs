@@ -22,18 +22,8 @@ pub struct DrawPass {
 impl DrawPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
         use vk::DescriptorType as T;
-        let set0: &[T] = &[
-            T::UNIFORM_BUFFER,
-            T::STORAGE_BUFFER,
-            T::STORAGE_BUFFER,
-            T::STORAGE_BUFFER,
-        ];
-        let set1: &[T] = &[
-            T::UNIFORM_BUFFER,
-            T::SAMPLED_IMAGE,
-            T::SAMPLED_IMAGE,
-            T::SAMPLER,
-        ];
+        let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
+        let set1: &[T] = &[T::UNIFORM_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
         let layout = Layout::new(
             ctx,
             "draw",
@@ -60,12 +50,7 @@ impl DrawPass {
             .max_lod(vk::LOD_CLAMP_NONE);
         // SAFETY: live device.
         let sampler = unsafe { ctx.device.create_sampler(&sci, None) }.what("vkCreateSampler")?;
-        Ok(DrawPass {
-            ctx: ctx.clone(),
-            layout,
-            pipeline,
-            sampler,
-        })
+        Ok(DrawPass { ctx: ctx.clone(), layout, pipeline, sampler })
     }
 
     /// Set 0: frame, skinned vertices, static attributes, instances.
@@ -81,12 +66,7 @@ impl DrawPass {
         write_buffers(
             &self.ctx,
             set,
-            &[
-                (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
-                (1, s, skinned),
-                (2, s, &ch.attrs),
-                (3, s, instances),
-            ],
+            &[(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, skinned), (2, s, &ch.attrs), (3, s, instances)],
         );
         Ok(set)
     }
@@ -97,11 +77,7 @@ impl DrawPass {
             .iter()
             .map(|m| {
                 let set = self.layout.alloc(1)?;
-                write_buffers(
-                    &self.ctx,
-                    set,
-                    &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform)],
-                );
+                write_buffers(&self.ctx, set, &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform)]);
                 let img = |v: vk::ImageView| {
                     [vk::DescriptorImageInfo::default()
                         .image_view(v)
@@ -150,33 +126,12 @@ impl DrawPass {
         // SAFETY: recording inside a dynamic rendering scope; all handles live.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                layout,
-                0,
-                &[frame_set],
-                &[],
-            );
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 0, &[frame_set], &[]);
             d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
             for r in &ch.draws {
                 let set = [material_sets[r.material]];
-                d.cmd_bind_descriptor_sets(
-                    cmd,
-                    vk::PipelineBindPoint::GRAPHICS,
-                    layout,
-                    1,
-                    &set,
-                    &[],
-                );
-                d.cmd_draw_indexed(
-                    cmd,
-                    r.index_count,
-                    instances,
-                    r.first_index,
-                    r.vertex_offset,
-                    0,
-                );
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 1, &set, &[]);
+                d.cmd_draw_indexed(cmd, r.index_count, instances, r.first_index, r.vertex_offset, 0);
             }
         }
     }
@@ -193,34 +148,20 @@ pub fn begin_rendering(ctx: &Context, cmd: vk::CommandBuffer, color: &Image, dep
         .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::STORE)
-        .clear_value(vk::ClearValue {
-            color: vk::ClearColorValue { float32: CLEAR },
-        })];
+        .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: CLEAR } })];
     let da = vk::RenderingAttachmentInfo::default()
         .image_view(depth.view)
         .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::DONT_CARE)
-        .clear_value(vk::ClearValue {
-            depth_stencil: vk::ClearDepthStencilValue {
-                depth: 1.0,
-                stencil: 0,
-            },
-        });
+        .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
     let ri = vk::RenderingInfo::default()
         .render_area(ext.into())
         .layer_count(1)
         .color_attachments(&ca)
         .depth_attachment(&da);
     let (w, h) = (ext.width as f32, ext.height as f32);
-    let vp = vk::Viewport {
-        x: 0.0,
-        y: h,
-        width: w,
-        height: -h,
-        min_depth: 0.0,
-        max_depth: 1.0,
-    };
+    let vp = vk::Viewport { x: 0.0, y: h, width: w, height: -h, min_depth: 0.0, max_depth: 1.0 };
     // SAFETY: recording command buffer; attachments live and in the documented layouts.
     unsafe {
         ctx.device.cmd_begin_rendering(cmd, &ri);

@@ -2,9 +2,7 @@
 //! Oracle: [`crate::anim::local_to_model`] and [`crate::anim::model_to_palette`].
 
 use super::{spirv, GpuCharacter, WORKGROUP};
-use crate::gpu::pipeline::{
-    compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline,
-};
+use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
 use crate::gpu::{grid_for, Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
@@ -24,25 +22,14 @@ pub struct FkBuffers<'a> {
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(
-            ctx,
-            "fk",
-            &[&compute_types(7)],
-            vk::ShaderStageFlags::COMPUTE,
-            max_sets,
-        )?;
+        let layout = Layout::new(ctx, "fk", &[&compute_types(7)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
         Ok(FkPass { layout, pipeline })
     }
 
     /// Reads: frame, instances, locals, the character's hierarchy and inverse binds.
     /// Writes: globals (scratch, kept for read-back), palette.
-    pub fn bind(
-        &self,
-        ctx: &Context,
-        b: &FkBuffers,
-        ch: &GpuCharacter,
-    ) -> Result<vk::DescriptorSet> {
+    pub fn bind(&self, ctx: &Context, b: &FkBuffers, ch: &GpuCharacter) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
         write_buffers(
@@ -62,20 +49,7 @@ impl FkPass {
         Ok(set)
     }
 
-    pub fn record(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        set: vk::DescriptorSet,
-        instances: u32,
-    ) {
-        dispatch(
-            ctx,
-            cmd,
-            &self.pipeline,
-            &self.layout,
-            set,
-            grid_for(instances as u64, WORKGROUP),
-        );
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32) {
+        dispatch(ctx, cmd, &self.pipeline, &self.layout, set, grid_for(instances as u64, WORKGROUP));
     }
 }

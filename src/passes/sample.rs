@@ -2,9 +2,7 @@
 //! clip and time. Oracle: [`crate::anim::sample_clip`].
 
 use super::{spirv, GpuCharacter, WORKGROUP};
-use crate::gpu::pipeline::{
-    compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline,
-};
+use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
 use crate::gpu::{grid_for, Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
@@ -16,13 +14,7 @@ pub struct SamplePass {
 
 impl SamplePass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(
-            ctx,
-            "sample",
-            &[&compute_types(6)],
-            vk::ShaderStageFlags::COMPUTE,
-            max_sets,
-        )?;
+        let layout = Layout::new(ctx, "sample", &[&compute_types(6)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "sample", spirv::SAMPLE, c"main", &layout)?;
         Ok(SamplePass { layout, pipeline })
     }
@@ -54,21 +46,7 @@ impl SamplePass {
         Ok(set)
     }
 
-    pub fn record(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        set: vk::DescriptorSet,
-        instances: u32,
-        nodes: u32,
-    ) {
-        dispatch(
-            ctx,
-            cmd,
-            &self.pipeline,
-            &self.layout,
-            set,
-            grid_for(instances as u64 * nodes as u64, WORKGROUP),
-        );
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32, nodes: u32) {
+        dispatch(ctx, cmd, &self.pipeline, &self.layout, set, grid_for(instances as u64 * nodes as u64, WORKGROUP));
     }
 }

@@ -2,9 +2,7 @@
 //! buffer. Oracle: [`crate::anim::skin_primitive`].
 
 use super::{spirv, GpuCharacter, WORKGROUP};
-use crate::gpu::pipeline::{
-    compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline,
-};
+use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
 use crate::gpu::{grid_for, Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
@@ -16,13 +14,7 @@ pub struct SkinPass {
 
 impl SkinPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(
-            ctx,
-            "skin",
-            &[&compute_types(3)],
-            vk::ShaderStageFlags::COMPUTE,
-            max_sets,
-        )?;
+        let layout = Layout::new(ctx, "skin", &[&compute_types(3)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "skin", spirv::SKIN, c"main", &layout)?;
         Ok(SkinPass { layout, pipeline })
     }
@@ -41,31 +33,12 @@ impl SkinPass {
         write_buffers(
             ctx,
             set,
-            &[
-                (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
-                (1, s, palette),
-                (2, s, &ch.vertices),
-                (3, s, skinned),
-            ],
+            &[(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, palette), (2, s, &ch.vertices), (3, s, skinned)],
         );
         Ok(set)
     }
 
-    pub fn record(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        set: vk::DescriptorSet,
-        instances: u32,
-        vertices: u32,
-    ) {
-        dispatch(
-            ctx,
-            cmd,
-            &self.pipeline,
-            &self.layout,
-            set,
-            grid_for(instances as u64 * vertices as u64, WORKGROUP),
-        );
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32, vertices: u32) {
+        dispatch(ctx, cmd, &self.pipeline, &self.layout, set, grid_for(instances as u64 * vertices as u64, WORKGROUP));
     }
 }

@@ -49,11 +49,7 @@ impl TerrainPass {
             cull: vk::CullModeFlags::BACK,
         };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
-        let verts: Vec<[f32; 6]> = positions
-            .iter()
-            .zip(normals)
-            .map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z])
-            .collect();
+        let verts: Vec<[f32; 6]> = positions.iter().zip(normals).map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z]).collect();
         let vertices = Buffer::with_data(
             ctx,
             "terrain vertices",
@@ -69,11 +65,7 @@ impl TerrainPass {
         let mut sets = Vec::new();
         for f in frames {
             let set = layout.alloc(0)?;
-            write_buffers(
-                ctx,
-                set,
-                &[(0, T::UNIFORM_BUFFER, f), (1, T::STORAGE_BUFFER, &vertices)],
-            );
+            write_buffers(ctx, set, &[(0, T::UNIFORM_BUFFER, f), (1, T::STORAGE_BUFFER, &vertices)]);
             sets.push(set);
         }
         let bytes = vertices.size + indices_buf.size;

@@ -46,15 +46,7 @@ pub struct InstanceGpu {
 impl InstanceGpu {
     /// One clip at full weight.
     pub fn new(world: Mat4, clip: u32, time: f32, tint: [f32; 4]) -> Self {
-        Self::with_layers(
-            world,
-            &[Layer {
-                clip,
-                time,
-                weight: 1.0,
-            }],
-            tint,
-        )
+        Self::with_layers(world, &[Layer { clip, time, weight: 1.0 }], tint)
     }
 
     /// Up to [`MAX_LAYERS`] blended layers (the rest get weight 0).
@@ -62,18 +54,9 @@ impl InstanceGpu {
         assert!(layers.len() <= MAX_LAYERS, "at most {MAX_LAYERS} layers");
         let mut l = [LayerGpu::default(); 4];
         for (o, i) in l.iter_mut().zip(layers) {
-            *o = LayerGpu {
-                clip: i.clip,
-                time: i.time,
-                weight: i.weight,
-                _pad: 0,
-            };
+            *o = LayerGpu { clip: i.clip, time: i.time, weight: i.weight, _pad: 0 };
         }
-        InstanceGpu {
-            world: world.to_cols_array_2d(),
-            tint,
-            layers: l,
-        }
+        InstanceGpu { world: world.to_cols_array_2d(), tint, layers: l }
     }
 
     pub fn set_time(&mut self, layer: usize, time: f32) {

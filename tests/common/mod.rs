@@ -8,10 +8,12 @@ use std::sync::Arc;
 /// Path of a shared test asset, `../shared/assets/gltf/<rel>` from the repo root. Panics with
 /// the place it looked when the file is missing (a missing asset is a failure, not a skip).
 pub fn asset(rel: &str) -> String {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets/gltf")
-        .join(rel);
-    assert!(p.is_file(), "test asset missing: looked for {} (the shared assets must sit beside the repo as ../shared)", p.display());
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/gltf").join(rel);
+    assert!(
+        p.is_file(),
+        "test asset missing: looked for {} (the shared assets must sit beside the repo as ../shared)",
+        p.display()
+    );
     p.to_string_lossy().into_owned()
 }
 
@@ -28,16 +30,11 @@ pub const SKINNED: &[&str] = &[
 /// A context with validation on (when the layer is installed). Tests must end with
 /// [`finish`] so leaks and validation messages fail them.
 pub fn context() -> Arc<Context> {
-    let opts = ContextOptions {
-        device: std::env::var("HORDE_DEVICE").ok(),
-        validate: true,
-    };
+    let opts = ContextOptions { device: std::env::var("HORDE_DEVICE").ok(), validate: true };
     match Context::new(&opts) {
         Ok(c) => {
             if !c.validation_enabled {
-                eprintln!(
-                    "note: VK_LAYER_KHRONOS_validation not installed; running without validation"
-                );
+                eprintln!("note: VK_LAYER_KHRONOS_validation not installed; running without validation");
             }
             c
         }

@@ -12,8 +12,8 @@
 //! joint 0's relative to `root` (see [`super::Chain`] to take one out of a skeleton pose).
 
 use super::{
-    chain_to_model, check_chain, check_finite, check_len, check_range, rotation_of, scale_rotation,
-    shortest_arc, swing_twist, twist_angle, IkError, Result, LENGTH_EPSILON,
+    chain_to_model, check_chain, check_finite, check_len, check_range, rotation_of, scale_rotation, shortest_arc,
+    swing_twist, twist_angle, IkError, Result, LENGTH_EPSILON,
 };
 use crate::asset::Transform;
 use glam::{Mat4, Quat, Vec3};
@@ -28,20 +28,11 @@ pub enum JointLimit {
     /// Any rotation.
     Free,
     /// Rotation about `axis` only, by an angle in `[min_angle, max_angle]` within [-pi, pi].
-    Hinge {
-        axis: Vec3,
-        min_angle: f32,
-        max_angle: f32,
-    },
+    Hinge { axis: Vec3, min_angle: f32, max_angle: f32 },
     /// Swing-twist limit, `q = swing * twist`: the twist about `twist_axis` is in
     /// `[twist_min, twist_max]` within [-pi, pi]; the swing (which tilts `twist_axis` away from
     /// itself) is at most `swing_max` in [0, pi].
-    Cone {
-        twist_axis: Vec3,
-        swing_max: f32,
-        twist_min: f32,
-        twist_max: f32,
-    },
+    Cone { twist_axis: Vec3, swing_max: f32, twist_min: f32, twist_max: f32 },
 }
 
 impl JointLimit {
@@ -51,25 +42,15 @@ impl JointLimit {
     pub fn clamp(&self, q: Quat) -> Quat {
         match *self {
             JointLimit::Free => q,
-            JointLimit::Hinge {
-                axis,
-                min_angle,
-                max_angle,
-            } => {
+            JointLimit::Hinge { axis, min_angle, max_angle } => {
                 let a = axis.normalize();
                 let (_, twist) = swing_twist(q, a);
                 Quat::from_axis_angle(a, twist_angle(twist, a).clamp(min_angle, max_angle))
             }
-            JointLimit::Cone {
-                twist_axis,
-                swing_max,
-                twist_min,
-                twist_max,
-            } => {
+            JointLimit::Cone { twist_axis, swing_max, twist_min, twist_max } => {
                 let a = twist_axis.normalize();
                 let (swing, twist) = swing_twist(q, a);
-                let twist =
-                    Quat::from_axis_angle(a, twist_angle(twist, a).clamp(twist_min, twist_max));
+                let twist = Quat::from_axis_angle(a, twist_angle(twist, a).clamp(twist_min, twist_max));
                 (clamp_swing(swing, swing_max) * twist).normalize()
             }
         }
@@ -79,30 +60,17 @@ impl JointLimit {
     pub fn contains(&self, q: Quat, slack: f32) -> bool {
         match *self {
             JointLimit::Free => true,
-            JointLimit::Hinge {
-                axis,
-                min_angle,
-                max_angle,
-            } => {
+            JointLimit::Hinge { axis, min_angle, max_angle } => {
                 let a = axis.normalize();
                 let (swing, twist) = swing_twist(q, a);
                 let t = twist_angle(twist, a);
-                super::rotation_angle(swing) <= slack
-                    && t >= min_angle - slack
-                    && t <= max_angle + slack
+                super::rotation_angle(swing) <= slack && t >= min_angle - slack && t <= max_angle + slack
             }
-            JointLimit::Cone {
-                twist_axis,
-                swing_max,
-                twist_min,
-                twist_max,
-            } => {
+            JointLimit::Cone { twist_axis, swing_max, twist_min, twist_max } => {
                 let a = twist_axis.normalize();
                 let (swing, twist) = swing_twist(q, a);
                 let t = twist_angle(twist, a);
-                super::rotation_angle(swing) <= swing_max + slack
-                    && t >= twist_min - slack
-                    && t <= twist_max + slack
+                super::rotation_angle(swing) <= swing_max + slack && t >= twist_min - slack && t <= twist_max + slack
             }
         }
     }
@@ -112,11 +80,7 @@ impl JointLimit {
         let in_circle = |a: f32| a.is_finite() && (-PI..=PI).contains(&a);
         match *self {
             JointLimit::Free => Ok(()),
-            JointLimit::Hinge {
-                axis,
-                min_angle,
-                max_angle,
-            } => {
+            JointLimit::Hinge { axis, min_angle, max_angle } => {
                 if !axis.is_finite() || axis.length() <= LENGTH_EPSILON {
                     return bad("hinge axis is zero or not finite");
                 }
@@ -125,12 +89,7 @@ impl JointLimit {
                 }
                 Ok(())
             }
-            JointLimit::Cone {
-                twist_axis,
-                swing_max,
-                twist_min,
-                twist_max,
-            } => {
+            JointLimit::Cone { twist_axis, swing_max, twist_min, twist_max } => {
                 if !twist_axis.is_finite() || twist_axis.length() <= LENGTH_EPSILON {
                     return bad("cone twist axis is zero or not finite");
                 }
@@ -219,9 +178,7 @@ impl Effector {
         let last = job.model[job.model.len() - 1];
         Effector {
             point: last.transform_point3(job.end_offset),
-            forward: job
-                .aim_axis
-                .map(|a| last.transform_vector3(a).normalize_or_zero()),
+            forward: job.aim_axis.map(|a| last.transform_vector3(a).normalize_or_zero()),
         }
     }
 
@@ -265,22 +222,14 @@ impl CcdJob<'_> {
         check_len(self.model.len(), n, "model")?;
         if let Some(frames) = self.limit_frames {
             check_len(frames.len(), n, "limit_frames")?;
-            if frames
-                .iter()
-                .any(|f| !f.is_finite() || (f.length() - 1.0).abs() > 1e-3)
-            {
-                return Err(IkError::NonFinite {
-                    what: "limit frame (must be a finite unit quaternion)",
-                });
+            if frames.iter().any(|f| !f.is_finite() || (f.length() - 1.0).abs() > 1e-3) {
+                return Err(IkError::NonFinite { what: "limit frame (must be a finite unit quaternion)" });
             }
         }
         for (joint, (limit, &s)) in self.limits.iter().zip(self.stiffness).enumerate() {
             limit.validate(joint)?;
             if !(s.is_finite() && (0.0..=1.0).contains(&s)) {
-                return Err(IkError::Joint {
-                    joint,
-                    problem: "stiffness is outside [0, 1]",
-                });
+                return Err(IkError::Joint { joint, problem: "stiffness is outside [0, 1]" });
             }
         }
         check_finite(self.target.is_finite(), "target")?;
@@ -311,11 +260,7 @@ impl CcdJob<'_> {
             error = Effector::of(self).error(self.target);
             iterations += 1;
         }
-        Ok(IkReport {
-            iterations,
-            error,
-            reached: error <= self.tolerance,
-        })
+        Ok(IkReport { iterations, error, reached: error <= self.tolerance })
     }
 
     /// `rotation` moved into joint `i`'s limits, through its limit frame.
@@ -376,10 +321,7 @@ mod tests {
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
 
     fn at(t: Vec3) -> Transform {
-        Transform {
-            translation: t,
-            ..Transform::IDENTITY
-        }
+        Transform { translation: t, ..Transform::IDENTITY }
     }
 
     /// `n` links of length 1 along +X: joint 0 at the origin, the effector (end_offset +X)
@@ -390,9 +332,7 @@ mod tests {
     ///   0    1    2    3
     /// ```
     fn straight_chain(n: usize) -> Vec<Transform> {
-        (0..n)
-            .map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X }))
-            .collect()
+        (0..n).map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X })).collect()
     }
 
     struct Out {
@@ -402,10 +342,7 @@ mod tests {
 
     impl Out {
         fn new(n: usize) -> Out {
-            Out {
-                rotations: vec![Quat::IDENTITY; n],
-                model: vec![Mat4::IDENTITY; n],
-            }
+            Out { rotations: vec![Quat::IDENTITY; n], model: vec![Mat4::IDENTITY; n] }
         }
         fn effector(&self) -> Vec3 {
             self.model.last().unwrap().transform_point3(Vec3::X)
@@ -455,43 +392,19 @@ mod tests {
         let (limits, stiff) = (free(3), [1.0; 3]);
         let mut out = Out::new(3);
         let mut j = job(&local, &limits[..2], &stiff, Vec3::X, &mut out);
-        assert!(matches!(
-            j.run(),
-            Err(IkError::LengthMismatch { what: "limits", .. })
-        ));
+        assert!(matches!(j.run(), Err(IkError::LengthMismatch { what: "limits", .. })));
         let mut j = job(&local, &limits, &stiff[..1], Vec3::X, &mut out);
-        assert!(matches!(
-            j.run(),
-            Err(IkError::LengthMismatch {
-                what: "stiffness",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::LengthMismatch { what: "stiffness", .. })));
         let frames = [Quat::IDENTITY; 2];
         let mut j = job(&local, &limits, &stiff, Vec3::X, &mut out);
         j.limit_frames = Some(&frames);
-        assert!(matches!(
-            j.run(),
-            Err(IkError::LengthMismatch {
-                what: "limit_frames",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::LengthMismatch { what: "limit_frames", .. })));
         let mut short = Out::new(2);
         let mut j = job(&local, &limits, &stiff, Vec3::X, &mut short);
-        assert!(matches!(
-            j.run(),
-            Err(IkError::LengthMismatch {
-                what: "rotations",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::LengthMismatch { what: "rotations", .. })));
         short.rotations.push(Quat::IDENTITY);
         let mut j = job(&local, &limits, &stiff, Vec3::X, &mut short);
-        assert!(matches!(
-            j.run(),
-            Err(IkError::LengthMismatch { what: "model", .. })
-        ));
+        assert!(matches!(j.run(), Err(IkError::LengthMismatch { what: "model", .. })));
     }
 
     #[test]
@@ -506,12 +419,7 @@ mod tests {
         assert_eq!(j.run(), Err(IkError::NonFinite { what: "end_offset" }));
         j.end_offset = Vec3::X;
         j.root = Mat4::NAN;
-        assert_eq!(
-            j.run(),
-            Err(IkError::NonFinite {
-                what: "root matrix"
-            })
-        );
+        assert_eq!(j.run(), Err(IkError::NonFinite { what: "root matrix" }));
         local[1].translation.y = f32::NAN;
         let mut j = job(&local, &limits, &stiff, Vec3::X, &mut out);
         assert!(matches!(j.run(), Err(IkError::Joint { joint: 1, .. })));
@@ -533,21 +441,9 @@ mod tests {
         }
         let mut j = job(&local, &limits, &[1.0; 2], Vec3::X, &mut out);
         j.tolerance = -1.0;
-        assert!(matches!(
-            j.run(),
-            Err(IkError::OutOfRange {
-                what: "tolerance",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::OutOfRange { what: "tolerance", .. })));
         j.tolerance = f32::NAN;
-        assert!(matches!(
-            j.run(),
-            Err(IkError::OutOfRange {
-                what: "tolerance",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::OutOfRange { what: "tolerance", .. })));
         j.tolerance = 0.0;
         j.aim_axis = Some(Vec3::ZERO);
         assert_eq!(j.run(), Err(IkError::ZeroVector { what: "aim_axis" }));
@@ -558,58 +454,17 @@ mod tests {
         let local = straight_chain(1);
         let mut out = Out::new(1);
         let bad = [
-            JointLimit::Hinge {
-                axis: Vec3::ZERO,
-                min_angle: 0.0,
-                max_angle: 1.0,
-            },
-            JointLimit::Hinge {
-                axis: Vec3::Z,
-                min_angle: 1.0,
-                max_angle: 0.0,
-            },
-            JointLimit::Hinge {
-                axis: Vec3::Z,
-                min_angle: -4.0,
-                max_angle: 0.0,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::X,
-                swing_max: -0.1,
-                twist_min: 0.0,
-                twist_max: 0.0,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::X,
-                swing_max: 4.0,
-                twist_min: 0.0,
-                twist_max: 0.0,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::X,
-                swing_max: 1.0,
-                twist_min: 0.5,
-                twist_max: -0.5,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::NAN,
-                swing_max: 1.0,
-                twist_min: 0.0,
-                twist_max: 0.0,
-            },
+            JointLimit::Hinge { axis: Vec3::ZERO, min_angle: 0.0, max_angle: 1.0 },
+            JointLimit::Hinge { axis: Vec3::Z, min_angle: 1.0, max_angle: 0.0 },
+            JointLimit::Hinge { axis: Vec3::Z, min_angle: -4.0, max_angle: 0.0 },
+            JointLimit::Cone { twist_axis: Vec3::X, swing_max: -0.1, twist_min: 0.0, twist_max: 0.0 },
+            JointLimit::Cone { twist_axis: Vec3::X, swing_max: 4.0, twist_min: 0.0, twist_max: 0.0 },
+            JointLimit::Cone { twist_axis: Vec3::X, swing_max: 1.0, twist_min: 0.5, twist_max: -0.5 },
+            JointLimit::Cone { twist_axis: Vec3::NAN, swing_max: 1.0, twist_min: 0.0, twist_max: 0.0 },
         ];
         for limit in bad {
-            let mut j = job(
-                &local,
-                std::slice::from_ref(&limit),
-                &[1.0],
-                Vec3::X,
-                &mut out,
-            );
-            assert!(
-                matches!(j.run(), Err(IkError::Joint { joint: 0, .. })),
-                "{limit:?}"
-            );
+            let mut j = job(&local, std::slice::from_ref(&limit), &[1.0], Vec3::X, &mut out);
+            assert!(matches!(j.run(), Err(IkError::Joint { joint: 0, .. })), "{limit:?}");
         }
     }
 
@@ -648,15 +503,7 @@ mod tests {
         let local = straight_chain(2);
         let limits = free(2);
         let mut out = Out::new(2);
-        let r = job(
-            &local,
-            &limits,
-            &[1.0; 2],
-            Vec3::new(1.0, 1.0, 0.0),
-            &mut out,
-        )
-        .run()
-        .unwrap();
+        let r = job(&local, &limits, &[1.0; 2], Vec3::new(1.0, 1.0, 0.0), &mut out).run().unwrap();
         assert_eq!(r.iterations, 1);
         assert!(r.reached && r.error < 1e-5);
         assert!(out.rotations[0].dot(Quat::IDENTITY).abs() > 1.0 - 1e-6);
@@ -668,15 +515,9 @@ mod tests {
     #[test]
     fn hinge_stops_at_its_limit() {
         let local = straight_chain(1);
-        let limit = [JointLimit::Hinge {
-            axis: Vec3::Z,
-            min_angle: 0.0,
-            max_angle: FRAC_PI_4,
-        }];
+        let limit = [JointLimit::Hinge { axis: Vec3::Z, min_angle: 0.0, max_angle: FRAC_PI_4 }];
         let mut out = Out::new(1);
-        let r = job(&local, &limit, &[1.0], Vec3::Y, &mut out)
-            .run()
-            .unwrap();
+        let r = job(&local, &limit, &[1.0], Vec3::Y, &mut out).run().unwrap();
         assert!(!r.reached);
         let e = Vec3::new(FRAC_PI_4.cos(), FRAC_PI_4.sin(), 0.0);
         assert!((out.effector() - e).length() < 1e-5, "{}", out.effector());
@@ -689,9 +530,7 @@ mod tests {
         let local = straight_chain(3);
         let mut out = Out::new(3);
         let target = Vec3::new(1.0, 2.0, 0.0);
-        let r = job(&local, &free(3), &[1.0; 3], target, &mut out)
-            .run()
-            .unwrap();
+        let r = job(&local, &free(3), &[1.0; 3], target, &mut out).run().unwrap();
         assert!(r.reached, "{r:?}");
         assert!(r.iterations < 50);
         assert!((out.effector() - target).length() <= 1e-4);
@@ -702,15 +541,7 @@ mod tests {
     fn already_reached_runs_no_iteration() {
         let local = straight_chain(2);
         let mut out = Out::new(2);
-        let r = job(
-            &local,
-            &free(2),
-            &[1.0; 2],
-            Vec3::new(2.0, 0.0, 0.0),
-            &mut out,
-        )
-        .run()
-        .unwrap();
+        let r = job(&local, &free(2), &[1.0; 2], Vec3::new(2.0, 0.0, 0.0), &mut out).run().unwrap();
         assert_eq!(r.iterations, 0);
         assert_eq!(out.rotations, vec![Quat::IDENTITY; 2]);
     }
@@ -720,11 +551,7 @@ mod tests {
     fn input_outside_limits_is_clamped() {
         let mut local = straight_chain(1);
         local[0].rotation = Quat::from_rotation_z(1.0) * Quat::from_rotation_x(0.3);
-        let limit = [JointLimit::Hinge {
-            axis: Vec3::Z,
-            min_angle: -0.5,
-            max_angle: 0.5,
-        }];
+        let limit = [JointLimit::Hinge { axis: Vec3::Z, min_angle: -0.5, max_angle: 0.5 }];
         let mut out = Out::new(1);
         let mut j = job(&local, &limit, &[1.0], Vec3::X, &mut out);
         j.max_iterations = 0;
@@ -737,11 +564,7 @@ mod tests {
     #[test]
     fn limits_measured_from_limit_frame() {
         let local = straight_chain(1);
-        let limit = [JointLimit::Hinge {
-            axis: Vec3::Z,
-            min_angle: -0.1,
-            max_angle: 0.1,
-        }];
+        let limit = [JointLimit::Hinge { axis: Vec3::Z, min_angle: -0.1, max_angle: 0.1 }];
         let frames = [Quat::from_rotation_z(FRAC_PI_2)];
         let mut out = Out::new(1);
         let mut j = job(&local, &limit, &[1.0], -Vec3::X * 0.5, &mut out);
@@ -759,17 +582,9 @@ mod tests {
     /// ```
     #[test]
     fn skeleton_chain_round_trip() {
-        let node = |name: &str, parent, rest| SkelNode {
-            name: name.into(),
-            source_node: 0,
-            parent,
-            rest,
-        };
-        let body = Transform {
-            translation: Vec3::new(0.0, 1.0, 0.0),
-            rotation: Quat::from_rotation_y(0.8),
-            scale: Vec3::ONE,
-        };
+        let node = |name: &str, parent, rest| SkelNode { name: name.into(), source_node: 0, parent, rest };
+        let body =
+            Transform { translation: Vec3::new(0.0, 1.0, 0.0), rotation: Quat::from_rotation_y(0.8), scale: Vec3::ONE };
         let skel = Skeleton {
             nodes: vec![
                 node("body", None, body),
@@ -782,10 +597,7 @@ mod tests {
         let mut pose: Vec<Transform> = skel.nodes.iter().map(|n| n.rest).collect();
         let mut model = vec![Mat4::IDENTITY; 4];
         local_to_model(&skel, &pose, &mut model);
-        assert!(matches!(
-            Chain::new(&skel, &[1, 3]),
-            Err(IkError::NotAChain { .. })
-        ));
+        assert!(matches!(Chain::new(&skel, &[1, 3]), Err(IkError::NotAChain { .. })));
         let chain = Chain::new(&skel, &[1, 2, 3]).unwrap();
         let mut local = vec![Transform::IDENTITY; 3];
         chain.gather(&pose, &mut local);
@@ -805,18 +617,8 @@ mod tests {
     fn aim_points_forward_axis_at_target() {
         let local = [at(Vec3::ZERO), at(Vec3::Y * 0.2)];
         let limits = [
-            JointLimit::Cone {
-                twist_axis: Vec3::Y,
-                swing_max: 0.6,
-                twist_min: -0.8,
-                twist_max: 0.8,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::Y,
-                swing_max: 0.6,
-                twist_min: -0.8,
-                twist_max: 0.8,
-            },
+            JointLimit::Cone { twist_axis: Vec3::Y, swing_max: 0.6, twist_min: -0.8, twist_max: 0.8 },
+            JointLimit::Cone { twist_axis: Vec3::Y, swing_max: 0.6, twist_min: -0.8, twist_max: 0.8 },
         ];
         let target = Vec3::new(1.0, 1.0, 2.0);
         let mut out = Out::new(2);
@@ -840,9 +642,7 @@ mod tests {
         let local = straight_chain(3);
         for target in [Vec3::ZERO, Vec3::X, Vec3::X * 2.0, -Vec3::X * 3.0] {
             let mut out = Out::new(3);
-            let r = job(&local, &free(3), &[1.0; 3], target, &mut out)
-                .run()
-                .unwrap();
+            let r = job(&local, &free(3), &[1.0; 3], target, &mut out).run().unwrap();
             assert!(r.error.is_finite());
             assert!(out.rotations.iter().all(|q| q.is_finite()));
         }
@@ -853,13 +653,7 @@ mod tests {
         let local = [at(Vec3::ZERO), at(Vec3::ZERO), at(Vec3::X)];
         let mut out = Out::new(3);
         let limits = free(3);
-        let mut j = job(
-            &local,
-            &limits,
-            &[1.0; 3],
-            Vec3::new(0.3, 0.4, 0.0),
-            &mut out,
-        );
+        let mut j = job(&local, &limits, &[1.0; 3], Vec3::new(0.3, 0.4, 0.0), &mut out);
         j.end_offset = Vec3::ZERO;
         let r = j.run().unwrap();
         assert!(r.error.is_finite() && out.rotations.iter().all(|q| q.is_finite()));
@@ -870,15 +664,7 @@ mod tests {
     fn stiffness_zero_freezes_joint() {
         let local = straight_chain(3);
         let mut out = Out::new(3);
-        let r = job(
-            &local,
-            &free(3),
-            &[0.0, 1.0, 1.0],
-            Vec3::new(2.0, 1.0, 0.0),
-            &mut out,
-        )
-        .run()
-        .unwrap();
+        let r = job(&local, &free(3), &[0.0, 1.0, 1.0], Vec3::new(2.0, 1.0, 0.0), &mut out).run().unwrap();
         assert!(r.reached);
         assert_eq!(out.rotations[0], Quat::IDENTITY);
     }
@@ -899,10 +685,7 @@ mod tests {
         assert!(stiff.error > loose.error, "{stiff:?} vs {loose:?}");
         let (stiff, loose) = (solve(0.3, 500), solve(1.0, 500));
         assert!(stiff.reached && loose.reached);
-        assert!(
-            stiff.iterations > loose.iterations,
-            "{stiff:?} vs {loose:?}"
-        );
+        assert!(stiff.iterations > loose.iterations, "{stiff:?} vs {loose:?}");
     }
 
     /// A 4-joint chain mixing hinges, cones and a free joint, 1,000 pseudo-random targets in
@@ -916,35 +699,12 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
         };
         let limits = [
-            JointLimit::Cone {
-                twist_axis: Vec3::X,
-                swing_max: 0.9,
-                twist_min: -0.4,
-                twist_max: 0.2,
-            },
-            JointLimit::Hinge {
-                axis: Vec3::Z,
-                min_angle: -1.2,
-                max_angle: 0.1,
-            },
-            JointLimit::Hinge {
-                axis: Vec3::new(0.0, 1.0, 1.0),
-                min_angle: 0.0,
-                max_angle: 2.0,
-            },
-            JointLimit::Cone {
-                twist_axis: Vec3::new(1.0, 0.5, 0.0),
-                swing_max: 0.3,
-                twist_min: -3.0,
-                twist_max: 3.0,
-            },
+            JointLimit::Cone { twist_axis: Vec3::X, swing_max: 0.9, twist_min: -0.4, twist_max: 0.2 },
+            JointLimit::Hinge { axis: Vec3::Z, min_angle: -1.2, max_angle: 0.1 },
+            JointLimit::Hinge { axis: Vec3::new(0.0, 1.0, 1.0), min_angle: 0.0, max_angle: 2.0 },
+            JointLimit::Cone { twist_axis: Vec3::new(1.0, 0.5, 0.0), swing_max: 0.3, twist_min: -3.0, twist_max: 3.0 },
         ];
-        let frames = [
-            Quat::IDENTITY,
-            Quat::from_rotation_y(0.3),
-            Quat::IDENTITY,
-            Quat::from_rotation_x(-0.7),
-        ];
+        let frames = [Quat::IDENTITY, Quat::from_rotation_y(0.3), Quat::IDENTITY, Quat::from_rotation_x(-0.7)];
         let mut local = straight_chain(4);
         for _ in 0..1000 {
             for t in local.iter_mut() {
@@ -961,10 +721,7 @@ mod tests {
             for (i, limit) in limits.iter().enumerate() {
                 let q = frames[i].conjugate() * out.rotations[i];
                 assert!(q.is_finite());
-                assert!(
-                    limit.contains(q, 1e-4),
-                    "joint {i}: {q:?} outside {limit:?}"
-                );
+                assert!(limit.contains(q, 1e-4), "joint {i}: {q:?} outside {limit:?}");
             }
         }
     }

@@ -16,8 +16,8 @@
 //! when limits matter.
 
 use super::{
-    chain_to_model, check_chain, check_finite, check_len, check_range, rotation_angle, rotation_of,
-    shortest_arc, IkReport, Result, LENGTH_EPSILON,
+    chain_to_model, check_chain, check_finite, check_len, check_range, rotation_angle, rotation_of, shortest_arc,
+    IkReport, Result, LENGTH_EPSILON,
 };
 use crate::asset::Transform;
 use glam::{Mat4, Quat, Vec3};
@@ -84,11 +84,7 @@ impl FabrikJob<'_> {
         let iterations = solve_positions(self);
         points_to_rotations(self);
         let error = (bone_end(self, n - 1) - self.target).length();
-        Ok(IkReport {
-            iterations,
-            error,
-            reached: error <= self.tolerance,
-        })
+        Ok(IkReport { iterations, error, reached: error <= self.tolerance })
     }
 }
 
@@ -104,11 +100,7 @@ fn bone_length(job: &FabrikJob, i: usize) -> f32 {
 /// direction `fallback` (the bone's direction before this pass).
 fn place(from: Vec3, toward: Vec3, length: f32, fallback: Vec3) -> Vec3 {
     let d = toward - from;
-    let dir = if d.length() > LENGTH_EPSILON {
-        d.normalize()
-    } else {
-        fallback.normalize_or_zero()
-    };
+    let dir = if d.length() > LENGTH_EPSILON { d.normalize() } else { fallback.normalize_or_zero() };
     from + dir * length
 }
 
@@ -168,11 +160,7 @@ fn points_to_rotations(job: &mut FabrikJob) {
 /// an analysis tool, not for per-frame use.
 pub fn rotation_distribution(before: &[Quat], after: &[Quat]) -> Vec<f32> {
     assert_eq!(before.len(), after.len());
-    before
-        .iter()
-        .zip(after)
-        .map(|(b, a)| rotation_angle(b.conjugate() * *a))
-        .collect()
+    before.iter().zip(after).map(|(b, a)| rotation_angle(b.conjugate() * *a)).collect()
 }
 
 #[cfg(test)]
@@ -182,10 +170,7 @@ mod tests {
     use std::f32::consts::FRAC_PI_2;
 
     fn at(t: Vec3) -> Transform {
-        Transform {
-            translation: t,
-            ..Transform::IDENTITY
-        }
+        Transform { translation: t, ..Transform::IDENTITY }
     }
 
     /// `n` links of length 1 along +X, effector +X of the last joint (as in ccd's tests).
@@ -194,9 +179,7 @@ mod tests {
     ///   o----o----o----o - - > effector
     /// ```
     fn straight_chain(n: usize) -> Vec<Transform> {
-        (0..n)
-            .map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X }))
-            .collect()
+        (0..n).map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X })).collect()
     }
 
     struct Out {
@@ -246,35 +229,17 @@ mod tests {
         let mut out = Out::new(2);
         out.positions.pop();
         let r = job(&local, Vec3::X, &mut out).run();
-        assert!(matches!(
-            r,
-            Err(IkError::LengthMismatch {
-                what: "positions (joints + 1)",
-                ..
-            })
-        ));
+        assert!(matches!(r, Err(IkError::LengthMismatch { what: "positions (joints + 1)", .. })));
         let mut out = Out::new(2);
         out.rotations.pop();
         let r = job(&local, Vec3::X, &mut out).run();
-        assert!(matches!(
-            r,
-            Err(IkError::LengthMismatch {
-                what: "rotations",
-                ..
-            })
-        ));
+        assert!(matches!(r, Err(IkError::LengthMismatch { what: "rotations", .. })));
         let mut out = Out::new(2);
         let r = job(&local, Vec3::NAN, &mut out).run();
         assert_eq!(r, Err(IkError::NonFinite { what: "target" }));
         let mut j = job(&local, Vec3::X, &mut out);
         j.tolerance = -1.0;
-        assert!(matches!(
-            j.run(),
-            Err(IkError::OutOfRange {
-                what: "tolerance",
-                ..
-            })
-        ));
+        assert!(matches!(j.run(), Err(IkError::OutOfRange { what: "tolerance", .. })));
     }
 
     // --- Behaviour ------------------------------------------------------------------------
@@ -285,9 +250,7 @@ mod tests {
     fn unreachable_target_straightens_chain() {
         let local = straight_chain(2);
         let mut out = Out::new(2);
-        let r = job(&local, Vec3::new(0.0, 3.0, 0.0), &mut out)
-            .run()
-            .unwrap();
+        let r = job(&local, Vec3::new(0.0, 3.0, 0.0), &mut out).run().unwrap();
         assert_eq!(r.iterations, 1);
         assert!((r.error - 1.0).abs() < 1e-5);
         assert!(out.rotations[0].dot(Quat::from_rotation_z(FRAC_PI_2)).abs() > 1.0 - 1e-6);
@@ -306,11 +269,7 @@ mod tests {
             j.run().unwrap();
             fk_lengths(&out)
         };
-        for target in [
-            Vec3::new(1.0, 2.0, 0.5),
-            Vec3::new(-1.0, 0.5, 2.0),
-            Vec3::new(0.5, 0.0, 0.0),
-        ] {
+        for target in [Vec3::new(1.0, 2.0, 0.5), Vec3::new(-1.0, 0.5, 2.0), Vec3::new(0.5, 0.0, 0.0)] {
             let mut out = Out::new(5);
             let r = job(&local, target, &mut out).run().unwrap();
             assert!(r.reached, "{target}: {r:?}");
@@ -341,12 +300,7 @@ mod tests {
     /// 0 at the root, n - 1 at the last joint.
     fn centre(angles: &[f32]) -> f32 {
         let total: f32 = angles.iter().sum();
-        angles
-            .iter()
-            .enumerate()
-            .map(|(i, a)| i as f32 * a)
-            .sum::<f32>()
-            / total
+        angles.iter().enumerate().map(|(i, a)| i as f32 * a).sum::<f32>() / total
     }
 
     /// Five free links along +X, target (2,3,0) (distance 3.6 of reach 5). CCD starts every
@@ -387,19 +341,10 @@ mod tests {
         let ccd = rotation_distribution(&before, &rot);
 
         let (cc, fc) = (centre(&ccd), centre(&fabrik));
-        assert!(
-            cc > fc,
-            "ccd {ccd:?} (centre {cc}) vs fabrik {fabrik:?} (centre {fc})"
-        );
+        assert!(cc > fc, "ccd {ccd:?} (centre {cc}) vs fabrik {fabrik:?} (centre {fc})");
         let total = |a: &[f32]| a.iter().sum::<f32>();
         let last_share = |a: &[f32]| a[n - 1] / total(a);
-        assert!(
-            last_share(&ccd) > last_share(&fabrik),
-            "ccd {ccd:?} vs fabrik {fabrik:?}"
-        );
-        assert!(
-            total(&ccd) > total(&fabrik),
-            "ccd {ccd:?} vs fabrik {fabrik:?}"
-        );
+        assert!(last_share(&ccd) > last_share(&fabrik), "ccd {ccd:?} vs fabrik {fabrik:?}");
+        assert!(total(&ccd) > total(&fabrik), "ccd {ccd:?} vs fabrik {fabrik:?}");
     }
 }

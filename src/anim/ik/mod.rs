@@ -39,20 +39,11 @@ pub enum IkError {
     #[error("{what} is not finite")]
     NonFinite { what: &'static str },
     #[error("{what} = {value} is outside [{min}, {max}]")]
-    OutOfRange {
-        what: &'static str,
-        value: f32,
-        min: f32,
-        max: f32,
-    },
+    OutOfRange { what: &'static str, value: f32, min: f32, max: f32 },
     #[error("{what} has zero length")]
     ZeroVector { what: &'static str },
     #[error("{what} has {got} entries, the chain has {expected} joints")]
-    LengthMismatch {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    LengthMismatch { what: &'static str, expected: usize, got: usize },
     #[error("the chain has no joints")]
     EmptyChain,
     #[error("joint {joint}: {problem}")]
@@ -94,11 +85,7 @@ pub fn swing_twist(q: Quat, axis: Vec3) -> (Quat, Quat) {
     let p = axis * Vec3::new(q.x, q.y, q.z).dot(axis);
     let t = Quat::from_xyzw(p.x, p.y, p.z, q.w);
     let len = t.length();
-    let twist = if len > LENGTH_EPSILON {
-        t / len
-    } else {
-        Quat::IDENTITY
-    };
+    let twist = if len > LENGTH_EPSILON { t / len } else { Quat::IDENTITY };
     ((q * twist.conjugate()).normalize(), twist)
 }
 
@@ -144,15 +131,8 @@ pub fn scale_rotation(q: Quat, s: f32) -> Quat {
 /// normalised (identity when one is shorter than [`LENGTH_EPSILON`]), and a mirrored frame has
 /// its x axis flipped. Exact for uniform scale.
 pub fn rotation_of(m: &Mat4) -> Quat {
-    let cols = [
-        m.x_axis.truncate(),
-        m.y_axis.truncate(),
-        m.z_axis.truncate(),
-    ];
-    if cols
-        .iter()
-        .any(|c| !c.is_finite() || c.length() <= LENGTH_EPSILON)
-    {
+    let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
+    if cols.iter().any(|c| !c.is_finite() || c.length() <= LENGTH_EPSILON) {
         return Quat::IDENTITY;
     }
     let mut x = cols[0].normalize();
@@ -176,10 +156,7 @@ pub fn chain_to_model(root: Mat4, local: &[Transform], rotations: &[Quat], model
     assert!(local.len() == rotations.len() && local.len() == model.len());
     let mut parent = root;
     for i in 0..local.len() {
-        let t = Transform {
-            rotation: rotations[i],
-            ..local[i]
-        };
+        let t = Transform { rotation: rotations[i], ..local[i] };
         model[i] = parent * t.to_mat4();
         parent = model[i];
     }
@@ -202,18 +179,12 @@ impl<'a> Chain<'a> {
         }
         for &j in joints {
             if j as usize >= skel.nodes.len() {
-                return Err(IkError::Joint {
-                    joint: j as usize,
-                    problem: "node index out of range",
-                });
+                return Err(IkError::Joint { joint: j as usize, problem: "node index out of range" });
             }
         }
         for w in joints.windows(2) {
             if skel.nodes[w[1] as usize].parent != Some(w[0]) {
-                return Err(IkError::NotAChain {
-                    parent: w[0],
-                    child: w[1],
-                });
+                return Err(IkError::NotAChain { parent: w[0], child: w[1] });
             }
         }
         Ok(Chain { joints })
@@ -258,12 +229,7 @@ pub(crate) fn check_range(value: f32, min: f32, max: f32, what: &'static str) ->
     if value.is_finite() && (min..=max).contains(&value) {
         Ok(())
     } else {
-        Err(IkError::OutOfRange {
-            what,
-            value,
-            min,
-            max,
-        })
+        Err(IkError::OutOfRange { what, value, min, max })
     }
 }
 
@@ -271,11 +237,7 @@ pub(crate) fn check_len(got: usize, expected: usize, what: &'static str) -> Resu
     if got == expected {
         Ok(())
     } else {
-        Err(IkError::LengthMismatch {
-            what,
-            expected,
-            got,
-        })
+        Err(IkError::LengthMismatch { what, expected, got })
     }
 }
 
@@ -287,16 +249,10 @@ pub(crate) fn check_chain(root: &Mat4, local: &[Transform]) -> Result<()> {
     check_finite(root.is_finite(), "root matrix")?;
     for (joint, t) in local.iter().enumerate() {
         if !(t.translation.is_finite() && t.rotation.is_finite() && t.scale.is_finite()) {
-            return Err(IkError::Joint {
-                joint,
-                problem: "local transform is not finite",
-            });
+            return Err(IkError::Joint { joint, problem: "local transform is not finite" });
         }
         if (t.rotation.length() - 1.0).abs() > 1e-3 {
-            return Err(IkError::Joint {
-                joint,
-                problem: "local rotation is not a unit quaternion",
-            });
+            return Err(IkError::Joint { joint, problem: "local rotation is not a unit quaternion" });
         }
     }
     Ok(())
@@ -361,25 +317,15 @@ mod tests {
         assert!((twist_angle(Quat::from_rotation_z(-0.5), Vec3::Z) + 0.5).abs() < 1e-6);
         // -q is the same rotation: same angle.
         assert!((twist_angle(-Quat::from_rotation_z(0.5), Vec3::Z) - 0.5).abs() < 1e-5);
-        assert!(
-            (wrap_angle(3.0 * PI) - PI).abs() < 1e-5 || (wrap_angle(3.0 * PI) + PI).abs() < 1e-5
-        );
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-5 || (wrap_angle(3.0 * PI) + PI).abs() < 1e-5);
         assert_eq!(clamp_angle(2.0, -1.0, 1.0), 1.0);
     }
 
     #[test]
     fn scale_rotation_fractions() {
         let q = Quat::from_rotation_y(1.0);
-        assert!(close(
-            scale_rotation(q, 0.25),
-            Quat::from_rotation_y(0.25),
-            1e-6
-        ));
-        assert!(close(
-            scale_rotation(-q, 0.5),
-            Quat::from_rotation_y(0.5),
-            1e-6
-        ));
+        assert!(close(scale_rotation(q, 0.25), Quat::from_rotation_y(0.25), 1e-6));
+        assert!(close(scale_rotation(-q, 0.5), Quat::from_rotation_y(0.5), 1e-6));
         assert_eq!(scale_rotation(q, 0.0), Quat::IDENTITY);
     }
 
@@ -389,8 +335,7 @@ mod tests {
         let r = Quat::from_rotation_x(0.4);
         let m = Mat4::from_scale_rotation_translation(Vec3::splat(3.0), r, Vec3::ONE);
         assert!(close(rotation_of(&m), r, 1e-6));
-        let mirrored =
-            Mat4::from_scale_rotation_translation(Vec3::new(-1.0, 1.0, 1.0), r, Vec3::ONE);
+        let mirrored = Mat4::from_scale_rotation_translation(Vec3::new(-1.0, 1.0, 1.0), r, Vec3::ONE);
         assert!(rotation_of(&mirrored).is_finite());
     }
 }

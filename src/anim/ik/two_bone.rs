@@ -22,9 +22,7 @@
 //! C1-continuous as the target moves out. The hinge axis is optional. Out-of-range weight and
 //! soften are errors rather than clamped.
 
-use super::{
-    check_finite, check_range, rotation_of, shortest_arc, IkError, Result, LENGTH_EPSILON,
-};
+use super::{check_finite, check_range, rotation_of, shortest_arc, IkError, Result, LENGTH_EPSILON};
 use crate::anim::quat::nlerp_short;
 use glam::{Mat4, Quat, Vec3};
 
@@ -75,11 +73,8 @@ pub struct TwoBoneCorrection {
 }
 
 impl TwoBoneCorrection {
-    const IDENTITY: TwoBoneCorrection = TwoBoneCorrection {
-        start: Quat::IDENTITY,
-        mid: Quat::IDENTITY,
-        reached: false,
-    };
+    const IDENTITY: TwoBoneCorrection =
+        TwoBoneCorrection { start: Quat::IDENTITY, mid: Quat::IDENTITY, reached: false };
 }
 
 /// The limb's geometry in model space, computed once per run.
@@ -99,11 +94,8 @@ impl Setup {
     /// `None` when the start or mid matrix has a zero-length axis (zero scale): such a limb has
     /// no frame to correct in, and the job answers identity (ozz's `ZeroScale` behaviour).
     fn new(job: &TwoBoneJob) -> Option<Setup> {
-        let degenerate = |m: &Mat4| {
-            [m.x_axis, m.y_axis, m.z_axis]
-                .iter()
-                .any(|c| c.truncate().length() <= LENGTH_EPSILON)
-        };
+        let degenerate =
+            |m: &Mat4| [m.x_axis, m.y_axis, m.z_axis].iter().any(|c| c.truncate().length() <= LENGTH_EPSILON);
         if degenerate(&job.start) || degenerate(&job.mid) {
             return None;
         }
@@ -126,17 +118,7 @@ impl Setup {
 impl TwoBoneJob {
     /// A job with full weight, no softening, no twist and a derived hinge axis.
     pub fn new(start: Mat4, mid: Mat4, end: Mat4, target: Vec3, pole: Vec3) -> Self {
-        TwoBoneJob {
-            start,
-            mid,
-            end,
-            target,
-            pole,
-            mid_axis: None,
-            weight: 1.0,
-            soften: 1.0,
-            twist_angle: 0.0,
-        }
+        TwoBoneJob { start, mid, end, target, pole, mid_axis: None, weight: 1.0, soften: 1.0, twist_angle: 0.0 }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -241,8 +223,7 @@ fn compute_mid_joint(s: &Setup, axis: Vec3, d: f32) -> Quat {
     if s.l1 <= LENGTH_EPSILON || s.l2 <= LENGTH_EPSILON {
         return Quat::IDENTITY;
     }
-    let cos_of =
-        |side2: f32| ((s.l1 * s.l1 + s.l2 * s.l2 - side2) / (2.0 * s.l1 * s.l2)).clamp(-1.0, 1.0);
+    let cos_of = |side2: f32| ((s.l1 * s.l1 + s.l2 * s.l2 - side2) / (2.0 * s.l1 * s.l2)).clamp(-1.0, 1.0);
     let wanted = cos_of(d * d).acos();
     let mut current = cos_of((s.upper + s.lower).length_squared()).acos();
     if s.upper.cross(axis).dot(s.lower) < 0.0 {
@@ -256,13 +237,7 @@ fn compute_mid_joint(s: &Setup, axis: Vec3, d: f32) -> Quat {
 /// axis along `target x pole` (bending the mid joint towards the pole), then `twist_angle`
 /// about the same axis. Target at the start joint: no aiming, identity. Pole zero or parallel
 /// to the target: no roll.
-fn compute_start_joint(
-    job: &TwoBoneJob,
-    s: &Setup,
-    axis: Vec3,
-    mid_ms: Quat,
-    to_target: Vec3,
-) -> Quat {
+fn compute_start_joint(job: &TwoBoneJob, s: &Setup, axis: Vec3, mid_ms: Quat, to_target: Vec3) -> Quat {
     let to_end = s.upper + mid_ms * s.lower;
     let aim = shortest_arc(to_end, to_target);
     let len = to_target.length();
@@ -291,27 +266,13 @@ mod tests {
 
     /// A three-node limb: start (child of nothing), mid, end.
     fn limb_skeleton() -> Skeleton {
-        let node = |name: &str, parent| SkelNode {
-            name: name.into(),
-            source_node: 0,
-            parent,
-            rest: Transform::IDENTITY,
-        };
-        Skeleton {
-            nodes: vec![
-                node("start", None),
-                node("mid", Some(0)),
-                node("end", Some(1)),
-            ],
-            ..Default::default()
-        }
+        let node =
+            |name: &str, parent| SkelNode { name: name.into(), source_node: 0, parent, rest: Transform::IDENTITY };
+        Skeleton { nodes: vec![node("start", None), node("mid", Some(0)), node("end", Some(1))], ..Default::default() }
     }
 
     fn at(t: Vec3) -> Transform {
-        Transform {
-            translation: t,
-            ..Transform::IDENTITY
-        }
+        Transform { translation: t, ..Transform::IDENTITY }
     }
 
     /// The straight limb used by most tests: two bones of length 1 along +X.
@@ -369,10 +330,7 @@ mod tests {
         let base = job_for(&straight_x(), Vec3::ONE, Vec3::Y);
         let mut bad = Mat4::IDENTITY;
         bad.w_axis.x = f32::NAN;
-        for (i, what) in ["start matrix", "mid matrix", "end matrix"]
-            .iter()
-            .enumerate()
-        {
+        for (i, what) in ["start matrix", "mid matrix", "end matrix"].iter().enumerate() {
             let mut j = base;
             match i {
                 0 => j.start = bad,
@@ -386,40 +344,20 @@ mod tests {
     #[test]
     fn rejects_non_finite_target_pole_twist() {
         let base = job_for(&straight_x(), Vec3::ONE, Vec3::Y);
-        let j = TwoBoneJob {
-            target: Vec3::new(f32::INFINITY, 0.0, 0.0),
-            ..base
-        };
+        let j = TwoBoneJob { target: Vec3::new(f32::INFINITY, 0.0, 0.0), ..base };
         assert_eq!(j.run(), Err(IkError::NonFinite { what: "target" }));
-        let j = TwoBoneJob {
-            pole: Vec3::NAN,
-            ..base
-        };
+        let j = TwoBoneJob { pole: Vec3::NAN, ..base };
         assert_eq!(j.run(), Err(IkError::NonFinite { what: "pole" }));
-        let j = TwoBoneJob {
-            twist_angle: f32::NAN,
-            ..base
-        };
-        assert_eq!(
-            j.run(),
-            Err(IkError::NonFinite {
-                what: "twist_angle"
-            })
-        );
+        let j = TwoBoneJob { twist_angle: f32::NAN, ..base };
+        assert_eq!(j.run(), Err(IkError::NonFinite { what: "twist_angle" }));
     }
 
     #[test]
     fn rejects_zero_or_non_finite_mid_axis() {
         let base = job_for(&straight_x(), Vec3::ONE, Vec3::Y);
-        let j = TwoBoneJob {
-            mid_axis: Some(Vec3::ZERO),
-            ..base
-        };
+        let j = TwoBoneJob { mid_axis: Some(Vec3::ZERO), ..base };
         assert_eq!(j.run(), Err(IkError::ZeroVector { what: "mid_axis" }));
-        let j = TwoBoneJob {
-            mid_axis: Some(Vec3::NAN),
-            ..base
-        };
+        let j = TwoBoneJob { mid_axis: Some(Vec3::NAN), ..base };
         assert_eq!(j.run(), Err(IkError::NonFinite { what: "mid_axis" }));
     }
 
@@ -428,15 +366,9 @@ mod tests {
         let base = job_for(&straight_x(), Vec3::ONE, Vec3::Y);
         for w in [-0.1, 1.1, f32::NAN] {
             let j = TwoBoneJob { weight: w, ..base };
-            assert!(matches!(
-                j.run(),
-                Err(IkError::OutOfRange { what: "weight", .. })
-            ));
+            assert!(matches!(j.run(), Err(IkError::OutOfRange { what: "weight", .. })));
             let j = TwoBoneJob { soften: w, ..base };
-            assert!(matches!(
-                j.run(),
-                Err(IkError::OutOfRange { what: "soften", .. })
-            ));
+            assert!(matches!(j.run(), Err(IkError::OutOfRange { what: "soften", .. })));
         }
     }
 
@@ -488,10 +420,7 @@ mod tests {
     fn explicit_mid_axis_either_sign() {
         let pose = straight_x();
         for axis in [Vec3::Z, -Vec3::Z] {
-            let job = TwoBoneJob {
-                mid_axis: Some(axis * 2.0),
-                ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y)
-            };
+            let job = TwoBoneJob { mid_axis: Some(axis * 2.0), ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y) };
             let (_, m) = solve(&job, &pose);
             assert!(near(pos(&m[1]), Vec3::Y, 1e-5), "{axis}: {:?}", pos(&m[1]));
             assert!(near(pos(&m[2]), Vec3::new(1.0, 1.0, 0.0), 1e-5));
@@ -510,11 +439,7 @@ mod tests {
         pose[1].rotation = Quat::from_rotation_z(-0.4);
         let m0 = fk(&pose);
         let start = pos(&m0[0]);
-        for target in [
-            Vec3::new(1.0, 2.0, 0.5),
-            Vec3::new(-2.0, 0.0, 1.0),
-            Vec3::new(0.0, -3.0, -1.0),
-        ] {
+        for target in [Vec3::new(1.0, 2.0, 0.5), Vec3::new(-2.0, 0.0, 1.0), Vec3::new(0.0, -3.0, -1.0)] {
             let pole = Vec3::new(0.0, 0.0, 1.0);
             let job = job_for(&pose, start + target, pole);
             let (out, m) = solve(&job, &pose);
@@ -533,10 +458,7 @@ mod tests {
     #[test]
     fn twist_angle_rolls_bend_plane() {
         let pose = straight_x();
-        let job = TwoBoneJob {
-            twist_angle: FRAC_PI_2,
-            ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y)
-        };
+        let job = TwoBoneJob { twist_angle: FRAC_PI_2, ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y) };
         let (_, m) = solve(&job, &pose);
         assert!(near(pos(&m[1]), Vec3::new(0.5, 0.5, 0.5f32.sqrt()), 1e-5));
         assert!(near(pos(&m[2]), Vec3::new(1.0, 1.0, 0.0), 1e-5));
@@ -545,10 +467,7 @@ mod tests {
     #[test]
     fn weight_half_is_between() {
         let pose = straight_x();
-        let job = TwoBoneJob {
-            weight: 0.5,
-            ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y)
-        };
+        let job = TwoBoneJob { weight: 0.5, ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y) };
         let out = job.run().unwrap();
         assert!(!out.reached);
         assert!((super::super::rotation_angle(out.start) - PI / 4.0).abs() < 1e-5);
@@ -560,10 +479,7 @@ mod tests {
     #[test]
     fn weight_zero_is_identity() {
         let pose = straight_x();
-        let job = TwoBoneJob {
-            weight: 0.0,
-            ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y)
-        };
+        let job = TwoBoneJob { weight: 0.0, ..job_for(&pose, Vec3::new(1.0, 1.0, 0.0), Vec3::Y) };
         assert_eq!(job.run(), Ok(TwoBoneCorrection::IDENTITY));
     }
 
@@ -625,10 +541,7 @@ mod tests {
         for k in 0..=200 {
             let d = 1.0 + k as f32 * 0.01;
             let target = Vec3::new(d, 0.0, 0.0) * 0.6 + Vec3::new(0.0, d, 0.0) * 0.8;
-            let job = TwoBoneJob {
-                soften: 0.8,
-                ..job_for(&pose, target, Vec3::Z)
-            };
+            let job = TwoBoneJob { soften: 0.8, ..job_for(&pose, target, Vec3::Z) };
             let (out, m) = solve(&job, &pose);
             assert_eq!(out.reached, d <= 1.6 + 1e-5, "d = {d}");
             let angle = knee_angle(&m);
@@ -715,11 +628,7 @@ mod tests {
             let job = TwoBoneJob {
                 soften: r.f().abs(),
                 twist_angle: r.f() * 4.0,
-                mid_axis: if r.f() > 0.0 {
-                    Some(r.v() + Vec3::X * 0.01)
-                } else {
-                    None
-                },
+                mid_axis: if r.f() > 0.0 { Some(r.v() + Vec3::X * 0.01) } else { None },
                 ..job_for(&pose, target, pole)
             };
             let (out, m) = solve(&job, &pose);

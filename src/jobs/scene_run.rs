@@ -1,0 +1,150 @@
+//! A scene brought to life: its characters loaded, its terrain built, its crowds placed, and
+//! the per-frame hand-over from the CPU crowd update to the GPU instance lists.
+
+use crate::anim::{Layer, MAX_LAYERS};
+use crate::asset::Model;
+use crate::crowd::agents::Crowd;
+use crate::crowd::blend_space::BlendSpace;
+use crate::crowd::scene::{auto_frame, Scene};
+use crate::crowd::terrain::Terrain;
+use crate::error::{usage, Result};
+use crate::jobs::cpu_path::CpuInstance;
+use crate::jobs::render::tint;
+use crate::passes::types::{FrameGpu, InstanceGpu};
+use bytemuck::Zeroable;
+use glam::{Mat4, Vec3};
+use std::path::Path;
+
+/// Where the scene came from, for reports and errors.
+pub fn scene_label(path: Option<&Path>) -> String {
+    path.map(|p| p.display().to_string()).unwrap_or_else(|| "default (built in)".into())
+}
+
+/// Load a scene file, or the built-in default scene.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    match path {
+        Some(p) => crate::crowd::scene::load(p).map_err(|e| usage(e.to_string())),
+        None => Ok(crate::crowd::scene::default_scene()),
+    }
+}
+
+/// Scale the crowds' counts so they add up to `total` (each crowd keeps its share, at least 1).
+pub fn set_total_instances(scene: &mut Scene, total: u32) {
+    let sum: u64 = scene.crowds.iter().map(|c| c.count as u64).sum::<u64>().max(1);
+    let mut left = total;
+    let n = scene.crowds.len();
+    for (i, c) in scene.crowds.iter_mut().enumerate() {
+        let share = if i + 1 == n { left } else { ((c.count as u64 * total as u64) / sum).max(1) as u32 };
+        c.count = share.min(left).max(1);
+        left = left.saturating_sub(c.count);
+    }
+}
+
+pub struct SceneRun {
+    pub scene: Scene,
+    pub models: Vec<Model>,
+    pub terrain: Terrain,
+    pub crowds: Vec<Crowd>,
+    /// Per crowd: GPU instance parameters of the current frame.
+    pub instances: Vec<Vec<InstanceGpu>>,
+    pairs: Vec<(Mat4, [Layer; MAX_LAYERS])>,
+}
+
+impl SceneRun {
+    /// Load every crowd's character (a path was resolved against the scene file's folder by
+    /// the scene loader) and place the agents.
+    pub fn new(scene: Scene) -> Result<SceneRun> {
+        let terrain = Terrain::new(&scene.terrain);
+        let mut models = Vec::new();
+        let mut crowds = Vec::new();
+        for (i, desc) in scene.crowds.iter().enumerate() {
+            let model = crate::asset::load(&desc.character)?;
+            let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
+            crowds.push(Crowd::new(desc, &terrain, space, scene.crowd_seed(i)));
+            models.push(model);
+        }
+        let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
+        let mut run = SceneRun { scene, models, terrain, crowds, instances, pairs: Vec::new() };
+        run.write_instances();
+        Ok(run)
+    }
+
+    /// Advance every crowd by `dt` seconds and refresh the instance lists.
+    pub fn update(&mut self, dt: f32) {
+        for c in &mut self.crowds {
+            c.update(dt, &self.terrain);
+        }
+        self.write_instances();
+    }
+
+    fn write_instances(&mut self) {
+        for (ci, c) in self.crowds.iter().enumerate() {
+            c.write_instances(&mut self.pairs);
+            let out = &mut self.instances[ci];
+            out.clear();
+            out.extend(
+                self.pairs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (w, l))| InstanceGpu::with_layers(*w, l, tint(i as u32 + ci as u32 * 7919))),
+            );
+        }
+    }
+
+    /// The same inputs for the CPU path, crowd `ci`.
+    pub fn cpu_instances(&self, ci: usize, out: &mut Vec<CpuInstance>) {
+        out.clear();
+        out.extend(self.instances[ci].iter().map(|g| CpuInstance {
+            world: Mat4::from_cols_array_2d(&g.world),
+            layers: std::array::from_fn(|k| Layer {
+                clip: g.layers[k].clip,
+                time: g.layers[k].time,
+                weight: g.layers[k].weight,
+            }),
+        }));
+    }
+
+    pub fn instance_slices(&self) -> Vec<&[InstanceGpu]> {
+        self.instances.iter().map(|v| v.as_slice()).collect()
+    }
+
+    pub fn total_instances(&self) -> u32 {
+        self.crowds.iter().map(|c| c.len() as u32).sum()
+    }
+
+    /// Camera (auto-framed over the crowds' start area, or as the scene says) and light.
+    pub fn frame_constants(&self, aspect: f32) -> FrameGpu {
+        let cam = &self.scene.camera;
+        let (eye, target) = if cam.auto {
+            let (mut lo, mut hi) = (glam::Vec2::splat(f32::INFINITY), glam::Vec2::splat(f32::NEG_INFINITY));
+            for c in &self.crowds {
+                let (a, b) = c.bounds();
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+            let centre = (lo + hi) * 0.5;
+            let half = ((hi - lo) * 0.5).max_element().max(2.0);
+            let y = self.terrain.height(centre.x, centre.y);
+            auto_frame([centre.x, y, centre.y], half, cam.fov_y_deg)
+        } else {
+            (cam.eye, cam.target)
+        };
+        let (eye, target) = (Vec3::from(eye), Vec3::from(target));
+        let dist = (eye - target).length();
+        let far = dist * 3.0 + self.terrain.half_size() * 3.0;
+        let view = Mat4::look_at_rh(eye, target, Vec3::Y);
+        let proj = Mat4::perspective_rh(cam.fov_y_deg.to_radians(), aspect, (dist * 0.01).max(0.05), far);
+        let l = &self.scene.light;
+        let mut f = FrameGpu::zeroed();
+        f.view_proj = (proj * view).to_cols_array_2d();
+        f.camera_pos = eye.extend(1.0).to_array();
+        f.light_dir = Vec3::from(l.direction).normalize_or(Vec3::Y).extend(0.0).to_array();
+        f.light_color = (Vec3::from(l.color) * l.intensity * 1.4).extend(0.0).to_array();
+        f.ambient = (Vec3::from(l.ambient) * 1.5).extend(0.0).to_array();
+        f
+    }
+
+    pub fn characters(&self) -> Vec<(&Model, u32)> {
+        self.models.iter().zip(&self.crowds).map(|(m, c)| (m, c.len() as u32)).collect()
+    }
+}

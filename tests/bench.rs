@@ -1,0 +1,158 @@
+//! The benchmark end to end on a tiny scene: every documented report key is there with sane
+//! values, the images are written, and a scene that does not fit fails before allocating.
+//! No timing assertions: speed is the benchmark's business, not the tests'.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn horde(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_horde")).args(args).env("HORDE_VALIDATE", "1").output().expect("run horde")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("horde-bench-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scene(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name).to_string_lossy().into_owned()
+}
+
+fn assert_stats(v: &Value, what: &str) {
+    for k in ["median_ms", "p95_ms", "min_ms", "max_ms"] {
+        let x = v[k].as_f64().unwrap_or_else(|| panic!("{what}.{k} missing in {v}"));
+        assert!(x.is_finite() && x >= 0.0, "{what}.{k} = {x}");
+    }
+    let (min, med, p95, max) = (
+        v["min_ms"].as_f64().unwrap(),
+        v["median_ms"].as_f64().unwrap(),
+        v["p95_ms"].as_f64().unwrap(),
+        v["max_ms"].as_f64().unwrap(),
+    );
+    assert!(min <= med && med <= p95 && p95 <= max, "{what}: min {min} <= median {med} <= p95 {p95} <= max {max}");
+}
+
+#[test]
+fn tiny_benchmark_report_has_every_documented_key() {
+    let d = scratch("tiny");
+    let (json, png, plot) = (d.join("bench.json"), d.join("frame.png"), d.join("sweep.png"));
+    let o = horde(&[
+        "bench",
+        &scene("small.toml"),
+        "--instances",
+        "50",
+        "--frames",
+        "5",
+        "--warmup",
+        "1",
+        "--size",
+        "320x180",
+        "--backend",
+        "both",
+        "--sweep",
+        "10,30",
+        "--sweep-frames",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "bench failed: {}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(r["device"].as_str().is_some_and(|s| !s.is_empty()));
+    assert!(r["driver"].as_str().is_some_and(|s| !s.is_empty()));
+    assert!(r["vulkan"].as_str().is_some_and(|s| s.starts_with("1.")));
+    assert!(r["cpu_model"].as_str().is_some_and(|s| !s.is_empty()));
+    assert!(r["scene"].as_str().unwrap().ends_with("small.toml"));
+    assert_eq!(r["instances"], 50);
+    assert_eq!(r["frames"], 5);
+    assert_eq!(r["resolution"], serde_json::json!([320, 180]));
+    for p in ["sample", "fk", "skin", "draw"] {
+        assert_stats(&r["passes"][p], &format!("passes.{p}"));
+        assert!(r["passes"][p]["median_ms"].as_f64().unwrap() > 0.0, "pass {p} took no time");
+    }
+    assert_stats(&r["gpu_total"], "gpu_total");
+    assert_stats(&r["frame_wall"], "frame_wall");
+    assert!(r["frame_ms"]["median"].as_f64().unwrap() > 0.0);
+    assert!(r["frame_ms"]["p95"].as_f64().unwrap() >= r["frame_ms"]["median"].as_f64().unwrap());
+    assert_stats(&r["cpu_crowd_update"], "cpu_crowd_update");
+    assert_eq!(r["cpu_ik"]["implemented"], false);
+    assert_eq!(r["cpu_ik"]["median_ms"], 0.0);
+    let cpu = &r["cpu"];
+    for s in ["sample", "fk", "skin"] {
+        assert_stats(&cpu["stages"][s], &format!("cpu.stages.{s}"));
+        assert!(cpu["gpu_over_cpu"][s].as_f64().unwrap() > 0.0);
+    }
+    assert!(cpu["threads"].as_u64().unwrap() >= 1);
+    let m = &r["memory"];
+    let parts: u64 =
+        ["character", "per_frame", "skinned_vertices", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
+    assert_eq!(parts, m["total"].as_u64().unwrap());
+    // 50 instances x 3,423 vertices x 20 bytes.
+    assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 3423 * 20);
+    let fs = &r["foot_sliding"];
+    assert!(fs["planted_samples"].as_u64().unwrap() > 0);
+    assert!(fs["median_mps"].as_f64().unwrap() < 0.1, "median foot sliding {}", fs["median_mps"]);
+    let sweep = r["sweep"].as_array().unwrap();
+    assert_eq!(sweep.len(), 2);
+    assert_eq!(sweep[0]["instances"], 10);
+    assert_eq!(sweep[1]["instances"], 30);
+    for p in sweep {
+        assert_stats(&p["passes"]["skin"], "sweep.passes.skin");
+        assert!(p["memory"]["total"].as_u64().unwrap() > 0);
+    }
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 180));
+    let plot_img = image::open(&plot).unwrap();
+    assert!(plot_img.width() > 100);
+}
+
+#[test]
+fn scene_that_does_not_fit_fails_before_allocating() {
+    let d = scratch("budget");
+    let json = d.join("bench.json");
+    let o = horde(&[
+        "bench",
+        &scene("small.toml"),
+        "--instances",
+        "20000",
+        "--memory-budget",
+        "64",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("20000 instances") && err.contains("MiB") && err.contains("--memory-budget"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!json.exists());
+}
+
+#[test]
+fn twenty_thousand_instances_fit_in_4_gib() {
+    // The estimate the benchmark checks before allocating, at 1280x720 (issue 3, section 6).
+    let mut scene = horde::crowd::default_scene();
+    horde::jobs::scene_run::set_total_instances(&mut scene, 20_000);
+    let run = horde::jobs::scene_run::SceneRun::new(scene).unwrap();
+    let m = horde::frame::estimate_memory(&run.characters(), 1280, 720);
+    assert!(m.total() < 4 << 30, "20,000 instances need {} bytes", m.total());
+}
+
+#[test]
+fn bad_scene_file_names_file_line_and_key() {
+    let d = scratch("badscene");
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 10\nspeeed = [1, 2]\n")
+        .unwrap();
+    let o = horde(&["bench", bad.to_str().unwrap(), "--frames", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("bad.toml:5") && err.contains("speeed"), "{err}");
+    assert_eq!(err.lines().filter(|l| !l.trim().is_empty()).count(), 1, "{err}");
+}
