@@ -19,9 +19,48 @@ struct Frame {
     clip_count: u32,
     // 0: per-pixel with normal map, 1: per-pixel without normal map.
     shading: u32,
+    // Primitives per LOD (draw commands per LOD).
+    prim_count: u32,
+    // Capacity of the per-LOD instance lists (region stride) = the batch's max instances.
+    max_instances: u32,
+    // World-space frustum planes (xyz normal pointing inside, w offset): inside when
+    // dot(xyz, p) + w >= 0.
+    planes: array<vec4<f32>, 6>,
+    // Projected-radius thresholds in pixels: LOD0 above x, LOD1 above y, LOD2 above z, else
+    // LOD3; w: hysteresis (fraction a size must cross a threshold by before the LOD changes).
+    lod_px: vec4<f32>,
+    // Conservative animated bounding sphere in model space: centre xyz, radius w.
+    bounds: vec4<f32>,
+    // Per LOD: first vertex in the LOD vertex arrays, and vertex count.
+    lod_vertex_offset: vec4<u32>,
+    lod_vertex_count: vec4<u32>,
+    // Pixels per world unit at distance 1 (projection[1][1] * viewport height / 2).
+    proj_scale: f32,
+    // Skinned-vertex pool capacity, in vertices.
+    pool_capacity: u32,
+    // Bit 0: frustum culling; bit 1: LOD selection (off: every instance at LOD0).
+    cull_flags: u32,
     _pad0: u32,
-    _pad1: u32,
 }
+
+// One instance that survived culling: which instance, at which LOD, where its skinned
+// vertices start in the pool.
+struct Visible {
+    instance: u32,
+    lod: u32,
+    skinned_base: u32,
+    _pad: u32,
+}
+
+// Counters the cull pass writes (atomics), in order: visible per LOD (4), pool vertices used,
+// instances demoted to a coarser LOD for lack of pool, instances dropped (no room even at
+// LOD3), visible total, culled by the frustum.
+const C_POOL: u32 = 4u;
+const C_DEMOTED: u32 = 5u;
+const C_DROPPED: u32 = 6u;
+const C_VISIBLE: u32 = 7u;
+const C_CULLED: u32 = 8u;
+const COUNTERS: u32 = 16u;
 
 const MAX_LAYERS: u32 = 4u;
 

@@ -23,6 +23,8 @@ struct Material {
 // Static per-vertex data: uv in xy, tangent handedness (+1/-1) in z.
 @group(0) @binding(2) var<storage, read> attrs: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> instances: array<Instance>;
+@group(0) @binding(4) var<storage, read> visible: array<Visible>;
+@group(0) @binding(5) var<storage, read> lod_lists: array<u32>;
 
 @group(1) @binding(0) var<uniform> material: Material;
 @group(1) @binding(1) var base_tex: texture_2d<f32>;
@@ -40,9 +42,11 @@ struct VsOut {
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
-    // vertex_index already includes the primitive's base vertex (vertexOffset).
-    let s = skinned[ii * frame.vertex_count + vi];
-    let a = attrs[vi];
+    // instance_index = firstInstance (lod * max_instances) + place in the LOD's list;
+    // vertex_index = index + the primitive's base within the LOD (vertexOffset).
+    let vis = visible[lod_lists[ii]];
+    let s = skinned[vis.skinned_base + vi];
+    let a = attrs[frame.lod_vertex_offset[vis.lod] + vi];
     let p = vec3<f32>(s.px, s.py, s.pz);
     var o: VsOut;
     o.clip = frame.view_proj * vec4<f32>(p, 1.0);
@@ -50,7 +54,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     o.normal = oct_decode(s.normal);
     o.tangent = vec4<f32>(oct_decode(s.tangent), a.z);
     o.uv = a.xy;
-    o.inst = ii;
+    o.inst = vis.instance;
     return o;
 }
 

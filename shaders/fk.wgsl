@@ -1,4 +1,4 @@
-// Pass 2, fk: one invocation per instance. Walks the skeleton parent before child,
+// Pass 2, fk: one invocation per visible instance. Walks the skeleton parent before child,
 // model[i] = model[parent(i)] * local(i), then writes the skinning palette
 // world * model[node] * inverse_bind as three rows of a 3x4 affine matrix.
 // Oracle: anim::fk::local_to_model and anim::fk::model_to_palette.
@@ -15,8 +15,10 @@
 // Per palette entry: the node it follows.
 @group(0) @binding(5) var<storage, read> palette_nodes: array<u32>;
 @group(0) @binding(6) var<storage, read> inverse_bind: array<mat4x4<f32>>;
-// Output: (instance * palette_count + entry) * 3 + row.
+// Output: (visible slot * palette_count + entry) * 3 + row.
 @group(0) @binding(7) var<storage, read_write> palette: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> visible: array<Visible>;
+@group(0) @binding(9) var<storage, read> counters: array<u32, 16>;
 
 // T * R * S, the same arithmetic as glam's Mat4::from_scale_rotation_translation.
 fn trs_matrix(t: vec4<f32>, q: vec4<f32>, s: vec4<f32>) -> mat4x4<f32> {
@@ -42,12 +44,13 @@ fn trs_matrix(t: vec4<f32>, q: vec4<f32>, s: vec4<f32>) -> mat4x4<f32> {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let inst = linear_index(gid, nwg);
-    if inst >= frame.instance_count {
+    let k = linear_index(gid, nwg);
+    if k >= counters[C_VISIBLE] {
         return;
     }
+    let inst = visible[k].instance;
     let nodes = frame.node_count;
-    let base = inst * nodes;
+    let base = k * nodes;
     for (var i = 0u; i < nodes; i++) {
         let l = (base + i) * 3u;
         let local = trs_matrix(locals[l], locals[l + 1u], locals[l + 2u]);
@@ -61,7 +64,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let world = instances[inst].world;
     for (var e = 0u; e < frame.palette_count; e++) {
         let m = world * globals[base + palette_nodes[e]] * inverse_bind[e];
-        let o = (inst * frame.palette_count + e) * 3u;
+        let o = (k * frame.palette_count + e) * 3u;
         // Rows of the affine part: row r = (m[0][r], m[1][r], m[2][r], m[3][r]).
         palette[o] = vec4<f32>(m[0].x, m[1].x, m[2].x, m[3].x);
         palette[o + 1u] = vec4<f32>(m[0].y, m[1].y, m[2].y, m[3].y);

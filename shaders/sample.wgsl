@@ -1,4 +1,4 @@
-// Pass 1, sample: one invocation per (instance, node). Local TRS of every node: each of the
+// Pass 1, sample: one invocation per (visible instance, node). Local TRS of every node: each of the
 // instance's clip layers sampled as glTF 2.0 defines STEP / LINEAR (slerp on the shorter arc)
 // / CUBICSPLINE (rest value where a clip does not animate a path), then blended by weight:
 // weighted mean of translations and scales, hemisphere-aligned weighted sum of rotations,
@@ -21,8 +21,11 @@ struct ChannelRef {
 @group(0) @binding(4) var<storage, read> values: array<vec4<f32>>;
 // Rest TRS: node * 3 + path.
 @group(0) @binding(5) var<storage, read> rest: array<vec4<f32>>;
-// Output: (instance * node_count + node) * 3 + path.
+// Output: (visible slot * node_count + node) * 3 + path.
 @group(0) @binding(6) var<storage, read_write> locals: array<vec4<f32>>;
+// The instances that survived culling (pass cull_lod) and their count.
+@group(0) @binding(7) var<storage, read> visible: array<Visible>;
+@group(0) @binding(8) var<storage, read> counters: array<u32, 16>;
 
 // Mirrors anim::quat::slerp_short.
 fn slerp_short(a: vec4<f32>, b_in: vec4<f32>, t: f32) -> vec4<f32> {
@@ -126,10 +129,10 @@ fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let idx = linear_index(gid, nwg);
-    if idx >= frame.instance_count * frame.node_count {
+    if idx >= counters[C_VISIBLE] * frame.node_count {
         return;
     }
-    let inst = idx / frame.node_count;
+    let inst = visible[idx / frame.node_count].instance;
     let node = idx % frame.node_count;
     var total = 0.0;
     var t = vec4<f32>(0.0);

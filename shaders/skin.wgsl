@@ -1,4 +1,4 @@
-// Pass 3, skin: one invocation per (instance, vertex). Linear blend skinning of position,
+// Pass 3, skin: one invocation per (visible instance, vertex of its LOD). Linear blend skinning of position,
 // normal and tangent with up to 4 palette matrices into the skinned-vertex buffer the draw
 // pass pulls from. Oracle: anim::skin::skin_primitive.
 
@@ -28,21 +28,38 @@ struct SkinnedVertex {
     tangent: u32,
 }
 
+// Which LOD this dispatch skins (one dispatch per LOD, a dynamic uniform offset each).
+struct LodParams {
+    lod: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> palette: array<vec4<f32>>;
+// Bind-pose vertices of every LOD, LOD l from frame.lod_vertex_offset[l].
 @group(0) @binding(2) var<storage, read> vertices: array<SkinVertex>;
-// Output: instance * vertex_count + vertex.
+// Output: the pool; an instance's vertices start at its Visible.skinned_base.
 @group(0) @binding(3) var<storage, read_write> skinned: array<SkinnedVertex>;
+@group(0) @binding(4) var<storage, read> visible: array<Visible>;
+@group(0) @binding(5) var<storage, read> counters: array<u32, 16>;
+@group(0) @binding(6) var<storage, read> lod_lists: array<u32>;
+@group(0) @binding(7) var<uniform> lod_params: LodParams;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let idx = linear_index(gid, nwg);
-    if idx >= frame.instance_count * frame.vertex_count {
+    // x: vertex of the LOD; y + 65,535 z: the instance's place in the LOD's list.
+    let lod = lod_params.lod;
+    let vi = gid.x;
+    let j = gid.y + gid.z * 65535u;
+    if vi >= frame.lod_vertex_count[lod] || j >= counters[lod] {
         return;
     }
-    let inst = idx / frame.vertex_count;
-    let v = vertices[idx % frame.vertex_count];
-    let base = inst * frame.palette_count;
+    let k = lod_lists[lod * frame.max_instances + j];
+    let v = vertices[frame.lod_vertex_offset[lod] + vi];
+    let base = k * frame.palette_count;
+    let idx = visible[k].skinned_base + vi;
     // Unrolled over the 4 influences (no private arrays: see ../shared/LAVAPIPE.md).
     var r0 = vec4<f32>(0.0);
     var r1 = vec4<f32>(0.0);

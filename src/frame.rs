@@ -2,31 +2,34 @@
 //! and two frames in flight.
 //!
 //! ```text
-//!  CPU: write slot k's Frame + Instance[] (mapped)          CPU: prepare frame n+1 in slot k^1
-//!        │                                                        while the GPU runs frame n
-//!  GPU:  ├ wait: previous frame's draw done with shared buffers (execution barrier)
-//!        ├ sample (all characters) ─ compute→compute ─ fk ─ compute→compute ─ skin
+//!  CPU: crowd update, write slot k's Frame + Instance[] (mapped)   (frame n+1 is prepared in
+//!        │                                                          slot k^1 while the GPU
+//!  GPU:  ├ wait: the previous frame is done with the shared buffers    runs frame n)
+//!        ├ cull_lod: clear counters ─ cull (frustum, LOD, pool, lists) ─ finalize (indirect args)
+//!        ├ sample (indirect) ─ compute→compute ─ fk (indirect) ─ compute→compute ─ skin (per LOD)
 //!        ├ compute→vertex+transfer
-//!        └ draw: terrain + every character (dynamic rendering) ─ copy colour to slot k read-back
+//!        └ draw: terrain + every character's LODs (drawIndexedIndirect) ─ copy colour + counters
 //! ```
 //!
-//! Host-written data (frame constants, instance parameters) and the read-back live per slot,
-//! so the CPU fills one slot while the GPU reads the other. The GPU-only intermediates (local
-//! poses, model matrices, palettes, skinned vertices) are shared: one copy, protected by the
-//! barrier at the start of each frame, which orders this frame's compute writes after the
-//! previous frame's reads on the same queue.
+//! Host-written data (frame constants, instance parameters) and the read-backs live per slot,
+//! so the CPU fills one slot while the GPU reads the other. The GPU-only intermediates (cull
+//! lists, local poses, model matrices, palettes, the skinned-vertex pool) are shared: one copy,
+//! protected by the barrier at the start of each frame, which orders this frame's compute after
+//! the previous frame's reads on the same queue.
 
 use crate::asset::Model;
 use crate::gpu::buffer::download;
 use crate::gpu::image::barrier;
 use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{Buffer, Context, Image, Result, Timestamps, VkContext};
+use crate::passes::character::LOD_LEVELS;
+use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
 use crate::passes::draw::{begin_rendering, end_rendering, DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::sample::SamplePass;
 use crate::passes::skin::SkinPass;
 use crate::passes::terrain::TerrainPass;
-use crate::passes::types::{FrameGpu, InstanceGpu, SkinnedVertexGpu};
+use crate::passes::types::*;
 use crate::passes::GpuCharacter;
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -34,24 +37,63 @@ use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
 /// Names of the timed passes, in order.
-pub const PASS_NAMES: [&str; 4] = ["sample", "fk", "skin", "draw"];
+pub const PASS_NAMES: [&str; 5] = ["cull", "sample", "fk", "skin", "draw"];
 /// Frames the CPU may have submitted before it waits for the oldest.
 pub const FRAMES_IN_FLIGHT: usize = 2;
+/// Default skinned-vertex pool when LOD selection is on: 64 Mi vertices (1.25 GiB).
+pub const DEFAULT_POOL_VERTICES: u64 = 64 << 20;
 
-/// GPU milliseconds per pass of one frame (timestamp queries), in [`PASS_NAMES`] order.
+/// How the cull_lod pass behaves.
+#[derive(Clone, Copy, Debug)]
+pub struct CullOptions {
+    /// Skip instances whose animated bounding sphere is outside the view frustum.
+    pub frustum: bool,
+    /// Choose LOD1..3 by projected size; off: every instance at LOD0.
+    pub lod: bool,
+    /// Projected bounding-sphere radius in pixels above which LOD0, LOD1, LOD2 are used.
+    pub lod_px: [f32; 3],
+    /// Fraction a size must pass a LOD boundary by before the LOD changes.
+    pub hysteresis: f32,
+    /// Skinned-vertex pool size in vertices; None: enough for every instance at LOD0 when
+    /// LOD is off, else min(that, [`DEFAULT_POOL_VERTICES`]).
+    pub pool_vertices: Option<u64>,
+}
+
+impl Default for CullOptions {
+    fn default() -> Self {
+        CullOptions { frustum: true, lod: true, lod_px: [90.0, 40.0, 16.0], hysteresis: 0.1, pool_vertices: None }
+    }
+}
+
+impl CullOptions {
+    /// Everything drawn at LOD0, nothing culled: the path before LOD and culling existed.
+    pub fn off() -> Self {
+        CullOptions { frustum: false, lod: false, ..Default::default() }
+    }
+
+    fn pool(&self, n: u64, lod0_vertices: u64) -> u64 {
+        let all = n * lod0_vertices;
+        self.pool_vertices.unwrap_or(if self.lod { all.min(DEFAULT_POOL_VERTICES) } else { all }).max(1)
+    }
+}
+
+/// GPU milliseconds per pass of one frame (timestamp queries), in [`PASS_NAMES`] order, and
+/// the cull counters of each character (visible per LOD, pool, demoted, dropped, culled).
 #[derive(Clone, Debug, Default)]
 pub struct FrameTimes {
     pub pass_ms: Vec<f64>,
+    pub counters: Vec<[u32; COUNTERS]>,
 }
 
 /// Device memory by category, bytes.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct MemoryUse {
-    /// Skeletons, clips, bind-pose meshes, textures, terrain: uploaded once.
+    /// Skeletons, clips, bind-pose meshes of every LOD, textures, terrain: uploaded once.
     pub character: u64,
-    /// Frame constants and instance parameters (per slot), local poses, model matrices, palettes.
+    /// Frame constants and instance parameters (per slot), cull lists, local poses, model
+    /// matrices, palettes.
     pub per_frame: u64,
-    /// The skinned-vertex buffer the draw pass pulls from.
+    /// The skinned-vertex pool the draw pass pulls from.
     pub skinned_vertices: u64,
     /// Colour and depth targets and the read-backs.
     pub targets: u64,
@@ -63,27 +105,28 @@ impl MemoryUse {
     }
 }
 
-/// Bytes the per-frame buffers of one character need (the same sizes `Batch::new` allocates).
-fn batch_sizes(nodes: u64, palette: u64, vertices: u64, n: u64) -> (u64, u64, u64, u64, u64) {
+/// Bytes of one character's per-frame buffers: (instances, locals, globals, palette, cull).
+fn batch_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u64, u64) {
     let inst = n * std::mem::size_of::<InstanceGpu>() as u64;
-    let skinned = n * vertices * std::mem::size_of::<SkinnedVertexGpu>() as u64;
-    (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, skinned)
+    let cull = n * (4 + 16 + 16) + 4096;
+    (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, cull)
 }
 
-/// Device memory a renderer for these characters and target size will allocate, computed
-/// before anything is allocated (so a scene that does not fit fails with a clear message).
-pub fn estimate_memory(chars: &[(&Model, u32)], width: u32, height: u32) -> MemoryUse {
+/// Device memory a renderer for these characters will allocate, computed before anything is
+/// allocated, so a scene that does not fit fails with a clear message. The character data is
+/// estimated from LOD0 (LOD1..3 add about a third).
+pub fn estimate_memory(chars: &[(&Model, u32)], width: u32, height: u32, opts: &CullOptions) -> MemoryUse {
     let mut m =
         MemoryUse { targets: width as u64 * height as u64 * (8 + 4 * FRAMES_IN_FLIGHT as u64), ..Default::default() };
     for (model, n) in chars {
+        let n = (*n).max(1) as u64;
         let (nodes, pal, verts) =
             (model.skeleton.nodes.len() as u64, model.skeleton.palette.len() as u64, model.vertex_count() as u64);
-        let (inst, locals, globals, palette, skinned) = batch_sizes(nodes, pal, verts, (*n).max(1) as u64);
-        m.per_frame += inst * FRAMES_IN_FLIGHT as u64 + locals + globals + palette;
-        m.skinned_vertices += skinned;
-        m.character += verts * 60
-            + model.triangle_count() as u64 * 12
-            + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum::<u64>();
+        let (inst, locals, globals, palette, cull) = batch_sizes(nodes, pal, n);
+        m.per_frame += inst * FRAMES_IN_FLIGHT as u64 + locals + globals + palette + cull;
+        m.skinned_vertices += opts.pool(n, verts) * std::mem::size_of::<SkinnedVertexGpu>() as u64;
+        let tex: u64 = model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum();
+        m.character += (verts * 60 + model.triangle_count() as u64 * 12) * 4 / 3 + tex;
     }
     m
 }
@@ -96,12 +139,14 @@ const STORAGE_SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
 struct Batch {
     character: GpuCharacter,
     max_instances: u32,
+    pool_vertices: u64,
+    cull: CullBuffers,
     locals: Buffer,
     globals: Buffer,
     palette: Buffer,
     skinned: Buffer,
-    /// Per slot: sample, fk, skin, draw sets.
-    sets: Vec<[vk::DescriptorSet; 4]>,
+    /// Per slot: cull, sample, fk, skin, draw sets.
+    sets: Vec<[vk::DescriptorSet; 5]>,
     material_sets: Vec<vk::DescriptorSet>,
 }
 
@@ -113,6 +158,8 @@ struct Slot {
     instances: Vec<Buffer>,
     counts: Vec<u32>,
     readback: Buffer,
+    /// The cull counters of every batch, copied at the end of the frame.
+    stats: Buffer,
     cmd: vk::CommandBuffer,
     fence: vk::Fence,
     timestamps: Timestamps,
@@ -122,6 +169,8 @@ struct Slot {
 pub struct Renderer {
     ctx: Arc<Context>,
     pub extent: vk::Extent2D,
+    pub options: CullOptions,
+    cull: CullPass,
     sample: SamplePass,
     fk: FkPass,
     skin: SkinPass,
@@ -136,42 +185,71 @@ pub struct Renderer {
     pub memory: MemoryUse,
 }
 
+use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+
 /// Storage writes of one compute pass made visible to the next compute pass.
 fn compute_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
-    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-    memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
+    memory_barrier(
+        ctx,
+        cmd,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_WRITE,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+    );
+}
+
+/// The cull pass's lists and indirect arguments to the indirect dispatches and draws and to
+/// the compute passes that read the lists.
+fn cull_to_indirect(ctx: &Context, cmd: vk::CommandBuffer) {
+    let dst = S::DRAW_INDIRECT | S::COMPUTE_SHADER;
+    memory_barrier(
+        ctx,
+        cmd,
+        S::COMPUTE_SHADER,
+        A::SHADER_STORAGE_WRITE,
+        dst,
+        A::INDIRECT_COMMAND_READ | A::SHADER_STORAGE_READ,
+    );
 }
 
 /// Skinned vertices (and every other compute result) to the vertex shader and to transfers.
 fn compute_to_vertex_and_transfer(ctx: &Context, cmd: vk::CommandBuffer) {
-    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
     let dst_access = A::SHADER_STORAGE_READ | A::TRANSFER_READ;
     memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::VERTEX_SHADER | S::TRANSFER, dst_access);
 }
 
 /// Start of a frame: the previous frame's readers of the shared intermediates (vertex
-/// shader, transfers, compute) finish before this frame's compute writes them (WAR).
+/// shader, indirect draws, transfers, compute) finish before this frame writes them (WAR).
 fn previous_frame_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
-    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-    let src = S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER | S::TRANSFER;
-    memory_barrier(ctx, cmd, src, A::NONE, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ);
+    let src = S::DRAW_INDIRECT | S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER | S::TRANSFER;
+    memory_barrier(
+        ctx,
+        cmd,
+        src,
+        A::NONE,
+        S::COMPUTE_SHADER | S::TRANSFER,
+        A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE,
+    );
 }
 
 impl Batch {
-    fn new(ctx: &Arc<Context>, model: &Model, n: u32) -> Result<Batch> {
+    fn new(ctx: &Arc<Context>, model: &Model, n: u32, opts: &CullOptions) -> Result<Batch> {
         let character = GpuCharacter::new(ctx, model)?;
-        let (nodes, pal, verts) =
-            (character.node_count as u64, character.palette_count as u64, character.vertex_count as u64);
-        let (_, locals, globals, palette, skinned) = batch_sizes(nodes, pal, verts, n as u64);
+        let (nodes, pal) = (character.node_count as u64, character.palette_count as u64);
+        let (_, locals, globals, palette, _) = batch_sizes(nodes, pal, n as u64);
+        let pool_vertices = opts.pool(n as u64, character.vertex_count as u64);
         let gpu = |name: &str, bytes: u64| {
             Buffer::new(ctx, &format!("{}: {name}", model.source), bytes, STORAGE_SRC, MemoryLocation::GpuOnly)
         };
         Ok(Batch {
             max_instances: n,
+            pool_vertices,
+            cull: CullBuffers::new(ctx, &character, &model.source, n)?,
             locals: gpu("local poses", locals)?,
             globals: gpu("model matrices", globals)?,
             palette: gpu("skinning palettes", palette)?,
-            skinned: gpu("skinned vertices", skinned)?,
+            skinned: gpu("skinned-vertex pool", pool_vertices * std::mem::size_of::<SkinnedVertexGpu>() as u64)?,
             character,
             sets: Vec::new(),
             material_sets: Vec::new(),
@@ -179,70 +257,75 @@ impl Batch {
     }
 }
 
+fn host_buffer(
+    ctx: &Arc<Context>,
+    name: String,
+    bytes: u64,
+    usage: vk::BufferUsageFlags,
+    loc: MemoryLocation,
+) -> Result<Buffer> {
+    Buffer::new(ctx, &name, bytes, usage, loc)
+}
+
 fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::Extent2D) -> Result<Slot> {
-    let frames = chars
-        .iter()
-        .map(|(m, _)| {
-            let bytes = std::mem::size_of::<FrameGpu>() as u64;
-            Buffer::new(
-                ctx,
-                &format!("{}: frame constants [{i}]", m.source),
-                bytes,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let instances = chars
-        .iter()
-        .map(|(m, n)| {
-            let bytes = *n as u64 * std::mem::size_of::<InstanceGpu>() as u64;
-            Buffer::new(
-                ctx,
-                &format!("{}: instances [{i}]", m.source),
-                bytes,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let readback = Buffer::new(
-        ctx,
-        &format!("colour read-back [{i}]"),
-        extent.width as u64 * extent.height as u64 * 4,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
+    let (cpu, uniform, storage) =
+        (MemoryLocation::CpuToGpu, vk::BufferUsageFlags::UNIFORM_BUFFER, vk::BufferUsageFlags::STORAGE_BUFFER);
+    let mut frames = Vec::new();
+    let mut instances = Vec::new();
+    for (m, n) in chars {
+        frames.push(host_buffer(
+            ctx,
+            format!("{}: frame constants [{i}]", m.source),
+            std::mem::size_of::<FrameGpu>() as u64,
+            uniform,
+            cpu,
+        )?);
+        let bytes = *n as u64 * std::mem::size_of::<InstanceGpu>() as u64;
+        instances.push(host_buffer(ctx, format!("{}: instances [{i}]", m.source), bytes, storage, cpu)?);
+    }
+    let (dst, back) = (vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
+    let readback =
+        host_buffer(ctx, format!("colour read-back [{i}]"), extent.width as u64 * extent.height as u64 * 4, dst, back)?;
+    let stats =
+        host_buffer(ctx, format!("cull counters read-back [{i}]"), (chars.len() * COUNTERS * 4) as u64, dst, back)?;
     let pool = *ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
     let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
-    // SAFETY: pool access serialised by the context's mutex (held above only for the copy of
-    // the handle; allocation is externally synchronised by this single-threaded owner).
+    // SAFETY: the pool is only used from the thread that owns the renderer and the context.
     let cmd = unsafe { ctx.device.allocate_command_buffers(&ai) }.what("frame command buffer")?[0];
     // SAFETY: live device.
     let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
+    let timestamps = Timestamps::new(ctx, 8)?;
     Ok(Slot {
         frames,
         instances,
         counts: vec![0; chars.len()],
         readback,
+        stats,
         cmd,
         fence,
-        timestamps: Timestamps::new(ctx, 8)?,
+        timestamps,
         pending: false,
     })
 }
 
 impl Renderer {
-    /// A renderer for up to `max_instances` instances of one character.
+    /// A renderer for up to `max_instances` instances of one character, with culling and
+    /// LOD off (every instance drawn at LOD0): what tests and `horde pose`/`render` use.
     pub fn new(ctx: &Arc<Context>, model: &Model, max_instances: u32, width: u32, height: u32) -> Result<Renderer> {
-        Self::with_characters(ctx, &[(model, max_instances.max(1))], width, height)
+        Self::with_characters(ctx, &[(model, max_instances.max(1))], width, height, CullOptions::off())
     }
 
     /// A renderer for several character types, each with its instance capacity.
-    pub fn with_characters(ctx: &Arc<Context>, chars: &[(&Model, u32)], width: u32, height: u32) -> Result<Renderer> {
+    pub fn with_characters(
+        ctx: &Arc<Context>,
+        chars: &[(&Model, u32)],
+        width: u32,
+        height: u32,
+        options: CullOptions,
+    ) -> Result<Renderer> {
         let chars: Vec<(&Model, u32)> = chars.iter().map(|(m, n)| (*m, (*n).max(1))).collect();
         let extent = vk::Extent2D { width, height };
-        let mut batches = chars.iter().map(|(m, n)| Batch::new(ctx, m, *n)).collect::<Result<Vec<_>>>()?;
+        let mut batches = chars.iter().map(|(m, n)| Batch::new(ctx, m, *n, &options)).collect::<Result<Vec<_>>>()?;
         let slots = (0..FRAMES_IN_FLIGHT).map(|i| new_slot(ctx, i, &chars, extent)).collect::<Result<Vec<_>>>()?;
         let color = Image::new(
             ctx,
@@ -256,28 +339,38 @@ impl Renderer {
             Image::new(ctx, "depth target", extent, DEPTH_FORMAT, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT, 1)?;
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
         let materials: usize = batches.iter().map(|b| b.character.materials.len()).sum();
+        let cull = CullPass::new(ctx, sets_per)?;
         let (sample, fk, skin) =
             (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
         for (bi, b) in batches.iter_mut().enumerate() {
             for s in &slots {
                 let (inst, frame) = (&s.instances[bi], &s.frames[bi]);
-                let fb =
-                    FkBuffers { frame, instances: inst, locals: &b.locals, globals: &b.globals, palette: &b.palette };
+                let fb = FkBuffers {
+                    frame,
+                    instances: inst,
+                    locals: &b.locals,
+                    globals: &b.globals,
+                    palette: &b.palette,
+                    cull: &b.cull,
+                };
                 b.sets.push([
-                    sample.bind(ctx, frame, inst, &b.character, &b.locals)?,
+                    cull.bind(ctx, frame, inst, &b.cull)?,
+                    sample.bind(ctx, frame, inst, &b.character, &b.locals, &b.cull)?,
                     fk.bind(ctx, &fb, &b.character)?,
-                    skin.bind(ctx, frame, &b.palette, &b.character, &b.skinned)?,
-                    draw.bind_frame(frame, &b.skinned, &b.character, inst)?,
+                    skin.bind(ctx, frame, &b.palette, &b.character, &b.skinned, &b.cull)?,
+                    draw.bind_frame(frame, &b.skinned, &b.character, inst, &b.cull)?,
                 ]);
             }
             b.material_sets = draw.bind_materials(&b.character)?;
         }
-        let mut memory = estimate_memory(&chars, width, height);
+        let mut memory = estimate_memory(&chars, width, height, &options);
         memory.character = batches.iter().map(|b| b.character.bytes).sum();
-        Ok(Renderer {
+        let r = Renderer {
             ctx: ctx.clone(),
             extent,
+            options,
+            cull,
             sample,
             fk,
             skin,
@@ -290,7 +383,8 @@ impl Renderer {
             color,
             depth,
             memory,
-        })
+        };
+        Ok(r)
     }
 
     /// Draw this static mesh (counter-clockwise seen from above) under the characters.
@@ -304,30 +398,61 @@ impl Renderer {
         Ok(())
     }
 
+    pub fn pool_vertices(&self, batch: usize) -> u64 {
+        self.batches[batch].pool_vertices
+    }
+
     pub fn max_instances(&self, batch: usize) -> u32 {
         self.batches[batch].max_instances
     }
 
+    /// Per LOD of batch `b`: (vertices, triangles, simplifier error).
+    pub fn lod_levels(&self, b: usize) -> Vec<(u32, u32, f32)> {
+        self.batches[b].character.lods.iter().map(|l| (l.vertex_count, l.triangles, l.error)).collect()
+    }
+
+    /// The frame constants of batch `b`: the caller's camera and light, plus the character's
+    /// counts, bounds, LOD ranges, the pool and the cull options.
+    fn batch_constants(&self, b: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
+        let batch = &self.batches[b];
+        let ch = &batch.character;
+        let o = &self.options;
+        let flags = if o.frustum { CULL_FRUSTUM } else { 0 } | if o.lod { CULL_LOD } else { 0 };
+        FrameGpu {
+            instance_count: n,
+            node_count: ch.node_count,
+            palette_count: ch.palette_count,
+            vertex_count: ch.vertex_count,
+            clip_count: ch.clip_count,
+            prim_count: ch.lods[0].draws.len() as u32,
+            max_instances: batch.max_instances,
+            planes: frustum_planes(Mat4::from_cols_array_2d(&frame.view_proj)),
+            lod_px: [o.lod_px[0], o.lod_px[1], o.lod_px[2], o.hysteresis],
+            bounds: ch.bounds,
+            lod_vertex_offset: std::array::from_fn(|l| ch.lods[l].vertex_offset),
+            lod_vertex_count: std::array::from_fn(|l| ch.lods[l].vertex_count),
+            pool_capacity: batch.pool_vertices.min(u32::MAX as u64) as u32,
+            cull_flags: flags,
+            ..*frame
+        }
+    }
+
     /// Submit one frame without waiting for it: `instances[b]` for batch `b`. Waits first for
     /// the frame that last used the slot, and returns that frame's times (if there was one).
+    /// `frame.proj_scale` must be set when LOD selection is on (see [`proj_scale`]).
     pub fn submit(&mut self, frame: &FrameGpu, instances: &[&[InstanceGpu]], draw: bool) -> Result<Option<FrameTimes>> {
         assert_eq!(instances.len(), self.batches.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
-        let s = &mut self.slots[k];
-        for (b, (inst, batch)) in instances.iter().zip(&self.batches).enumerate() {
-            assert!(inst.len() <= batch.max_instances as usize, "more instances than the renderer was built for");
+        for (b, inst) in instances.iter().enumerate() {
+            assert!(
+                inst.len() <= self.batches[b].max_instances as usize,
+                "more instances than the renderer was built for"
+            );
+            let f = self.batch_constants(b, frame, inst.len() as u32);
+            let s = &mut self.slots[k];
             s.instances[b].write(0, bytemuck::cast_slice(inst));
             s.counts[b] = inst.len() as u32;
-            let ch = &batch.character;
-            let f = FrameGpu {
-                instance_count: inst.len() as u32,
-                node_count: ch.node_count,
-                palette_count: ch.palette_count,
-                vertex_count: ch.vertex_count,
-                clip_count: ch.clip_count,
-                ..*frame
-            };
             s.frames[b].write(0, bytemuck::bytes_of(&f));
         }
         self.record_and_submit(k, draw)?;
@@ -368,11 +493,11 @@ impl Renderer {
             d.reset_fences(&[s.fence]).what("reset frame fence")?;
         }
         s.pending = false;
-        Ok(Some(FrameTimes { pass_ms: s.timestamps.intervals_ms()? }))
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&s.stats.mapped()[..self.batches.len() * COUNTERS * 4]);
+        let counters = words.chunks_exact(COUNTERS).map(|c| std::array::from_fn(|i| c[i])).collect();
+        Ok(Some(FrameTimes { pass_ms: s.timestamps.intervals_ms()?, counters }))
     }
-}
 
-impl Renderer {
     /// Record slot `k`'s command buffer and submit it (signals the slot's fence).
     ///
     /// Timestamp placement follows what lavapipe does (Mesa 22.3, lvp_execute.c): a timestamp
@@ -393,6 +518,7 @@ impl Renderer {
         if draw {
             self.record_draw(k);
         }
+        self.record_stats_copy(k);
         // SAFETY: recording finished; fence unsignalled.
         unsafe {
             d.end_command_buffer(cmd).what("end frame commands")?;
@@ -411,18 +537,39 @@ impl Renderer {
         s.timestamps.reset(cmd);
         s.timestamps.mark(cmd);
         previous_frame_to_compute(ctx, cmd);
+        for b in &self.batches {
+            // SAFETY: recording; the counters buffer was created with TRANSFER_DST.
+            unsafe { ctx.device.cmd_fill_buffer(cmd, b.cull.counters.raw, 0, vk::WHOLE_SIZE, 0) };
+        }
+        memory_barrier(
+            ctx,
+            cmd,
+            S::TRANSFER,
+            A::TRANSFER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+        );
         for (b, batch) in self.batches.iter().enumerate() {
-            self.sample.record(ctx, cmd, batch.sets[k][0], s.counts[b], batch.character.node_count);
+            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.counts[b]);
+        }
+        compute_to_compute(ctx, cmd);
+        for batch in &self.batches {
+            self.cull.record_finalize(ctx, cmd, batch.sets[k][0]);
+        }
+        s.timestamps.mark(cmd);
+        cull_to_indirect(ctx, cmd);
+        for batch in &self.batches {
+            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
-        for (b, batch) in self.batches.iter().enumerate() {
-            self.fk.record(ctx, cmd, batch.sets[k][1], s.counts[b]);
+        for batch in &self.batches {
+            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
-        for (b, batch) in self.batches.iter().enumerate() {
-            self.skin.record(ctx, cmd, batch.sets[k][2], s.counts[b], batch.character.vertex_count);
+        for batch in &self.batches {
+            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull);
         }
         s.timestamps.mark(cmd);
         compute_to_vertex_and_transfer(ctx, cmd);
@@ -453,8 +600,8 @@ impl Renderer {
         if let Some(t) = &self.terrain {
             t.record(cmd, k);
         }
-        for (b, batch) in self.batches.iter().enumerate() {
-            self.draw.record(cmd, batch.sets[k][3], &batch.material_sets, &batch.character, s.counts[b]);
+        for batch in &self.batches {
+            self.draw.record(cmd, batch.sets[k][4], &batch.material_sets, &batch.character, &batch.cull);
         }
         end_rendering(ctx, cmd);
         s.timestamps.mark(cmd);
@@ -482,9 +629,18 @@ impl Renderer {
                 &[copy],
             )
         };
-        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-        // transfer → host: the read-back is mapped and read after the fence.
-        memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
+    }
+
+    /// Copy every batch's counters to the slot's read-back, then make transfers host-visible.
+    fn record_stats_copy(&mut self, k: usize) {
+        let ctx = &*self.ctx;
+        let s = &self.slots[k];
+        for (b, batch) in self.batches.iter().enumerate() {
+            let region = vk::BufferCopy::default().dst_offset((b * COUNTERS * 4) as u64).size((COUNTERS * 4) as u64);
+            // SAFETY: recording; both buffers live and large enough.
+            unsafe { ctx.device.cmd_copy_buffer(s.cmd, batch.cull.counters.raw, s.stats.raw, &[region]) };
+        }
+        memory_barrier(ctx, s.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }
 
     /// The last drawn frame as RGBA8 (sRGB-encoded), top row first. Call after the frame
@@ -497,36 +653,69 @@ impl Renderer {
         image::RgbaImage::from_raw(w, h, bytes).expect("read-back size")
     }
 
-    /// Model-space matrices of every node of the first `n` instances of batch 0
-    /// (instance-major), from the last completed frame.
-    pub fn read_globals(&self, n: u32) -> Result<Vec<Mat4>> {
+    /// The visible list of batch 0 after the last completed frame (in GPU order).
+    pub fn read_visible(&self) -> Result<Vec<VisibleGpu>> {
         let b = &self.batches[0];
-        let bytes = download(&self.ctx, &b.globals, 0, n as u64 * b.character.node_count as u64 * 64)?;
-        Ok(bytemuck::pod_collect_to_vec::<u8, [f32; 16]>(&bytes).iter().map(Mat4::from_cols_array).collect())
+        let counters: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.counters, 0, (COUNTERS * 4) as u64)?);
+        let n = counters[C_VISIBLE] as u64;
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        Ok(bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.visible, 0, n * 16)?))
     }
 
-    /// Palette matrices (affine, as 4x4) of the first `n` instances of batch 0.
-    pub fn read_palette(&self, n: u32) -> Result<Vec<Mat4>> {
-        let b = &self.batches[0];
-        let bytes = download(&self.ctx, &b.palette, 0, n as u64 * b.character.palette_count as u64 * 48)?;
-        let rows: Vec<[f32; 12]> = bytemuck::pod_collect_to_vec(&bytes);
-        Ok(rows
-            .iter()
-            .map(|r| {
-                Mat4::from_cols_array(&[
-                    r[0], r[4], r[8], 0.0, r[1], r[5], r[9], 0.0, r[2], r[6], r[10], 0.0, r[3], r[7], r[11], 1.0,
-                ])
+    /// For instances 0..n of batch 0: their slot in the visible list (panics if one was culled).
+    fn slots_of(&self, n: u32) -> Result<Vec<VisibleGpu>> {
+        let vis = self.read_visible()?;
+        let mut by_instance = vec![None; n as usize];
+        for v in vis.iter().filter(|v| v.instance < n) {
+            by_instance[v.instance as usize] = Some((vis.iter().position(|x| x == v).unwrap() as u32, *v));
+        }
+        Ok(by_instance
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let (k, v) = v.unwrap_or_else(|| panic!("instance {i} was culled"));
+                VisibleGpu { instance: k, ..v }
             })
             .collect())
     }
 
-    /// Skinned vertices of the first `n` instances of batch 0 (instance-major, vertex order).
+    /// Model-space matrices of every node of instances 0..n of batch 0 (instance-major).
+    pub fn read_globals(&self, n: u32) -> Result<Vec<Mat4>> {
+        let b = &self.batches[0];
+        let nodes = b.character.node_count as u64;
+        let all: Vec<[f32; 16]> =
+            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.globals, 0, b.max_instances as u64 * nodes * 64)?);
+        let mut out = Vec::new();
+        for v in self.slots_of(n)? {
+            let k = v.instance as usize;
+            out.extend(all[k * nodes as usize..(k + 1) * nodes as usize].iter().map(Mat4::from_cols_array));
+        }
+        Ok(out)
+    }
+
+    /// Skinned vertices of instances 0..n of batch 0 at LOD0 (instance-major, vertex order).
     pub fn read_skinned(&self, n: u32) -> Result<Vec<SkinnedVertexGpu>> {
         let b = &self.batches[0];
         let sz = std::mem::size_of::<SkinnedVertexGpu>() as u64;
-        let bytes = download(&self.ctx, &b.skinned, 0, n as u64 * b.character.vertex_count as u64 * sz)?;
-        Ok(bytemuck::pod_collect_to_vec(&bytes))
+        let verts = b.character.vertex_count as usize;
+        let all: Vec<SkinnedVertexGpu> =
+            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.skinned, 0, b.pool_vertices * sz)?);
+        let mut out = Vec::new();
+        for (i, v) in self.slots_of(n)?.iter().enumerate() {
+            assert_eq!(v.lod, 0, "instance {i} is at LOD{}", v.lod);
+            out.extend_from_slice(&all[v.skinned_base as usize..v.skinned_base as usize + verts]);
+        }
+        Ok(out)
     }
+}
+
+/// Pixels per world unit at distance 1 for a perspective projection with vertical field of
+/// view `fov_y` (radians) on a viewport `height` pixels high: what LOD selection needs.
+pub fn proj_scale(fov_y: f32, height: u32) -> f32 {
+    height as f32 * 0.5 / (fov_y * 0.5).tan()
 }
 
 impl Drop for Renderer {
@@ -541,4 +730,9 @@ impl Drop for Renderer {
             }
         }
     }
+}
+
+/// How many instances of each LOD (and culled, demoted, dropped) one frame's counters say.
+pub fn lod_histogram(c: &[u32; COUNTERS]) -> ([u32; LOD_LEVELS], u32, u32, u32) {
+    ([c[0], c[1], c[2], c[3]], c[C_CULLED], c[C_DEMOTED], c[C_DROPPED])
 }

@@ -1,6 +1,7 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
+use horde::frame::CullOptions;
 use horde::jobs::bench::{BenchArgs, BenchBackend};
 use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
 use std::path::PathBuf;
@@ -22,6 +23,13 @@ struct Cli {
     validate: bool,
     #[command(subcommand)]
     cmd: Cmd,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum LodMode {
+    On,
+    Off,
+    Compare,
 }
 
 #[derive(Subcommand)]
@@ -107,6 +115,17 @@ enum Cmd {
         /// (default: 90 % of the largest device-local heap).
         #[arg(long, value_name = "MIB")]
         memory_budget: Option<u64>,
+        /// on: GPU frustum culling + LOD by projected size; off: every instance at LOD0;
+        /// compare: on, then the same scene again with it off, and the speed-up.
+        #[arg(long, value_enum, default_value = "on")]
+        lod: LodMode,
+        /// Projected bounding-sphere radius in pixels above which LOD0, LOD1 and LOD2 are used.
+        #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [90.0, 40.0, 16.0])]
+        lod_px: Vec<f32>,
+        /// Skinned-vertex pool size in vertices (default: every instance at LOD0, capped at
+        /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
+        #[arg(long)]
+        pool_vertices: Option<u64>,
     },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
@@ -140,6 +159,9 @@ fn run(cli: Cli) -> horde::Result<()> {
             plot,
             backend,
             memory_budget,
+            lod,
+            lod_px,
+            pool_vertices,
         } => jobs::bench::run(&BenchArgs {
             scene,
             frames,
@@ -153,6 +175,12 @@ fn run(cli: Cli) -> horde::Result<()> {
             plot,
             backend,
             memory_budget_mib: memory_budget,
+            cull: if lod == LodMode::Off {
+                CullOptions::off()
+            } else {
+                CullOptions { lod_px: [lod_px[0], lod_px[1], lod_px[2]], pool_vertices, ..Default::default() }
+            },
+            compare_lod_off: lod == LodMode::Compare,
             gpu,
         }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),

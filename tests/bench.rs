@@ -94,8 +94,17 @@ fn tiny_benchmark_report_has_every_documented_key() {
     let parts: u64 =
         ["character", "per_frame", "skinned_vertices", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
     assert_eq!(parts, m["total"].as_u64().unwrap());
-    // 50 instances x 3,423 vertices x 20 bytes.
+    // The pool: 50 instances x 3,423 vertices (LOD0) x 20 bytes.
     assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 3423 * 20);
+    let lod = &r["lod"];
+    let per_lod: f64 = lod["instances_per_lod"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+    let culled = lod["culled"].as_f64().unwrap();
+    assert!(
+        (per_lod + culled + lod["dropped"].as_f64().unwrap() - 50.0).abs() < 1e-6,
+        "instances per LOD {per_lod} + culled {culled} != 50"
+    );
+    assert!(lod["skinned_vertices"].as_f64().unwrap() > 0.0);
+    assert_eq!(lod["levels"].as_array().unwrap().len(), 4);
     let fs = &r["foot_sliding"];
     assert!(fs["planted_samples"].as_u64().unwrap() > 0);
     assert!(fs["median_mps"].as_f64().unwrap() < 0.1, "median foot sliding {}", fs["median_mps"]);
@@ -140,8 +149,10 @@ fn twenty_thousand_instances_fit_in_4_gib() {
     let mut scene = horde::crowd::default_scene();
     horde::jobs::scene_run::set_total_instances(&mut scene, 20_000);
     let run = horde::jobs::scene_run::SceneRun::new(scene).unwrap();
-    let m = horde::frame::estimate_memory(&run.characters(), 1280, 720);
-    assert!(m.total() < 4 << 30, "20,000 instances need {} bytes", m.total());
+    for opts in [horde::frame::CullOptions::default(), horde::frame::CullOptions::off()] {
+        let m = horde::frame::estimate_memory(&run.characters(), 1280, 720, &opts);
+        assert!(m.total() < 4 << 30, "20,000 instances need {} bytes ({opts:?})", m.total());
+    }
 }
 
 #[test]

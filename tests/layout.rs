@@ -37,10 +37,29 @@ fn frame_matches_wgsl() {
             vertex_count,
             clip_count,
             shading,
-            _pad0,
-            _pad1
+            prim_count,
+            max_instances,
+            planes,
+            lod_px,
+            bounds,
+            lod_vertex_offset,
+            lod_vertex_count,
+            proj_scale,
+            pool_capacity,
+            cull_flags,
+            _pad0
         }),
     );
+}
+
+#[test]
+fn visible_matches_wgsl() {
+    check("Visible", host_layout!(VisibleGpu { instance, lod, skinned_base, _pad }));
+}
+
+#[test]
+fn lod_params_matches_wgsl() {
+    check("LodParams", host_layout!(LodParamsGpu { lod, _pad0, _pad1, _pad2 }));
 }
 
 #[test]

@@ -247,3 +247,24 @@ pub fn memory_barrier(
     // SAFETY: recording command buffer.
     unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b)) };
 }
+
+/// Bind a compute pipeline with one set (and its dynamic offsets) and dispatch with the
+/// group counts read from `args` at `offset` bytes (written by an earlier pass).
+pub fn dispatch_indirect(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    p: &Pipeline,
+    layout: &Layout,
+    set: vk::DescriptorSet,
+    dynamic: &[u32],
+    args: &Buffer,
+    offset: u64,
+) {
+    let d = &ctx.device;
+    // SAFETY: recording command buffer; args holds a VkDispatchIndirectCommand at offset.
+    unsafe {
+        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.raw);
+        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout.pipeline_layout, 0, &[set], dynamic);
+        d.cmd_dispatch_indirect(cmd, args.raw, offset);
+    }
+}

@@ -7,7 +7,7 @@ use super::plot::{line_plot, Series};
 use super::scene_run::{load_scene, scene_label, set_total_instances, SceneRun};
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Result};
-use crate::frame::{estimate_memory, FrameTimes, MemoryUse, Renderer, PASS_NAMES};
+use crate::frame::{estimate_memory, lod_histogram, CullOptions, FrameTimes, MemoryUse, Renderer, PASS_NAMES};
 use crate::gpu::{Context, DeviceInfo};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -37,6 +37,10 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
     pub backend: BenchBackend,
     pub memory_budget_mib: Option<u64>,
+    /// Culling and LOD for the main run and the sweep.
+    pub cull: CullOptions,
+    /// Also run the main scene with culling and LOD off, for the comparison.
+    pub compare_lod_off: bool,
     pub gpu: GpuArgs,
 }
 
@@ -90,6 +94,36 @@ pub struct PointReport {
     pub cpu_ik: IkReport,
     pub cpu: Option<CpuReport>,
     pub memory: MemoryReport,
+    pub lod: LodReport,
+}
+
+/// What the cull_lod pass decided, averaged over the measured frames.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LodReport {
+    pub frustum_culling: bool,
+    pub lod_selection: bool,
+    /// Mean instances drawn at LOD0..LOD3 per frame.
+    pub instances_per_lod: [f64; 4],
+    /// Mean instances culled by the frustum per frame.
+    pub culled: f64,
+    /// Mean instances that got a coarser LOD than wanted because the pool was short.
+    pub demoted: f64,
+    /// Mean instances not drawn at all for lack of pool (even at LOD3).
+    pub dropped: f64,
+    /// Mean skinned vertices per frame (pool vertices used).
+    pub skinned_vertices: f64,
+    /// Mean triangles drawn per frame (characters only).
+    pub triangles: f64,
+    pub pool_vertices: u64,
+    /// Per LOD of the first character: vertices, triangles, simplifier error.
+    pub levels: Vec<LodLevelReport>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LodLevelReport {
+    pub vertices: u32,
+    pub triangles: u32,
+    pub error: f32,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -155,6 +189,12 @@ pub struct Report {
     pub memory: MemoryReport,
     pub foot_sliding: Option<SlidingReport>,
     pub sweep: Vec<PointReport>,
+    /// The cull_lod pass of the main run.
+    pub lod: LodReport,
+    /// With --lod compare: the same scene with culling and LOD off.
+    pub lod_off: Option<PointReport>,
+    /// Frame wall median with LOD off / with LOD on.
+    pub lod_speedup: Option<f64>,
 }
 
 pub fn cpu_model() -> String {
@@ -170,8 +210,15 @@ pub fn cpu_model() -> String {
 }
 
 /// Refuse before allocating when the renderer would not fit the budget.
-fn check_memory(ctx: &Context, run: &SceneRun, w: u32, h: u32, budget_mib: Option<u64>) -> Result<MemoryUse> {
-    let need = estimate_memory(&run.characters(), w, h);
+fn check_memory(
+    ctx: &Context,
+    run: &SceneRun,
+    w: u32,
+    h: u32,
+    budget_mib: Option<u64>,
+    opts: &CullOptions,
+) -> Result<MemoryUse> {
+    let need = estimate_memory(&run.characters(), w, h, opts);
     let heap = ctx.device_local_heap();
     let budget = budget_mib.map(|m| m << 20).unwrap_or(heap / 10 * 9);
     if need.total() > budget {
@@ -205,22 +252,23 @@ fn progress(total: u64, label: String) -> ProgressBar {
 }
 
 /// Run `warmup + frames` frames of `run` and measure them.
+#[allow(clippy::too_many_arguments)]
 fn measure(
     ctx: &Arc<Context>,
     run: &mut SceneRun,
     a: &BenchArgs,
+    opts: CullOptions,
     frames: u32,
     warmup: u32,
     w: u32,
     h: u32,
     want_image: bool,
 ) -> Result<Measured> {
-    let memory = check_memory(ctx, run, w, h, a.memory_budget_mib)?;
+    let memory = check_memory(ctx, run, w, h, a.memory_budget_mib, &opts)?;
     let gpu_on = a.backend != BenchBackend::Cpu;
     let cpu_on = a.backend != BenchBackend::Gpu;
-    let aspect = w as f32 / h as f32;
     let dt = run.scene.time_step;
-    let mut renderer = if gpu_on { Some(Renderer::with_characters(ctx, &run.characters(), w, h)?) } else { None };
+    let mut renderer = if gpu_on { Some(Renderer::with_characters(ctx, &run.characters(), w, h, opts)?) } else { None };
     if let Some(r) = renderer.as_mut() {
         let mesh = run.terrain.mesh();
         r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
@@ -241,7 +289,7 @@ fn measure(
         run.update(dt);
         let t_update = t0.elapsed().as_secs_f64() * 1e3;
         if let Some(r) = renderer.as_mut() {
-            let consts = run.frame_constants(aspect);
+            let consts = run.frame_constants(w, h);
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
             if let Some(t) = r.submit(&consts, &run.instance_slices(), true)? {
@@ -331,8 +379,35 @@ fn measure(
         },
         cpu: cpu_report,
         memory: MemoryReport::from(renderer.as_ref().map(|r| &r.memory).unwrap_or(&memory)),
+        lod: lod_report(renderer.as_ref(), &gpu_times, &opts),
     };
     Ok(Measured { point, image })
+}
+
+fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) -> LodReport {
+    let Some(r) = r else { return LodReport::default() };
+    let mut rep = LodReport { frustum_culling: opts.frustum, lod_selection: opts.lod, ..Default::default() };
+    let n = times.len().max(1) as f64;
+    let levels = r.lod_levels(0);
+    for t in times {
+        for c in &t.counters {
+            let (per, culled, demoted, dropped) = lod_histogram(c);
+            for l in 0..4 {
+                rep.instances_per_lod[l] += per[l] as f64 / n;
+            }
+            rep.culled += culled as f64 / n;
+            rep.demoted += demoted as f64 / n;
+            rep.dropped += dropped as f64 / n;
+            rep.skinned_vertices += c[crate::passes::types::C_POOL] as f64 / n;
+        }
+        if let Some(c) = t.counters.first() {
+            rep.triangles += (0..4).map(|l| c[l] as f64 * levels[l].1 as f64).sum::<f64>() / n;
+        }
+    }
+    rep.pool_vertices = r.pool_vertices(0);
+    rep.levels =
+        levels.iter().map(|&(vertices, triangles, error)| LodLevelReport { vertices, triangles, error }).collect();
+    rep
 }
 
 fn sliding(run: &SceneRun) -> Option<SlidingReport> {
@@ -371,19 +446,26 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let mut run = SceneRun::new(scene)?;
     let ctx = open_context(&a.gpu)?;
     let result = (|| {
-        let main = measure(&ctx, &mut run, a, frames, warmup, w, h, true)?;
+        let main = measure(&ctx, &mut run, a, a.cull, frames, warmup, w, h, true)?;
         let mut sweep = Vec::new();
         for &n in &a.sweep {
             let mut sc = base.clone();
             set_total_instances(&mut sc, n);
             let mut r = SceneRun::new(sc)?;
-            sweep.push(measure(&ctx, &mut r, a, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
+            sweep.push(measure(&ctx, &mut r, a, a.cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
         }
-        Ok::<_, crate::Error>((main, sweep))
+        let off = if a.compare_lod_off {
+            let mut r = SceneRun::new(base.clone())?;
+            Some(measure(&ctx, &mut r, a, CullOptions::off(), frames, warmup, w, h, false)?.point)
+        } else {
+            None
+        };
+        Ok::<_, crate::Error>((main, sweep, off))
     })();
     let info = ctx.info.clone();
     close_context(ctx)?;
-    let (main, sweep) = result?;
+    let (main, sweep, lod_off) = result?;
+    let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
     let p = main.point;
     let report = Report {
         horde_version: env!("CARGO_PKG_VERSION"),
@@ -406,6 +488,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         cpu_ik: p.cpu_ik,
         cpu: p.cpu,
         memory: p.memory,
+        lod: p.lod,
+        lod_off,
+        lod_speedup,
         foot_sliding: sliding(&run),
         sweep,
     };

@@ -78,6 +78,7 @@ pub fn frame_constants(v: &View, aspect: f32) -> FrameGpu {
     f.light_dir = Vec3::new(0.45, 0.8, 0.55).normalize().extend(0.0).to_array();
     f.light_color = [1.5, 1.42, 1.3, 0.0];
     f.ambient = [0.27, 0.29, 0.33, 0.0];
+    // proj_scale stays 0: `render` and `pose` draw every instance at LOD0 (Renderer::new).
     f
 }
 

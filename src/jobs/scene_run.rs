@@ -48,6 +48,8 @@ pub struct SceneRun {
     /// Per crowd: GPU instance parameters of the current frame.
     pub instances: Vec<Vec<InstanceGpu>>,
     pairs: Vec<(Mat4, [Layer; MAX_LAYERS])>,
+    /// Camera eye and target (world), fixed at the start.
+    camera: (Vec3, Vec3),
 }
 
 impl SceneRun {
@@ -64,7 +66,9 @@ impl SceneRun {
             models.push(model);
         }
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
-        let mut run = SceneRun { scene, models, terrain, crowds, instances, pairs: Vec::new() };
+        let mut run =
+            SceneRun { scene, models, terrain, crowds, instances, pairs: Vec::new(), camera: (Vec3::ZERO, Vec3::ONE) };
+        run.camera = run.place_camera();
         run.write_instances();
         Ok(run)
     }
@@ -112,28 +116,34 @@ impl SceneRun {
         self.crowds.iter().map(|c| c.len() as u32).sum()
     }
 
-    /// Camera (auto-framed over the crowds' start area, or as the scene says) and light.
-    pub fn frame_constants(&self, aspect: f32) -> FrameGpu {
+    /// Camera eye and target: framing the crowds' start area (`auto`), or as the scene says.
+    fn place_camera(&self) -> (Vec3, Vec3) {
         let cam = &self.scene.camera;
-        let (eye, target) = if cam.auto {
-            let (mut lo, mut hi) = (glam::Vec2::splat(f32::INFINITY), glam::Vec2::splat(f32::NEG_INFINITY));
-            for c in &self.crowds {
-                let (a, b) = c.bounds();
-                lo = lo.min(a);
-                hi = hi.max(b);
-            }
-            let centre = (lo + hi) * 0.5;
-            let half = ((hi - lo) * 0.5).max_element().max(2.0);
-            let y = self.terrain.height(centre.x, centre.y);
-            auto_frame([centre.x, y, centre.y], half, cam.fov_y_deg)
-        } else {
-            (cam.eye, cam.target)
-        };
-        let (eye, target) = (Vec3::from(eye), Vec3::from(target));
+        if !cam.auto {
+            return (Vec3::from(cam.eye), Vec3::from(cam.target));
+        }
+        let (mut lo, mut hi) = (glam::Vec2::splat(f32::INFINITY), glam::Vec2::splat(f32::NEG_INFINITY));
+        for c in &self.crowds {
+            let (a, b) = c.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        let centre = (lo + hi) * 0.5;
+        let half = ((hi - lo) * 0.5).max_element().max(2.0);
+        let y = self.terrain.height(centre.x, centre.y);
+        let (eye, target) = auto_frame([centre.x, y, centre.y], half, cam.fov_y_deg);
+        (Vec3::from(eye), Vec3::from(target))
+    }
+
+    /// Frame constants for a `width` x `height` target: camera, light, LOD projection scale.
+    pub fn frame_constants(&self, width: u32, height: u32) -> FrameGpu {
+        let cam = &self.scene.camera;
+        let (eye, target) = self.camera;
         let dist = (eye - target).length();
         let far = dist * 3.0 + self.terrain.half_size() * 3.0;
+        let fov = cam.fov_y_deg.to_radians();
         let view = Mat4::look_at_rh(eye, target, Vec3::Y);
-        let proj = Mat4::perspective_rh(cam.fov_y_deg.to_radians(), aspect, (dist * 0.01).max(0.05), far);
+        let proj = Mat4::perspective_rh(fov, width as f32 / height as f32, (dist * 0.01).max(0.05), far);
         let l = &self.scene.light;
         let mut f = FrameGpu::zeroed();
         f.view_proj = (proj * view).to_cols_array_2d();
@@ -141,6 +151,7 @@ impl SceneRun {
         f.light_dir = Vec3::from(l.direction).normalize_or(Vec3::Y).extend(0.0).to_array();
         f.light_color = (Vec3::from(l.color) * l.intensity * 1.4).extend(0.0).to_array();
         f.ambient = (Vec3::from(l.ambient) * 1.5).extend(0.0).to_array();
+        f.proj_scale = crate::frame::proj_scale(fov, height);
         f
     }
 

@@ -28,6 +28,7 @@ pub struct GpuMaterial {
 pub struct GpuCharacter {
     pub node_count: u32,
     pub palette_count: u32,
+    /// LOD0 vertices (the mesh as imported).
     pub vertex_count: u32,
     pub clip_count: u32,
     pub clip_durations: Vec<f32>,
@@ -41,7 +42,10 @@ pub struct GpuCharacter {
     pub vertices: Buffer,
     pub attrs: Buffer,
     pub indices: Buffer,
-    pub draws: Vec<DrawRange>,
+    /// LOD0..LOD3: vertex ranges and draws.
+    pub lods: Vec<LodLevel>,
+    /// Conservative animated bounding sphere, model space: centre xyz, radius w.
+    pub bounds: [f32; 4],
     pub materials: Vec<GpuMaterial>,
     /// Bytes of device memory this character holds.
     pub bytes: u64,
@@ -85,31 +89,126 @@ pub fn channel_table(model: &Model) -> (Vec<ChannelRefGpu>, Vec<f32>, Vec<[f32; 
     (table, times, values)
 }
 
-/// Bind-pose vertices in the skinning pass's layout, and (uv, handedness) for the draw pass.
-pub fn pack_vertices(model: &Model) -> (Vec<SkinVertexGpu>, Vec<[f32; 4]>) {
-    let mut verts = Vec::with_capacity(model.vertex_count());
-    let mut attrs = Vec::with_capacity(model.vertex_count());
-    for p in &model.primitives {
-        for i in 0..p.positions.len() {
-            let (pos, j, w) = (p.positions[i], p.joints[i], p.weights[i]);
-            verts.push(SkinVertexGpu {
-                px: pos.x,
-                py: pos.y,
-                pz: pos.z,
-                normal: oct_encode(p.normals[i]),
-                tangent: oct_encode(p.tangents[i].truncate()),
-                joints01: j[0] as u32 | (j[1] as u32) << 16,
-                joints23: j[2] as u32 | (j[3] as u32) << 16,
-                w0: w[0],
-                w1: w[1],
-                w2: w[2],
-                w3: w[3],
+/// LOD levels per character: LOD0 is the mesh as imported, LOD1..LOD3 come from
+/// meshoptimizer's simplifier (asset::lod), as index buffers over subsets of the original
+/// vertices, so every kept vertex keeps its skin weights, normal, tangent and UV.
+pub const LOD_LEVELS: usize = 4;
+
+/// One LOD level: its range in the LOD vertex arrays and one draw per primitive.
+#[derive(Clone, Debug, Default)]
+pub struct LodLevel {
+    pub vertex_offset: u32,
+    pub vertex_count: u32,
+    pub triangles: u32,
+    /// Simplifier error relative to the mesh extent (0 for LOD0), worst primitive.
+    pub error: f32,
+    /// Per primitive: indices local to the primitive's vertices in this level, whose base
+    /// within the level is `vertex_offset` of the DrawRange.
+    pub draws: Vec<DrawRange>,
+}
+
+/// All LOD levels of a character packed for the GPU.
+pub struct LodMeshes {
+    pub verts: Vec<SkinVertexGpu>,
+    pub attrs: Vec<[f32; 4]>,
+    pub indices: Vec<u32>,
+    pub levels: Vec<LodLevel>,
+}
+
+fn pack_vertex(p: &crate::asset::Primitive, i: usize) -> (SkinVertexGpu, [f32; 4]) {
+    let (pos, j, w) = (p.positions[i], p.joints[i], p.weights[i]);
+    let v = SkinVertexGpu {
+        px: pos.x,
+        py: pos.y,
+        pz: pos.z,
+        normal: oct_encode(p.normals[i]),
+        tangent: oct_encode(p.tangents[i].truncate()),
+        joints01: j[0] as u32 | (j[1] as u32) << 16,
+        joints23: j[2] as u32 | (j[3] as u32) << 16,
+        w0: w[0],
+        w1: w[1],
+        w2: w[2],
+        w3: w[3],
+    };
+    let uv = p.uvs[i];
+    (v, [uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0])
+}
+
+/// Build LOD0 (as imported) and LOD1..3 at `ratios` of the triangles.
+pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
+    let simplified: Vec<Vec<crate::asset::lod::Lod>> =
+        model.primitives.iter().map(|p| crate::asset::lod::generate_lods(p, ratios)).collect();
+    let mut m = LodMeshes { verts: Vec::new(), attrs: Vec::new(), indices: Vec::new(), levels: Vec::new() };
+    for l in 0..LOD_LEVELS {
+        let mut level = LodLevel { vertex_offset: m.verts.len() as u32, ..Default::default() };
+        let mut base = 0u32;
+        for (pi, p) in model.primitives.iter().enumerate() {
+            let all: Vec<u32>;
+            let (vertices, local): (&[u32], &[u32]) = if l == 0 {
+                all = (0..p.positions.len() as u32).collect();
+                (&all, &p.indices)
+            } else {
+                let lod = &simplified[pi][l - 1];
+                level.error = level.error.max(lod.error);
+                (&lod.vertices, &lod.local_indices)
+            };
+            for &v in vertices {
+                let (sv, a) = pack_vertex(p, v as usize);
+                m.verts.push(sv);
+                m.attrs.push(a);
+            }
+            level.draws.push(DrawRange {
+                first_index: m.indices.len() as u32,
+                index_count: local.len() as u32,
+                vertex_offset: base as i32,
+                material: p.material,
             });
-            let uv = p.uvs[i];
-            attrs.push([uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0]);
+            m.indices.extend_from_slice(local);
+            level.triangles += local.len() as u32 / 3;
+            base += vertices.len() as u32;
+        }
+        level.vertex_count = base;
+        m.levels.push(level);
+    }
+    m
+}
+
+/// A conservative bounding sphere (model space: centre, radius) of the character over every
+/// clip: the oracle's skinned vertices at 24 times per clip plus each clip's end, 5 % margin.
+pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
+    use crate::anim::{self, Layer};
+    let skel = &model.skeleton;
+    let mut local = vec![crate::asset::Transform::IDENTITY; skel.nodes.len()];
+    let mut mats = vec![glam::Mat4::IDENTITY; skel.nodes.len()];
+    let mut pal = vec![glam::Mat4::IDENTITY; skel.palette.len()];
+    let mut out = anim::SkinnedVertices::default();
+    let mut pts = Vec::new();
+    let mut pose = |layers: &[Layer], pts: &mut Vec<glam::Vec3>| {
+        anim::sample_blended(skel, &model.clips, layers, &mut local);
+        anim::local_to_model(skel, &local, &mut mats);
+        anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
+        for p in &model.primitives {
+            anim::skin_primitive(p, &pal, &mut out);
+            pts.extend_from_slice(&out.positions);
+        }
+    };
+    pose(&[], &mut pts);
+    for (c, clip) in model.clips.iter().enumerate() {
+        for k in 0..=24 {
+            pose(&[Layer { clip: c as u32, time: clip.duration * k as f32 / 24.0, weight: 1.0 }], &mut pts);
         }
     }
-    (verts, attrs)
+    let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
+    for p in &pts {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if pts.is_empty() {
+        return (glam::Vec3::ZERO, 1.0);
+    }
+    let centre = (lo + hi) * 0.5;
+    let r = pts.iter().map(|p| (*p - centre).length()).fold(0.0, f32::max);
+    (centre, (r * 1.05).max(1e-4))
 }
 
 impl GpuCharacter {
@@ -130,26 +229,15 @@ impl GpuCharacter {
         let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
         let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
         let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
-        let (verts, attrs) = pack_vertices(model);
-        let mut indices = Vec::new();
-        let mut draws = Vec::new();
-        let mut base = 0i32;
-        for p in &model.primitives {
-            draws.push(DrawRange {
-                first_index: indices.len() as u32,
-                index_count: p.indices.len() as u32,
-                vertex_offset: base,
-                material: p.material,
-            });
-            indices.extend_from_slice(&p.indices);
-            base += p.positions.len() as i32;
-        }
+        let lods = build_lods(model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
+        let (verts, attrs, indices) = (&lods.verts, &lods.attrs, &lods.indices);
+        let (bounds_centre, bounds_radius) = animated_bounds(model);
         let up =
             |name: &str, data: &[u8], usage| Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage);
         let mut c = GpuCharacter {
             node_count: skel.nodes.len() as u32,
             palette_count: skel.palette.len() as u32,
-            vertex_count: verts.len() as u32,
+            vertex_count: lods.levels[0].vertex_count,
             clip_count: model.clips.len() as u32,
             clip_durations: model.clips.iter().map(|c| c.duration).collect(),
             channels: up("channel table", cast_slice(&table), STORAGE)?,
@@ -159,10 +247,11 @@ impl GpuCharacter {
             parents: up("parents", cast_slice(&parents), STORAGE)?,
             palette_nodes: up("palette nodes", cast_slice(&palette_nodes), STORAGE)?,
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
-            vertices: up("bind-pose vertices", cast_slice(&verts), STORAGE)?,
-            attrs: up("vertex uv+sign", cast_slice(&attrs), STORAGE)?,
-            indices: up("indices", cast_slice(&indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
-            draws,
+            vertices: up("bind-pose vertices (all LODs)", cast_slice(verts), STORAGE)?,
+            attrs: up("vertex uv+sign (all LODs)", cast_slice(attrs), STORAGE)?,
+            indices: up("indices (all LODs)", cast_slice(indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
+            lods: lods.levels.clone(),
+            bounds: [bounds_centre.x, bounds_centre.y, bounds_centre.z, bounds_radius],
             materials: Vec::new(),
             bytes: 0,
         };

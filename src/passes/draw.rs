@@ -1,6 +1,7 @@
 //! Pass 4, draw (shaders/draw.wgsl): every instance of every primitive from the skinned-vertex
 //! buffer (vertex pulling), textured and normal-mapped, into the offscreen colour target.
 
+use super::cull::{CullBuffers, INDIRECT_DRAWS};
 use super::{spirv, GpuCharacter};
 use crate::gpu::pipeline::{graphics_pipeline, write_buffers, GraphicsDesc, Layout, Pipeline};
 use crate::gpu::{Buffer, Context, Image, Result, VkContext};
@@ -22,7 +23,14 @@ pub struct DrawPass {
 impl DrawPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
         use vk::DescriptorType as T;
-        let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
+        let set0: &[T] = &[
+            T::UNIFORM_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+        ];
         let set1: &[T] = &[T::UNIFORM_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
         let layout = Layout::new(
             ctx,
@@ -60,14 +68,19 @@ impl DrawPass {
         skinned: &Buffer,
         ch: &GpuCharacter,
         instances: &Buffer,
+        cull: &CullBuffers,
     ) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
-        write_buffers(
-            &self.ctx,
-            set,
-            &[(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, skinned), (2, s, &ch.attrs), (3, s, instances)],
-        );
+        let bufs = [
+            (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
+            (1, s, skinned),
+            (2, s, &ch.attrs),
+            (3, s, instances),
+            (4, s, &cull.visible),
+            (5, s, &cull.lod_lists),
+        ];
+        write_buffers(&self.ctx, set, &bufs);
         Ok(set)
     }
 
@@ -116,22 +129,24 @@ impl DrawPass {
         frame_set: vk::DescriptorSet,
         material_sets: &[vk::DescriptorSet],
         ch: &GpuCharacter,
-        instances: u32,
+        cull: &CullBuffers,
     ) {
-        if instances == 0 {
-            return;
-        }
         let d = &self.ctx.device;
         let layout = self.layout.pipeline_layout;
-        // SAFETY: recording inside a dynamic rendering scope; all handles live.
+        let prims = ch.lods[0].draws.len();
+        // SAFETY: recording inside a dynamic rendering scope; all handles live; the indirect
+        // buffer holds 4 x prims DrawIndexedIndirectCommands from word INDIRECT_DRAWS.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
             d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 0, &[frame_set], &[]);
             d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
-            for r in &ch.draws {
-                let set = [material_sets[r.material]];
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 1, &set, &[]);
-                d.cmd_draw_indexed(cmd, r.index_count, instances, r.first_index, r.vertex_offset, 0);
+            for (l, level) in ch.lods.iter().enumerate() {
+                for (p, r) in level.draws.iter().enumerate() {
+                    let set = [material_sets[r.material]];
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 1, &set, &[]);
+                    let off = ((INDIRECT_DRAWS + 5 * (l * prims + p)) * 4) as u64;
+                    d.cmd_draw_indexed_indirect(cmd, cull.indirect.raw, off, 1, 20);
+                }
             }
         }
     }

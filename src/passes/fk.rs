@@ -1,9 +1,10 @@
-//! Pass 2, fk (shaders/fk.wgsl): model-space matrices and the skinning palette per instance.
-//! Oracle: [`crate::anim::local_to_model`] and [`crate::anim::model_to_palette`].
+//! Pass 2, fk (shaders/fk.wgsl): model-space matrices and the skinning palette per visible
+//! instance. Oracle: [`crate::anim::local_to_model`] and [`crate::anim::model_to_palette`].
 
-use super::{spirv, GpuCharacter, WORKGROUP};
-use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
-use crate::gpu::{grid_for, Buffer, Context, Result};
+use super::cull::{CullBuffers, FK_ARGS};
+use super::{spirv, GpuCharacter};
+use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch_indirect, write_buffers, Layout, Pipeline};
+use crate::gpu::{Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
 
@@ -18,38 +19,39 @@ pub struct FkBuffers<'a> {
     pub locals: &'a Buffer,
     pub globals: &'a Buffer,
     pub palette: &'a Buffer,
+    pub cull: &'a CullBuffers,
 }
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "fk", &[&compute_types(7)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "fk", &[&compute_types(9)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
         Ok(FkPass { layout, pipeline })
     }
 
-    /// Reads: frame, instances, locals, the character's hierarchy and inverse binds.
+    /// Reads: frame, instances, locals, the hierarchy and inverse binds, the visible list.
     /// Writes: globals (scratch, kept for read-back), palette.
     pub fn bind(&self, ctx: &Context, b: &FkBuffers, ch: &GpuCharacter) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
-        write_buffers(
-            ctx,
-            set,
-            &[
-                (0, vk::DescriptorType::UNIFORM_BUFFER, b.frame),
-                (1, s, b.instances),
-                (2, s, &ch.parents),
-                (3, s, b.locals),
-                (4, s, b.globals),
-                (5, s, &ch.palette_nodes),
-                (6, s, &ch.inverse_bind),
-                (7, s, b.palette),
-            ],
-        );
+        let bufs = [
+            (0, vk::DescriptorType::UNIFORM_BUFFER, b.frame),
+            (1, s, b.instances),
+            (2, s, &ch.parents),
+            (3, s, b.locals),
+            (4, s, b.globals),
+            (5, s, &ch.palette_nodes),
+            (6, s, &ch.inverse_bind),
+            (7, s, b.palette),
+            (8, s, &b.cull.visible),
+            (9, s, &b.cull.counters),
+        ];
+        write_buffers(ctx, set, &bufs);
         Ok(set)
     }
 
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32) {
-        dispatch(ctx, cmd, &self.pipeline, &self.layout, set, grid_for(instances as u64, WORKGROUP));
+    /// Grid from the cull pass: one invocation per visible instance.
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers) {
+        dispatch_indirect(ctx, cmd, &self.pipeline, &self.layout, set, &[], &cull.indirect, FK_ARGS);
     }
 }

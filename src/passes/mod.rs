@@ -2,6 +2,7 @@
 //! per-character GPU data they all read. Each pass names the oracle function it mirrors.
 
 pub mod character;
+pub mod cull;
 pub mod draw;
 pub mod fk;
 pub mod sample;
@@ -16,6 +17,7 @@ pub const WORKGROUP: u32 = 64;
 
 /// SPIR-V built from shaders/*.wgsl by build.rs.
 pub mod spirv {
+    pub const CULL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cull.spv"));
     pub const SAMPLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/sample.spv"));
     pub const FK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fk.spv"));
     pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));

@@ -20,8 +20,17 @@ pub struct FrameGpu {
     pub vertex_count: u32,
     pub clip_count: u32,
     pub shading: u32,
+    pub prim_count: u32,
+    pub max_instances: u32,
+    pub planes: [[f32; 4]; 6],
+    pub lod_px: [f32; 4],
+    pub bounds: [f32; 4],
+    pub lod_vertex_offset: [u32; 4],
+    pub lod_vertex_count: [u32; 4],
+    pub proj_scale: f32,
+    pub pool_capacity: u32,
+    pub cull_flags: u32,
     pub _pad0: u32,
-    pub _pad1: u32,
 }
 
 /// `Layer` in shaders/common.wgsl (host side: [`crate::anim::Layer`]).
@@ -63,6 +72,37 @@ impl InstanceGpu {
         self.layers[layer].time = time;
     }
 }
+
+/// `Visible` in shaders/common.wgsl: one instance that survived culling.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq, Eq)]
+pub struct VisibleGpu {
+    pub instance: u32,
+    pub lod: u32,
+    pub skinned_base: u32,
+    pub _pad: u32,
+}
+
+/// `LodParams` in shaders/skin.wgsl (one per LOD, at 256-byte dynamic offsets).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct LodParamsGpu {
+    pub lod: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+/// Cull flag bits of `Frame::cull_flags`.
+pub const CULL_FRUSTUM: u32 = 1;
+pub const CULL_LOD: u32 = 2;
+/// Counter slots written by the cull pass (`C_*` in shaders/common.wgsl).
+pub const C_POOL: usize = 4;
+pub const C_DEMOTED: usize = 5;
+pub const C_DROPPED: usize = 6;
+pub const C_VISIBLE: usize = 7;
+pub const C_CULLED: usize = 8;
+pub const COUNTERS: usize = 16;
 
 /// `ChannelRef` in shaders/sample.wgsl.
 #[repr(C)]

@@ -1,0 +1,138 @@
+// Pass 0, cull_lod: one invocation per placed instance. Frustum test of the instance's
+// conservative animated bounding sphere, LOD by projected radius with hysteresis, a range of
+// the skinned-vertex pool (coarser LOD when the pool is short), and compaction into the
+// visible list and the per-LOD lists. Then `finalize` (one workgroup) turns the counters
+// into indirect dispatch and draw arguments. The CPU reads nothing per instance.
+// Oracle: passes::cull::cull_lod_cpu (the same rule on the CPU).
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> instances: array<Instance>;
+// Per instance: the LOD chosen last frame (hysteresis state), 0xffffffff for none.
+@group(0) @binding(2) var<storage, read_write> lod_state: array<u32>;
+@group(0) @binding(3) var<storage, read_write> counters: array<atomic<u32>, 16>;
+@group(0) @binding(4) var<storage, read_write> visible: array<Visible>;
+// Region l (offset l * max_instances) lists indices into `visible` of LOD l's instances.
+@group(0) @binding(5) var<storage, read_write> lod_lists: array<u32>;
+// Dispatch args: sample (0..3), fk (3..6), skin per LOD (6 + 3 l); then draw commands
+// (5 words each, lod-major) from word 18.
+@group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
+
+const INDIRECT_DRAWS: u32 = 18u;
+
+// Mirrors passes::cull::select_lod.
+fn select_lod(px: f32, prev: u32) -> u32 {
+    let t = frame.lod_px;
+    var raw = 3u;
+    if px > t.z { raw = 2u; }
+    if px > t.y { raw = 1u; }
+    if px > t.x { raw = 0u; }
+    if prev > 3u || raw == prev {
+        return raw;
+    }
+    let h = t.w;
+    // Moving to a coarser LOD: the size must fall below the boundary by the hysteresis.
+    if raw > prev {
+        let boundary = t[prev];
+        if px > boundary * (1.0 - h) { return prev; }
+        return raw;
+    }
+    // Moving to a finer LOD: the size must rise above the boundary by the hysteresis.
+    let boundary = t[prev - 1u];
+    if px < boundary * (1.0 + h) { return prev; }
+    return raw;
+}
+
+fn max_scale(m: mat4x4<f32>) -> f32 {
+    return sqrt(max(max(dot(m[0].xyz, m[0].xyz), dot(m[1].xyz, m[1].xyz)), dot(m[2].xyz, m[2].xyz)));
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = linear_index(gid, nwg);
+    if i >= frame.instance_count {
+        return;
+    }
+    let world = instances[i].world;
+    let c = (world * vec4<f32>(frame.bounds.xyz, 1.0)).xyz;
+    let r = frame.bounds.w * max_scale(world);
+    if (frame.cull_flags & 1u) != 0u {
+        for (var p = 0u; p < 6u; p++) {
+            if dot(frame.planes[p].xyz, c) + frame.planes[p].w < -r {
+                atomicAdd(&counters[C_CULLED], 1u);
+                lod_state[i] = 0xffffffffu;
+                return;
+            }
+        }
+    }
+    var lod = 0u;
+    if (frame.cull_flags & 2u) != 0u {
+        let d = max(length(c - frame.camera_pos.xyz), 1e-3);
+        lod = select_lod(r * frame.proj_scale / d, lod_state[i]);
+    }
+    // Take a pool range, falling back to coarser LODs when the pool is short.
+    var base = 0xffffffffu;
+    let wanted = lod;
+    loop {
+        let n = frame.lod_vertex_count[lod];
+        let b = atomicAdd(&counters[C_POOL], n);
+        if b + n <= frame.pool_capacity {
+            base = b;
+            break;
+        }
+        atomicSub(&counters[C_POOL], n);
+        if lod == 3u {
+            break;
+        }
+        lod += 1u;
+    }
+    if base == 0xffffffffu {
+        atomicAdd(&counters[C_DROPPED], 1u);
+        lod_state[i] = 0xffffffffu;
+        return;
+    }
+    if lod != wanted {
+        atomicAdd(&counters[C_DEMOTED], 1u);
+    }
+    lod_state[i] = lod;
+    let k = atomicAdd(&counters[C_VISIBLE], 1u);
+    visible[k] = Visible(i, lod, base, 0u);
+    let j = atomicAdd(&counters[lod], 1u);
+    lod_lists[lod * frame.max_instances + j] = k;
+}
+
+// Grid for `invocations` 64-wide workgroups within the 65,535-per-dimension limit, as
+// gpu::grid_for: x = min(groups, 65535), y = ceil(groups / x).
+fn write_grid(at: u32, invocations: u32) {
+    let groups = max((invocations + WG - 1u) / WG, 1u);
+    let x = min(groups, 65535u);
+    indirect[at] = x;
+    indirect[at + 1u] = (groups + x - 1u) / x;
+    indirect[at + 2u] = 1u;
+    if invocations == 0u {
+        indirect[at] = 0u;
+    }
+}
+
+@compute @workgroup_size(64)
+fn finalize(@builtin(local_invocation_index) t: u32) {
+    let visible_count = atomicLoad(&counters[C_VISIBLE]);
+    if t == 0u {
+        write_grid(0u, visible_count * frame.node_count);
+        write_grid(3u, visible_count);
+    }
+    if t < 4u {
+        // Skin: x over the LOD's vertices, y over its instances (up to 65,535 per z slice).
+        let n = atomicLoad(&counters[t]);
+        let at = 6u + 3u * t;
+        indirect[at] = (frame.lod_vertex_count[t] + WG - 1u) / WG;
+        indirect[at + 1u] = min(n, 65535u);
+        indirect[at + 2u] = (n + 65534u) / 65535u;
+        if n == 0u {
+            indirect[at] = 0u;
+        }
+    }
+    // Draw commands: instance_count (word 1) of command (lod, prim) = that LOD's count.
+    for (var c = t; c < 4u * frame.prim_count; c += 64u) {
+        indirect[INDIRECT_DRAWS + 5u * c + 1u] = atomicLoad(&counters[c / frame.prim_count]);
+    }
+}
