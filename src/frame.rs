@@ -50,8 +50,12 @@ pub struct CullOptions {
     pub frustum: bool,
     /// Choose LOD1..3 by projected size; off: every instance at LOD0.
     pub lod: bool,
-    /// Projected bounding-sphere radius in pixels above which LOD0, LOD1, LOD2 are used.
-    pub lod_px: [f32; 3],
+    /// Projected bounding-sphere radius in pixels above which LOD0, LOD1, LOD2 are used;
+    /// None: derived per character from the simplifier's errors so that a LOD is used only
+    /// where its error projects to at most `lod_error_px` pixels.
+    pub lod_px: Option<[f32; 3]>,
+    /// Largest screen-space simplification error, in pixels, for derived thresholds.
+    pub lod_error_px: f32,
     /// Fraction a size must pass a LOD boundary by before the LOD changes.
     pub hysteresis: f32,
     /// Skinned-vertex pool size in vertices; None: enough for every instance at LOD0 when
@@ -61,7 +65,7 @@ pub struct CullOptions {
 
 impl Default for CullOptions {
     fn default() -> Self {
-        CullOptions { frustum: true, lod: true, lod_px: [90.0, 40.0, 16.0], hysteresis: 0.1, pool_vertices: None }
+        CullOptions { frustum: true, lod: true, lod_px: None, lod_error_px: 1.0, hysteresis: 0.1, pool_vertices: None }
     }
 }
 
@@ -69,6 +73,13 @@ impl CullOptions {
     /// Everything drawn at LOD0, nothing culled: the path before LOD and culling existed.
     pub fn off() -> Self {
         CullOptions { frustum: false, lod: false, ..Default::default() }
+    }
+
+    /// Thresholds for a character whose LOD1..3 have relative errors `errors` (fraction of
+    /// the mesh extent, about its bounding diameter): LOD l+1 is allowed once its error,
+    /// error * 2 r pixels on a sphere of projected radius r, is at most `lod_error_px`.
+    pub fn thresholds(&self, errors: [f32; 3]) -> [f32; 3] {
+        self.lod_px.unwrap_or_else(|| errors.map(|e| self.lod_error_px / (2.0 * e.max(1e-6))))
     }
 
     fn pool(&self, n: u64, lod0_vertices: u64) -> u64 {
@@ -413,7 +424,7 @@ impl Renderer {
 
     /// The frame constants of batch `b`: the caller's camera and light, plus the character's
     /// counts, bounds, LOD ranges, the pool and the cull options.
-    fn batch_constants(&self, b: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
+    pub fn batch_constants(&self, b: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
         let batch = &self.batches[b];
         let ch = &batch.character;
         let o = &self.options;
@@ -427,7 +438,10 @@ impl Renderer {
             prim_count: ch.lods[0].draws.len() as u32,
             max_instances: batch.max_instances,
             planes: frustum_planes(Mat4::from_cols_array_2d(&frame.view_proj)),
-            lod_px: [o.lod_px[0], o.lod_px[1], o.lod_px[2], o.hysteresis],
+            lod_px: {
+                let t = o.thresholds([ch.lods[1].error, ch.lods[2].error, ch.lods[3].error]);
+                [t[0], t[1], t[2], o.hysteresis]
+            },
             bounds: ch.bounds,
             lod_vertex_offset: std::array::from_fn(|l| ch.lods[l].vertex_offset),
             lod_vertex_count: std::array::from_fn(|l| ch.lods[l].vertex_count),

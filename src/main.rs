@@ -119,9 +119,14 @@ enum Cmd {
         /// compare: on, then the same scene again with it off, and the speed-up.
         #[arg(long, value_enum, default_value = "on")]
         lod: LodMode,
-        /// Projected bounding-sphere radius in pixels above which LOD0, LOD1 and LOD2 are used.
-        #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [90.0, 40.0, 16.0])]
-        lod_px: Vec<f32>,
+        /// Projected bounding-sphere radius in pixels above which LOD0, LOD1 and LOD2 are used,
+        /// e.g. 190,60,11 (default: derived per character from --lod-error-px).
+        #[arg(long, value_delimiter = ',', num_args = 3)]
+        lod_px: Option<Vec<f32>>,
+        /// Largest screen-space simplification error in pixels when deriving LOD thresholds
+        /// from meshoptimizer's error per LOD.
+        #[arg(long, default_value_t = 1.0)]
+        lod_error_px: f32,
         /// Skinned-vertex pool size in vertices (default: every instance at LOD0, capped at
         /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
         #[arg(long)]
@@ -161,6 +166,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             memory_budget,
             lod,
             lod_px,
+            lod_error_px,
             pool_vertices,
         } => jobs::bench::run(&BenchArgs {
             scene,
@@ -178,7 +184,8 @@ fn run(cli: Cli) -> horde::Result<()> {
             cull: if lod == LodMode::Off {
                 CullOptions::off()
             } else {
-                CullOptions { lod_px: [lod_px[0], lod_px[1], lod_px[2]], pool_vertices, ..Default::default() }
+                let lod_px = lod_px.map(|v| [v[0], v[1], v[2]]);
+                CullOptions { lod_px, lod_error_px, pool_vertices, ..Default::default() }
             },
             compare_lod_off: lod == LodMode::Compare,
             gpu,

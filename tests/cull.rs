@@ -1,0 +1,157 @@
+//! The GPU's culling and LOD choice against the same rule on the CPU
+//! (passes::cull::cull_lod_cpu), frame by frame along a slow camera move, on a real scene;
+//! an instance straddling the frustum edge is kept; hysteresis holds.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use horde::frame::{CullOptions, Renderer};
+use horde::jobs::scene_run::{set_total_instances, SceneRun};
+use horde::passes::cull::{cull_lod_cpu, select_lod, CullResult};
+use horde::passes::types::{FrameGpu, InstanceGpu};
+
+/// The GPU's decision per instance from the visible list: culled or visible at a LOD.
+fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {
+    let mut out = vec![CullResult::Culled; n];
+    for v in r.read_visible().unwrap() {
+        assert!(out[v.instance as usize] == CullResult::Culled, "instance {} listed twice", v.instance);
+        out[v.instance as usize] = CullResult::Visible(v.lod);
+    }
+    out
+}
+
+fn camera(eye: Vec3, target: Vec3, w: u32, h: u32) -> FrameGpu {
+    let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
+    let fov = 50f32.to_radians();
+    let vp = Mat4::perspective_rh(fov, w as f32 / h as f32, 0.1, 500.0) * Mat4::look_at_rh(eye, target, Vec3::Y);
+    f.view_proj = vp.to_cols_array_2d();
+    f.camera_pos = eye.extend(1.0).to_array();
+    f.proj_scale = horde::frame::proj_scale(fov, h);
+    f
+}
+
+#[test]
+fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {
+    let mut scene = horde::crowd::default_scene();
+    set_total_instances(&mut scene, 1500);
+    let run = SceneRun::new(scene).unwrap();
+    let inst = &run.instances[0];
+    let worlds: Vec<Mat4> = inst.iter().map(|i| Mat4::from_cols_array_2d(&i.world)).collect();
+    let (w, h) = (320, 180);
+    let ctx = common::context();
+    {
+        // Thresholds for this small target, so the move sees every LOD.
+        let opts = CullOptions { lod_px: Some([30.0, 15.0, 6.0]), ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &run.characters(), w, h, opts).unwrap();
+        let mut prev = vec![u32::MAX; inst.len()];
+        let mut seen = [0usize; 5];
+        // Walk the camera slowly into the crowd: instances cross LOD boundaries and the
+        // frustum edges, and hysteresis state carries from frame to frame.
+        for step in 0..24 {
+            let eye = Vec3::new(-40.0 + step as f32 * 1.5, 8.0, -60.0 + step as f32 * 1.5);
+            let f = camera(eye, eye + Vec3::new(0.6, -0.15, 1.0), w, h);
+            r.frame(&f, inst, false).unwrap();
+            let consts = r.batch_constants(0, &f, inst.len() as u32);
+            let cpu = cull_lod_cpu(&consts, &worlds, &mut prev);
+            let gpu = gpu_results(&r, inst.len());
+            let differ: Vec<usize> = (0..inst.len()).filter(|&i| cpu[i] != gpu[i]).collect();
+            assert!(
+                differ.is_empty(),
+                "step {step}: {} instances differ, e.g. {} cpu {:?} gpu {:?}",
+                differ.len(),
+                differ[0],
+                cpu[differ[0]],
+                gpu[differ[0]]
+            );
+            for c in &cpu {
+                match c {
+                    CullResult::Culled => seen[4] += 1,
+                    CullResult::Visible(l) => seen[*l as usize] += 1,
+                }
+            }
+        }
+        // The move must have exercised culling and several LODs, or the test proves little.
+        eprintln!("decisions seen: LOD0..3 {:?}, culled {}", &seen[..4], seen[4]);
+        assert!(seen[4] > 0 && seen.iter().filter(|&&n| n > 0).count() >= 4, "{seen:?}");
+    }
+    common::finish(ctx);
+}
+
+#[test]
+fn instance_straddling_the_frustum_edge_is_kept() {
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let (w, h) = (256, 256);
+    let f = camera(Vec3::new(0.0, 1.0, 10.0), Vec3::new(0.0, 1.0, 0.0), w, h);
+    let ctx = common::context();
+    {
+        let mut r = Renderer::with_characters(&ctx, &[(&model, 3)], w, h, CullOptions::default()).unwrap();
+        let consts = r.batch_constants(0, &f, 3);
+        let radius = consts.bounds[3];
+        // The left plane at z = 0 is at x = -10 tan(25 deg) (square view); put the sphere's
+        // centre outside it by half its radius, well outside by three radii, and inside.
+        let edge = -10.0 * 25f32.to_radians().tan();
+        let cx = consts.bounds[0];
+        let xs = [edge - 0.5 * radius - cx, edge - 3.0 * radius - cx, 0.0];
+        let inst: Vec<InstanceGpu> = xs
+            .iter()
+            .map(|&x| InstanceGpu::new(Mat4::from_translation(Vec3::new(x, 0.0, 0.0)), 1, 0.3, [1.0; 4]))
+            .collect();
+        r.frame(&f, &inst, false).unwrap();
+        let got = gpu_results(&r, 3);
+        assert!(matches!(got[0], CullResult::Visible(_)), "straddling instance culled: {got:?}");
+        assert_eq!(got[1], CullResult::Culled, "instance three radii outside was kept");
+        assert!(matches!(got[2], CullResult::Visible(_)));
+    }
+    common::finish(ctx);
+}
+
+#[test]
+fn hysteresis_holds_near_a_boundary() {
+    // Thresholds 100 / 50 / 20 px, 10 % band. A size wandering within the band around 50 px
+    // keeps its LOD; it changes only when it leaves the band.
+    let t = [100.0, 50.0, 20.0, 0.1];
+    let mut lod = select_lod(60.0, u32::MAX, t);
+    assert_eq!(lod, 1);
+    for px in [52.0, 49.0, 47.0, 51.0, 46.0, 53.0, 45.5] {
+        lod = select_lod(px, lod, t);
+        assert_eq!(lod, 1, "flickered at {px} px");
+    }
+    lod = select_lod(44.0, lod, t);
+    assert_eq!(lod, 2, "did not switch below the band");
+    for px in [46.0, 52.0, 54.0, 49.0] {
+        lod = select_lod(px, lod, t);
+        assert_eq!(lod, 2, "flickered back at {px} px");
+    }
+    lod = select_lod(56.0, lod, t);
+    assert_eq!(lod, 1, "did not switch above the band");
+    // From nothing (first frame) the raw rule applies.
+    assert_eq!(select_lod(150.0, u32::MAX, t), 0);
+    assert_eq!(select_lod(5.0, u32::MAX, t), 3);
+}
+
+#[test]
+fn pool_shortage_demotes_instead_of_dropping() {
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let (w, h) = (128, 128);
+    let f = camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 1.0, 0.0), w, h);
+    let ctx = common::context();
+    {
+        // Four close instances all want LOD0 (3,423 vertices); the pool has room for one at
+        // LOD0 plus 2,625 vertices: then LOD1 (1,877), and LOD3 (343) twice.
+        let lod0 = 3423;
+        let opts =
+            CullOptions { pool_vertices: Some(lod0 + 2625), lod_px: Some([10.0, 5.0, 2.0]), ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &[(&model, 4)], w, h, opts).unwrap();
+        let inst: Vec<InstanceGpu> = (0..4)
+            .map(|i| InstanceGpu::new(Mat4::from_translation(Vec3::new(i as f32 * 0.01, 0.0, 0.0)), 1, 0.3, [1.0; 4]))
+            .collect();
+        let t = r.frame(&f, &inst, true).unwrap();
+        let (per_lod, culled, demoted, dropped) = horde::frame::lod_histogram(&t.counters[0]);
+        assert_eq!(culled, 0);
+        assert_eq!(per_lod.iter().sum::<u32>() + dropped, 4);
+        assert_eq!(per_lod[0], 1, "{per_lod:?}");
+        assert_eq!((demoted, dropped), (3, 0), "{per_lod:?}");
+        assert_eq!(per_lod, [1, 1, 0, 2]);
+    }
+    common::finish(ctx);
+}
