@@ -7,6 +7,7 @@
 
 pub mod anim;
 pub mod asset;
+pub mod bake;
 pub mod error;
 pub mod frame;
 pub mod gpu;

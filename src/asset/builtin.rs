@@ -21,7 +21,7 @@ use super::{
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::f32::consts::{PI, TAU};
 
-pub const NAMES: &[&str] = &["humanoid"];
+pub const NAMES: &[&str] = &["humanoid", "humanoid-high"];
 /// Names of the built-in's clips, in clip order.
 pub const CLIP_NAMES: &[&str] = &["idle", "walk", "run"];
 
@@ -44,6 +44,7 @@ pub const RUN_SPEED_MPS: f32 = RUN.speed;
 pub fn build(name: &str) -> Option<Model> {
     match name {
         "humanoid" => Some(build_humanoid()),
+        "humanoid-high" => Some(super::builtin_high::build_humanoid_high()),
         _ => None,
     }
 }
@@ -213,8 +214,8 @@ struct Ring {
 }
 
 /// Which paint the texture uses for a piece (see [`paint`]).
-#[derive(Clone, Copy, PartialEq)]
-enum Paint {
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub(crate) enum Paint {
     Torso,
     Neck,
     Head,
@@ -625,6 +626,15 @@ fn leg_pieces(s: usize, j: &[(String, Option<usize>, Vec3)]) -> Vec<Piece> {
     f.first = leg(s, 2);
     f.chain = vec![(leg(s, 3), 0.17, 0.02)];
     vec![l, f]
+}
+
+/// Each piece's atlas rectangle, paint and ring count, in emission order (for
+/// [`super::builtin_high`]).
+pub(crate) fn piece_atlas() -> Vec<([f32; 4], Paint, usize)> {
+    pieces()
+        .iter()
+        .map(|p| (p.rect, p.paint, p.rings.len()))
+        .collect()
 }
 
 fn pieces() -> Vec<Piece> {

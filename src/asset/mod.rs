@@ -7,6 +7,7 @@
 //! vertex layout the skinning pass and the oracle read.
 
 pub mod builtin;
+pub mod builtin_high;
 pub mod export;
 pub mod gltf_import;
 pub mod lod;
