@@ -46,6 +46,26 @@ pub fn build_humanoid_high() -> Model {
     m
 }
 
+/// Per-triangle piece ids `(low, high)` of `builtin:humanoid` and `builtin:humanoid-high`
+/// (the index of the body piece each triangle belongs to), for the baker's part matching.
+/// High triangles come in low-triangle order, `SUBDIV²` each.
+pub fn part_ids(low: &Primitive) -> (Vec<u32>, Vec<u32>) {
+    let atlas = piece_atlas();
+    let lp: Vec<u32> = low
+        .indices
+        .chunks_exact(3)
+        .map(|t| {
+            let c = t.iter().map(|&i| low.uvs[i as usize]).sum::<Vec2>() / 3.0;
+            piece_of(&atlas, c) as u32
+        })
+        .collect();
+    let hp = lp
+        .iter()
+        .flat_map(|&p| std::iter::repeat_n(p, SUBDIV * SUBDIV))
+        .collect();
+    (lp, hp)
+}
+
 /// A point of the subdivision grid of low triangle `tri`: `i` steps towards corner 1, `j`
 /// towards corner 2 (of `k`).
 #[derive(Clone, Copy)]

@@ -63,6 +63,11 @@ pub struct BakeOptions {
     pub ao_distance: f32,
     /// Draw a progress bar on stderr (hidden when stderr is not a terminal).
     pub progress: bool,
+    /// Optional part ids, one per triangle: `(low, high)`, the high ones over all high
+    /// primitives in order. A texel of a low triangle then only takes hits on high triangles
+    /// of the same part ("match by mesh"), which keeps interpenetrating parts (a limb inside
+    /// the torso) from printing their intersection curves into each other's maps.
+    pub parts: Option<(Vec<u32>, Vec<u32>)>,
 }
 
 impl Default for BakeOptions {
@@ -76,6 +81,7 @@ impl Default for BakeOptions {
             ao_rays: 32,
             ao_distance: 0.0,
             progress: false,
+            parts: None,
         }
     }
 }
@@ -256,6 +262,17 @@ pub fn bake_normals(
     if high.indices.len() < 3 {
         return Err(BakeError::Mesh("high mesh has no triangles".into()));
     }
+    if let Some((lp, hp)) = &opts.parts {
+        if lp.len() != low.indices.len() / 3 || hp.len() != high.indices.len() / 3 {
+            return Err(BakeError::Mesh(format!(
+                "part ids: {} low and {} high for {} low and {} high triangles",
+                lp.len(),
+                hp.len(),
+                low.indices.len() / 3,
+                high.indices.len() / 3
+            )));
+        }
+    }
     let bvh = Bvh::build(&high.positions, &high.indices);
 
     let (lo, hi) = low.positions.iter().fold(
@@ -352,7 +369,11 @@ pub fn bake_normals(
                 let (tt, bb, nn) = tangent_frame(nv, tv);
                 // Only surfaces facing the low normal's way count: one facing away within
                 // reach is the inside of another part (where pieces interpenetrate).
-                let facing = |h: &super::bvh::Hit| high.normal(h.tri, h.u, h.v).dot(nn) > 0.0;
+                let part = opts.parts.as_ref().map(|(lp, hp)| (lp[t], hp));
+                let facing = |h: &super::bvh::Hit| {
+                    part.is_none_or(|(want, hp)| hp[h.tri as usize] == want)
+                        && high.normal(h.tri, h.u, h.v).dot(nn) > 0.0
+                };
                 let hit = match opts.cage_offset {
                     Some(cage) => bvh
                         .intersect_filtered(p + nn * cage, -nn, 0.0, cage + dist, facing)

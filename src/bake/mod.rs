@@ -42,14 +42,16 @@ impl BakeError {
 
 /// Bumped whenever the high mesh, the baker or their options change what the built-in map
 /// looks like: part of the cache key.
-pub const BUILTIN_BAKE_VERSION: u32 = 1;
+pub const BUILTIN_BAKE_VERSION: u32 = 2;
 
-/// Options the built-in map is baked with (besides its size).
-fn builtin_options(size: u32) -> BakeOptions {
+/// Options the built-in map is baked with (besides its size): rays reach 2 cm (the PN
+/// surface plus displacement stays within ~8 mm of the low mesh) and each piece only sees
+/// its own high piece (the limbs and the head go into the torso).
+fn builtin_options(low: &Primitive, size: u32) -> BakeOptions {
     BakeOptions {
         size,
-        // The PN surface plus displacement stays within ~8 mm of the low mesh.
         max_distance: 0.02,
+        parts: Some(asset::builtin_high::part_ids(low)),
         ..BakeOptions::default()
     }
 }
@@ -67,7 +69,7 @@ fn bake_builtin_with(low: &Model, high: &Model, size: u32) -> Result<BakeOutput,
     let mut t = bake_normals(
         &low.primitives[0],
         &[&high.primitives[0]],
-        &builtin_options(size),
+        &builtin_options(&low.primitives[0], size),
     )?;
     t.normal.name = format!("humanoid-normal-{size}");
     Ok(t)
