@@ -483,3 +483,43 @@ fn run_bake_writes_pngs_and_names_bad_files() {
     assert!(!err.to_string().contains('\n'));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn part_matching_skips_other_parts() {
+    let low = quad(Vec2::ZERO, Vec2::ONE, |_| 0.0, Vec3::Z, Vec2::ZERO, 1.0);
+    let near_tilted = quad(
+        Vec2::splat(-1.0),
+        Vec2::splat(2.0),
+        |_| 0.005,
+        Vec3::new(0.3, 0.0, 1.0),
+        Vec2::ZERO,
+        1.0,
+    );
+    let far_flat = quad(
+        Vec2::splat(-1.0),
+        Vec2::splat(2.0),
+        |_| 0.01,
+        Vec3::Z,
+        Vec2::ZERO,
+        1.0,
+    );
+    let mut opts = BakeOptions {
+        size: 8,
+        max_distance: 0.05,
+        ..BakeOptions::default()
+    };
+    let tilted = encode(Vec3::new(0.3, 0.0, 1.0).normalize());
+    let out = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap();
+    assert!(close(px(&out.normal, 3, 3), tilted, 1));
+    opts.parts = Some((vec![0, 0], vec![1, 1, 0, 0]));
+    let out = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap();
+    assert_eq!(out.stats.hits, 64);
+    assert!(out
+        .normal
+        .rgba
+        .chunks(4)
+        .all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
+    opts.parts = Some((vec![0], vec![1, 1, 0, 0]));
+    let err = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap_err();
+    assert!(err.to_string().starts_with("part ids"), "{err}");
+}
