@@ -46,6 +46,9 @@ pub fn build_humanoid_high() -> Model {
     m
 }
 
+/// One output vertex: position, normal, tangent, uv, joints, weights.
+type Vertex = (Vec3, Vec3, Vec4, Vec2, [u16; 4], [f32; 4]);
+
 /// Per-triangle piece ids `(low, high)` of `builtin:humanoid` and `builtin:humanoid-high`
 /// (the index of the body piece each triangle belongs to), for the baker's part matching.
 /// High triangles come in low-triangle order, `SUBDIV²` each.
@@ -326,7 +329,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
         .collect();
 
     // Output vertex attributes.
-    let verts: Vec<(Vec3, Vec3, Vec4, Vec2, [u16; 4], [f32; 4])> = (0..nout)
+    let verts: Vec<Vertex> = (0..nout)
         .into_par_iter()
         .map(|o| {
             let pid = out_pid(o);

@@ -302,7 +302,7 @@ pub fn bake_normals(
     let mut rows: Vec<Vec<u32>> = vec![Vec::new(); size];
     for (t, q) in tri_uv.iter().enumerate() {
         let area2 = (q[1] - q[0]).perp_dot(q[2] - q[0]);
-        if !(area2.abs() > 1e-12) {
+        if area2.is_nan() || area2.abs() <= 1e-12 {
             continue; // degenerate in UV space (or NaN)
         }
         let ymin = (q[0].y.min(q[1].y).min(q[2].y) - 0.5).ceil().max(0.0);
@@ -342,6 +342,7 @@ pub fn bake_normals(
             if xmin > xmax {
                 continue;
             }
+            #[allow(clippy::needless_range_loop)] // x is also the texel coordinate
             for x in xmin as usize..=xmax as usize {
                 if covered[x] {
                     continue;

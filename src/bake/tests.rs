@@ -196,6 +196,7 @@ fn sphere_onto_cube_matches_analytic_normals() {
         }
     }
     assert!(checked > 6 * 200, "{checked} texels checked");
+    eprintln!("{misses} texels outside the sphere's shadow");
     assert!(out.stats.hits > 0 && out.stats.misses > 0);
     assert_eq!(out.stats.hits + out.stats.misses, out.stats.texels);
     eprintln!("sphere onto cube: {checked} texels, worst {worst:.3} degrees");
