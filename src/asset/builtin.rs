@@ -523,10 +523,7 @@ fn leg_pieces(s: usize, j: &[(String, Option<usize>, Vec3)]) -> Vec<Piece> {
 /// Each piece's atlas rectangle, paint and ring count, in emission order (for
 /// [`super::builtin_high`]).
 pub(crate) fn piece_atlas() -> Vec<([f32; 4], Paint, usize)> {
-    pieces()
-        .iter()
-        .map(|p| (p.rect, p.paint, p.rings.len()))
-        .collect()
+    pieces().iter().map(|p| (p.rect, p.paint, p.rings.len())).collect()
 }
 
 fn pieces() -> Vec<Piece> {

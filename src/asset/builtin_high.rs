@@ -62,10 +62,7 @@ pub fn part_ids(low: &Primitive) -> (Vec<u32>, Vec<u32>) {
             piece_of(&atlas, c) as u32
         })
         .collect();
-    let hp = lp
-        .iter()
-        .flat_map(|&p| std::iter::repeat_n(p, SUBDIV * SUBDIV))
-        .collect();
+    let hp = lp.iter().flat_map(|&p| std::iter::repeat_n(p, SUBDIV * SUBDIV)).collect();
     (lp, hp)
 }
 
@@ -88,10 +85,7 @@ impl GridPoint {
 
 /// Which piece (index into the atlas list) a low triangle belongs to, from its UV centroid.
 fn piece_of(atlas: &[([f32; 4], Paint, usize)], uv: Vec2) -> usize {
-    atlas
-        .iter()
-        .position(|(r, _, _)| uv.x >= r[0] && uv.x <= r[2] && uv.y >= r[1] && uv.y <= r[3])
-        .unwrap_or(0)
+    atlas.iter().position(|(r, _, _)| uv.x >= r[0] && uv.x <= r[2] && uv.y >= r[1] && uv.y <= r[3]).unwrap_or(0)
 }
 
 /// Subdivide, smooth and displace `low` (see the module comment). `k` splits per edge.
@@ -151,11 +145,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
         let on_edge = |a: usize, b: usize, s: usize| {
             let (x, y) = (wid(t, a), wid(t, b));
             let e = edge_map[&(x.min(y), x.max(y))] as usize;
-            let (s_min, ua, ub) = if x < y {
-                (s, uvbits(a), uvbits(b))
-            } else {
-                (k - s, uvbits(b), uvbits(a))
-            };
+            let (s_min, ua, ub) = if x < y { (s, uvbits(a), uvbits(b)) } else { (k - s, uvbits(b), uvbits(a)) };
             let pid = edge_base + e * (k - 1) + (s_min - 1);
             (pid, Some([pid as u32, ua[0], ua[1], ub[0], ub[1]]))
         };
@@ -177,11 +167,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
 
     // Sequential pass (deterministic numbering): a representative grid point per boundary
     // position id, and output vertices for each distinct (position, UV) boundary copy.
-    let unset = GridPoint {
-        tri: u32::MAX,
-        i: 0,
-        j: 0,
-    };
+    let unset = GridPoint { tri: u32::MAX, i: 0, j: 0 };
     let mut pos_rep = vec![unset; int_base];
     let mut copy_map: HashMap<[u32; 5], u32> = HashMap::new();
     let mut out_rep: Vec<(u32, GridPoint)> = Vec::new();
@@ -195,11 +181,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
     for t in 0..ntri {
         for &(i, j) in &boundary_points {
             let (pid, key) = classify(t, i, j);
-            let gp = GridPoint {
-                tri: t as u32,
-                i: i as u16,
-                j: j as u16,
-            };
+            let gp = GridPoint { tri: t as u32, i: i as u16, j: j as u16 };
             if pos_rep[pid].tri == u32::MAX {
                 pos_rep[pid] = gp;
             }
@@ -213,9 +195,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
         }
     }
     let nboundary_out = out_rep.len();
-    let interior_points: Vec<(usize, usize)> = (1..k)
-        .flat_map(|j| (1..k - j).map(move |i| (i, j)))
-        .collect();
+    let interior_points: Vec<(usize, usize)> = (1..k).flat_map(|j| (1..k - j).map(move |i| (i, j))).collect();
     debug_assert_eq!(interior_points.len(), nint);
 
     // Displaced positions, one per position id (computed once: watertight).
@@ -225,11 +205,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
         } else {
             let t = (pid - int_base) / nint;
             let (i, j) = interior_points[(pid - int_base) % nint];
-            GridPoint {
-                tri: t as u32,
-                i: i as u16,
-                j: j as u16,
-            }
+            GridPoint { tri: t as u32, i: i as u16, j: j as u16 }
         }
     };
     let welded_pos = |t: usize, c: usize| low.positions[first_of_weld[wid(t, c) as usize] as usize];
@@ -248,8 +224,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
             let lu = (uv.x - rect[0]) / (rect[2] - rect[0]);
             let lv = (uv.y - rect[1]) / (rect[3] - rect[1]);
             let rows = (rings + 1) as f32;
-            let env = smoothstep(1.0 / rows, 2.0 / rows, lv)
-                * smoothstep(1.0 / rows, 2.0 / rows, 1.0 - lv);
+            let env = smoothstep(1.0 / rows, 2.0 / rows, lv) * smoothstep(1.0 / rows, 2.0 / rows, 1.0 - lv);
             sp + sn * (height(paint, lu, lv) * env)
         })
         .collect();
@@ -293,11 +268,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
                 for i in 0..k - j {
                     out.extend([local[lid(i, j)], local[lid(i + 1, j)], local[lid(i, j + 1)]]);
                     if i + j + 1 < k {
-                        out.extend([
-                            local[lid(i + 1, j)],
-                            local[lid(i + 1, j + 1)],
-                            local[lid(i, j + 1)],
-                        ]);
+                        out.extend([local[lid(i + 1, j)], local[lid(i + 1, j + 1)], local[lid(i, j + 1)]]);
                     }
                 }
             }
@@ -340,14 +311,8 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
             let n = pos_normals[pid];
             let uv = (0..3).map(|q| low.uvs[c[q]] * b[q]).sum::<Vec2>();
             let lt: Vec3 = (0..3).map(|q| low.tangents[c[q]].truncate() * b[q]).sum();
-            let w = if (0..3).map(|q| low.tangents[c[q]].w * b[q]).sum::<f32>() < 0.0 {
-                -1.0
-            } else {
-                1.0
-            };
-            let tan = (lt - n * n.dot(lt))
-                .try_normalize()
-                .unwrap_or_else(|| n.any_orthonormal_vector());
+            let w = if (0..3).map(|q| low.tangents[c[q]].w * b[q]).sum::<f32>() < 0.0 { -1.0 } else { 1.0 };
+            let tan = (lt - n * n.dot(lt)).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
             // Same weights for every copy of a position: from the position's representative.
             let rp = rep_of(pid);
             let rc = [0, 1, 2].map(|q| corner(rp.tri as usize, q));
@@ -363,16 +328,9 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
         skinned: low.skinned,
         material: low.material,
         indices,
-        attributes: [
-            "POSITION",
-            "NORMAL",
-            "TEXCOORD_0",
-            "JOINTS_0",
-            "WEIGHTS_0",
-            "TANGENT (from the low mesh)",
-        ]
-        .map(String::from)
-        .to_vec(),
+        attributes: ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "TANGENT (from the low mesh)"]
+            .map(String::from)
+            .to_vec(),
         ..Default::default()
     };
     prim.positions.reserve(nout);
@@ -451,22 +409,13 @@ fn pn_triangle(p: [Vec3; 3], n: [Vec3; 3], b: [f32; 3]) -> (Vec3, Vec3) {
     let nv = |i: Vec3, j: Vec3, ni: Vec3, nj: Vec3| {
         let d = j - i;
         let l2 = d.dot(d);
-        let v = if l2 > 0.0 {
-            2.0 * d.dot(ni + nj) / l2
-        } else {
-            0.0
-        };
+        let v = if l2 > 0.0 { 2.0 * d.dot(ni + nj) / l2 } else { 0.0 };
         (ni + nj - v * d).normalize_or(ni)
     };
     let n110 = nv(p1, p2, n1, n2);
     let n011 = nv(p2, p3, n2, n3);
     let n101 = nv(p3, p1, n3, n1);
-    let nrm = n1 * (s * s)
-        + n2 * (u * u)
-        + n3 * (t * t)
-        + n110 * (s * u)
-        + n011 * (u * t)
-        + n101 * (s * t);
+    let nrm = n1 * (s * s) + n2 * (u * u) + n3 * (t * t) + n110 * (s * u) + n011 * (u * t) + n101 * (s * t);
     (pos, nrm.normalize_or(n1))
 }
 
@@ -581,8 +530,7 @@ pub(crate) fn height(p: Paint, u: f32, v: f32) -> f32 {
                 h += groove(dist(0.5 + d, 0.56), 0.012, 0.0020); // eye sockets
                 h += bulge(dist(0.5 + d, 0.42), 0.025, 0.0012); // cheeks
             }
-            h +=
-                groove(ring(0.36), 0.002, 0.0012) * (1.0 - smoothstep(0.02, 0.04, line(0.5).abs())); // mouth
+            h += groove(ring(0.36), 0.002, 0.0012) * (1.0 - smoothstep(0.02, 0.04, line(0.5).abs())); // mouth
             for c in [0.25, 0.75] {
                 h += dome(dist(c, 0.52), 0.03, 0.0040); // ears
             }
@@ -633,11 +581,8 @@ pub(crate) fn height(p: Paint, u: f32, v: f32) -> f32 {
                 h += dome(dist(0.25, cv), 0.004, 0.0012) + dome(dist(0.75, cv), 0.004, 0.0012);
             }
             // Front pocket opening.
-            h += groove(
-                ((du(u, 0.12) * 0.40).powi(2) + (ring(0.04)).powi(2)).sqrt() - 0.05,
-                0.002,
-                0.001,
-            ) * (1.0 - smoothstep(0.1, 0.15, v));
+            h += groove(((du(u, 0.12) * 0.40).powi(2) + (ring(0.04)).powi(2)).sqrt() - 0.05, 0.002, 0.001)
+                * (1.0 - smoothstep(0.1, 0.15, v));
             h
         }
         Paint::Foot => {
@@ -646,12 +591,7 @@ pub(crate) fn height(p: Paint, u: f32, v: f32) -> f32 {
             let top = 1.0 - smoothstep(0.08, 0.14, du(u, 0.25).abs());
             for r in 0..5 {
                 let cv = 0.30 + 0.08 * r as f32;
-                h += top
-                    * dome(
-                        ((line(0.25) * 0.3).powi(2) + ring(cv).powi(2)).sqrt(),
-                        0.005,
-                        0.0020,
-                    );
+                h += top * dome(((line(0.25) * 0.3).powi(2) + ring(cv).powi(2)).sqrt(), 0.005, 0.0020);
                 for d in [-0.06, 0.06] {
                     h += dome(dist(0.25 + d, cv), 0.003, 0.0010); // eyelets
                 }
@@ -704,10 +644,7 @@ mod tests {
         for n in &p.normals {
             assert!((n.length() - 1.0).abs() < 1e-3);
         }
-        assert_eq!(
-            format!("{:?}", high.skeleton),
-            format!("{:?}", low.skeleton)
-        );
+        assert_eq!(format!("{:?}", high.skeleton), format!("{:?}", low.skeleton));
         assert_eq!(format!("{:?}", high.clips), format!("{:?}", low.clips));
         // Displacements stay within a few millimetres of the PN surface, which stays within a
         // few millimetres of the low mesh.
@@ -736,9 +673,7 @@ mod tests {
         let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
         for t in p.indices.chunks(3) {
             for q in 0..3 {
-                *edges
-                    .entry((w[t[q] as usize], w[t[(q + 1) % 3] as usize]))
-                    .or_default() += 1;
+                *edges.entry((w[t[q] as usize], w[t[(q + 1) % 3] as usize])).or_default() += 1;
             }
         }
         for (&(a, b), &c) in &edges {

@@ -115,11 +115,7 @@ struct High {
 
 impl High {
     fn new(prims: &[&Primitive]) -> High {
-        let mut h = High {
-            positions: Vec::new(),
-            normals: Vec::new(),
-            indices: Vec::new(),
-        };
+        let mut h = High { positions: Vec::new(), normals: Vec::new(), indices: Vec::new() };
         for p in prims {
             let base = h.positions.len() as u32;
             h.positions.extend_from_slice(&p.positions);
@@ -207,9 +203,7 @@ pub fn decode(px: [u8; 4]) -> Vec3 {
 pub fn tangent_frame(normal: Vec3, tangent: Vec4) -> (Vec3, Vec3, Vec3) {
     let n = normal.normalize_or(Vec3::Z);
     let t3 = tangent.truncate();
-    let t = (t3 - n * n.dot(t3))
-        .try_normalize()
-        .unwrap_or_else(|| n.any_orthonormal_vector());
+    let t = (t3 - n * n.dot(t3)).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
     let b = n.cross(t) * tangent.w;
     (t, b, n)
 }
@@ -217,11 +211,7 @@ pub fn tangent_frame(normal: Vec3, tangent: Vec4) -> (Vec3, Vec3, Vec3) {
 /// Bake tangent-space normals (and optionally AO) of `high` onto the UV atlas of `low`
 /// (see the module comment). `low` needs TEXCOORD_0; its tangents are generated with
 /// MikkTSpace when it has none.
-pub fn bake_normals(
-    low: &Primitive,
-    high: &[&Primitive],
-    opts: &BakeOptions,
-) -> Result<BakeOutput, BakeError> {
+pub fn bake_normals(low: &Primitive, high: &[&Primitive], opts: &BakeOptions) -> Result<BakeOutput, BakeError> {
     let start = Instant::now();
     let n = low.positions.len();
     if low.uvs.is_empty() || low.uvs.len() != n {
@@ -231,23 +221,16 @@ pub fn bake_normals(
         return Err(BakeError::Mesh("low mesh has no NORMAL".into()));
     }
     if low.indices.len() < 3 || low.indices.iter().any(|&i| i as usize >= n) {
-        return Err(BakeError::Mesh(
-            "low mesh has no triangles (or an index out of range)".into(),
-        ));
+        return Err(BakeError::Mesh("low mesh has no triangles (or an index out of range)".into()));
     }
     for (k, p) in high.iter().enumerate() {
         let m = p.positions.len();
         if p.indices.iter().any(|&i| i as usize >= m) {
-            return Err(BakeError::Mesh(format!(
-                "high mesh primitive {k} has an index out of range"
-            )));
+            return Err(BakeError::Mesh(format!("high mesh primitive {k} has an index out of range")));
         }
     }
     if !(1..=16384).contains(&opts.size) {
-        return Err(BakeError::Mesh(format!(
-            "bake size {} is not between 1 and 16384",
-            opts.size
-        )));
+        return Err(BakeError::Mesh(format!("bake size {} is not between 1 and 16384", opts.size)));
     }
     let with_tangents;
     let low = if low.tangents.len() == n {
@@ -275,30 +258,21 @@ pub fn bake_normals(
     }
     let bvh = Bvh::build(&high.positions, &high.indices);
 
-    let (lo, hi) = low.positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(a, b), p| (a.min(*p), b.max(*p)),
-    );
+    let (lo, hi) = low
+        .positions
+        .iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(a, b), p| (a.min(*p), b.max(*p)));
     let diag = (hi - lo).length().max(1e-6);
-    let dist = if opts.max_distance > 0.0 {
-        opts.max_distance
-    } else {
-        AUTO_DISTANCE_FRACTION * diag
-    };
-    let ao_dist = if opts.ao_distance > 0.0 {
-        opts.ao_distance
-    } else {
-        AUTO_AO_DISTANCE_FRACTION * diag
-    };
+    let dist = if opts.max_distance > 0.0 { opts.max_distance } else { AUTO_DISTANCE_FRACTION * diag };
+    let ao_dist = if opts.ao_distance > 0.0 { opts.ao_distance } else { AUTO_AO_DISTANCE_FRACTION * diag };
     let eps = 1e-5 * diag;
 
     let size = opts.size as usize;
     let sf = opts.size as f32;
     // Triangles in texel space and the rows their texel centres can cover.
     let ntri = low.indices.len() / 3;
-    let tri_uv: Vec<[Vec2; 3]> = (0..ntri)
-        .map(|t| [0, 1, 2].map(|k| low.uvs[low.indices[3 * t + k] as usize] * sf))
-        .collect();
+    let tri_uv: Vec<[Vec2; 3]> =
+        (0..ntri).map(|t| [0, 1, 2].map(|k| low.uvs[low.indices[3 * t + k] as usize] * sf)).collect();
     let mut rows: Vec<Vec<u32>> = vec![Vec::new(); size];
     for (t, q) in tri_uv.iter().enumerate() {
         let area2 = (q[1] - q[0]).perp_dot(q[2] - q[0]);
@@ -318,10 +292,8 @@ pub fn bake_normals(
     let bar = opts.progress.then(|| {
         let b = indicatif::ProgressBar::new(size as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "baking {bar:40} {pos}/{len} rows, {elapsed} (eta {eta})",
-            )
-            .expect("valid template"),
+            indicatif::ProgressStyle::with_template("baking {bar:40} {pos}/{len} rows, {elapsed} (eta {eta})")
+                .expect("valid template"),
         );
         b
     });
@@ -381,8 +353,7 @@ pub fn bake_normals(
                         .map(|h| (h, p + nn * (cage - h.t))),
                     None => {
                         let up = bvh.intersect_filtered(p, nn, 0.0, dist, facing);
-                        let down =
-                            bvh.intersect_filtered(p, -nn, 0.0, up.map_or(dist, |h| h.t), facing);
+                        let down = bvh.intersect_filtered(p, -nn, 0.0, up.map_or(dist, |h| h.t), facing);
                         match (up, down) {
                             (_, Some(d)) if up.is_none_or(|u| d.t < u.t) => Some((d, p - nn * d.t)),
                             (Some(u), _) => Some((u, p + nn * u.t)),
@@ -394,45 +365,22 @@ pub fn bake_normals(
                     Some((h, point)) => {
                         hits.fetch_add(1, Ordering::Relaxed);
                         let hn = high.normal(h.tri, h.u, h.v);
-                        let ts =
-                            Vec3::new(hn.dot(tt), hn.dot(bb), hn.dot(nn)).normalize_or(Vec3::Z);
+                        let ts = Vec3::new(hn.dot(tt), hn.dot(bb), hn.dot(nn)).normalize_or(Vec3::Z);
                         let ao = opts.ao.then(|| {
                             let g = high.face_normal(h.tri, hn);
-                            occlusion(
-                                &bvh,
-                                point + g * eps,
-                                hn,
-                                x as u32,
-                                y as u32,
-                                opts.ao_rays,
-                                eps,
-                                ao_dist,
-                            )
+                            occlusion(&bvh, point + g * eps, hn, x as u32, y as u32, opts.ao_rays, eps, ao_dist)
                         });
                         (ts, ao.unwrap_or(1.0))
                     }
                     None => {
                         misses.fetch_add(1, Ordering::Relaxed);
-                        let ao = opts.ao.then(|| {
-                            occlusion(
-                                &bvh,
-                                p + nn * eps,
-                                nn,
-                                x as u32,
-                                y as u32,
-                                opts.ao_rays,
-                                eps,
-                                ao_dist,
-                            )
-                        });
+                        let ao = opts
+                            .ao
+                            .then(|| occlusion(&bvh, p + nn * eps, nn, x as u32, y as u32, opts.ao_rays, eps, ao_dist));
                         (Vec3::Z, ao.unwrap_or(1.0))
                     }
                 };
-                out.push(Sample {
-                    x: x as u32,
-                    normal,
-                    ao,
-                });
+                out.push(Sample { x: x as u32, normal, ao });
             }
         }
         if let Some(b) = &bar {
@@ -461,29 +409,17 @@ pub fn bake_normals(
     dilate(size, opts.padding, &mut normal, &mut ao, &mut filled);
 
     let mut rgba = vec![0u8; size * size * 4];
-    rgba.par_chunks_mut(4)
-        .zip(normal.par_iter())
-        .for_each(|(px, n)| px.copy_from_slice(&encode(*n)));
+    rgba.par_chunks_mut(4).zip(normal.par_iter()).for_each(|(px, n)| px.copy_from_slice(&encode(*n)));
     let ao_tex = opts.ao.then(|| {
         let mut g = vec![0u8; size * size * 4];
         g.par_chunks_mut(4).zip(ao.par_iter()).for_each(|(px, a)| {
             let v = (a.clamp(0.0, 1.0) * 255.0).round() as u8;
             px.copy_from_slice(&[v, v, v, 255]);
         });
-        Texture {
-            name: "ao".into(),
-            width: opts.size,
-            height: opts.size,
-            rgba: g,
-        }
+        Texture { name: "ao".into(), width: opts.size, height: opts.size, rgba: g }
     });
     Ok(BakeOutput {
-        normal: Texture {
-            name: "normal".into(),
-            width: opts.size,
-            height: opts.size,
-            rgba,
-        },
+        normal: Texture { name: "normal".into(), width: opts.size, height: opts.size, rgba },
         ao: ao_tex,
         stats: BakeStats {
             texels,
@@ -532,12 +468,7 @@ fn dilate(size: usize, steps: u32, normal: &mut [Vec3], ao: &mut [f32], filled: 
                     for dy in -1i32..=1 {
                         for dx in -1i32..=1 {
                             let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                            if (dx, dy) == (0, 0)
-                                || nx < 0
-                                || ny < 0
-                                || nx >= size as i32
-                                || ny >= size as i32
-                            {
+                            if (dx, dy) == (0, 0) || nx < 0 || ny < 0 || nx >= size as i32 || ny >= size as i32 {
                                 continue;
                             }
                             let j = ny as usize * size + nx as usize;

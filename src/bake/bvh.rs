@@ -52,15 +52,7 @@ pub struct Bvh {
 
 /// Two-sided Möller–Trumbore: `(t, u, v)` for `t` in `[tmin, tmax]`.
 #[inline]
-fn intersect_tri(
-    o: Vec3,
-    d: Vec3,
-    v0: Vec3,
-    e1: Vec3,
-    e2: Vec3,
-    tmin: f32,
-    tmax: f32,
-) -> Option<(f32, f32, f32)> {
+fn intersect_tri(o: Vec3, d: Vec3, v0: Vec3, e1: Vec3, e2: Vec3, tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
     let p = d.cross(e2);
     let det = e1.dot(p);
     if det.abs() < 1e-20 {
@@ -123,12 +115,7 @@ impl Bvh {
             (lo, hi)
         };
         let (lo, hi) = bounds(&order);
-        let mut nodes = vec![Node {
-            lo,
-            hi,
-            start: 0,
-            count: n as u32,
-        }];
+        let mut nodes = vec![Node { lo, hi, start: 0, count: n as u32 }];
         let mut stack = vec![(0usize, 0usize)];
         while let Some((ni, depth)) = stack.pop() {
             let node = nodes[ni];
@@ -155,9 +142,8 @@ impl Bvh {
                 continue; // all centroids coincide: a leaf, however large
             }
             let scale = BINS as f32 / ext[axis];
-            let bin_of = |i: u32| -> usize {
-                (((boxes[i as usize].2[axis] - clo[axis]) * scale) as usize).min(BINS - 1)
-            };
+            let bin_of =
+                |i: u32| -> usize { (((boxes[i as usize].2[axis] - clo[axis]) * scale) as usize).min(BINS - 1) };
             let mut bin_n = [0usize; BINS];
             let mut bin_lo = [Vec3::splat(f32::INFINITY); BINS];
             let mut bin_hi = [Vec3::splat(f32::NEG_INFINITY); BINS];
@@ -169,11 +155,7 @@ impl Bvh {
             }
             // Sweep: cost of splitting after bin s (left = bins 0..=s).
             let mut right_area = [0f32; BINS];
-            let (mut rlo, mut rhi, mut rn) = (
-                Vec3::splat(f32::INFINITY),
-                Vec3::splat(f32::NEG_INFINITY),
-                0usize,
-            );
+            let (mut rlo, mut rhi, mut rn) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY), 0usize);
             let mut right_n = [0usize; BINS];
             for s in (1..BINS).rev() {
                 rlo = rlo.min(bin_lo[s]);
@@ -182,11 +164,7 @@ impl Bvh {
                 right_area[s] = area(rlo, rhi);
                 right_n[s] = rn;
             }
-            let (mut llo, mut lhi, mut ln) = (
-                Vec3::splat(f32::INFINITY),
-                Vec3::splat(f32::NEG_INFINITY),
-                0usize,
-            );
+            let (mut llo, mut lhi, mut ln) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY), 0usize);
             let mut best = (f32::INFINITY, 0usize);
             for s in 0..BINS - 1 {
                 llo = llo.min(bin_lo[s]);
@@ -210,16 +188,11 @@ impl Bvh {
                 continue; // keeps the traversal stack bounded, whatever the input
             }
             let mid = if best.0.is_infinite() {
-                ids.sort_by(|&a, &b| {
-                    boxes[a as usize].2[axis]
-                        .total_cmp(&boxes[b as usize].2[axis])
-                        .then(a.cmp(&b))
-                });
+                ids.sort_by(|&a, &b| boxes[a as usize].2[axis].total_cmp(&boxes[b as usize].2[axis]).then(a.cmp(&b)));
                 count / 2
             } else {
                 // Stable-order partition (deterministic).
-                let (mut left, mut right): (Vec<u32>, Vec<u32>) =
-                    ids.iter().partition(|&&i| bin_of(i) <= best.1);
+                let (mut left, mut right): (Vec<u32>, Vec<u32>) = ids.iter().partition(|&&i| bin_of(i) <= best.1);
                 let m = left.len();
                 left.append(&mut right);
                 ids.copy_from_slice(&left);
@@ -229,18 +202,8 @@ impl Bvh {
             let (l_lo, l_hi) = bounds(l);
             let (r_lo, r_hi) = bounds(r);
             let li = nodes.len();
-            nodes.push(Node {
-                lo: l_lo,
-                hi: l_hi,
-                start: start as u32,
-                count: mid as u32,
-            });
-            nodes.push(Node {
-                lo: r_lo,
-                hi: r_hi,
-                start: (start + mid) as u32,
-                count: (count - mid) as u32,
-            });
+            nodes.push(Node { lo: l_lo, hi: l_hi, start: start as u32, count: mid as u32 });
+            nodes.push(Node { lo: r_lo, hi: r_hi, start: (start + mid) as u32, count: (count - mid) as u32 });
             nodes[ni].start = li as u32;
             nodes[ni].count = 0;
             stack.push((li + 1, depth + 1));
@@ -250,12 +213,7 @@ impl Bvh {
             .par_iter()
             .map(|&i| {
                 let [a, b, c] = corners(i as usize);
-                Tri {
-                    v0: a,
-                    e1: b - a,
-                    e2: c - a,
-                    id: i,
-                }
+                Tri { v0: a, e1: b - a, e2: c - a, id: i }
             })
             .collect();
         Bvh { nodes, tris }
@@ -305,20 +263,13 @@ impl Bvh {
             if node.count > 0 {
                 let s = node.start as usize;
                 for tri in &self.tris[s..s + node.count as usize] {
-                    if let Some((t, u, v)) =
-                        intersect_tri(o, d, tri.v0, tri.e1, tri.e2, tmin, tbest)
-                    {
+                    if let Some((t, u, v)) = intersect_tri(o, d, tri.v0, tri.e1, tri.e2, tmin, tbest) {
                         // Ties (shared edges): the smaller triangle id wins, deterministically.
                         let better = match best {
                             Some(b) => t < b.t || (t == b.t && tri.id < b.tri),
                             None => true,
                         };
-                        let hit = Hit {
-                            t,
-                            tri: tri.id,
-                            u,
-                            v,
-                        };
+                        let hit = Hit { t, tri: tri.id, u, v };
                         if better && accept(&hit) {
                             tbest = t;
                             best = Some(hit);
@@ -387,26 +338,14 @@ impl Bvh {
 
     /// Reference: nearest hit by testing every triangle (for tests).
     #[cfg(test)]
-    pub fn brute_force(
-        positions: &[Vec3],
-        indices: &[u32],
-        o: Vec3,
-        d: Vec3,
-        tmin: f32,
-        tmax: f32,
-    ) -> Option<Hit> {
+    pub fn brute_force(positions: &[Vec3], indices: &[u32], o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         for (i, t) in indices.chunks_exact(3).enumerate() {
             let [a, b, c] = [0, 1, 2].map(|k| positions[t[k] as usize]);
             let lim = best.map_or(tmax, |h| h.t);
             if let Some((t, u, v)) = intersect_tri(o, d, a, b - a, c - a, tmin, lim) {
                 if best.is_none_or(|h| t < h.t || (t == h.t && (i as u32) < h.tri)) {
-                    best = Some(Hit {
-                        t,
-                        tri: i as u32,
-                        u,
-                        v,
-                    });
+                    best = Some(Hit { t, tri: i as u32, u, v });
                 }
             }
         }
@@ -468,14 +407,9 @@ mod tests {
             let o = lo - 0.2 + (hi - lo + 0.4) * Vec3::new(rng.next(), rng.next(), rng.next());
             let d = if k % 2 == 0 {
                 // Aim at a random point of a random triangle.
-                let t =
-                    (rng.next() * (p.indices.len() / 3) as f32) as usize % (p.indices.len() / 3);
+                let t = (rng.next() * (p.indices.len() / 3) as f32) as usize % (p.indices.len() / 3);
                 let (u, v) = (rng.next(), rng.next());
-                let (u, v) = if u + v > 1.0 {
-                    (1.0 - u, 1.0 - v)
-                } else {
-                    (u, v)
-                };
+                let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
                 let [a, b, c] = [0, 1, 2].map(|q| p.positions[p.indices[3 * t + q] as usize]);
                 (a + (b - a) * u + (c - a) * v - o).normalize()
             } else {
@@ -510,8 +444,6 @@ mod tests {
         assert!(bvh.intersect(Vec3::ZERO, Vec3::X, 0.0, 1.0).is_none());
         let pos = [Vec3::ZERO; 3];
         let bvh = Bvh::build(&pos, &[0, 1, 2]);
-        assert!(bvh
-            .intersect(Vec3::new(0.0, 0.0, -1.0), Vec3::Z, 0.0, 2.0)
-            .is_none());
+        assert!(bvh.intersect(Vec3::new(0.0, 0.0, -1.0), Vec3::Z, 0.0, 2.0).is_none());
     }
 }

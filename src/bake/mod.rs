@@ -11,8 +11,8 @@ pub mod baker;
 pub mod bvh;
 
 pub use baker::{
-    bake_normals, decode, tangent_frame, BakeOptions, BakeOutput, BakeStats,
-    AUTO_AO_DISTANCE_FRACTION, AUTO_DISTANCE_FRACTION,
+    bake_normals, decode, tangent_frame, BakeOptions, BakeOutput, BakeStats, AUTO_AO_DISTANCE_FRACTION,
+    AUTO_DISTANCE_FRACTION,
 };
 
 use crate::asset::{self, AssetError, Model, PaletteEntry, Primitive, Texture, Transform};
@@ -33,10 +33,7 @@ pub enum BakeError {
 
 impl BakeError {
     fn file(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
-        BakeError::File {
-            path: path.into(),
-            msg: msg.into(),
-        }
+        BakeError::File { path: path.into(), msg: msg.into() }
     }
 }
 
@@ -48,29 +45,18 @@ pub const BUILTIN_BAKE_VERSION: u32 = 2;
 /// surface plus displacement stays within ~8 mm of the low mesh) and each piece only sees
 /// its own high piece (the limbs and the head go into the torso).
 fn builtin_options(low: &Primitive, size: u32) -> BakeOptions {
-    BakeOptions {
-        size,
-        max_distance: 0.02,
-        parts: Some(asset::builtin_high::part_ids(low)),
-        ..BakeOptions::default()
-    }
+    BakeOptions { size, max_distance: 0.02, parts: Some(asset::builtin_high::part_ids(low)), ..BakeOptions::default() }
 }
 
 /// Bake the built-in humanoid's tangent-space normal map at `size` x `size` (no cache).
 pub fn bake_builtin_normal_map(size: u32) -> Texture {
     let low = asset::builtin::build_humanoid();
     let high = asset::builtin_high::build_humanoid_high();
-    bake_builtin_with(&low, &high, size)
-        .expect("the built-ins are valid bake inputs")
-        .normal
+    bake_builtin_with(&low, &high, size).expect("the built-ins are valid bake inputs").normal
 }
 
 fn bake_builtin_with(low: &Model, high: &Model, size: u32) -> Result<BakeOutput, BakeError> {
-    let mut t = bake_normals(
-        &low.primitives[0],
-        &[&high.primitives[0]],
-        &builtin_options(&low.primitives[0], size),
-    )?;
+    let mut t = bake_normals(&low.primitives[0], &[&high.primitives[0]], &builtin_options(&low.primitives[0], size))?;
     t.normal.name = format!("humanoid-normal-{size}");
     Ok(t)
 }
@@ -103,10 +89,7 @@ pub fn cache_dir() -> PathBuf {
 /// File name of the built-in map of `size` in the cache: keyed by a hash of the generator
 /// version, the high mesh's subdivision and the size.
 pub fn builtin_cache_name(size: u32) -> String {
-    let key = format!(
-        "horde-builtin-normal:v{BUILTIN_BAKE_VERSION}:subdiv{}:size{size}",
-        asset::builtin_high::SUBDIV
-    );
+    let key = format!("horde-builtin-normal:v{BUILTIN_BAKE_VERSION}:subdiv{}:size{size}", asset::builtin_high::SUBDIV);
     format!("humanoid-normal-{size}-{:016x}.png", fnv1a(key.as_bytes()))
 }
 
@@ -117,11 +100,7 @@ pub fn cached_builtin_normal_map(size: u32) -> Result<Texture, BakeError> {
     cached_in(&cache_dir(), size, || Ok(bake_builtin_normal_map(size)))
 }
 
-fn cached_in(
-    dir: &Path,
-    size: u32,
-    bake: impl FnOnce() -> Result<Texture, BakeError>,
-) -> Result<Texture, BakeError> {
+fn cached_in(dir: &Path, size: u32, bake: impl FnOnce() -> Result<Texture, BakeError>) -> Result<Texture, BakeError> {
     let path = dir.join(builtin_cache_name(size));
     if let Ok(bytes) = std::fs::read(&path) {
         match image::load_from_memory_with_format(&bytes, image::ImageFormat::Png) {
@@ -186,11 +165,7 @@ fn model_space(m: &Model, globals: &[Mat4], p: &Primitive) -> Primitive {
     if p.skinned {
         return q;
     }
-    let Some(&entry) = p
-        .joints
-        .first()
-        .and_then(|j| m.skeleton.palette.get(j[0] as usize))
-    else {
+    let Some(&entry) = p.joints.first().and_then(|j| m.skeleton.palette.get(j[0] as usize)) else {
         return q;
     };
     let node = match entry {
@@ -224,28 +199,19 @@ fn model_space(m: &Model, globals: &[Mat4], p: &Primitive) -> Primitive {
 /// otherwise the first of them only (a warning names the others).
 fn low_target(m: &Model) -> Result<Primitive, String> {
     let globals = rest_globals(m);
-    let with_uv: Vec<&Primitive> = m
-        .primitives
-        .iter()
-        .filter(|p| !p.uvs.is_empty() && p.uvs.len() == p.positions.len())
-        .collect();
+    let with_uv: Vec<&Primitive> =
+        m.primitives.iter().filter(|p| !p.uvs.is_empty() && p.uvs.len() == p.positions.len()).collect();
     let Some(first) = with_uv.first() else {
         return Err("low mesh has no TEXCOORD_0".into());
     };
     if with_uv.iter().all(|p| p.material == first.material) {
-        let mut out = Primitive {
-            material: first.material,
-            ..Default::default()
-        };
+        let mut out = Primitive { material: first.material, ..Default::default() };
         for p in &with_uv {
             append(&mut out, &model_space(m, &globals, p));
         }
         return Ok(out);
     }
-    log::warn!(
-        "{}: primitives with different materials: baking only the first one with TEXCOORD_0",
-        m.source
-    );
+    log::warn!("{}: primitives with different materials: baking only the first one with TEXCOORD_0", m.source);
     Ok(model_space(m, &globals, first))
 }
 
@@ -288,9 +254,7 @@ pub fn run_bake(
     max_distance: Option<f32>,
 ) -> Result<BakeStats, BakeError> {
     if let Some(d) = max_distance.filter(|d| !(d.is_finite() && *d > 0.0)) {
-        return Err(BakeError::Mesh(format!(
-            "max distance {d} must be a positive number"
-        )));
+        return Err(BakeError::Mesh(format!("max distance {d} must be a positive number")));
     }
     let high_model = asset::load(high)?;
     let low_model = asset::load(low)?;

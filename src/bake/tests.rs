@@ -23,9 +23,7 @@ fn px(t: &Texture, x: u32, y: u32) -> [u8; 4] {
 }
 
 fn close(a: [u8; 4], b: [u8; 4], tol: i32) -> bool {
-    a.iter()
-        .zip(&b)
-        .all(|(x, y)| (*x as i32 - *y as i32).abs() <= tol)
+    a.iter().zip(&b).all(|(x, y)| (*x as i32 - *y as i32).abs() <= tol)
 }
 
 const FLAT: [u8; 4] = [128, 128, 255, 255];
@@ -53,11 +51,7 @@ fn sphere(stacks: usize, slices: usize) -> Primitive {
         let th = std::f32::consts::PI * i as f32 / stacks as f32;
         for j in 0..=slices {
             let ph = std::f32::consts::TAU * j as f32 / slices as f32;
-            pos.push(Vec3::new(
-                th.sin() * ph.cos(),
-                th.cos(),
-                th.sin() * ph.sin(),
-            ));
+            pos.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()));
         }
     }
     let id = |i: usize, j: usize| (i * (slices + 1) + j) as u32;
@@ -69,13 +63,7 @@ fn sphere(stacks: usize, slices: usize) -> Primitive {
         }
     }
     let uvs = vec![Vec2::ZERO; pos.len()];
-    Primitive {
-        normals: pos.clone(),
-        positions: pos,
-        uvs,
-        indices: idx,
-        ..Default::default()
-    }
+    Primitive { normals: pos.clone(), positions: pos, uvs, indices: idx, ..Default::default() }
 }
 
 /// One face of the cube test mesh: outward normal, in-plane axes (u x v = normal), UV cell
@@ -101,13 +89,7 @@ fn cube_faces() -> Vec<Face> {
             let u = axes[(a + 1) % 3];
             let v = n.cross(u);
             let f = faces.len();
-            faces.push(Face {
-                n,
-                u,
-                v,
-                cell: Vec2::new((f % 3) as f32, (f / 3) as f32) * CELL,
-                mirrored: s < 0.0,
-            });
+            faces.push(Face { n, u, v, cell: Vec2::new((f % 3) as f32, (f / 3) as f32) * CELL, mirrored: s < 0.0 });
         }
     }
     faces
@@ -142,12 +124,7 @@ fn sphere_onto_cube_matches_analytic_normals() {
     let low = cube();
     let high = sphere(48, 96);
     let size = 64;
-    let opts = BakeOptions {
-        size,
-        max_distance: 0.3,
-        padding: 2,
-        ..BakeOptions::default()
-    };
+    let opts = BakeOptions { size, max_distance: 0.3, padding: 2, ..BakeOptions::default() };
     let out = bake_normals(&low, &[&high], &opts).unwrap();
     assert_eq!(out.normal.width, size);
     let faces = cube_faces();
@@ -164,9 +141,7 @@ fn sphere_onto_cube_matches_analytic_normals() {
                     continue;
                 }
                 let i = if f.mirrored { 1.0 - local.x } else { local.x };
-                let p = f.n * HALF
-                    + f.u * ((2.0 * i - 1.0) * HALF)
-                    + f.v * ((2.0 * local.y - 1.0) * HALF);
+                let p = f.n * HALF + f.u * ((2.0 * i - 1.0) * HALF) + f.v * ((2.0 * local.y - 1.0) * HALF);
                 let r2 = (p - f.n * HALF).length_squared();
                 let got = px(&out.normal, x, y);
                 if r2 > 1.0 {
@@ -186,10 +161,7 @@ fn sphere_onto_cube_matches_analytic_normals() {
                 let ts = decode(got);
                 let obj = (t * ts.x + b * ts.y + n * ts.z).normalize();
                 let deg = obj.dot(want).clamp(-1.0, 1.0).acos().to_degrees();
-                assert!(
-                    deg < 2.0,
-                    "face {fi} texel {x},{y}: {deg} degrees off ({obj} vs {want})"
-                );
+                assert!(deg < 2.0, "face {fi} texel {x},{y}: {deg} degrees off ({obj} vs {want})");
                 worst = worst.max(deg);
                 checked += 1;
             }
@@ -204,41 +176,17 @@ fn sphere_onto_cube_matches_analytic_normals() {
 
 /// A quad z = `z(x)` over [x0, x1] x [y0, y1] with UV = `uv0 + (x - x0, y - y0) * k`.
 fn quad(lo: Vec2, hi: Vec2, z: impl Fn(f32) -> f32, normal: Vec3, uv0: Vec2, k: f32) -> Primitive {
-    let corners = [
-        Vec2::new(lo.x, lo.y),
-        Vec2::new(hi.x, lo.y),
-        Vec2::new(hi.x, hi.y),
-        Vec2::new(lo.x, hi.y),
-    ];
-    let pos = corners
-        .iter()
-        .map(|c| Vec3::new(c.x, c.y, z(c.x)))
-        .collect();
+    let corners = [Vec2::new(lo.x, lo.y), Vec2::new(hi.x, lo.y), Vec2::new(hi.x, hi.y), Vec2::new(lo.x, hi.y)];
+    let pos = corners.iter().map(|c| Vec3::new(c.x, c.y, z(c.x))).collect();
     let uvs = corners.iter().map(|c| uv0 + (*c - lo) * k).collect();
-    prim(
-        pos,
-        vec![normal.normalize(); 4],
-        uvs,
-        vec![0, 1, 2, 0, 2, 3],
-    )
+    prim(pos, vec![normal.normalize(); 4], uvs, vec![0, 1, 2, 0, 2, 3])
 }
 
 #[test]
 fn flat_high_over_flat_low_bakes_flat() {
     let low = quad(Vec2::ZERO, Vec2::ONE, |_| 0.0, Vec3::Z, Vec2::ZERO, 1.0);
-    let high = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |_| 0.01,
-        Vec3::Z,
-        Vec2::ZERO,
-        1.0,
-    );
-    let opts = BakeOptions {
-        size: 16,
-        max_distance: 0.05,
-        ..BakeOptions::default()
-    };
+    let high = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |_| 0.01, Vec3::Z, Vec2::ZERO, 1.0);
+    let opts = BakeOptions { size: 16, max_distance: 0.05, ..BakeOptions::default() };
     let out = bake_normals(&low, &[&high], &opts).unwrap();
     assert_eq!(out.stats.texels, 256);
     assert_eq!(out.stats.hits, 256);
@@ -248,26 +196,12 @@ fn flat_high_over_flat_low_bakes_flat() {
         }
     }
     // Below instead of above, and through a cage: the same.
-    let below = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |_| -0.01,
-        Vec3::Z,
-        Vec2::ZERO,
-        1.0,
-    );
-    let caged = BakeOptions {
-        cage_offset: Some(0.03),
-        ..opts.clone()
-    };
+    let below = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |_| -0.01, Vec3::Z, Vec2::ZERO, 1.0);
+    let caged = BakeOptions { cage_offset: Some(0.03), ..opts.clone() };
     for (h, o) in [(&below, &opts), (&high, &caged), (&below, &caged)] {
         let out = bake_normals(&low, &[h], o).unwrap();
         assert_eq!(out.stats.hits, 256);
-        assert!(out
-            .normal
-            .rgba
-            .chunks(4)
-            .all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
+        assert!(out.normal.rgba.chunks(4).all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
     }
 }
 
@@ -276,32 +210,11 @@ fn padding_fills_a_border_and_no_more() {
     // Island: UV [0.25, 0.5]^2 at 64 texels = texels 16..32; tilted high plane.
     let size = 64u32;
     let pad = 3;
-    let low = quad(
-        Vec2::splat(0.25),
-        Vec2::splat(0.5),
-        |_| 0.0,
-        Vec3::Z,
-        Vec2::splat(0.25),
-        1.0,
-    );
+    let low = quad(Vec2::splat(0.25), Vec2::splat(0.5), |_| 0.0, Vec3::Z, Vec2::splat(0.25), 1.0);
     let slope = 0.3;
     let tilted = Vec3::new(-slope, 0.0, 1.0);
-    let high = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |x| slope * (x - 0.375),
-        tilted,
-        Vec2::ZERO,
-        1.0,
-    );
-    let opts = BakeOptions {
-        size,
-        max_distance: 0.1,
-        padding: pad,
-        ao: true,
-        ao_rays: 4,
-        ..BakeOptions::default()
-    };
+    let high = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |x| slope * (x - 0.375), tilted, Vec2::ZERO, 1.0);
+    let opts = BakeOptions { size, max_distance: 0.1, padding: pad, ao: true, ao_rays: 4, ..BakeOptions::default() };
     let out = bake_normals(&low, &[&high], &opts).unwrap();
     assert_eq!(out.stats.texels, 16 * 16);
     assert_eq!(out.stats.hits, 16 * 16);
@@ -340,21 +253,9 @@ fn low_without_uvs_is_an_error() {
 fn ambient_occlusion_in_a_corner() {
     // Low: floor quad; high: the floor plus a wall 0.1 high at x = 0.5 facing -x.
     let low = quad(Vec2::ZERO, Vec2::ONE, |_| 0.0, Vec3::Z, Vec2::ZERO, 1.0);
-    let floor = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |_| 0.0,
-        Vec3::Z,
-        Vec2::ZERO,
-        1.0,
-    );
+    let floor = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |_| 0.0, Vec3::Z, Vec2::ZERO, 1.0);
     let wall = prim(
-        vec![
-            Vec3::new(0.5, -1.0, 0.0),
-            Vec3::new(0.5, 2.0, 0.0),
-            Vec3::new(0.5, 2.0, 0.1),
-            Vec3::new(0.5, -1.0, 0.1),
-        ],
+        vec![Vec3::new(0.5, -1.0, 0.0), Vec3::new(0.5, 2.0, 0.0), Vec3::new(0.5, 2.0, 0.1), Vec3::new(0.5, -1.0, 0.1)],
         vec![-Vec3::X; 4],
         vec![Vec2::ZERO; 4],
         vec![0, 1, 2, 0, 2, 3],
@@ -374,11 +275,7 @@ fn ambient_occlusion_in_a_corner() {
     // (0.5 * (1 - d / sqrt(d² + h²))); 42 cm away about 1.5%.
     assert!((0.45..0.72).contains(&g(15)), "next to the wall: {}", g(15));
     assert!(g(2) > 0.93, "away from the wall: {}", g(2));
-    assert!(out
-        .normal
-        .rgba
-        .chunks(4)
-        .all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
+    assert!(out.normal.rgba.chunks(4).all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
 }
 
 #[test]
@@ -392,25 +289,13 @@ fn builtin_bake_hits_and_is_deterministic() {
     assert!(s.texels > (size * size / 5) as u64, "{s:?}");
     assert!(frac > 0.95, "{s:?}");
     // The detail shows: many texels are far from flat, and blue dominates.
-    let bent = a
-        .normal
-        .rgba
-        .chunks(4)
-        .filter(|p| !close([p[0], p[1], p[2], p[3]], FLAT, 6))
-        .count();
-    assert!(
-        bent as u64 > s.texels / 5,
-        "{bent} bent texels of {}",
-        s.texels
-    );
+    let bent = a.normal.rgba.chunks(4).filter(|p| !close([p[0], p[1], p[2], p[3]], FLAT, 6)).count();
+    assert!(bent as u64 > s.texels / 5, "{bent} bent texels of {}", s.texels);
     let away = a.normal.rgba.chunks(4).filter(|p| p[2] < 128).count();
     assert_eq!(away, 0, "texels with normals facing away");
     let b = bake_builtin_with(low, high, size).unwrap();
     assert_eq!(a.normal.rgba, b.normal.rgba);
-    assert_eq!(
-        (a.stats.hits, a.stats.texels),
-        (b.stats.hits, b.stats.texels)
-    );
+    assert_eq!((a.stats.hits, a.stats.texels), (b.stats.hits, b.stats.texels));
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
@@ -423,17 +308,11 @@ fn temp_dir(tag: &str) -> PathBuf {
 fn builtin_cache_writes_then_reads_same_bytes() {
     let dir = temp_dir("cache");
     let size = 64;
-    let tex = cached_in(&dir, size, || {
-        bake_builtin_with(low_model(), high_model(), size).map(|o| o.normal)
-    })
-    .unwrap();
+    let tex = cached_in(&dir, size, || bake_builtin_with(low_model(), high_model(), size).map(|o| o.normal)).unwrap();
     let file = dir.join(builtin_cache_name(size));
     let bytes = std::fs::read(&file).expect("cache file written");
     assert_eq!(bytes, png_bytes(&tex).unwrap());
-    let names: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names.len(), 1, "no temporary files left: {names:?}");
     let again = cached_in(&dir, size, || panic!("must come from the cache")).unwrap();
     assert_eq!(again.rgba, tex.rgba);
@@ -452,34 +331,16 @@ fn run_bake_writes_pngs_and_names_bad_files() {
     let dir = temp_dir("job");
     std::fs::create_dir_all(&dir).unwrap();
     let (out, ao) = (dir.join("n.png"), dir.join("ao.png"));
-    let stats = run_bake(
-        "builtin:humanoid",
-        "builtin:humanoid",
-        &out,
-        32,
-        Some(&ao),
-        None,
-    )
-    .unwrap();
-    assert!(
-        stats.texels > 0 && stats.hits as f64 > 0.99 * stats.texels as f64,
-        "{stats:?}"
-    );
+    let stats = run_bake("builtin:humanoid", "builtin:humanoid", &out, 32, Some(&ao), None).unwrap();
+    assert!(stats.texels > 0 && stats.hits as f64 > 0.99 * stats.texels as f64, "{stats:?}");
     for p in [&out, &ao] {
         let img = image::open(p).unwrap();
         assert_eq!((img.width(), img.height()), (32, 32));
     }
     let err = run_bake("missing.glb", "builtin:humanoid", &out, 32, None, None).unwrap_err();
     assert!(err.to_string().contains("missing.glb"), "{err}");
-    let err = run_bake(
-        "builtin:humanoid",
-        "builtin:humanoid",
-        &dir.join("no/such/dir.png"),
-        8,
-        None,
-        None,
-    )
-    .unwrap_err();
+    let err =
+        run_bake("builtin:humanoid", "builtin:humanoid", &dir.join("no/such/dir.png"), 8, None, None).unwrap_err();
     assert!(err.to_string().contains("dir.png"), "{err}");
     assert!(!err.to_string().contains('\n'));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -488,38 +349,16 @@ fn run_bake_writes_pngs_and_names_bad_files() {
 #[test]
 fn part_matching_skips_other_parts() {
     let low = quad(Vec2::ZERO, Vec2::ONE, |_| 0.0, Vec3::Z, Vec2::ZERO, 1.0);
-    let near_tilted = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |_| 0.005,
-        Vec3::new(0.3, 0.0, 1.0),
-        Vec2::ZERO,
-        1.0,
-    );
-    let far_flat = quad(
-        Vec2::splat(-1.0),
-        Vec2::splat(2.0),
-        |_| 0.01,
-        Vec3::Z,
-        Vec2::ZERO,
-        1.0,
-    );
-    let mut opts = BakeOptions {
-        size: 8,
-        max_distance: 0.05,
-        ..BakeOptions::default()
-    };
+    let near_tilted = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |_| 0.005, Vec3::new(0.3, 0.0, 1.0), Vec2::ZERO, 1.0);
+    let far_flat = quad(Vec2::splat(-1.0), Vec2::splat(2.0), |_| 0.01, Vec3::Z, Vec2::ZERO, 1.0);
+    let mut opts = BakeOptions { size: 8, max_distance: 0.05, ..BakeOptions::default() };
     let tilted = encode(Vec3::new(0.3, 0.0, 1.0).normalize());
     let out = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap();
     assert!(close(px(&out.normal, 3, 3), tilted, 1));
     opts.parts = Some((vec![0, 0], vec![1, 1, 0, 0]));
     let out = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap();
     assert_eq!(out.stats.hits, 64);
-    assert!(out
-        .normal
-        .rgba
-        .chunks(4)
-        .all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
+    assert!(out.normal.rgba.chunks(4).all(|p| close([p[0], p[1], p[2], p[3]], FLAT, 1)));
     opts.parts = Some((vec![0], vec![1, 1, 0, 0]));
     let err = bake_normals(&low, &[&near_tilted, &far_flat], &opts).unwrap_err();
     assert!(err.to_string().starts_with("part ids"), "{err}");

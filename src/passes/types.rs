@@ -104,6 +104,51 @@ pub const C_VISIBLE: usize = 7;
 pub const C_CULLED: usize = 8;
 pub const COUNTERS: usize = 16;
 
+/// Most IK override entries per instance (`MAX_IK_ENTRIES` in shaders/fk.wgsl).
+pub const MAX_IK_ENTRIES: usize = 8;
+
+/// `IkEntry` in shaders/fk.wgsl: replace a node's sampled local rotation by `rotation`,
+/// blended by `weight` (0: FK, 1: IK) with the shorter-arc nlerp of
+/// [`crate::anim::ik::apply::apply_overrides`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct IkEntryGpu {
+    pub node: u32,
+    pub weight: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    /// Local rotation (x, y, z, w), in the node's parent space.
+    pub rotation: [f32; 4],
+}
+
+/// `IkInstance` in shaders/fk.wgsl: the CPU's IK corrections for one instance, written one
+/// frame ahead into a host-visible buffer per frame slot and applied by the FK pass.
+/// `count == 0`: no corrections (plain FK).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct IkInstanceGpu {
+    pub count: u32,
+    /// Node whose local translation gets `pelvis_offset` added (u32::MAX: none).
+    pub pelvis_node: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    /// Added to the pelvis node's local translation (its parent's space, model units).
+    pub pelvis_offset: [f32; 4],
+    pub entries: [IkEntryGpu; MAX_IK_ENTRIES],
+}
+
+impl IkInstanceGpu {
+    pub const NONE: IkInstanceGpu = IkInstanceGpu {
+        count: 0,
+        pelvis_node: u32::MAX,
+        _pad0: 0,
+        _pad1: 0,
+        pelvis_offset: [0.0; 4],
+        entries: [IkEntryGpu { node: 0, weight: 0.0, _pad0: 0, _pad1: 0, rotation: [0.0, 0.0, 0.0, 1.0] };
+            MAX_IK_ENTRIES],
+    };
+}
+
 /// `ChannelRef` in shaders/sample.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]

@@ -17,6 +17,7 @@
 //! Jobs follow ozz-animation's shape: a struct of inputs and borrowed output slices,
 //! `validate()` then `run()`, nothing allocated per call.
 
+pub mod apply;
 pub mod ccd;
 pub mod fabrik;
 pub mod two_bone;
