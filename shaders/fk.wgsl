@@ -20,6 +20,41 @@
 @group(0) @binding(8) var<storage, read> visible: array<Visible>;
 @group(0) @binding(9) var<storage, read> counters: array<u32, 16>;
 
+const MAX_IK_ENTRIES: u32 = 8u;
+
+// IK corrections from the CPU (host: passes::types::IkInstanceGpu), per placed instance.
+struct IkEntry {
+    node: u32,
+    weight: f32,
+    _pad0: u32,
+    _pad1: u32,
+    rotation: vec4<f32>,
+}
+
+struct IkInstance {
+    count: u32,
+    pelvis_node: u32,
+    _pad0: u32,
+    _pad1: u32,
+    pelvis_offset: vec4<f32>,
+    entries: array<IkEntry, 8>,
+}
+
+@group(0) @binding(10) var<storage, read> ik: array<IkInstance>;
+
+// Shorter-arc nlerp; mirrors anim::ik::apply::blend_rotation.
+fn blend_rot(a: vec4<f32>, b_in: vec4<f32>, w: f32) -> vec4<f32> {
+    var b = b_in;
+    if dot(a, b) < 0.0 {
+        b = -b;
+    }
+    let r = a + (b - a) * w;
+    if dot(r, r) > 0.0 {
+        return normalize(r);
+    }
+    return a;
+}
+
 // T * R * S, the same arithmetic as glam's Mat4::from_scale_rotation_translation.
 fn trs_matrix(t: vec4<f32>, q: vec4<f32>, s: vec4<f32>) -> mat4x4<f32> {
     let x2 = q.x + q.x;
@@ -51,9 +86,25 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inst = visible[k].instance;
     let nodes = frame.node_count;
     let base = k * nodes;
+    let n_ik = min(ik[inst].count, MAX_IK_ENTRIES);
     for (var i = 0u; i < nodes; i++) {
         let l = (base + i) * 3u;
-        let local = trs_matrix(locals[l], locals[l + 1u], locals[l + 2u]);
+        var t = locals[l];
+        var q = locals[l + 1u];
+        // IK overrides, as anim::ik::apply::apply_overrides: pelvis offset, then each
+        // entry for this node in order.
+        if n_ik > 0u {
+            if ik[inst].pelvis_node == i {
+                t = vec4<f32>(t.xyz + ik[inst].pelvis_offset.xyz, t.w);
+            }
+            for (var e = 0u; e < n_ik; e++) {
+                let en = ik[inst].entries[e];
+                if en.node == i {
+                    q = blend_rot(q, en.rotation, en.weight);
+                }
+            }
+        }
+        let local = trs_matrix(t, q, locals[l + 2u]);
         let p = parents[i];
         if p < 0 {
             globals[base + i] = local;

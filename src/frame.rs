@@ -167,6 +167,10 @@ struct Slot {
     frames: Vec<Buffer>,
     /// Instance parameters, one buffer per batch.
     instances: Vec<Buffer>,
+    /// IK overrides per placed instance, one buffer per batch (all `count = 0` when unused).
+    ik: Vec<Buffer>,
+    /// Whether `ik[b]` holds overrides that a frame without IK must clear.
+    ik_dirty: Vec<bool>,
     counts: Vec<u32>,
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
@@ -283,7 +287,12 @@ fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::E
         (MemoryLocation::CpuToGpu, vk::BufferUsageFlags::UNIFORM_BUFFER, vk::BufferUsageFlags::STORAGE_BUFFER);
     let mut frames = Vec::new();
     let mut instances = Vec::new();
+    let mut ik = Vec::new();
     for (m, n) in chars {
+        let bytes = *n as u64 * std::mem::size_of::<IkInstanceGpu>() as u64;
+        let mut b = host_buffer(ctx, format!("{}: IK overrides [{i}]", m.source), bytes, storage, cpu)?;
+        b.mapped_mut().fill(0);
+        ik.push(b);
         frames.push(host_buffer(
             ctx,
             format!("{}: frame constants [{i}]", m.source),
@@ -309,6 +318,8 @@ fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::E
     Ok(Slot {
         frames,
         instances,
+        ik,
+        ik_dirty: vec![false; chars.len()],
         counts: vec![0; chars.len()],
         readback,
         stats,
@@ -364,6 +375,7 @@ impl Renderer {
                     globals: &b.globals,
                     palette: &b.palette,
                     cull: &b.cull,
+                    ik: &s.ik[bi],
                 };
                 b.sets.push([
                     cull.bind(ctx, frame, inst, &b.cull)?,
@@ -455,9 +467,38 @@ impl Renderer {
     /// the frame that last used the slot, and returns that frame's times (if there was one).
     /// `frame.proj_scale` must be set when LOD selection is on (see [`proj_scale`]).
     pub fn submit(&mut self, frame: &FrameGpu, instances: &[&[InstanceGpu]], draw: bool) -> Result<Option<FrameTimes>> {
+        self.submit_with_ik(frame, instances, None, draw)
+    }
+
+    /// [`Renderer::submit`] with IK overrides: `ik[b][i]` for instance i of batch b (as many
+    /// as instances, or fewer: the rest get none). The FK pass applies them.
+    pub fn submit_with_ik(
+        &mut self,
+        frame: &FrameGpu,
+        instances: &[&[InstanceGpu]],
+        ik: Option<&[&[IkInstanceGpu]]>,
+        draw: bool,
+    ) -> Result<Option<FrameTimes>> {
         assert_eq!(instances.len(), self.batches.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
+        for b in 0..self.batches.len() {
+            let s = &mut self.slots[k];
+            match ik.and_then(|l| l.get(b)) {
+                Some(list) => {
+                    assert!(list.len() <= instances[b].len(), "more IK overrides than instances");
+                    let bytes: &[u8] = bytemuck::cast_slice(list);
+                    s.ik[b].write(0, bytes);
+                    s.ik[b].mapped_mut()[bytes.len()..].fill(0);
+                    s.ik_dirty[b] = !list.is_empty();
+                }
+                None if s.ik_dirty[b] => {
+                    s.ik[b].mapped_mut().fill(0);
+                    s.ik_dirty[b] = false;
+                }
+                None => {}
+            }
+        }
         for (b, inst) in instances.iter().enumerate() {
             assert!(
                 inst.len() <= self.batches[b].max_instances as usize,

@@ -22,7 +22,7 @@ use horde::asset::Model;
 use horde::asset::Transform;
 use horde::frame::Renderer;
 use horde::jobs::posed_bounds;
-use horde::passes::types::{oct_decode, FrameGpu, InstanceGpu};
+use horde::passes::types::{oct_decode, FrameGpu, IkEntryGpu, IkInstanceGpu, InstanceGpu};
 
 /// Times to test for a clip: 0, up to 6 key times of its longest channel, the midpoints
 /// after them, the clip end, and a time past the end (wraps).
@@ -45,6 +45,7 @@ fn test_times(model: &Model, clip: usize) -> Vec<f64> {
 struct Case {
     layers: Vec<Layer>,
     world: Mat4,
+    ik: IkInstanceGpu,
 }
 
 fn world_for(i: usize) -> Mat4 {
@@ -58,7 +59,11 @@ fn cases(model: &Model) -> Vec<Case> {
         for t in test_times(model, clip) {
             let time = horde::anim::wrap_time(t, model.clips[clip].duration).unwrap();
             let world = world_for(v.len());
-            v.push(Case { layers: vec![Layer { clip: clip as u32, time, weight: 1.0 }], world });
+            v.push(Case {
+                layers: vec![Layer { clip: clip as u32, time, weight: 1.0 }],
+                world,
+                ik: IkInstanceGpu::NONE,
+            });
         }
     }
     v
@@ -80,6 +85,7 @@ fn oracle_pose(model: &Model, c: &Case) -> (Vec<Mat4>, Vec<Mat4>) {
     let skel = &model.skeleton;
     let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
     horde::anim::sample_blended(skel, &model.clips, &c.layers, &mut local);
+    horde::anim::ik::apply::apply_overrides(&mut local, &c.ik);
     let mut m = vec![Mat4::IDENTITY; skel.nodes.len()];
     horde::anim::local_to_model(skel, &local, &mut m);
     let mut palette = vec![Mat4::IDENTITY; skel.palette.len()];
@@ -96,7 +102,9 @@ fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
     {
         let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
-        r.frame(&FrameGpu::zeroed(), &inst, true).expect("frame");
+        let ik: Vec<IkInstanceGpu> = cases.iter().map(|c| c.ik).collect();
+        r.submit_with_ik(&FrameGpu::zeroed(), &[&inst], Some(&[&ik]), true).expect("frame");
+        r.wait_all().expect("frame");
         let globals = r.read_globals(n).unwrap();
         let skinned = r.read_skinned(n).unwrap();
         let nodes = model.skeleton.nodes.len();
@@ -215,7 +223,10 @@ fn blend_cases(model: &Model) -> Vec<Case> {
         vec![l(0, 0.5, 0.0), l(1, 0.5, 0.0)],
         vec![l(0, 0.05, 0.1), l(1, 0.35, 0.2), l(2, 0.65, 0.3), l(0, 0.95, 0.4)],
     ];
-    sets.into_iter().enumerate().map(|(i, layers)| Case { layers, world: world_for(i) }).collect()
+    sets.into_iter()
+        .enumerate()
+        .map(|(i, layers)| Case { layers, world: world_for(i), ik: IkInstanceGpu::NONE })
+        .collect()
 }
 
 #[test]
@@ -234,4 +245,42 @@ fn gpu_blend_matches_oracle_fox() {
 fn gpu_blend_matches_oracle_gobot() {
     let model = load("Gobot/Gobot.glb");
     check_cases("Gobot (blend)", &model, &blend_cases(&model));
+}
+
+/// IK overrides as the CPU solvers write them: a pelvis offset and rotations on leg and neck
+/// nodes at assorted weights (including two entries on one node, applied in order).
+fn ik_cases(model: &Model) -> Vec<Case> {
+    let node = |n: &str| model.skeleton.find(n).unwrap_or_else(|| panic!("no node {n}"));
+    let q = |axis: Vec3, deg: f32| glam::Quat::from_axis_angle(axis.normalize(), deg.to_radians()).to_array();
+    let e = |n: &str, w: f32, rot: [f32; 4]| IkEntryGpu { node: node(n), weight: w, _pad0: 0, _pad1: 0, rotation: rot };
+    let mut cases = Vec::new();
+    for (i, (weight, drop)) in [(1.0f32, -0.05f32), (0.5, -0.12), (0.25, 0.0), (0.0, -0.2)].into_iter().enumerate() {
+        let mut ik = IkInstanceGpu::NONE;
+        let entries = [
+            e("thigh.L", weight, q(Vec3::X, -25.0)),
+            e("shin.L", weight, q(Vec3::X, 40.0)),
+            e("foot.L", weight, q(Vec3::new(1.0, 0.0, 0.3), -15.0)),
+            e("thigh.R", weight * 0.8, q(Vec3::new(1.0, 0.2, 0.0), 10.0)),
+            e("shin.R", weight, q(Vec3::X, 20.0)),
+            e("head", weight, q(Vec3::Y, 30.0)),
+            e("head", 0.5, q(Vec3::X, -10.0)),
+        ];
+        ik.entries[..entries.len()].copy_from_slice(&entries);
+        ik.count = entries.len() as u32;
+        ik.pelvis_node = node("hips");
+        ik.pelvis_offset = [0.01, drop, 0.0, 0.0];
+        let clip = model.find_clip("walk").unwrap() as u32;
+        cases.push(Case {
+            layers: vec![Layer { clip, time: 0.1 + 0.2 * i as f32, weight: 1.0 }],
+            world: world_for(i),
+            ik,
+        });
+    }
+    cases
+}
+
+#[test]
+fn gpu_ik_overrides_match_oracle_builtin_humanoid() {
+    let model = load("builtin:humanoid");
+    check_cases("builtin:humanoid (IK overrides)", &model, &ik_cases(&model));
 }

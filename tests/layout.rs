@@ -107,3 +107,13 @@ fn octahedral_round_trip() {
         assert!(d.dot(n) > 0.99999, "{n:?} -> {d:?}");
     }
 }
+
+#[test]
+fn ik_entry_matches_wgsl() {
+    check("IkEntry", host_layout!(IkEntryGpu { node, weight, _pad0, _pad1, rotation }));
+}
+
+#[test]
+fn ik_instance_matches_wgsl() {
+    check("IkInstance", host_layout!(IkInstanceGpu { count, pelvis_node, _pad0, _pad1, pelvis_offset, entries }));
+}

@@ -20,16 +20,18 @@ pub struct FkBuffers<'a> {
     pub globals: &'a Buffer,
     pub palette: &'a Buffer,
     pub cull: &'a CullBuffers,
+    pub ik: &'a Buffer,
 }
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "fk", &[&compute_types(9)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "fk", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
         Ok(FkPass { layout, pipeline })
     }
 
-    /// Reads: frame, instances, locals, the hierarchy and inverse binds, the visible list.
+    /// Reads: frame, instances, locals, the hierarchy and inverse binds, the visible list, the
+    /// IK overrides.
     /// Writes: globals (scratch, kept for read-back), palette.
     pub fn bind(&self, ctx: &Context, b: &FkBuffers, ch: &GpuCharacter) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
@@ -45,6 +47,7 @@ impl FkPass {
             (7, s, b.palette),
             (8, s, &b.cull.visible),
             (9, s, &b.cull.counters),
+            (10, s, b.ik),
         ];
         write_buffers(ctx, set, &bufs);
         Ok(set)
