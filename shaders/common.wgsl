@@ -17,7 +17,7 @@ struct Frame {
     palette_count: u32,
     vertex_count: u32,
     clip_count: u32,
-    // 0: per-pixel with normal map, 1: per-pixel without normal map.
+    // 0: per-pixel with the normal map, 1: per-pixel without it, 2: per-vertex (Gouraud).
     shading: u32,
     // Primitives per LOD (draw commands per LOD).
     prim_count: u32,
@@ -107,9 +107,15 @@ fn oct_decode(v: u32) -> vec3<f32> {
     return normalize(n);
 }
 
-// Directional light (Lambert + Blinn-Phong specular) and hemisphere ambient, in linear RGB.
-// Every shader that includes this file declares `frame` (group 0, binding 0).
-fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, specular: f32) -> vec3<f32> {
+// Light reaching a surface: what multiplies the albedo (directional Lambert + hemisphere
+// ambient) and what adds to it (Blinn-Phong specular), linear RGB. Every shader that includes
+// this file declares `frame` (group 0, binding 0).
+struct LightTerms {
+    diffuse: vec3<f32>,
+    spec: vec3<f32>,
+}
+
+fn light_terms(n: vec3<f32>, world: vec3<f32>, specular: f32) -> LightTerms {
     let l = frame.light_dir.xyz;
     let v = normalize(frame.camera_pos.xyz - world);
     let h = normalize(l + v);
@@ -119,5 +125,10 @@ fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, specular: f32) -> ve
     let sky = vec3<f32>(1.1, 1.1, 1.2);
     let ground = vec3<f32>(0.7, 0.6, 0.5);
     let ambient = mix(ground, sky, n.y * 0.5 + 0.5) * frame.ambient.rgb;
-    return albedo * (frame.light_color.rgb * diffuse + ambient) + frame.light_color.rgb * spec;
+    return LightTerms(frame.light_color.rgb * diffuse + ambient, frame.light_color.rgb * spec);
+}
+
+fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, specular: f32) -> vec3<f32> {
+    let t = light_terms(n, world, specular);
+    return albedo * t.diffuse + t.spec;
 }

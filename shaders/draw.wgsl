@@ -38,7 +38,12 @@ struct VsOut {
     @location(2) tangent: vec4<f32>,
     @location(3) uv: vec2<f32>,
     @location(4) @interpolate(flat) inst: u32,
+    // Per-vertex (Gouraud) mode only: the light terms computed at the vertex.
+    @location(5) vdiffuse: vec3<f32>,
+    @location(6) vspec: vec3<f32>,
 }
+
+const SPECULAR: f32 = 0.25;
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
@@ -55,6 +60,11 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     o.tangent = vec4<f32>(oct_decode(s.tangent), a.z);
     o.uv = a.xy;
     o.inst = vis.instance;
+    if frame.shading == 2u {
+        let t = light_terms(o.normal, p, SPECULAR);
+        o.vdiffuse = t.diffuse;
+        o.vspec = t.spec;
+    }
     return o;
 }
 
@@ -70,10 +80,13 @@ fn mapped_normal(n: vec3<f32>, t: vec4<f32>, uv: vec2<f32>) -> vec3<f32> {
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let albedo = textureSample(base_tex, samp, in.uv) * material.base_color * instances[in.inst].tint;
+    if frame.shading == 2u {
+        return vec4<f32>(albedo.rgb * in.vdiffuse + in.vspec, 1.0);
+    }
     var n = normalize(in.normal);
     if material.has_normal_map != 0u && frame.shading == 0u {
         n = mapped_normal(n, in.tangent, in.uv);
     }
-    let rgb = shade(albedo.rgb, n, in.world, 0.25);
+    let rgb = shade(albedo.rgb, n, in.world, SPECULAR);
     return vec4<f32>(rgb, 1.0);
 }

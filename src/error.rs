@@ -10,6 +10,8 @@ pub enum Error {
     Asset(#[from] AssetError),
     #[error("vulkan: {0}")]
     Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Bake(#[from] crate::bake::BakeError),
     #[error("{0}")]
     Usage(String),
     #[error("{path}: {msg}")]

@@ -142,8 +142,11 @@ pub fn estimate_memory(chars: &[(&Model, u32)], width: u32, height: u32, opts: &
     m
 }
 
+/// Storage buffers the host may read back (TRANSFER_SRC) or overwrite (TRANSFER_DST).
 const STORAGE_SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
-    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw() | vk::BufferUsageFlags::TRANSFER_SRC.as_raw(),
+    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_SRC.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_DST.as_raw(),
 );
 
 /// One character type: its static data, its shared intermediates, its descriptor sets.
@@ -159,6 +162,9 @@ struct Batch {
     /// Per slot: cull, sample, fk, skin, draw sets.
     sets: Vec<[vk::DescriptorSet; 5]>,
     material_sets: Vec<vk::DescriptorSet>,
+    /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
+    /// comparisons of interpolation methods the GPU does not implement).
+    palette_override: Option<Buffer>,
 }
 
 /// What the CPU writes for one frame, and how it learns the frame is done.
@@ -268,6 +274,7 @@ impl Batch {
             character,
             sets: Vec::new(),
             material_sets: Vec::new(),
+            palette_override: None,
         })
     }
 }
@@ -621,6 +628,7 @@ impl Renderer {
         for batch in &self.batches {
             self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull);
         }
+        record_palette_overrides(ctx, &self.batches, cmd);
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {
@@ -684,6 +692,51 @@ impl Renderer {
                 &[copy],
             )
         };
+    }
+}
+
+/// Overwrite visible slot 0's palette with the CPU's, after FK and before skinning.
+fn record_palette_overrides(ctx: &Context, batches: &[Batch], cmd: vk::CommandBuffer) {
+    {
+        for b in batches.iter() {
+            let Some(src) = &b.palette_override else { continue };
+            memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
+            let region = vk::BufferCopy::default().size(src.size);
+            // SAFETY: recording; the palette buffer holds at least one instance's palette.
+            unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, b.palette.raw, &[region]) };
+            memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
+        }
+    }
+}
+
+impl Renderer {
+    /// Skin batch 0's single instance with this palette (one matrix per palette entry, world
+    /// space: world * global * inverse bind) instead of the sampled one; None: back to normal.
+    /// Only for one instance with culling off (its visible slot is 0).
+    pub fn set_palette_override(&mut self, palette: Option<&[Mat4]>) -> Result<()> {
+        self.wait_all()?;
+        let b = &mut self.batches[0];
+        b.palette_override = match palette {
+            None => None,
+            Some(p) => {
+                assert_eq!(p.len(), b.character.palette_count as usize, "one matrix per palette entry");
+                assert!(b.max_instances == 1 && !self.options.frustum, "palette override: one instance, culling off");
+                let rows: Vec<[f32; 12]> = p
+                    .iter()
+                    .map(|m| {
+                        let t = m.transpose().to_cols_array();
+                        [t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11]]
+                    })
+                    .collect();
+                Some(Buffer::with_data(
+                    &self.ctx,
+                    "palette override",
+                    bytemuck::cast_slice(&rows),
+                    vk::BufferUsageFlags::TRANSFER_SRC,
+                )?)
+            }
+        };
+        Ok(())
     }
 
     /// Copy every batch's counters to the slot's read-back, then make transfers host-visible.

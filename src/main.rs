@@ -132,6 +132,30 @@ enum Cmd {
         #[arg(long)]
         pool_vertices: Option<u64>,
     },
+    /// Bake a tangent-space normal map (and optionally ambient occlusion) from a high-detail
+    /// mesh onto a low one's UV atlas, in the MikkTSpace basis the renderer uses: rays from the
+    /// low surface along its normal through a BVH of the high mesh, edge padding, multithreaded.
+    /// Example: horde bake-normals --high builtin:humanoid-high --low builtin:humanoid --out n.png
+    BakeNormals {
+        /// High-detail mesh: a .glb/.gltf path or builtin:humanoid-high.
+        #[arg(long)]
+        high: String,
+        /// Low mesh with TEXCOORD_0: a .glb/.gltf path or builtin:humanoid.
+        #[arg(long)]
+        low: String,
+        #[arg(long, value_name = "normal.png")]
+        out: PathBuf,
+        /// Texels per side.
+        #[arg(long, default_value_t = 2048)]
+        size: u32,
+        /// Also write an ambient-occlusion map.
+        #[arg(long, value_name = "ao.png")]
+        ao: Option<PathBuf>,
+        /// Ray distance both ways along the low normal, in model units (default: 1 % of the
+        /// low mesh's bounding-box diagonal).
+        #[arg(long)]
+        max_distance: Option<f32>,
+    },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
         out: PathBuf,
@@ -191,6 +215,14 @@ fn run(cli: Cli) -> horde::Result<()> {
             gpu,
         }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),
+        Cmd::BakeNormals { high, low, out, size, ao, max_distance } => {
+            if !(16..=16384).contains(&size) {
+                return Err(horde::error::usage(format!("--size {size}: must be 16 to 16384")));
+            }
+            let st = horde::bake::run_bake(&high, &low, &out, size, ao.as_deref(), max_distance)?;
+            eprintln!("baked {} texels ({} hits, {} misses) in {:.2} s", st.texels, st.hits, st.misses, st.seconds);
+            Ok(())
+        }
     }
 }
 

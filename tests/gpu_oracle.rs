@@ -284,3 +284,28 @@ fn gpu_ik_overrides_match_oracle_builtin_humanoid() {
     let model = load("builtin:humanoid");
     check_cases("builtin:humanoid (IK overrides)", &model, &ik_cases(&model));
 }
+
+#[test]
+fn palette_override_replaces_the_sampled_palette() {
+    // The comparison images pose a character with CPU-made palettes (matrix lerp, long-arc
+    // slerp): the skinned result must be the oracle's skinning of exactly that palette.
+    let model = load("builtin:humanoid");
+    let clip = model.find_clip("run").unwrap() as u32;
+    let case =
+        Case { layers: vec![Layer { clip, time: 0.31, weight: 1.0 }], world: world_for(3), ik: IkInstanceGpu::NONE };
+    let (_, palette) = oracle_pose(&model, &case);
+    let ctx = common::context();
+    {
+        let mut r = Renderer::new(&ctx, &model, 1, 64, 64).unwrap();
+        r.set_palette_override(Some(&palette)).unwrap();
+        // The instance itself samples another clip and time: the override must win.
+        let inst = InstanceGpu::new(Mat4::IDENTITY, 0, 1.0, [1.0; 4]);
+        r.frame(&FrameGpu::zeroed(), &[inst], true).unwrap();
+        let skinned = r.read_skinned(1).unwrap();
+        let mut out = horde::anim::SkinnedVertices::default();
+        horde::anim::skin_primitive(&model.primitives[0], &palette, &mut out);
+        let worst = skinned.iter().zip(&out.positions).map(|(g, c)| (g.position() - *c).length()).fold(0.0, f32::max);
+        assert!(worst < 1e-4, "palette override: worst vertex {worst} m from the oracle");
+    }
+    common::finish(ctx);
+}

@@ -277,6 +277,11 @@ impl Model {
 
 /// Load an asset: `builtin:humanoid`, or a `.glb` / `.gltf` path.
 pub fn load(source: &str) -> Result<Model> {
+    if source == "builtin:humanoid" {
+        let mut m = builtin::build_humanoid();
+        attach_builtin_normal_map(&mut m)?;
+        return Ok(m);
+    }
     if let Some(name) = source.strip_prefix("builtin:") {
         return builtin::build(name).ok_or_else(|| {
             AssetError::invalid(
@@ -415,5 +420,20 @@ fn validate_primitive(p: &Primitive, palette: usize, materials: usize) -> std::r
             return Err(format!("vertex {v} has weights {w:?} (must be finite and sum to 1)"));
         }
     }
+    Ok(())
+}
+
+/// Size of the built-in humanoid's baked normal map (texels per side).
+pub const BUILTIN_NORMAL_MAP_SIZE: u32 = 1024;
+
+/// Give the built-in humanoid its normal map, baked by horde from `builtin:humanoid-high`
+/// (crate::bake), cached on disk after the first use and identical on every run.
+pub fn attach_builtin_normal_map(m: &mut Model) -> Result<()> {
+    let tex = crate::bake::cached_builtin_normal_map(BUILTIN_NORMAL_MAP_SIZE)
+        .map_err(|e| AssetError::invalid(Path::new("builtin:humanoid"), format!("normal map: {e}")))?;
+    m.textures.push(tex);
+    let mat = &mut m.materials[0];
+    mat.normal_texture = Some(m.textures.len() - 1);
+    mat.normal_scale = 1.0;
     Ok(())
 }
