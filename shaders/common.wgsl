@@ -40,7 +40,11 @@ struct Frame {
     pool_capacity: u32,
     // Bit 0: frustum culling; bit 1: LOD selection (off: every instance at LOD0).
     cull_flags: u32,
-    _pad0: u32,
+    // Frame counter, for staggered animation updates.
+    frame_index: u32,
+    // Animation LOD: an instance at LOD l resamples its clips every anim_every[l] frames
+    // (staggered by instance), else keeps last frame's local pose (FK still runs each frame).
+    anim_every: vec4<u32>,
 }
 
 // One instance that survived culling: which instance, at which LOD, where its skinned
@@ -60,6 +64,8 @@ const C_DEMOTED: u32 = 5u;
 const C_DROPPED: u32 = 6u;
 const C_VISIBLE: u32 = 7u;
 const C_CULLED: u32 = 8u;
+// Instances whose local pose is resampled this frame (the rest reuse theirs).
+const C_UPDATE: u32 = 9u;
 const COUNTERS: u32 = 16u;
 
 const MAX_LAYERS: u32 = 4u;

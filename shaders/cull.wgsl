@@ -16,6 +16,8 @@
 // Dispatch args: sample (0..3), fk (3..6), skin per LOD (6 + 3 l); then draw commands
 // (5 words each, lod-major) from word 18.
 @group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
+// Instances whose clips are sampled this frame (animation LOD), compacted.
+@group(0) @binding(7) var<storage, read_write> update_list: array<u32>;
 
 const INDIRECT_DRAWS: u32 = 18u;
 
@@ -93,6 +95,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if lod != wanted {
         atomicAdd(&counters[C_DEMOTED], 1u);
     }
+    // Animation LOD: resample when the instance was not visible last frame (its stored pose
+    // is stale or absent), else every anim_every[lod] frames, staggered by instance.
+    let prev = lod_state[i];
+    let every = max(frame.anim_every[lod], 1u);
+    if prev > 3u || every == 1u || (frame.frame_index + i) % every == 0u {
+        update_list[atomicAdd(&counters[C_UPDATE], 1u)] = i;
+    }
     lod_state[i] = lod;
     let k = atomicAdd(&counters[C_VISIBLE], 1u);
     visible[k] = Visible(i, lod, base, 0u);
@@ -117,7 +126,7 @@ fn write_grid(at: u32, invocations: u32) {
 fn finalize(@builtin(local_invocation_index) t: u32) {
     let visible_count = atomicLoad(&counters[C_VISIBLE]);
     if t == 0u {
-        write_grid(0u, visible_count * frame.node_count);
+        write_grid(0u, atomicLoad(&counters[C_UPDATE]) * frame.node_count);
         write_grid(3u, visible_count);
     }
     if t < 4u {

@@ -88,7 +88,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let base = k * nodes;
     let n_ik = min(ik[inst].count, MAX_IK_ENTRIES);
     for (var i = 0u; i < nodes; i++) {
-        let l = (base + i) * 3u;
+        // Local poses are stored per placed instance (sample pass), matrices per visible slot.
+        let l = (inst * nodes + i) * 3u;
         var t = locals[l];
         var q = locals[l + 1u];
         // IK overrides, as anim::ik::apply::apply_overrides: pelvis offset, then each

@@ -21,10 +21,10 @@ struct ChannelRef {
 @group(0) @binding(4) var<storage, read> values: array<vec4<f32>>;
 // Rest TRS: node * 3 + path.
 @group(0) @binding(5) var<storage, read> rest: array<vec4<f32>>;
-// Output: (visible slot * node_count + node) * 3 + path.
+// Output: (instance * node_count + node) * 3 + path, kept across frames (animation LOD).
 @group(0) @binding(6) var<storage, read_write> locals: array<vec4<f32>>;
-// The instances that survived culling (pass cull_lod) and their count.
-@group(0) @binding(7) var<storage, read> visible: array<Visible>;
+// The instances to resample this frame (pass cull_lod) and their count.
+@group(0) @binding(7) var<storage, read> update_list: array<u32>;
 @group(0) @binding(8) var<storage, read> counters: array<u32, 16>;
 
 // Mirrors anim::quat::slerp_short.
@@ -129,10 +129,10 @@ fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let idx = linear_index(gid, nwg);
-    if idx >= counters[C_VISIBLE] * frame.node_count {
+    if idx >= counters[C_UPDATE] * frame.node_count {
         return;
     }
-    let inst = visible[idx / frame.node_count].instance;
+    let inst = update_list[idx / frame.node_count];
     let node = idx % frame.node_count;
     var total = 0.0;
     var t = vec4<f32>(0.0);
@@ -154,7 +154,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             r += select(q, -q, dot(q, first) < 0.0) * layer.weight;
         }
     }
-    let o = idx * 3u;
+    let o = (inst * frame.node_count + node) * 3u;
     if total <= 0.0 {
         locals[o] = rest[node * 3u];
         locals[o + 1u] = rest[node * 3u + 1u];

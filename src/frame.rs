@@ -58,6 +58,9 @@ pub struct CullOptions {
     pub lod_error_px: f32,
     /// Fraction a size must pass a LOD boundary by before the LOD changes.
     pub hysteresis: f32,
+    /// Animation LOD: an instance at LOD l resamples its clips every `anim_every[l]` frames,
+    /// staggered (1: every frame); in between it keeps its last local pose.
+    pub anim_every: [u32; 4],
     /// Skinned-vertex pool size in vertices; None: enough for every instance at LOD0 when
     /// LOD is off, else min(that, [`DEFAULT_POOL_VERTICES`]).
     pub pool_vertices: Option<u64>,
@@ -65,14 +68,22 @@ pub struct CullOptions {
 
 impl Default for CullOptions {
     fn default() -> Self {
-        CullOptions { frustum: true, lod: true, lod_px: None, lod_error_px: 1.0, hysteresis: 0.1, pool_vertices: None }
+        CullOptions {
+            frustum: true,
+            lod: true,
+            lod_px: None,
+            lod_error_px: 1.0,
+            hysteresis: 0.1,
+            anim_every: [1, 1, 2, 4],
+            pool_vertices: None,
+        }
     }
 }
 
 impl CullOptions {
     /// Everything drawn at LOD0, nothing culled: the path before LOD and culling existed.
     pub fn off() -> Self {
-        CullOptions { frustum: false, lod: false, ..Default::default() }
+        CullOptions { frustum: false, lod: false, anim_every: [1; 4], ..Default::default() }
     }
 
     /// Thresholds for a character whose LOD1..3 have relative errors `errors` (fraction of
@@ -201,6 +212,8 @@ pub struct Renderer {
     slots: Vec<Slot>,
     next: usize,
     last_drawn: Option<usize>,
+    /// Frames submitted so far (staggers animation updates).
+    frame_index: u32,
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
@@ -409,6 +422,7 @@ impl Renderer {
             batches,
             slots,
             next: 0,
+            frame_index: 0,
             last_drawn: None,
             color,
             depth,
@@ -466,6 +480,8 @@ impl Renderer {
             lod_vertex_count: std::array::from_fn(|l| ch.lods[l].vertex_count),
             pool_capacity: batch.pool_vertices.min(u32::MAX as u64) as u32,
             cull_flags: flags,
+            frame_index: self.frame_index,
+            anim_every: o.anim_every,
             ..*frame
         }
     }
@@ -522,6 +538,7 @@ impl Renderer {
             self.last_drawn = Some(k);
         }
         self.next = (k + 1) % FRAMES_IN_FLIGHT;
+        self.frame_index = self.frame_index.wrapping_add(1);
         Ok(done)
     }
 

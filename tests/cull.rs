@@ -155,3 +155,37 @@ fn pool_shortage_demotes_instead_of_dropping() {
     }
     common::finish(ctx);
 }
+
+#[test]
+fn animation_lod_resamples_every_nth_frame_staggered() {
+    // Every instance at every LOD resamples every 2nd frame: on frame 1 the instances with
+    // (1 + i) % 2 == 0 take the new time, the others keep the pose sampled on frame 0.
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let walk = model.find_clip("walk").unwrap() as u32;
+    let (w, h) = (64, 64);
+    let f = camera(Vec3::new(0.0, 1.0, 30.0), Vec3::new(0.0, 1.0, 0.0), w, h);
+    let ctx = common::context();
+    {
+        let opts = CullOptions { frustum: false, anim_every: [2; 4], ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &[(&model, 4)], w, h, opts).unwrap();
+        let inst = |t: f32| -> Vec<InstanceGpu> {
+            (0..4)
+                .map(|i| InstanceGpu::new(Mat4::from_translation(Vec3::new(i as f32, 0.0, 0.0)), walk, t, [1.0; 4]))
+                .collect()
+        };
+        r.frame(&f, &inst(0.1), false).unwrap();
+        r.frame(&f, &inst(0.6), false).unwrap();
+        let globals = r.read_globals(4).unwrap();
+        let nodes = model.skeleton.nodes.len();
+        for i in 0..4usize {
+            let t = if (1 + i) % 2 == 0 { 0.6 } else { 0.1 };
+            let world = Mat4::from_translation(Vec3::new(i as f32, 0.0, 0.0));
+            let want = horde::jobs::cpu_pose(&model, Some(walk as usize), t, world);
+            for j in 0..nodes {
+                let d = (globals[i * nodes + j].w_axis - want.model[j].w_axis).length();
+                assert!(d < 1e-4, "instance {i} node {j}: pose not from t = {t} ({d})");
+            }
+        }
+    }
+    common::finish(ctx);
+}

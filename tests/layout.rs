@@ -47,7 +47,8 @@ fn frame_matches_wgsl() {
             proj_scale,
             pool_capacity,
             cull_flags,
-            _pad0
+            frame_index,
+            anim_every
         }),
     );
 }

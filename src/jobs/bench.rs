@@ -188,6 +188,9 @@ pub struct Report {
     pub cpu: Option<CpuReport>,
     pub memory: MemoryReport,
     pub foot_sliding: Option<SlidingReport>,
+    /// Joint-position error of animation LOD (a pose kept for `every - 1` frames) against a
+    /// full update, per update interval used by the scene's LODs.
+    pub animation_lod: Vec<AnimLodError>,
     pub sweep: Vec<PointReport>,
     /// The cull_lod pass of the main run.
     pub lod: LodReport,
@@ -410,6 +413,73 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
     rep
 }
 
+/// What animation LOD costs visually: joint positions (model space, metres) of a pose kept
+/// for up to `every - 1` frames against the pose a full update would give, over every stagger
+/// offset, for a sample of agents walking the scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct AnimLodError {
+    pub every: u32,
+    pub mean_m: f32,
+    pub p95_m: f32,
+    pub max_m: f32,
+    pub samples: usize,
+}
+
+fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<AnimLodError>> {
+    use crate::anim::{local_to_model, sample_blended};
+    let mut sc = scene.clone();
+    sc.crowds.truncate(1);
+    let agents = 24usize.min(sc.crowds[0].count as usize);
+    sc.crowds[0].count = agents as u32;
+    let mut run = SceneRun::new(sc)?;
+    let model = run.models[0].clone();
+    let skel = &model.skeleton;
+    let frames = 240;
+    // Per frame, per agent: model-space joint positions of the full update.
+    let mut history: Vec<Vec<Vec<glam::Vec3>>> = Vec::new();
+    let mut local = vec![crate::asset::Transform::IDENTITY; skel.nodes.len()];
+    let mut mats = vec![glam::Mat4::IDENTITY; skel.nodes.len()];
+    for _ in 0..frames {
+        run.update(run.scene.time_step);
+        let per_agent = (0..agents)
+            .map(|a| {
+                sample_blended(skel, &model.clips, &run.crowds[0].layers(a), &mut local);
+                local_to_model(skel, &local, &mut mats);
+                mats.iter().map(|m| m.w_axis.truncate()).collect()
+            })
+            .collect();
+        history.push(per_agent);
+    }
+    let mut out = Vec::new();
+    for &k in every.iter().filter(|&&k| k > 1) {
+        let mut errs = Vec::new();
+        for f in k as usize..frames {
+            for d in 1..k as usize {
+                for a in 0..agents {
+                    let e = history[f][a]
+                        .iter()
+                        .zip(&history[f - d][a])
+                        .map(|(p, q)| (*p - *q).length())
+                        .fold(0.0, f32::max);
+                    errs.push(e);
+                }
+            }
+            // Offset 0 (the frame of the update) has no error.
+            errs.extend(std::iter::repeat_n(0.0, agents));
+        }
+        errs.sort_by(|a, b| a.total_cmp(b));
+        let n = errs.len().max(1);
+        out.push(AnimLodError {
+            every: k,
+            mean_m: errs.iter().sum::<f32>() / n as f32,
+            p95_m: errs[((0.95 * n as f32) as usize).min(n - 1)],
+            max_m: *errs.last().unwrap_or(&0.0),
+            samples: errs.len(),
+        });
+    }
+    Ok(out)
+}
+
 fn sliding(run: &SceneRun) -> Option<SlidingReport> {
     let (model, desc) = (run.models.first()?, run.scene.crowds.first()?);
     let (frames, agents) = (600usize, 40usize.min(desc.count as usize));
@@ -492,6 +562,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         lod_off,
         lod_speedup,
         foot_sliding: sliding(&run),
+        animation_lod: if a.cull.lod { anim_lod_errors(&base, &[2, 4])? } else { Vec::new() },
         sweep,
     };
     print_report(&report);
@@ -568,6 +639,15 @@ fn print_report(r: &Report) {
         mib(m.targets),
         mib(m.total)
     );
+    for e in &r.animation_lod {
+        println!(
+            "animation LOD every {} frames: joint error mean {:.1} mm, p95 {:.1} mm, max {:.1} mm",
+            e.every,
+            e.mean_m * 1e3,
+            e.p95_m * 1e3,
+            e.max_m * 1e3
+        );
+    }
     if let Some(s) = &r.foot_sliding {
         println!(
             "foot sliding (planted feet, {} agents, {:.0} s): median {:.3} m/s, p95 {:.3} m/s",

@@ -32,6 +32,8 @@ pub struct CullBuffers {
     pub lod_lists: Buffer,
     pub indirect: Buffer,
     pub lod_params: Buffer,
+    /// Instances whose local pose the sample pass recomputes this frame.
+    pub update_list: Buffer,
 }
 
 const SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
@@ -78,6 +80,7 @@ impl CullBuffers {
             lod_lists: gpu("per-LOD lists", n * LOD_LEVELS as u64 * 4)?,
             indirect,
             lod_params,
+            update_list: gpu("animation update list", n * 4)?,
         })
     }
 
@@ -97,7 +100,7 @@ pub struct CullPass {
 
 impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(6)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(7)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
         Ok(CullPass { layout, cull, finalize })
@@ -126,6 +129,7 @@ impl CullPass {
                 (4, s, &b.visible),
                 (5, s, &b.lod_lists),
                 (6, s, &b.indirect),
+                (7, s, &b.update_list),
             ],
         );
         Ok(set)

@@ -42,7 +42,7 @@ impl SamplePass {
             (4, s, &ch.values),
             (5, s, &ch.rest),
             (6, s, locals),
-            (7, s, &cull.visible),
+            (7, s, &cull.update_list),
             (8, s, &cull.counters),
         ];
         write_buffers(ctx, set, &bufs);

@@ -30,7 +30,8 @@ pub struct FrameGpu {
     pub proj_scale: f32,
     pub pool_capacity: u32,
     pub cull_flags: u32,
-    pub _pad0: u32,
+    pub frame_index: u32,
+    pub anim_every: [u32; 4],
 }
 
 /// `Layer` in shaders/common.wgsl (host side: [`crate::anim::Layer`]).
@@ -102,6 +103,7 @@ pub const C_DEMOTED: usize = 5;
 pub const C_DROPPED: usize = 6;
 pub const C_VISIBLE: usize = 7;
 pub const C_CULLED: usize = 8;
+pub const C_UPDATE: usize = 9;
 pub const COUNTERS: usize = 16;
 
 /// Most IK override entries per instance (`MAX_IK_ENTRIES` in shaders/fk.wgsl).
