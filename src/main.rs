@@ -1,7 +1,6 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
-use horde::frame::CullOptions;
 use horde::jobs::bench::{BenchArgs, BenchBackend};
 use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
 use std::path::PathBuf;
@@ -116,17 +115,22 @@ enum Cmd {
         #[arg(long, value_name = "MIB")]
         memory_budget: Option<u64>,
         /// on: GPU frustum culling + LOD by projected size; off: every instance at LOD0;
-        /// compare: on, then the same scene again with it off, and the speed-up.
-        #[arg(long, value_enum, default_value = "on")]
-        lod: LodMode,
+        /// compare: on, then the same scene again with it off, and the speed-up
+        /// (default: the scene's [lod] enabled).
+        #[arg(long, value_enum)]
+        lod: Option<LodMode>,
         /// Projected bounding-sphere radius in pixels above which LOD0, LOD1 and LOD2 are used,
         /// e.g. 190,60,11 (default: derived per character from --lod-error-px).
         #[arg(long, value_delimiter = ',', num_args = 3)]
         lod_px: Option<Vec<f32>>,
         /// Largest screen-space simplification error in pixels when deriving LOD thresholds
-        /// from meshoptimizer's error per LOD.
-        #[arg(long, default_value_t = 1.0)]
-        lod_error_px: f32,
+        /// from meshoptimizer's error per LOD (default: the scene's [lod] error_px, 1).
+        #[arg(long)]
+        lod_error_px: Option<f32>,
+        /// Animation LOD: resample clips every N frames at LOD0..LOD3, e.g. 1,1,2,4
+        /// (default: the scene's [lod] animation_every).
+        #[arg(long, value_delimiter = ',', num_args = 4)]
+        anim_every: Option<Vec<u32>>,
         /// Skinned-vertex pool size in vertices (default: every instance at LOD0, capped at
         /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
         #[arg(long)]
@@ -191,6 +195,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             lod,
             lod_px,
             lod_error_px,
+            anim_every,
             pool_vertices,
         } => jobs::bench::run(&BenchArgs {
             scene,
@@ -205,13 +210,17 @@ fn run(cli: Cli) -> horde::Result<()> {
             plot,
             backend,
             memory_budget_mib: memory_budget,
-            cull: if lod == LodMode::Off {
-                CullOptions::off()
-            } else {
-                let lod_px = lod_px.map(|v| [v[0], v[1], v[2]]);
-                CullOptions { lod_px, lod_error_px, pool_vertices, ..Default::default() }
+            lod: jobs::bench::LodChoice {
+                mode: lod.map(|m| match m {
+                    LodMode::On => jobs::bench::LodMode::On,
+                    LodMode::Off => jobs::bench::LodMode::Off,
+                    LodMode::Compare => jobs::bench::LodMode::Compare,
+                }),
+                lod_px: lod_px.map(|v| [v[0], v[1], v[2]]),
+                error_px: lod_error_px,
+                anim_every: anim_every.map(|v| [v[0], v[1], v[2], v[3]]),
+                pool_vertices,
             },
-            compare_lod_off: lod == LodMode::Compare,
             gpu,
         }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),

@@ -42,6 +42,8 @@ pub struct Scene {
     pub light: LightDesc,
     /// `[terrain]`.
     pub terrain: TerrainDesc,
+    /// `[lod]`.
+    pub lod: LodDesc,
     /// `[[crowd]]`, one or more.
     #[serde(rename = "crowd")]
     pub crowds: Vec<CrowdDesc>,
@@ -66,6 +68,7 @@ impl Default for Scene {
             camera: CameraDesc::default(),
             light: LightDesc::default(),
             terrain: TerrainDesc::default(),
+            lod: LodDesc::default(),
             crowds: Vec::new(),
         }
     }
@@ -108,6 +111,26 @@ pub struct LightDesc {
 impl Default for LightDesc {
     fn default() -> Self {
         LightDesc { direction: [0.4, 1.0, 0.3], color: [1.0, 0.96, 0.9], intensity: 1.0, ambient: [0.18, 0.2, 0.24] }
+    }
+}
+
+/// `[lod]`: GPU culling and levels of detail (the cull_lod pass).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LodDesc {
+    /// Frustum culling and LOD selection on (false: every instance at LOD0).
+    pub enabled: bool,
+    /// Largest screen-space simplification error in pixels: a coarser LOD is used once its
+    /// meshoptimizer error projects to at most this many pixels (> 0).
+    pub error_px: f32,
+    /// Animation LOD: instances at LOD0..LOD3 resample their clips every this many frames,
+    /// staggered (each 1 to 16; 1 = every frame).
+    pub animation_every: [u32; 4],
+}
+
+impl Default for LodDesc {
+    fn default() -> Self {
+        LodDesc { enabled: true, error_px: 1.0, animation_every: [1, 1, 2, 4] }
     }
 }
 
@@ -494,6 +517,7 @@ fn validate(scene: &mut Scene, base: &Path) -> Result<(), Invalid> {
     validate_camera(&scene.camera)?;
     validate_light(&scene.light)?;
     validate_terrain(&scene.terrain)?;
+    validate_lod(&scene.lod)?;
     if scene.crowds.is_empty() {
         return Err(bad(Table::Top, "crowd", "at least one [[crowd]] is required"));
     }
@@ -543,6 +567,17 @@ fn validate_light(l: &LightDesc) -> Result<(), Invalid> {
     }
     if !(l.intensity.is_finite() && l.intensity >= 0.0) {
         return Err(bad(t(), "intensity", "must be finite and >= 0"));
+    }
+    Ok(())
+}
+
+fn validate_lod(d: &LodDesc) -> Result<(), Invalid> {
+    let t = || Table::Named("lod");
+    if !(d.error_px.is_finite() && d.error_px > 0.0) {
+        return Err(bad(t(), "error_px", "must be a number of pixels > 0"));
+    }
+    if d.animation_every.iter().any(|n| !(1..=16).contains(n)) {
+        return Err(bad(t(), "animation_every", "each must be 1 to 16 frames"));
     }
     Ok(())
 }

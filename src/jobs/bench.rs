@@ -24,6 +24,44 @@ pub enum BenchBackend {
     Both,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LodMode {
+    On,
+    Off,
+    Compare,
+}
+
+/// What the command line says about culling and LOD; `None` fields defer to the scene.
+#[derive(Clone, Debug, Default)]
+pub struct LodChoice {
+    pub mode: Option<LodMode>,
+    pub lod_px: Option<[f32; 3]>,
+    pub error_px: Option<f32>,
+    pub anim_every: Option<[u32; 4]>,
+    pub pool_vertices: Option<u64>,
+}
+
+impl LodChoice {
+    /// The cull options for `scene`, and whether to also run with LOD off for comparison.
+    pub fn resolve(&self, scene: &crate::crowd::Scene) -> Result<(CullOptions, bool)> {
+        let l = &scene.lod;
+        let mode = self.mode.unwrap_or(if l.enabled { LodMode::On } else { LodMode::Off });
+        if mode == LodMode::Off {
+            return Ok((CullOptions::off(), false));
+        }
+        let error_px = self.error_px.unwrap_or(l.error_px);
+        if !(error_px.is_finite() && error_px > 0.0) {
+            return Err(usage(format!("--lod-error-px {error_px}: must be > 0")));
+        }
+        let anim_every = self.anim_every.unwrap_or(l.animation_every);
+        if anim_every.iter().any(|n| !(1..=16).contains(n)) {
+            return Err(usage("--anim-every: each must be 1 to 16 frames"));
+        }
+        let opts = CullOptions { lod_px: self.lod_px, lod_error_px: error_px, anim_every, pool_vertices: self.pool_vertices, ..Default::default() };
+        Ok((opts, mode == LodMode::Compare))
+    }
+}
+
 pub struct BenchArgs {
     pub scene: Option<PathBuf>,
     pub frames: Option<u32>,
@@ -37,10 +75,8 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
     pub backend: BenchBackend,
     pub memory_budget_mib: Option<u64>,
-    /// Culling and LOD for the main run and the sweep.
-    pub cull: CullOptions,
-    /// Also run the main scene with culling and LOD off, for the comparison.
-    pub compare_lod_off: bool,
+    /// Culling and LOD: command-line choices over the scene's `[lod]`.
+    pub lod: LodChoice,
     pub gpu: GpuArgs,
 }
 
@@ -512,19 +548,20 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if a.sweep.iter().any(|&n| n == 0) {
         return Err(usage("--sweep: instance counts must be at least 1"));
     }
+    let (cull, compare_lod_off) = a.lod.resolve(&scene)?;
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
     let ctx = open_context(&a.gpu)?;
     let result = (|| {
-        let main = measure(&ctx, &mut run, a, a.cull, frames, warmup, w, h, true)?;
+        let main = measure(&ctx, &mut run, a, cull, frames, warmup, w, h, true)?;
         let mut sweep = Vec::new();
         for &n in &a.sweep {
             let mut sc = base.clone();
             set_total_instances(&mut sc, n);
             let mut r = SceneRun::new(sc)?;
-            sweep.push(measure(&ctx, &mut r, a, a.cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
+            sweep.push(measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
         }
-        let off = if a.compare_lod_off {
+        let off = if compare_lod_off {
             let mut r = SceneRun::new(base.clone())?;
             Some(measure(&ctx, &mut r, a, CullOptions::off(), frames, warmup, w, h, false)?.point)
         } else {
@@ -562,7 +599,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         lod_off,
         lod_speedup,
         foot_sliding: sliding(&run),
-        animation_lod: if a.cull.lod { anim_lod_errors(&base, &[2, 4])? } else { Vec::new() },
+        animation_lod: if cull.lod { anim_lod_errors(&base, &[2, 4])? } else { Vec::new() },
         sweep,
     };
     print_report(&report);
