@@ -4,6 +4,7 @@
 
 pub mod agents;
 pub mod blend_space;
+pub mod foot_ik;
 pub mod grid;
 pub mod rng;
 pub mod scene;

@@ -1,0 +1,884 @@
+//! CPU IK corrections for the crowd: foot placement on the terrain and an optional look-at,
+//! written as [`IkInstanceGpu`] overrides that the GPU FK pass applies one frame later
+//! (exactly as [`apply_overrides`] does on the CPU).
+//!
+//! Per instance ([`solve`]):
+//!
+//! 1. The pose is sampled with the oracle ([`sample_blended`] + [`local_to_model`]).
+//! 2. **Planted weight.** Per foot, the *contact height* is the lower of two sole points above
+//!    the animated ground plane (the agent root's ground, model y = 0): the toe joint (the ball
+//!    of the foot, on the sole) and the *sole point*, the point the rest pose puts on the ground
+//!    below the ankle, carried rigidly with the foot. Weight 1 up to [`PLANT_FULL`] leg
+//!    lengths, fading (smoothstep) to 0 at [`PLANT_NONE`] leg lengths: 1 in stance, 0 in swing.
+//! 3. **Target.** The animated foot is moved as a rigid body from the animated ground plane
+//!    onto the terrain's tangent plane under the ankle: with `g0` the animated ground point
+//!    below the ankle, `g1` the terrain point there and `A` the rotation taking world up onto
+//!    the terrain normal, every point `p` of the foot goes to `g1 + A (p - g0)`. The ankle
+//!    target is therefore `terrain(x, z) + A (0, animated ankle height, 0)`: the animated
+//!    height transferred onto the terrain, measured along the normal (so a flat foot lies flat
+//!    on the slope instead of dipping `h (1 - cos slope)` into it), and the foot's orientation
+//!    target is `A` times its animated orientation (heel strike and toe-off keep their pitch
+//!    relative to the ground).
+//! 4. **Pelvis.** The pelvis drops by the largest (planted-weighted) drop either foot needs so
+//!    its target is no farther from the hip than the animated leg extension (or `soften` of
+//!    the leg length, whichever is longer), never rises, and drops at most
+//!    [`MAX_DROP_FRAC`] of the leg length. The world drop is converted into the pelvis node's
+//!    parent space (inverse world, then inverse parent model matrix) for `pelvis_offset`.
+//! 5. **Legs.** FK again with the offset, then [`TwoBoneJob`] on thigh-shin-foot with the pole
+//!    along the animated knee's forward direction (the thigh's rest forward carried by the
+//!    animated pose) and the derived hinge; then the foot is turned to its orientation target.
+//! 6. **Look-at** (optional): neck-head [`CcdJob`] in aim mode (head forward through the
+//!    target), cone limits of [`LOOK_SWING_MAX_DEG`] swing and [`LOOK_TWIST_MAX_DEG`] twist,
+//!    measured from the sampled rotations.
+//!
+//! Entries hold absolute local rotations (`sampled * correction`), thigh, shin and foot per
+//! leg with a non-zero planted weight (at most 6), then neck and head (2): at most 8.
+//!
+//! **FK/IK blend by depth.** Bones near the root stay more FK than bones near the terminals.
+//! Each entry's weight is the planted (or look) weight shaped by a per-joint depth factor
+//! `k` ([`LEG_DEPTH`], [`LOOK_DEPTH`]):
+//!
+//! * legs: `weight = w^(1/k)`, thigh `k = 0.8`, shin `0.9`, foot `1.0`. While a foot plants
+//!   or lifts (0 < w < 1) the thigh follows the IK less than the shin, the shin less than the
+//!   foot; fully planted (w = 1) every leg entry has weight 1, so the foot lands exactly on
+//!   the target. (A plain product `k * w` would leave the thigh 20 % FK at full plant: on a
+//!   20 degree slope the ankle then misses by several centimetres, which is no foot IK.)
+//! * look-at: `weight = k * look_weight`, neck `k = 0.5`, head `1.0`: there is no contact to
+//!   keep, so the neck turns half way, the head all the way (relative to its parent). A
+//!   weighted correction is the same rotation about the same axis by a smaller angle, so it
+//!   stays within the cone limits.
+//!
+//! Never NaN: non-finite inputs or results give [`IkInstanceGpu::NONE`]. Characters are
+//! assumed upright (the crowd's world matrices are), with uniform scale.
+
+use super::agents::Crowd;
+use super::terrain::Terrain;
+use crate::anim::ik::apply::apply_overrides;
+use crate::anim::ik::{rotation_of, shortest_arc, CcdJob, JointLimit, TwoBoneJob};
+use crate::anim::{local_to_model, sample_blended, Layer, MAX_LAYERS};
+use crate::asset::{Model, Transform};
+use crate::passes::types::{IkEntryGpu, IkInstanceGpu, MAX_IK_ENTRIES};
+use glam::{Mat4, Quat, Vec3};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Contact height (fraction of leg length) up to which a foot is fully planted.
+pub const PLANT_FULL: f32 = 0.02;
+/// Contact height (fraction of leg length) from which a foot is fully in swing.
+pub const PLANT_NONE: f32 = 0.07;
+/// Largest pelvis drop, as a fraction of the (shorter) leg length.
+pub const MAX_DROP_FRAC: f32 = 0.3;
+/// Depth factors of thigh, shin and foot (see the module docs).
+pub const LEG_DEPTH: [f32; 3] = [0.8, 0.9, 1.0];
+/// Depth factors of neck and head.
+pub const LOOK_DEPTH: [f32; 2] = [0.5, 1.0];
+/// Look-at cone limits, per joint, relative to the sampled rotation.
+pub const LOOK_SWING_MAX_DEG: f32 = 45.0;
+pub const LOOK_TWIST_MAX_DEG: f32 = 60.0;
+/// Instances solved per rayon task in [`solve_crowd`].
+const CHUNK: usize = 32;
+
+/// One leg of the rig.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Leg {
+    pub thigh: u32,
+    pub shin: u32,
+    pub foot: u32,
+    pub toe: u32,
+    /// Thigh plus shin length (model units, rest pose).
+    pub length: f32,
+    /// Ankle height above the ground in the rest pose (model units).
+    pub rest_height: f32,
+    /// Ankle to the ground point below it in the rest pose, in the foot's local space.
+    pub sole: Vec3,
+    /// The character's forward (+Z) in the thigh's local space (rest pose): the knee's pole.
+    pub knee_forward: Vec3,
+}
+
+/// Joints the IK moves, found by the built-in humanoid's names.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkRig {
+    /// The node `pelvis_offset` moves (`hips`).
+    pub pelvis: u32,
+    /// Left, right.
+    pub legs: [Leg; 2],
+    pub neck: u32,
+    pub head: u32,
+    /// The head's forward (model +Z at rest), in the head's local space.
+    pub head_forward: Vec3,
+    /// Twist axes of neck and head (the bone direction, neck to head; the head's up), local.
+    pub look_axes: [Vec3; 2],
+}
+
+impl IkRig {
+    /// The rig of a model with the built-in humanoid's joint names (hips, neck, head,
+    /// thigh/shin/foot/toe.L/R), each leg and the neck-head pair parent-to-child. `None` if a
+    /// name is missing, the hierarchy differs, or a leg has zero length.
+    pub fn from_model(model: &Model) -> Option<IkRig> {
+        let skel = &model.skeleton;
+        let find = |n: &str| skel.find(n);
+        let child_of = |c: u32, p: u32| skel.nodes[c as usize].parent == Some(p);
+        let local: Vec<Transform> = skel.nodes.iter().map(|n| n.rest).collect();
+        let mut rest = vec![Mat4::IDENTITY; local.len()];
+        local_to_model(skel, &local, &mut rest);
+        let pos = |j: u32| rest[j as usize].w_axis.truncate();
+        let inv_rot = |j: u32| rotation_of(&rest[j as usize]).conjugate();
+        let leg = |tag: &str| -> Option<Leg> {
+            let thigh = find(&format!("thigh.{tag}"))?;
+            let shin = find(&format!("shin.{tag}"))?;
+            let foot = find(&format!("foot.{tag}"))?;
+            let toe = find(&format!("toe.{tag}"))?;
+            if !(child_of(shin, thigh) && child_of(foot, shin) && child_of(toe, foot)) {
+                return None;
+            }
+            let length = pos(thigh).distance(pos(shin)) + pos(shin).distance(pos(foot));
+            if !(length > 1e-4) {
+                return None;
+            }
+            let rest_height = pos(foot).y.max(0.0);
+            Some(Leg {
+                thigh,
+                shin,
+                foot,
+                toe,
+                length,
+                rest_height,
+                sole: inv_rot(foot) * Vec3::new(0.0, -rest_height, 0.0),
+                knee_forward: inv_rot(thigh) * Vec3::Z,
+            })
+        };
+        let legs = [leg("L")?, leg("R")?];
+        let (pelvis, neck, head) = (find("hips")?, find("neck")?, find("head")?);
+        if !child_of(head, neck) || skel.nodes[pelvis as usize].parent.is_none() && pelvis != 0 {
+            return None;
+        }
+        let neck_dir = (pos(head) - pos(neck)).normalize_or(Vec3::Y);
+        Some(IkRig {
+            pelvis,
+            legs,
+            neck,
+            head,
+            head_forward: inv_rot(head) * Vec3::Z,
+            look_axes: [inv_rot(neck) * neck_dir, inv_rot(head) * Vec3::Y],
+        })
+    }
+}
+
+/// What [`solve`] and [`solve_crowd`] do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSettings {
+    /// IK only for instances within this distance (m) of the camera.
+    pub range_m: f32,
+    /// At most this many instances are solved per frame (the first ones in range).
+    pub max_instances: usize,
+    /// Foot placement and pelvis drop.
+    pub foot_ik: bool,
+    /// World-space point the heads turn towards (e.g. the camera); `None`: no look-at.
+    pub look_at: Option<Vec3>,
+    /// Weight of the look-at in [0, 1].
+    pub look_weight: f32,
+    /// Two-bone soft limit in [0, 1] (see [`TwoBoneJob::soften`]).
+    pub soften: f32,
+}
+
+impl Default for IkSettings {
+    fn default() -> Self {
+        IkSettings { range_m: 25.0, max_instances: 512, foot_ik: true, look_at: None, look_weight: 1.0, soften: 0.97 }
+    }
+}
+
+/// What one [`solve`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IkStats {
+    /// Planted weight of each foot, in [0, 1].
+    pub planted: [f32; 2],
+    /// World metres the pelvis was lowered (>= 0).
+    pub pelvis_drop_m: f32,
+    /// The drop hit [`MAX_DROP_FRAC`] of the leg length.
+    pub drop_clamped: bool,
+    /// Per leg: the two-bone solve reached its target (false also when not solved).
+    pub reached: [bool; 2],
+    /// Look-at: remaining angle (radians) between the head's forward and the target, as
+    /// solved (before the depth weights).
+    pub look_error_rad: Option<f32>,
+}
+
+/// Per-thread buffers for [`solve`]; sized on first use.
+#[derive(Clone, Debug, Default)]
+pub struct IkScratch {
+    sampled: Vec<Transform>,
+    local: Vec<Transform>,
+    anim: Vec<Mat4>,
+    model: Vec<Mat4>,
+}
+
+impl IkScratch {
+    pub fn new(model: &Model) -> IkScratch {
+        let mut s = IkScratch::default();
+        s.resize(model.skeleton.nodes.len());
+        s
+    }
+
+    fn resize(&mut self, n: usize) {
+        self.sampled.resize(n, Transform::IDENTITY);
+        self.local.resize(n, Transform::IDENTITY);
+        self.anim.resize(n, Mat4::IDENTITY);
+        self.model.resize(n, Mat4::IDENTITY);
+    }
+}
+
+/// Planted weight from a contact height (world m) and the leg length (world m).
+fn plant_weight(contact: f32, leg: f32) -> f32 {
+    let (a, b) = (PLANT_FULL * leg, PLANT_NONE * leg);
+    let x = ((contact - a) / (b - a)).clamp(0.0, 1.0);
+    let w = 1.0 - x * x * (3.0 - 2.0 * x);
+    if w.is_finite() {
+        w
+    } else {
+        0.0
+    }
+}
+
+/// Animated contact of one foot: (contact height above the animated ground, world m), from
+/// model-space matrices `m`.
+fn contact_height(leg: &Leg, world: &Mat4, m: &[Mat4]) -> f32 {
+    let root_y = world.w_axis.y;
+    let sole = world.transform_point3(m[leg.foot as usize].transform_point3(leg.sole));
+    let toe = world.transform_point3(m[leg.toe as usize].w_axis.truncate());
+    sole.y.min(toe.y) - root_y
+}
+
+/// The rigid move of an animated foot from the animated ground plane onto the terrain's
+/// tangent plane under `ankle` (world): (rotation A, function p -> g1 + A (p - g0)).
+fn ground_transfer(terrain: &Terrain, ankle: Vec3, root_y: f32) -> (Quat, Vec3, Vec3) {
+    let g1 = Vec3::new(ankle.x, terrain.height(ankle.x, ankle.z), ankle.z);
+    let g0 = Vec3::new(ankle.x, root_y, ankle.z);
+    let tilt = shortest_arc(Vec3::Y, terrain.normal(ankle.x, ankle.z));
+    (tilt, g0, g1)
+}
+
+/// Per-foot plan: planted weight, world ankle target, world tilt, the pelvis drop it needs,
+/// and the hip-to-target distance the leg may take.
+struct FootPlan {
+    w: f32,
+    target: Vec3,
+    tilt: Quat,
+    drop: f32,
+    allowed: f32,
+}
+
+/// IK corrections of one instance. See the module docs.
+pub fn solve(
+    model: &Model,
+    rig: &IkRig,
+    world: Mat4,
+    layers: &[Layer; MAX_LAYERS],
+    terrain: &Terrain,
+    settings: &IkSettings,
+    s: &mut IkScratch,
+) -> (IkInstanceGpu, IkStats) {
+    let mut stats = IkStats::default();
+    let skel = &model.skeleton;
+    s.resize(skel.nodes.len());
+    let look = settings.look_at.filter(|t| t.is_finite() && settings.look_weight > 0.0);
+    if !world.is_finite() || (!settings.foot_ik && look.is_none()) {
+        return (IkInstanceGpu::NONE, stats);
+    }
+    let inv_world = world.inverse();
+    if !inv_world.is_finite() {
+        return (IkInstanceGpu::NONE, stats);
+    }
+    sample_blended(skel, &model.clips, layers, &mut s.sampled);
+    local_to_model(skel, &s.sampled, &mut s.anim);
+    s.local.copy_from_slice(&s.sampled);
+    let scale = world.y_axis.truncate().length();
+    let root_y = world.w_axis.y;
+    let soften = if settings.soften.is_finite() { settings.soften.clamp(0.0, 1.0) } else { 1.0 };
+
+    let mut out = IkInstanceGpu::NONE;
+    let push = |out: &mut IkInstanceGpu, node: u32, w: f32, q: Quat| {
+        if w > 0.0 && (out.count as usize) < MAX_IK_ENTRIES {
+            out.entries[out.count as usize] =
+                IkEntryGpu { node, weight: w.min(1.0), _pad0: 0, _pad1: 0, rotation: q.normalize().to_array() };
+            out.count += 1;
+        }
+    };
+
+    if settings.foot_ik {
+        let plans = rig.legs.map(|leg| {
+            let a = &s.anim;
+            let chain = leg.length * scale;
+            let ankle = world.transform_point3(a[leg.foot as usize].w_axis.truncate());
+            let hip = world.transform_point3(a[leg.thigh as usize].w_axis.truncate());
+            let w = plant_weight(contact_height(&leg, &world, a), chain);
+            let (tilt, g0, g1) = ground_transfer(terrain, ankle, root_y);
+            let target = g1 + tilt * (ankle - g0);
+            let allowed = hip.distance(ankle).max(soften * chain).min(chain * 0.9999);
+            let v = target - hip;
+            let h2 = allowed * allowed - (v.x * v.x + v.z * v.z);
+            let need = if h2 > 0.0 { -v.y - h2.sqrt() } else { -v.y };
+            FootPlan { w, target, tilt, drop: need.max(0.0) * w, allowed }
+        });
+        let max_drop = MAX_DROP_FRAC * rig.legs[0].length.min(rig.legs[1].length) * scale;
+        let want = plans[0].drop.max(plans[1].drop);
+        let drop = want.min(max_drop);
+        stats.drop_clamped = want > max_drop;
+        stats.pelvis_drop_m = drop;
+        stats.planted = [plans[0].w, plans[1].w];
+        if drop > 0.0 {
+            let off_model = inv_world.transform_vector3(Vec3::new(0.0, -drop, 0.0));
+            let parent = skel.nodes[rig.pelvis as usize].parent.map_or(Mat4::IDENTITY, |p| s.anim[p as usize]);
+            let off = parent.inverse().transform_vector3(off_model);
+            if off.is_finite() {
+                s.local[rig.pelvis as usize].translation += off;
+                out.pelvis_offset = [off.x, off.y, off.z, 0.0];
+            }
+        }
+        local_to_model(skel, &s.local, &mut s.model);
+        for (k, (leg, plan)) in rig.legs.iter().zip(&plans).enumerate() {
+            if plan.w <= 0.0 {
+                continue;
+            }
+            let m = &s.model;
+            let pole = rotation_of(&m[leg.thigh as usize]) * leg.knee_forward;
+            let chain = leg.length * scale;
+            let job = TwoBoneJob {
+                start: m[leg.thigh as usize],
+                mid: m[leg.shin as usize],
+                end: m[leg.foot as usize],
+                target: inv_world.transform_point3(plan.target),
+                pole,
+                mid_axis: None,
+                weight: 1.0,
+                soften: soften.max(plan.allowed / chain).min(1.0),
+                twist_angle: 0.0,
+            };
+            if let Ok(c) = job.run() {
+                let (t, sh) = (leg.thigh as usize, leg.shin as usize);
+                s.local[t].rotation = (s.local[t].rotation * c.start).normalize();
+                s.local[sh].rotation = (s.local[sh].rotation * c.mid).normalize();
+                stats.reached[k] = c.reached;
+            }
+        }
+        local_to_model(skel, &s.local, &mut s.model);
+        let world_rot = rotation_of(&world);
+        for (leg, plan) in rig.legs.iter().zip(&plans) {
+            if plan.w <= 0.0 {
+                continue;
+            }
+            // Desired model rotation of the foot: the animated one, tilted onto the slope.
+            let tilt_ms = world_rot.conjugate() * plan.tilt * world_rot;
+            let want = tilt_ms * rotation_of(&s.anim[leg.foot as usize]);
+            let parent = rotation_of(&s.model[leg.shin as usize]);
+            s.local[leg.foot as usize].rotation = (parent.conjugate() * want).normalize();
+            let w = plan.w;
+            push(&mut out, leg.thigh, w.powf(1.0 / LEG_DEPTH[0]), s.local[leg.thigh as usize].rotation);
+            push(&mut out, leg.shin, w.powf(1.0 / LEG_DEPTH[1]), s.local[leg.shin as usize].rotation);
+            push(&mut out, leg.foot, w.powf(1.0 / LEG_DEPTH[2]), s.local[leg.foot as usize].rotation);
+        }
+        local_to_model(skel, &s.local, &mut s.model);
+    } else {
+        local_to_model(skel, &s.local, &mut s.model);
+    }
+
+    if let Some(target) = look {
+        let (neck, head) = (rig.neck as usize, rig.head as usize);
+        let root = skel.nodes[neck].parent.map_or(Mat4::IDENTITY, |p| s.model[p as usize]);
+        let chain_local = [s.local[neck], s.local[head]];
+        let frames = [s.sampled[neck].rotation.normalize(), s.sampled[head].rotation.normalize()];
+        let limits = rig.look_axes.map(look_limit);
+        let mut rotations = [Quat::IDENTITY; 2];
+        let mut chain_model = [Mat4::IDENTITY; 2];
+        let mut job = CcdJob {
+            root,
+            local: &chain_local,
+            limits: &limits,
+            limit_frames: Some(&frames),
+            stiffness: &[1.0, 1.0],
+            target: inv_world.transform_point3(target),
+            end_offset: Vec3::ZERO,
+            aim_axis: Some(rig.head_forward),
+            max_iterations: 12,
+            tolerance: 1e-3,
+            rotations: &mut rotations,
+            model: &mut chain_model,
+        };
+        if let Ok(report) = job.run() {
+            stats.look_error_rad = Some(report.error);
+            let lw = settings.look_weight.min(1.0);
+            push(&mut out, rig.neck, LOOK_DEPTH[0] * lw, rotations[0]);
+            push(&mut out, rig.head, LOOK_DEPTH[1] * lw, rotations[1]);
+        }
+    }
+
+    if out.count == 0 {
+        return (IkInstanceGpu::NONE, stats);
+    }
+    out.pelvis_node = rig.pelvis;
+    let finite = out.pelvis_offset.iter().all(|v| v.is_finite())
+        && out.entries.iter().all(|e| e.weight.is_finite() && e.rotation.iter().all(|v| v.is_finite()));
+    if !finite {
+        return (IkInstanceGpu::NONE, IkStats::default());
+    }
+    (out, stats)
+}
+
+/// The look-at cone limit about a joint's twist axis `axis` (local space).
+pub fn look_limit(axis: Vec3) -> JointLimit {
+    let twist = LOOK_TWIST_MAX_DEG.to_radians();
+    JointLimit::Cone {
+        twist_axis: axis,
+        swing_max: LOOK_SWING_MAX_DEG.to_radians(),
+        twist_min: -twist,
+        twist_max: twist,
+    }
+}
+
+/// What [`solve_crowd`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CrowdIkStats {
+    /// Instances solved (in range and within `max_instances`).
+    pub solved: usize,
+    /// Sum of the per-instance solve times (microseconds, summed over threads).
+    pub micros_total: f64,
+}
+
+/// Which agents [`solve_crowd`] solves: the first `max_instances`, in agent order, whose root
+/// is within `range_m` of `camera`.
+pub fn select_in_range(crowd: &Crowd, camera: Vec3, settings: &IkSettings, out: &mut Vec<bool>) -> usize {
+    out.clear();
+    let r2 = settings.range_m * settings.range_m;
+    let mut taken = 0;
+    for i in 0..crowd.len() {
+        let near = crowd.world(i).w_axis.truncate().distance_squared(camera) <= r2;
+        let pick = near && taken < settings.max_instances;
+        taken += pick as usize;
+        out.push(pick);
+    }
+    taken
+}
+
+/// IK overrides of every agent, in agent order (`out.len() == crowd.len()`): [`solve`] for
+/// the agents [`select_in_range`] picks, [`IkInstanceGpu::NONE`] for the rest. Parallel over
+/// chunks of agents (rayon); every instance's result depends only on its own inputs, so the
+/// output is the same as a sequential loop's, bit for bit.
+pub fn solve_crowd(
+    model: &Model,
+    rig: &IkRig,
+    crowd: &Crowd,
+    terrain: &Terrain,
+    camera: Vec3,
+    settings: &IkSettings,
+    out: &mut Vec<IkInstanceGpu>,
+) -> CrowdIkStats {
+    let mut selected = Vec::with_capacity(crowd.len());
+    let solved = select_in_range(crowd, camera, settings, &mut selected);
+    out.clear();
+    out.resize(crowd.len(), IkInstanceGpu::NONE);
+    let micros_total = out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map_init(
+            || IkScratch::new(model),
+            |scratch, (c, chunk)| {
+                let mut micros = 0.0;
+                for (k, o) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    if !selected[i] {
+                        continue;
+                    }
+                    let t0 = Instant::now();
+                    *o = solve(model, rig, crowd.world(i), &crowd.layers(i), terrain, settings, scratch).0;
+                    micros += t0.elapsed().as_secs_f64() * 1e6;
+                }
+                micros
+            },
+        )
+        .sum();
+    CrowdIkStats { solved, micros_total }
+}
+
+/// Ground contact of each foot (left, right) posed with `ik` applied (as the GPU applies it):
+/// `(error, planted)`, where `planted` is a planted weight of 1 in the animation and `error`
+/// (world m) is, for the foot's contact point (of the toe joint and the sole point below the
+/// ankle, the one lower in the animation), `|height above the terrain under it - its animated
+/// height above the animated ground|`: 0 when the animated contact is transferred exactly
+/// onto the terrain. With [`IkInstanceGpu::NONE`]: the error of plain FK.
+pub fn foot_contact_errors(
+    model: &Model,
+    rig: &IkRig,
+    world: Mat4,
+    layers: &[Layer; MAX_LAYERS],
+    terrain: &Terrain,
+    ik: &IkInstanceGpu,
+) -> Vec<(f32, bool)> {
+    let skel = &model.skeleton;
+    let n = skel.nodes.len();
+    let mut local = vec![Transform::IDENTITY; n];
+    let mut anim = vec![Mat4::IDENTITY; n];
+    let mut posed = vec![Mat4::IDENTITY; n];
+    sample_blended(skel, &model.clips, layers, &mut local);
+    local_to_model(skel, &local, &mut anim);
+    apply_overrides(&mut local, ik);
+    local_to_model(skel, &local, &mut posed);
+    let root_y = world.w_axis.y;
+    let scale = world.y_axis.truncate().length();
+    rig.legs
+        .iter()
+        .map(|leg| {
+            let sole = |m: &[Mat4]| world.transform_point3(m[leg.foot as usize].transform_point3(leg.sole));
+            let toe = |m: &[Mat4]| world.transform_point3(m[leg.toe as usize].w_axis.truncate());
+            let (a_sole, a_toe) = (sole(&anim), toe(&anim));
+            let planted = plant_weight(a_sole.y.min(a_toe.y) - root_y, leg.length * scale) >= 1.0;
+            let (a, p) = if a_toe.y < a_sole.y { (a_toe, toe(&posed)) } else { (a_sole, sole(&posed)) };
+            let err = ((p.y - terrain.height(p.x, p.z)) - (a.y - root_y)).abs();
+            (err, planted)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::asset::builtin;
+    use crate::crowd::blend_space::BlendSpace;
+    use crate::crowd::rng::Rng;
+    use crate::crowd::scene::{parse, Scene, TerrainDesc};
+    use std::path::Path;
+
+    const DT: f32 = 1.0 / 60.0;
+
+    fn scene(terrain: &str, extra: &str) -> Scene {
+        let text = format!("[terrain]\n{terrain}\n[[crowd]]\ncharacter = \"builtin:humanoid\"\n{extra}");
+        parse(&text, Path::new("t.toml")).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A crowd of the built-in on hills with slopes of roughly 10-25 degrees where it walks.
+    fn hilly() -> (Model, IkRig, Scene, Terrain, Crowd) {
+        let s = scene(
+            "size = 80.0\nheight = 5.0\nhills = 14.0\nseed = 11",
+            "count = 120\nplacement = \"disc\"\nspacing = 2.2\nspeed = [1.0, 1.6]\nstop_time = [1.0, 2.0]\n\
+             walk_time = [20.0, 30.0]",
+        );
+        let model = builtin::build_humanoid();
+        let rig = IkRig::from_model(&model).unwrap();
+        let terrain = Terrain::new(&s.terrain);
+        let space = BlendSpace::from_model(&model, &s.crowds[0]).unwrap();
+        let crowd = Crowd::new(&s.crowds[0], &terrain, space, 3);
+        (model, rig, s, terrain, crowd)
+    }
+
+    fn stats(mut v: Vec<f32>) -> (f32, f32, f32) {
+        v.sort_by(f32::total_cmp);
+        let at = |q: f32| v[((v.len() - 1) as f32 * q).round() as usize];
+        (at(0.5), at(0.95), v[v.len() - 1])
+    }
+
+    fn slope_deg(t: &Terrain, p: Vec3) -> f32 {
+        t.normal(p.x, p.z).dot(Vec3::Y).clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    #[test]
+    fn foot_ik_rig_from_builtin_names() {
+        let model = builtin::build_humanoid();
+        let rig = IkRig::from_model(&model).unwrap();
+        let skel = &model.skeleton;
+        assert_eq!(skel.nodes[rig.pelvis as usize].name, "hips");
+        assert_eq!(skel.nodes[rig.legs[0].foot as usize].name, "foot.L");
+        assert_eq!(skel.nodes[rig.legs[1].toe as usize].name, "toe.R");
+        assert!((rig.legs[0].length - 0.84).abs() < 1e-4, "{}", rig.legs[0].length);
+        assert!((rig.legs[1].rest_height - 0.08).abs() < 1e-4);
+        let mut broken = model.clone();
+        broken.skeleton.nodes[rig.neck as usize].name = "collar".into();
+        assert!(IkRig::from_model(&broken).is_none());
+    }
+
+    #[test]
+    fn foot_ik_contact_on_slopes_beats_ik_off() {
+        let (model, rig, _s, terrain, mut crowd) = hilly();
+        let settings = IkSettings { range_m: 25.0, ..IkSettings::default() };
+        let camera = Vec3::new(0.0, terrain.height(0.0, 0.0) + 1.7, 0.0);
+        let mut scratch = IkScratch::new(&model);
+        let (mut on, mut off, mut on_slope, mut off_slope, mut slopes) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut micros = 0.0;
+        let mut solves = 0usize;
+        let leg = rig.legs[0].length;
+        for _ in 0..60 {
+            crowd.update(DT, &terrain);
+        }
+        for _ in 0..12 {
+            for _ in 0..7 {
+                crowd.update(DT, &terrain);
+            }
+            for i in 0..crowd.len() {
+                let (world, layers) = (crowd.world(i), crowd.layers(i));
+                if world.w_axis.truncate().distance(camera) > settings.range_m {
+                    continue;
+                }
+                let t0 = Instant::now();
+                let (ik, st) = solve(&model, &rig, world, &layers, &terrain, &settings, &mut scratch);
+                micros += t0.elapsed().as_secs_f64() * 1e6;
+                solves += 1;
+                assert!(!st.drop_clamped, "agent {i}: {st:?}");
+                let e_on = foot_contact_errors(&model, &rig, world, &layers, &terrain, &ik);
+                let e_off = foot_contact_errors(&model, &rig, world, &layers, &terrain, &IkInstanceGpu::NONE);
+                for (f, (&(a, planted), &(b, _))) in e_on.iter().zip(&e_off).enumerate() {
+                    if !planted {
+                        continue;
+                    }
+                    let ankle = world.transform_point3(scratch.anim[rig.legs[f].foot as usize].w_axis.truncate());
+                    let slope = slope_deg(&terrain, ankle);
+                    assert!(
+                        a < 0.02 && a / leg < 0.025,
+                        "agent {i} foot {f}: IK-on contact error {a} m (slope {slope})"
+                    );
+                    on.push(a);
+                    off.push(b);
+                    slopes.push(slope);
+                    if slope >= 10.0 {
+                        on_slope.push(a);
+                        off_slope.push(b);
+                    }
+                }
+            }
+        }
+        assert!(on.len() > 500 && on_slope.len() > 100, "{} planted samples, {} on slopes", on.len(), on_slope.len());
+        let cm = |(a, b, c): (f32, f32, f32)| {
+            format!(
+                "median {:.2} cm, p95 {:.2} cm, max {:.2} cm (leg fraction {:.4} / {:.4} / {:.4})",
+                a * 100.0,
+                b * 100.0,
+                c * 100.0,
+                a / leg,
+                b / leg,
+                c / leg
+            )
+        };
+        let (s_on, s_off) = (stats(on.clone()), stats(off.clone()));
+        let (ss_on, ss_off) = (stats(on_slope.clone()), stats(off_slope.clone()));
+        let sl = stats(slopes);
+        println!("planted samples: {} ({} on slopes >= 10 deg); slope under planted feet median {:.1} deg, p95 {:.1}, max {:.1}", on.len(), on_slope.len(), sl.0, sl.1, sl.2);
+        println!("IK on,  all planted:   {}", cm(s_on));
+        println!("IK off, all planted:   {}", cm(s_off));
+        println!("IK on,  slopes >= 10:  {}", cm(ss_on));
+        println!("IK off, slopes >= 10:  {}", cm(ss_off));
+        println!("solve: {:.1} us per instance over {solves} solves (release, shared machine)", micros / solves as f64);
+        assert!(s_on.2 < 0.02);
+        assert!(ss_on.0 < ss_off.0 && ss_on.1 < ss_off.1 && ss_on.2 < ss_off.2);
+        assert!(ss_off.0 > 5.0 * ss_on.0.max(1e-3), "IK off should be clearly worse on slopes");
+    }
+
+    #[test]
+    fn foot_ik_flat_ground_keeps_the_animation() {
+        let s = scene("height = 0.0", "count = 30\nspeed = [1.2, 1.6]");
+        let model = builtin::build_humanoid();
+        let rig = IkRig::from_model(&model).unwrap();
+        let terrain = Terrain::new(&s.terrain);
+        let space = BlendSpace::from_model(&model, &s.crowds[0]).unwrap();
+        let mut crowd = Crowd::new(&s.crowds[0], &terrain, space, 1);
+        let mut scratch = IkScratch::new(&model);
+        let n = model.skeleton.nodes.len();
+        for _ in 0..40 {
+            crowd.update(DT, &terrain);
+            for i in 0..crowd.len() {
+                let (world, layers) = (crowd.world(i), crowd.layers(i));
+                let (ik, st) = solve(&model, &rig, world, &layers, &terrain, &IkSettings::default(), &mut scratch);
+                assert_eq!(st.pelvis_drop_m, 0.0, "{st:?}");
+                let mut local = scratch.sampled.clone();
+                apply_overrides(&mut local, &ik);
+                let mut m = vec![Mat4::IDENTITY; n];
+                local_to_model(&model.skeleton, &local, &mut m);
+                for j in 0..n {
+                    let d = m[j].w_axis.distance(scratch.anim[j].w_axis);
+                    assert!(d < 2e-3, "agent {i} joint {j} moved {d} m on flat ground");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn foot_ik_unreachable_targets_extend_legs_without_nan() {
+        let model = builtin::build_humanoid();
+        let rig = IkRig::from_model(&model).unwrap();
+        let terrain = Terrain::new(&TerrainDesc { size: 50.0, resolution: 8, height: 3.0, hills: 10.0, seed: 2 });
+        let walk = model.find_clip("walk").unwrap() as u32;
+        let dur = model.clips[walk as usize].duration;
+        let mut scratch = IkScratch::new(&model);
+        let n = model.skeleton.nodes.len();
+        for (k, lift) in [5.0f32, 50.0, -5.0, 1e6].into_iter().enumerate() {
+            for step in 0..8 {
+                let layers = [
+                    Layer { clip: walk, time: dur * step as f32 / 8.0, weight: 1.0 },
+                    Layer::default(),
+                    Layer::default(),
+                    Layer::default(),
+                ];
+                let (x, z) = (3.0 * k as f32, -2.0 + step as f32);
+                let world = Mat4::from_rotation_translation(
+                    Quat::from_rotation_y(0.3 * step as f32),
+                    Vec3::new(x, terrain.height(x, z) + lift, z),
+                );
+                let (ik, st) = solve(&model, &rig, world, &layers, &terrain, &IkSettings::default(), &mut scratch);
+                let bits: &[f32] = bytemuck::cast_slice(std::slice::from_ref(&ik));
+                assert!(bits.iter().all(|v| v.is_finite()), "lift {lift}: NaN in {ik:?}");
+                let off = Vec3::from_slice(&ik.pelvis_offset[..3]);
+                assert!(off.length() <= MAX_DROP_FRAC * rig.legs[0].length + 1e-4, "lift {lift}: offset {off}");
+                if lift > 0.0 {
+                    assert!(st.drop_clamped, "lift {lift}: {st:?}");
+                    let mut local = scratch.sampled.clone();
+                    apply_overrides(&mut local, &ik);
+                    let mut m = vec![Mat4::IDENTITY; n];
+                    local_to_model(&model.skeleton, &local, &mut m);
+                    for (f, leg) in rig.legs.iter().enumerate() {
+                        if st.planted[f] < 1.0 {
+                            continue;
+                        }
+                        let hip = m[leg.thigh as usize].w_axis.truncate();
+                        let ankle = m[leg.foot as usize].w_axis.truncate();
+                        let ext = hip.distance(ankle) / leg.length;
+                        assert!(ext > 0.99, "lift {lift} foot {f}: leg extended to {ext} of its length");
+                        assert!(ankle.y < hip.y, "leg points down");
+                    }
+                } else {
+                    assert_eq!(st.pelvis_drop_m, 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn foot_ik_look_at_stays_within_joint_limits() {
+        let model = builtin::build_humanoid();
+        let rig = IkRig::from_model(&model).unwrap();
+        let terrain = Terrain::new(&TerrainDesc { size: 50.0, resolution: 8, height: 2.0, hills: 10.0, seed: 4 });
+        let walk = model.find_clip("walk").unwrap() as u32;
+        let idle = model.find_clip("idle").unwrap() as u32;
+        let mut rng = Rng::new(9, 1);
+        let mut scratch = IkScratch::new(&model);
+        let limits = rig.look_axes.map(look_limit);
+        let (mut worst, mut turned) = (0.0f32, 0);
+        for trial in 0..400 {
+            let layers = [
+                Layer { clip: walk, time: rng.range(0.0, 1.0), weight: rng.range(0.0, 1.0) },
+                Layer { clip: idle, time: rng.range(0.0, 2.0), weight: rng.range(0.01, 1.0) },
+                Layer::default(),
+                Layer::default(),
+            ];
+            let (x, z) = (rng.range(-10.0, 10.0), rng.range(-10.0, 10.0));
+            let world = Mat4::from_rotation_translation(
+                Quat::from_rotation_y(rng.range(-3.0, 3.0)),
+                Vec3::new(x, terrain.height(x, z), z),
+            );
+            let dir = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize_or(Vec3::Z);
+            let target = world.transform_point3(Vec3::new(0.0, 1.6, 0.0)) + dir * rng.range(0.3, 15.0);
+            let settings = IkSettings {
+                look_at: Some(target),
+                look_weight: rng.range(0.2, 1.0),
+                foot_ik: trial % 2 == 0,
+                ..IkSettings::default()
+            };
+            let (ik, st) = solve(&model, &rig, world, &layers, &terrain, &settings, &mut scratch);
+            assert!(st.look_error_rad.is_some());
+            let mut local = scratch.sampled.clone();
+            apply_overrides(&mut local, &ik);
+            for (k, j) in [rig.neck, rig.head].into_iter().enumerate() {
+                let c = scratch.sampled[j as usize].rotation.conjugate() * local[j as usize].rotation;
+                assert!(limits[k].contains(c, 1e-3), "trial {trial}: joint {j} correction {c} outside {:?}", limits[k]);
+                worst = worst.max(crate::anim::ik::rotation_angle(c));
+            }
+            turned += (ik.count > 0) as usize;
+        }
+        println!("look-at: largest applied correction {:.1} deg", worst.to_degrees());
+        assert!(turned > 350 && worst > 0.5, "the look-at should turn the head");
+        // In reach: a target 20 degrees to the side at 3 m is looked at (head weight 1).
+        let layers =
+            [Layer { clip: idle, time: 0.0, weight: 1.0 }, Layer::default(), Layer::default(), Layer::default()];
+        let world = Mat4::from_translation(Vec3::new(0.0, terrain.height(0.0, 0.0), 0.0));
+        let head = |ik: &IkInstanceGpu, s: &IkScratch| {
+            let mut local = s.sampled.clone();
+            apply_overrides(&mut local, ik);
+            let mut m = vec![Mat4::IDENTITY; local.len()];
+            local_to_model(&model.skeleton, &local, &mut m);
+            m[rig.head as usize]
+        };
+        let eye = world.transform_point3(Vec3::new(0.0, 1.57, 0.0));
+        let target = eye + Vec3::new(20f32.to_radians().sin(), 0.0, 20f32.to_radians().cos()) * 3.0;
+        let settings = IkSettings { look_at: Some(target), foot_ik: false, ..IkSettings::default() };
+        let (ik, _) = solve(&model, &rig, world, &layers, &terrain, &settings, &mut scratch);
+        let h = head(&ik, &scratch);
+        let fwd = (world * h).transform_vector3(rig.head_forward);
+        let to = target - world.transform_point3(h.w_axis.truncate());
+        let before = world.transform_vector3(scratch.anim[rig.head as usize].transform_vector3(rig.head_forward));
+        assert!(
+            fwd.angle_between(to) < 0.5 * before.angle_between(to),
+            "{} vs {}",
+            fwd.angle_between(to),
+            before.angle_between(to)
+        );
+    }
+
+    #[test]
+    fn foot_ik_crowd_is_deterministic_and_matches_sequential() {
+        let (model, rig, _s, terrain, mut crowd) = hilly();
+        for _ in 0..30 {
+            crowd.update(DT, &terrain);
+        }
+        let camera = Vec3::new(2.0, 3.0, -1.0);
+        let settings = IkSettings { look_at: Some(camera), ..IkSettings::default() };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let sa = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut a);
+        let sb = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut b);
+        assert_eq!(a.len(), crowd.len());
+        assert!(sa.solved > 20 && sa.solved == sb.solved, "{sa:?}");
+        let bytes = |v: &[IkInstanceGpu]| bytemuck::cast_slice::<IkInstanceGpu, u8>(v).to_vec();
+        assert_eq!(bytes(&a), bytes(&b));
+        let mut sel = Vec::new();
+        select_in_range(&crowd, camera, &settings, &mut sel);
+        let mut scratch = IkScratch::new(&model);
+        let seq: Vec<IkInstanceGpu> = (0..crowd.len())
+            .map(|i| {
+                if sel[i] {
+                    solve(&model, &rig, crowd.world(i), &crowd.layers(i), &terrain, &settings, &mut scratch).0
+                } else {
+                    IkInstanceGpu::NONE
+                }
+            })
+            .collect();
+        assert_eq!(bytes(&a), bytes(&seq));
+        println!(
+            "crowd: {} solved, {:.1} us per instance (rayon, release, shared machine)",
+            sa.solved,
+            sa.micros_total / sa.solved as f64
+        );
+    }
+
+    #[test]
+    fn foot_ik_out_of_range_is_none() {
+        let (model, rig, _s, terrain, mut crowd) = hilly();
+        crowd.update(DT, &terrain);
+        let mut out = Vec::new();
+        let far = Vec3::new(1e4, 0.0, 1e4);
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, far, &IkSettings::default(), &mut out);
+        assert_eq!((st.solved, out.len()), (0, crowd.len()));
+        assert!(out.iter().all(|o| *o == IkInstanceGpu::NONE));
+        // Camera on agent 0 with a 6 m range: only agents within 6 m are solved.
+        let camera = crowd.world(0).w_axis.truncate();
+        let settings = IkSettings { range_m: 6.0, ..IkSettings::default() };
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out);
+        assert!(st.solved >= 1);
+        for (i, o) in out.iter().enumerate() {
+            let d = crowd.world(i).w_axis.truncate().distance(camera);
+            if d > 6.0 {
+                assert_eq!(*o, IkInstanceGpu::NONE, "agent {i} at {d} m");
+            } else {
+                assert!(o.count > 0, "agent {i} at {d} m in range but not solved");
+            }
+        }
+        // max_instances: only the first 3 in range.
+        let settings = IkSettings { range_m: 1e3, max_instances: 3, ..IkSettings::default() };
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out);
+        assert_eq!(st.solved, 3);
+        assert!(out[3..].iter().all(|o| *o == IkInstanceGpu::NONE));
+        assert!(out[..3].iter().all(|o| o.count > 0));
+    }
+}
