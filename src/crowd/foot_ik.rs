@@ -132,7 +132,7 @@ impl IkRig {
                 return None;
             }
             let length = pos(thigh).distance(pos(shin)) + pos(shin).distance(pos(foot));
-            if !(length > 1e-4) {
+            if length.is_nan() || length <= 1e-4 {
                 return None;
             }
             let rest_height = pos(foot).y.max(0.0);
@@ -149,7 +149,7 @@ impl IkRig {
         };
         let legs = [leg("L")?, leg("R")?];
         let (pelvis, neck, head) = (find("hips")?, find("neck")?, find("head")?);
-        if !child_of(head, neck) || skel.nodes[pelvis as usize].parent.is_none() && pelvis != 0 {
+        if !child_of(head, neck) {
             return None;
         }
         let neck_dir = (pos(head) - pos(neck)).normalize_or(Vec3::Y);
@@ -690,8 +690,8 @@ mod tests {
                 apply_overrides(&mut local, &ik);
                 let mut m = vec![Mat4::IDENTITY; n];
                 local_to_model(&model.skeleton, &local, &mut m);
-                for j in 0..n {
-                    let d = m[j].w_axis.distance(scratch.anim[j].w_axis);
+                for (j, (a, b)) in m.iter().zip(&scratch.anim).enumerate() {
+                    let d = a.w_axis.distance(b.w_axis);
                     assert!(d < 2e-3, "agent {i} joint {j} moved {d} m on flat ground");
                 }
             }
