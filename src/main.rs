@@ -31,6 +31,13 @@ enum LodMode {
     Compare,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum IkMode {
+    On,
+    Off,
+    Compare,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// List Vulkan devices with driver names and versions.
@@ -135,6 +142,20 @@ enum Cmd {
         /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
         #[arg(long)]
         pool_vertices: Option<u64>,
+        /// CPU IK corrections (two-bone foot placement on the terrain, heads turned to the
+        /// camera with CCD) for instances near the camera, computed one frame ahead while
+        /// the GPU works; compare: also run without IK and report the overlap.
+        #[arg(long, value_enum, default_value = "on")]
+        ik: IkMode,
+        /// IK range: metres from the camera.
+        #[arg(long, default_value_t = 25.0)]
+        ik_range: f32,
+        /// Most instances solved per frame (the first ones in range).
+        #[arg(long, default_value_t = 512)]
+        ik_max: usize,
+        /// Also measure with these IK instance caps, e.g. 0,64,256,1024.
+        #[arg(long, value_delimiter = ',')]
+        ik_sweep: Vec<usize>,
     },
     /// Bake a tangent-space normal map (and optionally ambient occlusion) from a high-detail
     /// mesh onto a low one's UV atlas, in the MikkTSpace basis the renderer uses: rays from the
@@ -197,6 +218,10 @@ fn run(cli: Cli) -> horde::Result<()> {
             lod_error_px,
             anim_every,
             pool_vertices,
+            ik,
+            ik_range,
+            ik_max,
+            ik_sweep,
         } => jobs::bench::run(&BenchArgs {
             scene,
             frames,
@@ -221,6 +246,13 @@ fn run(cli: Cli) -> horde::Result<()> {
                 anim_every: anim_every.map(|v| [v[0], v[1], v[2], v[3]]),
                 pool_vertices,
             },
+            ik: (ik != IkMode::Off).then(|| horde::crowd::foot_ik::IkSettings {
+                range_m: ik_range,
+                max_instances: ik_max,
+                ..Default::default()
+            }),
+            ik_compare: ik == IkMode::Compare,
+            ik_sweep,
             gpu,
         }),
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),

@@ -57,7 +57,13 @@ impl LodChoice {
         if anim_every.iter().any(|n| !(1..=16).contains(n)) {
             return Err(usage("--anim-every: each must be 1 to 16 frames"));
         }
-        let opts = CullOptions { lod_px: self.lod_px, lod_error_px: error_px, anim_every, pool_vertices: self.pool_vertices, ..Default::default() };
+        let opts = CullOptions {
+            lod_px: self.lod_px,
+            lod_error_px: error_px,
+            anim_every,
+            pool_vertices: self.pool_vertices,
+            ..Default::default()
+        };
         Ok((opts, mode == LodMode::Compare))
     }
 }
@@ -77,6 +83,12 @@ pub struct BenchArgs {
     pub memory_budget_mib: Option<u64>,
     /// Culling and LOD: command-line choices over the scene's `[lod]`.
     pub lod: LodChoice,
+    /// CPU IK corrections: None = off; Some = on with these settings.
+    pub ik: Option<crate::crowd::foot_ik::IkSettings>,
+    /// Also run without IK to measure how much of it the GPU hides.
+    pub ik_compare: bool,
+    /// Also run with these IK instance caps (frames: --sweep-frames).
+    pub ik_sweep: Vec<usize>,
     pub gpu: GpuArgs,
 }
 
@@ -164,10 +176,34 @@ pub struct LodLevelReport {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct IkReport {
-    pub implemented: bool,
+    /// IK corrections were computed (two-bone foot placement, CCD look-at) and applied.
+    pub enabled: bool,
+    /// CPU IK wall time per frame (rayon workers), ms.
     pub median_ms: f64,
     pub p95_ms: f64,
-    pub note: String,
+    /// Mean instances solved per frame (in range of the camera, at most --ik-max).
+    pub instances: f64,
+    /// Median IK time per solved instance, microseconds.
+    pub per_instance_us: f64,
+}
+
+/// How much of the CPU IK work the GPU hides: the same scene run with IK and without.
+#[derive(Clone, Debug, Serialize)]
+pub struct IkOverlapReport {
+    pub frame_with_ik_ms: f64,
+    pub frame_without_ik_ms: f64,
+    pub ik_ms: f64,
+    /// 1 - (frame with IK - frame without IK) / IK time: 1 = fully hidden, 0 = fully added.
+    pub overlap: f64,
+}
+
+/// One point of the sweep over the number of IK instances.
+#[derive(Clone, Debug, Serialize)]
+pub struct IkSweepPoint {
+    pub max_instances: usize,
+    pub instances: f64,
+    pub ik_ms: f64,
+    pub frame_ms: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -234,6 +270,10 @@ pub struct Report {
     pub lod_off: Option<PointReport>,
     /// Frame wall median with LOD off / with LOD on.
     pub lod_speedup: Option<f64>,
+    /// With --ik compare: the run without IK and the overlap.
+    pub ik_overlap: Option<IkOverlapReport>,
+    /// With --ik-sweep: IK cost against the number of IK instances.
+    pub ik_sweep: Vec<IkSweepPoint>,
 }
 
 pub fn cpu_model() -> String {
@@ -318,6 +358,7 @@ fn measure(
         Vec::new()
     };
     let mut cpu_inst: Vec<CpuInstance> = Vec::new();
+    let (mut ik_ms, mut ik_solved) = (Vec::new(), Vec::new());
     let (mut gpu_times, mut starts, mut updates) = (Vec::<FrameTimes>::new(), Vec::new(), Vec::new());
     let mut cpu_stage: Vec<Vec<f64>> = vec![Vec::new(); CPU_STAGES.len()];
     let pb = progress((warmup + frames) as u64, format!("{} instances", run.total_instances()));
@@ -327,11 +368,20 @@ fn measure(
         starts.push(t0);
         run.update(dt);
         let t_update = t0.elapsed().as_secs_f64() * 1e3;
+        // The IK for this frame runs while the GPU still works on the previous one (two
+        // frames in flight): that is the overlap the report measures.
+        let ikf = run.solve_ik();
+        if measured {
+            ik_ms.push(ikf.ms);
+            ik_solved.push(ikf.solved as f64);
+        }
         if let Some(r) = renderer.as_mut() {
             let consts = run.frame_constants(w, h);
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
-            if let Some(t) = r.submit(&consts, &run.instance_slices(), true)? {
+            let ik_lists = run.ik_slices();
+            let ik = run.ik_settings.is_some().then_some(ik_lists.as_slice());
+            if let Some(t) = r.submit_with_ik(&consts, &run.instance_slices(), ik, true)? {
                 if f >= warmup + 2 {
                     gpu_times.push(t);
                 }
@@ -410,11 +460,16 @@ fn measure(
         frame_ms: FrameMs { median: wall.median_ms, p95: wall.p95_ms },
         frame_wall: wall,
         cpu_crowd_update: stats(&updates),
-        cpu_ik: IkReport {
-            implemented: false,
-            median_ms: 0.0,
-            p95_ms: 0.0,
-            note: "IK corrections are not implemented yet: zero by construction".into(),
+        cpu_ik: {
+            let st = stats(&ik_ms);
+            let n = ik_solved.iter().sum::<f64>() / ik_solved.len().max(1) as f64;
+            IkReport {
+                enabled: run.ik_settings.is_some(),
+                median_ms: st.median_ms,
+                p95_ms: st.p95_ms,
+                instances: n,
+                per_instance_us: if n > 0.0 { st.median_ms * 1e3 / n } else { 0.0 },
+            }
         },
         cpu: cpu_report,
         memory: MemoryReport::from(renderer.as_ref().map(|r| &r.memory).unwrap_or(&memory)),
@@ -551,6 +606,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let (cull, compare_lod_off) = a.lod.resolve(&scene)?;
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
+    run.ik_settings = a.ik;
     let ctx = open_context(&a.gpu)?;
     let result = (|| {
         let main = measure(&ctx, &mut run, a, cull, frames, warmup, w, h, true)?;
@@ -561,17 +617,44 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             let mut r = SceneRun::new(sc)?;
             sweep.push(measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
         }
+        let ik_overlap = match (a.ik_compare, a.ik) {
+            (true, Some(_)) => {
+                let mut r = SceneRun::new(base.clone())?;
+                let without = measure(&ctx, &mut r, a, cull, frames, warmup, w, h, false)?.point;
+                let (with, ik_ms) = (main.point.frame_wall.median_ms, main.point.cpu_ik.median_ms);
+                let overlap = if ik_ms > 0.0 { 1.0 - (with - without.frame_wall.median_ms) / ik_ms } else { 1.0 };
+                Some(IkOverlapReport {
+                    frame_with_ik_ms: with,
+                    frame_without_ik_ms: without.frame_wall.median_ms,
+                    ik_ms,
+                    overlap,
+                })
+            }
+            _ => None,
+        };
+        let mut ik_sweep = Vec::new();
+        for &n in &a.ik_sweep {
+            let mut r = SceneRun::new(base.clone())?;
+            r.ik_settings = Some(crate::crowd::foot_ik::IkSettings { max_instances: n, ..a.ik.unwrap_or_default() });
+            let p = measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point;
+            ik_sweep.push(IkSweepPoint {
+                max_instances: n,
+                instances: p.cpu_ik.instances,
+                ik_ms: p.cpu_ik.median_ms,
+                frame_ms: p.frame_wall.median_ms,
+            });
+        }
         let off = if compare_lod_off {
             let mut r = SceneRun::new(base.clone())?;
             Some(measure(&ctx, &mut r, a, CullOptions::off(), frames, warmup, w, h, false)?.point)
         } else {
             None
         };
-        Ok::<_, crate::Error>((main, sweep, off))
+        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep))
     })();
     let info = ctx.info.clone();
     close_context(ctx)?;
-    let (main, sweep, lod_off) = result?;
+    let (main, sweep, lod_off, ik_overlap, ik_sweep) = result?;
     let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
     let p = main.point;
     let report = Report {
@@ -598,6 +681,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         lod: p.lod,
         lod_off,
         lod_speedup,
+        ik_overlap,
+        ik_sweep,
         foot_sliding: sliding(&run),
         animation_lod: if cull.lod { anim_lod_errors(&base, &[2, 4])? } else { Vec::new() },
         sweep,
@@ -652,7 +737,27 @@ fn print_report(r: &Report) {
     row("gpu total", &r.gpu_total);
     row("frame wall", &r.frame_wall);
     row("cpu crowd update", &r.cpu_crowd_update);
-    println!("{:<18} {:>10} (not implemented yet)", "cpu ik", "0");
+    let ik = &r.cpu_ik;
+    if ik.enabled {
+        println!(
+            "{:<18} {:>10.3} {:>10.3}   ({:.1} instances, {:.1} us each)",
+            "cpu ik", ik.median_ms, ik.p95_ms, ik.instances, ik.per_instance_us
+        );
+    } else {
+        println!("{:<18} {:>10} (IK off)", "cpu ik", "-");
+    }
+    if let Some(o) = &r.ik_overlap {
+        println!(
+            "ik overlap: frame {:.1} ms with IK, {:.1} ms without, IK {:.2} ms: overlap {:.2}",
+            o.frame_with_ik_ms, o.frame_without_ik_ms, o.ik_ms, o.overlap
+        );
+    }
+    for p in &r.ik_sweep {
+        println!(
+            "ik sweep: cap {:>5}: {:.1} instances, IK {:.2} ms, frame {:.1} ms",
+            p.max_instances, p.instances, p.ik_ms, p.frame_ms
+        );
+    }
     if let Some(c) = &r.cpu {
         for (n, s) in CPU_STAGES.iter().filter_map(|n| c.stages.get(*n).map(|s| (n, s))) {
             let ratio = c.gpu_over_cpu.get(*n).map(|x| format!("  gpu/cpu {x:.2}")).unwrap_or_default();

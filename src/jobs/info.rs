@@ -83,12 +83,20 @@ pub fn describe(m: &Model) -> String {
         );
     }
     let ratios = crate::asset::lod::DEFAULT_LOD_RATIOS;
-    let _ = writeln!(s, "LODs (meshoptimizer, targets {:?} of the triangles; error relative to the mesh extent):", ratios);
+    let _ =
+        writeln!(s, "LODs (meshoptimizer, targets {:?} of the triangles; error relative to the mesh extent):", ratios);
     for (pi, p) in m.primitives.iter().enumerate() {
         let lods = crate::asset::lod::generate_lods(p, &ratios);
         let mut line = format!("  primitive {pi}: LOD0 {} triangles", p.indices.len() / 3);
         for (l, lod) in lods.iter().enumerate() {
-            let _ = write!(line, ", LOD{} {} ({} vertices, error {:.4})", l + 1, lod.triangle_count, lod.vertices.len(), lod.error);
+            let _ = write!(
+                line,
+                ", LOD{} {} ({} vertices, error {:.4})",
+                l + 1,
+                lod.triangle_count,
+                lod.vertices.len(),
+                lod.error
+            );
         }
         let _ = writeln!(s, "{line}");
     }

@@ -5,12 +5,13 @@ use crate::anim::{Layer, MAX_LAYERS};
 use crate::asset::Model;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
+use crate::crowd::foot_ik::{solve_crowd, IkRig, IkSettings};
 use crate::crowd::scene::{auto_frame, Scene};
 use crate::crowd::terrain::Terrain;
 use crate::error::{usage, Result};
 use crate::jobs::cpu_path::CpuInstance;
 use crate::jobs::render::tint;
-use crate::passes::types::{FrameGpu, InstanceGpu};
+use crate::passes::types::{FrameGpu, IkInstanceGpu, InstanceGpu};
 use bytemuck::Zeroable;
 use glam::{Mat4, Vec3};
 use std::path::Path;
@@ -50,6 +51,17 @@ pub struct SceneRun {
     pairs: Vec<(Mat4, [Layer; MAX_LAYERS])>,
     /// Camera eye and target (world), fixed at the start.
     camera: (Vec3, Vec3),
+    /// IK corrections per crowd (empty lists when off or the character has no rig).
+    pub ik: Vec<Vec<IkInstanceGpu>>,
+    ik_rigs: Vec<Option<IkRig>>,
+    pub ik_settings: Option<IkSettings>,
+}
+
+/// What one frame's IK cost: wall milliseconds (rayon workers) and instances solved.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IkFrame {
+    pub ms: f64,
+    pub solved: usize,
 }
 
 impl SceneRun {
@@ -66,8 +78,20 @@ impl SceneRun {
             models.push(model);
         }
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
-        let mut run =
-            SceneRun { scene, models, terrain, crowds, instances, pairs: Vec::new(), camera: (Vec3::ZERO, Vec3::ONE) };
+        let ik_rigs = models.iter().map(IkRig::from_model).collect();
+        let ik = crowds.iter().map(|_| Vec::new()).collect();
+        let mut run = SceneRun {
+            scene,
+            models,
+            terrain,
+            crowds,
+            instances,
+            pairs: Vec::new(),
+            camera: (Vec3::ZERO, Vec3::ONE),
+            ik,
+            ik_rigs,
+            ik_settings: None,
+        };
         run.camera = run.place_camera();
         run.write_instances();
         Ok(run)
@@ -106,6 +130,42 @@ impl SceneRun {
                 weight: g.layers[k].weight,
             }),
         }));
+    }
+
+    /// Solve the IK corrections of this frame's poses (on rayon's workers) for every crowd
+    /// whose character has a rig; instances out of range get none. Heads look at the camera.
+    pub fn solve_ik(&mut self) -> IkFrame {
+        let Some(settings) = &self.ik_settings else { return IkFrame::default() };
+        let mut settings = *settings;
+        settings.look_at = Some(self.camera.0);
+        let t0 = std::time::Instant::now();
+        let mut solved = 0;
+        for (ci, crowd) in self.crowds.iter().enumerate() {
+            match &self.ik_rigs[ci] {
+                Some(rig) => {
+                    let st = solve_crowd(
+                        &self.models[ci],
+                        rig,
+                        crowd,
+                        &self.terrain,
+                        self.camera.0,
+                        &settings,
+                        &mut self.ik[ci],
+                    );
+                    solved += st.solved;
+                }
+                None => self.ik[ci].clear(),
+            }
+        }
+        IkFrame { ms: t0.elapsed().as_secs_f64() * 1e3, solved }
+    }
+
+    pub fn ik_slices(&self) -> Vec<&[IkInstanceGpu]> {
+        self.ik.iter().map(|v| v.as_slice()).collect()
+    }
+
+    pub fn camera_eye(&self) -> Vec3 {
+        self.camera.0
     }
 
     pub fn instance_slices(&self) -> Vec<&[InstanceGpu]> {
