@@ -156,6 +156,45 @@ enum Cmd {
         #[arg(long)]
         max_distance: Option<f32>,
     },
+    /// Render variants of one scene side by side as a labelled grid PNG, to see what a
+    /// technique changes.
+    ///
+    /// Writes OUT/EXPERIMENT.png, plus OUT/EXPERIMENT-diff.png (|A - B| x 4) where a difference
+    /// image helps; `all` renders every experiment and writes OUT/index.html explaining them.
+    /// Each cell's caption gives the triangle count and the GPU times measured on this run.
+    ///
+    /// Experiments:
+    ///
+    ///   lighting       the built-in humanoid close up, per-vertex (Gouraud) vs per-pixel lighting
+    ///                  with the normal map; difference image.
+    ///
+    ///   normal-map     the low mesh without its normal map, with the baked map, and the
+    ///                  1.1M-triangle builtin:humanoid-high it was baked from; triangle counts and
+    ///                  GPU draw times.
+    ///
+    ///   interpolation  one joint at one time, three ways: slerp (the GPU sampler), component-wise
+    ///                  lerp of rotation matrices (not re-orthonormalised: the arm shrinks and
+    ///                  shears) and nlerp, on a two-key 150-degree arm swing at t = 0.3.
+    ///
+    ///   long-arc       slerp the short way vs the long way between two keys with dot < 0, at
+    ///                  t = 0, 0.25, 0.5, 0.75, 1.
+    ///
+    ///   lod            one character at LOD0..LOD3 with triangle counts and simplifier errors, and
+    ///                  a crowd tinted by the LOD the GPU chose (red 0, yellow 1, green 2, blue 3).
+    ///
+    ///   ccd            CCD vs two-bone vs FABRIK reaching one target with the left arm, drawn as
+    ///                  lines, with each joint's rotation: CCD loads the joints near the hand.
+    #[command(verbatim_doc_comment)]
+    Compare {
+        /// lighting, normal-map, interpolation, long-arc, lod, ccd, or all.
+        experiment: String,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out/compare", value_name = "DIR")]
+        out: PathBuf,
+        /// Size of each cell, WIDTHxHEIGHT (at most 4096x4096).
+        #[arg(long, default_value = "400x400")]
+        size: String,
+    },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
         out: PathBuf,
@@ -214,6 +253,9 @@ fn run(cli: Cli) -> horde::Result<()> {
             compare_lod_off: lod == LodMode::Compare,
             gpu,
         }),
+        Cmd::Compare { experiment, out, size } => {
+            jobs::compare::run(&jobs::compare::CompareArgs { experiment, out, size, gpu })
+        }
         Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),
         Cmd::BakeNormals { high, low, out, size, ao, max_distance } => {
             if !(16..=16384).contains(&size) {

@@ -2,6 +2,7 @@
 //! outputs only once everything has succeeded.
 
 pub mod bench;
+pub mod compare;
 pub mod cpu_path;
 pub mod devices;
 pub mod export;
