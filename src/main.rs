@@ -174,7 +174,7 @@ enum Cmd {
     ///
     ///   interpolation  one joint at one time, three ways: slerp (the GPU sampler), component-wise
     ///                  lerp of rotation matrices (not re-orthonormalised: the arm shrinks and
-    ///                  shears) and nlerp, on a two-key 150-degree arm swing at t = 0.3.
+    ///                  shears) and nlerp, on a two-key 150-degree arm swing at its midpoint.
     ///
     ///   long-arc       slerp the short way vs the long way between two keys with dot < 0, at
     ///                  t = 0, 0.25, 0.5, 0.75, 1.

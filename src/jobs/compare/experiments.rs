@@ -207,7 +207,7 @@ fn sweep_view(model: &Model, c: u32, aspect: f32) -> View {
 /// 3. Slerp (GPU) vs component-wise lerp of rotation matrices vs nlerp.
 pub fn interpolation(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let angle = 150f32;
-    let t = 0.3;
+    let t = 0.5;
     let (model, c) = with_arm_clip(Quat::IDENTITY, Quat::from_rotation_z(angle.to_radians()))?;
     let aspect = w as f32 / h as f32;
     let view = sweep_view(&model, c, aspect);
@@ -231,15 +231,19 @@ pub fn interpolation(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         palette(&model, clip_ref, t, Interp::MatrixLerp)[model.skeleton.find("upper_arm.L").unwrap() as usize],
     )
     .determinant();
+    let (k0, k1) = (Quat::IDENTITY, Quat::from_rotation_z(angle.to_radians()));
+    let lag = (crate::anim::quat::slerp_short(k0, k1, 0.25).angle_between(k0)
+        - crate::anim::quat::nlerp_short(k0, k1, 0.25).angle_between(k0))
+    .to_degrees();
     let caption = format!(
         "One joint, one time, three interpolations. The clip: two keys on the left upper arm, the rest pose \
          at 0 s and a {angle:.0}° rotation about the view axis (Z) at 1 s, sampled at t = {t} s (keys far \
          apart on purpose). Left: slerp, what the GPU sampler does (the arm turns {:.0}°). Middle: each key \
          quaternion turned into a 3x3 matrix and the two matrices lerped component-wise, without \
          re-orthonormalising: the result is no rotation, so the arm (and everything below it) shrinks and \
-         shears in the plane of the swing (determinant {det:.2} instead of 1). Right: nlerp, which stays a \
-         rotation but runs at a slightly different angular speed (a few degrees behind slerp at this time). \
-         The matrix-lerp and nlerp poses are computed on the CPU and skinned through the renderer's palette \
+         shears in the plane of the swing (determinant {det:.2} instead of 1). Right: nlerp, which stays a rotation and at the midpoint of two keys equals slerp exactly (both \
+         are symmetric); it only runs at a different angular speed elsewhere, {lag:.1}° behind slerp at \
+         t = 0.25 on this swing. The matrix-lerp and nlerp poses are computed on the CPU and skinned through the renderer's palette \
          override.\n\nMean absolute difference over character pixels: slerp vs matrix lerp {ch_lerp:.2}, \
          slerp vs nlerp {nl:.2}.",
         angle * t
@@ -323,7 +327,7 @@ fn forced_lod(l: usize) -> [f32; 3] {
 }
 
 const LOD_TINTS: [[f32; 4]; 4] =
-    [[1.0, 0.25, 0.25, 1.0], [1.0, 0.9, 0.25, 1.0], [0.3, 1.0, 0.3, 1.0], [0.3, 0.5, 1.0, 1.0]];
+    [[1.0, 0.08, 0.08, 1.0], [1.0, 0.95, 0.1, 1.0], [0.1, 1.0, 0.15, 1.0], [0.15, 0.35, 1.0, 1.0]];
 
 /// 5. LOD0..3 of one character, and a crowd tinted by the LOD each instance got.
 pub fn lod(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
@@ -377,7 +381,7 @@ pub fn lod(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         })
         .collect();
     let cview = View {
-        eye: Vec3::new(0.0, 2.2, 4.5),
+        eye: Vec3::new(0.0, 2.6, 7.0),
         target: Vec3::new(0.0, 0.4, -(rows_n as f32) * dz * 0.55),
         fov_y: 35f32.to_radians(),
         near: 0.1,

@@ -1,0 +1,169 @@
+//! `horde compare`: the comparison images differ between variants where they should and agree
+//! where they should, and `compare all` writes every PNG and an index.html linking them.
+//! Library tests use a validated context (tests/common); the CLI test sets HORDE_VALIDATE=1.
+
+mod common;
+
+use horde::jobs::compare::{experiments, grid, Experiment, EXPERIMENTS};
+use std::path::PathBuf;
+use std::process::Command;
+
+const CELL: u32 = 192;
+
+fn run(f: fn(&std::sync::Arc<horde::gpu::Context>, u32, u32) -> horde::Result<Experiment>) -> Experiment {
+    let ctx = common::context();
+    let x = f(&ctx, CELL, CELL).expect("experiment");
+    common::finish(ctx);
+    x
+}
+
+fn on_character(x: &Experiment, a: usize, b: usize) -> f64 {
+    let (p, q) = (&x.variants[a].image, &x.variants[b].image);
+    grid::mean_abs_diff(p, q, &grid::character_mask(p, q))
+}
+
+fn on_background(x: &Experiment, a: usize, b: usize) -> (f64, usize) {
+    let (p, q) = (&x.variants[a].image, &x.variants[b].image);
+    let m = grid::shared_background_mask(p, q);
+    (grid::mean_abs_diff(p, q, &m), m.iter().filter(|b| **b).count())
+}
+
+#[test]
+fn lighting_per_vertex_and_per_pixel_differ_on_the_character_only() {
+    let x = run(experiments::lighting);
+    assert_eq!(x.variants.len(), 2);
+    let ch = on_character(&x, 0, 1);
+    let (bg, n) = on_background(&x, 0, 1);
+    eprintln!("lighting: character {ch:.3}, background {bg:.3} over {n} pixels");
+    assert!(ch > 1.0, "per-vertex vs per-pixel: mean difference {ch} over character pixels");
+    assert!(n > 1000, "too little background to compare ({n} pixels)");
+    assert_eq!(bg, 0.0, "the background must not change with the shading mode");
+    assert!(x.diff.is_some(), "lighting writes a difference image");
+    assert!(x.image.width() >= 3 * CELL && x.image.height() > CELL, "grid of three cells with captions");
+}
+
+#[test]
+fn normal_map_on_and_off_differ_and_the_high_mesh_has_more_triangles() {
+    let x = run(experiments::normal_map);
+    assert_eq!(x.variants.len(), 3);
+    let ch = on_character(&x, 0, 1);
+    eprintln!("normal-map: off vs on {ch:.3}");
+    assert!(ch > 0.5, "normal map on vs off: mean difference {ch}");
+    assert_eq!(on_background(&x, 0, 1).0, 0.0);
+    let tris: Vec<u64> = x.variants.iter().map(|v| v.triangles.unwrap()).collect();
+    assert_eq!(tris[0], tris[1]);
+    assert!(tris[2] > 100 * tris[0], "high mesh: {} vs {} triangles", tris[2], tris[0]);
+    assert!(x.variants.iter().all(|v| v.draw_ms.unwrap() > 0.0), "every cell has a draw time");
+}
+
+#[test]
+fn slerp_and_nlerp_nearly_agree_while_matrix_lerp_differs_more() {
+    let x = run(experiments::interpolation);
+    let (lerp, nlerp) = (on_character(&x, 0, 1), on_character(&x, 0, 2));
+    eprintln!("interpolation: slerp vs matrix lerp {lerp:.3}, slerp vs nlerp {nlerp:.3}");
+    assert!(lerp > 2.0 * nlerp.max(0.1), "matrix lerp {lerp} should differ from slerp far more than nlerp {nlerp}");
+    assert!(lerp > 1.0);
+    assert_eq!(on_background(&x, 0, 1).0, 0.0);
+}
+
+#[test]
+fn long_and_short_arc_agree_at_the_keys_and_differ_between() {
+    let x = run(experiments::long_arc);
+    assert_eq!(x.variants.len(), 10, "two rows of five times");
+    let (start, mid, end) = (on_character(&x, 0, 5), on_character(&x, 2, 7), on_character(&x, 4, 9));
+    eprintln!("long-arc: t=0 {start:.3}, t=0.5 {mid:.3}, t=1 {end:.3}");
+    assert!(start < 0.05 && end < 0.05, "the rows must agree at the keys ({start}, {end})");
+    assert!(mid > 1.0, "long vs short at t = 0.5: {mid}");
+}
+
+#[test]
+fn lod_levels_differ_in_triangles_and_the_crowd_uses_every_lod() {
+    let x = run(experiments::lod);
+    assert_eq!(x.variants.len(), 5, "four LODs and the crowd");
+    let tris: Vec<u64> = x.variants[..4].iter().map(|v| v.triangles.unwrap()).collect();
+    assert!(tris.windows(2).all(|w| w[1] < w[0]), "triangles must fall with the LOD: {tris:?}");
+    assert!(tris[3] * 4 < tris[0], "LOD3 {} vs LOD0 {}", tris[3], tris[0]);
+    assert!(on_character(&x, 0, 3) > 0.5, "LOD0 and LOD3 render differently");
+    let crowd = &x.variants[4].figures;
+    assert!(crowd.starts_with("LOD0..3:"), "{crowd}");
+    let counts: Vec<u32> =
+        crowd["LOD0..3:".len()..].split('·').next().unwrap().split('/').map(|s| s.trim().parse().unwrap()).collect();
+    assert!(counts.iter().all(|&c| c > 0), "every LOD should appear in the crowd: {counts:?}");
+}
+
+#[test]
+fn ccd_draws_three_solvers_and_reports_joint_rotations() {
+    let ctx = common::context();
+    let x = experiments::ccd(&ctx, CELL, CELL).expect("ccd");
+    common::finish(ctx);
+    assert_eq!(x.variants.len(), 3);
+    for v in &x.variants {
+        assert!(v.figures.contains("shoulder") && v.figures.contains("forearm"), "{}", v.figures);
+        let red = v.image.pixels().filter(|p| p.0[0] > 200 && p.0[1] < 100).count();
+        assert!(red > 20, "{}: the target cross is drawn", v.label);
+        let mm: f32 = v.label.split("error ").nth(1).unwrap().trim_end_matches(" mm").parse().unwrap();
+        assert!(mm < 5.0, "{} misses the target by {mm} mm", v.label);
+    }
+    let deg = |v: &horde::jobs::compare::Variant| -> Vec<f32> {
+        v.figures.split('°').filter_map(|s| s.split(' ').last().and_then(|n| n.parse().ok())).collect()
+    };
+    let (ccd, two) = (deg(&x.variants[0]), deg(&x.variants[1]));
+    assert_eq!(ccd.len(), 3);
+    assert!(ccd[2] > ccd[0], "CCD turns the forearm more than the shoulder: {ccd:?}");
+    assert!(two[0] < 0.5, "two-bone leaves the shoulder alone: {two:?}");
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("compare-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn compare_all_writes_every_png_and_an_index_linking_them() {
+    let out = scratch("all");
+    let o = Command::new(env!("CARGO_BIN_EXE_horde"))
+        .args(["compare", "all", "--size", "128x128", "--out", out.to_str().unwrap()])
+        .env("HORDE_VALIDATE", "1")
+        .output()
+        .expect("run horde");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "compare all failed: {err}");
+    let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
+    for e in EXPERIMENTS {
+        let png = out.join(format!("{}.png", e.name));
+        let img = image::open(&png).unwrap_or_else(|_| panic!("{} missing or unreadable", png.display()));
+        assert!(img.width() >= 128 && img.height() > 128);
+        assert!(html.contains(&format!("src=\"{}.png\"", e.name)), "index.html does not show {}", e.name);
+        let diff = out.join(format!("{}-diff.png", e.name));
+        if diff.exists() {
+            assert!(html.contains(&format!("src=\"{}-diff.png\"", e.name)), "index.html misses {}-diff", e.name);
+        }
+    }
+    for with_diff in ["lighting", "normal-map", "interpolation", "long-arc", "lod"] {
+        assert!(out.join(format!("{with_diff}-diff.png")).is_file(), "{with_diff}-diff.png missing");
+    }
+    assert!(!html.contains("<script"), "plain HTML, no scripts");
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn unknown_experiment_is_a_one_line_error_and_writes_nothing() {
+    let out = scratch("bad");
+    let o = Command::new(env!("CARGO_BIN_EXE_horde"))
+        .args(["compare", "shadows", "--out", out.to_str().unwrap()])
+        .output()
+        .expect("run horde");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    let lines: Vec<_> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one-line error, got: {err}");
+    assert!(lines[0].contains("shadows") && lines[0].contains("lighting"), "{}", lines[0]);
+    assert!(!out.exists(), "nothing may be written");
+}
