@@ -167,3 +167,17 @@ fn unknown_experiment_is_a_one_line_error_and_writes_nothing() {
     assert!(lines[0].contains("shadows") && lines[0].contains("lighting"), "{}", lines[0]);
     assert!(!out.exists(), "nothing may be written");
 }
+
+#[test]
+fn foot_ik_changes_the_legs_and_nothing_else() {
+    // IK off and on differ where the legs are (knees bend, feet move onto the slope); every
+    // pixel that is background in both stays identical.
+    let x = run(experiments::ik);
+    assert_eq!(x.variants.len(), 2);
+    let ch = on_character(&x, 0, 1);
+    let (bg, _) = on_background(&x, 0, 1);
+    eprintln!("ik: character {ch:.3}, background {bg:.3}");
+    assert!(ch > 0.3, "IK off vs on: mean difference {ch}");
+    assert_eq!(bg, 0.0);
+    assert!(x.variants[1].figures.contains("median 0.0 cm"), "IK on: {}", x.variants[1].figures);
+}

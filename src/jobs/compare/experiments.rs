@@ -14,6 +14,7 @@ use crate::jobs::render::{frame_box, frame_constants, View};
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use glam::{Mat4, Quat, Vec3};
 use image::{Rgba, RgbaImage};
+use std::path::Path;
 use std::sync::Arc;
 
 const WHITE: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
@@ -592,4 +593,81 @@ pub fn ccd(_ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     );
     let rows = vec![vs.iter().map(cell).collect()];
     Ok(finish("ccd", "IK: CCD vs two-bone vs FABRIK", rows, None, caption, vs))
+}
+
+/// 7. The crowd standing on a slope, IK off (feet float or sink) and on (two-bone foot
+/// placement, pelvis lowered), seen low from the side; the contact error of each is measured.
+pub fn ik(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
+    use crate::crowd::foot_ik::{foot_contact_errors, IkRig, IkSettings};
+    use crate::jobs::scene_run::SceneRun;
+    // Steep hills (slopes of 15-35 degrees under the feet), a small group standing still.
+    let terrain_toml = "[terrain]\nsize = 80.0\nresolution = 160\nheight = 3.5\nhills = 14.0\nseed = 11\n";
+    let desc: crate::crowd::scene::TerrainDesc = {
+        let s = crate::crowd::scene::parse(
+            &format!("{terrain_toml}[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 1\n"),
+            Path::new("ik experiment"),
+        )
+        .map_err(|e| usage(e.to_string()))?;
+        s.terrain
+    };
+    let terrain = crate::crowd::terrain::Terrain::new(&desc);
+    let (cx, cz) = (6.0f32, -4.0f32);
+    let gy = terrain.height(cx, cz);
+    // Eye 1.1 m above the ground under it (never inside the hill), aimed at the group's feet.
+    let (ex, ez) = (cx - 3.4, cz - 4.2);
+    let (eye, target) = ([ex, terrain.height(ex, ez).max(gy) + 1.1, ez], [cx, gy + 0.3, cz]);
+    let text = format!(
+        "resolution = [{w}, {h}]\n[camera]\nauto = false\neye = {eye:?}\ntarget = {target:?}\nfov_y_deg = 40.0\n{terrain_toml}\
+         [[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 9\nplacement = \"grid\"\nspacing = 1.3\ncentre = [{cx}, {cz}]\nbehaviour = \"idle\"\n"
+    );
+    let scene = crate::crowd::scene::parse(&text, Path::new("ik experiment")).map_err(|e| usage(e.to_string()))?;
+    let mut run = SceneRun::new(scene)?;
+    run.update(1.0 / 60.0);
+    run.ik_settings = Some(IkSettings { range_m: 100.0, ..Default::default() });
+    run.solve_ik();
+    let mesh = run.terrain.mesh();
+    let consts = run.frame_constants(w, h);
+    let rig = IkRig::from_model(&run.models[0]).ok_or_else(|| usage("builtin:humanoid: no IK rig"))?;
+    let mut vs = Vec::new();
+    for (label, on) in [("no IK", false), ("foot IK", true)] {
+        let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, crate::frame::CullOptions::off())?;
+        r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+        let lists = run.ik_slices();
+        let ik = on.then_some(lists.as_slice());
+        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        r.wait_all()?;
+        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        let t = r.wait_all()?.pop().unwrap_or_default();
+        // Contact error of every planted foot, with the overrides this variant used.
+        let mut errs: Vec<f32> = Vec::new();
+        for i in 0..run.crowds[0].len() {
+            let ov = if on { run.ik[0][i] } else { crate::passes::types::IkInstanceGpu::NONE };
+            let e = foot_contact_errors(
+                &run.models[0],
+                &rig,
+                run.crowds[0].world(i),
+                &run.crowds[0].layers(i),
+                &run.terrain,
+                &ov,
+            );
+            errs.extend(e.iter().filter(|(_, planted)| *planted).map(|(d, _)| *d));
+        }
+        errs.sort_by(|a, b| a.total_cmp(b));
+        let med = errs.get(errs.len() / 2).copied().unwrap_or(0.0);
+        let max = errs.last().copied().unwrap_or(0.0);
+        let mut v = variant(label, r.image(), run.models[0].triangle_count() as u64 * 9, &t);
+        v.figures = format!("planted feet: median {:.1} cm, max {:.1} cm off the ground", med * 100.0, max * 100.0);
+        vs.push(v);
+    }
+    let (d, ch, _) = diff_cell(&vs[0], &vs[1]);
+    let caption = format!(
+        "Nine built-in humanoids idling on a hillside (slopes of 15-35 degrees), seen low from the side. \
+         The idle clip was authored on flat ground: with IK off each foot keeps its animated height above the \
+         agent's own ground point, so on a slope the downhill foot floats and the uphill one sinks. With IK on, \
+         the CPU solves two-bone IK per leg onto the terrain under each foot (pelvis lowered so both reach, foot \
+         turned to the slope) one frame ahead, and the GPU FK pass applies the corrections. The figures give the \
+         distance of planted feet from the ground.\n\nMean absolute difference {ch:.2} over character pixels."
+    );
+    let rows = vec![vec![cell(&vs[0]), cell(&vs[1]), d.clone()]];
+    Ok(finish("ik", "foot IK on a slope: off / on", rows, Some(d), caption, vs))
 }

@@ -34,8 +34,7 @@ pub struct ExperimentDef {
     pub run: fn(&Arc<Context>, u32, u32) -> Result<Experiment>,
 }
 
-/// Every registered experiment, in the order `all` renders them. (`ik`, the crowd on a slope
-/// with IK off and on, waits for the slope-IK work to be merged; it is not registered.)
+/// Every registered experiment, in the order `all` renders them.
 pub const EXPERIMENTS: &[ExperimentDef] = &[
     ExperimentDef {
         name: "lighting",
@@ -58,6 +57,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         run: experiments::long_arc,
     },
     ExperimentDef { name: "lod", summary: "LOD0..LOD3 side by side, and a crowd tinted by LOD", run: experiments::lod },
+    ExperimentDef {
+        name: "ik",
+        summary: "a group on a hillside with foot IK off (floating/sinking feet) and on",
+        run: experiments::ik,
+    },
     ExperimentDef {
         name: "ccd",
         summary: "CCD vs two-bone vs FABRIK reaching one target with the left arm",
