@@ -24,9 +24,9 @@ const MAX_MEAN_DIFF: f64 = 1.5;
 
 fn render(asset: &str, clip: &str, time: f32, n: u32, w: u32, h: u32) -> (RgbaImage, Vec<Vec3>, Mat4) {
     let model = horde::asset::load(asset).expect("load");
-    let clip = model.find_clip(clip).expect("clip");
+    let clip = model.find_clip(clip);
     let aspect = w as f32 / h as f32;
-    let (instances, view) = grid_scene(&model, Some(clip), time, n, aspect);
+    let (instances, view) = grid_scene(&model, clip, time, n, aspect);
     let consts = frame_constants(&view, aspect);
     let ctx = common::context();
     let img = {
@@ -35,7 +35,7 @@ fn render(asset: &str, clip: &str, time: f32, n: u32, w: u32, h: u32) -> (RgbaIm
         r.image()
     };
     common::finish(ctx);
-    let (lo, hi) = horde::jobs::posed_bounds(&model, Some(clip), time);
+    let (lo, hi) = horde::jobs::posed_bounds(&model, clip, time);
     let centres =
         instances.iter().map(|i| Mat4::from_cols_array_2d(&i.world).transform_point3((lo + hi) * 0.5)).collect();
     (img, centres, Mat4::from_cols_array_2d(&consts.view_proj))
@@ -129,4 +129,38 @@ fn cesium_man_crowd_matches_reference() {
     let (img, centres, vp) = render(&common::asset("CesiumMan/CesiumMan.glb"), "0", 1.0, 4, 320, 240);
     assert_characters_where_expected(&img, &centres, vp);
     compare_with_reference("cesium_man", &img);
+}
+
+#[test]
+fn normal_tangent_test_matches_reference() {
+    // Generated (MikkTSpace) tangents: each pair's normal-mapped hemisphere (right) must look
+    // like the geometric one (left) in every row, whatever the UV rotation of its quad.
+    let (img, _, _) = render(&common::asset("NormalTangentTest/NormalTangentTest.glb"), "0", 0.0, 1, 320, 320);
+    compare_with_reference("normal_tangent_test", &img);
+}
+
+#[test]
+fn normal_tangent_mirror_test_matches_reference() {
+    // Supplied tangents, with w = -1 on the mirrored columns: honoured, so U- and V-mirrored
+    // maps shade like the unmirrored ones.
+    let (img, _, _) =
+        render(&common::asset("NormalTangentMirrorTest/NormalTangentMirrorTest.glb"), "0", 0.0, 1, 320, 320);
+    compare_with_reference("normal_tangent_mirror_test", &img);
+}
+
+#[test]
+fn generated_tangents_match_the_supplied_ones() {
+    // NormalTangentMirrorTest carries Blender's MikkTSpace tangents; ours, generated on the
+    // same mesh and UVs, must agree in handedness everywhere and in direction within 2 deg.
+    let m = horde::asset::load(&common::asset("NormalTangentMirrorTest/NormalTangentMirrorTest.glb")).unwrap();
+    let p = &m.primitives[0];
+    assert!(p.tangents.iter().any(|t| t.w < 0.0), "the file's mirrored tangents (w = -1) were not kept");
+    let mut q = p.clone();
+    horde::asset::tangents::generate(&mut q);
+    assert_eq!(q.positions.len(), p.positions.len());
+    for (i, (a, b)) in p.tangents.iter().zip(&q.tangents).enumerate() {
+        assert_eq!(a.w, b.w, "vertex {i}: handedness {} supplied, {} generated", a.w, b.w);
+        let ang = a.truncate().dot(b.truncate()).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(ang < 2.0, "vertex {i}: tangents {ang} degrees apart");
+    }
 }

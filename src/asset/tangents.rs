@@ -113,8 +113,14 @@ fn fallback(n: Vec3) -> Vec4 {
 
 /// Make a corner tangent exactly what the renderer expects: perpendicular to the normal
 /// (Gram-Schmidt), unit, finite, w exactly +1 or -1.
+///
+/// The handedness is MikkTSpace's sign negated: MikkTSpace's bitangent follows +v, but glTF
+/// puts v = 0 at the top of the image, so a normal map's +Y (up in the image) is -v. With the
+/// sign flipped, bitangent = cross(normal, tangent) * w points where the map's +Y does, which
+/// is what files exported from Blender carry (NormalTangentMirrorTest: every supplied w is
+/// the negation of MikkTSpace's on the same UVs) and what the renderer and baker assume.
 fn clean(t: Vec4, n: Vec3) -> Vec4 {
-    let w = if t.w < 0.0 { -1.0 } else { 1.0 };
+    let w = if t.w < 0.0 { 1.0 } else { -1.0 };
     let v = t.truncate();
     let v = v - n * n.dot(v);
     match v.try_normalize() {
@@ -210,7 +216,7 @@ mod tests {
         let p = &m.primitives[0];
         assert_well_formed(p);
         // Direction: tangent along dP/du (projected off the normal); handedness: the glTF
-        // bitangent cross(n, t) * w along dP/dv.
+        // bitangent cross(n, t) * w along -dP/dv (image up; glTF's v runs down the image).
         let (mut along_u, mut along_v, mut corners) = (0, 0, 0);
         for tri in p.indices.chunks_exact(3) {
             let Some((du, dv)) = uv_gradients(p, tri) else {
@@ -221,7 +227,7 @@ mod tests {
                 let u_dir = (du - n * n.dot(du)).normalize_or_zero();
                 corners += 1;
                 along_u += (t.truncate().dot(u_dir) > 0.7) as usize;
-                along_v += (n.cross(t.truncate()).dot(dv) * t.w > 0.0) as usize;
+                along_v += (n.cross(t.truncate()).dot(dv) * t.w < 0.0) as usize;
             }
         }
         assert!(corners > 20_000, "{corners} corners with usable UVs");
@@ -247,7 +253,8 @@ mod tests {
         let mut p = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
         generate(&mut p);
         assert_well_formed(&p);
-        assert!(p.tangents.iter().all(|t| t.abs_diff_eq(Vec4::new(1.0, 0.0, 0.0, 1.0), 1e-5)));
+        // v grows with +y here, so the map's +Y (image up, -v) is -y: w = -1.
+        assert!(p.tangents.iter().all(|t| t.abs_diff_eq(Vec4::new(1.0, 0.0, 0.0, -1.0), 1e-5)));
         assert_eq!(p.positions.len(), 4, "nothing to split");
     }
 

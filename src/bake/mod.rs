@@ -39,7 +39,7 @@ impl BakeError {
 
 /// Bumped whenever the high mesh, the baker or their options change what the built-in map
 /// looks like: part of the cache key.
-pub const BUILTIN_BAKE_VERSION: u32 = 2;
+pub const BUILTIN_BAKE_VERSION: u32 = 3;
 
 /// Options the built-in map is baked with (besides its size): rays reach 2 cm (the PN
 /// surface plus displacement stays within ~8 mm of the low mesh) and each piece only sees
