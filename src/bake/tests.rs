@@ -156,7 +156,9 @@ fn sphere_onto_cube_matches_analytic_normals() {
                 let hit = p - f.n * (HALF - h);
                 let want = hit.normalize();
                 let tan: Vec4 = low.tangents[fi * 4];
-                assert_eq!(tan.w, if f.mirrored { -1.0 } else { 1.0 }, "face {fi}");
+                // glTF handedness (asset::tangents): UVs whose v grows with the face's +v
+                // axis give w = -1, the mirrored faces w = +1.
+                assert_eq!(tan.w, if f.mirrored { 1.0 } else { -1.0 }, "face {fi}");
                 let (t, b, n) = tangent_frame(f.n, tan);
                 let ts = decode(got);
                 let obj = (t * ts.x + b * ts.y + n * ts.z).normalize();
