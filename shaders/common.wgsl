@@ -47,6 +47,15 @@ struct Frame {
     anim_every: vec4<u32>,
 }
 
+// World-space skinned vertex (20 bytes): written by the skin pass, pulled by the draw pass.
+struct SkinnedVertex {
+    px: f32,
+    py: f32,
+    pz: f32,
+    normal: u32,
+    tangent: u32,
+}
+
 // One instance that survived culling: which instance, at which LOD, where its skinned
 // vertices start in the pool.
 struct Visible {

@@ -2,14 +2,6 @@
 // normal-mapped per-pixel lighting (directional light + hemisphere ambient + Blinn-Phong
 // specular), into an sRGB offscreen colour target with a depth buffer.
 
-struct SkinnedVertex {
-    px: f32,
-    py: f32,
-    pz: f32,
-    normal: u32,
-    tangent: u32,
-}
-
 struct Material {
     base_color: vec4<f32>,
     normal_scale: f32,

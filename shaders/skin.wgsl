@@ -19,15 +19,6 @@ struct SkinVertex {
     w3: f32,
 }
 
-// World-space skinned vertex (20 bytes).
-struct SkinnedVertex {
-    px: f32,
-    py: f32,
-    pz: f32,
-    normal: u32,
-    tangent: u32,
-}
-
 // Which LOD this dispatch skins (one dispatch per LOD, a dynamic uniform offset each).
 struct LodParams {
     lod: u32,

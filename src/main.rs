@@ -207,11 +207,15 @@ enum Cmd {
     ///   lod            one character at LOD0..LOD3 with triangle counts and simplifier errors, and
     ///                  a crowd tinted by the LOD the GPU chose (red 0, yellow 1, green 2, blue 3).
     ///
+    ///   ik             nine humanoids idling on a hillside with foot IK off (feet float or sink)
+    ///                  and on (two-bone IK onto the terrain), with the planted feet's distance
+    ///                  from the ground.
+    ///
     ///   ccd            CCD vs two-bone vs FABRIK reaching one target with the left arm, drawn as
     ///                  lines, with each joint's rotation: CCD loads the joints near the hand.
     #[command(verbatim_doc_comment)]
     Compare {
-        /// lighting, normal-map, interpolation, long-arc, lod, ccd, or all.
+        /// lighting, normal-map, interpolation, long-arc, lod, ik, ccd, or all.
         experiment: String,
         /// Output folder (created if missing).
         #[arg(long, default_value = "out/compare", value_name = "DIR")]

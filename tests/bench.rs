@@ -82,8 +82,11 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert!(r["frame_ms"]["median"].as_f64().unwrap() > 0.0);
     assert!(r["frame_ms"]["p95"].as_f64().unwrap() >= r["frame_ms"]["median"].as_f64().unwrap());
     assert_stats(&r["cpu_crowd_update"], "cpu_crowd_update");
-    assert_eq!(r["cpu_ik"]["implemented"], false);
-    assert_eq!(r["cpu_ik"]["median_ms"], 0.0);
+    // IK is on by default for instances near the camera: the small scene's view has some.
+    let ik = &r["cpu_ik"];
+    assert_eq!(ik["enabled"], true);
+    assert!(ik["instances"].as_f64().unwrap() > 0.0, "no instance was in IK range: {ik}");
+    assert!(ik["median_ms"].as_f64().unwrap() > 0.0 && ik["per_instance_us"].as_f64().unwrap() > 0.0);
     let cpu = &r["cpu"];
     for s in ["sample", "fk", "skin"] {
         assert_stats(&cpu["stages"][s], &format!("cpu.stages.{s}"));

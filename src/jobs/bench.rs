@@ -694,10 +694,16 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if let (Some(path), Some(img)) = (&a.png, &main.image) {
         write_png(path, img)?;
     }
-    if let Some(path) = &a.plot {
-        if report.sweep.len() >= 2 {
-            write_sweep_plot(path, &report)?;
-        }
+    // A sweep always gets its plot: --plot, else beside the JSON report as NAME-sweep.png.
+    let plot = a.plot.clone().or_else(|| {
+        a.json
+            .as_ref()
+            .map(|j| j.with_file_name(format!("{}-sweep.png", j.file_stem().unwrap_or_default().to_string_lossy())))
+    });
+    match (&plot, report.sweep.len()) {
+        (Some(path), n) if n >= 2 => write_sweep_plot(path, &report)?,
+        (None, n) if n >= 2 => eprintln!("note: no --plot or --json given, so the sweep plot was not written"),
+        _ => {}
     }
     Ok(())
 }
@@ -745,6 +751,17 @@ fn print_report(r: &Report) {
         );
     } else {
         println!("{:<18} {:>10} (IK off)", "cpu ik", "-");
+    }
+    let l = &r.lod;
+    if l.lod_selection || l.frustum_culling {
+        let per = l.instances_per_lod.map(|x| format!("{x:.0}")).join(" / ");
+        println!("lod: instances per LOD0..3 {per}, culled {:.0}, demoted {:.0}, dropped {:.0}; {:.0} skinned vertices, {:.0} triangles per frame", l.culled, l.demoted, l.dropped, l.skinned_vertices, l.triangles);
+    }
+    if let (Some(off), Some(x)) = (&r.lod_off, r.lod_speedup) {
+        println!(
+            "lod off: frame {:.1} ms (vs {:.1} ms on): LOD and culling {x:.2}x faster",
+            off.frame_wall.median_ms, r.frame_wall.median_ms
+        );
     }
     if let Some(o) = &r.ik_overlap {
         println!(

@@ -316,24 +316,10 @@ fn joint_step(limit: &JointLimit, q: Quat, from: Vec3, to: Vec3) -> Quat {
 mod tests {
     use super::*;
     use crate::anim::fk::local_to_model;
+    use crate::anim::ik::test_chains::{at, straight_chain};
     use crate::anim::ik::Chain;
     use crate::asset::{SkelNode, Skeleton};
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
-
-    fn at(t: Vec3) -> Transform {
-        Transform { translation: t, ..Transform::IDENTITY }
-    }
-
-    /// `n` links of length 1 along +X: joint 0 at the origin, the effector (end_offset +X)
-    /// at (n, 0, 0).
-    ///
-    /// ```text
-    ///   o----o----o----o - - > effector
-    ///   0    1    2    3
-    /// ```
-    fn straight_chain(n: usize) -> Vec<Transform> {
-        (0..n).map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X })).collect()
-    }
 
     struct Out {
         rotations: Vec<Quat>,

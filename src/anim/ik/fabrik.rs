@@ -166,21 +166,9 @@ pub fn rotation_distribution(before: &[Quat], after: &[Quat]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::anim::ik::test_chains::{at, straight_chain};
     use crate::anim::ik::{CcdJob, IkError, JointLimit};
     use std::f32::consts::FRAC_PI_2;
-
-    fn at(t: Vec3) -> Transform {
-        Transform { translation: t, ..Transform::IDENTITY }
-    }
-
-    /// `n` links of length 1 along +X, effector +X of the last joint (as in ccd's tests).
-    ///
-    /// ```text
-    ///   o----o----o----o - - > effector
-    /// ```
-    fn straight_chain(n: usize) -> Vec<Transform> {
-        (0..n).map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X })).collect()
-    }
 
     struct Out {
         rotations: Vec<Quat>,

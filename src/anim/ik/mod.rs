@@ -340,3 +340,25 @@ mod tests {
         assert!(rotation_of(&mirrored).is_finite());
     }
 }
+
+/// Chains the solver tests share.
+#[cfg(test)]
+pub(crate) mod test_chains {
+    use crate::asset::Transform;
+    use glam::Vec3;
+
+    pub fn at(t: Vec3) -> Transform {
+        Transform { translation: t, ..Transform::IDENTITY }
+    }
+
+    /// `n` links of length 1 along +X: joint 0 at the origin, the effector (end_offset +X)
+    /// at (n, 0, 0).
+    ///
+    /// ```text
+    ///   o----o----o----o - - > effector
+    ///   0    1    2    3
+    /// ```
+    pub fn straight_chain(n: usize) -> Vec<Transform> {
+        (0..n).map(|i| at(if i == 0 { Vec3::ZERO } else { Vec3::X })).collect()
+    }
+}
