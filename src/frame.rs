@@ -821,6 +821,18 @@ impl Renderer {
         Ok(out)
     }
 
+    /// The LOD instance `i` of batch 0 was drawn at and its skinned vertices, in that LOD's
+    /// vertex order (LOD0: the character's; LOD1..3: see `passes::character::build_lods`).
+    pub fn read_skinned_lod(&self, i: u32) -> Result<(u32, Vec<SkinnedVertexGpu>)> {
+        let b = &self.batches[0];
+        let v =
+            *self.read_visible()?.iter().find(|v| v.instance == i).unwrap_or_else(|| panic!("instance {i} was culled"));
+        let count = b.character.lods[v.lod as usize].vertex_count as u64;
+        let sz = std::mem::size_of::<SkinnedVertexGpu>() as u64;
+        let bytes = download(&self.ctx, &b.skinned, v.skinned_base as u64 * sz, count * sz)?;
+        Ok((v.lod, bytemuck::pod_collect_to_vec(&bytes)))
+    }
+
     /// Skinned vertices of instances 0..n of batch 0 at LOD0 (instance-major, vertex order).
     pub fn read_skinned(&self, n: u32) -> Result<Vec<SkinnedVertexGpu>> {
         let b = &self.batches[0];

@@ -309,3 +309,46 @@ fn palette_override_replaces_the_sampled_palette() {
     }
     common::finish(ctx);
 }
+
+#[test]
+fn gpu_skinning_at_every_lod_matches_oracle() {
+    // LOD1..3 are index buffers over subsets of the original vertices (asset::lod): skinned at
+    // a LOD, each vertex must land where the oracle puts the original vertex it came from.
+    use horde::frame::CullOptions;
+    let model = load("builtin:humanoid");
+    let (lo, hi) = posed_bounds(&model, Some(0), 0.0);
+    let tol = 1e-4 * (hi - lo).length();
+    let lods = horde::asset::lod::generate_lods(&model.primitives[0], &horde::asset::lod::DEFAULT_LOD_RATIOS);
+    let clip = model.find_clip("run").unwrap() as u32;
+    let case =
+        Case { layers: vec![Layer { clip, time: 0.27, weight: 1.0 }], world: world_for(2), ik: IkInstanceGpu::NONE };
+    let (_, palette) = oracle_pose(&model, &case);
+    let mut cpu = horde::anim::SkinnedVertices::default();
+    horde::anim::skin_primitive(&model.primitives[0], &palette, &mut cpu);
+    let ctx = common::context();
+    for level in 1..4u32 {
+        // Thresholds that put any visible instance at exactly this level.
+        let big = 1e9;
+        let t = match level {
+            1 => [big, 0.0, 0.0],
+            2 => [big, big, 0.0],
+            _ => [big, big, big],
+        };
+        let opts = CullOptions { frustum: false, lod_px: Some(t), anim_every: [1; 4], ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &[(&model, 1)], 64, 64, opts).unwrap();
+        let mut f = FrameGpu::zeroed();
+        f.proj_scale = 500.0;
+        f.camera_pos = [0.0, 1.0, 10.0, 1.0];
+        r.frame(&f, &[InstanceGpu::with_layers(case.world, &case.layers, [1.0; 4])], false).unwrap();
+        let (got_level, skinned) = r.read_skinned_lod(0).unwrap();
+        assert_eq!(got_level, level);
+        let src = &lods[level as usize - 1].vertices;
+        assert_eq!(skinned.len(), src.len(), "LOD{level} vertex count");
+        for (k, (g, &orig)) in skinned.iter().zip(src).enumerate() {
+            let d = (g.position() - cpu.positions[orig as usize]).length();
+            assert!(d <= tol, "LOD{level} vertex {k} (original {orig}): {d} from the oracle");
+        }
+        drop(r);
+    }
+    common::finish(ctx);
+}
