@@ -1,3 +1,4 @@
+#![allow(clippy::approx_constant)] // hand-worked values (1/sqrt 2 and the like) are written out as numbers on purpose
 //! The CPU oracle (`horde::anim`) pinned to answers worked out by hand.
 //!
 //! Every GPU pass is tested against the oracle, so the oracle itself is tested here against
