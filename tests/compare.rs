@@ -105,7 +105,7 @@ fn ccd_draws_three_solvers_and_reports_joint_rotations() {
         assert!(mm < 5.0, "{} misses the target by {mm} mm", v.label);
     }
     let deg = |v: &horde::jobs::compare::Variant| -> Vec<f32> {
-        v.figures.split('°').filter_map(|s| s.split(' ').last().and_then(|n| n.parse().ok())).collect()
+        v.figures.split('°').filter_map(|s| s.split(' ').next_back().and_then(|n| n.parse().ok())).collect()
     };
     let (ccd, two) = (deg(&x.variants[0]), deg(&x.variants[1]));
     assert_eq!(ccd.len(), 3);

@@ -33,11 +33,11 @@ const TRIG: f32 = 1e-5;
 // sin and cos of the angles used below, to 8-9 digits (from tables / a calculator, not code):
 const S45: f32 = 0.707_106_78; // sin 45° = cos 45° = 1/√2
 const S22_5: f32 = 0.382_683_43; // sin 22.5°  = cos 67.5°
-const C22_5: f32 = 0.923_879_53; // cos 22.5°  = sin 67.5°
+const C22_5: f32 = 0.923_879_5; // cos 22.5°  = sin 67.5°
 const S11_25: f32 = 0.195_090_32; // sin 11.25° = cos 78.75°
 const C11_25: f32 = 0.980_785_28; // cos 11.25° = sin 78.75°
 const S33_75: f32 = 0.555_570_23; // sin 33.75°
-const C33_75: f32 = 0.831_469_61; // cos 33.75°
+const C33_75: f32 = 0.831_469_6; // cos 33.75°
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
@@ -278,7 +278,7 @@ fn slerp_short_endpoints_are_exact() {
     // Slerp weights at t = 0: sin(Ω)/sin(Ω) = 1 and sin(0) = 0, so the result is q0; at t = 1
     // it is q1.
     let (q0, q1) = (rz(30.0), rz(100.0));
-    closeq("t=0", slerp_short(q0, q1, 0.0), [0.0, 0.0, 0.258_819_05, 0.965_925_83], EXACT);
+    closeq("t=0", slerp_short(q0, q1, 0.0), [0.0, 0.0, 0.258_819_05, 0.965_925_8], EXACT);
     closeq("t=1", slerp_short(q0, q1, 1.0), [0.0, 0.0, 0.766_044_44, 0.642_787_61], EXACT);
 }
 
@@ -395,7 +395,7 @@ fn slerp_long_near_antipodal_goes_the_long_way_at_constant_speed() {
     //  z = 40.3389 * -0.01745241 = -0.70401, w = 41.0430 - 40.3389 * 0.99984770 = 0.71018.)
     let q1 = Quat::from_xyzw(0.0, 0.0, -0.017_452_41, -0.999_847_7);
     let m = slerp_long(Quat::IDENTITY, q1, 0.25);
-    closeq("89.5° about -Z", m, [0.0, 0.0, -0.704_014_33, 0.710_185_34], 1e-4);
+    closeq("89.5° about -Z", m, [0.0, 0.0, -0.704_014_3, 0.710_185_34], 1e-4);
     close("angle", angle_deg(m), 89.5, 1e-2);
 }
 
@@ -1206,7 +1206,7 @@ fn interpolation_test_linear_translation_midpoint_of_keys_0_and_1() {
     // y = (6.6210146 + 10) / 2 = 8.3105073; x stays -3.2975807.
     let m = interpolation_test();
     let ch = only_channel(&m, "Linear Translation");
-    close4("t=0.2083", sample_channel(ch, 0.208_333_33), v4(-3.297_580_7, 8.310_507_3, 0.0), TRIG);
+    close4("t=0.2083", sample_channel(ch, 0.208_333_33), v4(-3.297_580_7, 8.310_508, 0.0), TRIG);
 }
 
 #[test]
@@ -1248,7 +1248,7 @@ fn interpolation_test_cubic_translation_with_zero_tangents() {
     // x = 3.3051798 throughout.
     let m = interpolation_test();
     let ch = only_channel(&m, "CubicSpline Translation");
-    close4("u=0.5", sample_channel(ch, 0.208_333_33), v4(3.305_179_8, 8.320_058_5, 0.0), TRIG);
+    close4("u=0.5", sample_channel(ch, 0.208_333_33), v4(3.305_179_8, 8.320_059, 0.0), TRIG);
     close4("u=0.25", sample_channel(ch, 0.104_166_67), v4(3.305_179_8, 7.165_098_7, 0.0), TRIG);
 }
 

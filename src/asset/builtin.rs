@@ -905,7 +905,7 @@ mod tests {
         }
         for (i, n) in sk.nodes.iter().enumerate() {
             assert_eq!(n.source_node, i);
-            assert!(n.parent.map_or(true, |p| (p as usize) < i));
+            assert!(n.parent.is_none_or(|p| (p as usize) < i));
         }
         assert_eq!(sk.skins.len(), 1);
         assert_eq!(sk.skins[0].joints.len(), sk.nodes.len());

@@ -43,7 +43,7 @@ pub fn to_glb_bytes(model: &Model) -> Vec<u8> {
     let mut bin = Bin::default();
     let doc = document(model, &mut bin);
     let mut json = serde_json::to_vec(&doc).expect("JSON of plain values");
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.data.len();
@@ -73,7 +73,7 @@ impl Bin {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
         let offset = self.data.len();
         self.data.extend_from_slice(bytes);
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()});
@@ -508,7 +508,8 @@ mod tests {
             times,
             values,
         };
-        let clip = Clip {
+
+        Clip {
             name: None,
             duration: 1.0,
             channels: vec![
@@ -525,8 +526,7 @@ mod tests {
                     vec![Vec4::ZERO, Vec4::W, Vec4::ZERO, Vec4::ZERO, Vec4::W, Vec4::ZERO],
                 ),
             ],
-        };
-        clip
+        }
     }
 
     /// A model with no skin: a rigid box on node 1, an unnamed clip with STEP and

@@ -558,7 +558,7 @@ mod tests {
                 let l = c.layers(i);
                 let off = s.crowds[0].roles()[2].phase;
                 let d = (l[2].time / rd - l[1].time / wd - off).rem_euclid(1.0);
-                assert!(d < 1e-4 || d > 1.0 - 1e-4, "{l:?}");
+                assert!(!(1e-4..=1.0 - 1e-4).contains(&d), "{l:?}");
                 let sum: f32 = l.iter().map(|l| l.weight).sum();
                 assert!((sum - 1.0).abs() < 1e-5);
                 assert!(l.iter().zip([builtin::IDLE_CYCLE_S, wd, rd, 0.0]).all(|(l, d)| l.time >= 0.0 && l.time <= d));

@@ -384,8 +384,7 @@ fn header_at(text: &str, offset: usize) -> Option<String> {
     text[..offset]
         .lines()
         .map(str::trim)
-        .filter(|l| l.starts_with('['))
-        .last()
+        .rfind(|l| l.starts_with('['))
         .map(|l| l.split('#').next().unwrap_or(l).trim().to_string())
 }
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 /// SPIR-V words from bytes embedded with `include_bytes!` (which guarantees no alignment).
 pub fn spirv_words(bytes: &[u8]) -> Vec<u32> {
-    assert!(bytes.len() % 4 == 0, "SPIR-V length is not a multiple of 4");
+    assert!(bytes.len().is_multiple_of(4), "SPIR-V length is not a multiple of 4");
     bytes.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 

@@ -600,7 +600,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     };
     let frames = a.frames.unwrap_or(scene.frames).max(1);
     let warmup = a.warmup.unwrap_or(scene.warmup);
-    if a.sweep.iter().any(|&n| n == 0) {
+    if a.sweep.contains(&0) {
         return Err(usage("--sweep: instance counts must be at least 1"));
     }
     let (cull, compare_lod_off) = a.lod.resolve(&scene)?;

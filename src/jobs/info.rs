@@ -34,7 +34,8 @@ pub fn describe(m: &Model) -> String {
         .palette
         .iter()
         .enumerate()
-        .filter_map(|(i, e)| matches!(e, PaletteEntry::Joint { .. }).then(|| (skel.palette_node(*e), i)))
+        .filter(|&(_i, e)| matches!(e, PaletteEntry::Joint { .. }))
+        .map(|(i, e)| (skel.palette_node(*e), i))
         .collect();
     let _ =
         writeln!(s, "nodes: {} ({} skins, {} palette entries)", skel.nodes.len(), skel.skins.len(), skel.palette.len());
