@@ -257,3 +257,68 @@ fn devices_lists_lavapipe() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("usable"));
 }
+
+#[test]
+fn msft_lod_levels_in_the_file_are_used() {
+    // The exported built-in, with an MSFT_lod LOD1 added by hand: a second mesh over the same
+    // vertex accessors drawing the first half of the triangles, on a node outside the scene.
+    let d = scratch("msftlod");
+    let model = horde::asset::builtin::build_humanoid();
+    let (mut json, bin) = glb_chunks(&horde::asset::export::to_glb_bytes(&model));
+    let mesh_node = json["nodes"].as_array().unwrap().iter().position(|n| n.get("skin").is_some()).unwrap();
+    let prim0 = json["meshes"][0]["primitives"][0].clone();
+    let idx = prim0["indices"].as_u64().unwrap() as usize;
+    let mut acc = json["accessors"][idx].clone();
+    let half = acc["count"].as_u64().unwrap() / 6 * 3;
+    acc["count"] = serde_json::json!(half);
+    acc.as_object_mut().unwrap().remove("min");
+    acc.as_object_mut().unwrap().remove("max");
+    let new_acc = json["accessors"].as_array().unwrap().len();
+    json["accessors"].as_array_mut().unwrap().push(acc);
+    let mut prim = prim0.clone();
+    prim["indices"] = serde_json::json!(new_acc);
+    let new_mesh = json["meshes"].as_array().unwrap().len();
+    json["meshes"].as_array_mut().unwrap().push(serde_json::json!({"name": "lod1", "primitives": [prim]}));
+    let new_node = json["nodes"].as_array().unwrap().len();
+    let skin = json["nodes"][mesh_node]["skin"].clone();
+    json["nodes"].as_array_mut().unwrap().push(serde_json::json!({"name": "lod1", "mesh": new_mesh, "skin": skin}));
+    json["nodes"][mesh_node]["extensions"] = serde_json::json!({"MSFT_lod": {"ids": [new_node]}});
+    json["extensionsUsed"] = serde_json::json!(["MSFT_lod"]);
+    let path = d.join("lod.glb");
+    std::fs::write(&path, glb_pack(&json, &bin)).unwrap();
+
+    let m = horde::asset::load(path.to_str().unwrap()).unwrap();
+    assert_eq!(m.primitives.len(), 1, "the LOD node must not be drawn as a primitive of its own");
+    assert_eq!(m.lods.len(), 1);
+    assert_eq!(m.lods[0][0].indices.len() as u64, half);
+    let lods = horde::passes::character::build_lods(&m, &horde::asset::lod::DEFAULT_LOD_RATIOS);
+    assert_eq!(lods.levels[1].triangles as u64, half / 3, "LOD1 is the file's");
+    assert_eq!(lods.levels[1].vertex_count as usize, m.lods[0][0].positions.len());
+    assert!(lods.levels[2].triangles < lods.levels[1].triangles, "LOD2 and LOD3 are generated");
+    let info = horde(&["info", path.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&info.stdout).contains("MSFT_lod"), "{}", String::from_utf8_lossy(&info.stdout));
+
+    // On the GPU, an instance forced to LOD1 is skinned from the file's LOD vertices.
+    use horde::frame::{CullOptions, Renderer};
+    use horde::passes::types::{FrameGpu, InstanceGpu};
+    let ctx = common::context();
+    {
+        let opts =
+            CullOptions { frustum: false, lod_px: Some([1e9, 0.0, 0.0]), anim_every: [1; 4], ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &[(&m, 1)], 64, 64, opts).unwrap();
+        let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
+        f.proj_scale = 500.0;
+        f.camera_pos = [0.0, 1.0, 10.0, 1.0];
+        let walk = m.find_clip("walk").unwrap();
+        r.frame(&f, &[InstanceGpu::new(glam::Mat4::IDENTITY, walk as u32, 0.2, [1.0; 4])], true).unwrap();
+        let (level, skinned) = r.read_skinned_lod(0).unwrap();
+        assert_eq!(level, 1);
+        let pose = horde::jobs::cpu_pose(&m, Some(walk), 0.2, glam::Mat4::IDENTITY);
+        let mut cpu = horde::anim::SkinnedVertices::default();
+        horde::anim::skin_primitive(&m.lods[0][0], &pose.palette, &mut cpu);
+        assert_eq!(skinned.len(), cpu.positions.len());
+        let worst = skinned.iter().zip(&cpu.positions).map(|(g, c)| (g.position() - *c).length()).fold(0.0, f32::max);
+        assert!(worst < 1e-4, "authored LOD1 skinned {worst} m from the oracle");
+    }
+    common::finish(ctx);
+}

@@ -68,6 +68,7 @@ pub fn build_humanoid() -> Model {
             normal_scale: 1.0,
         }],
         textures: vec![texture()],
+        lods: Vec::new(),
     }
 }
 

@@ -560,6 +560,7 @@ mod tests {
             primitives: vec![prim],
             materials: vec![mat],
             textures: vec![],
+            lods: Vec::new(),
         }
     }
 

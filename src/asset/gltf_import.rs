@@ -315,22 +315,26 @@ impl<'a> Ctx<'a> {
         let scene = self.doc.default_scene().or_else(|| self.doc.scenes().next());
         let scene = scene.ok_or_else(|| self.err("the file has no scene"))?;
         let (nodes, map) = self.skeleton_nodes(&scene)?;
+        // Nodes that are another node's MSFT_lod level are drawn as that LOD, not on their own.
+        let lod_ids = self.lod_ids();
+        let is_lod: std::collections::HashSet<usize> = lod_ids.values().flatten().copied().collect();
         // Mesh nodes in skeleton order, so primitives and rigid entries follow the hierarchy.
         let mesh_nodes: Vec<gltf::Node> = nodes
             .iter()
             .map(|n| self.doc.nodes().nth(n.source_node).expect("validated node index"))
-            .filter(|n| n.mesh().is_some())
+            .filter(|n| n.mesh().is_some() && !is_lod.contains(&n.index()))
             .collect();
         let setup = self.skins(&mesh_nodes, &map)?;
         let (mut materials, textures) = self.materials()?;
         let primitives = self.primitives(&mesh_nodes, &setup, materials.len())?;
+        let lods = self.authored_lods(&mesh_nodes, &lod_ids, &setup, materials.len(), primitives.len())?;
         if materials.is_empty() || primitives.iter().any(|p| p.material == materials.len()) {
             materials.push(Material::default());
         }
         let clips = self.doc.animations().map(|a| self.clip(&a, &map)).collect::<Result<_>>()?;
         let skeleton = Skeleton { nodes, skins: setup.skins, palette: setup.palette };
         let source = self.path.display().to_string();
-        Ok(Model { source, skeleton, clips, primitives, materials, textures })
+        Ok(Model { source, skeleton, clips, primitives, materials, textures, lods })
     }
 
     /// All nodes of the scene, depth-first pre-order (parent before child), and the map from
@@ -452,6 +456,60 @@ impl<'a> Ctx<'a> {
 
     /// Every primitive of every mesh node. `no_material` is the index the default material
     /// will get.
+    /// MSFT_lod: per node, the node indices of its LOD1, LOD2, ... (the extension's `ids`).
+    fn lod_ids(&self) -> HashMap<usize, Vec<usize>> {
+        let mut out = HashMap::new();
+        for n in self.doc.nodes() {
+            let ids = n.extension_value("MSFT_lod").and_then(|v| v.get("ids")).and_then(|v| v.as_array());
+            if let Some(ids) = ids {
+                let ids: Vec<usize> = ids.iter().filter_map(|i| i.as_u64()).map(|i| i as usize).collect();
+                out.insert(n.index(), ids);
+            }
+        }
+        out
+    }
+
+    /// The primitives of each authored LOD level, bound like their LOD0 node (its skin or rigid
+    /// entry). A level is kept only when every LOD0 primitive has its counterpart there (the
+    /// renderer draws each LOD with the same primitives and materials); else LODs are generated
+    /// and the file's are ignored (noted in the first primitive's attributes).
+    fn authored_lods(
+        &self,
+        mesh_nodes: &[gltf::Node],
+        lod_ids: &HashMap<usize, Vec<usize>>,
+        setup: &SkinSetup,
+        no_material: usize,
+        lod0_prims: usize,
+    ) -> Result<Vec<Vec<Primitive>>> {
+        let levels = mesh_nodes.iter().filter_map(|n| lod_ids.get(&n.index()).map(|v| v.len())).max().unwrap_or(0);
+        let mut out = Vec::new();
+        for level in 0..levels.min(3) {
+            let mut prims = Vec::new();
+            for node in mesh_nodes {
+                let Some(&id) = lod_ids.get(&node.index()).and_then(|v| v.get(level)) else { continue };
+                let lod_node = self.doc.nodes().nth(id).ok_or_else(|| {
+                    self.err(format!("node {}: MSFT_lod names node {id}, which does not exist", node.index()))
+                })?;
+                let Some(mesh) = lod_node.mesh() else { continue };
+                for prim in mesh.primitives() {
+                    prims.push(self.primitive(&lod_node, &mesh, &prim, setup.bindings[&node.index()], no_material)?);
+                }
+            }
+            if prims.len() != lod0_prims {
+                log::warn!(
+                    "{}: MSFT_lod level {} has {} primitives, LOD0 {}: generating LODs instead",
+                    self.path.display(),
+                    level + 1,
+                    prims.len(),
+                    lod0_prims
+                );
+                return Ok(Vec::new());
+            }
+            out.push(prims);
+        }
+        Ok(out)
+    }
+
     fn primitives(&self, mesh_nodes: &[gltf::Node], setup: &SkinSetup, no_material: usize) -> Result<Vec<Primitive>> {
         let mut out = Vec::new();
         let mut total = 0usize;

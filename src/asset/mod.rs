@@ -239,6 +239,9 @@ pub struct Model {
     pub primitives: Vec<Primitive>,
     /// Always at least one (a default material is added when the file has none).
     pub materials: Vec<Material>,
+    /// LODs authored in the file (MSFT_lod): `lods[k]` replaces `primitives` at LOD k+1, one
+    /// primitive per primitive of LOD0, same skin and materials. Empty: LODs are generated.
+    pub lods: Vec<Vec<Primitive>>,
     pub textures: Vec<Texture>,
 }
 
@@ -322,6 +325,12 @@ impl Model {
         let palette = self.skeleton.palette.len();
         for (pi, p) in self.primitives.iter().enumerate() {
             validate_primitive(p, palette, self.materials.len()).map_err(|m| err(format!("primitive {pi}: {m}")))?;
+        }
+        for (l, level) in self.lods.iter().enumerate() {
+            for (pi, p) in level.iter().enumerate() {
+                validate_primitive(p, palette, self.materials.len())
+                    .map_err(|m| err(format!("LOD{} (MSFT_lod) primitive {pi}: {m}", l + 1)))?;
+            }
         }
         if self.vertex_count() > MAX_VERTICES {
             return Err(err(format!("{} vertices; the limit is {MAX_VERTICES}", self.vertex_count())));

@@ -90,14 +90,17 @@ pub fn describe(m: &Model) -> String {
         let lods = crate::asset::lod::generate_lods(p, &ratios);
         let mut line = format!("  primitive {pi}: LOD0 {} triangles", p.indices.len() / 3);
         for (l, lod) in lods.iter().enumerate() {
-            let _ = write!(
-                line,
-                ", LOD{} {} ({} vertices, error {:.4})",
-                l + 1,
-                lod.triangle_count,
-                lod.vertices.len(),
-                lod.error
-            );
+            match m.lods.get(l).map(|lv| &lv[pi]) {
+                Some(a) => {
+                    let e = crate::passes::character::authored_error(p, a);
+                    let (t, v) = (a.indices.len() / 3, a.positions.len());
+                    let _ = write!(line, ", LOD{} {t} (MSFT_lod, {v} vertices, error {e:.4})", l + 1);
+                }
+                None => {
+                    let (t, v, e) = (lod.triangle_count, lod.vertices.len(), lod.error);
+                    let _ = write!(line, ", LOD{} {t} ({v} vertices, error {e:.4})", l + 1);
+                }
+            }
         }
         let _ = writeln!(s, "{line}");
     }

@@ -136,24 +136,39 @@ fn pack_vertex(p: &crate::asset::Primitive, i: usize) -> (SkinVertexGpu, [f32; 4
 
 /// Build LOD0 (as imported) and LOD1..3 at `ratios` of the triangles.
 pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
-    let simplified: Vec<Vec<crate::asset::lod::Lod>> =
-        model.primitives.iter().map(|p| crate::asset::lod::generate_lods(p, ratios)).collect();
+    // Generated LODs only where the file brings none (MSFT_lod).
+    let simplified: Vec<Vec<crate::asset::lod::Lod>> = if model.lods.len() >= LOD_LEVELS - 1 {
+        vec![Vec::new(); model.primitives.len()]
+    } else {
+        model.primitives.iter().map(|p| crate::asset::lod::generate_lods(p, ratios)).collect()
+    };
     let mut m = LodMeshes { verts: Vec::new(), attrs: Vec::new(), indices: Vec::new(), levels: Vec::new() };
     for l in 0..LOD_LEVELS {
         let mut level = LodLevel { vertex_offset: m.verts.len() as u32, ..Default::default() };
         let mut base = 0u32;
         for (pi, p) in model.primitives.iter().enumerate() {
+            // An authored LOD (MSFT_lod) brings its own vertices; a generated one indexes a
+            // subset of LOD0's.
+            let authored = if l > 0 { model.lods.get(l - 1).map(|lv| &lv[pi]) } else { None };
             let all: Vec<u32>;
-            let (vertices, local): (&[u32], &[u32]) = if l == 0 {
-                all = (0..p.positions.len() as u32).collect();
-                (&all, &p.indices)
-            } else {
-                let lod = &simplified[pi][l - 1];
-                level.error = level.error.max(lod.error);
-                (&lod.vertices, &lod.local_indices)
+            let (src, vertices, local): (&crate::asset::Primitive, &[u32], &[u32]) = match authored {
+                Some(a) => {
+                    all = (0..a.positions.len() as u32).collect();
+                    level.error = level.error.max(authored_error(p, a));
+                    (a, &all, &a.indices)
+                }
+                None if l == 0 => {
+                    all = (0..p.positions.len() as u32).collect();
+                    (p, &all, &p.indices)
+                }
+                None => {
+                    let lod = &simplified[pi][l - 1];
+                    level.error = level.error.max(lod.error);
+                    (p, &lod.vertices, &lod.local_indices)
+                }
             };
             for &v in vertices {
-                let (sv, a) = pack_vertex(p, v as usize);
+                let (sv, a) = pack_vertex(src, v as usize);
                 m.verts.push(sv);
                 m.attrs.push(a);
             }
@@ -171,6 +186,25 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
         m.levels.push(level);
     }
     m
+}
+
+/// An error figure for an authored LOD, comparable to meshoptimizer's (a fraction of the mesh
+/// extent): the largest distance from a LOD0 vertex to the nearest vertex of the LOD, over the
+/// bind-pose bounding-box diagonal. Vertex-to-vertex, so an upper bound of the surface
+/// distance; brute force, once per character at load.
+pub fn authored_error(lod0: &crate::asset::Primitive, lod: &crate::asset::Primitive) -> f32 {
+    let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
+    for p in &lod0.positions {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let diag = (hi - lo).length().max(1e-9);
+    let worst = lod0
+        .positions
+        .iter()
+        .map(|p| lod.positions.iter().map(|q| p.distance_squared(*q)).fold(f32::INFINITY, f32::min))
+        .fold(0.0, f32::max);
+    (worst.sqrt() / diag).max(1e-6)
 }
 
 /// A conservative bounding sphere (model space: centre, radius) of the character over every
