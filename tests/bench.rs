@@ -73,7 +73,7 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert_eq!(r["instances"], 50);
     assert_eq!(r["frames"], 5);
     assert_eq!(r["resolution"], serde_json::json!([320, 180]));
-    for p in ["sample", "fk", "skin", "draw"] {
+    for p in ["cull", "sample", "fk", "skin", "draw"] {
         assert_stats(&r["passes"][p], &format!("passes.{p}"));
         assert!(r["passes"][p]["median_ms"].as_f64().unwrap() > 0.0, "pass {p} took no time");
     }
@@ -169,4 +169,49 @@ fn bad_scene_file_names_file_line_and_key() {
     assert!(!o.status.success());
     assert!(err.contains("bad.toml:5") && err.contains("speeed"), "{err}");
     assert_eq!(err.lines().filter(|l| !l.trim().is_empty()).count(), 1, "{err}");
+}
+
+#[test]
+fn lod_and_ik_comparisons_report_their_keys() {
+    let d = scratch("compare");
+    let json = d.join("bench.json");
+    let o = horde(&[
+        "bench",
+        &scene("small.toml"),
+        "--instances",
+        "40",
+        "--frames",
+        "3",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--lod",
+        "compare",
+        "--ik",
+        "compare",
+        "--ik-sweep",
+        "0,8",
+        "--sweep-frames",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "bench failed: {}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let off = &r["lod_off"];
+    assert_eq!(off["lod"]["lod_selection"], false);
+    assert_eq!(off["lod"]["instances_per_lod"][0].as_f64().unwrap(), 40.0, "LOD off draws all at LOD0");
+    assert!(r["lod_speedup"].as_f64().unwrap() > 0.0);
+    let ov = &r["ik_overlap"];
+    for k in ["frame_with_ik_ms", "frame_without_ik_ms", "ik_ms", "overlap"] {
+        assert!(ov[k].as_f64().is_some_and(f64::is_finite), "ik_overlap.{k}: {ov}");
+    }
+    let sweep = r["ik_sweep"].as_array().unwrap();
+    assert_eq!(sweep.len(), 2);
+    assert_eq!(sweep[0]["instances"].as_f64().unwrap(), 0.0);
+    assert!(sweep[1]["instances"].as_f64().unwrap() <= 8.0);
+    let anim = r["animation_lod"].as_array().unwrap();
+    assert_eq!(anim.len(), 2, "errors for every 2nd and every 4th frame");
+    assert!(anim[1]["mean_m"].as_f64().unwrap() >= anim[0]["mean_m"].as_f64().unwrap(), "staler poses err more");
 }
