@@ -435,7 +435,7 @@ type Invalid = (Table, String, String);
 /// The line of `key` (dotted path inside `table`) in the text, and the key as shown
 /// (`crowd.count`). Falls back to the table's header line, then line 1.
 fn locate(text: &str, table: &Table, key: &str) -> (usize, String) {
-    let (prefix, section) = section(text, table);
+    let (_, section) = section(text, table);
     let shown = match table {
         Table::Top => key.to_string(),
         Table::Named(t) => format!("{t}.{key}"),
@@ -451,7 +451,6 @@ fn locate(text: &str, table: &Table, key: &str) -> (usize, String) {
             None => break,
         }
     }
-    let _ = prefix;
     (line_col(text, at).0, shown)
 }
 

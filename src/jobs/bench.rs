@@ -522,6 +522,7 @@ fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<Ani
     sc.crowds.truncate(1);
     let agents = 24usize.min(sc.crowds[0].count as usize);
     sc.crowds[0].count = agents as u32;
+    let scale = sc.crowds[0].scale;
     let mut run = SceneRun::new(sc)?;
     let model = run.models[0].clone();
     let skel = &model.skeleton;
@@ -552,7 +553,8 @@ fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<Ani
                         .zip(&history[f - d][a])
                         .map(|(p, q)| (*p - *q).length())
                         .fold(0.0, f32::max);
-                    errs.push(e);
+                    // Model units to metres: the crowd's uniform scale (0.01 for the Fox).
+                    errs.push(e * scale);
                 }
             }
             // Offset 0 (the frame of the update) has no error.
