@@ -96,6 +96,10 @@ struct Instance {
     // Multiplies the base colour (crowd variety).
     tint: vec4<f32>,
     layers: array<Layer, 4>,
+    // Slot of this instance's IK corrections in the frame's compact IK list (fk.wgsl),
+    // 0xffffffff for none.
+    ik: u32,
+    _pad: array<u32, 3>,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

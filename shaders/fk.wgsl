@@ -40,6 +40,7 @@ struct IkInstance {
     entries: array<IkEntry, 8>,
 }
 
+// Compact: only the instances being corrected this frame, addressed by Instance.ik.
 @group(0) @binding(10) var<storage, read> ik: array<IkInstance>;
 
 // Shorter-arc nlerp; mirrors anim::ik::apply::blend_rotation.
@@ -86,7 +87,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inst = visible[k].instance;
     let nodes = frame.node_count;
     let base = k * nodes;
-    let n_ik = min(ik[inst].count, MAX_IK_ENTRIES);
+    let slot = instances[inst].ik;
+    var n_ik = 0u;
+    if slot != 0xffffffffu {
+        n_ik = min(ik[slot].count, MAX_IK_ENTRIES);
+    }
     for (var i = 0u; i < nodes; i++) {
         // Local poses are stored per placed instance (sample pass), matrices per visible slot.
         let l = (inst * nodes + i) * 3u;
@@ -95,11 +100,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         // IK overrides, as anim::ik::apply::apply_overrides: pelvis offset, then each
         // entry for this node in order.
         if n_ik > 0u {
-            if ik[inst].pelvis_node == i {
-                t = vec4<f32>(t.xyz + ik[inst].pelvis_offset.xyz, t.w);
+            if ik[slot].pelvis_node == i {
+                t = vec4<f32>(t.xyz + ik[slot].pelvis_offset.xyz, t.w);
             }
             for (var e = 0u; e < n_ik; e++) {
-                let en = ik[inst].entries[e];
+                let en = ik[slot].entries[e];
                 if en.node == i {
                     q = blend_rot(q, en.rotation, en.weight);
                 }

@@ -184,10 +184,8 @@ struct Slot {
     frames: Vec<Buffer>,
     /// Instance parameters, one buffer per batch.
     instances: Vec<Buffer>,
-    /// IK overrides per placed instance, one buffer per batch (all `count = 0` when unused).
+    /// IK overrides, compact (addressed by `InstanceGpu::ik`), one buffer per batch.
     ik: Vec<Buffer>,
-    /// Whether `ik[b]` holds overrides that a frame without IK must clear.
-    ik_dirty: Vec<bool>,
     counts: Vec<u32>,
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
@@ -339,7 +337,6 @@ fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::E
         frames,
         instances,
         ik,
-        ik_dirty: vec![false; chars.len()],
         counts: vec![0; chars.len()],
         readback,
         stats,
@@ -493,8 +490,9 @@ impl Renderer {
         self.submit_with_ik(frame, instances, None, draw)
     }
 
-    /// [`Renderer::submit`] with IK overrides: `ik[b][i]` for instance i of batch b (as many
-    /// as instances, or fewer: the rest get none). The FK pass applies them.
+    /// [`Renderer::submit`] with IK overrides: `ik[b]` is batch b's compact list, entry k for
+    /// the instances whose `InstanceGpu::ik` is k (others: [`NO_IK`]). The FK pass applies them.
+    /// With `None` (or for a batch without a list) every instance must carry [`NO_IK`].
     pub fn submit_with_ik(
         &mut self,
         frame: &FrameGpu,
@@ -505,21 +503,12 @@ impl Renderer {
         assert_eq!(instances.len(), self.batches.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
-        for b in 0..self.batches.len() {
-            let s = &mut self.slots[k];
-            match ik.and_then(|l| l.get(b)) {
-                Some(list) => {
-                    assert!(list.len() <= instances[b].len(), "more IK overrides than instances");
-                    let bytes: &[u8] = bytemuck::cast_slice(list);
-                    s.ik[b].write(0, bytes);
-                    s.ik[b].mapped_mut()[bytes.len()..].fill(0);
-                    s.ik_dirty[b] = !list.is_empty();
-                }
-                None if s.ik_dirty[b] => {
-                    s.ik[b].mapped_mut().fill(0);
-                    s.ik_dirty[b] = false;
-                }
-                None => {}
+        // The IK lists are compact (only corrected instances, addressed by Instance.ik), so
+        // only they are written; instances without IK carry NO_IK and read nothing.
+        if let Some(lists) = ik {
+            for (b, list) in lists.iter().enumerate() {
+                assert!(list.len() <= self.batches[b].max_instances as usize, "more IK entries than instances");
+                self.slots[k].ik[b].write(0, bytemuck::cast_slice(list));
             }
         }
         for (b, inst) in instances.iter().enumerate() {

@@ -102,7 +102,15 @@ fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
     {
         let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
-        let ik: Vec<IkInstanceGpu> = cases.iter().map(|c| c.ik).collect();
+        // Compact IK list: an entry only for the cases that have corrections.
+        let mut inst = inst;
+        let mut ik: Vec<IkInstanceGpu> = Vec::new();
+        for (i, c) in cases.iter().enumerate() {
+            if c.ik.count > 0 {
+                inst[i].ik = ik.len() as u32;
+                ik.push(c.ik);
+            }
+        }
         r.submit_with_ik(&FrameGpu::zeroed(), &[&inst], Some(&[&ik]), true).expect("frame");
         r.wait_all().expect("frame");
         let globals = r.read_globals(n).unwrap();

@@ -65,7 +65,7 @@ fn lod_params_matches_wgsl() {
 
 #[test]
 fn instance_matches_wgsl() {
-    check("Instance", host_layout!(InstanceGpu { world, tint, layers }));
+    check("Instance", host_layout!(InstanceGpu { world, tint, layers, ik, _pad }));
 }
 
 #[test]

@@ -458,10 +458,10 @@ pub fn select_in_range(crowd: &Crowd, camera: Vec3, settings: &IkSettings, out: 
     taken
 }
 
-/// IK overrides of every agent, in agent order (`out.len() == crowd.len()`): [`solve`] for
-/// the agents [`select_in_range`] picks, [`IkInstanceGpu::NONE`] for the rest. Parallel over
-/// chunks of agents (rayon); every instance's result depends only on its own inputs, so the
-/// output is the same as a sequential loop's, bit for bit.
+/// IK overrides of the agents [`select_in_range`] picks, compact: `out[k]` for agent
+/// `agents[k]` (ascending), nothing for the rest, so the cost follows the solved agents, not
+/// the crowd. Parallel over chunks (rayon); every result depends only on its own inputs, so
+/// the output is the same as a sequential loop's, bit for bit.
 pub fn solve_crowd(
     model: &Model,
     rig: &IkRig,
@@ -470,24 +470,23 @@ pub fn solve_crowd(
     camera: Vec3,
     settings: &IkSettings,
     out: &mut Vec<IkInstanceGpu>,
+    agents: &mut Vec<u32>,
 ) -> CrowdIkStats {
     let mut selected = Vec::with_capacity(crowd.len());
     let solved = select_in_range(crowd, camera, settings, &mut selected);
+    agents.clear();
+    agents.extend(selected.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| i as u32));
     out.clear();
-    out.resize(crowd.len(), IkInstanceGpu::NONE);
+    out.resize(agents.len(), IkInstanceGpu::NONE);
     let micros_total = out
         .par_chunks_mut(CHUNK)
-        .enumerate()
+        .zip(agents.par_chunks(CHUNK))
         .map_init(
             || IkScratch::new(model),
-            |scratch, (c, chunk)| {
+            |scratch, (chunk, ids)| {
                 let mut micros = 0.0;
-                for (k, o) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    if !selected[i] {
-                        continue;
-                    }
-                    let t0 = Instant::now();
+                for (o, &i) in chunk.iter_mut().zip(ids) {
+                    let (i, t0) = (i as usize, Instant::now());
                     *o = solve(model, rig, crowd.world(i), &crowd.layers(i), terrain, settings, scratch).0;
                     micros += t0.elapsed().as_secs_f64() * 1e6;
                 }
@@ -827,10 +826,11 @@ mod tests {
         }
         let camera = Vec3::new(2.0, 3.0, -1.0);
         let settings = IkSettings { look_at: Some(camera), ..IkSettings::default() };
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        let sa = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut a);
-        let sb = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut b);
-        assert_eq!(a.len(), crowd.len());
+        let (mut a, mut b, mut ids_a, mut ids_b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let sa = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut a, &mut ids_a);
+        let sb = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut b, &mut ids_b);
+        assert_eq!((a.len(), ids_a.len()), (sa.solved, sa.solved));
+        assert_eq!(ids_a, ids_b);
         assert!(sa.solved > 20 && sa.solved == sb.solved, "{sa:?}");
         let bytes = |v: &[IkInstanceGpu]| bytemuck::cast_slice::<IkInstanceGpu, u8>(v).to_vec();
         assert_eq!(bytes(&a), bytes(&b));
@@ -838,14 +838,11 @@ mod tests {
         select_in_range(&crowd, camera, &settings, &mut sel);
         let mut scratch = IkScratch::new(&model);
         let seq: Vec<IkInstanceGpu> = (0..crowd.len())
-            .map(|i| {
-                if sel[i] {
-                    solve(&model, &rig, crowd.world(i), &crowd.layers(i), &terrain, &settings, &mut scratch).0
-                } else {
-                    IkInstanceGpu::NONE
-                }
-            })
+            .filter(|&i| sel[i])
+            .map(|i| solve(&model, &rig, crowd.world(i), &crowd.layers(i), &terrain, &settings, &mut scratch).0)
             .collect();
+        let seq_ids: Vec<u32> = (0..crowd.len() as u32).filter(|&i| sel[i as usize]).collect();
+        assert_eq!(ids_a, seq_ids);
         assert_eq!(bytes(&a), bytes(&seq));
         println!(
             "crowd: {} solved, {:.1} us per instance (rayon, release, shared machine)",
@@ -858,29 +855,27 @@ mod tests {
     fn foot_ik_out_of_range_is_none() {
         let (model, rig, _s, terrain, mut crowd) = hilly();
         crowd.update(DT, &terrain);
-        let mut out = Vec::new();
+        let (mut out, mut ids) = (Vec::new(), Vec::new());
         let far = Vec3::new(1e4, 0.0, 1e4);
-        let st = solve_crowd(&model, &rig, &crowd, &terrain, far, &IkSettings::default(), &mut out);
-        assert_eq!((st.solved, out.len()), (0, crowd.len()));
-        assert!(out.iter().all(|o| *o == IkInstanceGpu::NONE));
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, far, &IkSettings::default(), &mut out, &mut ids);
+        assert_eq!((st.solved, out.len(), ids.len()), (0, 0, 0));
         // Camera on agent 0 with a 6 m range: only agents within 6 m are solved.
         let camera = crowd.world(0).w_axis.truncate();
         let settings = IkSettings { range_m: 6.0, ..IkSettings::default() };
-        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out);
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out, &mut ids);
         assert!(st.solved >= 1);
-        for (i, o) in out.iter().enumerate() {
+        for i in 0..crowd.len() {
             let d = crowd.world(i).w_axis.truncate().distance(camera);
-            if d > 6.0 {
-                assert_eq!(*o, IkInstanceGpu::NONE, "agent {i} at {d} m");
-            } else {
-                assert!(o.count > 0, "agent {i} at {d} m in range but not solved");
+            match ids.iter().position(|&a| a as usize == i) {
+                Some(k) => assert!(d <= 6.0 && out[k].count > 0, "agent {i} at {d} m solved"),
+                None => assert!(d > 6.0, "agent {i} at {d} m in range but not solved"),
             }
         }
         // max_instances: only the first 3 in range.
         let settings = IkSettings { range_m: 1e3, max_instances: 3, ..IkSettings::default() };
-        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out);
+        let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out, &mut ids);
         assert_eq!(st.solved, 3);
-        assert!(out[3..].iter().all(|o| *o == IkInstanceGpu::NONE));
-        assert!(out[..3].iter().all(|o| o.count > 0));
+        assert_eq!(ids, [0, 1, 2], "the first three in range, in agent order");
+        assert!(out.iter().all(|o| o.count > 0));
     }
 }

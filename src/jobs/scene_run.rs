@@ -52,7 +52,10 @@ pub struct SceneRun {
     /// Camera eye and target (world), fixed at the start.
     camera: (Vec3, Vec3),
     /// IK corrections per crowd (empty lists when off or the character has no rig).
+    /// Compact per crowd: `ik[c][k]` corrects agent `ik_agents[c][k]`, whose instance's
+    /// `ik` field is k.
     pub ik: Vec<Vec<IkInstanceGpu>>,
+    pub ik_agents: Vec<Vec<u32>>,
     ik_rigs: Vec<Option<IkRig>>,
     pub ik_settings: Option<IkSettings>,
 }
@@ -80,6 +83,7 @@ impl SceneRun {
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
         let ik_rigs = models.iter().map(IkRig::from_model).collect();
         let ik = crowds.iter().map(|_| Vec::new()).collect();
+        let ik_agents = crowds.iter().map(|_| Vec::new()).collect();
         let mut run = SceneRun {
             scene,
             models,
@@ -89,6 +93,7 @@ impl SceneRun {
             pairs: Vec::new(),
             camera: (Vec3::ZERO, Vec3::ONE),
             ik,
+            ik_agents,
             ik_rigs,
             ik_settings: None,
         };
@@ -151,13 +156,30 @@ impl SceneRun {
                         self.camera.0,
                         &settings,
                         &mut self.ik[ci],
+                        &mut self.ik_agents[ci],
                     );
                     solved += st.solved;
                 }
-                None => self.ik[ci].clear(),
+                None => {
+                    self.ik[ci].clear();
+                    self.ik_agents[ci].clear();
+                }
+            }
+            // The instances were rewritten by `update` with NO_IK; point the solved ones at
+            // their entries.
+            for (k, &a) in self.ik_agents[ci].iter().enumerate() {
+                self.instances[ci][a as usize].ik = k as u32;
             }
         }
         IkFrame { ms: t0.elapsed().as_secs_f64() * 1e3, solved }
+    }
+
+    /// The IK corrections of agent `i` of crowd `c` this frame (NONE when it has none).
+    pub fn ik_of(&self, c: usize, i: usize) -> IkInstanceGpu {
+        match self.instances[c][i].ik {
+            crate::passes::types::NO_IK => IkInstanceGpu::NONE,
+            k => self.ik[c][k as usize],
+        }
     }
 
     pub fn ik_slices(&self) -> Vec<&[IkInstanceGpu]> {

@@ -51,7 +51,13 @@ pub struct InstanceGpu {
     pub world: [[f32; 4]; 4],
     pub tint: [f32; 4],
     pub layers: [LayerGpu; 4],
+    /// Slot in the frame's compact IK list ([`NO_IK`]: none).
+    pub ik: u32,
+    pub _pad: [u32; 3],
 }
+
+/// `Instance::ik` of an instance without IK corrections.
+pub const NO_IK: u32 = u32::MAX;
 
 impl InstanceGpu {
     /// One clip at full weight.
@@ -66,7 +72,7 @@ impl InstanceGpu {
         for (o, i) in l.iter_mut().zip(layers) {
             *o = LayerGpu { clip: i.clip, time: i.time, weight: i.weight, _pad: 0 };
         }
-        InstanceGpu { world: world.to_cols_array_2d(), tint, layers: l }
+        InstanceGpu { world: world.to_cols_array_2d(), tint, layers: l, ik: NO_IK, _pad: [0; 3] }
     }
 
     pub fn set_time(&mut self, layer: usize, time: f32) {

@@ -634,14 +634,19 @@ pub fn ik(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
         let lists = run.ik_slices();
         let ik = on.then_some(lists.as_slice());
-        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        // Without IK the instances must not point into an IK list.
+        let mut inst = run.instances[0].clone();
+        if !on {
+            inst.iter_mut().for_each(|i| i.ik = crate::passes::types::NO_IK);
+        }
+        r.submit_with_ik(&consts, &[&inst], ik, true)?;
         r.wait_all()?;
-        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        r.submit_with_ik(&consts, &[&inst], ik, true)?;
         let t = r.wait_all()?.pop().unwrap_or_default();
         // Contact error of every planted foot, with the overrides this variant used.
         let mut errs: Vec<f32> = Vec::new();
         for i in 0..run.crowds[0].len() {
-            let ov = if on { run.ik[0][i] } else { crate::passes::types::IkInstanceGpu::NONE };
+            let ov = if on { run.ik_of(0, i) } else { crate::passes::types::IkInstanceGpu::NONE };
             let e = foot_contact_errors(
                 &run.models[0],
                 &rig,
