@@ -22,25 +22,7 @@ fn main() {
         let body = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
         let src = format!("{common}\n{body}");
         let label = format!("{path} (lines 1-{} are shaders/common.wgsl)", common.lines().count() + 1);
-        let module = match naga::front::wgsl::parse_str(&src) {
-            Ok(m) => m,
-            Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
-        };
-        let mut validator =
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
-        let info = match validator.validate(&module) {
-            Ok(i) => i,
-            Err(e) => fail(&e.emit_to_string_with_path(&src, &label)),
-        };
-        let options = naga::back::spv::Options {
-            lang_version: (1, 3),
-            flags: naga::back::spv::WriterFlags::empty(),
-            force_loop_bounding: false,
-            ..Default::default()
-        };
-        let words = naga::back::spv::write_vec(&module, &info, &options, None)
-            .unwrap_or_else(|e| fail(&format!("{path}: SPIR-V: {e}")));
-        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        let (module, bytes) = compile(&src, &label, &path);
         std::fs::write(Path::new(&out).join(format!("{pass}.spv")), bytes).unwrap();
         for (_, ty) in module.types.iter() {
             if let (Some(name), naga::TypeInner::Struct { members, span }) = (&ty.name, &ty.inner) {
@@ -53,7 +35,36 @@ fn main() {
         }
     }
     layouts.push_str("];\n");
+    // The standalone lavapipe reproducer (tools/lvp_inline_leak.rs) has its shader here too.
+    let tool = "tools/lvp_inline_leak.wgsl";
+    println!("cargo:rerun-if-changed={tool}");
+    let src = std::fs::read_to_string(tool).unwrap_or_else(|e| panic!("{tool}: {e}"));
+    let (_, bytes) = compile(&src, tool, tool);
+    std::fs::write(Path::new(&out).join("lvp_inline_leak.spv"), bytes).unwrap();
     std::fs::write(Path::new(&out).join("shader_layouts.rs"), layouts).unwrap();
+}
+
+/// Parse, validate and write SPIR-V 1.3; a failure stops the build with naga's message.
+fn compile(src: &str, label: &str, path: &str) -> (naga::Module, Vec<u8>) {
+    let module = match naga::front::wgsl::parse_str(src) {
+        Ok(m) => m,
+        Err(e) => fail(&e.emit_to_string_with_path(src, label)),
+    };
+    let mut validator =
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
+    let info = match validator.validate(&module) {
+        Ok(i) => i,
+        Err(e) => fail(&e.emit_to_string_with_path(src, label)),
+    };
+    let options = naga::back::spv::Options {
+        lang_version: (1, 3),
+        flags: naga::back::spv::WriterFlags::empty(),
+        force_loop_bounding: false,
+        ..Default::default()
+    };
+    let words = naga::back::spv::write_vec(&module, &info, &options, None)
+        .unwrap_or_else(|e| fail(&format!("{path}: SPIR-V: {e}")));
+    (module, words.iter().flat_map(|w| w.to_le_bytes()).collect())
 }
 
 fn fail(msg: &str) -> ! {

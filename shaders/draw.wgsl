@@ -17,11 +17,19 @@ struct Material {
 @group(0) @binding(3) var<storage, read> instances: array<Instance>;
 @group(0) @binding(4) var<storage, read> visible: array<Visible>;
 @group(0) @binding(5) var<storage, read> lod_lists: array<u32>;
+// The same frame constants and material again, as storage buffers, for the values branches
+// test. lavapipe (Mesa 22.3) treats a uniform-buffer value that a branch tests as an
+// "inlinable uniform": every time such a buffer is bound it clones the shader, folds the
+// value in and compiles a new variant that it never frees, ~0.27 MB per bind and draw (~1.1
+// MB a frame here; README, lavapipe notes; tools/lvp_inline_leak.rs). Storage-buffer loads
+// are never inlined, so branching on these costs one load and leaks nothing.
+@group(0) @binding(6) var<storage, read> frame_flags: Frame;
 
 @group(1) @binding(0) var<uniform> material: Material;
 @group(1) @binding(1) var base_tex: texture_2d<f32>;
 @group(1) @binding(2) var normal_tex: texture_2d<f32>;
 @group(1) @binding(3) var samp: sampler;
+@group(1) @binding(4) var<storage, read> material_flags: Material;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -52,7 +60,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     o.tangent = vec4<f32>(oct_decode(s.tangent), a.z);
     o.uv = a.xy;
     o.inst = vis.instance;
-    if frame.shading == 2u {
+    if frame_flags.shading == 2u {
         let t = light_terms(o.normal, p, SPECULAR);
         o.vdiffuse = t.diffuse;
         o.vspec = t.spec;
@@ -72,11 +80,11 @@ fn mapped_normal(n: vec3<f32>, t: vec4<f32>, uv: vec2<f32>) -> vec3<f32> {
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let albedo = textureSample(base_tex, samp, in.uv) * material.base_color * instances[in.inst].tint;
-    if frame.shading == 2u {
+    if frame_flags.shading == 2u {
         return vec4<f32>(albedo.rgb * in.vdiffuse + in.vspec, 1.0);
     }
     var n = normalize(in.normal);
-    if material.has_normal_map != 0u && frame.shading == 0u {
+    if material_flags.has_normal_map != 0u && frame_flags.shading == 0u {
         n = mapped_normal(n, in.tangent, in.uv);
     }
     let rgb = shade(albedo.rgb, n, in.world, SPECULAR);

@@ -315,7 +315,8 @@ fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::E
             ctx,
             format!("{}: frame constants [{i}]", m.source),
             std::mem::size_of::<FrameGpu>() as u64,
-            uniform,
+            // Also a storage buffer: the draw pass reads its branch flags through that view.
+            uniform | storage,
             cpu,
         )?);
         let bytes = *n as u64 * std::mem::size_of::<InstanceGpu>() as u64;

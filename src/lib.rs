@@ -12,6 +12,7 @@ pub mod crowd;
 pub mod error;
 pub mod frame;
 pub mod gpu;
+pub mod host_memory;
 pub mod jobs;
 pub mod passes;
 

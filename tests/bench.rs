@@ -99,6 +99,12 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert_eq!(parts, m["total"].as_u64().unwrap());
     // The pool: 50 instances x 3,423 vertices (LOD0) x 20 bytes.
     assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 3423 * 20);
+    let hm = &r["host_memory"];
+    for k in ["start_bytes", "final_bytes", "peak_bytes"] {
+        assert!(hm[k].as_u64().is_some_and(|b| b > 1 << 20), "host_memory.{k}: {hm}");
+    }
+    assert!(hm["growth_bytes_per_frame"].as_f64().is_some_and(f64::is_finite), "{hm}");
+    assert_eq!(hm["frames"], 5);
     let lod = &r["lod"];
     let per_lod: f64 = lod["instances_per_lod"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
     let culled = lod["culled"].as_f64().unwrap();

@@ -352,7 +352,7 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
             ctx,
             &format!("{}: material {}", model.source, m.name),
             std::mem::size_of::<MaterialGpu>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
         uniform.write(0, bytemuck::bytes_of(&u));

@@ -30,8 +30,12 @@ impl DrawPass {
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
         ];
-        let set1: &[T] = &[T::UNIFORM_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
+        // Binding 6 of set 0 and 4 of set 1 alias the frame constants and the material as
+        // storage buffers: what the shaders branch on is read from those (see draw.wgsl on
+        // lavapipe's inlined uniforms).
+        let set1: &[T] = &[T::UNIFORM_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER, T::STORAGE_BUFFER];
         let layout = Layout::new(
             ctx,
             "draw",
@@ -79,6 +83,7 @@ impl DrawPass {
             (3, s, instances),
             (4, s, &cull.visible),
             (5, s, &cull.lod_lists),
+            (6, s, frame),
         ];
         write_buffers(&self.ctx, set, &bufs);
         Ok(set)
@@ -90,7 +95,8 @@ impl DrawPass {
             .iter()
             .map(|m| {
                 let set = self.layout.alloc(1)?;
-                write_buffers(&self.ctx, set, &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform)]);
+                let flags = (4, vk::DescriptorType::STORAGE_BUFFER, &m.uniform);
+                write_buffers(&self.ctx, set, &[(0, vk::DescriptorType::UNIFORM_BUFFER, &m.uniform), flags]);
                 let img = |v: vk::ImageView| {
                     [vk::DescriptorImageInfo::default()
                         .image_view(v)

@@ -2,13 +2,17 @@
 //! GPU times from timestamp queries, frame wall time, the CPU path beside the GPU, device
 //! memory by category, foot sliding, and a sweep over instance counts with a plot.
 
+mod report;
+
+pub use report::*;
+
 use super::cpu_path::{CpuCrowd, CpuInstance, CPU_STAGES};
-use super::plot::{line_plot, Series};
 use super::scene_run::{load_scene, scene_label, set_total_instances, SceneRun};
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Result};
 use crate::frame::{estimate_memory, lod_histogram, CullOptions, FrameTimes, MemoryUse, Renderer, PASS_NAMES};
-use crate::gpu::{Context, DeviceInfo};
+use crate::gpu::Context;
+use crate::host_memory::RssSampler;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -90,190 +94,6 @@ pub struct BenchArgs {
     /// Also run with these IK instance caps (frames: --sweep-frames).
     pub ik_sweep: Vec<usize>,
     pub gpu: GpuArgs,
-}
-
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Stats {
-    pub median_ms: f64,
-    pub p95_ms: f64,
-    pub min_ms: f64,
-    pub max_ms: f64,
-}
-
-/// Median, 95th percentile (nearest rank), min and max of a sample.
-pub fn stats(xs: &[f64]) -> Stats {
-    let mut v = xs.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return Stats::default();
-    }
-    let n = v.len();
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
-    let p95 = v[((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1];
-    Stats { median_ms: median, p95_ms: p95, min_ms: v[0], max_ms: v[n - 1] }
-}
-
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct FrameMs {
-    pub median: f64,
-    pub p95: f64,
-}
-
-/// The CPU path's figures for one run.
-#[derive(Clone, Debug, Serialize)]
-pub struct CpuReport {
-    pub threads: usize,
-    pub stages: BTreeMap<String, Stats>,
-    pub total: Stats,
-    /// GPU median / CPU median per stage: below 1, the GPU is faster.
-    pub gpu_over_cpu: BTreeMap<String, f64>,
-}
-
-/// What one measured run (one instance count) produced.
-#[derive(Clone, Debug, Serialize)]
-pub struct PointReport {
-    pub instances: u32,
-    pub frames: u32,
-    pub passes: BTreeMap<String, Stats>,
-    pub gpu_total: Stats,
-    pub frame_ms: FrameMs,
-    pub frame_wall: Stats,
-    pub cpu_crowd_update: Stats,
-    pub cpu_ik: IkReport,
-    pub cpu: Option<CpuReport>,
-    pub memory: MemoryReport,
-    pub lod: LodReport,
-}
-
-/// What the cull_lod pass decided, averaged over the measured frames.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct LodReport {
-    pub frustum_culling: bool,
-    pub lod_selection: bool,
-    /// Mean instances drawn at LOD0..LOD3 per frame.
-    pub instances_per_lod: [f64; 4],
-    /// Mean instances culled by the frustum per frame.
-    pub culled: f64,
-    /// Mean instances that got a coarser LOD than wanted because the pool was short.
-    pub demoted: f64,
-    /// Mean instances not drawn at all for lack of pool (even at LOD3).
-    pub dropped: f64,
-    /// Mean skinned vertices per frame (pool vertices used).
-    pub skinned_vertices: f64,
-    /// Mean triangles drawn per frame (characters only).
-    pub triangles: f64,
-    pub pool_vertices: u64,
-    /// Per LOD of the first character: vertices, triangles, simplifier error.
-    pub levels: Vec<LodLevelReport>,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct LodLevelReport {
-    pub vertices: u32,
-    pub triangles: u32,
-    pub error: f32,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct IkReport {
-    /// IK corrections were computed (two-bone foot placement, CCD look-at) and applied.
-    pub enabled: bool,
-    /// CPU IK wall time per frame (rayon workers), ms.
-    pub median_ms: f64,
-    pub p95_ms: f64,
-    /// Mean instances solved per frame (in range of the camera, at most --ik-max).
-    pub instances: f64,
-    /// Median IK time per solved instance, microseconds.
-    pub per_instance_us: f64,
-}
-
-/// How much of the CPU IK work the GPU hides: the same scene run with IK and without.
-#[derive(Clone, Debug, Serialize)]
-pub struct IkOverlapReport {
-    pub frame_with_ik_ms: f64,
-    pub frame_without_ik_ms: f64,
-    pub ik_ms: f64,
-    /// 1 - (frame with IK - frame without IK) / IK time: 1 = fully hidden, 0 = fully added.
-    pub overlap: f64,
-}
-
-/// One point of the sweep over the number of IK instances.
-#[derive(Clone, Debug, Serialize)]
-pub struct IkSweepPoint {
-    pub max_instances: usize,
-    pub instances: f64,
-    pub ik_ms: f64,
-    pub frame_ms: f64,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct MemoryReport {
-    pub character: u64,
-    pub per_frame: u64,
-    pub skinned_vertices: u64,
-    pub targets: u64,
-    pub total: u64,
-}
-
-impl From<&MemoryUse> for MemoryReport {
-    fn from(m: &MemoryUse) -> Self {
-        MemoryReport {
-            character: m.character,
-            per_frame: m.per_frame,
-            skinned_vertices: m.skinned_vertices,
-            targets: m.targets,
-            total: m.total(),
-        }
-    }
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct SlidingReport {
-    pub median_mps: f32,
-    pub p95_mps: f32,
-    pub max_mps: f32,
-    pub planted_samples: usize,
-    pub agents: usize,
-    pub seconds: f32,
-}
-
-#[derive(Serialize)]
-pub struct Report {
-    pub horde_version: &'static str,
-    pub device: String,
-    pub driver: String,
-    pub vulkan: String,
-    pub device_info: DeviceInfo,
-    pub cpu_model: String,
-    pub scene: String,
-    pub backend: BenchBackend,
-    pub instances: u32,
-    pub frames: u32,
-    pub warmup: u32,
-    pub resolution: [u32; 2],
-    pub passes: BTreeMap<String, Stats>,
-    pub gpu_total: Stats,
-    pub frame_ms: FrameMs,
-    pub frame_wall: Stats,
-    pub cpu_crowd_update: Stats,
-    pub cpu_ik: IkReport,
-    pub cpu: Option<CpuReport>,
-    pub memory: MemoryReport,
-    pub foot_sliding: Option<SlidingReport>,
-    /// Joint-position error of animation LOD (a pose kept for `every - 1` frames) against a
-    /// full update, per update interval used by the scene's LODs.
-    pub animation_lod: Vec<AnimLodError>,
-    pub sweep: Vec<PointReport>,
-    /// The cull_lod pass of the main run.
-    pub lod: LodReport,
-    /// With --lod compare: the same scene with culling and LOD off.
-    pub lod_off: Option<PointReport>,
-    /// Frame wall median with LOD off / with LOD on.
-    pub lod_speedup: Option<f64>,
-    /// With --ik compare: the run without IK and the overlap.
-    pub ik_overlap: Option<IkOverlapReport>,
-    /// With --ik-sweep: IK cost against the number of IK instances.
-    pub ik_sweep: Vec<IkSweepPoint>,
 }
 
 pub fn cpu_model() -> String {
@@ -362,6 +182,7 @@ fn measure(
     let (mut gpu_times, mut starts, mut updates) = (Vec::<FrameTimes>::new(), Vec::new(), Vec::new());
     let mut cpu_stage: Vec<Vec<f64>> = vec![Vec::new(); CPU_STAGES.len()];
     let pb = progress((warmup + frames) as u64, format!("{} instances", run.total_instances()));
+    let mut rss = RssSampler::new(frames as usize);
     for f in 0..warmup + frames {
         let measured = f >= warmup;
         let t0 = Instant::now();
@@ -412,6 +233,7 @@ fn measure(
         }
         if measured {
             updates.push(t_update);
+            rss.sample();
         }
         pb.inc(1);
     }
@@ -474,6 +296,7 @@ fn measure(
         cpu: cpu_report,
         memory: MemoryReport::from(renderer.as_ref().map(|r| &r.memory).unwrap_or(&memory)),
         lod: lod_report(renderer.as_ref(), &gpu_times, &opts),
+        host_memory: rss.report(),
     };
     Ok(Measured { point, image })
 }
@@ -502,18 +325,6 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
     rep.levels =
         levels.iter().map(|&(vertices, triangles, error)| LodLevelReport { vertices, triangles, error }).collect();
     rep
-}
-
-/// What animation LOD costs visually: joint positions (model space, metres) of a pose kept
-/// for up to `every - 1` frames against the pose a full update would give, over every stagger
-/// offset, for a sample of agents walking the scene.
-#[derive(Clone, Debug, Serialize)]
-pub struct AnimLodError {
-    pub every: u32,
-    pub mean_m: f32,
-    pub p95_m: f32,
-    pub max_m: f32,
-    pub samples: usize,
 }
 
 fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<AnimLodError>> {
@@ -680,6 +491,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         cpu_ik: p.cpu_ik,
         cpu: p.cpu,
         memory: p.memory,
+        host_memory: p.host_memory,
         lod: p.lod,
         lod_off,
         lod_speedup,
@@ -708,127 +520,4 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         _ => {}
     }
     Ok(())
-}
-
-fn write_sweep_plot(path: &std::path::Path, r: &Report) -> Result<()> {
-    let mut series: Vec<Series> = PASS_NAMES
-        .iter()
-        .map(|n| Series {
-            name: format!("{n} (GPU)"),
-            points: r.sweep.iter().map(|p| (p.instances as f64, p.passes[*n].median_ms)).collect(),
-        })
-        .collect();
-    series.push(Series {
-        name: "frame wall".into(),
-        points: r.sweep.iter().map(|p| (p.instances as f64, p.frame_wall.median_ms)).collect(),
-    });
-    let title =
-        format!("horde: median ms per pass vs instances ({}, {}x{})", r.device, r.resolution[0], r.resolution[1]);
-    line_plot(path, &title, "instances", "milliseconds (median)", &series)
-}
-
-fn print_report(r: &Report) {
-    println!("device: {} ({}), Vulkan {}; CPU: {}", r.device, r.driver, r.vulkan, r.cpu_model);
-    println!(
-        "scene {}: {} instances, {}x{}, {} frames after {} warm-up",
-        r.scene, r.instances, r.resolution[0], r.resolution[1], r.frames, r.warmup
-    );
-    println!("{:<18} {:>10} {:>10} {:>10} {:>10}", "", "median ms", "p95 ms", "min ms", "max ms");
-    let row = |n: &str, s: &Stats| {
-        println!("{n:<18} {:>10.3} {:>10.3} {:>10.3} {:>10.3}", s.median_ms, s.p95_ms, s.min_ms, s.max_ms)
-    };
-    for n in PASS_NAMES {
-        if let Some(s) = r.passes.get(n) {
-            row(&format!("gpu {n}"), s);
-        }
-    }
-    row("gpu total", &r.gpu_total);
-    row("frame wall", &r.frame_wall);
-    row("cpu crowd update", &r.cpu_crowd_update);
-    let ik = &r.cpu_ik;
-    if ik.enabled {
-        println!(
-            "{:<18} {:>10.3} {:>10.3}   ({:.1} instances, {:.1} us each)",
-            "cpu ik", ik.median_ms, ik.p95_ms, ik.instances, ik.per_instance_us
-        );
-    } else {
-        println!("{:<18} {:>10} (IK off)", "cpu ik", "-");
-    }
-    let l = &r.lod;
-    if l.lod_selection || l.frustum_culling {
-        let per = l.instances_per_lod.map(|x| format!("{x:.0}")).join(" / ");
-        println!("lod: instances per LOD0..3 {per}, culled {:.0}, demoted {:.0}, dropped {:.0}; {:.0} skinned vertices, {:.0} triangles per frame", l.culled, l.demoted, l.dropped, l.skinned_vertices, l.triangles);
-    }
-    if let (Some(off), Some(x)) = (&r.lod_off, r.lod_speedup) {
-        println!(
-            "lod off: frame {:.1} ms (vs {:.1} ms on): LOD and culling {x:.2}x faster",
-            off.frame_wall.median_ms, r.frame_wall.median_ms
-        );
-    }
-    if let Some(o) = &r.ik_overlap {
-        println!(
-            "ik overlap: frame {:.1} ms with IK, {:.1} ms without, IK {:.2} ms: overlap {:.2}",
-            o.frame_with_ik_ms, o.frame_without_ik_ms, o.ik_ms, o.overlap
-        );
-    }
-    for p in &r.ik_sweep {
-        println!(
-            "ik sweep: cap {:>5}: {:.1} instances, IK {:.2} ms, frame {:.1} ms",
-            p.max_instances, p.instances, p.ik_ms, p.frame_ms
-        );
-    }
-    if let Some(c) = &r.cpu {
-        for (n, s) in CPU_STAGES.iter().filter_map(|n| c.stages.get(*n).map(|s| (n, s))) {
-            let ratio = c.gpu_over_cpu.get(*n).map(|x| format!("  gpu/cpu {x:.2}")).unwrap_or_default();
-            println!(
-                "{:<18} {:>10.3} {:>10.3} {:>10.3} {:>10.3}{ratio}",
-                format!("cpu {n} ({}t)", c.threads),
-                s.median_ms,
-                s.p95_ms,
-                s.min_ms,
-                s.max_ms
-            );
-        }
-    }
-    let mib = |b: u64| b as f64 / 1048576.0;
-    let m = &r.memory;
-    println!(
-        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, targets {:.1}, total {:.1}",
-        mib(m.character),
-        mib(m.per_frame),
-        mib(m.skinned_vertices),
-        mib(m.targets),
-        mib(m.total)
-    );
-    for e in &r.animation_lod {
-        println!(
-            "animation LOD every {} frames: joint error mean {:.1} mm, p95 {:.1} mm, max {:.1} mm",
-            e.every,
-            e.mean_m * 1e3,
-            e.p95_m * 1e3,
-            e.max_m * 1e3
-        );
-    }
-    if let Some(s) = &r.foot_sliding {
-        println!(
-            "foot sliding (planted feet, {} agents, {:.0} s): median {:.3} m/s, p95 {:.3} m/s",
-            s.agents, s.seconds, s.median_mps, s.p95_mps
-        );
-    }
-    if !r.sweep.is_empty() {
-        println!("sweep (median ms):");
-        println!("{:>10} {:>9} {:>9} {:>9} {:>9} {:>10}", "instances", "sample", "fk", "skin", "draw", "frame");
-        for p in &r.sweep {
-            let g = |n: &str| p.passes.get(n).map(|s| s.median_ms).unwrap_or(0.0);
-            println!(
-                "{:>10} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2}",
-                p.instances,
-                g("sample"),
-                g("fk"),
-                g("skin"),
-                g("draw"),
-                p.frame_wall.median_ms
-            );
-        }
-    }
 }
