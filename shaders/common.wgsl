@@ -45,6 +45,13 @@ struct Frame {
     // Animation LOD: an instance at LOD l resamples its clips every anim_every[l] frames
     // (staggered by instance), else keeps last frame's local pose (FK still runs each frame).
     anim_every: vec4<u32>,
+    // The character's instance number of this chunk's instance 0 (frame/chunks.rs), so that
+    // what depends on an instance's number (the animation-LOD stagger) is the same however the
+    // crowd is split.
+    instance_base: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // World-space skinned vertex (20 bytes): written by the skin pass, pulled by the draw pass.

@@ -71,17 +71,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let d = max(length(c - frame.camera_pos.xyz), 1e-3);
         lod = select_lod(r * frame.proj_scale / d, lod_state[i]);
     }
-    // Take a pool range, falling back to coarser LODs when the pool is short.
+    // Take a pool range, falling back to coarser LODs when the pool is short. A range is
+    // taken only if it fits, by compare-and-swap: an add that is undone when it overshoots
+    // (as before) lets two instances get overlapping ranges when several overshoot at once.
     var base = 0xffffffffu;
     let wanted = lod;
+    var cur = atomicLoad(&counters[C_POOL]);
     loop {
         let n = frame.lod_vertex_count[lod];
-        let b = atomicAdd(&counters[C_POOL], n);
-        if b + n <= frame.pool_capacity {
-            base = b;
-            break;
+        if cur + n <= frame.pool_capacity {
+            let r = atomicCompareExchangeWeak(&counters[C_POOL], cur, cur + n);
+            if r.exchanged {
+                base = cur;
+                break;
+            }
+            cur = r.old_value;
+            continue;
         }
-        atomicSub(&counters[C_POOL], n);
         if lod == 3u {
             break;
         }
@@ -99,7 +105,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // is stale or absent), else every anim_every[lod] frames, staggered by instance.
     let prev = lod_state[i];
     let every = max(frame.anim_every[lod], 1u);
-    if prev > 3u || every == 1u || (frame.frame_index + i) % every == 0u {
+    if prev > 3u || every == 1u || (frame.frame_index + frame.instance_base + i) % every == 0u {
         update_list[atomicAdd(&counters[C_UPDATE], 1u)] = i;
     }
     lod_state[i] = lod;

@@ -40,8 +40,15 @@ enum IkMode {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// List Vulkan devices with driver names and versions.
-    Devices,
+    /// List Vulkan devices with driver names and versions; with --verbose also the limits horde
+    /// sizes its buffers and dispatches by (horde devices --verbose).
+    Devices {
+        /// Also print maxStorageBufferRange, maxUniformBufferRange, maxMemoryAllocationSize,
+        /// maxComputeWorkGroupCount, maxDrawIndirectCount and the storage buffer size horde
+        /// chunks its crowds by.
+        #[arg(long, short)]
+        verbose: bool,
+    },
     /// Joint tree, clips, meshes, materials and textures of an asset (.glb, .gltf or builtin:humanoid).
     Info { asset: String },
     /// The skinned pose at an exact time as JSON: world matrices of the skin joints and skinned
@@ -235,7 +242,7 @@ enum Cmd {
 fn run(cli: Cli) -> horde::Result<()> {
     let gpu = GpuArgs { device: cli.device, validate: cli.validate };
     match cli.cmd {
-        Cmd::Devices => jobs::devices::run(),
+        Cmd::Devices { verbose } => jobs::devices::run(verbose),
         Cmd::Info { asset } => jobs::info::run(&asset),
         Cmd::Pose { asset, clip, time, backend, json, obj } => {
             jobs::pose::run(&PoseArgs { asset, clip, time, backend, json, obj, gpu })

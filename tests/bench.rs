@@ -159,7 +159,8 @@ fn twenty_thousand_instances_fit_in_4_gib() {
     horde::jobs::scene_run::set_total_instances(&mut scene, 20_000);
     let run = horde::jobs::scene_run::SceneRun::new(scene).unwrap();
     for opts in [horde::frame::CullOptions::default(), horde::frame::CullOptions::off()] {
-        let m = horde::frame::estimate_memory(&run.characters(), 1280, 720, &opts);
+        // Chunked as on lavapipe (maxStorageBufferRange 128 MiB).
+        let m = horde::frame::estimate_memory(&run.characters(), 1280, 720, &opts, 128 << 20).unwrap();
         assert!(m.total() < 4 << 30, "20,000 instances need {} bytes ({opts:?})", m.total());
     }
 }

@@ -157,6 +157,49 @@ fn pool_shortage_demotes_instead_of_dropping() {
 }
 
 #[test]
+fn pool_ranges_never_overlap_when_the_pool_runs_short() {
+    // 3,000 instances near the camera all want LOD0, the pool holds about a third of that:
+    // most are demoted, the rest dropped, and however the GPU's threads interleave their
+    // allocations, no two visible instances may share a vertex of the pool.
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let (w, h) = (128, 128);
+    let f = camera(Vec3::new(0.0, 1.0, 12.0), Vec3::new(0.0, 1.0, 0.0), w, h);
+    let ctx = common::context();
+    {
+        let n = 3000u32;
+        let pool = 3423 * n as u64 / 3 + 1500;
+        let opts = CullOptions {
+            frustum: false,
+            pool_vertices: Some(pool),
+            lod_px: Some([1.0, 0.5, 0.2]),
+            ..Default::default()
+        };
+        let mut r = Renderer::with_characters(&ctx, &[(&model, n)], w, h, opts).unwrap();
+        let counts: Vec<u64> = r.lod_levels(0).iter().map(|l| l.0 as u64).collect();
+        let inst: Vec<InstanceGpu> = (0..n)
+            .map(|i| {
+                let p = Vec3::new((i % 60) as f32 * 0.2 - 6.0, 0.0, -((i / 60) as f32) * 0.2);
+                InstanceGpu::new(Mat4::from_translation(p), 1, 0.3, [1.0; 4])
+            })
+            .collect();
+        for _ in 0..3 {
+            let t = r.frame(&f, &inst, false).unwrap();
+            let (per_lod, _, demoted, _) = horde::frame::lod_histogram(&t.counters[0]);
+            assert!(demoted > 0 && per_lod[0] > 0, "the pool must run short: {per_lod:?}");
+            let mut ranges: Vec<(u64, u64)> =
+                r.read_visible().unwrap().iter().map(|v| (v.skinned_base as u64, counts[v.lod as usize])).collect();
+            ranges.sort();
+            for w in ranges.windows(2) {
+                assert!(w[0].0 + w[0].1 <= w[1].0, "overlapping pool ranges {:?} and {:?}", w[0], w[1]);
+            }
+            let (b, c) = *ranges.last().unwrap();
+            assert!(b + c <= r.pool_vertices(0), "range past the pool");
+        }
+    }
+    common::finish(ctx);
+}
+
+#[test]
 fn animation_lod_resamples_every_nth_frame_staggered() {
     // Every instance at every LOD resamples every 2nd frame: on frame 1 the instances with
     // (1 + i) % 2 == 0 take the new time, the others keep the pose sampled on frame 0.

@@ -94,13 +94,20 @@ fn oracle_pose(model: &Model, c: &Case) -> (Vec<Mat4>, Vec<Mat4>) {
 }
 
 fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
+    check_cases_in(common::context(), rel, model, cases, 1);
+}
+
+/// Run every case as one instance of one frame and compare with the oracle; the renderer must
+/// have split the instances into at least `min_chunks` chunks.
+fn check_cases_in(ctx: std::sync::Arc<horde::gpu::Context>, rel: &str, model: &Model, cases: &[Case], min_chunks: u32) {
     let (lo, hi) = posed_bounds(model, Some(0), 0.0);
     let diag = (hi - lo).length();
     let tol_pos = 1e-4 * diag;
     let n = cases.len() as u32;
-    let ctx = common::context();
     {
         let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
+        let chunks = r.chunk_plan(0).chunks();
+        assert!(chunks >= min_chunks, "{rel}: {n} instances in {chunks} chunks, wanted at least {min_chunks}");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
         // Compact IK list: an entry only for the cases that have corrections.
         let mut inst = inst;
@@ -285,6 +292,27 @@ fn ik_cases(model: &Model) -> Vec<Case> {
         });
     }
     cases
+}
+
+#[test]
+fn issue16_gpu_equals_oracle_across_chunk_boundaries_under_an_8_mib_limit() {
+    // With maxStorageBufferRange forced to 8 MiB, 300 built-ins at LOD0 (68,460 bytes of
+    // skinned vertices each) split into 3 chunks of 100: every pass runs per chunk, the IK
+    // list is shared by the chunks, and instances on both sides of each boundary must still be
+    // the oracle's. IK cases are placed in every chunk, so chunk-local indexing of the IK list
+    // would show.
+    let model = load("builtin:humanoid");
+    let (plain, ik) = (cases(&model), ik_cases(&model));
+    let mut all = Vec::new();
+    for i in 0..300 {
+        let c = if i % 37 == 5 { &ik[i % ik.len()] } else { &plain[i % plain.len()] };
+        // Worlds near the origin (i % 16): at hundreds of metres f32 rounding alone is 1e-5 of
+        // the diagonal.
+        all.push(Case { layers: c.layers.clone(), world: world_for(i % 16), ik: c.ik });
+    }
+    let ctx = common::context_with_storage_range(Some(8 << 20));
+    assert_eq!(ctx.device_limits.storage_buffer_bytes(), 8 << 20);
+    check_cases_in(ctx, "builtin:humanoid (3 chunks)", &model, &all, 3);
 }
 
 #[test]

@@ -48,7 +48,11 @@ fn frame_matches_wgsl() {
             pool_capacity,
             cull_flags,
             frame_index,
-            anim_every
+            anim_every,
+            instance_base,
+            _pad0,
+            _pad1,
+            _pad2
         }),
     );
 }

@@ -17,6 +17,10 @@ pub struct ContextOptions {
     pub device: Option<String>,
     /// Turn on VK_LAYER_KHRONOS_validation (when installed) and collect its messages.
     pub validate: bool,
+    /// Test hook: behave as if the device's maxStorageBufferRange were this many bytes (only
+    /// ever lower than the real one), so that buffer chunking runs on small scenes.
+    /// `HORDE_MAX_STORAGE_BUFFER_RANGE` sets it from the environment.
+    pub storage_range_override: Option<u64>,
 }
 
 impl ContextOptions {
@@ -26,6 +30,7 @@ impl ContextOptions {
         ContextOptions {
             device: device.or_else(|| std::env::var("HORDE_DEVICE").ok().filter(|s| !s.is_empty())),
             validate: validate_flag || env || cfg!(debug_assertions),
+            storage_range_override: std::env::var("HORDE_MAX_STORAGE_BUFFER_RANGE").ok().and_then(|v| v.parse().ok()),
         }
     }
 }
@@ -41,6 +46,58 @@ pub struct DeviceInfo {
     pub api_version: String,
     pub vendor_id: u32,
     pub device_id: u32,
+}
+
+/// The device limits that bound horde's buffers, descriptors and dispatches.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct DeviceLimits {
+    /// maxStorageBufferRange: the largest storage-buffer binding, bytes.
+    pub max_storage_buffer_range: u64,
+    /// maxUniformBufferRange, bytes.
+    pub max_uniform_buffer_range: u64,
+    /// maxMemoryAllocationSize (Vulkan 1.1), bytes: the largest single allocation.
+    pub max_memory_allocation_size: u64,
+    /// maxComputeWorkGroupCount, per dimension.
+    pub max_compute_work_group_count: [u32; 3],
+    /// maxDrawIndirectCount (horde issues one draw per indirect command, so 1 suffices).
+    pub max_draw_indirect_count: u32,
+    /// minStorageBufferOffsetAlignment, bytes.
+    pub min_storage_buffer_offset_alignment: u64,
+    /// Set when a test lowered maxStorageBufferRange ([`ContextOptions::storage_range_override`]).
+    pub storage_range_overridden: bool,
+}
+
+impl DeviceLimits {
+    /// The largest buffer horde binds as one storage descriptor: within both
+    /// maxStorageBufferRange and maxMemoryAllocationSize (every such buffer is its own
+    /// allocation), rounded down to 256 bytes.
+    pub fn storage_buffer_bytes(&self) -> u64 {
+        self.max_storage_buffer_range.min(self.max_memory_allocation_size) / 256 * 256
+    }
+
+    fn query(instance: &ash::Instance, pd: vk::PhysicalDevice, override_range: Option<u64>) -> DeviceLimits {
+        let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut m3);
+        // SAFETY: valid physical device; Vulkan 1.1+ core query.
+        unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+        let l = props2.properties.limits;
+        let real = l.max_storage_buffer_range as u64;
+        let range = override_range.map(|o| o.clamp(4096, real)).unwrap_or(real);
+        DeviceLimits {
+            max_storage_buffer_range: range,
+            max_uniform_buffer_range: l.max_uniform_buffer_range as u64,
+            max_memory_allocation_size: m3.max_memory_allocation_size,
+            max_compute_work_group_count: l.max_compute_work_group_count,
+            max_draw_indirect_count: l.max_draw_indirect_count,
+            min_storage_buffer_offset_alignment: l.min_storage_buffer_offset_alignment,
+            storage_range_overridden: range != real,
+        }
+    }
+}
+
+/// The limits of a physical device, as [`Context`] would use them (for `horde devices --verbose`).
+pub fn device_limits(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceLimits {
+    DeviceLimits::query(instance, pd, None)
 }
 
 /// Messages from the validation layer, kept for [`Context::finish`] and printed as they come.
@@ -63,6 +120,8 @@ pub struct Context {
     /// Nanoseconds per timestamp tick.
     pub timestamp_period: f64,
     pub limits: vk::PhysicalDeviceLimits,
+    /// The limits horde sizes its buffers and dispatches by (queried at device creation).
+    pub device_limits: DeviceLimits,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     pub command_pool: Mutex<vk::CommandPool>,
 }
@@ -234,6 +293,7 @@ impl Context {
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         // SAFETY: valid physical device.
         let props = unsafe { instance.get_physical_device_properties(physical) };
+        let device_limits = DeviceLimits::query(&instance, physical, opts.storage_range_override);
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: device.clone(),
@@ -265,6 +325,7 @@ impl Context {
             info,
             timestamp_period: props.limits.timestamp_period as f64,
             limits: props.limits,
+            device_limits,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool: Mutex::new(command_pool),
         }))

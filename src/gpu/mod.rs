@@ -13,7 +13,7 @@ pub mod pipeline;
 pub mod timestamps;
 
 pub use buffer::Buffer;
-pub use context::{Context, ContextOptions, DeviceInfo};
+pub use context::{Context, ContextOptions, DeviceInfo, DeviceLimits};
 pub use image::Image;
 pub use timestamps::Timestamps;
 
@@ -33,6 +33,10 @@ pub enum GpuError {
     Alloc { name: String, bytes: u64, msg: String },
     #[error("{0}")]
     Shutdown(String),
+    /// A scene or asset that no split into chunks can fit within a device limit; the message
+    /// names the limit.
+    #[error("{0}")]
+    Limit(String),
 }
 
 pub type Result<T> = std::result::Result<T, GpuError>;

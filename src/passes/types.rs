@@ -32,6 +32,11 @@ pub struct FrameGpu {
     pub cull_flags: u32,
     pub frame_index: u32,
     pub anim_every: [u32; 4],
+    /// The character's instance number of this chunk's instance 0.
+    pub instance_base: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// `Layer` in shaders/common.wgsl (host side: [`crate::anim::Layer`]).

@@ -30,7 +30,14 @@ pub const SKINNED: &[&str] = &[
 /// A context with validation on (when the layer is installed). Tests must end with
 /// [`finish`] so leaks and validation messages fail them.
 pub fn context() -> Arc<Context> {
-    let opts = ContextOptions { device: std::env::var("HORDE_DEVICE").ok(), validate: true };
+    context_with_storage_range(None)
+}
+
+/// [`context`], behaving as if the device's maxStorageBufferRange were `bytes` (the test hook
+/// that makes the renderer split small crowds into chunks).
+pub fn context_with_storage_range(bytes: Option<u64>) -> Arc<Context> {
+    let opts =
+        ContextOptions { device: std::env::var("HORDE_DEVICE").ok(), validate: true, storage_range_override: bytes };
     match Context::new(&opts) {
         Ok(c) => {
             if !c.validation_enabled {

@@ -117,7 +117,7 @@ fn check_memory(
     budget_mib: Option<u64>,
     opts: &CullOptions,
 ) -> Result<MemoryUse> {
-    let need = estimate_memory(&run.characters(), w, h, opts);
+    let need = estimate_memory(&run.characters(), w, h, opts, ctx.device_limits.storage_buffer_bytes())?;
     let heap = ctx.device_local_heap();
     let budget = budget_mib.map(|m| m << 20).unwrap_or(heap / 10 * 9);
     if need.total() > budget {
@@ -384,16 +384,29 @@ fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<Ani
     Ok(out)
 }
 
+/// The foot-sliding measure simulates the first crowd for 600 frames, all of it, since agents
+/// steer around each other. Past this many agents it simulates a crowd of this many at the
+/// same density instead (100,000 agents took 42 s of a one-frame benchmark).
+const SLIDING_MAX_AGENTS: u32 = 2000;
+
 fn sliding(run: &SceneRun) -> Option<SlidingReport> {
     let (model, desc) = (run.models.first()?, run.scene.crowds.first()?);
+    let mut desc = desc.clone();
+    if desc.count > SLIDING_MAX_AGENTS {
+        let f = SLIDING_MAX_AGENTS as f32 / desc.count as f32;
+        desc.radius = desc.radius.map(|r| r * f.sqrt());
+        desc.count = SLIDING_MAX_AGENTS;
+    }
     let (frames, agents) = (600usize, 40usize.min(desc.count as usize));
-    let st = crate::crowd::measure_foot_sliding(model, desc, &run.terrain, frames, run.scene.time_step, agents).ok()?;
+    let st =
+        crate::crowd::measure_foot_sliding(model, &desc, &run.terrain, frames, run.scene.time_step, agents).ok()?;
     Some(SlidingReport {
         median_mps: st.median_mps,
         p95_mps: st.p95_mps,
         max_mps: st.max_mps,
         planted_samples: st.planted_samples,
         agents,
+        crowd_agents: desc.count as usize,
         seconds: frames as f32 * run.scene.time_step,
     })
 }
@@ -465,7 +478,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         };
         Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep))
     })();
-    let info = ctx.info.clone();
+    let (info, device_limits) = (ctx.info.clone(), ctx.device_limits);
     close_context(ctx)?;
     let (main, sweep, lod_off, ik_overlap, ik_sweep) = result?;
     let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
@@ -476,6 +489,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         driver: format!("{} {}", info.driver_name, info.driver_info),
         vulkan: info.api_version.clone(),
         device_info: info,
+        device_limits,
         cpu_model: cpu_model(),
         scene: label,
         backend: a.backend,

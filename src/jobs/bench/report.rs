@@ -6,7 +6,7 @@ use super::super::plot::{line_plot, Series};
 use super::BenchBackend;
 use crate::error::Result;
 use crate::frame::{MemoryUse, PASS_NAMES};
-use crate::gpu::DeviceInfo;
+use crate::gpu::{DeviceInfo, DeviceLimits};
 use crate::host_memory::HostMemoryReport;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -134,6 +134,9 @@ pub struct MemoryReport {
     pub skinned_vertices: u64,
     pub targets: u64,
     pub total: u64,
+    /// Chunks the crowds were split into so that no storage buffer passes the device's limits
+    /// (1 per character when everything fits).
+    pub chunks: u32,
 }
 
 impl From<&MemoryUse> for MemoryReport {
@@ -144,6 +147,7 @@ impl From<&MemoryUse> for MemoryReport {
             skinned_vertices: m.skinned_vertices,
             targets: m.targets,
             total: m.total(),
+            chunks: m.chunks,
         }
     }
 }
@@ -166,7 +170,10 @@ pub struct SlidingReport {
     pub p95_mps: f32,
     pub max_mps: f32,
     pub planted_samples: usize,
+    /// Agents whose feet were tracked.
     pub agents: usize,
+    /// Agents simulated around them (the crowd, capped at 2,000 at the same density).
+    pub crowd_agents: usize,
     pub seconds: f32,
 }
 
@@ -177,6 +184,8 @@ pub struct Report {
     pub driver: String,
     pub vulkan: String,
     pub device_info: DeviceInfo,
+    /// The limits buffers and dispatches were sized by (maxStorageBufferRange, ...).
+    pub device_limits: DeviceLimits,
     pub cpu_model: String,
     pub scene: String,
     pub backend: BenchBackend,
@@ -294,12 +303,14 @@ pub fn print_report(r: &Report) {
     let mib = |b: u64| b as f64 / 1048576.0;
     let m = &r.memory;
     println!(
-        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, targets {:.1}, total {:.1}",
+        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, targets {:.1}, total {:.1}; {} chunk{} within the storage-buffer limit",
         mib(m.character),
         mib(m.per_frame),
         mib(m.skinned_vertices),
         mib(m.targets),
-        mib(m.total)
+        mib(m.total),
+        m.chunks,
+        if m.chunks == 1 { "" } else { "s" }
     );
     match &r.host_memory {
         Some(h) => println!(

@@ -17,11 +17,15 @@
 //! protected by the barrier at the start of each frame, which orders this frame's compute after
 //! the previous frame's reads on the same queue.
 
+mod chunks;
+mod readback;
+
+pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
+
 use crate::asset::Model;
-use crate::gpu::buffer::download;
 use crate::gpu::image::barrier;
 use crate::gpu::pipeline::memory_barrier;
-use crate::gpu::{Buffer, Context, Image, Result, Timestamps, VkContext};
+use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps, VkContext};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
 use crate::passes::draw::{begin_rendering, end_rendering, DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
@@ -107,52 +111,6 @@ pub struct FrameTimes {
     pub counters: Vec<[u32; COUNTERS]>,
 }
 
-/// Device memory by category, bytes.
-#[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct MemoryUse {
-    /// Skeletons, clips, bind-pose meshes of every LOD, textures, terrain: uploaded once.
-    pub character: u64,
-    /// Frame constants and instance parameters (per slot), cull lists, local poses, model
-    /// matrices, palettes.
-    pub per_frame: u64,
-    /// The skinned-vertex pool the draw pass pulls from.
-    pub skinned_vertices: u64,
-    /// Colour and depth targets and the read-backs.
-    pub targets: u64,
-}
-
-impl MemoryUse {
-    pub fn total(&self) -> u64 {
-        self.character + self.per_frame + self.skinned_vertices + self.targets
-    }
-}
-
-/// Bytes of one character's per-frame buffers: (instances, locals, globals, palette, cull).
-fn batch_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u64, u64) {
-    let inst = n * std::mem::size_of::<InstanceGpu>() as u64;
-    let cull = n * (4 + 16 + 16) + 4096;
-    (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, cull)
-}
-
-/// Device memory a renderer for these characters will allocate, computed before anything is
-/// allocated, so a scene that does not fit fails with a clear message. The character data is
-/// estimated from LOD0 (LOD1..3 add about a third).
-pub fn estimate_memory(chars: &[(&Model, u32)], width: u32, height: u32, opts: &CullOptions) -> MemoryUse {
-    let mut m =
-        MemoryUse { targets: width as u64 * height as u64 * (8 + 4 * FRAMES_IN_FLIGHT as u64), ..Default::default() };
-    for (model, n) in chars {
-        let n = (*n).max(1) as u64;
-        let (nodes, pal, verts) =
-            (model.skeleton.nodes.len() as u64, model.skeleton.palette.len() as u64, model.vertex_count() as u64);
-        let (inst, locals, globals, palette, cull) = batch_sizes(nodes, pal, n);
-        m.per_frame += inst * FRAMES_IN_FLIGHT as u64 + locals + globals + palette + cull;
-        m.skinned_vertices += opts.pool(n, verts) * std::mem::size_of::<SkinnedVertexGpu>() as u64;
-        let tex: u64 = model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum();
-        m.character += (verts * 60 + model.triangle_count() as u64 * 12) * 4 / 3 + tex;
-    }
-    m
-}
-
 /// Storage buffers the host may read back (TRANSFER_SRC) or overwrite (TRANSFER_DST).
 const STORAGE_SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
     vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
@@ -160,9 +118,23 @@ const STORAGE_SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
         | vk::BufferUsageFlags::TRANSFER_DST.as_raw(),
 );
 
-/// One character type: its static data, its shared intermediates, its descriptor sets.
+/// One character type: its static data (uploaded once, read by all its chunks), its
+/// material sets and how its instances are split into chunks.
+struct Character {
+    gpu: Arc<GpuCharacter>,
+    plan: ChunkPlan,
+    /// Its chunks: `batches[first_batch..first_batch + plan.chunks()]`.
+    first_batch: usize,
+    material_sets: Vec<vk::DescriptorSet>,
+}
+
+/// One chunk of one character's instances (all of them when they fit the device's limits):
+/// its shared intermediates and its descriptor sets. See [`chunks`].
 struct Batch {
-    character: GpuCharacter,
+    /// Index into `Renderer::characters`.
+    character: usize,
+    /// The character's first instance in this chunk.
+    first: u32,
     max_instances: u32,
     pool_vertices: u64,
     cull: CullBuffers,
@@ -172,7 +144,6 @@ struct Batch {
     skinned: Buffer,
     /// Per slot: cull, sample, fk, skin, draw sets.
     sets: Vec<[vk::DescriptorSet; 5]>,
-    material_sets: Vec<vk::DescriptorSet>,
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
     palette_override: Option<Buffer>,
@@ -180,11 +151,12 @@ struct Batch {
 
 /// What the CPU writes for one frame, and how it learns the frame is done.
 struct Slot {
-    /// Frame constants, one buffer per batch (the counts differ per character).
+    /// Frame constants, one buffer per batch (the counts differ per chunk).
     frames: Vec<Buffer>,
     /// Instance parameters, one buffer per batch.
     instances: Vec<Buffer>,
-    /// IK overrides, compact (addressed by `InstanceGpu::ik`), one buffer per batch.
+    /// IK overrides, compact (addressed by `InstanceGpu::ik`), one buffer per character,
+    /// bound by every chunk of it.
     ik: Vec<Buffer>,
     counts: Vec<u32>,
     readback: Buffer,
@@ -206,6 +178,7 @@ pub struct Renderer {
     skin: SkinPass,
     draw: DrawPass,
     terrain: Option<TerrainPass>,
+    characters: Vec<Character>,
     batches: Vec<Batch>,
     slots: Vec<Slot>,
     next: usize,
@@ -266,25 +239,27 @@ fn previous_frame_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
 }
 
 impl Batch {
-    fn new(ctx: &Arc<Context>, model: &Model, n: u32, opts: &CullOptions) -> Result<Batch> {
-        let character = GpuCharacter::new(ctx, model)?;
-        let (nodes, pal) = (character.node_count as u64, character.palette_count as u64);
-        let (_, locals, globals, palette, _) = batch_sizes(nodes, pal, n as u64);
-        let pool_vertices = opts.pool(n as u64, character.vertex_count as u64);
-        let gpu = |name: &str, bytes: u64| {
-            Buffer::new(ctx, &format!("{}: {name}", model.source), bytes, STORAGE_SRC, MemoryLocation::GpuOnly)
+    /// Chunk `j` of character `c`, whose static data is `ch`.
+    fn new(ctx: &Arc<Context>, model: &Model, ch: &GpuCharacter, c: usize, plan: &ChunkPlan, j: u32) -> Result<Batch> {
+        let n = plan.chunk_len(j);
+        let (nodes, pal) = (ch.node_count as u64, ch.palette_count as u64);
+        let (_, locals, globals, palette, _) = chunks::chunk_sizes(nodes, pal, n as u64);
+        let name = if plan.chunks() > 1 { format!("{} chunk {j}", model.source) } else { model.source.clone() };
+        let gpu = |what: &str, bytes: u64| {
+            Buffer::new(ctx, &format!("{name}: {what}"), bytes, STORAGE_SRC, MemoryLocation::GpuOnly)
         };
+        let skinned = plan.pool_vertices * std::mem::size_of::<SkinnedVertexGpu>() as u64;
         Ok(Batch {
+            character: c,
+            first: j * plan.per_chunk,
             max_instances: n,
-            pool_vertices,
-            cull: CullBuffers::new(ctx, &character, &model.source, n)?,
+            pool_vertices: plan.pool_vertices,
+            cull: CullBuffers::new(ctx, ch, &name, n)?,
             locals: gpu("local poses", locals)?,
             globals: gpu("model matrices", globals)?,
             palette: gpu("skinning palettes", palette)?,
-            skinned: gpu("skinned-vertex pool", pool_vertices * std::mem::size_of::<SkinnedVertexGpu>() as u64)?,
-            character,
+            skinned: gpu("skinned-vertex pool", skinned)?,
             sets: Vec::new(),
-            material_sets: Vec::new(),
             palette_override: None,
         })
     }
@@ -300,33 +275,48 @@ fn host_buffer(
     Buffer::new(ctx, &name, bytes, usage, loc)
 }
 
-fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::Extent2D) -> Result<Slot> {
+/// Slot `i`: per character an IK list, per batch (chunk) its frame constants and instances.
+fn new_slot(
+    ctx: &Arc<Context>,
+    i: usize,
+    chars: &[(&Model, u32)],
+    characters: &[Character],
+    batches: &[Batch],
+    extent: vk::Extent2D,
+) -> Result<Slot> {
     let (cpu, uniform, storage) =
         (MemoryLocation::CpuToGpu, vk::BufferUsageFlags::UNIFORM_BUFFER, vk::BufferUsageFlags::STORAGE_BUFFER);
-    let mut frames = Vec::new();
-    let mut instances = Vec::new();
     let mut ik = Vec::new();
-    for (m, n) in chars {
-        let bytes = *n as u64 * std::mem::size_of::<IkInstanceGpu>() as u64;
+    for ((m, _), c) in chars.iter().zip(characters) {
+        let bytes = c.plan.ik_capacity as u64 * std::mem::size_of::<IkInstanceGpu>() as u64;
         let mut b = host_buffer(ctx, format!("{}: IK overrides [{i}]", m.source), bytes, storage, cpu)?;
         b.mapped_mut().fill(0);
         ik.push(b);
+    }
+    let mut frames = Vec::new();
+    let mut instances = Vec::new();
+    for b in batches {
+        let c = &characters[b.character];
+        let name = match c.plan.chunks() {
+            1 => chars[b.character].0.source.clone(),
+            _ => format!("{} chunk {}", chars[b.character].0.source, b.first / c.plan.per_chunk),
+        };
         frames.push(host_buffer(
             ctx,
-            format!("{}: frame constants [{i}]", m.source),
+            format!("{name}: frame constants [{i}]"),
             std::mem::size_of::<FrameGpu>() as u64,
             // Also a storage buffer: the draw pass reads its branch flags through that view.
             uniform | storage,
             cpu,
         )?);
-        let bytes = *n as u64 * std::mem::size_of::<InstanceGpu>() as u64;
-        instances.push(host_buffer(ctx, format!("{}: instances [{i}]", m.source), bytes, storage, cpu)?);
+        let bytes = b.max_instances as u64 * std::mem::size_of::<InstanceGpu>() as u64;
+        instances.push(host_buffer(ctx, format!("{name}: instances [{i}]"), bytes, storage, cpu)?);
     }
     let (dst, back) = (vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
     let readback =
         host_buffer(ctx, format!("colour read-back [{i}]"), extent.width as u64 * extent.height as u64 * 4, dst, back)?;
     let stats =
-        host_buffer(ctx, format!("cull counters read-back [{i}]"), (chars.len() * COUNTERS * 4) as u64, dst, back)?;
+        host_buffer(ctx, format!("cull counters read-back [{i}]"), (batches.len() * COUNTERS * 4) as u64, dst, back)?;
     let pool = *ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
     let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
     // SAFETY: the pool is only used from the thread that owns the renderer and the context.
@@ -338,7 +328,7 @@ fn new_slot(ctx: &Arc<Context>, i: usize, chars: &[(&Model, u32)], extent: vk::E
         frames,
         instances,
         ik,
-        counts: vec![0; chars.len()],
+        counts: vec![0; batches.len()],
         readback,
         stats,
         cmd,
@@ -365,8 +355,22 @@ impl Renderer {
     ) -> Result<Renderer> {
         let chars: Vec<(&Model, u32)> = chars.iter().map(|(m, n)| (*m, (*n).max(1))).collect();
         let extent = vk::Extent2D { width, height };
-        let mut batches = chars.iter().map(|(m, n)| Batch::new(ctx, m, *n, &options)).collect::<Result<Vec<_>>>()?;
-        let slots = (0..FRAMES_IN_FLIGHT).map(|i| new_slot(ctx, i, &chars, extent)).collect::<Result<Vec<_>>>()?;
+        let limit = ctx.device_limits.storage_buffer_bytes();
+        let mut characters = Vec::new();
+        let mut batches = Vec::new();
+        for (c, (m, n)) in chars.iter().enumerate() {
+            let plan = ChunkPlan::new(m, *n, &options, limit)?;
+            let gpu = Arc::new(GpuCharacter::new(ctx, m)?);
+            check_static_limits(ctx, m, &gpu)?;
+            let first_batch = batches.len();
+            for j in 0..plan.chunks() {
+                batches.push(Batch::new(ctx, m, &gpu, c, &plan, j)?);
+            }
+            characters.push(Character { gpu, plan, first_batch, material_sets: Vec::new() });
+        }
+        let slots = (0..FRAMES_IN_FLIGHT)
+            .map(|i| new_slot(ctx, i, &chars, &characters, &batches, extent))
+            .collect::<Result<Vec<_>>>()?;
         let color = Image::new(
             ctx,
             "colour target",
@@ -378,12 +382,13 @@ impl Renderer {
         let depth =
             Image::new(ctx, "depth target", extent, DEPTH_FORMAT, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT, 1)?;
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
-        let materials: usize = batches.iter().map(|b| b.character.materials.len()).sum();
+        let materials: usize = characters.iter().map(|c| c.gpu.materials.len()).sum();
         let cull = CullPass::new(ctx, sets_per)?;
         let (sample, fk, skin) =
             (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
         for (bi, b) in batches.iter_mut().enumerate() {
+            let ch = &characters[b.character].gpu;
             for s in &slots {
                 let (inst, frame) = (&s.instances[bi], &s.frames[bi]);
                 let fb = FkBuffers {
@@ -393,20 +398,22 @@ impl Renderer {
                     globals: &b.globals,
                     palette: &b.palette,
                     cull: &b.cull,
-                    ik: &s.ik[bi],
+                    ik: &s.ik[b.character],
                 };
                 b.sets.push([
                     cull.bind(ctx, frame, inst, &b.cull)?,
-                    sample.bind(ctx, frame, inst, &b.character, &b.locals, &b.cull)?,
-                    fk.bind(ctx, &fb, &b.character)?,
-                    skin.bind(ctx, frame, &b.palette, &b.character, &b.skinned, &b.cull)?,
-                    draw.bind_frame(frame, &b.skinned, &b.character, inst, &b.cull)?,
+                    sample.bind(ctx, frame, inst, ch, &b.locals, &b.cull)?,
+                    fk.bind(ctx, &fb, ch)?,
+                    skin.bind(ctx, frame, &b.palette, ch, &b.skinned, &b.cull)?,
+                    draw.bind_frame(frame, &b.skinned, ch, inst, &b.cull)?,
                 ]);
             }
-            b.material_sets = draw.bind_materials(&b.character)?;
         }
-        let mut memory = estimate_memory(&chars, width, height, &options);
-        memory.character = batches.iter().map(|b| b.character.bytes).sum();
+        for c in &mut characters {
+            c.material_sets = draw.bind_materials(&c.gpu)?;
+        }
+        let mut memory = estimate_memory(&chars, width, height, &options, limit)?;
+        memory.character = characters.iter().map(|c| c.gpu.bytes).sum();
         let r = Renderer {
             ctx: ctx.clone(),
             extent,
@@ -417,6 +424,7 @@ impl Renderer {
             skin,
             draw,
             terrain: None,
+            characters,
             batches,
             slots,
             next: 0,
@@ -440,24 +448,37 @@ impl Renderer {
         Ok(())
     }
 
-    pub fn pool_vertices(&self, batch: usize) -> u64 {
-        self.batches[batch].pool_vertices
+    /// Skinned-vertex pool of character `c`, vertices (all its chunks').
+    pub fn pool_vertices(&self, c: usize) -> u64 {
+        let ch = &self.characters[c];
+        ch.plan.pool_vertices * ch.plan.chunks() as u64
     }
 
-    pub fn max_instances(&self, batch: usize) -> u32 {
-        self.batches[batch].max_instances
+    pub fn max_instances(&self, c: usize) -> u32 {
+        self.characters[c].plan.instances
     }
 
-    /// Per LOD of batch `b`: (vertices, triangles, simplifier error).
-    pub fn lod_levels(&self, b: usize) -> Vec<(u32, u32, f32)> {
-        self.batches[b].character.lods.iter().map(|l| (l.vertex_count, l.triangles, l.error)).collect()
+    /// How character `c`'s instances are split into chunks.
+    pub fn chunk_plan(&self, c: usize) -> ChunkPlan {
+        self.characters[c].plan
     }
 
-    /// The frame constants of batch `b`: the caller's camera and light, plus the character's
-    /// counts, bounds, LOD ranges, the pool and the cull options.
-    pub fn batch_constants(&self, b: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
+    /// Per LOD of character `c`: (vertices, triangles, simplifier error).
+    pub fn lod_levels(&self, c: usize) -> Vec<(u32, u32, f32)> {
+        self.characters[c].gpu.lods.iter().map(|l| (l.vertex_count, l.triangles, l.error)).collect()
+    }
+
+    /// The frame constants of character `c`'s first chunk holding `n` instances: the caller's
+    /// camera and light, plus the character's counts, bounds, LOD ranges, the chunk's pool and
+    /// the cull options. What the CPU cull rule needs is the same in every chunk.
+    pub fn batch_constants(&self, c: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
+        self.chunk_constants(self.characters[c].first_batch, frame, n)
+    }
+
+    /// The frame constants of batch (chunk) `b` holding `n` instances.
+    fn chunk_constants(&self, b: usize, frame: &FrameGpu, n: u32) -> FrameGpu {
         let batch = &self.batches[b];
-        let ch = &batch.character;
+        let ch = &self.characters[batch.character].gpu;
         let o = &self.options;
         let flags = if o.frustum { CULL_FRUSTUM } else { 0 } | if o.lod { CULL_LOD } else { 0 };
         FrameGpu {
@@ -480,6 +501,7 @@ impl Renderer {
             cull_flags: flags,
             frame_index: self.frame_index,
             anim_every: o.anim_every,
+            instance_base: batch.first,
             ..*frame
         }
     }
@@ -501,27 +523,38 @@ impl Renderer {
         ik: Option<&[&[IkInstanceGpu]]>,
         draw: bool,
     ) -> Result<Option<FrameTimes>> {
-        assert_eq!(instances.len(), self.batches.len(), "one instance list per character");
+        assert_eq!(instances.len(), self.characters.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
         // The IK lists are compact (only corrected instances, addressed by Instance.ik), so
-        // only they are written; instances without IK carry NO_IK and read nothing.
+        // only they are written; instances without IK carry NO_IK and read nothing. One list
+        // per character, which every chunk of it reads.
         if let Some(lists) = ik {
-            for (b, list) in lists.iter().enumerate() {
-                assert!(list.len() <= self.batches[b].max_instances as usize, "more IK entries than instances");
-                self.slots[k].ik[b].write(0, bytemuck::cast_slice(list));
+            for (c, list) in lists.iter().enumerate() {
+                let cap = self.characters[c].plan.ik_capacity as usize;
+                if list.len() > cap {
+                    return Err(GpuError::Limit(format!(
+                        "{} IK entries for one character, more than its IK list holds ({cap}: the instance count, within maxStorageBufferRange)",
+                        list.len()
+                    )));
+                }
+                self.slots[k].ik[c].write(0, bytemuck::cast_slice(list));
             }
         }
-        for (b, inst) in instances.iter().enumerate() {
-            assert!(
-                inst.len() <= self.batches[b].max_instances as usize,
-                "more instances than the renderer was built for"
-            );
-            let f = self.batch_constants(b, frame, inst.len() as u32);
-            let s = &mut self.slots[k];
-            s.instances[b].write(0, bytemuck::cast_slice(inst));
-            s.counts[b] = inst.len() as u32;
-            s.frames[b].write(0, bytemuck::bytes_of(&f));
+        for (c, inst) in instances.iter().enumerate() {
+            let ch = &self.characters[c];
+            assert!(inst.len() <= ch.plan.instances as usize, "more instances than the renderer was built for");
+            for j in 0..ch.plan.chunks() as usize {
+                let b = ch.first_batch + j;
+                let first = self.batches[b].first as usize;
+                let part =
+                    &inst[first.min(inst.len())..(first + self.batches[b].max_instances as usize).min(inst.len())];
+                let f = self.chunk_constants(b, frame, part.len() as u32);
+                let s = &mut self.slots[k];
+                s.instances[b].write(0, bytemuck::cast_slice(part));
+                s.counts[b] = part.len() as u32;
+                s.frames[b].write(0, bytemuck::bytes_of(&f));
+            }
         }
         self.record_and_submit(k, draw)?;
         if draw {
@@ -563,7 +596,14 @@ impl Renderer {
         }
         s.pending = false;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&s.stats.mapped()[..self.batches.len() * COUNTERS * 4]);
-        let counters = words.chunks_exact(COUNTERS).map(|c| std::array::from_fn(|i| c[i])).collect();
+        // Per character: its chunks' counters added up (every counter is a count).
+        let mut counters = vec![[0u32; COUNTERS]; self.characters.len()];
+        for (b, c) in words.chunks_exact(COUNTERS).enumerate() {
+            let sum = &mut counters[self.batches[b].character];
+            for (x, y) in sum.iter_mut().zip(c) {
+                *x += y;
+            }
+        }
         Ok(Some(FrameTimes { pass_ms: s.timestamps.intervals_ms()?, counters }))
     }
 
@@ -671,7 +711,8 @@ impl Renderer {
             t.record(cmd, k);
         }
         for batch in &self.batches {
-            self.draw.record(cmd, batch.sets[k][4], &batch.material_sets, &batch.character, &batch.cull);
+            let c = &self.characters[batch.character];
+            self.draw.record(cmd, batch.sets[k][4], &c.material_sets, &c.gpu, &batch.cull);
         }
         end_rendering(ctx, cmd);
         s.timestamps.mark(cmd);
@@ -717,35 +758,6 @@ fn record_palette_overrides(ctx: &Context, batches: &[Batch], cmd: vk::CommandBu
 }
 
 impl Renderer {
-    /// Skin batch 0's single instance with this palette (one matrix per palette entry, world
-    /// space: world * global * inverse bind) instead of the sampled one; None: back to normal.
-    /// Only for one instance with culling off (its visible slot is 0).
-    pub fn set_palette_override(&mut self, palette: Option<&[Mat4]>) -> Result<()> {
-        self.wait_all()?;
-        let b = &mut self.batches[0];
-        b.palette_override = match palette {
-            None => None,
-            Some(p) => {
-                assert_eq!(p.len(), b.character.palette_count as usize, "one matrix per palette entry");
-                assert!(b.max_instances == 1 && !self.options.frustum, "palette override: one instance, culling off");
-                let rows: Vec<[f32; 12]> = p
-                    .iter()
-                    .map(|m| {
-                        let t = m.transpose().to_cols_array();
-                        [t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11]]
-                    })
-                    .collect();
-                Some(Buffer::with_data(
-                    &self.ctx,
-                    "palette override",
-                    bytemuck::cast_slice(&rows),
-                    vk::BufferUsageFlags::TRANSFER_SRC,
-                )?)
-            }
-        };
-        Ok(())
-    }
-
     /// Copy every batch's counters to the slot's read-back, then make transfers host-visible.
     fn record_stats_copy(&mut self, k: usize) {
         let ctx = &*self.ctx;
@@ -757,86 +769,45 @@ impl Renderer {
         }
         memory_barrier(ctx, s.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }
+}
 
-    /// The last drawn frame as RGBA8 (sRGB-encoded), top row first. Call after the frame
-    /// completed ([`Renderer::frame`] or [`Renderer::wait_all`]).
-    pub fn image(&self) -> image::RgbaImage {
-        let (w, h) = (self.extent.width, self.extent.height);
-        let k = self.last_drawn.expect("no frame was drawn");
-        assert!(!self.slots[k].pending, "frame still in flight: call wait_all first");
-        let bytes = self.slots[k].readback.mapped()[..(w * h * 4) as usize].to_vec();
-        image::RgbaImage::from_raw(w, h, bytes).expect("read-back size")
-    }
-
-    /// The visible list of batch 0 after the last completed frame (in GPU order).
-    pub fn read_visible(&self) -> Result<Vec<VisibleGpu>> {
-        let b = &self.batches[0];
-        let counters: Vec<u32> =
-            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.counters, 0, (COUNTERS * 4) as u64)?);
-        let n = counters[C_VISIBLE] as u64;
-        if n == 0 {
-            return Ok(Vec::new());
+/// The character's static buffers are bound whole, as one descriptor each, so each must fit
+/// the storage limit; its frame constants must fit the uniform limit, and the skin pass's
+/// grid (one workgroup per 64 vertices of LOD0) the workgroup-count limit.
+fn check_static_limits(ctx: &Context, m: &Model, ch: &GpuCharacter) -> Result<()> {
+    let l = &ctx.device_limits;
+    let limit = l.storage_buffer_bytes();
+    let named = [
+        ("bind-pose vertices", &ch.vertices),
+        ("vertex attributes", &ch.attrs),
+        ("clip channels", &ch.channels),
+        ("key times", &ch.times),
+        ("key values", &ch.values),
+        ("inverse bind matrices", &ch.inverse_bind),
+    ];
+    for (what, b) in named {
+        if b.size > limit {
+            return Err(GpuError::Limit(format!(
+                "{}: its {what} take {} bytes, more than the largest storage buffer this device binds ({limit} bytes: maxStorageBufferRange / maxMemoryAllocationSize)",
+                m.source, b.size
+            )));
         }
-        Ok(bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.visible, 0, n * 16)?))
     }
-
-    /// For instances 0..n of batch 0: their slot in the visible list (panics if one was culled).
-    fn slots_of(&self, n: u32) -> Result<Vec<VisibleGpu>> {
-        let vis = self.read_visible()?;
-        let mut by_instance = vec![None; n as usize];
-        for v in vis.iter().filter(|v| v.instance < n) {
-            by_instance[v.instance as usize] = Some((vis.iter().position(|x| x == v).unwrap() as u32, *v));
-        }
-        Ok(by_instance
-            .into_iter()
-            .enumerate()
-            .map(|(i, v)| {
-                let (k, v) = v.unwrap_or_else(|| panic!("instance {i} was culled"));
-                VisibleGpu { instance: k, ..v }
-            })
-            .collect())
+    let frame = std::mem::size_of::<FrameGpu>() as u64;
+    if frame > l.max_uniform_buffer_range {
+        return Err(GpuError::Limit(format!(
+            "the frame constants take {frame} bytes, more than this device's maxUniformBufferRange ({})",
+            l.max_uniform_buffer_range
+        )));
     }
-
-    /// Model-space matrices of every node of instances 0..n of batch 0 (instance-major).
-    pub fn read_globals(&self, n: u32) -> Result<Vec<Mat4>> {
-        let b = &self.batches[0];
-        let nodes = b.character.node_count as u64;
-        let all: Vec<[f32; 16]> =
-            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.globals, 0, b.max_instances as u64 * nodes * 64)?);
-        let mut out = Vec::new();
-        for v in self.slots_of(n)? {
-            let k = v.instance as usize;
-            out.extend(all[k * nodes as usize..(k + 1) * nodes as usize].iter().map(Mat4::from_cols_array));
-        }
-        Ok(out)
+    let groups = ch.lods[0].vertex_count.div_ceil(crate::passes::WORKGROUP);
+    if groups > l.max_compute_work_group_count[0] {
+        return Err(GpuError::Limit(format!(
+            "{}: {} vertices need {groups} skinning workgroups in x, more than this device's maxComputeWorkGroupCount[0] ({})",
+            m.source, ch.lods[0].vertex_count, l.max_compute_work_group_count[0]
+        )));
     }
-
-    /// The LOD instance `i` of batch 0 was drawn at and its skinned vertices, in that LOD's
-    /// vertex order (LOD0: the character's; LOD1..3: see `passes::character::build_lods`).
-    pub fn read_skinned_lod(&self, i: u32) -> Result<(u32, Vec<SkinnedVertexGpu>)> {
-        let b = &self.batches[0];
-        let v =
-            *self.read_visible()?.iter().find(|v| v.instance == i).unwrap_or_else(|| panic!("instance {i} was culled"));
-        let count = b.character.lods[v.lod as usize].vertex_count as u64;
-        let sz = std::mem::size_of::<SkinnedVertexGpu>() as u64;
-        let bytes = download(&self.ctx, &b.skinned, v.skinned_base as u64 * sz, count * sz)?;
-        Ok((v.lod, bytemuck::pod_collect_to_vec(&bytes)))
-    }
-
-    /// Skinned vertices of instances 0..n of batch 0 at LOD0 (instance-major, vertex order).
-    pub fn read_skinned(&self, n: u32) -> Result<Vec<SkinnedVertexGpu>> {
-        let b = &self.batches[0];
-        let sz = std::mem::size_of::<SkinnedVertexGpu>() as u64;
-        let verts = b.character.vertex_count as usize;
-        let all: Vec<SkinnedVertexGpu> =
-            bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.skinned, 0, b.pool_vertices * sz)?);
-        let mut out = Vec::new();
-        for (i, v) in self.slots_of(n)?.iter().enumerate() {
-            assert_eq!(v.lod, 0, "instance {i} is at LOD{}", v.lod);
-            out.extend_from_slice(&all[v.skinned_base as usize..v.skinned_base as usize + verts]);
-        }
-        Ok(out)
-    }
+    Ok(())
 }
 
 /// Pixels per world unit at distance 1 for a perspective projection with vertical field of
