@@ -42,9 +42,11 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>)>
         let msg = format!("requires extension {ext}, which horde does not support");
         return Err(AssetError::invalid(path, msg));
     }
+    super::gltf_check::check(g.document.as_json())
+        .map_err(|m| AssetError::invalid(path, format!("invalid glTF: {m}")))?;
     let blob = g.blob;
     let doc = gltf::Document::from_json(g.document.into_json())
-        .map_err(|e| AssetError::invalid(path, format!("invalid glTF: {e}")))?;
+        .map_err(|e| AssetError::invalid(path, e.to_string().trim_end_matches([';', ' ']).to_string()))?;
     Ok((doc, blob))
 }
 
@@ -584,7 +586,7 @@ impl<'a> Ctx<'a> {
         };
         self.read_indices(prim, &label, &mut p)?;
         let normals_from_file = self.read_normals(prim, &label, &mut p)?;
-        self.read_uvs(prim, &label, &mut p)?;
+        let has_uvs = self.read_uvs(prim, &label, &mut p)?;
         match bind {
             Binding::Skin { base, joints } => self.read_skin(prim, &label, base, joints, &mut p)?,
             Binding::Rigid(e) => {
@@ -592,7 +594,7 @@ impl<'a> Ctx<'a> {
                 p.weights = vec![[1.0, 0.0, 0.0, 0.0]; p.positions.len()];
             }
         }
-        self.read_tangents(prim, &label, normals_from_file, &mut p)?;
+        self.read_tangents(prim, &label, normals_from_file, has_uvs, &mut p)?;
         note_ignored(prim, &mut p);
         Ok(p)
     }
@@ -651,16 +653,17 @@ impl<'a> Ctx<'a> {
         Ok(true)
     }
 
-    fn read_uvs(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<()> {
+    /// TEXCOORD_0, or zeros; true when the file has it.
+    fn read_uvs(&self, prim: &gltf::Primitive, label: &str, p: &mut Primitive) -> Result<bool> {
         let Some(acc) = self.attr(prim, gltf::Semantic::TexCoords(0), label, p.positions.len())? else {
             p.uvs = vec![Vec2::ZERO; p.positions.len()];
             p.attributes.push("TEXCOORD_0 (missing: zeros)".into());
-            return Ok(());
+            return Ok(false);
         };
         let f = self.floats(&acc, Dimensions::Vec2, &format!("{label} TEXCOORD_0"), true)?;
         p.uvs = f.chunks_exact(2).map(Vec2::from_slice).collect();
         p.attributes.push(format!("TEXCOORD_0 {}", float_type_name(&acc)));
-        Ok(())
+        Ok(true)
     }
 
     /// File tangents (xyz renormalised, w reduced to its sign), else MikkTSpace. The spec says
@@ -670,6 +673,7 @@ impl<'a> Ctx<'a> {
         prim: &gltf::Primitive,
         label: &str,
         normals_from_file: bool,
+        has_uvs: bool,
         p: &mut Primitive,
     ) -> Result<()> {
         let acc = self.attr(prim, gltf::Semantic::Tangents, label, p.positions.len())?;
@@ -686,6 +690,13 @@ impl<'a> Ctx<'a> {
                     })
                     .collect();
                 p.attributes.push("TANGENT".into());
+            }
+            // Without TEXCOORD_0 there is no tangent space to derive (MikkTSpace would run
+            // on all-zero UVs and split vertices for nothing): any tangent perpendicular to
+            // the normal, and no normal mapping to speak of.
+            None if !has_uvs => {
+                p.tangents = p.normals.iter().map(|&n| tangents::fallback(n)).collect();
+                p.attributes.push("TANGENT (none: no TEXCOORD_0)".into());
             }
             None => {
                 let before = p.positions.len();
@@ -717,10 +728,12 @@ fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Re
     }
     let mut jv = [base; 4];
     for k in 0..4 {
+        // Out of range is an error even at weight 0 (glTF-Validator's ACCESSOR_JOINTS_INDEX_OOB):
+        // the index is still a reference into the skin's joints.
+        if j[k] as usize >= count {
+            return Err(format!("uses joint {} but its skin has {count} joints", j[k]));
+        }
         if wv[k] > 0.0 {
-            if j[k] as usize >= count {
-                return Err(format!("uses joint {} but its skin has {count} joints", j[k]));
-            }
             jv[k] = base + j[k] as u16;
         }
     }
@@ -837,6 +850,11 @@ impl<'a> Ctx<'a> {
     /// equal neighbours occur in exported files and sample fine, so they are tolerated.)
     fn key_times(&self, acc: &gltf::Accessor, what: &str) -> Result<Vec<f32>> {
         let times = self.floats(acc, Dimensions::Scalar, &format!("{what} input"), false)?;
+        // The spec: time[0] >= 0. (Equal neighbours, which the spec also forbids, are kept:
+        // exporters write them for discontinuities, and sampling handles them.)
+        if let Some(&t) = times.first().filter(|&&t| t < 0.0) {
+            return Err(self.err(format!("{what}: the first key time is {t}, negative")));
+        }
         if let Some(k) = times.windows(2).position(|w| w[1] < w[0]) {
             let msg = format!("{what}: key times decrease at key {} ({} after {})", k + 1, times[k + 1], times[k]);
             return Err(self.err(msg));

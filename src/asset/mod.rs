@@ -8,7 +8,9 @@
 
 pub mod builtin;
 pub mod builtin_high;
+pub mod contain;
 pub mod export;
+mod gltf_check;
 pub mod gltf_import;
 pub mod lod;
 pub mod tangents;
@@ -197,6 +199,26 @@ pub struct Primitive {
     pub material: usize,
     /// Names of the attributes as the file had them (for `horde info`), plus "(generated)" notes.
     pub attributes: Vec<String>,
+    /// For each vertex, the file's vertex it is (a copy of). Vertices the importer splits (for
+    /// tangents that disagree at a corner) are appended after the file's own, which keep
+    /// their order; empty means no split (every vertex is the file's own).
+    pub file_vertex: Vec<u32>,
+}
+
+impl Primitive {
+    /// How many of the vertices are the file's own (the first ones, in the file's order).
+    pub fn file_vertex_count(&self) -> usize {
+        if self.file_vertex.is_empty() {
+            self.positions.len()
+        } else {
+            self.file_vertex.iter().enumerate().filter(|&(i, &f)| i as u32 == f).count()
+        }
+    }
+
+    /// The file's vertex that vertex `v` is (a copy of).
+    pub fn file_vertex_of(&self, v: u32) -> u32 {
+        self.file_vertex.get(v as usize).copied().unwrap_or(v)
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -293,7 +315,8 @@ pub fn load(source: &str) -> Result<Model> {
             )
         });
     }
-    gltf_import::import(Path::new(source))
+    let path = Path::new(source);
+    contain::contain_panics(path, || gltf_import::import(path))
 }
 
 impl Model {

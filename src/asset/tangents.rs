@@ -107,7 +107,7 @@ fn corner_tangents(prim: &Primitive) -> Vec<Vec4> {
 }
 
 /// A unit vector perpendicular to `n`, w = +1: the tangent when nothing better exists.
-fn fallback(n: Vec3) -> Vec4 {
+pub fn fallback(n: Vec3) -> Vec4 {
     n.try_normalize().unwrap_or(Vec3::Z).any_orthonormal_vector().extend(1.0)
 }
 
@@ -172,6 +172,12 @@ fn duplicate(prim: &mut Primitive, v: usize) -> usize {
             a.push(x);
         }
     }
+    let n = prim.positions.len();
+    if prim.file_vertex.len() != n {
+        prim.file_vertex = (0..n as u32).collect();
+    }
+    let original = prim.file_vertex[v];
+    prim.file_vertex.push(original);
     dup(&mut prim.positions, v);
     dup(&mut prim.normals, v);
     dup(&mut prim.uvs, v);

@@ -137,12 +137,16 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
         .iter()
         .zip(&posed.positions)
         .filter(|(p, _)| p.skinned)
-        .map(|(p, pos)| MeshOut {
-            node: p.source_node,
-            mesh: p.source_mesh,
-            primitive: p.source_primitive,
-            vertex_count: pos.len(),
-            positions: pos.iter().flat_map(|v| v.to_array()).collect(),
+        .map(|(p, pos)| {
+            // The file's own vertices, in its order: copies the importer split are left out.
+            let pos = &pos[..p.file_vertex_count()];
+            MeshOut {
+                node: p.source_node,
+                mesh: p.source_mesh,
+                primitive: p.source_primitive,
+                vertex_count: pos.len(),
+                positions: pos.iter().flat_map(|v| v.to_array()).collect(),
+            }
         })
         .collect();
     PoseOut {
@@ -162,11 +166,14 @@ fn to_obj(model: &Model, posed: &Posed) -> String {
     let mut base = 1;
     for (p, pos) in model.primitives.iter().zip(&posed.positions) {
         let _ = writeln!(s, "o node{}_mesh{}_prim{}", p.source_node, p.source_mesh, p.source_primitive);
+        let pos = &pos[..p.file_vertex_count()];
         for v in pos {
             let _ = writeln!(s, "v {} {} {}", v.x, v.y, v.z);
         }
+        // Faces in the file's vertex numbering (split copies map back to their original).
         for t in p.indices.chunks_exact(3) {
-            let _ = writeln!(s, "f {} {} {}", t[0] as usize + base, t[1] as usize + base, t[2] as usize + base);
+            let f = |i: u32| p.file_vertex_of(i) as usize + base;
+            let _ = writeln!(s, "f {} {} {}", f(t[0]), f(t[1]), f(t[2]));
         }
         base += pos.len();
     }
