@@ -2,9 +2,10 @@
 #   make run   - the crowd benchmark of the built-in default scene: out/bench.json,
 #                out/frame.png (the last frame) and out/sweep.png (cost against instances)
 #   make test  - every test, on lavapipe, with validation layers on
+#   make fuzz  - the importer and scene-parser fuzzer for FUZZ_SECONDS (default 60) each
 CARGO ?= cargo
 
-.PHONY: run test setup build fmt clippy
+.PHONY: run test setup build fmt clippy fuzz
 
 setup:
 	@bash tools/setup-vulkan.sh
@@ -25,3 +26,7 @@ fmt:
 
 clippy:
 	$(CARGO) clippy --all-targets
+
+FUZZ_SECONDS ?= 60
+fuzz:
+	HORDE_FUZZ_SECONDS=$(FUZZ_SECONDS) HORDE_FUZZ_SAVE=$(CURDIR)/out/fuzz $(CARGO) test --release --test fuzz -- --nocapture --test-threads=1

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use horde::jobs::bench::{BenchArgs, BenchBackend};
+use horde::jobs::stress::{StressArgs, StressMode};
 use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
 use std::path::PathBuf;
 
@@ -164,6 +165,50 @@ enum Cmd {
         #[arg(long, value_delimiter = ',')]
         ik_sweep: Vec<usize>,
     },
+    /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
+    /// load, every K-th frame, a random sample of instances at every LOD and with IK) or soak
+    /// (memory and frame time for minutes; fails when memory grows). Prints PASS or FAIL with
+    /// the reason and exits 1 on FAIL; validation is on unless --no-validate.
+    /// Example: horde stress verify scenes/small.toml --json verify.json
+    Stress {
+        #[arg(value_enum)]
+        mode: StressMode,
+        /// Scene file (TOML); default: the built-in default scene.
+        scene: Option<PathBuf>,
+        /// soak: how long to run (default 10).
+        #[arg(long)]
+        minutes: Option<f64>,
+        /// soak: how long to run, in seconds (wins over --minutes).
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Seed of the random instance samples.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write the report (schema in the README).
+        #[arg(long, value_name = "OUT.json")]
+        json: PathBuf,
+        /// soak: plot host and device memory and frame time against time.
+        #[arg(long, value_name = "OUT.png")]
+        plot: Option<PathBuf>,
+        /// verify: check every K-th frame.
+        #[arg(long, default_value_t = 10)]
+        every: u32,
+        /// verify: instances read back and checked per check (per character).
+        #[arg(long, default_value_t = 64)]
+        sample: usize,
+        /// verify: frames to run (default: the scene's frames, at least 30).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Image size WIDTHxHEIGHT (default: the scene's resolution).
+        #[arg(long)]
+        size: Option<String>,
+        /// Measure without the validation layer (on by default in stress runs).
+        #[arg(long)]
+        no_validate: bool,
+        /// Test hook: overwrite one palette word on the GPU after FK, so verify must fail.
+        #[arg(long, hide = true)]
+        test_corrupt_palette: bool,
+    },
     /// Bake a tangent-space normal map (and optionally ambient occlusion) from a high-detail
     /// mesh onto a low one's UV atlas, in the MikkTSpace basis the renderer uses: rays from the
     /// low surface along its normal through a BVH of the high mesh, edge padding, multithreaded.
@@ -243,6 +288,42 @@ fn run(cli: Cli) -> horde::Result<()> {
     let gpu = GpuArgs { device: cli.device, validate: cli.validate };
     match cli.cmd {
         Cmd::Devices { verbose } => jobs::devices::run(verbose),
+        Cmd::Stress {
+            mode,
+            scene,
+            minutes,
+            seconds,
+            seed,
+            json,
+            plot,
+            every,
+            sample,
+            frames,
+            size,
+            no_validate,
+            test_corrupt_palette,
+        } => {
+            let passed = jobs::stress::run(&StressArgs {
+                mode,
+                scene,
+                minutes,
+                seconds,
+                seed,
+                json,
+                plot,
+                every,
+                sample,
+                frames,
+                size,
+                validate: !no_validate,
+                corrupt_palette: test_corrupt_palette,
+                gpu,
+            })?;
+            if !passed {
+                std::process::exit(1);
+            }
+            Ok(())
+        }
         Cmd::Info { asset } => jobs::info::run(&asset),
         Cmd::Pose { asset, clip, time, backend, json, obj } => {
             jobs::pose::run(&PoseArgs { asset, clip, time, backend, json, obj, gpu })

@@ -21,7 +21,13 @@ const MAX_ACCESSOR_COUNT: usize = 1 << 24;
 /// Import a glTF 2.0 file (binary or JSON with embedded or external buffers).
 pub fn import(path: &Path) -> Result<Model> {
     let bytes = std::fs::read(path).map_err(|source| AssetError::Io { path: path.to_path_buf(), source })?;
-    let (doc, blob) = parse(path, &bytes)?;
+    import_bytes(path, &bytes)
+}
+
+/// Import a glTF file's bytes; `path` names it in errors and locates external files. Without
+/// the panic guard of [`crate::asset::load`], so that fuzzing sees any panic that is left.
+pub fn import_bytes(path: &Path, bytes: &[u8]) -> Result<Model> {
+    let (doc, blob) = parse(path, bytes)?;
     check_uris(path, &doc)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&doc, Some(base), blob)
@@ -942,7 +948,11 @@ impl<'a> Ctx<'a> {
     /// crate indexes unchecked); URI images (data: or files) go through the crate.
     fn decode_image(&self, img: usize) -> Result<(u32, u32, Vec<u8>)> {
         let json = &self.doc.as_json().images[img];
-        let fail = |e: &dyn std::fmt::Display| self.err(format!("image {img}: cannot decode: {e}"));
+        // Decoders' messages may span lines (the JPEG one ends in a newline): keep one line.
+        let fail = |e: &dyn std::fmt::Display| {
+            let e = e.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+            self.err(format!("image {img}: cannot decode: {e}"))
+        };
         if let Some(v) = json.buffer_view {
             let view = self.doc.views().nth(v.value()).expect("validated view index");
             let rgba = image::load_from_memory(self.view_bytes(&view)?).map_err(|e| fail(&e))?.to_rgba8();

@@ -21,6 +21,7 @@ mod chunks;
 mod readback;
 
 pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
+pub use readback::InstanceReadback;
 
 use crate::asset::Model;
 use crate::gpu::image::barrier;
@@ -185,6 +186,9 @@ pub struct Renderer {
     last_drawn: Option<usize>,
     /// Frames submitted so far (staggers animation updates).
     frame_index: u32,
+    /// Test hook: after FK, overwrite visible slot 0's palette in the first batch with this
+    /// value, as a driver bug would (`stress verify` must catch it).
+    pub corrupt_palette: Option<f32>,
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
@@ -429,6 +433,7 @@ impl Renderer {
             slots,
             next: 0,
             frame_index: 0,
+            corrupt_palette: None,
             last_drawn: None,
             color,
             depth,
@@ -456,6 +461,17 @@ impl Renderer {
 
     pub fn max_instances(&self, c: usize) -> u32 {
         self.characters[c].plan.instances
+    }
+
+    /// Descriptor sets this renderer holds (allocated once, at creation).
+    pub fn descriptor_sets(&self) -> usize {
+        self.batches.iter().map(|b| b.sets.len() * 5).sum::<usize>()
+            + self.characters.iter().map(|c| c.material_sets.len()).sum::<usize>()
+    }
+
+    /// Command buffers this renderer holds (one per frame in flight).
+    pub fn command_buffers(&self) -> usize {
+        self.slots.len()
     }
 
     /// How character `c`'s instances are split into chunks.
@@ -676,6 +692,14 @@ impl Renderer {
             self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull);
         }
         record_palette_overrides(ctx, &self.batches, cmd);
+        if let (Some(v), Some(b)) = (self.corrupt_palette, self.batches.first()) {
+            memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
+            // Slot 0's whole palette (a row of a matrix that no vertex used would show nothing).
+            let bytes = self.characters[b.character].gpu.palette_count as u64 * 48;
+            // SAFETY: recording; the palette buffer holds at least one instance's palette.
+            unsafe { ctx.device.cmd_fill_buffer(cmd, b.palette.raw, 0, bytes, v.to_bits()) };
+            memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
+        }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {

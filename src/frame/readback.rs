@@ -10,6 +10,15 @@ use crate::passes::types::{SkinnedVertexGpu, VisibleGpu, COUNTERS, C_VISIBLE};
 use ash::vk;
 use glam::Mat4;
 
+/// One instance as the GPU left it.
+pub struct InstanceReadback {
+    pub lod: u32,
+    /// Model-space matrix of every node.
+    pub globals: Vec<Mat4>,
+    /// World-space skinned vertices of its LOD, in the LOD's vertex order.
+    pub skinned: Vec<SkinnedVertexGpu>,
+}
+
 /// Where one instance of character 0 ended up after the last frame.
 struct Placed {
     /// Its chunk (index into `Renderer::batches`).
@@ -143,6 +152,42 @@ impl Renderer {
             out.extend(self.skinned_range(&self.batches[p.batch], p.visible.skinned_base, verts)?);
         }
         Ok(out)
+    }
+
+    /// Instance `i` of character `c` after the last completed frame: its LOD, model-space
+    /// matrices of every node and skinned vertices in its LOD's vertex order; None when it was
+    /// culled or dropped. For `stress verify`.
+    pub fn read_instance(&self, c: usize, i: u32) -> Result<Option<InstanceReadback>> {
+        let ch = &self.characters[c];
+        let batch = ch.first_batch + (i / ch.plan.per_chunk) as usize;
+        let b = &self.batches[batch];
+        let vis = self.chunk_visible(b)?;
+        let Some(slot) = vis.iter().position(|v| v.instance + b.first == i) else { return Ok(None) };
+        let v = vis[slot];
+        let nodes = ch.gpu.node_count as u64;
+        let bytes = download(&self.ctx, &b.globals, slot as u64 * nodes * 64, nodes * 64)?;
+        let m: Vec<[f32; 16]> = bytemuck::pod_collect_to_vec(&bytes);
+        let count = ch.gpu.lods[v.lod as usize].vertex_count as u64;
+        Ok(Some(InstanceReadback {
+            lod: v.lod,
+            globals: m.iter().map(Mat4::from_cols_array).collect(),
+            skinned: self.skinned_range(b, v.skinned_base, count)?,
+        }))
+    }
+
+    /// Character `c`'s visible instances after the last completed frame (numbers over the
+    /// whole crowd), with their LODs.
+    pub fn visible_instances(&self, c: usize) -> Result<Vec<(u32, u32)>> {
+        let mut out = Vec::new();
+        for b in self.character_batches(c) {
+            out.extend(self.chunk_visible(b)?.into_iter().map(|v| (v.instance + b.first, v.lod)));
+        }
+        Ok(out)
+    }
+
+    /// Per LOD of character `c`, where each vertex comes from.
+    pub fn lod_sources(&self, c: usize) -> &[Vec<crate::passes::character::VertexSource>] {
+        &self.characters[c].gpu.lod_sources
     }
 
     fn skinned_range(&self, b: &Batch, base: u32, count: u64) -> Result<Vec<SkinnedVertexGpu>> {

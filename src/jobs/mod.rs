@@ -11,6 +11,7 @@ pub mod plot;
 pub mod pose;
 pub mod render;
 pub mod scene_run;
+pub mod stress;
 
 use crate::anim;
 use crate::asset::{Model, Transform};

@@ -44,6 +44,8 @@ pub struct GpuCharacter {
     pub indices: Buffer,
     /// LOD0..LOD3: vertex ranges and draws.
     pub lods: Vec<LodLevel>,
+    /// Per LOD, where each of its vertices comes from (for checks against the oracle).
+    pub lod_sources: Vec<Vec<VertexSource>>,
     /// Conservative animated bounding sphere, model space: centre xyz, radius w.
     pub bounds: [f32; 4],
     pub materials: Vec<GpuMaterial>,
@@ -107,12 +109,24 @@ pub struct LodLevel {
     pub draws: Vec<DrawRange>,
 }
 
+/// Where a LOD vertex comes from: a vertex of LOD0's primitive `prim` (generated LODs are
+/// subsets of it), or of the authored LOD primitive `model.lods[level - 1][prim]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexSource {
+    pub prim: u32,
+    pub vertex: u32,
+    /// 0: LOD0's primitive; l > 0: the file's authored LOD l (MSFT_lod).
+    pub authored_level: u32,
+}
+
 /// All LOD levels of a character packed for the GPU.
 pub struct LodMeshes {
     pub verts: Vec<SkinVertexGpu>,
     pub attrs: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
     pub levels: Vec<LodLevel>,
+    /// Per LOD, per vertex of the level: its source (what the oracle skins to check it).
+    pub sources: Vec<Vec<VertexSource>>,
 }
 
 fn pack_vertex(p: &crate::asset::Primitive, i: usize) -> (SkinVertexGpu, [f32; 4]) {
@@ -142,10 +156,12 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
     } else {
         model.primitives.iter().map(|p| crate::asset::lod::generate_lods(p, ratios)).collect()
     };
-    let mut m = LodMeshes { verts: Vec::new(), attrs: Vec::new(), indices: Vec::new(), levels: Vec::new() };
+    let mut m =
+        LodMeshes { verts: Vec::new(), attrs: Vec::new(), indices: Vec::new(), levels: Vec::new(), sources: Vec::new() };
     for l in 0..LOD_LEVELS {
         let mut level = LodLevel { vertex_offset: m.verts.len() as u32, ..Default::default() };
         let mut base = 0u32;
+        let mut sources = Vec::new();
         for (pi, p) in model.primitives.iter().enumerate() {
             // An authored LOD (MSFT_lod) brings its own vertices; a generated one indexes a
             // subset of LOD0's.
@@ -167,10 +183,12 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
                     (p, &lod.vertices, &lod.local_indices)
                 }
             };
+            let authored_level = if authored.is_some() { l as u32 } else { 0 };
             for &v in vertices {
                 let (sv, a) = pack_vertex(src, v as usize);
                 m.verts.push(sv);
                 m.attrs.push(a);
+                sources.push(VertexSource { prim: pi as u32, vertex: v, authored_level });
             }
             level.draws.push(DrawRange {
                 first_index: m.indices.len() as u32,
@@ -184,6 +202,7 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
         }
         level.vertex_count = base;
         m.levels.push(level);
+        m.sources.push(sources);
     }
     m
 }
@@ -285,6 +304,7 @@ impl GpuCharacter {
             attrs: up("vertex uv+sign (all LODs)", cast_slice(attrs), STORAGE)?,
             indices: up("indices (all LODs)", cast_slice(indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
             lods: lods.levels.clone(),
+            lod_sources: lods.sources.clone(),
             bounds: [bounds_centre.x, bounds_centre.y, bounds_centre.z, bounds_radius],
             materials: Vec::new(),
             bytes: 0,

@@ -1,0 +1,205 @@
+//! `horde stress MODE`: stress tests of the Vulkan driver as a product. Each mode writes a
+//! JSON report and prints a one-line verdict, `PASS: ...` or `FAIL: reason`; the command
+//! exits 0 on pass and 1 on fail. Validation is on unless `--no-validate`, and any
+//! validation message, leaked allocation or leaked Vulkan object fails the run.
+//!
+//! Modes built so far: `verify` (GPU results against the CPU oracle under load) and `soak`
+//! (memory and frame time over minutes). The README lists the modes still to come.
+
+mod soak;
+mod verify;
+
+pub use soak::{SoakReport, SoakSample};
+pub use verify::{Mismatch, VerifyReport};
+
+use super::scene_run::{load_scene, scene_label, SceneRun};
+use super::{parse_size, GpuArgs};
+use crate::error::{usage, write_atomic, Result};
+use crate::gpu::{Context, ContextOptions};
+use serde::Serialize;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StressMode {
+    Verify,
+    Soak,
+}
+
+pub struct StressArgs {
+    pub mode: StressMode,
+    pub scene: Option<PathBuf>,
+    /// soak: how long (default 10 minutes); `seconds` wins when given.
+    pub minutes: Option<f64>,
+    pub seconds: Option<f64>,
+    pub seed: u64,
+    pub json: PathBuf,
+    pub plot: Option<PathBuf>,
+    /// verify: check every K-th frame, `sample` instances each time, for `frames` frames.
+    pub every: u32,
+    pub sample: usize,
+    pub frames: Option<u32>,
+    pub size: Option<String>,
+    pub validate: bool,
+    /// Test hook: corrupt one palette word on the GPU (verify must fail).
+    pub corrupt_palette: bool,
+    pub gpu: GpuArgs,
+}
+
+/// SplitMix64, for the random samples (seeded: a run can be replayed).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    pub fn shuffle<T>(&mut self, v: &mut [T]) {
+        for i in (1..v.len()).rev() {
+            let j = (self.next() % (i as u64 + 1)) as usize;
+            v.swap(i, j);
+        }
+    }
+}
+
+#[derive(Serialize)]
+pub struct StressReport {
+    pub horde_version: &'static str,
+    pub mode: StressMode,
+    /// "PASS" or "FAIL".
+    pub verdict: &'static str,
+    /// Why it failed, or what passed.
+    pub reason: String,
+    pub device: String,
+    pub driver: String,
+    pub scene: String,
+    pub resolution: [u32; 2],
+    pub instances: u32,
+    pub validation: bool,
+    pub seed: u64,
+    pub verify: Option<VerifyReport>,
+    pub soak: Option<SoakReport>,
+}
+
+fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(total);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}, {elapsed} elapsed")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+/// Run one mode; returns whether it passed (the verdict has been printed and the report
+/// written either way).
+pub fn run(a: &StressArgs) -> Result<bool> {
+    let scene = load_scene(a.scene.as_deref())?;
+    let label = scene_label(a.scene.as_deref());
+    let (w, h) = match &a.size {
+        Some(s) => parse_size(s)?,
+        None => (scene.resolution[0], scene.resolution[1]),
+    };
+    if a.every == 0 || a.sample == 0 {
+        return Err(usage("--every and --sample must be at least 1"));
+    }
+    let seconds = a.seconds.or(a.minutes.map(|m| m * 60.0)).unwrap_or(600.0);
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(usage(format!("--minutes/--seconds: {seconds} is not a positive duration")));
+    }
+    let (cull, _) = super::bench::LodChoice::default().resolve(&scene)?;
+    let frames = a.frames.unwrap_or(scene.frames.max(30));
+    let mut run = SceneRun::new(scene)?;
+    run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
+    let opts = ContextOptions { validate: a.validate, ..ContextOptions::from_env(a.gpu.device.clone(), a.validate) };
+    let ctx = Context::new(&opts)?;
+    let (info, validation) = (ctx.info.clone(), ctx.validation_enabled);
+    let outcome = match a.mode {
+        StressMode::Verify => {
+            let pb = progress_bar(frames as u64, "verify");
+            let s = verify::VerifySettings {
+                frames,
+                every: a.every,
+                sample: a.sample,
+                seed: a.seed,
+                width: w,
+                height: h,
+                corrupt_palette: a.corrupt_palette,
+            };
+            let r = verify::verify(&ctx, &mut run, cull, &s, &|f| pb.set_position(f as u64));
+            pb.finish_and_clear();
+            r.map(|v| (Some(v), None))
+        }
+        StressMode::Soak => {
+            let pb = progress_bar(seconds.ceil() as u64, "soak");
+            let r = soak::soak(&ctx, &mut run, cull, w, h, seconds, &|s, msg| {
+                pb.set_position(s as u64);
+                pb.set_message(msg);
+            });
+            pb.finish_and_clear();
+            r.map(|s| (None, Some(s)))
+        }
+    };
+    // Shutdown is part of the verdict: leaks and validation messages fail the run.
+    let shutdown = Context::finish(ctx);
+    let (verify, soak) = outcome?;
+    let mut fail = Vec::new();
+    if let Err(e) = &shutdown {
+        fail.push(format!("shutdown: {e}"));
+    }
+    let mut pass_what = String::new();
+    if let Some(v) = &verify {
+        if v.mismatch_count > 0 {
+            let m = &v.mismatches[0];
+            fail.push(format!(
+                "{} mismatches against the oracle; first: frame {}, character {}, instance {}, LOD{}, {} (error {:.3e}, tolerance {:.3e})",
+                v.mismatch_count, m.frame, m.character, m.instance, m.lod, m.what, m.error, m.tolerance
+            ));
+        } else if v.instances_checked == 0 {
+            fail.push("no instance was visible to check".into());
+        }
+        pass_what = format!(
+            "{} instances checked on {} frames (LOD0..3: {:?}, {} with IK), {} vertices, all within tolerance",
+            v.instances_checked, v.checks, v.per_lod, v.with_ik, v.vertices_checked
+        );
+    }
+    if let Some(s) = &soak {
+        fail.extend(s.failures.iter().cloned());
+        pass_what = format!(
+            "{} frames in {:.0} s; host memory {:+.1} KiB/frame over the second half (bound {:.0}), device memory flat at {:.1} MiB",
+            s.frames,
+            s.seconds,
+            s.second_half_new_high_bytes_per_frame / 1024.0,
+            soak::HOST_BOUND_BYTES_PER_FRAME / 1024.0,
+            s.device_bytes_end as f64 / 1048576.0
+        );
+        if let Some(p) = &a.plot {
+            soak::plot(p, s, &info.name)?;
+        }
+    }
+    let passed = fail.is_empty();
+    let reason = if passed { pass_what } else { fail.join("; ") };
+    let report = StressReport {
+        horde_version: env!("CARGO_PKG_VERSION"),
+        mode: a.mode,
+        verdict: if passed { "PASS" } else { "FAIL" },
+        reason: reason.clone(),
+        device: info.name.clone(),
+        driver: format!("{} {}", info.driver_name, info.driver_info),
+        scene: label,
+        resolution: [w, h],
+        instances: run.total_instances(),
+        validation,
+        seed: a.seed,
+        verify,
+        soak,
+    };
+    write_atomic(&a.json, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
+    println!("{}: {reason}", report.verdict);
+    Ok(passed)
+}

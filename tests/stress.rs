@@ -1,0 +1,74 @@
+//! Issue 13: `horde stress` modes, each on a tiny scene for seconds. No timing assertions.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("horde-stress-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/small.toml").to_string_lossy().into_owned()
+}
+
+fn stress(args: &[&str]) -> (std::process::Output, Value) {
+    let d = scratch(&args.join("-").replace(['/', '.'], ""));
+    let json = d.join("report.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_horde")).arg("stress").args(args).arg("--json").arg(&json).output().unwrap();
+    let r = std::fs::read(&json).map(|b| serde_json::from_slice(&b).unwrap()).unwrap_or(Value::Null);
+    (o, r)
+}
+
+#[test]
+fn verify_passes_on_a_small_scene_with_every_kind_of_instance() {
+    let (o, r) = stress(&["verify", &small(), "--frames", "20", "--every", "10", "--size", "320x180"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.lines().last().unwrap().starts_with("PASS: "), "{out}");
+    assert_eq!(r["verdict"], "PASS");
+    assert_eq!(r["validation"], true, "validation is on by default");
+    let v = &r["verify"];
+    assert_eq!(v["checks"], 2);
+    assert_eq!(v["instances_checked"], 100, "all 50 visible instances, twice: {v}");
+    assert!(v["with_ik"].as_u64().unwrap() > 0, "{v}");
+    assert!(v["vertices_checked"].as_u64().unwrap() > 10_000);
+    assert_eq!(v["mismatch_count"], 0);
+}
+
+#[test]
+fn verify_reports_a_palette_corrupted_on_the_gpu() {
+    let (o, r) = stress(&["verify", &small(), "--frames", "10", "--every", "5", "--size", "160x90", "--test-corrupt-palette"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    let last = out.lines().last().unwrap();
+    assert!(last.starts_with("FAIL: ") && last.contains("mismatches against the oracle"), "{last}");
+    assert!(last.contains("instance 0") && last.contains("frame"), "names the instance and frame: {last}");
+    assert_eq!(r["verdict"], "FAIL");
+    assert!(r["verify"]["mismatch_count"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn soak_of_a_few_seconds_passes_with_flat_memory() {
+    let d = scratch("soakplot");
+    let plot = d.join("soak.png");
+    let (o, r) = stress(&["soak", &small(), "--seconds", "6", "--size", "160x90", "--plot", plot.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let s = &r["soak"];
+    assert!(s["samples"].as_array().unwrap().len() >= 5, "{s}");
+    assert_eq!(s["device_bytes_start"], s["device_bytes_end"]);
+    assert!(s["command_buffers"].as_u64().unwrap() == 2 && s["descriptor_sets"].as_u64().unwrap() > 0);
+    assert!(image::open(&plot).unwrap().width() > 100);
+}
+
+#[test]
+fn stress_rejects_bad_arguments_in_one_line() {
+    let (o, _) = stress(&["soak", &small(), "--seconds", "0"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.lines().count() == 1 && err.contains("--seconds"), "{err}");
+}
