@@ -136,7 +136,7 @@ enum Cmd {
         lod: Option<LodMode>,
         /// Projected bounding-sphere radius in pixels above which LOD0, LOD1 and LOD2 are used,
         /// e.g. 190,60,11 (default: derived per character from --lod-error-px).
-        #[arg(long, value_delimiter = ',', num_args = 3)]
+        #[arg(long, value_delimiter = ',')]
         lod_px: Option<Vec<f32>>,
         /// Largest screen-space simplification error in pixels when deriving LOD thresholds
         /// from meshoptimizer's error per LOD (default: the scene's [lod] error_px, 1).
@@ -144,7 +144,7 @@ enum Cmd {
         lod_error_px: Option<f32>,
         /// Animation LOD: resample clips every N frames at LOD0..LOD3, e.g. 1,1,2,4
         /// (default: the scene's [lod] animation_every).
-        #[arg(long, value_delimiter = ',', num_args = 4)]
+        #[arg(long, value_delimiter = ',')]
         anim_every: Option<Vec<u32>>,
         /// Skinned-vertex pool size in vertices (default: every instance at LOD0, capped at
         /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
@@ -166,9 +166,11 @@ enum Cmd {
         ik_sweep: Vec<usize>,
     },
     /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
-    /// load, every K-th frame, a random sample of instances at every LOD and with IK) or soak
-    /// (memory and frame time for minutes; fails when memory grows). Prints PASS or FAIL with
-    /// the reason and exits 1 on FAIL; validation is on unless --no-validate.
+    /// load, every K-th frame, a random sample of instances at every LOD and with IK), soak
+    /// (memory and frame time for minutes; fails when memory grows) or threads (the same
+    /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical).
+    /// Prints PASS or FAIL with the reason and exits 1 on FAIL; validation is on unless
+    /// --no-validate.
     /// Example: horde stress verify scenes/small.toml --json verify.json
     Stress {
         #[arg(value_enum)]
@@ -202,12 +204,19 @@ enum Cmd {
         /// Image size WIDTHxHEIGHT (default: the scene's resolution).
         #[arg(long)]
         size: Option<String>,
+        /// Projected radius in pixels above which LOD0, LOD1 and LOD2 are used, e.g. 60,30,10
+        /// (default: derived from the characters' simplifier errors, as in bench).
+        #[arg(long, value_delimiter = ',')]
+        lod_px: Option<Vec<f32>>,
         /// Measure without the validation layer (on by default in stress runs).
         #[arg(long)]
         no_validate: bool,
         /// Test hook: overwrite one palette word on the GPU after FK, so verify must fail.
         #[arg(long, hide = true)]
         test_corrupt_palette: bool,
+        /// threads-child (internal): where to write the image, poses and times.
+        #[arg(long, hide = true)]
+        child_dir: Option<PathBuf>,
     },
     /// Bake a tangent-space normal map (and optionally ambient occlusion) from a high-detail
     /// mesh onto a low one's UV atlas, in the MikkTSpace basis the renderer uses: rays from the
@@ -300,8 +309,10 @@ fn run(cli: Cli) -> horde::Result<()> {
             sample,
             frames,
             size,
+            lod_px,
             no_validate,
             test_corrupt_palette,
+            child_dir,
         } => {
             let passed = jobs::stress::run(&StressArgs {
                 mode,
@@ -315,8 +326,10 @@ fn run(cli: Cli) -> horde::Result<()> {
                 sample,
                 frames,
                 size,
+                lod_px: fixed::<3, f32>("--lod-px", lod_px)?,
                 validate: !no_validate,
                 corrupt_palette: test_corrupt_palette,
+                child_dir,
                 gpu,
             })?;
             if !passed {
@@ -372,9 +385,9 @@ fn run(cli: Cli) -> horde::Result<()> {
                     LodMode::Off => jobs::bench::LodMode::Off,
                     LodMode::Compare => jobs::bench::LodMode::Compare,
                 }),
-                lod_px: lod_px.map(|v| [v[0], v[1], v[2]]),
+                lod_px: fixed::<3, f32>("--lod-px", lod_px)?,
                 error_px: lod_error_px,
-                anim_every: anim_every.map(|v| [v[0], v[1], v[2], v[3]]),
+                anim_every: fixed::<4, u32>("--anim-every", anim_every)?,
                 pool_vertices,
             },
             ik: (ik != IkMode::Off).then(|| horde::crowd::foot_ik::IkSettings {
@@ -397,6 +410,19 @@ fn run(cli: Cli) -> horde::Result<()> {
             let st = horde::bake::run_bake(&high, &low, &out, size, ao.as_deref(), max_distance)?;
             eprintln!("baked {} texels ({} hits, {} misses) in {:.2} s", st.texels, st.hits, st.misses, st.seconds);
             Ok(())
+        }
+    }
+}
+
+/// A comma-separated flag that must have exactly N values (clap's `num_args` counts the
+/// arguments before splitting them at commas, so it cannot check `A,B,C`).
+fn fixed<const N: usize, T: Copy + std::fmt::Display>(flag: &str, v: Option<Vec<T>>) -> horde::Result<Option<[T; N]>> {
+    match v {
+        None => Ok(None),
+        Some(v) if v.len() == N => Ok(Some(std::array::from_fn(|i| v[i]))),
+        Some(v) => {
+            let got: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+            Err(horde::error::usage(format!("{flag} {}: needs exactly {N} comma-separated values", got.join(","))))
         }
     }
 }

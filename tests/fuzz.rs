@@ -134,7 +134,8 @@ fn mutate_glb(json: &Value, bin: &[u8], r: &mut Rng) -> Vec<u8> {
 
 fn mutate_text(text: &str, r: &mut Rng) -> String {
     let mut s: Vec<u8> = text.as_bytes().to_vec();
-    let tokens: [&[u8]; 10] = [b"nan", b"inf", b"-1", b"1e999", b"[", b"]", b"\"", b"=", b"\n[[crowd]]\n", b"4294967296"];
+    let tokens: [&[u8]; 10] =
+        [b"nan", b"inf", b"-1", b"1e999", b"[", b"]", b"\"", b"=", b"\n[[crowd]]\n", b"4294967296"];
     for _ in 0..1 + r.below(3) {
         if s.is_empty() {
             break;
@@ -191,8 +192,14 @@ fn save(name: &str, bytes: &[u8]) {
 
 #[test]
 fn issue13_fuzz_gltf_importer() {
-    let assets = ["RiggedSimple/RiggedSimple.glb", "CesiumMan/CesiumMan.glb", "InterpolationTest/InterpolationTest.glb", "AnimatedMorphCube/AnimatedMorphCube.glb"];
-    let parts: Vec<(Value, Vec<u8>)> = assets.iter().map(|a| glb_parts(&std::fs::read(common::asset(a)).unwrap())).collect();
+    let assets = [
+        "RiggedSimple/RiggedSimple.glb",
+        "CesiumMan/CesiumMan.glb",
+        "InterpolationTest/InterpolationTest.glb",
+        "AnimatedMorphCube/AnimatedMorphCube.glb",
+    ];
+    let parts: Vec<(Value, Vec<u8>)> =
+        assets.iter().map(|a| glb_parts(&std::fs::read(common::asset(a)).unwrap())).collect();
     let seed = seed();
     let mut r = Rng(seed);
     let budget = Budget::from_env(3000);

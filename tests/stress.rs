@@ -18,14 +18,17 @@ fn small() -> String {
 fn stress(args: &[&str]) -> (std::process::Output, Value) {
     let d = scratch(&args.join("-").replace(['/', '.'], ""));
     let json = d.join("report.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_horde")).arg("stress").args(args).arg("--json").arg(&json).output().unwrap();
+    let o =
+        Command::new(env!("CARGO_BIN_EXE_horde")).arg("stress").args(args).arg("--json").arg(&json).output().unwrap();
     let r = std::fs::read(&json).map(|b| serde_json::from_slice(&b).unwrap()).unwrap_or(Value::Null);
     (o, r)
 }
 
 #[test]
 fn verify_passes_on_a_small_scene_with_every_kind_of_instance() {
-    let (o, r) = stress(&["verify", &small(), "--frames", "20", "--every", "10", "--size", "320x180"]);
+    // Thresholds that put the small scene's instances at every LOD at 320x180.
+    let (o, r) =
+        stress(&["verify", &small(), "--frames", "20", "--every", "10", "--size", "320x180", "--lod-px", "13,10,8"]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
     assert!(out.lines().last().unwrap().starts_with("PASS: "), "{out}");
@@ -35,13 +38,17 @@ fn verify_passes_on_a_small_scene_with_every_kind_of_instance() {
     assert_eq!(v["checks"], 2);
     assert_eq!(v["instances_checked"], 100, "all 50 visible instances, twice: {v}");
     assert!(v["with_ik"].as_u64().unwrap() > 0, "{v}");
+    for l in 0..4 {
+        assert!(v["per_lod"][l].as_u64().unwrap() > 0, "no instance checked at LOD{l}: {v}");
+    }
     assert!(v["vertices_checked"].as_u64().unwrap() > 10_000);
     assert_eq!(v["mismatch_count"], 0);
 }
 
 #[test]
 fn verify_reports_a_palette_corrupted_on_the_gpu() {
-    let (o, r) = stress(&["verify", &small(), "--frames", "10", "--every", "5", "--size", "160x90", "--test-corrupt-palette"]);
+    let (o, r) =
+        stress(&["verify", &small(), "--frames", "10", "--every", "5", "--size", "160x90", "--test-corrupt-palette"]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     let last = out.lines().last().unwrap();
@@ -71,4 +78,20 @@ fn stress_rejects_bad_arguments_in_one_line() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(err.lines().count() == 1 && err.contains("--seconds"), "{err}");
+}
+
+#[test]
+fn threads_gives_bit_identical_images_and_poses_for_1_and_2_threads() {
+    let (o, r) = stress(&["threads", &small(), "--frames", "4", "--size", "160x90"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let t = &r["threads"];
+    let points = t["points"].as_array().unwrap();
+    assert!(points.len() >= 2 && points[0]["threads"] == 1 && points[1]["threads"] == 2, "{t}");
+    for p in points {
+        assert_eq!(p["image_identical"], true, "{p}");
+        assert_eq!(p["poses_identical"], true, "{p}");
+        assert!(p["frame_median_ms"].as_f64().unwrap() > 0.0);
+    }
+    assert!(t["instances_dumped"].as_u64().unwrap() > 0);
 }

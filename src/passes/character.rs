@@ -156,8 +156,13 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
     } else {
         model.primitives.iter().map(|p| crate::asset::lod::generate_lods(p, ratios)).collect()
     };
-    let mut m =
-        LodMeshes { verts: Vec::new(), attrs: Vec::new(), indices: Vec::new(), levels: Vec::new(), sources: Vec::new() };
+    let mut m = LodMeshes {
+        verts: Vec::new(),
+        attrs: Vec::new(),
+        indices: Vec::new(),
+        levels: Vec::new(),
+        sources: Vec::new(),
+    };
     for l in 0..LOD_LEVELS {
         let mut level = LodLevel { vertex_offset: m.verts.len() as u32, ..Default::default() };
         let mut base = 0u32;

@@ -7,9 +7,11 @@
 //! (memory and frame time over minutes). The README lists the modes still to come.
 
 mod soak;
+mod threads;
 mod verify;
 
 pub use soak::{SoakReport, SoakSample};
+pub use threads::{ThreadsPoint, ThreadsReport};
 pub use verify::{Mismatch, VerifyReport};
 
 use super::scene_run::{load_scene, scene_label, SceneRun};
@@ -24,6 +26,10 @@ use std::path::PathBuf;
 pub enum StressMode {
     Verify,
     Soak,
+    Threads,
+    /// The child process of `threads` (not for users).
+    #[value(hide = true)]
+    ThreadsChild,
 }
 
 pub struct StressArgs {
@@ -40,9 +46,13 @@ pub struct StressArgs {
     pub sample: usize,
     pub frames: Option<u32>,
     pub size: Option<String>,
+    /// LOD thresholds in projected pixels (None: derived, as in bench).
+    pub lod_px: Option<[f32; 3]>,
     pub validate: bool,
     /// Test hook: corrupt one palette word on the GPU (verify must fail).
     pub corrupt_palette: bool,
+    /// threads-child: where to write the image, poses and times.
+    pub child_dir: Option<PathBuf>,
     pub gpu: GpuArgs,
 }
 
@@ -83,6 +93,7 @@ pub struct StressReport {
     pub seed: u64,
     pub verify: Option<VerifyReport>,
     pub soak: Option<SoakReport>,
+    pub threads: Option<ThreadsReport>,
 }
 
 fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
@@ -112,13 +123,23 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     if !(seconds.is_finite() && seconds > 0.0) {
         return Err(usage(format!("--minutes/--seconds: {seconds} is not a positive duration")));
     }
-    let (cull, _) = super::bench::LodChoice::default().resolve(&scene)?;
+    let choice = super::bench::LodChoice { lod_px: a.lod_px, ..Default::default() };
+    let (cull, _) = choice.resolve(&scene)?;
     let frames = a.frames.unwrap_or(scene.frames.max(30));
+    if a.mode == StressMode::Threads {
+        return run_threads(a, &label, w, h, frames);
+    }
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
     let opts = ContextOptions { validate: a.validate, ..ContextOptions::from_env(a.gpu.device.clone(), a.validate) };
     let ctx = Context::new(&opts)?;
     let (info, validation) = (ctx.info.clone(), ctx.validation_enabled);
+    if a.mode == StressMode::ThreadsChild {
+        let dir = a.child_dir.as_deref().ok_or_else(|| usage("threads-child needs --child-dir"))?;
+        let r = threads::child(&mut run, &ctx, cull, w, h, frames, dir);
+        Context::finish(ctx)?;
+        return r.map(|_| true);
+    }
     let outcome = match a.mode {
         StressMode::Verify => {
             let pb = progress_bar(frames as u64, "verify");
@@ -144,6 +165,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             pb.finish_and_clear();
             r.map(|s| (None, Some(s)))
         }
+        StressMode::Threads | StressMode::ThreadsChild => unreachable!("handled above"),
     };
     // Shutdown is part of the verdict: leaks and validation messages fail the run.
     let shutdown = Context::finish(ctx);
@@ -198,8 +220,84 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         seed: a.seed,
         verify,
         soak,
+        threads: None,
     };
+    finish_report(a, report)
+}
+
+fn finish_report(a: &StressArgs, report: StressReport) -> Result<bool> {
     write_atomic(&a.json, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
-    println!("{}: {reason}", report.verdict);
-    Ok(passed)
+    println!("{}: {}", report.verdict, report.reason);
+    Ok(report.verdict == "PASS")
+}
+
+/// `threads`: children do the GPU work (each opens its own device with its LP_NUM_THREADS).
+fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Result<bool> {
+    let mut args: Vec<String> = Vec::new();
+    if let Some(s) = &a.scene {
+        args.push(s.display().to_string());
+    }
+    args.extend(["--frames".into(), frames.to_string(), "--size".into(), format!("{w}x{h}")]);
+    if let Some(p) = a.lod_px {
+        args.extend(["--lod-px".into(), format!("{},{},{}", p[0], p[1], p[2])]);
+    }
+    if !a.validate {
+        args.push("--no-validate".into());
+    }
+    if let Some(d) = &a.gpu.device {
+        args.splice(0..0, ["--device".to_string(), d.clone()]);
+    }
+    // Children's files go beside the report.
+    let out = a.json.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new(".")).to_path_buf();
+    let dir = out.join(format!(
+        "{}-threads",
+        a.json.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "stress".into())
+    ));
+    let pb = progress_bar(
+        threads::counts(std::thread::available_parallelism().map(|n| n.get() as u32).unwrap_or(1)).len() as u64,
+        "threads",
+    );
+    let rep = threads::threads(&args, frames, &dir, &|k| pb.set_message(format!("LP_NUM_THREADS={k}")));
+    pb.finish_and_clear();
+    let rep = rep?;
+    let passed = rep.failures.is_empty() && rep.points.len() >= 1;
+    let curve: Vec<String> = rep
+        .points
+        .iter()
+        .map(|p| {
+            format!(
+                "{} thread{}: {:.1} ms ({:.2}x)",
+                p.threads,
+                if p.threads == 1 { "" } else { "s" },
+                p.frame_median_ms,
+                p.speedup
+            )
+        })
+        .collect();
+    let reason = if passed {
+        format!(
+            "images and poses of {} instances bit-identical across thread counts; {}",
+            rep.instances_dumped,
+            curve.join(", ")
+        )
+    } else {
+        rep.failures.join("; ")
+    };
+    let report = StressReport {
+        horde_version: env!("CARGO_PKG_VERSION"),
+        mode: a.mode,
+        verdict: if passed { "PASS" } else { "FAIL" },
+        reason,
+        device: String::new(),
+        driver: String::new(),
+        scene: label.to_string(),
+        resolution: [w, h],
+        instances: 0,
+        validation: a.validate,
+        seed: a.seed,
+        verify: None,
+        soak: None,
+        threads: Some(rep),
+    };
+    finish_report(a, report)
 }

@@ -105,7 +105,8 @@ pub fn soak(
     let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
     let mesh = run.terrain.mesh();
     r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
-    let mut rep = SoakReport { descriptor_sets: r.descriptor_sets(), command_buffers: r.command_buffers(), ..Default::default() };
+    let mut rep =
+        SoakReport { descriptor_sets: r.descriptor_sets(), command_buffers: r.command_buffers(), ..Default::default() };
     let dt = run.scene.time_step;
     let start = Instant::now();
     let (mut next, mut frames, mut last) = (1.0, 0u64, Instant::now());
@@ -135,7 +136,10 @@ pub fn soak(
                 frame_ms: median(&mut times),
             };
             times.clear();
-            progress(t.min(seconds), format!("{:.0} MiB host, {:.1} ms/frame", s.host_rss_bytes as f64 / 1048576.0, s.frame_ms));
+            progress(
+                t.min(seconds),
+                format!("{:.0} MiB host, {:.1} ms/frame", s.host_rss_bytes as f64 / 1048576.0, s.frame_ms),
+            );
             rep.samples.push(s);
             next += 1.0;
         }

@@ -148,7 +148,11 @@ fn check_instance(
         rep.worst_joint_ratio = rep.worst_joint_ratio.max(tr / tol_j).max(rot / 1e-4);
         if tr > tol_j || rot > 1e-4 || !tr.is_finite() || !rot.is_finite() {
             let name = &m.skeleton.nodes[n].name;
-            report(format!("node {n} ({name}) model matrix: translation off by {tr}, 3x3 by {rot}"), tr.max(rot), tol_j);
+            report(
+                format!("node {n} ({name}) model matrix: translation off by {tr}, 3x3 by {rot}"),
+                tr.max(rot),
+                tol_j,
+            );
         }
     }
     for (k, (v, s)) in got.skinned.iter().zip(sources).enumerate() {
@@ -175,7 +179,15 @@ fn check_instance(
 }
 
 /// Sample and check the last completed frame.
-fn check_frame(r: &Renderer, run: &SceneRun, frame: u32, sample: usize, rng: &mut Rng, rep: &mut VerifyReport, diags: &[f32]) -> crate::Result<()> {
+fn check_frame(
+    r: &Renderer,
+    run: &SceneRun,
+    frame: u32,
+    sample: usize,
+    rng: &mut Rng,
+    rep: &mut VerifyReport,
+    diags: &[f32],
+) -> crate::Result<()> {
     rep.checks += 1;
     for (c, m) in run.models.iter().enumerate() {
         let inst = &run.instances[c];
