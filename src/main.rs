@@ -168,7 +168,8 @@ enum Cmd {
     /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
     /// load, every K-th frame, a random sample of instances at every LOD and with IK), soak
     /// (memory and frame time for minutes; fails when memory grows) or threads (the same
-    /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical).
+    /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical) or
+    /// ramp (the largest instance count within --budget-ms).
     /// Prints PASS or FAIL with the reason and exits 1 on FAIL; validation is on unless
     /// --no-validate.
     /// Example: horde stress verify scenes/small.toml --json verify.json
@@ -204,6 +205,9 @@ enum Cmd {
         /// Image size WIDTHxHEIGHT (default: the scene's resolution).
         #[arg(long)]
         size: Option<String>,
+        /// ramp: the frame-time budget in ms (the largest instance count within it is found).
+        #[arg(long, default_value_t = 100.0)]
+        budget_ms: f64,
         /// Projected radius in pixels above which LOD0, LOD1 and LOD2 are used, e.g. 60,30,10
         /// (default: derived from the characters' simplifier errors, as in bench).
         #[arg(long, value_delimiter = ',')]
@@ -309,6 +313,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             sample,
             frames,
             size,
+            budget_ms,
             lod_px,
             no_validate,
             test_corrupt_palette,
@@ -326,6 +331,7 @@ fn run(cli: Cli) -> horde::Result<()> {
                 sample,
                 frames,
                 size,
+                budget_ms,
                 lod_px: fixed::<3, f32>("--lod-px", lod_px)?,
                 validate: !no_validate,
                 corrupt_palette: test_corrupt_palette,

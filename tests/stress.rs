@@ -95,3 +95,41 @@ fn threads_gives_bit_identical_images_and_poses_for_1_and_2_threads() {
     }
     assert!(t["instances_dumped"].as_u64().unwrap() > 0);
 }
+
+#[test]
+fn ramp_finds_a_count_within_the_budget_and_its_curve() {
+    let d = scratch("rampplot");
+    let plot = d.join("ramp.png");
+    let (o, r) = stress(&[
+        "ramp",
+        &small(),
+        "--size",
+        "160x90",
+        "--budget-ms",
+        "25",
+        "--frames",
+        "3",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let rp = &r["ramp"];
+    let curve = rp["curve"].as_array().unwrap();
+    assert!(curve.len() >= 2, "{rp}");
+    let n: Vec<u64> = curve.iter().map(|p| p["instances"].as_u64().unwrap()).collect();
+    assert!(n.windows(2).all(|w| w[0] <= w[1]), "curve sorted by instances: {n:?}");
+    // Whatever the speed of the machine: the answer is a measured point within the budget,
+    // and every larger measured point is over it.
+    let best = rp["largest_within_budget"].as_u64().unwrap();
+    for p in curve {
+        let (k, ms) = (p["instances"].as_u64().unwrap(), p["frame_median_ms"].as_f64().unwrap());
+        if k == best {
+            assert!(ms <= 25.0, "{p}");
+        }
+        if k > best {
+            assert!(ms > 25.0, "a larger count within budget was not reported: {p}");
+        }
+    }
+    assert!(image::open(&plot).unwrap().width() > 100);
+}

@@ -6,10 +6,12 @@
 //! Modes built so far: `verify` (GPU results against the CPU oracle under load) and `soak`
 //! (memory and frame time over minutes). The README lists the modes still to come.
 
+mod ramp;
 mod soak;
 mod threads;
 mod verify;
 
+pub use ramp::{RampPoint, RampReport};
 pub use soak::{SoakReport, SoakSample};
 pub use threads::{ThreadsPoint, ThreadsReport};
 pub use verify::{Mismatch, VerifyReport};
@@ -27,6 +29,7 @@ pub enum StressMode {
     Verify,
     Soak,
     Threads,
+    Ramp,
     /// The child process of `threads` (not for users).
     #[value(hide = true)]
     ThreadsChild,
@@ -46,6 +49,8 @@ pub struct StressArgs {
     pub sample: usize,
     pub frames: Option<u32>,
     pub size: Option<String>,
+    /// ramp: the frame-time budget, ms.
+    pub budget_ms: f64,
     /// LOD thresholds in projected pixels (None: derived, as in bench).
     pub lod_px: Option<[f32; 3]>,
     pub validate: bool,
@@ -94,6 +99,7 @@ pub struct StressReport {
     pub verify: Option<VerifyReport>,
     pub soak: Option<SoakReport>,
     pub threads: Option<ThreadsReport>,
+    pub ramp: Option<RampReport>,
 }
 
 fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
@@ -129,6 +135,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     if a.mode == StressMode::Threads {
         return run_threads(a, &label, w, h, frames);
     }
+    let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
     let opts = ContextOptions { validate: a.validate, ..ContextOptions::from_env(a.gpu.device.clone(), a.validate) };
@@ -154,7 +161,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             };
             let r = verify::verify(&ctx, &mut run, cull, &s, &|f| pb.set_position(f as u64));
             pb.finish_and_clear();
-            r.map(|v| (Some(v), None))
+            r.map(|v| (Some(v), None, None))
         }
         StressMode::Soak => {
             let pb = progress_bar(seconds.ceil() as u64, "soak");
@@ -163,13 +170,24 @@ pub fn run(a: &StressArgs) -> Result<bool> {
                 pb.set_message(msg);
             });
             pb.finish_and_clear();
-            r.map(|s| (None, Some(s)))
+            r.map(|s| (None, Some(s), None))
+        }
+        StressMode::Ramp => {
+            if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
+                return Err(usage(format!("--budget-ms {}: must be a positive number of ms", a.budget_ms)));
+            }
+            let pb = progress_bar(0, "ramp");
+            let r = ramp::ramp(&ctx, &base, cull, w, h, a.budget_ms, a.frames.unwrap_or(5).max(2), &|n, ms| {
+                pb.set_message(format!("{n} instances: {ms:.1} ms"))
+            });
+            pb.finish_and_clear();
+            r.map(|r| (None, None, Some(r)))
         }
         StressMode::Threads | StressMode::ThreadsChild => unreachable!("handled above"),
     };
     // Shutdown is part of the verdict: leaks and validation messages fail the run.
     let shutdown = Context::finish(ctx);
-    let (verify, soak) = outcome?;
+    let (verify, soak, ramp) = outcome?;
     let mut fail = Vec::new();
     if let Err(e) = &shutdown {
         fail.push(format!("shutdown: {e}"));
@@ -204,6 +222,20 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             soak::plot(p, s, &info.name)?;
         }
     }
+    if let Some(r) = &ramp {
+        let at = r.at_largest.as_ref();
+        pass_what = format!(
+            "largest within {} ms: {} instances (frame {:.1} ms; over budget at {}); {} points",
+            r.budget_ms,
+            r.largest_within_budget,
+            at.map(|p| p.frame_median_ms).unwrap_or(0.0),
+            r.smallest_over_budget.map(|n| n.to_string()).unwrap_or_else(|| "none measured".into()),
+            r.curve.len()
+        );
+        if let Some(p) = &a.plot {
+            ramp::plot(p, r, &info.name)?;
+        }
+    }
     let passed = fail.is_empty();
     let reason = if passed { pass_what } else { fail.join("; ") };
     let report = StressReport {
@@ -221,6 +253,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         verify,
         soak,
         threads: None,
+        ramp,
     };
     finish_report(a, report)
 }
@@ -298,6 +331,7 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
         verify: None,
         soak: None,
         threads: Some(rep),
+        ramp: None,
     };
     finish_report(a, report)
 }
