@@ -190,7 +190,7 @@ enum Cmd {
         /// Write the report (schema in the README).
         #[arg(long, value_name = "OUT.json")]
         json: PathBuf,
-        /// soak: plot host and device memory and frame time against time.
+        /// soak: memory and frame time against time; ramp: frame time against instances.
         #[arg(long, value_name = "OUT.png")]
         plot: Option<PathBuf>,
         /// verify: check every K-th frame.
@@ -199,7 +199,8 @@ enum Cmd {
         /// verify: instances read back and checked per check (per character).
         #[arg(long, default_value_t = 64)]
         sample: usize,
-        /// verify: frames to run (default: the scene's frames, at least 30).
+        /// verify, threads: frames to run (default: the scene's frames, at least 30); ramp:
+        /// measured frames per point (default 5).
         #[arg(long)]
         frames: Option<u32>,
         /// Image size WIDTHxHEIGHT (default: the scene's resolution).

@@ -33,32 +33,7 @@ fn expect_error(args: &[&str], needles: &[&str], out: &Path) {
     assert!(leftovers.is_empty(), "{args:?} left files behind: {leftovers:?}");
 }
 
-/// A GLB's JSON and BIN chunks.
-fn glb_chunks(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
-    let jlen = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let json = serde_json::from_slice(&bytes[20..20 + jlen]).unwrap();
-    let bin_start = 20 + jlen + 8;
-    (json, bytes[bin_start..].to_vec())
-}
-
-fn glb_pack(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).unwrap();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let total = 12 + 8 + j.len() + 8 + bin.len();
-    let mut out = Vec::new();
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(bin);
-    out
-}
+use common::{glb_join as glb_pack, glb_split as glb_chunks};
 
 #[test]
 fn missing_file_is_one_line_error() {

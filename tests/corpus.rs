@@ -38,36 +38,7 @@ fn scratch(name: &str) -> PathBuf {
 
 // --- GLB and base64 helpers -------------------------------------------------------------
 
-fn glb_split(b: &[u8]) -> (Value, Vec<u8>) {
-    let len = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
-    let json = serde_json::from_slice(&b[20..20 + len]).unwrap();
-    let bin_at = 20 + len;
-    let bin_len = u32::from_le_bytes(b[bin_at..bin_at + 4].try_into().unwrap()) as usize;
-    (json, b[bin_at + 8..bin_at + 8 + bin_len].to_vec())
-}
-
-fn glb_join(json: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).unwrap();
-    while j.len() % 4 != 0 {
-        j.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + j.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
-}
+use common::{glb_join, glb_split};
 
 const B64: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
@@ -422,11 +393,7 @@ fn scene_cases(out: &mut Vec<Case>) {
         ("resolution-zero", ok.replace("[64, 36]", "[0, 0]") + "count = 4\n", "resolution"),
         ("resolution-huge", ok.replace("[64, 36]", "[4000000000, 2]") + "count = 4\n", "resolution"),
         ("name-10mb", format!("name2 = \"{}\"\n{ok}count = 4\n", "x".repeat(10 << 20)), "name2"),
-        (
-            "deep-nesting",
-            format!("{}{ok}count = 4\n", format!("deep = {}1{}\n", "[".repeat(20000), "]".repeat(20000))),
-            "",
-        ),
+        ("deep-nesting", format!("deep = {}1{}\n{ok}count = 4\n", "[".repeat(20000), "]".repeat(20000)), ""),
         ("unknown-character", "[[crowd]]\ncharacter = \"builtin:dragon\"\ncount = 3\n".to_string(), "dragon"),
         ("missing-character", "[[crowd]]\ncharacter = \"missing.glb\"\ncount = 3\n".to_string(), "missing.glb"),
         ("not-toml", "[[crowd\ncharacter = ".to_string(), ""),

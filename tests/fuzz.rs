@@ -16,23 +16,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// SplitMix64: small, seeded, the same everywhere.
-struct Rng(u64);
+use horde::crowd::rng::Rng;
 
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-    fn chance(&mut self, one_in: u64) -> bool {
-        self.next() % one_in == 0
-    }
+/// One in `n` chances.
+fn chance(r: &mut Rng, one_in: u64) -> bool {
+    r.next_u64().is_multiple_of(one_in)
 }
 
 /// Values that break readers: boundaries, wrong types, non-finite-ish numbers.
@@ -53,9 +41,9 @@ fn mutate_json(v: &mut Value, r: &mut Rng, depth: usize) {
         Value::Object(m) if !m.is_empty() => {
             let keys: Vec<String> = m.keys().cloned().collect();
             let k = &keys[r.below(keys.len())];
-            if depth > 0 && r.chance(8) {
+            if depth > 0 && chance(r, 8) {
                 m.remove(k);
-            } else if r.chance(3) || depth > 8 {
+            } else if chance(r, 3) || depth > 8 {
                 m.insert(k.clone(), nasty(r));
             } else {
                 mutate_json(m.get_mut(k).unwrap(), r, depth + 1);
@@ -79,31 +67,7 @@ fn mutate_json(v: &mut Value, r: &mut Rng, depth: usize) {
     }
 }
 
-fn glb_parts(b: &[u8]) -> (Value, Vec<u8>) {
-    let len = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
-    let json = serde_json::from_slice(&b[20..20 + len]).unwrap();
-    let at = 20 + len;
-    let bl = u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize;
-    (json, b[at + 8..at + 8 + bl].to_vec())
-}
-
-fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).unwrap();
-    j.resize(j.len().div_ceil(4) * 4, b' ');
-    let mut bin = bin.to_vec();
-    bin.resize(bin.len().div_ceil(4) * 4, 0);
-    let total = (28 + j.len() + bin.len()) as u32;
-    let mut out = b"glTF".to_vec();
-    for w in [2, total, j.len() as u32] {
-        out.extend_from_slice(&w.to_le_bytes());
-    }
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
-}
+use common::{glb_join as glb, glb_split as glb_parts};
 
 /// One mutated GLB: JSON edits, binary edits (special floats and integers in place), or a
 /// truncation, one to three of them.
@@ -125,7 +89,7 @@ fn mutate_glb(json: &Value, bin: &[u8], r: &mut Rng) -> Vec<u8> {
         }
     }
     let mut out = glb(&j, &b);
-    if r.chance(12) {
+    if chance(r, 12) {
         let n = r.below(out.len());
         out.truncate(n);
     }
@@ -201,7 +165,7 @@ fn issue13_fuzz_gltf_importer() {
     let parts: Vec<(Value, Vec<u8>)> =
         assets.iter().map(|a| glb_parts(&std::fs::read(common::asset(a)).unwrap())).collect();
     let seed = seed();
-    let mut r = Rng(seed);
+    let mut r = Rng::new(seed, 0);
     let budget = Budget::from_env(3000);
     let (mut i, mut errors, mut loaded) = (0usize, 0usize, 0usize);
     let mut findings = Vec::new();
@@ -242,7 +206,7 @@ fn issue13_fuzz_scene_parser() {
         .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
         .collect();
     let seed = seed();
-    let mut r = Rng(seed ^ 0x5ce7e);
+    let mut r = Rng::new(seed, 0x5ce7e);
     let budget = Budget::from_env(1000);
     let (mut i, mut errors) = (0usize, 0usize);
     let mut findings = Vec::new();

@@ -61,24 +61,13 @@ pub struct StressArgs {
     pub gpu: GpuArgs,
 }
 
-/// SplitMix64, for the random samples (seeded: a run can be replayed).
-pub struct Rng(pub u64);
+/// The random samples' generator (seeded, so a run can be replayed).
+pub use crate::crowd::rng::Rng;
 
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    pub fn shuffle<T>(&mut self, v: &mut [T]) {
-        for i in (1..v.len()).rev() {
-            let j = (self.next() % (i as u64 + 1)) as usize;
-            v.swap(i, j);
-        }
-    }
+/// Median of a sample (the upper one of the middle two for an even count; 0 when empty).
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
 #[derive(Serialize)]
@@ -293,7 +282,7 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
     let rep = threads::threads(&args, frames, &dir, &|k| pb.set_message(format!("LP_NUM_THREADS={k}")));
     pb.finish_and_clear();
     let rep = rep?;
-    let passed = rep.failures.is_empty() && rep.points.len() >= 1;
+    let passed = rep.failures.is_empty() && !rep.points.is_empty();
     let curve: Vec<String> = rep
         .points
         .iter()

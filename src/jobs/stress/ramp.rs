@@ -4,6 +4,7 @@
 //! `bench --instances` does) run for 2 warm-up and `frames` measured frames with two frames in
 //! flight; the frame time is the start-to-start period, as in bench.
 
+use super::median;
 use crate::frame::{CullOptions, Renderer, PASS_NAMES};
 use crate::jobs::plot::{line_plot, Series};
 use crate::jobs::scene_run::{set_total_instances, SceneRun};
@@ -30,14 +31,6 @@ pub struct RampReport {
     pub smallest_over_budget: Option<u32>,
     /// Every point measured, in increasing instance count.
     pub curve: Vec<RampPoint>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return 0.0;
-    }
-    v[v.len() / 2]
 }
 
 /// Measure one count.
@@ -77,11 +70,13 @@ fn point(
     let passes = PASS_NAMES
         .iter()
         .enumerate()
-        .map(|(i, p)| (p.to_string(), median(times.iter().filter_map(|t| t.pass_ms.get(i).copied()).collect())))
+        .map(|(i, p)| {
+            (p.to_string(), median(&mut times.iter().filter_map(|t| t.pass_ms.get(i).copied()).collect::<Vec<_>>()))
+        })
         .collect();
     // The last period drains the pipeline: leave it out, as bench does.
     let steady = &periods[..periods.len().saturating_sub(1).max(1)];
-    Ok(RampPoint { instances: run.total_instances(), frame_median_ms: median(steady.to_vec()), passes })
+    Ok(RampPoint { instances: run.total_instances(), frame_median_ms: median(&mut steady.to_vec()), passes })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -96,7 +91,7 @@ pub fn ramp(
     progress: &dyn Fn(u32, f64),
 ) -> crate::Result<RampReport> {
     let mut rep = RampReport { budget_ms, ..Default::default() };
-    let mut measure = |n: u32, rep: &mut RampReport| -> crate::Result<bool> {
+    let measure = |n: u32, rep: &mut RampReport| -> crate::Result<bool> {
         let p = point(ctx, base, n, opts, w, h, frames)?;
         progress(n, p.frame_median_ms);
         let within = p.frame_median_ms <= budget_ms;

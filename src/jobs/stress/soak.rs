@@ -10,6 +10,7 @@
 //! growth. The slope is reported too. Device memory must not change at all after the first
 //! frame (horde allocates everything up front), and nothing may be left at shutdown.
 
+use super::median;
 use crate::frame::{CullOptions, Renderer};
 use crate::host_memory::{resident_bytes, slope};
 use crate::jobs::plot::{line_plot, Series};
@@ -48,14 +49,6 @@ pub struct SoakReport {
     pub descriptor_sets: usize,
     pub command_buffers: usize,
     pub failures: Vec<String>,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
 }
 
 fn device_use(ctx: &crate::gpu::Context) -> (u64, usize) {

@@ -7,6 +7,7 @@
 //! The child is `horde stress threads-child`, hidden: it runs the frames and writes its
 //! image, its pose dump and its timings into a folder.
 
+use super::median;
 use crate::error::{usage, write_png, Result};
 use crate::frame::{CullOptions, Renderer};
 use crate::jobs::scene_run::SceneRun;
@@ -85,11 +86,6 @@ pub fn child(
     Ok(())
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
-}
-
 /// Thread counts to try: 1, 2, 4, ... up to the cores (and the cores themselves).
 pub fn counts(cores: u32) -> Vec<u32> {
     let mut v = Vec::new();
@@ -136,7 +132,7 @@ pub fn threads(child_args: &[String], frames: u32, out_dir: &Path, progress: &dy
         let ms: Vec<f64> =
             t["frame_ms"].as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default();
         // The first frame compiles shaders: leave it out of the median.
-        let med = median(ms.iter().skip(1).copied().collect());
+        let med = median(&mut ms.iter().skip(1).copied().collect::<Vec<_>>());
         let point = match &base {
             None => {
                 base = Some((img, poses, med));

@@ -17,7 +17,7 @@ use crate::frame::{CullOptions, Renderer};
 use crate::jobs::scene_run::SceneRun;
 use crate::passes::character::VertexSource;
 use crate::passes::types::{oct_decode, IkInstanceGpu, InstanceGpu, NO_IK};
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 use serde::Serialize;
 
 #[derive(Clone, Debug, Serialize)]
@@ -241,7 +241,7 @@ pub fn verify(
         r.corrupt_palette = Some(1.0e3);
     }
     let diags: Vec<f32> = run.models.iter().map(diagonal).collect();
-    let mut rng = Rng(s.seed);
+    let mut rng = Rng::new(s.seed, 0x5eed);
     let mut rep = VerifyReport { frames: s.frames, ..Default::default() };
     let dt = run.scene.time_step;
     for f in 0..s.frames {
@@ -268,7 +268,7 @@ mod tests {
     #[test]
     fn the_sample_covers_every_lod_and_the_ik_instances() {
         let visible: Vec<(u32, u32)> = (0..400).map(|i| (i, i % 4)).collect();
-        let mut r = Rng(3);
+        let mut r = Rng::new(3, 0);
         let got = pick(&visible, |i| i % 50 == 7, 10, &mut r);
         assert_eq!(got.len(), 10);
         for l in 0..4 {
@@ -278,6 +278,5 @@ mod tests {
         // Fewer visible than asked: all of them, once.
         let few = pick(&visible[..3], |_| false, 64, &mut r);
         assert_eq!(few.len(), 3);
-        let _ = Vec3::ZERO;
     }
 }
