@@ -133,3 +133,28 @@ fn ramp_finds_a_count_within_the_budget_and_its_curve() {
     }
     assert!(image::open(&plot).unwrap().width() > 100);
 }
+
+#[test]
+fn memory_exhaustion_at_every_allocation_ends_cleanly() {
+    // Every allocation a renderer of the small scene makes is made to fail in turn (the test
+    // hook); each must end in a one-line out-of-memory error with nothing left allocated and
+    // no Vulkan object alive at shutdown (the validation layer reports those at
+    // vkDestroyDevice, which fails the run). Before this mode existed, a renderer that failed
+    // after its frame slots were made leaked their fences.
+    let (o, r) = stress(&["memory", &small(), "--size", "160x90"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{out} {err}");
+    assert!(!err.contains("validation"), "{err}");
+    let m = &r["memory"];
+    let k = m["allocations_per_renderer"].as_u64().unwrap();
+    assert!(k >= 10, "{m}");
+    // Every allocation when there are at most 64, else 48 spread over them.
+    let tried = m["failure_points"].as_array().unwrap().len() as u64;
+    assert_eq!(tried, if k <= 64 { k } else { 48 }, "{m}");
+    let cases = m["cases"].as_array().unwrap();
+    assert!(cases.iter().all(|c| c["clean"] == true), "{m}");
+    assert!(cases.iter().any(|c| c["outcome"].as_str().unwrap().contains("out of device memory")));
+    assert!(cases.iter().any(|c| c["outcome"].as_str().unwrap().contains("coarser LOD")), "the short pool degrades");
+    assert!(cases.last().unwrap()["outcome"].as_str().unwrap().contains("--memory-budget"), "{m}");
+}

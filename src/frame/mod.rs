@@ -150,6 +150,26 @@ struct Batch {
     palette_override: Option<Buffer>,
 }
 
+/// A slot's command buffer and fence, freed when dropped: also when a renderer's
+/// construction fails half-way (running out of memory must not leak them).
+struct SlotSync {
+    ctx: Arc<Context>,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+}
+
+impl Drop for SlotSync {
+    fn drop(&mut self) {
+        let pool = *self.ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
+        // SAFETY: the owner waited for the device (Renderer::drop) or never submitted; the
+        // handles are ours, and a null fence is ignored by vkDestroyFence.
+        unsafe {
+            self.ctx.device.destroy_fence(self.fence, None);
+            self.ctx.device.free_command_buffers(pool, &[self.cmd]);
+        }
+    }
+}
+
 /// What the CPU writes for one frame, and how it learns the frame is done.
 struct Slot {
     /// Frame constants, one buffer per batch (the counts differ per chunk).
@@ -163,8 +183,7 @@ struct Slot {
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
     stats: Buffer,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
+    sync: SlotSync,
     timestamps: Timestamps,
     pending: bool,
 }
@@ -325,8 +344,9 @@ fn new_slot(
     let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
     // SAFETY: the pool is only used from the thread that owns the renderer and the context.
     let cmd = unsafe { ctx.device.allocate_command_buffers(&ai) }.what("frame command buffer")?[0];
+    let mut sync = SlotSync { ctx: ctx.clone(), cmd, fence: vk::Fence::null() };
     // SAFETY: live device.
-    let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
+    sync.fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
     let timestamps = Timestamps::new(ctx, 8)?;
     Ok(Slot {
         frames,
@@ -335,8 +355,7 @@ fn new_slot(
         counts: vec![0; batches.len()],
         readback,
         stats,
-        cmd,
-        fence,
+        sync,
         timestamps,
         pending: false,
     })
@@ -607,8 +626,8 @@ impl Renderer {
         let d = &self.ctx.device;
         // SAFETY: the fence belongs to a submitted frame.
         unsafe {
-            d.wait_for_fences(&[s.fence], true, u64::MAX).what("wait for frame")?;
-            d.reset_fences(&[s.fence]).what("reset frame fence")?;
+            d.wait_for_fences(&[s.sync.fence], true, u64::MAX).what("wait for frame")?;
+            d.reset_fences(&[s.sync.fence]).what("reset frame fence")?;
         }
         s.pending = false;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&s.stats.mapped()[..self.batches.len() * COUNTERS * 4]);
@@ -632,7 +651,7 @@ impl Renderer {
     fn record_and_submit(&mut self, k: usize, draw: bool) -> Result<()> {
         let ctx = self.ctx.clone();
         let d = &ctx.device;
-        let cmd = self.slots[k].cmd;
+        let cmd = self.slots[k].sync.cmd;
         // SAFETY: the slot's previous submission completed (waited in `submit`).
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).what("reset frame commands")?;
@@ -648,7 +667,7 @@ impl Renderer {
         unsafe {
             d.end_command_buffer(cmd).what("end frame commands")?;
             let cmds = [cmd];
-            d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[k].fence)
+            d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[k].sync.fence)
                 .what("submit frame")?;
         }
         self.slots[k].pending = true;
@@ -658,7 +677,7 @@ impl Renderer {
     fn record_compute(&mut self, k: usize) {
         let ctx = &*self.ctx;
         let s = &mut self.slots[k];
-        let cmd = s.cmd;
+        let cmd = s.sync.cmd;
         s.timestamps.reset(cmd);
         s.timestamps.mark(cmd);
         previous_frame_to_compute(ctx, cmd);
@@ -712,7 +731,7 @@ impl Renderer {
     fn record_draw(&mut self, k: usize) {
         let ctx = &*self.ctx;
         let s = &mut self.slots[k];
-        let cmd = s.cmd;
+        let cmd = s.sync.cmd;
         let (cr, dr) = (Image::range(COLOR_FORMAT, 1), Image::range(DEPTH_FORMAT, 1));
         barrier(
             &ctx.device,
@@ -789,9 +808,9 @@ impl Renderer {
         for (b, batch) in self.batches.iter().enumerate() {
             let region = vk::BufferCopy::default().dst_offset((b * COUNTERS * 4) as u64).size((COUNTERS * 4) as u64);
             // SAFETY: recording; both buffers live and large enough.
-            unsafe { ctx.device.cmd_copy_buffer(s.cmd, batch.cull.counters.raw, s.stats.raw, &[region]) };
+            unsafe { ctx.device.cmd_copy_buffer(s.sync.cmd, batch.cull.counters.raw, s.stats.raw, &[region]) };
         }
-        memory_barrier(ctx, s.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
+        memory_barrier(ctx, s.sync.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }
 }
 
@@ -842,15 +861,8 @@ pub fn proj_scale(fov_y: f32, height: u32) -> f32 {
 
 impl Drop for Renderer {
     fn drop(&mut self) {
+        // The slots (command buffers, fences) and buffers are freed after this, as fields.
         self.ctx.wait_idle();
-        let pool = *self.ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
-        // SAFETY: device idle; handles owned by us.
-        unsafe {
-            for s in &self.slots {
-                self.ctx.device.destroy_fence(s.fence, None);
-                self.ctx.device.free_command_buffers(pool, &[s.cmd]);
-            }
-        }
     }
 }
 

@@ -24,6 +24,7 @@ impl Buffer {
         location: MemoryLocation,
     ) -> Result<Buffer> {
         let size = size.max(4);
+        ctx.count_allocation(name, size)?;
         let ci = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: live device, valid create info.
         let raw = unsafe { ctx.device.create_buffer(&ci, None) }.what(format!("vkCreateBuffer '{name}'"))?;

@@ -124,6 +124,12 @@ pub struct Context {
     pub device_limits: DeviceLimits,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     pub command_pool: Mutex<vk::CommandPool>,
+    /// Test hook: the allocation with this number (1-based, counted over the context's
+    /// life, buffers and images) fails as if the device were out of memory; 0: none.
+    pub fail_allocation_at: std::sync::atomic::AtomicU64,
+    allocations_made: std::sync::atomic::AtomicU64,
+    /// The device (with its pool and allocator) is destroyed; the instance and messenger not yet.
+    device_released: bool,
 }
 
 unsafe extern "system" fn on_validation_message(
@@ -328,7 +334,38 @@ impl Context {
             device_limits,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool: Mutex::new(command_pool),
+            fail_allocation_at: std::sync::atomic::AtomicU64::new(0),
+            allocations_made: std::sync::atomic::AtomicU64::new(0),
+            device_released: false,
         }))
+    }
+
+    /// Count one allocation; Err when the test hook says this one must fail.
+    pub(crate) fn count_allocation(&self, name: &str, bytes: u64) -> Result<()> {
+        use std::sync::atomic::Ordering::SeqCst;
+        let n = self.allocations_made.fetch_add(1, SeqCst) + 1;
+        if self.fail_allocation_at.load(SeqCst) == n {
+            return Err(GpuError::Alloc {
+                name: name.into(),
+                bytes,
+                msg: format!("out of device memory (test hook: allocation {n} refused)"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Allocations made so far (buffers and images), and from now on fail the `n`-th one
+    /// counted from here (0: none). For `stress memory`.
+    pub fn fail_allocation_after(&self, n: u64) -> u64 {
+        use std::sync::atomic::Ordering::SeqCst;
+        let made = self.allocations_made.load(SeqCst);
+        self.fail_allocation_at.store(if n == 0 { 0 } else { made + n }, SeqCst);
+        made
+    }
+
+    /// Live allocations in gpu-allocator (0 after everything was freed).
+    pub fn live_allocations(&self) -> usize {
+        self.allocator().generate_report().allocations.len()
     }
 
     pub fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
@@ -361,7 +398,11 @@ impl Context {
                 Arc::strong_count(&a) - 1
             ))
         })?;
+        let mut ctx = ctx;
         let report = ctx.allocator().generate_report();
+        // Destroy the device while the messenger still listens: objects left alive are
+        // reported by the layer at vkDestroyDevice, and must fail this too.
+        ctx.release_device();
         let messages = ctx.validation_messages();
         let mut problems = Vec::new();
         if !report.allocations.is_empty() {
@@ -457,8 +498,13 @@ fn create_device(instance: &ash::Instance, pd: vk::PhysicalDevice, family: u32) 
     unsafe { instance.create_device(pd, &ci, None) }.what("vkCreateDevice")
 }
 
-impl Drop for Context {
-    fn drop(&mut self) {
+impl Context {
+    /// Destroy the command pool, the allocator and the device (once).
+    fn release_device(&mut self) {
+        if self.device_released {
+            return;
+        }
+        self.device_released = true;
         // SAFETY: every resource holds an Arc to us, so none is alive now; destroy in reverse
         // creation order, the allocator before the device.
         unsafe {
@@ -467,6 +513,15 @@ impl Drop for Context {
             self.device.destroy_command_pool(pool, None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
+        }
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        self.release_device();
+        // SAFETY: the device is gone; the messenger and the instance go last.
+        unsafe {
             if let Some((du, m)) = &self.debug {
                 du.destroy_debug_utils_messenger(*m, None);
             }

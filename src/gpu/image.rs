@@ -32,6 +32,7 @@ impl Image {
         usage: vk::ImageUsageFlags,
         mip_levels: u32,
     ) -> Result<Image> {
+        ctx.count_allocation(name, extent.width as u64 * extent.height as u64 * 4)?;
         let ci = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)

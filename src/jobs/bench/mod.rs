@@ -109,7 +109,7 @@ pub fn cpu_model() -> String {
 }
 
 /// Refuse before allocating when the renderer would not fit the budget.
-fn check_memory(
+pub(crate) fn check_memory(
     ctx: &Context,
     run: &SceneRun,
     w: u32,

@@ -6,11 +6,13 @@
 //! Modes built so far: `verify` (GPU results against the CPU oracle under load) and `soak`
 //! (memory and frame time over minutes). The README lists the modes still to come.
 
+mod memory;
 mod ramp;
 mod soak;
 mod threads;
 mod verify;
 
+pub use memory::{MemoryCase, MemoryReport};
 pub use ramp::{RampPoint, RampReport};
 pub use soak::{SoakReport, SoakSample};
 pub use threads::{ThreadsPoint, ThreadsReport};
@@ -30,6 +32,7 @@ pub enum StressMode {
     Soak,
     Threads,
     Ramp,
+    Memory,
     /// The child process of `threads` (not for users).
     #[value(hide = true)]
     ThreadsChild,
@@ -89,6 +92,7 @@ pub struct StressReport {
     pub soak: Option<SoakReport>,
     pub threads: Option<ThreadsReport>,
     pub ramp: Option<RampReport>,
+    pub memory: Option<MemoryReport>,
 }
 
 fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
@@ -150,7 +154,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             };
             let r = verify::verify(&ctx, &mut run, cull, &s, &|f| pb.set_position(f as u64));
             pb.finish_and_clear();
-            r.map(|v| (Some(v), None, None))
+            r.map(|v| (Some(v), None, None, None))
         }
         StressMode::Soak => {
             let pb = progress_bar(seconds.ceil() as u64, "soak");
@@ -159,7 +163,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
                 pb.set_message(msg);
             });
             pb.finish_and_clear();
-            r.map(|s| (None, Some(s), None))
+            r.map(|s| (None, Some(s), None, None))
         }
         StressMode::Ramp => {
             if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
@@ -170,13 +174,19 @@ pub fn run(a: &StressArgs) -> Result<bool> {
                 pb.set_message(format!("{n} instances: {ms:.1} ms"))
             });
             pb.finish_and_clear();
-            r.map(|r| (None, None, Some(r)))
+            r.map(|r| (None, None, Some(r), None))
+        }
+        StressMode::Memory => {
+            let pb = progress_bar(0, "memory");
+            let r = memory::memory(&ctx, &mut run, &base, cull, w, h, &|m| pb.set_message(m));
+            pb.finish_and_clear();
+            r.map(|m| (None, None, None, Some(m)))
         }
         StressMode::Threads | StressMode::ThreadsChild => unreachable!("handled above"),
     };
     // Shutdown is part of the verdict: leaks and validation messages fail the run.
     let shutdown = Context::finish(ctx);
-    let (verify, soak, ramp) = outcome?;
+    let (verify, soak, ramp, memory) = outcome?;
     let mut fail = Vec::new();
     if let Err(e) = &shutdown {
         fail.push(format!("shutdown: {e}"));
@@ -225,6 +235,16 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             ramp::plot(p, r, &info.name)?;
         }
     }
+    if let Some(m) = &memory {
+        fail.extend(m.failures.iter().cloned());
+        pass_what = format!(
+            "{} allocation failures out of {} allocations each ended in a clean error with nothing left allocated; a quarter-size pool degraded ({}); {} was refused before allocating",
+            m.failure_points.len(),
+            m.allocations_per_renderer,
+            m.cases.iter().rev().nth(1).map(|c| c.outcome.as_str()).unwrap_or(""),
+            m.cases.last().map(|c| c.what.as_str()).unwrap_or("")
+        );
+    }
     let passed = fail.is_empty();
     let reason = if passed { pass_what } else { fail.join("; ") };
     let report = StressReport {
@@ -243,6 +263,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         soak,
         threads: None,
         ramp,
+        memory,
     };
     finish_report(a, report)
 }
@@ -321,6 +342,7 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
         soak: None,
         threads: Some(rep),
         ramp: None,
+        memory: None,
     };
     finish_report(a, report)
 }
