@@ -168,8 +168,10 @@ enum Cmd {
     /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
     /// load, every K-th frame, a random sample of instances at every LOD and with IK), soak
     /// (memory and frame time for minutes; fails when memory grows) or threads (the same
-    /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical) or
-    /// ramp (the largest instance count within --budget-ms).
+    /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical),
+    /// ramp (the largest instance count within --budget-ms), memory (allocation failures, a
+    /// short pool, an over-budget crowd) or churn (renderers and contexts created and destroyed
+    /// in a loop).
     /// Prints PASS or FAIL with the reason and exits 1 on FAIL; validation is on unless
     /// --no-validate.
     /// Example: horde stress verify scenes/small.toml --json verify.json

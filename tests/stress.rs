@@ -158,3 +158,13 @@ fn memory_exhaustion_at_every_allocation_ends_cleanly() {
     assert!(cases.iter().any(|c| c["outcome"].as_str().unwrap().contains("coarser LOD")), "the short pool degrades");
     assert!(cases.last().unwrap()["outcome"].as_str().unwrap().contains("--memory-budget"), "{m}");
 }
+
+#[test]
+fn churn_creates_and_destroys_renderers_and_contexts_without_leaks() {
+    let (o, r) = stress(&["churn", &small(), "--seconds", "20"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let c = &r["churn"];
+    assert!(c["iterations"].as_u64().unwrap() >= 8 && c["contexts"].as_u64().unwrap() >= 3, "{c}");
+    assert!(c["failures"].as_array().unwrap().is_empty(), "{c}");
+}

@@ -6,12 +6,14 @@
 //! Modes built so far: `verify` (GPU results against the CPU oracle under load) and `soak`
 //! (memory and frame time over minutes). The README lists the modes still to come.
 
+mod churn;
 mod memory;
 mod ramp;
 mod soak;
 mod threads;
 mod verify;
 
+pub use churn::ChurnReport;
 pub use memory::{MemoryCase, MemoryReport};
 pub use ramp::{RampPoint, RampReport};
 pub use soak::{SoakReport, SoakSample};
@@ -33,6 +35,7 @@ pub enum StressMode {
     Threads,
     Ramp,
     Memory,
+    Churn,
     /// The child process of `threads` (not for users).
     #[value(hide = true)]
     ThreadsChild,
@@ -93,6 +96,7 @@ pub struct StressReport {
     pub threads: Option<ThreadsReport>,
     pub ramp: Option<RampReport>,
     pub memory: Option<MemoryReport>,
+    pub churn: Option<ChurnReport>,
 }
 
 fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
@@ -132,6 +136,9 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
     let opts = ContextOptions { validate: a.validate, ..ContextOptions::from_env(a.gpu.device.clone(), a.validate) };
+    if a.mode == StressMode::Churn {
+        return run_churn(a, &opts, &mut run, cull, &label, seconds);
+    }
     let ctx = Context::new(&opts)?;
     let (info, validation) = (ctx.info.clone(), ctx.validation_enabled);
     if a.mode == StressMode::ThreadsChild {
@@ -182,7 +189,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             pb.finish_and_clear();
             r.map(|m| (None, None, None, Some(m)))
         }
-        StressMode::Threads | StressMode::ThreadsChild => unreachable!("handled above"),
+        StressMode::Threads | StressMode::ThreadsChild | StressMode::Churn => unreachable!("handled above"),
     };
     // Shutdown is part of the verdict: leaks and validation messages fail the run.
     let shutdown = Context::finish(ctx);
@@ -264,6 +271,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         threads: None,
         ramp,
         memory,
+        churn: None,
     };
     finish_report(a, report)
 }
@@ -343,6 +351,59 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
         threads: Some(rep),
         ramp: None,
         memory: None,
+        churn: None,
+    };
+    finish_report(a, report)
+}
+
+/// `churn`: it opens and closes its own contexts.
+fn run_churn(
+    a: &StressArgs,
+    opts: &ContextOptions,
+    run: &mut SceneRun,
+    cull: crate::frame::CullOptions,
+    label: &str,
+    seconds: f64,
+) -> Result<bool> {
+    let pb = progress_bar(seconds.ceil() as u64, "churn");
+    let rep = churn::churn(opts, run, cull, seconds, &|s, m| {
+        pb.set_position(s as u64);
+        pb.set_message(m);
+    });
+    pb.finish_and_clear();
+    let rep = rep?;
+    let passed = rep.failures.is_empty();
+    let reason = if passed {
+        format!(
+            "{} renderers and {} contexts created and destroyed in {:.0} s ({:.0} ms each), nothing left behind; host memory {:+.1} KiB per iteration to new highs (bound {:.0})",
+            rep.iterations,
+            rep.contexts,
+            rep.seconds,
+            rep.iteration_median_ms,
+            rep.second_half_new_high_bytes_per_iteration / 1024.0,
+            churn::HOST_BOUND_BYTES_PER_ITERATION / 1024.0
+        )
+    } else {
+        rep.failures.join("; ")
+    };
+    let report = StressReport {
+        horde_version: env!("CARGO_PKG_VERSION"),
+        mode: a.mode,
+        verdict: if passed { "PASS" } else { "FAIL" },
+        reason,
+        device: String::new(),
+        driver: String::new(),
+        scene: label.to_string(),
+        resolution: [0, 0],
+        instances: run.total_instances(),
+        validation: a.validate,
+        seed: a.seed,
+        verify: None,
+        soak: None,
+        threads: None,
+        ramp: None,
+        memory: None,
+        churn: Some(rep),
     };
     finish_report(a, report)
 }
