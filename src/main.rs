@@ -170,8 +170,8 @@ enum Cmd {
     /// (memory and frame time for minutes; fails when memory grows) or threads (the same
     /// frames with LP_NUM_THREADS = 1, 2, 4, ...: images and poses must be bit-identical),
     /// ramp (the largest instance count within --budget-ms), memory (allocation failures, a
-    /// short pool, an over-budget crowd) or churn (renderers and contexts created and destroyed
-    /// in a loop).
+    /// short pool, an over-budget crowd), churn (renderers and contexts created and destroyed
+    /// in a loop) or chaos (random valid scenes, each verified; replay one with --seed).
     /// Prints PASS or FAIL with the reason and exits 1 on FAIL; validation is on unless
     /// --no-validate.
     /// Example: horde stress verify scenes/small.toml --json verify.json
@@ -208,6 +208,9 @@ enum Cmd {
         /// Image size WIDTHxHEIGHT (default: the scene's resolution).
         #[arg(long)]
         size: Option<String>,
+        /// chaos: how many random scenes to run (seeds SEED, SEED+1, ...).
+        #[arg(long, default_value_t = 10)]
+        runs: u32,
         /// ramp: the frame-time budget in ms (the largest instance count within it is found).
         #[arg(long, default_value_t = 100.0)]
         budget_ms: f64,
@@ -316,6 +319,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             sample,
             frames,
             size,
+            runs,
             budget_ms,
             lod_px,
             no_validate,
@@ -334,6 +338,7 @@ fn run(cli: Cli) -> horde::Result<()> {
                 sample,
                 frames,
                 size,
+                runs,
                 budget_ms,
                 lod_px: fixed::<3, f32>("--lod-px", lod_px)?,
                 validate: !no_validate,

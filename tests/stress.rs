@@ -168,3 +168,37 @@ fn churn_creates_and_destroys_renderers_and_contexts_without_leaks() {
     assert!(c["iterations"].as_u64().unwrap() >= 8 && c["contexts"].as_u64().unwrap() >= 3, "{c}");
     assert!(c["failures"].as_array().unwrap().is_empty(), "{c}");
 }
+
+#[test]
+fn chaos_runs_random_scenes_and_a_seed_replays_the_same_scene() {
+    let (o, r) = stress(&["chaos", "--seed", "7", "--runs", "3"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let runs = r["chaos"]["runs"].as_array().unwrap().clone();
+    assert_eq!(runs.len(), 3);
+    assert!(runs.iter().map(|x| x["instances_checked"].as_u64().unwrap()).sum::<u64>() > 0);
+    // Seed 8 alone is the second scene again: same instances, resolution and checks.
+    let (o2, r2) = stress(&["chaos", "--seed", "8", "--runs", "1"]);
+    assert!(o2.status.success());
+    let again = &r2["chaos"]["runs"][0];
+    for k in ["seed", "instances", "resolution", "lod", "ik", "instances_checked"] {
+        assert_eq!(again[k], runs[1][k], "{k}: {again} vs {}", runs[1]);
+    }
+}
+
+#[test]
+fn all_runs_every_mode_and_passes_when_each_does() {
+    let (o, r) = stress(&["all", &small(), "--size", "160x90", "--minutes", "0.2"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let modes: Vec<&str> = r["modes"].as_array().unwrap().iter().map(|m| m["mode"].as_str().unwrap()).collect();
+    assert_eq!(modes, ["verify", "soak", "threads", "ramp", "memory", "churn", "chaos"]);
+    assert!(
+        r["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|m| m["passed"] == true && m["verdict"].as_str().unwrap().starts_with("PASS")),
+        "{r}"
+    );
+}

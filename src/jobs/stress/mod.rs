@@ -3,9 +3,12 @@
 //! exits 0 on pass and 1 on fail. Validation is on unless `--no-validate`, and any
 //! validation message, leaked allocation or leaked Vulkan object fails the run.
 //!
-//! Modes built so far: `verify` (GPU results against the CPU oracle under load) and `soak`
-//! (memory and frame time over minutes). The README lists the modes still to come.
+//! Modes: `verify` (GPU results against the CPU oracle under load), `soak` (memory and frame
+//! time over minutes), `threads` (bit-identical across lavapipe thread counts), `ramp` (the
+//! most instances within a frame budget), `memory` (out of device memory), `churn` (create
+//! and destroy in a loop), `chaos` (random scenes) and `all`; one file each.
 
+mod chaos;
 mod churn;
 mod memory;
 mod ramp;
@@ -13,6 +16,7 @@ mod soak;
 mod threads;
 mod verify;
 
+pub use chaos::{ChaosReport, ChaosRun};
 pub use churn::ChurnReport;
 pub use memory::{MemoryCase, MemoryReport};
 pub use ramp::{RampPoint, RampReport};
@@ -36,6 +40,8 @@ pub enum StressMode {
     Ramp,
     Memory,
     Churn,
+    Chaos,
+    All,
     /// The child process of `threads` (not for users).
     #[value(hide = true)]
     ThreadsChild,
@@ -55,6 +61,8 @@ pub struct StressArgs {
     pub sample: usize,
     pub frames: Option<u32>,
     pub size: Option<String>,
+    /// chaos: how many random scenes (seeds seed, seed + 1, ...).
+    pub runs: u32,
     /// ramp: the frame-time budget, ms.
     pub budget_ms: f64,
     /// LOD thresholds in projected pixels (None: derived, as in bench).
@@ -97,6 +105,7 @@ pub struct StressReport {
     pub ramp: Option<RampReport>,
     pub memory: Option<MemoryReport>,
     pub churn: Option<ChurnReport>,
+    pub chaos: Option<ChaosReport>,
 }
 
 fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
@@ -132,6 +141,9 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     if a.mode == StressMode::Threads {
         return run_threads(a, &label, w, h, frames);
     }
+    if a.mode == StressMode::All {
+        return run_all(a, seconds);
+    }
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
@@ -161,7 +173,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             };
             let r = verify::verify(&ctx, &mut run, cull, &s, &|f| pb.set_position(f as u64));
             pb.finish_and_clear();
-            r.map(|v| (Some(v), None, None, None))
+            r.map(|v| (Some(v), None, None, None, None))
         }
         StressMode::Soak => {
             let pb = progress_bar(seconds.ceil() as u64, "soak");
@@ -170,7 +182,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
                 pb.set_message(msg);
             });
             pb.finish_and_clear();
-            r.map(|s| (None, Some(s), None, None))
+            r.map(|s| (None, Some(s), None, None, None))
         }
         StressMode::Ramp => {
             if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
@@ -181,19 +193,28 @@ pub fn run(a: &StressArgs) -> Result<bool> {
                 pb.set_message(format!("{n} instances: {ms:.1} ms"))
             });
             pb.finish_and_clear();
-            r.map(|r| (None, None, Some(r), None))
+            r.map(|r| (None, None, Some(r), None, None))
         }
         StressMode::Memory => {
             let pb = progress_bar(0, "memory");
             let r = memory::memory(&ctx, &mut run, &base, cull, w, h, &|m| pb.set_message(m));
             pb.finish_and_clear();
-            r.map(|m| (None, None, None, Some(m)))
+            r.map(|m| (None, None, None, Some(m), None))
         }
-        StressMode::Threads | StressMode::ThreadsChild | StressMode::Churn => unreachable!("handled above"),
+        StressMode::Chaos => {
+            let pb = progress_bar(a.runs as u64, "chaos");
+            let dir = a.json.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+            let r = chaos::chaos(&ctx, a.seed, a.runs.max(1), dir, &|k| pb.set_position(k as u64));
+            pb.finish_and_clear();
+            r.map(|c| (None, None, None, None, Some(c)))
+        }
+        StressMode::Threads | StressMode::ThreadsChild | StressMode::Churn | StressMode::All => {
+            unreachable!("handled above")
+        }
     };
     // Shutdown is part of the verdict: leaks and validation messages fail the run.
     let shutdown = Context::finish(ctx);
-    let (verify, soak, ramp, memory) = outcome?;
+    let (verify, soak, ramp, memory, chaos) = outcome?;
     let mut fail = Vec::new();
     if let Err(e) = &shutdown {
         fail.push(format!("shutdown: {e}"));
@@ -252,6 +273,17 @@ pub fn run(a: &StressArgs) -> Result<bool> {
             m.cases.last().map(|c| c.what.as_str()).unwrap_or("")
         );
     }
+    if let Some(c) = &chaos {
+        fail.extend(c.failures.iter().cloned());
+        let checked: u64 = c.runs.iter().map(|r| r.instances_checked).sum();
+        pass_what = format!(
+            "{} random scenes (seeds {}..{}), {} instances checked against the oracle, no mismatch",
+            c.runs.len(),
+            a.seed,
+            a.seed + c.runs.len() as u64 - 1,
+            checked
+        );
+    }
     let passed = fail.is_empty();
     let reason = if passed { pass_what } else { fail.join("; ") };
     let report = StressReport {
@@ -272,6 +304,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         ramp,
         memory,
         churn: None,
+        chaos,
     };
     finish_report(a, report)
 }
@@ -352,6 +385,7 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
         ramp: None,
         memory: None,
         churn: None,
+        chaos: None,
     };
     finish_report(a, report)
 }
@@ -404,6 +438,81 @@ fn run_churn(
         ramp: None,
         memory: None,
         churn: Some(rep),
+        chaos: None,
     };
     finish_report(a, report)
+}
+
+/// `all`: every mode, one after the other in child processes, shortened to fit `seconds`
+/// (soak 40 % of it, churn 30 %; the others are short by their own settings). Each child's
+/// report is written beside this one as NAME-MODE.json; the verdict is PASS when all passed.
+fn run_all(a: &StressArgs, seconds: f64) -> Result<bool> {
+    let exe = std::env::current_exe().map_err(|e| usage(format!("cannot find horde's own binary: {e}")))?;
+    let stem = a.json.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "stress".into());
+    let dir = a.json.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new(".")).to_path_buf();
+    let soak = format!("{:.0}", (seconds * 0.4).max(5.0));
+    let churn = format!("{:.0}", (seconds * 0.3).max(20.0));
+    let modes: Vec<(&str, Vec<String>)> = vec![
+        ("verify", vec!["--frames".into(), "30".into()]),
+        ("soak", vec!["--seconds".into(), soak]),
+        ("threads", vec!["--frames".into(), "6".into()]),
+        ("ramp", vec!["--frames".into(), "3".into()]),
+        ("memory", vec![]),
+        ("churn", vec!["--seconds".into(), churn]),
+        ("chaos", vec!["--runs".into(), "5".into(), "--seed".into(), a.seed.to_string()]),
+    ];
+    let mut results = Vec::new();
+    let pb = progress_bar(modes.len() as u64, "all");
+    for (k, (mode, extra)) in modes.iter().enumerate() {
+        pb.set_message(mode.to_string());
+        pb.set_position(k as u64);
+        let json = dir.join(format!("{stem}-{mode}.json"));
+        let mut cmd = std::process::Command::new(&exe);
+        if let Some(d) = &a.gpu.device {
+            cmd.args(["--device", d]);
+        }
+        cmd.args(["stress", mode]);
+        // chaos makes its own scenes; the others run the given one.
+        if let (Some(s), false) = (&a.scene, *mode == "chaos") {
+            cmd.arg(s);
+        }
+        if let Some(sz) = a.size.as_ref().filter(|_| *mode != "chaos") {
+            cmd.args(["--size", sz]);
+        }
+        if !a.validate {
+            cmd.arg("--no-validate");
+        }
+        cmd.args(extra).arg("--json").arg(&json);
+        let o = cmd.output().map_err(|e| usage(format!("cannot run stress {mode}: {e}")))?;
+        let out = String::from_utf8_lossy(&o.stdout);
+        let verdict = out.lines().last().unwrap_or("").to_string();
+        let line = if verdict.starts_with("PASS") || verdict.starts_with("FAIL") {
+            verdict
+        } else {
+            format!("FAIL: {}", String::from_utf8_lossy(&o.stderr).trim())
+        };
+        results.push((mode.to_string(), o.status.success(), line, json.display().to_string()));
+    }
+    pb.finish_and_clear();
+    let failed: Vec<String> = results.iter().filter(|r| !r.1).map(|r| format!("{}: {}", r.0, r.2)).collect();
+    let passed = failed.is_empty();
+    let reason = if passed {
+        format!(
+            "all {} modes passed ({})",
+            results.len(),
+            results.iter().map(|r| r.0.as_str()).collect::<Vec<_>>().join(", ")
+        )
+    } else {
+        failed.join("; ")
+    };
+    let report = serde_json::json!({
+        "horde_version": env!("CARGO_PKG_VERSION"),
+        "mode": "all",
+        "verdict": if passed { "PASS" } else { "FAIL" },
+        "reason": reason,
+        "modes": results.iter().map(|r| serde_json::json!({"mode": r.0, "passed": r.1, "verdict": r.2, "report": r.3})).collect::<Vec<_>>(),
+    });
+    write_atomic(&a.json, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
+    println!("{}: {reason}", if passed { "PASS" } else { "FAIL" });
+    Ok(passed)
 }
