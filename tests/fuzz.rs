@@ -234,3 +234,25 @@ fn issue13_fuzz_scene_parser() {
     eprintln!("scene fuzz: seed {seed}, {i} inputs: {errors} errors, {} findings", findings.len());
     assert!(findings.is_empty(), "{}", findings.join("\n"));
 }
+
+/// The fuzzer's one finding so far (seed 1797373102534837620, iteration 17480): a truncated
+/// JPEG's decoder message ended in a newline, so the error was not one line. Kept as a case.
+#[test]
+fn issue13_fuzz_finding_jpeg_error_is_one_line() {
+    let (mut j, bin) = glb_parts(&std::fs::read(common::asset("RiggedSimple/RiggedSimple.glb")).unwrap());
+    let jpeg: &[u8] = &[0xff, 0xd8, 0xff, 0, 1, 2, 3];
+    let mut b = bin.clone();
+    let at = b.len();
+    b.extend_from_slice(jpeg);
+    j["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"buffer": 0, "byteOffset": at, "byteLength": jpeg.len()}));
+    let view = j["bufferViews"].as_array().unwrap().len() - 1;
+    j["buffers"][0]["byteLength"] = serde_json::json!(b.len().div_ceil(4) * 4);
+    j["images"] = serde_json::json!([{"bufferView": view, "mimeType": "image/jpeg"}]);
+    j["textures"] = serde_json::json!([{"source": 0}]);
+    j["materials"] = serde_json::json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
+    let e = horde::asset::gltf_import::import_bytes(Path::new("jpeg.glb"), &glb(&j, &b)).unwrap_err().to_string();
+    assert!(e.contains("cannot decode") && !e.contains('\n'), "{e:?}");
+}

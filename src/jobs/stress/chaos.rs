@@ -6,7 +6,6 @@
 
 use super::verify::{verify, VerifyReport, VerifySettings};
 use super::Rng;
-use crate::frame::CullOptions;
 use crate::jobs::scene_run::SceneRun;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
