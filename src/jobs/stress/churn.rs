@@ -1,5 +1,6 @@
 //! `horde stress churn`: renderers, characters and contexts created and destroyed in a loop,
-//! varying the resolution and LOD on/off, with memory tracked as in soak. Each iteration
+//! varying the resolution and LOD on/off, with memory tracked as in soak, for the time given
+//! and at least 96 iterations. Each iteration
 //! builds a renderer for the scene's characters (uploading them again), runs two frames and
 //! drops it; every fourth iteration also opens a new Vulkan context and shuts it down with the
 //! full check (leaks, objects left alive, validation messages).
@@ -14,7 +15,7 @@
 //! caught by the validation layer at each context's shutdown instead.
 
 use super::median;
-use crate::frame::{CullOptions, Renderer};
+use crate::frame::CullOptions;
 use crate::gpu::{Context, ContextOptions};
 use crate::host_memory::resident_bytes;
 use crate::jobs::scene_run::SceneRun;
@@ -23,6 +24,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 pub const HOST_BOUND_BYTES_PER_ITERATION: f64 = 1048576.0;
+
+/// Iterations run at the least (48 of warm-up and 48 judged), whatever `--seconds` says.
+pub const MIN_ITERATIONS: u64 = 96;
 
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ChurnReport {
@@ -40,9 +44,7 @@ pub struct ChurnReport {
 const SIZES: [(u32, u32); 3] = [(64, 36), (160, 90), (320, 180)];
 
 fn one(ctx: &Arc<Context>, run: &mut SceneRun, opts: CullOptions, (w, h): (u32, u32)) -> crate::Result<()> {
-    let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     for _ in 0..2 {
         run.update(run.scene.time_step);
         r.submit(&run.frame_constants(w, h), &run.instance_slices(), true)?;
@@ -63,7 +65,9 @@ pub fn churn(
     let mut ctx = Context::new(opts_ctx)?;
     rep.contexts = 1;
     let mut times = Vec::new();
-    while start.elapsed().as_secs_f64() < seconds || rep.iterations < 4 {
+    // At least MIN_ITERATIONS, so that enough are left after the warm-up to judge host
+    // memory by, however slow the machine is.
+    while start.elapsed().as_secs_f64() < seconds || rep.iterations < MIN_ITERATIONS {
         let i = rep.iterations;
         let t0 = Instant::now();
         let opts = if i % 2 == 0 { lod } else { CullOptions::off() };

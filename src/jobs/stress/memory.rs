@@ -43,9 +43,7 @@ fn build_and_run(
     w: u32,
     h: u32,
 ) -> crate::Result<Renderer> {
-    let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     run.update(run.scene.time_step);
     r.submit(&run.frame_constants(w, h), &run.instance_slices(), true)?;
     r.wait_all()?;

@@ -78,6 +78,20 @@ pub struct StressArgs {
 /// The random samples' generator (seeded, so a run can be replayed).
 pub use crate::crowd::rng::Rng;
 
+/// A renderer for the scene's characters with its terrain: what every mode draws with.
+pub fn scene_renderer(
+    ctx: &std::sync::Arc<Context>,
+    run: &SceneRun,
+    opts: crate::frame::CullOptions,
+    w: u32,
+    h: u32,
+) -> Result<crate::frame::Renderer> {
+    let mut r = crate::frame::Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
+    let mesh = run.terrain.mesh();
+    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    Ok(r)
+}
+
 /// Median of a sample (the upper one of the middle two for an even count; 0 when empty).
 pub fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -309,6 +323,32 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     finish_report(a, report)
 }
 
+impl StressReport {
+    /// A report for `a` with its verdict and no mode's section filled in.
+    fn new(a: &StressArgs, passed: bool, reason: String, scene: &str, resolution: [u32; 2], instances: u32) -> Self {
+        StressReport {
+            horde_version: env!("CARGO_PKG_VERSION"),
+            mode: a.mode,
+            verdict: if passed { "PASS" } else { "FAIL" },
+            reason,
+            device: String::new(),
+            driver: String::new(),
+            scene: scene.to_string(),
+            resolution,
+            instances,
+            validation: a.validate,
+            seed: a.seed,
+            verify: None,
+            soak: None,
+            threads: None,
+            ramp: None,
+            memory: None,
+            churn: None,
+            chaos: None,
+        }
+    }
+}
+
 fn finish_report(a: &StressArgs, report: StressReport) -> Result<bool> {
     write_atomic(&a.json, &serde_json::to_vec_pretty(&report).map_err(|e| usage(e.to_string()))?)?;
     println!("{}: {}", report.verdict, report.reason);
@@ -367,26 +407,7 @@ fn run_threads(a: &StressArgs, label: &str, w: u32, h: u32, frames: u32) -> Resu
     } else {
         rep.failures.join("; ")
     };
-    let report = StressReport {
-        horde_version: env!("CARGO_PKG_VERSION"),
-        mode: a.mode,
-        verdict: if passed { "PASS" } else { "FAIL" },
-        reason,
-        device: String::new(),
-        driver: String::new(),
-        scene: label.to_string(),
-        resolution: [w, h],
-        instances: 0,
-        validation: a.validate,
-        seed: a.seed,
-        verify: None,
-        soak: None,
-        threads: Some(rep),
-        ramp: None,
-        memory: None,
-        churn: None,
-        chaos: None,
-    };
+    let report = StressReport { threads: Some(rep), ..StressReport::new(a, passed, reason, label, [w, h], 0) };
     finish_report(a, report)
 }
 
@@ -420,26 +441,8 @@ fn run_churn(
     } else {
         rep.failures.join("; ")
     };
-    let report = StressReport {
-        horde_version: env!("CARGO_PKG_VERSION"),
-        mode: a.mode,
-        verdict: if passed { "PASS" } else { "FAIL" },
-        reason,
-        device: String::new(),
-        driver: String::new(),
-        scene: label.to_string(),
-        resolution: [0, 0],
-        instances: run.total_instances(),
-        validation: a.validate,
-        seed: a.seed,
-        verify: None,
-        soak: None,
-        threads: None,
-        ramp: None,
-        memory: None,
-        churn: Some(rep),
-        chaos: None,
-    };
+    let report =
+        StressReport { churn: Some(rep), ..StressReport::new(a, passed, reason, label, [0, 0], run.total_instances()) };
     finish_report(a, report)
 }
 

@@ -5,7 +5,7 @@
 //! flight; the frame time is the start-to-start period, as in bench.
 
 use super::median;
-use crate::frame::{CullOptions, Renderer, PASS_NAMES};
+use crate::frame::{CullOptions, PASS_NAMES};
 use crate::jobs::plot::{line_plot, Series};
 use crate::jobs::scene_run::{set_total_instances, SceneRun};
 use serde::Serialize;
@@ -47,9 +47,7 @@ fn point(
     set_total_instances(&mut sc, n);
     let mut run = SceneRun::new(sc)?;
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
-    let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, &run, opts, w, h)?;
     let (warmup, mut starts, mut times) = (2u32, Vec::new(), Vec::new());
     for f in 0..warmup + frames {
         starts.push(Instant::now());

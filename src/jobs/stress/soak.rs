@@ -11,7 +11,7 @@
 //! frame (horde allocates everything up front), and nothing may be left at shutdown.
 
 use super::median;
-use crate::frame::{CullOptions, Renderer};
+use crate::frame::CullOptions;
 use crate::host_memory::{resident_bytes, slope};
 use crate::jobs::plot::{line_plot, Series};
 use crate::jobs::scene_run::SceneRun;
@@ -95,9 +95,7 @@ pub fn soak(
     seconds: f64,
     progress: &dyn Fn(f64, String),
 ) -> crate::Result<SoakReport> {
-    let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     let mut rep =
         SoakReport { descriptor_sets: r.descriptor_sets(), command_buffers: r.command_buffers(), ..Default::default() };
     let dt = run.scene.time_step;

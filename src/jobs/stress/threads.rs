@@ -9,7 +9,7 @@
 
 use super::median;
 use crate::error::{usage, write_png, Result};
-use crate::frame::{CullOptions, Renderer};
+use crate::frame::CullOptions;
 use crate::jobs::scene_run::SceneRun;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -49,9 +49,7 @@ pub fn child(
     frames: u32,
     dir: &Path,
 ) -> Result<()> {
-    let mut r = Renderer::with_characters(ctx, &run.characters(), w, h, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     let mut times = Vec::new();
     for _ in 0..frames {
         let t0 = Instant::now();

@@ -234,9 +234,7 @@ pub fn verify(
     progress: &dyn Fn(u32),
 ) -> crate::Result<VerifyReport> {
     let opts = CullOptions { anim_every: [1; 4], ..opts };
-    let mut r = Renderer::with_characters(ctx, &run.characters(), s.width, s.height, opts)?;
-    let mesh = run.terrain.mesh();
-    r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;
+    let mut r = super::scene_renderer(ctx, run, opts, s.width, s.height)?;
     if s.corrupt_palette {
         r.corrupt_palette = Some(1.0e3);
     }
