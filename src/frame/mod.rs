@@ -16,20 +16,22 @@
 //! lists, local poses, model matrices, palettes, the skinned-vertex pool) are shared: one copy,
 //! protected by the barrier at the start of each frame, which orders this frame's compute after
 //! the previous frame's reads on the same queue.
+//!
+//! Here: the renderer's setup and submission. `record.rs` records a frame's command buffer,
+//! `chunks.rs` splits crowds within the device's limits, `readback.rs` reads results back.
 
 mod chunks;
 mod readback;
+mod record;
 
 pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
 pub use readback::InstanceReadback;
 
 use crate::asset::Model;
-use crate::gpu::image::barrier;
-use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps, VkContext};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
-use crate::passes::draw::{begin_rendering, end_rendering, DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
+use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::sample::SamplePass;
 use crate::passes::skin::SkinPass;
@@ -211,54 +213,6 @@ pub struct Renderer {
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
-}
-
-use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-
-/// Storage writes of one compute pass made visible to the next compute pass.
-fn compute_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
-    memory_barrier(
-        ctx,
-        cmd,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_WRITE,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
-    );
-}
-
-/// The cull pass's lists and indirect arguments to the indirect dispatches and draws and to
-/// the compute passes that read the lists.
-fn cull_to_indirect(ctx: &Context, cmd: vk::CommandBuffer) {
-    let dst = S::DRAW_INDIRECT | S::COMPUTE_SHADER;
-    memory_barrier(
-        ctx,
-        cmd,
-        S::COMPUTE_SHADER,
-        A::SHADER_STORAGE_WRITE,
-        dst,
-        A::INDIRECT_COMMAND_READ | A::SHADER_STORAGE_READ,
-    );
-}
-
-/// Skinned vertices (and every other compute result) to the vertex shader and to transfers.
-fn compute_to_vertex_and_transfer(ctx: &Context, cmd: vk::CommandBuffer) {
-    let dst_access = A::SHADER_STORAGE_READ | A::TRANSFER_READ;
-    memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::VERTEX_SHADER | S::TRANSFER, dst_access);
-}
-
-/// Start of a frame: the previous frame's readers of the shared intermediates (vertex
-/// shader, indirect draws, transfers, compute) finish before this frame writes them (WAR).
-fn previous_frame_to_compute(ctx: &Context, cmd: vk::CommandBuffer) {
-    let src = S::DRAW_INDIRECT | S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER | S::TRANSFER;
-    memory_barrier(
-        ctx,
-        cmd,
-        src,
-        A::NONE,
-        S::COMPUTE_SHADER | S::TRANSFER,
-        A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE,
-    );
 }
 
 impl Batch {
@@ -640,177 +594,6 @@ impl Renderer {
             }
         }
         Ok(Some(FrameTimes { pass_ms: s.timestamps.intervals_ms()?, counters }))
-    }
-
-    /// Record slot `k`'s command buffer and submit it (signals the slot's fence).
-    ///
-    /// Timestamp placement follows what lavapipe does (Mesa 22.3, lvp_execute.c): a timestamp
-    /// is captured at the next flush, and a pipeline barrier flushes and waits; so each mark is
-    /// followed at once by a barrier, which makes interval i exactly pass i there. On other
-    /// drivers an ALL_COMMANDS timestamp waits for earlier work, which gives the same split.
-    fn record_and_submit(&mut self, k: usize, draw: bool) -> Result<()> {
-        let ctx = self.ctx.clone();
-        let d = &ctx.device;
-        let cmd = self.slots[k].sync.cmd;
-        // SAFETY: the slot's previous submission completed (waited in `submit`).
-        unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).what("reset frame commands")?;
-            let bi = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-            d.begin_command_buffer(cmd, &bi).what("begin frame commands")?;
-        }
-        self.record_compute(k);
-        if draw {
-            self.record_draw(k);
-        }
-        self.record_stats_copy(k);
-        // SAFETY: recording finished; fence unsignalled.
-        unsafe {
-            d.end_command_buffer(cmd).what("end frame commands")?;
-            let cmds = [cmd];
-            d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[k].sync.fence)
-                .what("submit frame")?;
-        }
-        self.slots[k].pending = true;
-        Ok(())
-    }
-
-    fn record_compute(&mut self, k: usize) {
-        let ctx = &*self.ctx;
-        let s = &mut self.slots[k];
-        let cmd = s.sync.cmd;
-        s.timestamps.reset(cmd);
-        s.timestamps.mark(cmd);
-        previous_frame_to_compute(ctx, cmd);
-        for b in &self.batches {
-            // SAFETY: recording; the counters buffer was created with TRANSFER_DST.
-            unsafe { ctx.device.cmd_fill_buffer(cmd, b.cull.counters.raw, 0, vk::WHOLE_SIZE, 0) };
-        }
-        memory_barrier(
-            ctx,
-            cmd,
-            S::TRANSFER,
-            A::TRANSFER_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
-        );
-        for (b, batch) in self.batches.iter().enumerate() {
-            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.counts[b]);
-        }
-        compute_to_compute(ctx, cmd);
-        for batch in &self.batches {
-            self.cull.record_finalize(ctx, cmd, batch.sets[k][0]);
-        }
-        s.timestamps.mark(cmd);
-        cull_to_indirect(ctx, cmd);
-        for batch in &self.batches {
-            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull);
-        }
-        s.timestamps.mark(cmd);
-        compute_to_compute(ctx, cmd);
-        for batch in &self.batches {
-            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull);
-        }
-        record_palette_overrides(ctx, &self.batches, cmd);
-        if let (Some(v), Some(b)) = (self.corrupt_palette, self.batches.first()) {
-            memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
-            // Slot 0's whole palette (a row of a matrix that no vertex used would show nothing).
-            let bytes = self.characters[b.character].gpu.palette_count as u64 * 48;
-            // SAFETY: recording; the palette buffer holds at least one instance's palette.
-            unsafe { ctx.device.cmd_fill_buffer(cmd, b.palette.raw, 0, bytes, v.to_bits()) };
-            memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
-        }
-        s.timestamps.mark(cmd);
-        compute_to_compute(ctx, cmd);
-        for batch in &self.batches {
-            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull);
-        }
-        s.timestamps.mark(cmd);
-        compute_to_vertex_and_transfer(ctx, cmd);
-    }
-
-    fn record_draw(&mut self, k: usize) {
-        let ctx = &*self.ctx;
-        let s = &mut self.slots[k];
-        let cmd = s.sync.cmd;
-        let (cr, dr) = (Image::range(COLOR_FORMAT, 1), Image::range(DEPTH_FORMAT, 1));
-        barrier(
-            &ctx.device,
-            cmd,
-            self.color.raw,
-            cr,
-            vk::ImageLayout::UNDEFINED,
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-        );
-        barrier(
-            &ctx.device,
-            cmd,
-            self.depth.raw,
-            dr,
-            vk::ImageLayout::UNDEFINED,
-            vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
-        );
-        begin_rendering(ctx, cmd, &self.color, &self.depth);
-        if let Some(t) = &self.terrain {
-            t.record(cmd, k);
-        }
-        for batch in &self.batches {
-            let c = &self.characters[batch.character];
-            self.draw.record(cmd, batch.sets[k][4], &c.material_sets, &c.gpu, &batch.cull);
-        }
-        end_rendering(ctx, cmd);
-        s.timestamps.mark(cmd);
-        // The layout barrier right after the mark also makes lavapipe capture it here.
-        barrier(
-            &ctx.device,
-            cmd,
-            self.color.raw,
-            cr,
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-        );
-        let copy = vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
-            )
-            .image_extent(vk::Extent3D { width: self.extent.width, height: self.extent.height, depth: 1 });
-        // SAFETY: image in TRANSFER_SRC layout; the read-back holds w*h*4 bytes.
-        unsafe {
-            ctx.device.cmd_copy_image_to_buffer(
-                cmd,
-                self.color.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                s.readback.raw,
-                &[copy],
-            )
-        };
-    }
-}
-
-/// Overwrite visible slot 0's palette with the CPU's, after FK and before skinning.
-fn record_palette_overrides(ctx: &Context, batches: &[Batch], cmd: vk::CommandBuffer) {
-    {
-        for b in batches.iter() {
-            let Some(src) = &b.palette_override else { continue };
-            memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
-            let region = vk::BufferCopy::default().size(src.size);
-            // SAFETY: recording; the palette buffer holds at least one instance's palette.
-            unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, b.palette.raw, &[region]) };
-            memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
-        }
-    }
-}
-
-impl Renderer {
-    /// Copy every batch's counters to the slot's read-back, then make transfers host-visible.
-    fn record_stats_copy(&mut self, k: usize) {
-        let ctx = &*self.ctx;
-        let s = &self.slots[k];
-        for (b, batch) in self.batches.iter().enumerate() {
-            let region = vk::BufferCopy::default().dst_offset((b * COUNTERS * 4) as u64).size((COUNTERS * 4) as u64);
-            // SAFETY: recording; both buffers live and large enough.
-            unsafe { ctx.device.cmd_copy_buffer(s.sync.cmd, batch.cull.counters.raw, s.stats.raw, &[region]) };
-        }
-        memory_barrier(ctx, s.sync.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }
 }
 

@@ -237,6 +237,23 @@ impl SceneRun {
         f
     }
 
+    /// One frame of the runtime: advance the crowds by the scene's time step, solve their IK
+    /// (when on) and submit the frame to `r` with the IK lists, without waiting. Returns the
+    /// times of the frame that last used the slot (see `Renderer::submit`).
+    pub fn step(
+        &mut self,
+        r: &mut crate::frame::Renderer,
+        width: u32,
+        height: u32,
+    ) -> Result<Option<crate::frame::FrameTimes>> {
+        self.update(self.scene.time_step);
+        self.solve_ik();
+        let consts = self.frame_constants(width, height);
+        let ik_lists = self.ik_slices();
+        let ik = self.ik_settings.is_some().then_some(ik_lists.as_slice());
+        Ok(r.submit_with_ik(&consts, &self.instance_slices(), ik, true)?)
+    }
+
     pub fn characters(&self) -> Vec<(&Model, u32)> {
         self.models.iter().zip(&self.crowds).map(|(m, c)| (m, c.len() as u32)).collect()
     }

@@ -46,8 +46,7 @@ const SIZES: [(u32, u32); 3] = [(64, 36), (160, 90), (320, 180)];
 fn one(ctx: &Arc<Context>, run: &mut SceneRun, opts: CullOptions, (w, h): (u32, u32)) -> crate::Result<()> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     for _ in 0..2 {
-        run.update(run.scene.time_step);
-        r.submit(&run.frame_constants(w, h), &run.instance_slices(), true)?;
+        run.step(&mut r, w, h)?;
     }
     r.wait_all()?;
     Ok(())

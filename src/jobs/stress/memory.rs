@@ -44,8 +44,7 @@ fn build_and_run(
     h: u32,
 ) -> crate::Result<Renderer> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
-    run.update(run.scene.time_step);
-    r.submit(&run.frame_constants(w, h), &run.instance_slices(), true)?;
+    run.step(&mut r, w, h)?;
     r.wait_all()?;
     Ok(r)
 }
@@ -108,8 +107,7 @@ pub fn memory(
     let short = CullOptions { pool_vertices: Some((lod0 / 4).max(1)), lod_px: Some([0.0, 0.0, 0.0]), ..opts };
     progress("a pool a quarter of LOD0's needs".into());
     let mut r = build_and_run(ctx, run, short, w, h)?;
-    run.update(run.scene.time_step);
-    r.submit(&run.frame_constants(w, h), &run.instance_slices(), true)?;
+    run.step(&mut r, w, h)?;
     let t = r.wait_all()?.pop().unwrap_or_default();
     drop(r);
     let (mut demoted, mut dropped) = (0, 0);

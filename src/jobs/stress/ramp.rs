@@ -51,11 +51,7 @@ fn point(
     let (warmup, mut starts, mut times) = (2u32, Vec::new(), Vec::new());
     for f in 0..warmup + frames {
         starts.push(Instant::now());
-        run.update(run.scene.time_step);
-        run.solve_ik();
-        let consts = run.frame_constants(w, h);
-        let ik_lists = run.ik_slices();
-        if let Some(t) = r.submit_with_ik(&consts, &run.instance_slices(), Some(ik_lists.as_slice()), true)? {
+        if let Some(t) = run.step(&mut r, w, h)? {
             if f >= warmup + 2 {
                 times.push(t);
             }

@@ -98,17 +98,11 @@ pub fn soak(
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
     let mut rep =
         SoakReport { descriptor_sets: r.descriptor_sets(), command_buffers: r.command_buffers(), ..Default::default() };
-    let dt = run.scene.time_step;
     let start = Instant::now();
     let (mut next, mut frames, mut last) = (1.0, 0u64, Instant::now());
     let mut times = Vec::new();
     loop {
-        run.update(dt);
-        run.solve_ik();
-        let consts = run.frame_constants(w, h);
-        let ik_lists = run.ik_slices();
-        let ik = run.ik_settings.is_some().then_some(ik_lists.as_slice());
-        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        run.step(&mut r, w, h)?;
         frames += 1;
         times.push(last.elapsed().as_secs_f64() * 1e3);
         last = Instant::now();

@@ -53,12 +53,7 @@ pub fn child(
     let mut times = Vec::new();
     for _ in 0..frames {
         let t0 = Instant::now();
-        run.update(run.scene.time_step);
-        run.solve_ik();
-        let consts = run.frame_constants(w, h);
-        let ik_lists = run.ik_slices();
-        let ik = run.ik_settings.is_some().then_some(ik_lists.as_slice());
-        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        run.step(&mut r, w, h)?;
         // One frame at a time, so each frame's time is the whole frame on this thread count.
         r.wait_all()?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);

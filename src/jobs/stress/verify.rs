@@ -241,14 +241,8 @@ pub fn verify(
     let diags: Vec<f32> = run.models.iter().map(diagonal).collect();
     let mut rng = Rng::new(s.seed, 0x5eed);
     let mut rep = VerifyReport { frames: s.frames, ..Default::default() };
-    let dt = run.scene.time_step;
     for f in 0..s.frames {
-        run.update(dt);
-        run.solve_ik();
-        let consts = run.frame_constants(s.width, s.height);
-        let ik_lists = run.ik_slices();
-        let ik = run.ik_settings.is_some().then_some(ik_lists.as_slice());
-        r.submit_with_ik(&consts, &run.instance_slices(), ik, true)?;
+        run.step(&mut r, s.width, s.height)?;
         if (f + 1) % s.every.max(1) == 0 || f + 1 == s.frames {
             r.wait_all()?;
             check_frame(&r, run, f, s.sample, &mut rng, &mut rep, &diags)?;
