@@ -6,7 +6,18 @@ set -euo pipefail
 
 PKGS="mesa-vulkan-drivers libvulkan1 vulkan-validationlayers"
 
-have_loader() { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
+# No `grep -q` on a pipe here: under pipefail, grep -q exiting at the first match can kill
+# ldconfig with SIGPIPE and fail the pipeline at random (CI failed that way once).
+have_loader() {
+    local cache
+    cache=$(ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null || true)
+    case "$cache" in *libvulkan.so.1*) return 0 ;; esac
+    local d
+    for d in /usr/lib/x86_64-linux-gnu /usr/lib/aarch64-linux-gnu /usr/lib64 /usr/lib /usr/local/lib; do
+        [ -e "$d/libvulkan.so.1" ] && return 0
+    done
+    return 1
+}
 have_icd() {
     local d
     for d in /usr/share/vulkan/icd.d /etc/vulkan/icd.d /usr/local/share/vulkan/icd.d; do
@@ -38,5 +49,12 @@ echo "setup-vulkan: installing $PKGS" >&2
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -qq
 apt-get install -y -qq --no-install-recommends $PKGS >/dev/null
-have_loader && have_icd || { echo "setup-vulkan: install finished but no loader/driver found" >&2; exit 1; }
+if ! { have_loader && have_icd && have_layer; }; then
+    missing=()
+    have_loader || missing+=("Vulkan loader (libvulkan.so.1)")
+    have_icd || missing+=("Vulkan driver (ICD)")
+    have_layer || missing+=("validation layer")
+    echo "setup-vulkan: install finished but still missing: ${missing[*]}" >&2
+    exit 1
+fi
 echo "setup-vulkan: done" >&2
