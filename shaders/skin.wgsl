@@ -1,5 +1,5 @@
 // Pass 3, skin: one invocation per (visible instance, vertex of its LOD). Linear blend skinning of position,
-// normal and tangent with up to 4 palette matrices into the skinned-vertex buffer the draw
+// normal and tangent with up to 8 palette matrices into the skinned-vertex buffer the draw
 // pass pulls from. Oracle: anim::skin::skin_primitive.
 
 // Bind-pose vertex, scalar fields only (44 bytes, 4-byte aligned): every 32-bit value costs
@@ -10,13 +10,28 @@ struct SkinVertex {
     pz: f32,
     normal: u32,
     tangent: u32,
-    // Palette indices, two u16 per word (low half first).
+    // Palette indices, two u16 per word (low half first). Bit 15 of joint 0 (EXTRA_BIT): the
+    // vertex has more than 4 influences, and w3 holds the index of its ExtraInfluences.
     joints01: u32,
     joints23: u32,
     w0: f32,
     w1: f32,
     w2: f32,
     w3: f32,
+}
+
+const EXTRA_BIT: u32 = 0x8000u;
+
+// Influences 4-7 (host: passes::types::ExtraInfluencesGpu), and the w3 the vertex lends.
+struct ExtraInfluences {
+    w3: f32,
+    joints45: u32,
+    joints67: u32,
+    w4: f32,
+    w5: f32,
+    w6: f32,
+    w7: f32,
+    _pad: u32,
 }
 
 // Which LOD this dispatch skins (one dispatch per LOD, a dynamic uniform offset each).
@@ -37,45 +52,165 @@ struct LodParams {
 @group(0) @binding(5) var<storage, read> counters: array<u32, 16>;
 @group(0) @binding(6) var<storage, read> lod_lists: array<u32>;
 @group(0) @binding(7) var<uniform> lod_params: LodParams;
+@group(0) @binding(8) var<storage, read> extra: array<ExtraInfluences>;
+// DQS only (shaders/dq.wgsl): per palette entry real, dual, (scale, rigid flag, 0, 0).
+@group(0) @binding(9) var<storage, read> palette_dq: array<vec4<f32>>;
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+// The blended 3x4 matrix (rows) of one vertex.
+struct Blend {
+    r0: vec4<f32>,
+    r1: vec4<f32>,
+    r2: vec4<f32>,
+}
+
+fn add_influence(b: ptr<function, Blend>, base: u32, joint: u32, w: f32) {
+    if w != 0.0 {
+        let o = (base + joint) * 3u;
+        (*b).r0 += palette[o] * w;
+        (*b).r1 += palette[o + 1u] * w;
+        (*b).r2 += palette[o + 2u] * w;
+    }
+}
+
+// Sum of weight * palette matrix over the vertex's influences, in slot order (as
+// anim::skin::blend_matrix). Unrolled (no private arrays: see ../shared/LAVAPIPE.md); a vertex
+// with at most 4 influences reads nothing more than before.
+fn blend_lbs(v: SkinVertex, base: u32) -> Blend {
+    var b = Blend(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    let wide = (v.joints01 & EXTRA_BIT) != 0u;
+    let j0 = v.joints01 & 0x7fffu;
+    add_influence(&b, base, j0, v.w0);
+    add_influence(&b, base, v.joints01 >> 16u, v.w1);
+    add_influence(&b, base, v.joints23 & 0xffffu, v.w2);
+    if !wide {
+        add_influence(&b, base, v.joints23 >> 16u, v.w3);
+    } else {
+        let e = extra[bitcast<u32>(v.w3)];
+        add_influence(&b, base, v.joints23 >> 16u, e.w3);
+        add_influence(&b, base, e.joints45 & 0xffffu, e.w4);
+        add_influence(&b, base, e.joints45 >> 16u, e.w5);
+        add_influence(&b, base, e.joints67 & 0xffffu, e.w6);
+        add_influence(&b, base, e.joints67 >> 16u, e.w7);
+    }
+    return b;
+}
+
+// The vertex an invocation skins: which LOD vertex, its pool index, its palette base.
+struct SkinTarget {
+    ok: bool,
+    v: SkinVertex,
+    base: u32,
+    idx: u32,
+}
+
+fn find_target(gid: vec3<u32>) -> SkinTarget {
     // x: vertex of the LOD; y + 65,535 z: the instance's place in the LOD's list.
     let lod = lod_params.lod;
     let vi = gid.x;
     let j = gid.y + gid.z * 65535u;
-    if vi >= frame.lod_vertex_count[lod] || j >= counters[lod] {
-        return;
+    var t: SkinTarget;
+    t.ok = vi < frame.lod_vertex_count[lod] && j < counters[lod];
+    if !t.ok {
+        return t;
     }
     let k = lod_lists[lod * frame.max_instances + j];
-    let v = vertices[frame.lod_vertex_offset[lod] + vi];
-    let base = k * frame.palette_count;
-    let idx = visible[k].skinned_base + vi;
-    // Unrolled over the 4 influences (no private arrays: see ../shared/LAVAPIPE.md).
-    var r0 = vec4<f32>(0.0);
-    var r1 = vec4<f32>(0.0);
-    var r2 = vec4<f32>(0.0);
-    let js = vec4<u32>(v.joints01 & 0xffffu, v.joints01 >> 16u, v.joints23 & 0xffffu, v.joints23 >> 16u);
-    let ws = vec4<f32>(v.w0, v.w1, v.w2, v.w3);
-    for (var k = 0u; k < 4u; k++) {
-        let wk = ws[k];
-        if wk != 0.0 {
-            let o = (base + js[k]) * 3u;
-            r0 += palette[o] * wk;
-            r1 += palette[o + 1u] * wk;
-            r2 += palette[o + 2u] * wk;
-        }
-    }
+    t.v = vertices[frame.lod_vertex_offset[lod] + vi];
+    t.base = k * frame.palette_count;
+    t.idx = visible[k].skinned_base + vi;
+    return t;
+}
+
+fn write_lbs(v: SkinVertex, base: u32, idx: u32) {
+    let b = blend_lbs(v, base);
     let p = vec4<f32>(v.px, v.py, v.pz, 1.0);
     let n = vec4<f32>(oct_decode(v.normal), 0.0);
     let t = vec4<f32>(oct_decode(v.tangent), 0.0);
-    let sn = vec3<f32>(dot(r0, n), dot(r1, n), dot(r2, n));
-    let st = vec3<f32>(dot(r0, t), dot(r1, t), dot(r2, t));
+    let sn = vec3<f32>(dot(b.r0, n), dot(b.r1, n), dot(b.r2, n));
+    let st = vec3<f32>(dot(b.r0, t), dot(b.r1, t), dot(b.r2, t));
     var out: SkinnedVertex;
-    out.px = dot(r0, p);
-    out.py = dot(r1, p);
-    out.pz = dot(r2, p);
+    out.px = dot(b.r0, p);
+    out.py = dot(b.r1, p);
+    out.pz = dot(b.r2, p);
     out.normal = oct_encode(normalize(sn));
     out.tangent = oct_encode(normalize(st));
     skinned[idx] = out;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let t = find_target(gid);
+    if t.ok {
+        write_lbs(t.v, t.base, t.idx);
+    }
+}
+
+// Dual-quaternion blend of one vertex (anim::dqs::blend): real, dual, scale; `ok` false when
+// an influence is not rigid with uniform scale.
+struct DqBlend {
+    ok: bool,
+    first: vec4<f32>,
+    r: vec4<f32>,
+    d: vec4<f32>,
+    s: f32,
+}
+
+fn add_dq(b: ptr<function, DqBlend>, base: u32, joint: u32, w: f32) {
+    if w != 0.0 {
+        let o = (base + joint) * 3u;
+        let real = palette_dq[o];
+        let info = palette_dq[o + 2u];
+        if info.y == 0.0 {
+            (*b).ok = false;
+        }
+        // Hemisphere alignment against the first influence.
+        let sw = select(w, -w, dot(real, (*b).first) < 0.0);
+        (*b).r += real * sw;
+        (*b).d += palette_dq[o + 1u] * sw;
+        (*b).s += info.x * w;
+    }
+}
+
+fn dq_rotate(r: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    return v + 2.0 * cross(r.xyz, cross(r.xyz, v) + r.w * v);
+}
+
+@compute @workgroup_size(64)
+fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let t = find_target(gid);
+    if !t.ok {
+        return;
+    }
+    let v = t.v;
+    let j0 = v.joints01 & 0x7fffu;
+    var b = DqBlend(true, palette_dq[(t.base + j0) * 3u], vec4<f32>(0.0), vec4<f32>(0.0), 0.0);
+    add_dq(&b, t.base, j0, v.w0);
+    add_dq(&b, t.base, v.joints01 >> 16u, v.w1);
+    add_dq(&b, t.base, v.joints23 & 0xffffu, v.w2);
+    if (v.joints01 & EXTRA_BIT) == 0u {
+        add_dq(&b, t.base, v.joints23 >> 16u, v.w3);
+    } else {
+        let e = extra[bitcast<u32>(v.w3)];
+        add_dq(&b, t.base, v.joints23 >> 16u, e.w3);
+        add_dq(&b, t.base, e.joints45 & 0xffffu, e.w4);
+        add_dq(&b, t.base, e.joints45 >> 16u, e.w5);
+        add_dq(&b, t.base, e.joints67 & 0xffffu, e.w6);
+        add_dq(&b, t.base, e.joints67 >> 16u, e.w7);
+    }
+    let len = length(b.r);
+    if !b.ok || len <= 0.0 {
+        write_lbs(v, t.base, t.idx);
+        return;
+    }
+    let r = b.r / len;
+    let d = b.d / len;
+    let p = vec3<f32>(v.px, v.py, v.pz) * b.s;
+    let tr = 2.0 * (r.w * d.xyz - d.w * r.xyz + cross(r.xyz, d.xyz));
+    let q = dq_rotate(r, p) + tr;
+    var out: SkinnedVertex;
+    out.px = q.x;
+    out.py = q.y;
+    out.pz = q.z;
+    out.normal = oct_encode(normalize(dq_rotate(r, oct_decode(v.normal))));
+    out.tangent = oct_encode(normalize(dq_rotate(r, oct_decode(v.tangent))));
+    skinned[t.idx] = out;
 }

@@ -300,6 +300,10 @@ enum Cmd {
         out: PathBuf,
         #[arg(long, default_value = "humanoid")]
         name: String,
+        /// Influences per vertex: 4, or 8 for the humanoid's test variant (smoother weights
+        /// over the nearby bones at the shoulders and hips, written as JOINTS_1/WEIGHTS_1).
+        #[arg(long, default_value_t = 4)]
+        influences: usize,
     },
 }
 
@@ -416,7 +420,7 @@ fn run(cli: Cli) -> horde::Result<()> {
         Cmd::Compare { experiment, out, size } => {
             jobs::compare::run(&jobs::compare::CompareArgs { experiment, out, size, gpu })
         }
-        Cmd::ExportBuiltin { out, name } => jobs::export::run(&name, &out),
+        Cmd::ExportBuiltin { out, name, influences } => jobs::export::run(&name, influences, &out),
         Cmd::BakeNormals { high, low, out, size, ao, max_distance } => {
             if !(16..=16384).contains(&size) {
                 return Err(horde::error::usage(format!("--size {size}: must be 16 to 16384")));

@@ -126,6 +126,15 @@ fn json_cases(out: &mut Vec<Case>) {
         ("node-skin", |j| j["nodes"][2]["skin"] = json!(5), "nodes[2].skin"),
         ("node-camera", |j| j["nodes"][2]["camera"] = json!(0), "nodes[2].camera"),
         ("skin-joint", |j| j["skins"][0]["joints"] = json!([3, 44]), "joints"),
+        // A second influence set needs both halves (glTF 2.0 3.7.3.3).
+        (
+            "joints1-without-weights1",
+            |j| {
+                let a = j["meshes"][0]["primitives"][0]["attributes"]["JOINTS_0"].clone();
+                j["meshes"][0]["primitives"][0]["attributes"]["JOINTS_1"] = a;
+            },
+            "has JOINTS_1 but no WEIGHTS_1",
+        ),
         ("skin-skeleton", |j| j["skins"][0]["skeleton"] = json!(12), "skeleton"),
         ("skin-ibm", |j| j["skins"][0]["inverseBindMatrices"] = json!(70), "inverseBindMatrices"),
         ("channel-sampler", |j| j["animations"][0]["channels"][0]["sampler"] = json!(8), "sampler"),
@@ -265,6 +274,10 @@ fn binary_cases(out: &mut Vec<Case>) {
     add("joint-past-skin-zero-weight", "joint", &|b| put_u16(b, element_at(&j, joints, 3, 3, 2), 9));
     add("negative-weight", "negative weight", &|b| put_f32(b, element_at(&j, weights, 2, 0, 4), -0.5));
     add("nan-weight", "", &|b| put_f32(b, element_at(&j, weights, 2, 1, 4), f32::NAN));
+    // glTF 2.0 3.7.3.3: weights sum to 1; a vertex that belongs to no joint names its primitive.
+    add("zero-weight-vertex", "primitive 0 of mesh 0 'Cylinder': vertex 4 has weights that sum to zero", &|b| {
+        (0..4).for_each(|k| put_f32(b, element_at(&j, weights, 4, k, 4), 0.0))
+    });
     add("nan-position", "", &|b| put_f32(b, element_at(&j, positions, 5, 1, 4), f32::NAN));
     add("inf-position", "", &|b| put_f32(b, element_at(&j, positions, 5, 2, 4), f32::INFINITY));
     add("nan-key-time", "", &|b| put_f32(b, element_at(&j, times, 1, 0, 4), f32::NAN));

@@ -20,7 +20,8 @@ use glam::{Mat4, Vec3};
 use horde::anim::Layer;
 use horde::asset::Model;
 use horde::asset::Transform;
-use horde::frame::Renderer;
+use horde::frame::{CharacterSpec, CullOptions, Renderer};
+use horde::passes::dqs::Skinning;
 use horde::jobs::posed_bounds;
 use horde::passes::types::{oct_decode, FrameGpu, IkEntryGpu, IkInstanceGpu, InstanceGpu};
 
@@ -74,10 +75,12 @@ fn load(rel: &str) -> Model {
     horde::asset::load(&path).expect("load")
 }
 
+/// Every clip at its test times, skinned with LBS and with DQS.
 fn check_asset(rel: &str) {
     let model = load(rel);
     let cases = cases(&model);
     check_cases(rel, &model, &cases);
+    check_cases_skinned(common::context(), rel, &model, &cases, 1, Skinning::Dqs);
 }
 
 /// The oracle's pose for one case: blend, FK, palette.
@@ -100,12 +103,37 @@ fn check_cases(rel: &str, model: &Model, cases: &[Case]) {
 /// Run every case as one instance of one frame and compare with the oracle; the renderer must
 /// have split the instances into at least `min_chunks` chunks.
 fn check_cases_in(ctx: std::sync::Arc<horde::gpu::Context>, rel: &str, model: &Model, cases: &[Case], min_chunks: u32) {
+    check_cases_skinned(ctx, rel, model, cases, min_chunks, Skinning::Lbs);
+}
+
+/// The oracle's skinned vertices of one primitive under `mode`.
+fn oracle_skin(p: &horde::asset::Primitive, palette: &[Mat4], mode: Skinning, out: &mut horde::anim::SkinnedVertices) {
+    match mode {
+        Skinning::Lbs => horde::anim::skin_primitive(p, palette, out),
+        Skinning::Dqs => {
+            let mut dq = Vec::new();
+            horde::anim::dqs::palette_to_dq(palette, &mut dq);
+            horde::anim::dqs::skin_primitive_dqs(p, palette, &dq, out);
+        }
+    }
+}
+
+fn check_cases_skinned(
+    ctx: std::sync::Arc<horde::gpu::Context>,
+    rel: &str,
+    model: &Model,
+    cases: &[Case],
+    min_chunks: u32,
+    mode: Skinning,
+) {
+    let rel = &format!("{rel} ({})", mode.name());
     let (lo, hi) = posed_bounds(model, Some(0), 0.0);
     let diag = (hi - lo).length();
     let tol_pos = 1e-4 * diag;
     let n = cases.len() as u32;
     {
-        let mut r = Renderer::new(&ctx, model, n, 64, 64).expect("renderer");
+        let spec = CharacterSpec { model, instances: n, skinning: mode };
+        let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).expect("renderer");
         let chunks = r.chunk_plan(0).chunks();
         assert!(chunks >= min_chunks, "{rel}: {n} instances in {chunks} chunks, wanted at least {min_chunks}");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
@@ -136,7 +164,7 @@ fn check_cases_in(ctx: std::sync::Arc<horde::gpu::Context>, rel: &str, model: &M
             let mut out = horde::anim::SkinnedVertices::default();
             let mut base = i * verts;
             for (pi, p) in model.primitives.iter().enumerate() {
-                horde::anim::skin_primitive(p, &pose_palette, &mut out);
+                oracle_skin(p, &pose_palette, mode, &mut out);
                 for v in 0..p.positions.len() {
                     let g = skinned[base + v];
                     let d = (g.position() - out.positions[v]).length();
@@ -220,6 +248,57 @@ fn gpu_matches_oracle_interpolation_test() {
 #[test]
 fn gpu_matches_oracle_builtin_humanoid() {
     check_asset("builtin:humanoid");
+}
+
+/// Write `bytes` as a .glb in a fresh temporary folder and import it.
+fn import_temp(name: &str, bytes: &[u8]) -> Model {
+    let d = std::env::temp_dir().join(format!("horde-gpu-oracle-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let path = d.join(format!("{name}.glb"));
+    std::fs::write(&path, bytes).unwrap();
+    let m = horde::asset::load(path.to_str().unwrap()).expect("import");
+    std::fs::remove_dir_all(&d).ok();
+    m
+}
+
+#[test]
+fn gpu_matches_oracle_8_influences_hand_built() {
+    // JOINTS_1/WEIGHTS_1 from a file written by hand: every vertex has 8 influences, so every
+    // vertex takes the skin pass's wide path (influences 4-7 in the extra records).
+    let model = import_temp("chain8", &common::eight_influence_glb());
+    let p = &model.primitives[0];
+    assert_eq!(p.influences(), 8, "every vertex of the strip has 8 non-zero weights");
+    let joints: std::collections::BTreeSet<u16> = p.joints.iter().flatten().copied().collect();
+    assert_eq!(joints.len(), common::CHAIN_JOINTS, "both sets' joints are used");
+    let cases = cases(&model);
+    check_cases("chain8", &model, &cases);
+    check_cases_skinned(common::context(), "chain8", &model, &cases, 1, Skinning::Dqs);
+}
+
+#[test]
+fn gpu_matches_oracle_builtin_8_influences_exported() {
+    // The built-in's 8-influence variant, through horde's exporter and importer (what
+    // `export-builtin --influences 8` writes): vertices with more and with fewer than 4
+    // influences side by side, at every test time of every clip.
+    let built = horde::asset::builtin::build_humanoid_with(8);
+    let model = import_temp("humanoid8", &horde::asset::export::to_glb_bytes(&built));
+    let p = &model.primitives[0];
+    let wide = p.weights.iter().filter(|w| w[4..].iter().any(|&x| x > 0.0)).count();
+    assert!(p.influences() > 4 && wide > 100 && wide < p.positions.len() / 2, "{} influences, {wide} wide vertices", p.influences());
+    // Renormalised on import, so equal to a few ulps.
+    let worst = p.weights.iter().flatten().zip(built.primitives[0].weights.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    assert!(worst < 1e-6, "the weights survive the glTF round trip (worst {worst})");
+    let cases = cases(&model);
+    check_cases("humanoid8", &model, &cases);
+    check_cases_skinned(common::context(), "humanoid8", &model, &cases, 1, Skinning::Dqs);
+}
+
+#[test]
+fn gpu_dqs_blend_and_ik_match_oracle_builtin_humanoid() {
+    let model = load("builtin:humanoid");
+    let mut cases = blend_cases(&model);
+    cases.extend(ik_cases(&model));
+    check_cases_skinned(common::context(), "builtin:humanoid (blends, IK)", &model, &cases, 1, Skinning::Dqs);
 }
 
 /// Blended layers: pairs and triples of clips at assorted weights and times, a zero-weight

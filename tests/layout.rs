@@ -91,6 +91,11 @@ fn skin_vertex_matches_wgsl() {
 }
 
 #[test]
+fn extra_influences_match_wgsl() {
+    check("ExtraInfluences", host_layout!(ExtraInfluencesGpu { w3, joints45, joints67, w4, w5, w6, w7, _pad }));
+}
+
+#[test]
 fn skinned_vertex_matches_wgsl() {
     check("SkinnedVertex", host_layout!(SkinnedVertexGpu { px, py, pz, normal, tangent }));
 }

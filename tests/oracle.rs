@@ -862,8 +862,8 @@ fn shin_vertex(joints: [u16; 4], weights: [f32; 4]) -> Primitive {
         normals: vec![Vec3::X],
         tangents: vec![Vec4::new(0.0, 1.0, 0.0, -1.0)],
         uvs: vec![glam::Vec2::ZERO],
-        joints: vec![joints],
-        weights: vec![weights],
+        joints: vec![horde::asset::joints4(joints)],
+        weights: vec![horde::asset::weights4(weights)],
         indices: vec![],
         ..Default::default()
     }
@@ -915,7 +915,7 @@ fn blend_matrix_is_the_weighted_sum_and_skips_zero_weights() {
     // Weights 0.25 on palette[0] = 4 I and 0.75 on palette[1] = 8 I: 1 I + 6 I = 7 I.
     // Joint index 9 has weight 0: it must not be read (it is out of range).
     let pal = [Mat4::IDENTITY * 4.0, Mat4::IDENTITY * 8.0];
-    let m = blend_matrix(&pal, [0, 1, 9, 9], [0.25, 0.75, 0.0, 0.0]);
+    let m = blend_matrix(&pal, horde::asset::joints4([0, 1, 9, 9]), horde::asset::weights4([0.25, 0.75, 0.0, 0.0]));
     close_mat("7 I", m, Mat4::IDENTITY * 7.0, EXACT);
 }
 

@@ -5,6 +5,7 @@
 //! allocated per call.
 
 pub mod blend;
+pub mod dqs;
 pub mod fk;
 pub mod ik;
 pub mod quat;

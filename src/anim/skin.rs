@@ -1,6 +1,6 @@
 //! Linear blend skinning of positions, normals and tangents. Mirrors shaders/skin.wgsl.
 
-use crate::asset::Primitive;
+use crate::asset::{Joints, Primitive, Weights, MAX_INFLUENCES};
 use glam::{Mat3, Mat4, Vec3, Vec4};
 
 /// Output of skinning one primitive: world-space positions, unit normals, unit tangents
@@ -12,10 +12,11 @@ pub struct SkinnedVertices {
     pub tangents: Vec<Vec4>,
 }
 
-/// The blended matrix of one vertex: sum of weight * palette[joint].
-pub fn blend_matrix(palette: &[Mat4], joints: [u16; 4], weights: [f32; 4]) -> Mat4 {
+/// The blended matrix of one vertex: sum of weight * palette[joint] over its (up to 8)
+/// influences, in slot order (the skin pass's order: slots 0-3, then 4-7 when present).
+pub fn blend_matrix(palette: &[Mat4], joints: Joints, weights: Weights) -> Mat4 {
     let mut m = Mat4::ZERO;
-    for k in 0..4 {
+    for k in 0..MAX_INFLUENCES {
         if weights[k] != 0.0 {
             m += palette[joints[k] as usize] * weights[k];
         }

@@ -51,12 +51,19 @@ pub fn build(name: &str) -> Option<Model> {
 
 /// The procedural humanoid: 22 joints, one skinned primitive, a 256x256 texture, 3 clips.
 pub fn build_humanoid() -> Model {
+    build_humanoid_with(4)
+}
+
+/// The humanoid with 4 influences per vertex (what [`build_humanoid`] gives), or with up to 8:
+/// the 8-influence variant (`export-builtin --influences 8`, a test asset for JOINTS_1)
+/// blends smoother weights over the nearby bones at the shoulders and hips.
+pub fn build_humanoid_with(influences: usize) -> Model {
     let skeleton = skeleton();
-    let mut prim = mesh();
+    let mut prim = mesh(influences > 4);
     super::tangents::generate(&mut prim);
     let clips = vec![idle_clip(), gait_clip("walk", &WALK), gait_clip("run", &RUN)];
     Model {
-        source: "builtin:humanoid".into(),
+        source: if influences > 4 { "builtin:humanoid-8" } else { "builtin:humanoid" }.into(),
         skeleton,
         clips,
         primitives: vec![prim],
@@ -309,7 +316,7 @@ fn welded_triangles(n: usize, s: usize) -> Vec<[usize; 3]> {
 
 /// Up to 4 (joint, weight) pairs for a point `t` metres along the piece's axis: weight passes
 /// from one joint to the next over each boundary with a smoothstep; sums to 1.
-fn chain_weights(p: &Piece, t: f32) -> ([u16; 4], [f32; 4]) {
+fn chain_weights(p: &Piece, t: f32) -> Vec<(u16, f32)> {
     let mut w: Vec<(usize, f32)> = vec![(p.first, 1.0)];
     for &(j, b, h) in &p.chain {
         let x = ((t - (b - h)) / (2.0 * h)).clamp(0.0, 1.0);
@@ -321,22 +328,68 @@ fn chain_weights(p: &Piece, t: f32) -> ([u16; 4], [f32; 4]) {
     w.sort_by(|x, y| y.1.total_cmp(&x.1));
     w.truncate(4);
     let sum: f32 = w.iter().map(|e| e.1).sum();
-    let (mut jo, mut we) = ([0u16; 4], [0f32; 4]);
-    for (k, e) in w.iter().enumerate() {
-        jo[k] = e.0 as u16;
-        we[k] = e.1 / sum;
+    w.iter().map(|e| (e.0 as u16, e.1 / sum)).collect()
+}
+
+/// Radius (m) around the shoulder and hip joints within which the 8-influence variant
+/// smooths its weights, and the spread (m) of the spatial falloff over bones.
+const SMOOTH_ZONE_M: f32 = 0.18;
+const SMOOTH_SPREAD_M: f32 = 0.09;
+
+/// Distance from `p` to joint `j`'s bone (joint to its first child; a point for leaves).
+fn bone_distance(defs: &[(String, Option<usize>, Vec3)], j: usize, p: Vec3) -> f32 {
+    let a = defs[j].2;
+    let Some(c) = defs.iter().position(|d| d.1 == Some(j)) else { return (p - a).length() };
+    let ab = defs[c].2 - a;
+    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+    (p - (a + ab * t)).length()
+}
+
+/// The 8-influence variant's weights at `p`: near a shoulder or hip, the chain weights mixed
+/// with a Gaussian falloff over the distance to every bone but the root's (up to 0.6 of the
+/// weight at the joint, fading to none at [`SMOOTH_ZONE_M`]); elsewhere the chain weights.
+fn smooth_weights(defs: &[(String, Option<usize>, Vec3)], p: Vec3, chain: &[(u16, f32)]) -> Vec<(u16, f32)> {
+    let zone = [arm(0, 1), arm(1, 1), leg(0, 0), leg(1, 0)]
+        .iter()
+        .map(|&j| (1.0 - (p - defs[j].2).length() / SMOOTH_ZONE_M).max(0.0))
+        .fold(0.0f32, f32::max);
+    if zone <= 0.0 {
+        return chain.to_vec();
     }
-    (jo, we)
+    let alpha = 0.6 * zone * zone;
+    let mut g: Vec<(u16, f32)> = (1..defs.len())
+        .map(|j| (j as u16, (-(bone_distance(defs, j, p) / SMOOTH_SPREAD_M).powi(2)).exp()))
+        .filter(|e| e.1 > 0.002)
+        .collect();
+    let gsum: f32 = g.iter().map(|e| e.1).sum();
+    if gsum <= 0.0 {
+        return chain.to_vec();
+    }
+    g.iter_mut().for_each(|e| e.1 *= alpha / gsum);
+    for &(j, w) in chain {
+        match g.iter_mut().find(|e| e.0 == j) {
+            Some(e) => e.1 += (1.0 - alpha) * w,
+            None => g.push((j, (1.0 - alpha) * w)),
+        }
+    }
+    g.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+    g.truncate(crate::asset::MAX_INFLUENCES);
+    let sum: f32 = g.iter().map(|e| e.1).sum();
+    g.iter().map(|e| (e.0, e.1 / sum)).collect()
 }
 
 /// Append a piece to the primitive: seam column and poles duplicated per segment for UVs.
-fn emit(p: &Piece, prim: &mut Primitive) {
+fn emit(p: &Piece, prim: &mut Primitive, smooth: Option<&[(String, Option<usize>, Vec3)]>) {
     let (pos, nrm) = welded(p);
     let (n, s) = (p.rings.len(), p.segs);
     let base = prim.positions.len() as u32;
     let [u0, v0, u1, v1] = p.rect;
     let mut push = |w: usize, u: f32, v: f32| {
-        let (j, wt) = chain_weights(p, (pos[w] - p.a).dot(p.axis));
+        let mut pairs = chain_weights(p, (pos[w] - p.a).dot(p.axis));
+        if let Some(defs) = smooth {
+            pairs = smooth_weights(defs, pos[w], &pairs);
+        }
+        let (j, wt) = crate::asset::pack_influences(&pairs, pairs[0].0);
         prim.positions.push(pos[w]);
         prim.normals.push(nrm[w]);
         prim.uvs.push(Vec2::new(u0 + (u1 - u0) * u, v0 + (v1 - v0) * v));
@@ -537,14 +590,19 @@ fn pieces() -> Vec<Piece> {
     p
 }
 
-/// The single skinned primitive (tangents are filled by the caller).
-fn mesh() -> Primitive {
+/// The single skinned primitive (tangents are filled by the caller); `smooth`: the
+/// 8-influence variant's weights.
+fn mesh(smooth: bool) -> Primitive {
     let mut prim = Primitive { skinned: true, source_node: JOINT_COUNT, ..Default::default() };
+    let defs = joint_defs();
     for p in pieces() {
-        emit(&p, &mut prim);
+        emit(&p, &mut prim, smooth.then_some(&defs[..]));
     }
     prim.attributes =
         ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "TANGENT (generated)"].map(String::from).to_vec();
+    if smooth {
+        prim.attributes.splice(5..5, ["JOINTS_1", "WEIGHTS_1"].map(String::from));
+    }
     prim
 }
 

@@ -47,7 +47,7 @@ pub fn build_humanoid_high() -> Model {
 }
 
 /// One output vertex: position, normal, tangent, uv, joints, weights.
-type Vertex = (Vec3, Vec3, Vec4, Vec2, [u16; 4], [f32; 4]);
+type Vertex = (Vec3, Vec3, Vec4, Vec2, crate::asset::Joints, crate::asset::Weights);
 
 /// Per-triangle piece ids `(low, high)` of `builtin:humanoid` and `builtin:humanoid-high`
 /// (the index of the body piece each triangle belongs to), for the baker's part matching.
@@ -347,7 +347,7 @@ fn subdivide(low: &Primitive, atlas: &[([f32; 4], Paint, usize)], k: usize) -> P
 
 /// Skin weights at a position: the low corner weights of the position's representative grid
 /// point blended barycentrically, merged per joint, top 4 (ties by joint), renormalised.
-fn blend_weights(low: &Primitive, c: [usize; 3], b: [f32; 3]) -> ([u16; 4], [f32; 4]) {
+fn blend_weights(low: &Primitive, c: [usize; 3], b: [f32; 3]) -> (crate::asset::Joints, crate::asset::Weights) {
     let mut acc: Vec<(u16, f32)> = Vec::with_capacity(12);
     for q in 0..3 {
         if b[q] == 0.0 {
@@ -371,13 +371,13 @@ fn blend_weights(low: &Primitive, c: [usize; 3], b: [f32; 3]) -> ([u16; 4], [f32
     if sum <= 0.0 {
         we[0] = 1.0;
         jo[0] = low.joints[c[0]][0];
-        return (jo, we);
+        return (crate::asset::joints4(jo), crate::asset::weights4(we));
     }
     for (s, e) in acc.iter().enumerate() {
         jo[s] = e.0;
         we[s] = e.1 / sum;
     }
-    (jo, we)
+    (crate::asset::joints4(jo), crate::asset::weights4(we))
 }
 
 /// PN-triangle position and (unit) normal at barycentric `b` of the patch over corners `p`

@@ -261,18 +261,19 @@ fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Valu
     }
     if skinned && p.joints.len() == n && p.weights.len() == n {
         let pal = &model.skeleton.palette;
-        let j: Vec<u32> = p
-            .joints
-            .iter()
-            .flatten()
-            .map(|&e| match pal.get(e as usize) {
-                Some(PaletteEntry::Joint { joint, .. }) => *joint,
-                _ => 0,
-            })
-            .collect();
-        let w: Vec<f32> = p.weights.iter().flatten().copied().collect();
-        attr.insert("JOINTS_0".into(), json!(bin.ints(&j, "VEC4", 4, false, Some(ARRAY_BUFFER))));
-        attr.insert("WEIGHTS_0".into(), json!(bin.floats(&w, "VEC4", 4, Some(ARRAY_BUFFER), false)));
+        let joint = |e: u16| match pal.get(e as usize) {
+            Some(PaletteEntry::Joint { joint, .. }) => *joint,
+            _ => 0,
+        };
+        // JOINTS_1 / WEIGHTS_1 only when some vertex has more than 4 influences.
+        let sets = if p.influences() > 4 { 2 } else { 1 };
+        for set in 0..sets {
+            let r = 4 * set..4 * set + 4;
+            let j: Vec<u32> = p.joints.iter().flat_map(|v| v[r.clone()].iter().map(|&e| joint(e))).collect();
+            let w: Vec<f32> = p.weights.iter().flat_map(|v| v[r.clone()].iter().copied()).collect();
+            attr.insert(format!("JOINTS_{set}"), json!(bin.ints(&j, "VEC4", 4, false, Some(ARRAY_BUFFER))));
+            attr.insert(format!("WEIGHTS_{set}"), json!(bin.floats(&w, "VEC4", 4, Some(ARRAY_BUFFER), false)));
+        }
     }
     let wide = n > u16::MAX as usize;
     let idx = bin.ints(&p.indices, "SCALAR", 1, wide, Some(ELEMENT_ARRAY_BUFFER));
@@ -463,9 +464,12 @@ mod tests {
         assert_eq!(idx, p.indices);
         if p.skinned {
             let j: Vec<[u16; 4]> = r.read_joints(0).unwrap().into_u16().collect();
-            assert_eq!(j, p.joints);
             let w: Vec<[f32; 4]> = r.read_weights(0).unwrap().into_f32().collect();
-            assert_eq!(w, p.weights);
+            for v in 0..p.joints.len() {
+                assert_eq!(w[v], p.weights[v][..4]);
+                let used = (0..4).filter(|&k| w[v][k] > 0.0);
+                assert!(used.clone().all(|k| j[v][k] == p.joints[v][k]));
+            }
         }
     }
 
@@ -546,8 +550,8 @@ mod tests {
         let prim = Primitive {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
             normals: vec![Vec3::Z; 3],
-            joints: vec![[0; 4]; 3],
-            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+            joints: vec![[0; crate::asset::MAX_INFLUENCES]; 3],
+            weights: vec![crate::asset::single_weight(); 3],
             indices: vec![0, 1, 2],
             ..Default::default()
         };

@@ -7,7 +7,8 @@
 
 use super::{
     tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, Result,
-    SkelNode, Skeleton, Skin, Texture, Transform, MAX_NODES, MAX_PALETTE, MAX_VERTICES,
+    Joints, SkelNode, Skeleton, Skin, Texture, Transform, Weights, MAX_INFLUENCES, MAX_NODES, MAX_PALETTE,
+    MAX_VERTICES,
 };
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
@@ -417,8 +418,8 @@ impl<'a> Ctx<'a> {
         match bind {
             Binding::Skin { base, joints } => self.read_skin(prim, &label, base, joints, &mut p)?,
             Binding::Rigid(e) => {
-                p.joints = vec![[e; 4]; p.positions.len()];
-                p.weights = vec![[1.0, 0.0, 0.0, 0.0]; p.positions.len()];
+                p.joints = vec![[e; MAX_INFLUENCES]; p.positions.len()];
+                p.weights = vec![crate::asset::single_weight(); p.positions.len()];
             }
         }
         self.read_tangents(prim, &label, normals_from_file, has_uvs, &mut p)?;
@@ -540,8 +541,9 @@ impl<'a> Ctx<'a> {
     }
 }
 
-/// One vertex's file joints and weights as palette indices and weights summing to 1.
-fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Result<([u16; 4], [f32; 4]), String> {
+/// One vertex's file joints and weights (4 or 8 of each) as palette indices and weights
+/// summing to 1, in [`crate::asset::pack_influences`] order.
+fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Result<(Joints, Weights), String> {
     if w.iter().any(|&x| x < 0.0) {
         return Err("has a negative weight".into());
     }
@@ -549,22 +551,21 @@ fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Re
     if !sum.is_finite() {
         return Err("has weights too large to normalise".into());
     }
-    let mut wv = [1.0, 0.0, 0.0, 0.0];
-    if sum > 0.0 {
-        wv = [w[0] / sum, w[1] / sum, w[2] / sum, w[3] / sum];
+    if sum <= 0.0 {
+        // glTF 2.0 (3.7.3.3): the weights of a vertex must sum to 1; an all-zero vertex
+        // belongs to no joint, and guessing one would hide the exporter's bug.
+        return Err("has weights that sum to zero (it belongs to no joint)".into());
     }
-    let mut jv = [base; 4];
-    for k in 0..4 {
+    let mut pairs = [(0u16, 0f32); MAX_INFLUENCES];
+    for k in 0..j.len() {
         // Out of range is an error even at weight 0 (glTF-Validator's ACCESSOR_JOINTS_INDEX_OOB):
         // the index is still a reference into the skin's joints.
         if j[k] as usize >= count {
             return Err(format!("uses joint {} but its skin has {count} joints", j[k]));
         }
-        if wv[k] > 0.0 {
-            jv[k] = base + j[k] as u16;
-        }
+        pairs[k] = (base + j[k] as u16, w[k] / sum);
     }
-    Ok((jv, wv))
+    Ok(crate::asset::pack_influences(&pairs[..j.len()], base))
 }
 
 /// Attributes horde does not use, listed so `horde info` shows what was dropped.
@@ -572,7 +573,7 @@ fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
     use gltf::Semantic as S;
     for (sem, _) in prim.attributes() {
         let used =
-            matches!(sem, S::Positions | S::Normals | S::Tangents | S::TexCoords(0) | S::Joints(0) | S::Weights(0));
+            matches!(sem, S::Positions | S::Normals | S::Tangents | S::TexCoords(0) | S::Joints(0 | 1) | S::Weights(0 | 1));
         if !used {
             p.attributes.push(format!("{} (ignored)", sem.to_string()));
         }
@@ -600,9 +601,8 @@ pub(crate) fn generate_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3>
 }
 
 impl<'a> Ctx<'a> {
-    /// JOINTS_0 / WEIGHTS_0 into palette indices and weights summing to 1. A joint with weight
-    /// zero is never used, so an out-of-range index there is mapped to joint 0 rather than
-    /// rejected; an all-zero vertex gets weight 1 on its first joint (noted in `attributes`).
+    /// JOINTS_0 / WEIGHTS_0, and JOINTS_1 / WEIGHTS_1 when present (8 influences), into
+    /// palette indices and weights summing to 1. A vertex whose weights sum to zero is an error.
     fn read_skin(
         &self,
         prim: &gltf::Primitive<'a>,
@@ -612,27 +612,36 @@ impl<'a> Ctx<'a> {
         p: &mut Primitive,
     ) -> Result<()> {
         let n = p.positions.len();
-        let (ja, wa) = match (
-            self.attr(prim, gltf::Semantic::Joints(0), label, n)?,
-            self.attr(prim, gltf::Semantic::Weights(0), label, n)?,
-        ) {
-            (Some(j), Some(w)) => (j, w),
-            _ => return Err(self.err(format!("{label} is skinned but lacks JOINTS_0 or WEIGHTS_0"))),
-        };
-        let joints = self.uints(&ja, Dimensions::Vec4, &format!("{label} JOINTS_0"), &[DataType::U8, DataType::U16])?;
-        let weights = self.floats(&wa, Dimensions::Vec4, &format!("{label} WEIGHTS_0"), true)?;
-        p.attributes.push(format!("JOINTS_0 {}", type_name(ja.data_type())));
-        p.attributes.push(format!("WEIGHTS_0 {}", float_type_name(&wa)));
-        let mut zero = 0usize;
-        let pairs = joints.chunks_exact(4).zip(weights.chunks_exact(4));
-        for (v, (j, w)) in pairs.enumerate() {
-            zero += (w.iter().sum::<f32>() <= 0.0) as usize;
-            let (jv, wv) = bind_vertex(j, w, base, count).map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
+        let mut sets: Vec<(Vec<u32>, Vec<f32>)> = Vec::new();
+        for set in 0..2u32 {
+            let (ja, wa) = match (
+                self.attr(prim, gltf::Semantic::Joints(set), label, n)?,
+                self.attr(prim, gltf::Semantic::Weights(set), label, n)?,
+            ) {
+                (Some(j), Some(w)) => (j, w),
+                (None, None) if set == 1 => break,
+                (None, None) => return Err(self.err(format!("{label} is skinned but lacks JOINTS_0 and WEIGHTS_0"))),
+                (Some(_), None) => return Err(self.err(format!("{label} has JOINTS_{set} but no WEIGHTS_{set}"))),
+                (None, Some(_)) => return Err(self.err(format!("{label} has WEIGHTS_{set} but no JOINTS_{set}"))),
+            };
+            let joints =
+                self.uints(&ja, Dimensions::Vec4, &format!("{label} JOINTS_{set}"), &[DataType::U8, DataType::U16])?;
+            let weights = self.floats(&wa, Dimensions::Vec4, &format!("{label} WEIGHTS_{set}"), true)?;
+            p.attributes.push(format!("JOINTS_{set} {}", type_name(ja.data_type())));
+            p.attributes.push(format!("WEIGHTS_{set} {}", float_type_name(&wa)));
+            sets.push((joints, weights));
+        }
+        let (mut j, mut w) = (Vec::with_capacity(8), Vec::with_capacity(8));
+        for v in 0..n {
+            j.clear();
+            w.clear();
+            for (js, ws) in &sets {
+                j.extend_from_slice(&js[4 * v..4 * v + 4]);
+                w.extend_from_slice(&ws[4 * v..4 * v + 4]);
+            }
+            let (jv, wv) = bind_vertex(&j, &w, base, count).map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
             p.joints.push(jv);
             p.weights.push(wv);
-        }
-        if zero > 0 {
-            p.attributes.push(format!("{zero} vertices with all-zero weights (bound to their first joint)"));
         }
         Ok(())
     }

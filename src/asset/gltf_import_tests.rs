@@ -131,7 +131,7 @@ fn morph_cube_is_rigid_and_notes_targets() {
     assert_eq!(m.skeleton.palette, [PaletteEntry::Rigid { node: p.joints[0][0] as u32 }]);
     assert!(p.attributes.iter().any(|a| a == "2 morph targets (ignored)"), "{:?}", p.attributes);
     assert!(p.attributes.iter().any(|a| a == "TANGENT"));
-    assert!(p.weights.iter().all(|w| *w == [1.0, 0.0, 0.0, 0.0]));
+    assert!(p.weights.iter().all(|w| *w == crate::asset::single_weight()));
     // The only channel animates morph weights: skipped, but the clip keeps its length.
     assert_eq!(clip_names(&m), [Some("Square")]);
     assert!(m.clips[0].channels.is_empty() && approx(m.clips[0].duration, 4.2));

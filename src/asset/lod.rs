@@ -166,10 +166,10 @@ struct Welded {
 struct Key {
     position: [u32; 3],
     uv: [u32; 2],
-    weights: [u32; 4],
+    weights: [u32; 8],
     normal: [u32; 3],
     tangent: [u32; 4],
-    joints: [u16; 4],
+    joints: [u16; 8],
 }
 
 /// Float bits with -0.0 folded onto +0.0.
@@ -744,8 +744,8 @@ mod tests {
                     std::cmp::Ordering::Equal => [0.5, 0.5, 0.0, 0.0],
                     std::cmp::Ordering::Greater => [0.0, 1.0, 0.0, 0.0],
                 };
-                prim.joints.push([0, 1, 0, 0]);
-                prim.weights.push(w);
+                prim.joints.push(crate::asset::joints4([0, 1, 0, 0]));
+                prim.weights.push(crate::asset::weights4(w));
             }
         }
         for y in 0..n - 1 {

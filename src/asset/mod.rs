@@ -24,6 +24,44 @@ pub const MAX_NODES: usize = 256;
 pub const MAX_PALETTE: usize = 256;
 /// Vertices per model (all primitives together).
 pub const MAX_VERTICES: usize = 1 << 22;
+/// Skin influences per vertex: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
+pub const MAX_INFLUENCES: usize = 8;
+
+/// One vertex's palette indices; unused slots (weight 0) repeat a valid index.
+pub type Joints = [u16; MAX_INFLUENCES];
+/// One vertex's weights, summing to 1, non-zero ones first and in decreasing order.
+pub type Weights = [f32; MAX_INFLUENCES];
+
+/// Four joints widened to [`Joints`] (the rest repeat the first).
+pub const fn joints4(j: [u16; 4]) -> Joints {
+    [j[0], j[1], j[2], j[3], j[0], j[0], j[0], j[0]]
+}
+
+/// Four weights widened to [`Weights`] (the rest zero).
+pub const fn weights4(w: [f32; 4]) -> Weights {
+    [w[0], w[1], w[2], w[3], 0.0, 0.0, 0.0, 0.0]
+}
+
+/// All weight on the first influence (a rigidly bound vertex).
+pub const fn single_weight() -> Weights {
+    let mut w = [0.0; MAX_INFLUENCES];
+    w[0] = 1.0;
+    w
+}
+
+/// A vertex's influences from up to 8 (joint, weight) pairs: non-zero weights first, largest
+/// first (stable), the rest zero on `fill`'s joint. The 4 largest are then the 4 first, so a
+/// vertex with at most 4 takes the skin pass's short path whichever set its weights came from.
+pub fn pack_influences(pairs: &[(u16, f32)], fill: u16) -> (Joints, Weights) {
+    let mut v: Vec<(u16, f32)> = pairs.iter().copied().filter(|p| p.1 > 0.0).collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (mut j, mut w) = ([fill; MAX_INFLUENCES], [0.0; MAX_INFLUENCES]);
+    for (k, &(jk, wk)) in v.iter().take(MAX_INFLUENCES).enumerate() {
+        j[k] = jk;
+        w[k] = wk;
+    }
+    (j, w)
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum AssetError {
@@ -190,10 +228,10 @@ pub struct Primitive {
     /// Unit tangents with handedness in w (+1 or -1).
     pub tangents: Vec<Vec4>,
     pub uvs: Vec<Vec2>,
-    /// Palette indices, 4 per vertex.
-    pub joints: Vec<[u16; 4]>,
-    /// Weights, summing to 1.
-    pub weights: Vec<[f32; 4]>,
+    /// Palette indices, [`MAX_INFLUENCES`] per vertex (see [`pack_influences`] for the order).
+    pub joints: Vec<Joints>,
+    /// Weights, summing to 1, non-zero ones first.
+    pub weights: Vec<Weights>,
     /// Triangle list, indices into this primitive's vertices.
     pub indices: Vec<u32>,
     pub material: usize,
@@ -206,6 +244,11 @@ pub struct Primitive {
 }
 
 impl Primitive {
+    /// The most non-zero influences any vertex has (0 for an empty primitive).
+    pub fn influences(&self) -> usize {
+        self.weights.iter().map(|w| w.iter().filter(|&&x| x != 0.0).count()).max().unwrap_or(0)
+    }
+
     /// How many of the vertices are the file's own (the first ones, in the file's order).
     pub fn file_vertex_count(&self) -> usize {
         if self.file_vertex.is_empty() {

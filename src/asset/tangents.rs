@@ -246,8 +246,8 @@ mod tests {
         Primitive {
             normals: vec![Vec3::Z; 4],
             uvs: uvs.to_vec(),
-            joints: vec![[0; 4]; 4],
-            weights: vec![[1.0, 0.0, 0.0, 0.0]; 4],
+            joints: vec![[0; crate::asset::MAX_INFLUENCES]; 4],
+            weights: vec![crate::asset::single_weight(); 4],
             indices: vec![0, 1, 2, 0, 2, 3],
             positions,
             ..Default::default()

@@ -36,8 +36,8 @@ fn prim(pos: Vec<Vec3>, nrm: Vec<Vec3>, uvs: Vec<Vec2>, indices: Vec<u32>) -> Pr
         normals: nrm,
         uvs,
         indices,
-        joints: vec![[0; 4]; n],
-        weights: vec![[1.0, 0.0, 0.0, 0.0]; n],
+        joints: vec![[0; crate::asset::MAX_INFLUENCES]; n],
+        weights: vec![crate::asset::single_weight(); n],
         ..Default::default()
     };
     tangents::generate(&mut p);

@@ -10,7 +10,8 @@
 //! no range ever straddles two buffers. Chunks are as few as the limits allow and equal in
 //! size; a crowd that fits in one buffer is one chunk, as before.
 
-use super::{CullOptions, FRAMES_IN_FLIGHT};
+use super::{CharacterSpec, CullOptions, FRAMES_IN_FLIGHT};
+use crate::passes::dqs::Skinning;
 use crate::asset::Model;
 use crate::gpu::{GpuError, Result};
 use crate::passes::types::{IkInstanceGpu, InstanceGpu, SkinnedVertexGpu, VisibleGpu};
@@ -119,22 +120,22 @@ pub(super) fn chunk_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u
 /// before anything is allocated so that a scene that does not fit fails with a clear message.
 /// `limit`: the largest storage buffer ([`crate::gpu::DeviceLimits::storage_buffer_bytes`]).
 /// The character data is estimated from LOD0 (LOD1..3 add about a third).
-pub fn estimate_memory(
-    chars: &[(&Model, u32)],
-    width: u32,
-    height: u32,
-    opts: &CullOptions,
-    limit: u64,
-) -> Result<MemoryUse> {
+pub fn estimate_memory<'a, C>(chars: &[C], width: u32, height: u32, opts: &CullOptions, limit: u64) -> Result<MemoryUse>
+where
+    for<'c> &'c C: Into<CharacterSpec<'a>>,
+{
     let slots = FRAMES_IN_FLIGHT as u64;
     let mut m = MemoryUse { targets: width as u64 * height as u64 * (8 + 4 * slots), ..Default::default() };
-    for (model, n) in chars {
-        let plan = ChunkPlan::new(model, *n, opts, limit)?;
+    for c in chars {
+        let spec: CharacterSpec = c.into();
+        let (model, n) = (spec.model, spec.instances);
+        let dq = spec.skinning == Skinning::Dqs;
+        let plan = ChunkPlan::new(model, n, opts, limit)?;
         let (nodes, pal, verts) =
             (model.skeleton.nodes.len() as u64, model.skeleton.palette.len() as u64, model.vertex_count() as u64);
         for j in 0..plan.chunks() {
             let (inst, locals, globals, palette, cull) = chunk_sizes(nodes, pal, plan.chunk_len(j) as u64);
-            m.per_frame += inst * slots + locals + globals + palette + cull;
+            m.per_frame += inst * slots + locals + globals + palette * if dq { 2 } else { 1 } + cull;
             m.skinned_vertices += plan.pool_vertices * size_of::<SkinnedVertexGpu>() as u64;
         }
         m.per_frame += plan.ik_capacity as u64 * size_of::<IkInstanceGpu>() as u64 * slots;

@@ -23,14 +23,17 @@
 mod chunks;
 mod readback;
 mod record;
+mod spec;
 
 pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
+pub use spec::CharacterSpec;
 pub use readback::InstanceReadback;
 
 use crate::asset::Model;
 use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps, VkContext};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
+use crate::passes::dqs::{DqPass, Skinning};
 use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::sample::SamplePass;
@@ -129,7 +132,11 @@ struct Character {
     /// Its chunks: `batches[first_batch..first_batch + plan.chunks()]`.
     first_batch: usize,
     material_sets: Vec<vk::DescriptorSet>,
+    skinning: Skinning,
 }
+
+/// Descriptor sets per batch and slot.
+const SETS: usize = 6;
 
 /// One chunk of one character's instances (all of them when they fit the device's limits):
 /// its shared intermediates and its descriptor sets. See [`chunks`].
@@ -144,9 +151,11 @@ struct Batch {
     locals: Buffer,
     globals: Buffer,
     palette: Buffer,
+    /// DQS crowds: the palette as dual quaternions (shaders/dq.wgsl), same size as `palette`.
+    palette_dq: Option<Buffer>,
     skinned: Buffer,
-    /// Per slot: cull, sample, fk, skin, draw sets.
-    sets: Vec<[vk::DescriptorSet; 5]>,
+    /// Per slot: cull, sample, fk, skin, draw sets, and the dq set (null for LBS crowds).
+    sets: Vec<[vk::DescriptorSet; SETS]>,
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
     palette_override: Option<Buffer>,
@@ -197,6 +206,7 @@ pub struct Renderer {
     cull: CullPass,
     sample: SamplePass,
     fk: FkPass,
+    dq: DqPass,
     skin: SkinPass,
     draw: DrawPass,
     terrain: Option<TerrainPass>,
@@ -217,7 +227,15 @@ pub struct Renderer {
 
 impl Batch {
     /// Chunk `j` of character `c`, whose static data is `ch`.
-    fn new(ctx: &Arc<Context>, model: &Model, ch: &GpuCharacter, c: usize, plan: &ChunkPlan, j: u32) -> Result<Batch> {
+    fn new(
+        ctx: &Arc<Context>,
+        spec: &CharacterSpec,
+        ch: &GpuCharacter,
+        c: usize,
+        plan: &ChunkPlan,
+        j: u32,
+    ) -> Result<Batch> {
+        let model = spec.model;
         let n = plan.chunk_len(j);
         let (nodes, pal) = (ch.node_count as u64, ch.palette_count as u64);
         let (_, locals, globals, palette, _) = chunks::chunk_sizes(nodes, pal, n as u64);
@@ -235,6 +253,10 @@ impl Batch {
             locals: gpu("local poses", locals)?,
             globals: gpu("model matrices", globals)?,
             palette: gpu("skinning palettes", palette)?,
+            palette_dq: match spec.skinning {
+                Skinning::Dqs => Some(gpu("dual-quaternion palettes", palette)?),
+                Skinning::Lbs => None,
+            },
             skinned: gpu("skinned-vertex pool", skinned)?,
             sets: Vec::new(),
             palette_override: None,
@@ -256,7 +278,7 @@ fn host_buffer(
 fn new_slot(
     ctx: &Arc<Context>,
     i: usize,
-    chars: &[(&Model, u32)],
+    chars: &[CharacterSpec],
     characters: &[Character],
     batches: &[Batch],
     extent: vk::Extent2D,
@@ -264,7 +286,8 @@ fn new_slot(
     let (cpu, uniform, storage) =
         (MemoryLocation::CpuToGpu, vk::BufferUsageFlags::UNIFORM_BUFFER, vk::BufferUsageFlags::STORAGE_BUFFER);
     let mut ik = Vec::new();
-    for ((m, _), c) in chars.iter().zip(characters) {
+    for (spec, c) in chars.iter().zip(characters) {
+        let m = spec.model;
         let bytes = c.plan.ik_capacity as u64 * std::mem::size_of::<IkInstanceGpu>() as u64;
         let mut b = host_buffer(ctx, format!("{}: IK overrides [{i}]", m.source), bytes, storage, cpu)?;
         b.mapped_mut().fill(0);
@@ -275,8 +298,8 @@ fn new_slot(
     for b in batches {
         let c = &characters[b.character];
         let name = match c.plan.chunks() {
-            1 => chars[b.character].0.source.clone(),
-            _ => format!("{} chunk {}", chars[b.character].0.source, b.first / c.plan.per_chunk),
+            1 => chars[b.character].model.source.clone(),
+            _ => format!("{} chunk {}", chars[b.character].model.source, b.first / c.plan.per_chunk),
         };
         frames.push(host_buffer(
             ctx,
@@ -322,28 +345,39 @@ impl Renderer {
         Self::with_characters(ctx, &[(model, max_instances.max(1))], width, height, CullOptions::off())
     }
 
-    /// A renderer for several character types, each with its instance capacity.
-    pub fn with_characters(
+    /// A renderer for several character types, each with its instance capacity (and, for a
+    /// [`CharacterSpec`], its skinning).
+    pub fn with_characters<'a, C>(
         ctx: &Arc<Context>,
-        chars: &[(&Model, u32)],
+        chars: &[C],
         width: u32,
         height: u32,
         options: CullOptions,
-    ) -> Result<Renderer> {
-        let chars: Vec<(&Model, u32)> = chars.iter().map(|(m, n)| (*m, (*n).max(1))).collect();
+    ) -> Result<Renderer>
+    where
+        for<'c> &'c C: Into<CharacterSpec<'a>>,
+    {
+        let chars: Vec<CharacterSpec> = chars
+            .iter()
+            .map(|c| {
+                let s: CharacterSpec = c.into();
+                CharacterSpec { instances: s.instances.max(1), ..s }
+            })
+            .collect();
         let extent = vk::Extent2D { width, height };
         let limit = ctx.device_limits.storage_buffer_bytes();
         let mut characters = Vec::new();
         let mut batches = Vec::new();
-        for (c, (m, n)) in chars.iter().enumerate() {
-            let plan = ChunkPlan::new(m, *n, &options, limit)?;
+        for (c, spec) in chars.iter().enumerate() {
+            let m = spec.model;
+            let plan = ChunkPlan::new(m, spec.instances, &options, limit)?;
             let gpu = Arc::new(GpuCharacter::new(ctx, m)?);
             check_static_limits(ctx, m, &gpu)?;
             let first_batch = batches.len();
             for j in 0..plan.chunks() {
-                batches.push(Batch::new(ctx, m, &gpu, c, &plan, j)?);
+                batches.push(Batch::new(ctx, spec, &gpu, c, &plan, j)?);
             }
-            characters.push(Character { gpu, plan, first_batch, material_sets: Vec::new() });
+            characters.push(Character { gpu, plan, first_batch, material_sets: Vec::new(), skinning: spec.skinning });
         }
         let slots = (0..FRAMES_IN_FLIGHT)
             .map(|i| new_slot(ctx, i, &chars, &characters, &batches, extent))
@@ -363,6 +397,7 @@ impl Renderer {
         let cull = CullPass::new(ctx, sets_per)?;
         let (sample, fk, skin) =
             (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
+        let dq = DqPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
         for (bi, b) in batches.iter_mut().enumerate() {
             let ch = &characters[b.character].gpu;
@@ -377,19 +412,25 @@ impl Renderer {
                     cull: &b.cull,
                     ik: &s.ik[b.character],
                 };
+                let dq_set = match &b.palette_dq {
+                    Some(pdq) => dq.bind(ctx, frame, &b.palette, pdq, &b.cull)?,
+                    None => vk::DescriptorSet::null(),
+                };
+                let pdq = b.palette_dq.as_ref().unwrap_or(&b.palette);
                 b.sets.push([
                     cull.bind(ctx, frame, inst, &b.cull)?,
                     sample.bind(ctx, frame, inst, ch, &b.locals, &b.cull)?,
                     fk.bind(ctx, &fb, ch)?,
-                    skin.bind(ctx, frame, &b.palette, ch, &b.skinned, &b.cull)?,
+                    skin.bind(ctx, frame, &b.palette, pdq, ch, &b.skinned, &b.cull)?,
                     draw.bind_frame(frame, &b.skinned, ch, inst, &b.cull)?,
+                    dq_set,
                 ]);
             }
         }
         for c in &mut characters {
             c.material_sets = draw.bind_materials(&c.gpu)?;
         }
-        let mut memory = estimate_memory(&chars, width, height, &options, limit)?;
+        let mut memory = estimate_memory::<CharacterSpec>(&chars, width, height, &options, limit)?;
         memory.character = characters.iter().map(|c| c.gpu.bytes).sum();
         let r = Renderer {
             ctx: ctx.clone(),
@@ -398,6 +439,7 @@ impl Renderer {
             cull,
             sample,
             fk,
+            dq,
             skin,
             draw,
             terrain: None,
@@ -438,7 +480,7 @@ impl Renderer {
 
     /// Descriptor sets this renderer holds (allocated once, at creation).
     pub fn descriptor_sets(&self) -> usize {
-        self.batches.iter().map(|b| b.sets.len() * 5).sum::<usize>()
+        self.batches.iter().map(|b| b.sets.iter().flatten().filter(|s| **s != vk::DescriptorSet::null()).count()).sum::<usize>()
             + self.characters.iter().map(|c| c.material_sets.len()).sum::<usize>()
     }
 

@@ -7,6 +7,7 @@ use crate::gpu::image::barrier;
 use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{Context, Image, Result, VkContext};
 use crate::passes::draw::{begin_rendering, end_rendering, COLOR_FORMAT, DEPTH_FORMAT};
+use crate::passes::character::LOD_LEVELS;
 use crate::passes::types::COUNTERS;
 use ash::vk;
 
@@ -138,8 +139,18 @@ impl Renderer {
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
+        // DQS crowds: palettes to dual quaternions first (timed with the skin stage).
+        let mut dq = false;
+        for batch in self.batches.iter().filter(|b| b.palette_dq.is_some()) {
+            self.dq.record(ctx, cmd, batch.sets[k][5], &batch.cull);
+            dq = true;
+        }
+        if dq {
+            compute_to_compute(ctx, cmd);
+        }
         for batch in &self.batches {
-            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull);
+            let mode = self.characters[batch.character].skinning;
+            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, mode, 0..LOD_LEVELS);
         }
         s.timestamps.mark(cmd);
         compute_to_vertex_and_transfer(ctx, cmd);

@@ -79,7 +79,7 @@ pub fn describe(m: &Model) -> String {
             p.positions.len(),
             p.indices.len() / 3,
             p.material,
-            if p.skinned { "skinned" } else { "rigid" },
+            if p.skinned { influences(p) } else { "rigid".into() },
             p.attributes.join(", ")
         );
     }
@@ -120,6 +120,17 @@ pub fn describe(m: &Model) -> String {
     let _ = writeln!(s, "textures: {}", m.textures.len());
     for (i, t) in m.textures.iter().enumerate() {
         let _ = writeln!(s, "  {i}: {} {}x{}", t.name, t.width, t.height);
+    }
+    s
+}
+
+/// "skinned, up to N influences (M vertices with more than 4)".
+fn influences(p: &crate::asset::Primitive) -> String {
+    let wide = p.weights.iter().filter(|w| w[4..].iter().any(|&x| x != 0.0)).count();
+    let n = p.influences();
+    let mut s = format!("skinned, up to {n} influence{}", if n == 1 { "" } else { "s" });
+    if wide > 0 {
+        s += &format!(" ({wide} vertices with more than 4)");
     }
     s
 }

@@ -1,7 +1,7 @@
 //! Per-character GPU data, uploaded once: skeleton, clips, bind-pose vertices, indices,
 //! materials and textures. Read by every pass.
 
-use super::types::{oct_encode, ChannelRefGpu, MaterialGpu, SkinVertexGpu};
+use super::types::{oct_encode, ChannelRefGpu, ExtraInfluencesGpu, MaterialGpu, SkinVertexGpu, EXTRA_INFLUENCES_BIT};
 use crate::asset::{ChannelPath, Interpolation, Model};
 use crate::gpu::{Buffer, Context, Image, Result};
 use ash::vk;
@@ -40,6 +40,8 @@ pub struct GpuCharacter {
     pub palette_nodes: Buffer,
     pub inverse_bind: Buffer,
     pub vertices: Buffer,
+    /// Influences 4-7 of the vertices with more than 4 (passes::types::ExtraInfluencesGpu).
+    pub extra_influences: Buffer,
     pub attrs: Buffer,
     pub indices: Buffer,
     /// LOD0..LOD3: vertex ranges and draws.
@@ -122,6 +124,9 @@ pub struct VertexSource {
 /// All LOD levels of a character packed for the GPU.
 pub struct LodMeshes {
     pub verts: Vec<SkinVertexGpu>,
+    /// Influences 4-7 of the vertices that have more than 4 (at least one record, so the
+    /// buffer is never empty).
+    pub extra: Vec<ExtraInfluencesGpu>,
     pub attrs: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
     pub levels: Vec<LodLevel>,
@@ -129,9 +134,9 @@ pub struct LodMeshes {
     pub sources: Vec<Vec<VertexSource>>,
 }
 
-fn pack_vertex(p: &crate::asset::Primitive, i: usize) -> (SkinVertexGpu, [f32; 4]) {
+fn pack_vertex(p: &crate::asset::Primitive, i: usize, extra: &mut Vec<ExtraInfluencesGpu>) -> (SkinVertexGpu, [f32; 4]) {
     let (pos, j, w) = (p.positions[i], p.joints[i], p.weights[i]);
-    let v = SkinVertexGpu {
+    let mut v = SkinVertexGpu {
         px: pos.x,
         py: pos.y,
         pz: pos.z,
@@ -144,6 +149,21 @@ fn pack_vertex(p: &crate::asset::Primitive, i: usize) -> (SkinVertexGpu, [f32; 4
         w2: w[2],
         w3: w[3],
     };
+    if w[4..].iter().any(|&x| x != 0.0) {
+        // More than 4 influences: w3 moves to the extra record and its slot holds the index.
+        v.joints01 |= EXTRA_INFLUENCES_BIT;
+        v.w3 = f32::from_bits(extra.len() as u32);
+        extra.push(ExtraInfluencesGpu {
+            w3: w[3],
+            joints45: j[4] as u32 | (j[5] as u32) << 16,
+            joints67: j[6] as u32 | (j[7] as u32) << 16,
+            w4: w[4],
+            w5: w[5],
+            w6: w[6],
+            w7: w[7],
+            _pad: 0,
+        });
+    }
     let uv = p.uvs[i];
     (v, [uv.x, uv.y, if p.tangents[i].w < 0.0 { -1.0 } else { 1.0 }, 0.0])
 }
@@ -158,6 +178,7 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
     };
     let mut m = LodMeshes {
         verts: Vec::new(),
+        extra: Vec::new(),
         attrs: Vec::new(),
         indices: Vec::new(),
         levels: Vec::new(),
@@ -190,7 +211,7 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
             };
             let authored_level = if authored.is_some() { l as u32 } else { 0 };
             for &v in vertices {
-                let (sv, a) = pack_vertex(src, v as usize);
+                let (sv, a) = pack_vertex(src, v as usize, &mut m.extra);
                 m.verts.push(sv);
                 m.attrs.push(a);
                 sources.push(VertexSource { prim: pi as u32, vertex: v, authored_level });
@@ -208,6 +229,9 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
         level.vertex_count = base;
         m.levels.push(level);
         m.sources.push(sources);
+    }
+    if m.extra.is_empty() {
+        m.extra.push(ExtraInfluencesGpu::default());
     }
     m
 }
@@ -306,6 +330,7 @@ impl GpuCharacter {
             palette_nodes: up("palette nodes", cast_slice(&palette_nodes), STORAGE)?,
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
             vertices: up("bind-pose vertices (all LODs)", cast_slice(verts), STORAGE)?,
+            extra_influences: up("influences 4-7 (all LODs)", cast_slice(&lods.extra), STORAGE)?,
             attrs: up("vertex uv+sign (all LODs)", cast_slice(attrs), STORAGE)?,
             indices: up("indices (all LODs)", cast_slice(indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
             lods: lods.levels.clone(),
@@ -324,6 +349,7 @@ impl GpuCharacter {
             &c.palette_nodes,
             &c.inverse_bind,
             &c.vertices,
+            &c.extra_influences,
             &c.attrs,
             &c.indices,
         ]

@@ -1,9 +1,10 @@
-//! Pass 3, skin (shaders/skin.wgsl): LBS of every visible instance's vertices at its LOD into
-//! its range of the skinned-vertex pool; one indirect dispatch per LOD.
-//! Oracle: [`crate::anim::skin_primitive`].
+//! Pass 3, skin (shaders/skin.wgsl): LBS (`main`) or DQS (`main_dqs`) of every visible
+//! instance's vertices at its LOD into its range of the skinned-vertex pool; one indirect
+//! dispatch per LOD. Oracles: [`crate::anim::skin_primitive`],
+//! [`crate::anim::dqs::skin_primitive_dqs`].
 
-use super::character::LOD_LEVELS;
 use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
+use super::dqs::Skinning;
 use super::{spirv, GpuCharacter};
 use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, Layout, Pipeline};
 use crate::gpu::{Buffer, Context, Result};
@@ -13,6 +14,7 @@ use std::sync::Arc;
 pub struct SkinPass {
     layout: Layout,
     pipeline: Pipeline,
+    dqs: Pipeline,
 }
 
 impl SkinPass {
@@ -27,19 +29,25 @@ impl SkinPass {
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
             T::UNIFORM_BUFFER_DYNAMIC,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
         ];
         let layout = Layout::new(ctx, "skin", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "skin", spirv::SKIN, c"main", &layout)?;
-        Ok(SkinPass { layout, pipeline })
+        let dqs = compute_pipeline(ctx, "skin (DQS)", spirv::SKIN, c"main_dqs", &layout)?;
+        Ok(SkinPass { layout, pipeline, dqs })
     }
 
-    /// Reads: frame, palette, bind-pose vertices of every LOD, the visible and per-LOD lists.
+    /// Reads: frame, palette (and for DQS its dual quaternions; LBS binds the palette there
+    /// too and never reads it), bind-pose vertices of every LOD, the visible and per-LOD lists.
     /// Writes: skinned vertices (the pool).
+    #[allow(clippy::too_many_arguments)]
     pub fn bind(
         &self,
         ctx: &Context,
         frame: &Buffer,
         palette: &Buffer,
+        palette_dq: &Buffer,
         ch: &GpuCharacter,
         skinned: &Buffer,
         cull: &CullBuffers,
@@ -54,6 +62,8 @@ impl SkinPass {
             (4, s, &cull.visible),
             (5, s, &cull.counters),
             (6, s, &cull.lod_lists),
+            (8, s, &ch.extra_influences),
+            (9, s, palette_dq),
         ];
         write_buffers(ctx, set, &bufs);
         // The LOD parameters: one 16-byte block per LOD, selected by dynamic offset.
@@ -68,11 +78,23 @@ impl SkinPass {
         Ok(set)
     }
 
-    /// One dispatch per LOD, grids from the cull pass.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers) {
-        for l in 0..LOD_LEVELS {
+    /// One dispatch per skeletal LOD (`lods`), grids from the cull pass.
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        cull: &CullBuffers,
+        mode: Skinning,
+        lods: std::ops::Range<usize>,
+    ) {
+        let p = match mode {
+            Skinning::Lbs => &self.pipeline,
+            Skinning::Dqs => &self.dqs,
+        };
+        for l in lods {
             let off = [(l as u64 * LOD_PARAMS_STRIDE) as u32];
-            dispatch_indirect(ctx, cmd, &self.pipeline, &self.layout, set, &off, &cull.indirect, skin_args(l));
+            dispatch_indirect(ctx, cmd, p, &self.layout, set, &off, &cull.indirect, skin_args(l));
         }
     }
 }

@@ -189,6 +189,27 @@ pub struct SkinVertexGpu {
     pub w3: f32,
 }
 
+/// Bit of `SkinVertexGpu::joints01` (joint 0's high bit; palettes stay below 32,768 entries)
+/// that marks a vertex with more than 4 influences: its `w3` then holds, as bits, the index
+/// of its [`ExtraInfluencesGpu`] record, which carries w3 and influences 4-7.
+pub const EXTRA_INFLUENCES_BIT: u32 = 0x8000;
+const _: () = assert!(crate::asset::MAX_PALETTE <= EXTRA_INFLUENCES_BIT as usize);
+
+/// `ExtraInfluences` in shaders/skin.wgsl: influences 4-7 of a vertex that has more than 4,
+/// plus the w3 its vertex record lends to the index.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ExtraInfluencesGpu {
+    pub w3: f32,
+    pub joints45: u32,
+    pub joints67: u32,
+    pub w4: f32,
+    pub w5: f32,
+    pub w6: f32,
+    pub w7: f32,
+    pub _pad: u32,
+}
+
 /// `SkinnedVertex` in shaders/skin.wgsl and shaders/draw.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

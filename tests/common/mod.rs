@@ -83,3 +83,122 @@ pub fn glb_join(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     out.extend_from_slice(&bin);
     out
 }
+
+/// Joints of [`eight_influence_glb`]'s chain, spacing (m) between them, and vertex rows.
+pub const CHAIN_JOINTS: usize = 8;
+pub const CHAIN_SPACING: f32 = 0.25;
+const CHAIN_ROWS: usize = 29;
+
+/// A hand-built skinned glTF (GLB) with 8 influences per vertex: a chain of 8 joints up +Y, a
+/// two-column strip of quads along it, every vertex weighted to all 8 joints by a Gaussian of
+/// its distance to each (joints 0-3 in JOINTS_0/WEIGHTS_0, 4-7 in JOINTS_1/WEIGHTS_1, so both
+/// sets matter), and a 1 s clip bending every joint about Z (LINEAR) and twisting it about Y.
+/// Written by hand, not by horde's exporter, so that the importer's JOINTS_1 path is checked
+/// against the spec rather than against itself.
+pub fn eight_influence_glb() -> Vec<u8> {
+    use serde_json::json;
+    let mut bin: Vec<u8> = Vec::new();
+    let mut views = Vec::new();
+    let mut accessors = Vec::new();
+    let mut add = |bin: &mut Vec<u8>, bytes: &[u8], acc: serde_json::Value| -> usize {
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+        bin.extend_from_slice(bytes);
+        let mut a = acc;
+        a["bufferView"] = json!(views.len() - 1);
+        accessors.push(a);
+        accessors.len() - 1
+    };
+    let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let u16s = |v: &[u16]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let height = CHAIN_SPACING * (CHAIN_JOINTS - 1) as f32 + 0.2;
+    let (mut pos, mut j0, mut w0, mut j1, mut w1) = (vec![], vec![], vec![], vec![], vec![]);
+    for r in 0..CHAIN_ROWS {
+        let y = height * r as f32 / (CHAIN_ROWS - 1) as f32;
+        let g: Vec<f32> = (0..CHAIN_JOINTS)
+            .map(|k| {
+                let d = (y - CHAIN_SPACING * k as f32) / 0.3;
+                (-d * d).exp() + 1e-3
+            })
+            .collect();
+        let sum: f32 = g.iter().sum();
+        for x in [-0.1f32, 0.1] {
+            pos.extend_from_slice(&[x, y, 0.0]);
+            j0.extend_from_slice(&[0u16, 1, 2, 3]);
+            j1.extend_from_slice(&[4u16, 5, 6, 7]);
+            w0.extend(g[..4].iter().map(|w| w / sum));
+            w1.extend(g[4..].iter().map(|w| w / sum));
+        }
+    }
+    let n = pos.len() / 3;
+    let mut idx: Vec<u16> = Vec::new();
+    for r in 0..CHAIN_ROWS as u16 - 1 {
+        let (a, b, c, d) = (2 * r, 2 * r + 1, 2 * r + 2, 2 * r + 3);
+        idx.extend_from_slice(&[a, b, d, a, d, c]);
+    }
+    let p_acc = add(
+        &mut bin,
+        &f32s(&pos),
+        json!({"componentType": 5126, "count": n, "type": "VEC3", "min": [-0.1, 0.0, 0.0], "max": [0.1, height, 0.0]}),
+    );
+    let j0_acc = add(&mut bin, &u16s(&j0), json!({"componentType": 5123, "count": n, "type": "VEC4"}));
+    let w0_acc = add(&mut bin, &f32s(&w0), json!({"componentType": 5126, "count": n, "type": "VEC4"}));
+    let j1_acc = add(&mut bin, &u16s(&j1), json!({"componentType": 5123, "count": n, "type": "VEC4"}));
+    let w1_acc = add(&mut bin, &f32s(&w1), json!({"componentType": 5126, "count": n, "type": "VEC4"}));
+    let i_acc = add(&mut bin, &u16s(&idx), json!({"componentType": 5123, "count": idx.len(), "type": "SCALAR"}));
+    let ibm: Vec<f32> = (0..CHAIN_JOINTS)
+        .flat_map(|k| {
+            let mut m = [0.0f32; 16];
+            m[0] = 1.0;
+            m[5] = 1.0;
+            m[10] = 1.0;
+            m[15] = 1.0;
+            m[13] = -CHAIN_SPACING * k as f32;
+            m
+        })
+        .collect();
+    let ibm_acc = add(&mut bin, &f32s(&ibm), json!({"componentType": 5126, "count": CHAIN_JOINTS, "type": "MAT4"}));
+    let t_acc =
+        add(&mut bin, &f32s(&[0.0, 1.0]), json!({"componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]}));
+    // Bend 0.35 rad about Z and twist 0.5 rad about Y at t = 1.
+    let (bz, ty) = (0.35f32 / 2.0, 0.5f32 / 2.0);
+    let q = glam::Quat::from_xyzw(0.0, 0.0, bz.sin(), bz.cos()) * glam::Quat::from_xyzw(0.0, ty.sin(), 0.0, ty.cos());
+    let r_acc = add(
+        &mut bin,
+        &f32s(&[0.0, 0.0, 0.0, 1.0, q.x, q.y, q.z, q.w]),
+        json!({"componentType": 5126, "count": 2, "type": "VEC4"}),
+    );
+    let mut nodes: Vec<serde_json::Value> = (0..CHAIN_JOINTS)
+        .map(|k| {
+            let mut nd = json!({"name": format!("j{k}")});
+            if k > 0 {
+                nd["translation"] = json!([0.0, CHAIN_SPACING, 0.0]);
+            }
+            if k + 1 < CHAIN_JOINTS {
+                nd["children"] = json!([k + 1]);
+            }
+            nd
+        })
+        .collect();
+    nodes.push(json!({"name": "strip", "mesh": 0, "skin": 0}));
+    let channels: Vec<_> = (0..CHAIN_JOINTS)
+        .map(|k| json!({"sampler": 0, "target": {"node": k, "path": "rotation"}}))
+        .collect();
+    let doc = json!({
+        "asset": {"version": "2.0", "generator": "horde tests (by hand)"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, CHAIN_JOINTS]}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {
+            "POSITION": p_acc, "JOINTS_0": j0_acc, "WEIGHTS_0": w0_acc, "JOINTS_1": j1_acc, "WEIGHTS_1": w1_acc
+        }, "indices": i_acc}]}],
+        "skins": [{"joints": (0..CHAIN_JOINTS).collect::<Vec<_>>(), "inverseBindMatrices": ibm_acc, "skeleton": 0}],
+        "animations": [{"name": "bend", "samplers": [{"input": t_acc, "output": r_acc, "interpolation": "LINEAR"}], "channels": channels}],
+        "buffers": [{"byteLength": bin.len().div_ceil(4) * 4}],
+        "bufferViews": views,
+        "accessors": accessors,
+    });
+    glb_join(&doc, &bin)
+}
