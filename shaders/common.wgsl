@@ -49,7 +49,9 @@ struct Frame {
     // what depends on an instance's number (the animation-LOD stagger) is the same however the
     // crowd is split.
     instance_base: u32,
-    _pad0: u32,
+    // Instances at this LOD or coarser play the character's baked vertex animation (explicit
+    // mode: no sample, fk or skin); 4 or more: none.
+    explicit_from: u32,
     _pad1: u32,
     _pad2: u32,
 }
@@ -82,6 +84,8 @@ const C_VISIBLE: u32 = 7u;
 const C_CULLED: u32 = 8u;
 // Instances whose local pose is resampled this frame (the rest reuse theirs).
 const C_UPDATE: u32 = 9u;
+// Visible instances whose skeleton runs (fk, dq): all but the explicit ones.
+const C_SKELETAL: u32 = 10u;
 const COUNTERS: u32 = 16u;
 
 const MAX_LAYERS: u32 = 4u;

@@ -13,11 +13,13 @@
 @group(0) @binding(4) var<storage, read_write> visible: array<Visible>;
 // Region l (offset l * max_instances) lists indices into `visible` of LOD l's instances.
 @group(0) @binding(5) var<storage, read_write> lod_lists: array<u32>;
-// Dispatch args: sample (0..3), fk (3..6), skin per LOD (6 + 3 l); then draw commands
+// Dispatch args: sample (0..3), fk and dq (3..6), skin or explicit per LOD (6 + 3 l); then draw commands
 // (5 words each, lod-major) from word 18.
 @group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
 // Instances whose clips are sampled this frame (animation LOD), compacted.
 @group(0) @binding(7) var<storage, read_write> update_list: array<u32>;
+// Visible slots whose skeleton runs this frame (fk and dq read them): not explicit.
+@group(0) @binding(8) var<storage, read_write> fk_list: array<u32>;
 
 const INDIRECT_DRAWS: u32 = 18u;
 
@@ -101,16 +103,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if lod != wanted {
         atomicAdd(&counters[C_DEMOTED], 1u);
     }
-    // Animation LOD: resample when the instance was not visible last frame (its stored pose
-    // is stale or absent), else every anim_every[lod] frames, staggered by instance.
+    // Animation LOD: resample when the instance was not visible last frame or was explicit
+    // (its stored pose is stale or absent), else every anim_every[lod] frames, staggered by
+    // instance. Explicit instances (baked vertex animation) skip sample, fk and skin.
     let prev = lod_state[i];
     let every = max(frame.anim_every[lod], 1u);
-    if prev > 3u || every == 1u || (frame.frame_index + frame.instance_base + i) % every == 0u {
+    let baked = lod >= frame.explicit_from;
+    let stale = prev > 3u || prev >= frame.explicit_from;
+    if !baked && (stale || every == 1u || (frame.frame_index + frame.instance_base + i) % every == 0u) {
         update_list[atomicAdd(&counters[C_UPDATE], 1u)] = i;
     }
     lod_state[i] = lod;
     let k = atomicAdd(&counters[C_VISIBLE], 1u);
     visible[k] = Visible(i, lod, base, 0u);
+    if !baked {
+        fk_list[atomicAdd(&counters[C_SKELETAL], 1u)] = k;
+    }
     let j = atomicAdd(&counters[lod], 1u);
     lod_lists[lod * frame.max_instances + j] = k;
 }
@@ -133,7 +141,7 @@ fn finalize(@builtin(local_invocation_index) t: u32) {
     let visible_count = atomicLoad(&counters[C_VISIBLE]);
     if t == 0u {
         write_grid(0u, atomicLoad(&counters[C_UPDATE]) * frame.node_count);
-        write_grid(3u, visible_count);
+        write_grid(3u, atomicLoad(&counters[C_SKELETAL]));
     }
     if t < 4u {
         // Skin: x over the LOD's vertices, y over its instances (up to 65,535 per z slice).

@@ -1,4 +1,4 @@
-// Pass 2b, dq (skin stage, DQS crowds only): one invocation per visible instance. Turns each
+// Pass 2b, dq (skin stage, DQS crowds only): one invocation per visible skeletal instance. Turns each
 // palette matrix (three rows of a 3x4 affine matrix, written by fk) into a unit dual
 // quaternion plus its uniform scale, for skin.wgsl's `main_dqs`. A matrix that is not a
 // rotation times a uniform scale (non-uniform scale, shear, mirror) is flagged, and the
@@ -10,6 +10,8 @@
 // (scale, 1 if rigid with uniform scale else 0, 0, 0).
 @group(0) @binding(2) var<storage, read_write> palette_dq: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> counters: array<u32, 16>;
+// Visible slots whose skeleton runs (pass cull_lod), C_SKELETAL of them.
+@group(0) @binding(4) var<storage, read> fk_list: array<u32>;
 
 // Relative tolerance of the uniform-scale test (anim::dqs::UNIFORM_SCALE_TOLERANCE).
 const TOL: f32 = 1e-3;
@@ -47,10 +49,11 @@ fn qmul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let k = linear_index(gid, nwg);
-    if k >= counters[C_VISIBLE] {
+    let idx = linear_index(gid, nwg);
+    if idx >= counters[C_SKELETAL] {
         return;
     }
+    let k = fk_list[idx];
     for (var e = 0u; e < frame.palette_count; e++) {
         let o = (k * frame.palette_count + e) * 3u;
         let r0 = palette[o];

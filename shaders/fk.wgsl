@@ -1,4 +1,4 @@
-// Pass 2, fk: one invocation per visible instance. Walks the skeleton parent before child,
+// Pass 2, fk: one invocation per visible skeletal instance (fk_list: explicit ones skip it). Walks the skeleton parent before child,
 // model[i] = model[parent(i)] * local(i), then writes the skinning palette
 // world * model[node] * inverse_bind as three rows of a 3x4 affine matrix.
 // Oracle: anim::fk::local_to_model and anim::fk::model_to_palette.
@@ -42,6 +42,8 @@ struct IkInstance {
 
 // Compact: only the instances being corrected this frame, addressed by Instance.ik.
 @group(0) @binding(10) var<storage, read> ik: array<IkInstance>;
+// Visible slots whose skeleton runs (pass cull_lod), C_SKELETAL of them.
+@group(0) @binding(11) var<storage, read> fk_list: array<u32>;
 
 // Shorter-arc nlerp; mirrors anim::ik::apply::blend_rotation.
 fn blend_rot(a: vec4<f32>, b_in: vec4<f32>, w: f32) -> vec4<f32> {
@@ -80,10 +82,11 @@ fn trs_matrix(t: vec4<f32>, q: vec4<f32>, s: vec4<f32>) -> mat4x4<f32> {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let k = linear_index(gid, nwg);
-    if k >= counters[C_VISIBLE] {
+    let idx = linear_index(gid, nwg);
+    if idx >= counters[C_SKELETAL] {
         return;
     }
+    let k = fk_list[idx];
     let inst = visible[k].instance;
     let nodes = frame.node_count;
     let base = k * nodes;

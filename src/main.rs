@@ -1,9 +1,10 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
-use horde::jobs::bench::{BenchArgs, BenchBackend};
+use horde::jobs::bench::{BenchArgs, BenchBackend, BenchSkinning};
 use horde::jobs::stress::{StressArgs, StressMode};
 use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
+use horde::frame::SkinningMode;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -65,6 +66,10 @@ enum Cmd {
         time: f64,
         #[arg(long, value_enum, default_value = "gpu")]
         backend: Backend,
+        /// How vertices move: linear blend skinning, dual quaternions, or explicit playback of
+        /// the baked vertex animation (30 samples/s, cached; no joints in the JSON).
+        #[arg(long, value_enum, default_value = "lbs")]
+        skinning: SkinningMode,
         #[arg(long, value_name = "OUT.json")]
         json: PathBuf,
         /// Also write the posed meshes as Wavefront OBJ.
@@ -86,6 +91,9 @@ enum Cmd {
         size: String,
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
+        /// How vertices move: lbs, dqs, or explicit (the baked vertex animation).
+        #[arg(long, value_enum, default_value = "lbs")]
+        skinning: SkinningMode,
     },
     /// The crowd benchmark (the main job): frames of a scene with the CPU crowd update,
     /// per-pass GPU times from timestamp queries (median, p95, min, max), frame wall time,
@@ -164,6 +172,11 @@ enum Cmd {
         /// Also measure with these IK instance caps, e.g. 0,64,256,1024.
         #[arg(long, value_delimiter = ',')]
         ik_sweep: Vec<usize>,
+        /// How every crowd's vertices move, over the scene's: lbs, dqs, explicit (baked vertex
+        /// animation at every LOD), or compare (all LBS, all DQS, and LBS with explicit from
+        /// LOD2, in one process: per-pass times, memory, frame ratio, error against LBS).
+        #[arg(long, value_enum)]
+        skinning: Option<BenchSkinning>,
     },
     /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
     /// load, every K-th frame, a random sample of instances at every LOD and with IK), soak
@@ -295,6 +308,27 @@ enum Cmd {
         #[arg(long, default_value = "400x400")]
         size: String,
     },
+    /// Bake an asset's clips as explicit vertex animation (every vertex of every LOD at every
+    /// sample, through the CPU oracle) into a .hva file; the format is in the README. Scenes
+    /// with skinning = "explicit" or explicit_from_lod bake on first use and cache instead.
+    BakeVertexAnim {
+        /// .glb / .gltf path or builtin:humanoid.
+        asset: String,
+        /// A clip to bake (name or #index), repeatable; default: every clip.
+        #[arg(long = "clip")]
+        clips: Vec<String>,
+        /// Samples per second (1 to 240).
+        #[arg(long, default_value_t = 30.0)]
+        fps: f32,
+        /// Bits per position component: 16 (relative to each clip's box) or 32 (float).
+        #[arg(long, default_value_t = 16)]
+        quantize: u32,
+        /// How the samples are skinned: lbs or dqs.
+        #[arg(long, value_enum, default_value = "lbs")]
+        skinning: SkinningMode,
+        #[arg(long, value_name = "OUT.hva")]
+        out: PathBuf,
+    },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
         out: PathBuf,
@@ -356,11 +390,11 @@ fn run(cli: Cli) -> horde::Result<()> {
             Ok(())
         }
         Cmd::Info { asset } => jobs::info::run(&asset),
-        Cmd::Pose { asset, clip, time, backend, json, obj } => {
-            jobs::pose::run(&PoseArgs { asset, clip, time, backend, json, obj, gpu })
+        Cmd::Pose { asset, clip, time, backend, skinning, json, obj } => {
+            jobs::pose::run(&PoseArgs { asset, clip, time, backend, skinning, json, obj, gpu })
         }
-        Cmd::Render { asset, clip, time, instances, size, out } => {
-            jobs::render::run(&RenderArgs { asset, clip, time, instances, size, out, gpu })
+        Cmd::Render { asset, clip, time, instances, size, out, skinning } => {
+            jobs::render::run(&RenderArgs { asset, clip, time, instances, size, out, skinning, gpu })
         }
         Cmd::Bench {
             scene,
@@ -384,6 +418,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             ik_range,
             ik_max,
             ik_sweep,
+            skinning,
         } => jobs::bench::run(&BenchArgs {
             scene,
             frames,
@@ -415,12 +450,16 @@ fn run(cli: Cli) -> horde::Result<()> {
             }),
             ik_compare: ik == IkMode::Compare,
             ik_sweep,
+            skinning,
             gpu,
         }),
         Cmd::Compare { experiment, out, size } => {
             jobs::compare::run(&jobs::compare::CompareArgs { experiment, out, size, gpu })
         }
         Cmd::ExportBuiltin { out, name, influences } => jobs::export::run(&name, influences, &out),
+        Cmd::BakeVertexAnim { asset, clips, fps, quantize, skinning, out } => {
+            jobs::bake_vertex_anim::run(&jobs::bake_vertex_anim::BakeVaArgs { asset, clips, fps, quantize, skinning, out })
+        }
         Cmd::BakeNormals { high, low, out, size, ao, max_distance } => {
             if !(16..=16384).contains(&size) {
                 return Err(horde::error::usage(format!("--size {size}: must be 16 to 16384")));

@@ -50,7 +50,7 @@ fn frame_matches_wgsl() {
             frame_index,
             anim_every,
             instance_base,
-            _pad0,
+            explicit_from,
             _pad1,
             _pad2
         }),

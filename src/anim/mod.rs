@@ -6,8 +6,10 @@
 
 pub mod blend;
 pub mod dqs;
+pub mod explicit;
 pub mod fk;
 pub mod ik;
+pub mod oct;
 pub mod quat;
 pub mod sample;
 pub mod skin;

@@ -9,6 +9,7 @@
 
 pub mod baker;
 pub mod bvh;
+pub mod vertex_anim;
 
 pub use baker::{
     bake_normals, decode, tangent_frame, BakeOptions, BakeOutput, BakeStats, AUTO_AO_DISTANCE_FRACTION,
@@ -62,7 +63,7 @@ fn bake_builtin_with(low: &Model, high: &Model, size: u32) -> Result<BakeOutput,
 }
 
 /// FNV-1a, 64 bits (stable across runs and Rust versions, unlike `DefaultHasher`).
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for &b in bytes {
         h ^= b as u64;

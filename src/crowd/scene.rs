@@ -5,6 +5,7 @@
 //! [`SceneError`]). Units: metres, seconds, degrees where a key says `_deg`; Y is up.
 
 use crate::asset::builtin;
+use crate::frame::SkinningMode;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -247,6 +248,25 @@ pub struct CrowdDesc {
     pub stop_time: [f32; 2],
     /// Joints whose ground contact the foot-sliding measurement watches. Built-in: the toes.
     pub feet: Vec<String>,
+    /// `lbs`, `dqs` (dual quaternions) or `explicit` (baked vertex animation at every LOD).
+    pub skinning: SkinningMode,
+    /// Hybrid crowds: instances at this LOD (0 to 3) and coarser play the baked vertex
+    /// animation, nearer ones are skinned with `skinning` (lbs or dqs).
+    pub explicit_from_lod: Option<u32>,
+    /// Samples per second of the bake explicit instances play (1 to 240).
+    pub vertex_anim_fps: f32,
+    /// Bits per baked position component: 16 (relative to each clip's box) or 32 (float).
+    pub vertex_anim_bits: u32,
+}
+
+impl CrowdDesc {
+    /// The first LOD that plays baked vertex animation, if any.
+    pub fn explicit_from(&self) -> Option<u32> {
+        match self.skinning {
+            SkinningMode::Explicit => Some(0),
+            _ => self.explicit_from_lod,
+        }
+    }
 }
 
 impl Default for CrowdDesc {
@@ -270,6 +290,10 @@ impl Default for CrowdDesc {
             walk_time: [6.0, 20.0],
             stop_time: [1.5, 5.0],
             feet: Vec::new(),
+            skinning: SkinningMode::Lbs,
+            explicit_from_lod: None,
+            vertex_anim_fps: 30.0,
+            vertex_anim_bits: 16,
         }
     }
 }
@@ -633,6 +657,20 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
     check_range(&t, "stop_time", c.stop_time, "seconds")?;
     if c.walk_time[1] <= 0.0 {
         return Err(bad(t, "walk_time", "max must be > 0"));
+    }
+    match (c.skinning, c.explicit_from_lod) {
+        (_, Some(l)) if l > 3 => return Err(bad(t, "explicit_from_lod", "must be a LOD from 0 to 3")),
+        (SkinningMode::Explicit, Some(_)) => {
+            let msg = "skinning = \"explicit\" already plays every LOD explicitly; for a hybrid crowd set skinning = \"lbs\" or \"dqs\" with explicit_from_lod";
+            return Err(bad(t, "explicit_from_lod", msg));
+        }
+        _ => {}
+    }
+    if !(c.vertex_anim_fps.is_finite() && (1.0..=240.0).contains(&c.vertex_anim_fps)) {
+        return Err(bad(t, "vertex_anim_fps", "must be 1 to 240 samples per second"));
+    }
+    if ![16, 32].contains(&c.vertex_anim_bits) {
+        return Err(bad(t, "vertex_anim_bits", "must be 16 or 32"));
     }
     let reach = c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs());
     if reach > half {

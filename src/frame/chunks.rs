@@ -94,6 +94,8 @@ pub struct MemoryUse {
     pub per_frame: u64,
     /// The skinned-vertex pools the draw pass pulls from (every chunk's).
     pub skinned_vertices: u64,
+    /// Baked vertex animation (explicit mode), every LOD's records.
+    pub vertex_animation: u64,
     /// Colour and depth targets and the read-backs.
     pub targets: u64,
     /// Chunks, over every character (1 per character when its buffers fit the limits).
@@ -102,7 +104,7 @@ pub struct MemoryUse {
 
 impl MemoryUse {
     pub fn total(&self) -> u64 {
-        self.character + self.per_frame + self.skinned_vertices + self.targets
+        self.character + self.per_frame + self.skinned_vertices + self.vertex_animation + self.targets
     }
 }
 
@@ -110,9 +112,9 @@ impl MemoryUse {
 /// palette, cull lists).
 pub(super) fn chunk_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u64, u64) {
     let inst = n * size_of::<InstanceGpu>() as u64;
-    // LOD state, visible list, per-LOD lists, update list; counters, indirect arguments and
-    // LOD parameters fit in the 4 KiB.
-    let cull = n * (4 + 16 + 16 + 4) + 4096;
+    // LOD state, visible list, per-LOD lists, update list, skeletal list; counters, indirect
+    // arguments and LOD parameters fit in the 4 KiB.
+    let cull = n * (4 + 16 + 16 + 4 + 4) + 4096;
     (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, cull)
 }
 
@@ -139,6 +141,9 @@ where
             m.skinned_vertices += plan.pool_vertices * size_of::<SkinnedVertexGpu>() as u64;
         }
         m.per_frame += plan.ik_capacity as u64 * size_of::<IkInstanceGpu>() as u64 * slots;
+        if let Some(e) = spec.explicit {
+            m.vertex_animation += e.anim.bytes() + (model.clips.len() as u64 + 1) * 48;
+        }
         m.chunks += plan.chunks();
         let tex: u64 = model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum();
         m.character += (verts * 60 + model.triangle_count() as u64 * 12) * 4 / 3 + tex;

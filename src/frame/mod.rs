@@ -26,7 +26,7 @@ mod record;
 mod spec;
 
 pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
-pub use spec::CharacterSpec;
+pub use spec::{CharacterSpec, Explicit, SkinningMode};
 pub use readback::InstanceReadback;
 
 use crate::asset::Model;
@@ -35,6 +35,7 @@ use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
 use crate::passes::dqs::{DqPass, Skinning};
 use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
+use crate::passes::explicit::{ExplicitPass, GpuVertexAnim};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::sample::SamplePass;
 use crate::passes::skin::SkinPass;
@@ -133,10 +134,13 @@ struct Character {
     first_batch: usize,
     material_sets: Vec<vk::DescriptorSet>,
     skinning: Skinning,
+    /// Baked vertex animation and the first LOD that plays it (LOD_LEVELS: none).
+    vertex_anim: Option<GpuVertexAnim>,
+    explicit_from: u32,
 }
 
-/// Descriptor sets per batch and slot.
-const SETS: usize = 6;
+/// Descriptor sets per batch and slot: cull, sample, fk, skin, draw, dq, explicit.
+const SETS: usize = 7;
 
 /// One chunk of one character's instances (all of them when they fit the device's limits):
 /// its shared intermediates and its descriptor sets. See [`chunks`].
@@ -154,7 +158,8 @@ struct Batch {
     /// DQS crowds: the palette as dual quaternions (shaders/dq.wgsl), same size as `palette`.
     palette_dq: Option<Buffer>,
     skinned: Buffer,
-    /// Per slot: cull, sample, fk, skin, draw sets, and the dq set (null for LBS crowds).
+    /// Per slot: cull, sample, fk, skin, draw sets, the dq set (null for LBS crowds) and the
+    /// explicit set (null without vertex animation).
     sets: Vec<[vk::DescriptorSet; SETS]>,
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
@@ -207,6 +212,7 @@ pub struct Renderer {
     sample: SamplePass,
     fk: FkPass,
     dq: DqPass,
+    explicit: ExplicitPass,
     skin: SkinPass,
     draw: DrawPass,
     terrain: Option<TerrainPass>,
@@ -377,7 +383,19 @@ impl Renderer {
             for j in 0..plan.chunks() {
                 batches.push(Batch::new(ctx, spec, &gpu, c, &plan, j)?);
             }
-            characters.push(Character { gpu, plan, first_batch, material_sets: Vec::new(), skinning: spec.skinning });
+            let vertex_anim = match spec.explicit {
+                Some(e) => Some(GpuVertexAnim::new(ctx, m, e.anim)?),
+                None => None,
+            };
+            characters.push(Character {
+                gpu,
+                plan,
+                first_batch,
+                material_sets: Vec::new(),
+                skinning: spec.skinning,
+                explicit_from: if vertex_anim.is_some() { spec.explicit_from() } else { EXPLICIT_NEVER },
+                vertex_anim,
+            });
         }
         let slots = (0..FRAMES_IN_FLIGHT)
             .map(|i| new_slot(ctx, i, &chars, &characters, &batches, extent))
@@ -398,9 +416,11 @@ impl Renderer {
         let (sample, fk, skin) =
             (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
         let dq = DqPass::new(ctx, sets_per)?;
+        let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
         for (bi, b) in batches.iter_mut().enumerate() {
             let ch = &characters[b.character].gpu;
+            let va = characters[b.character].vertex_anim.as_ref();
             for s in &slots {
                 let (inst, frame) = (&s.instances[bi], &s.frames[bi]);
                 let fb = FkBuffers {
@@ -424,6 +444,10 @@ impl Renderer {
                     skin.bind(ctx, frame, &b.palette, pdq, ch, &b.skinned, &b.cull)?,
                     draw.bind_frame(frame, &b.skinned, ch, inst, &b.cull)?,
                     dq_set,
+                    match va {
+                        Some(va) => explicit.bind(ctx, frame, inst, &b.cull, va, &b.skinned)?,
+                        None => vk::DescriptorSet::null(),
+                    },
                 ]);
             }
         }
@@ -432,6 +456,7 @@ impl Renderer {
         }
         let mut memory = estimate_memory::<CharacterSpec>(&chars, width, height, &options, limit)?;
         memory.character = characters.iter().map(|c| c.gpu.bytes).sum();
+        memory.vertex_animation = characters.iter().filter_map(|c| c.vertex_anim.as_ref()).map(|v| v.bytes()).sum();
         let r = Renderer {
             ctx: ctx.clone(),
             extent,
@@ -440,6 +465,7 @@ impl Renderer {
             sample,
             fk,
             dq,
+            explicit,
             skin,
             draw,
             terrain: None,
@@ -533,6 +559,7 @@ impl Renderer {
             frame_index: self.frame_index,
             anim_every: o.anim_every,
             instance_base: batch.first,
+            explicit_from: self.characters[batch.character].explicit_from,
             ..*frame
         }
     }

@@ -149,8 +149,12 @@ impl Renderer {
             compute_to_compute(ctx, cmd);
         }
         for batch in &self.batches {
-            let mode = self.characters[batch.character].skinning;
-            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, mode, 0..LOD_LEVELS);
+            let c = &self.characters[batch.character];
+            let from = (c.explicit_from as usize).min(LOD_LEVELS);
+            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, c.skinning, 0..from);
+            if let Some(va) = &c.vertex_anim {
+                self.explicit.record(ctx, cmd, batch.sets[k][6], &batch.cull, va.quantize, from..LOD_LEVELS);
+            }
         }
         s.timestamps.mark(cmd);
         compute_to_vertex_and_transfer(ctx, cmd);

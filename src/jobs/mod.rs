@@ -1,6 +1,7 @@
 //! What users run. Each job checks its inputs before it creates anything, and writes its
 //! outputs only once everything has succeeded.
 
+pub mod bake_vertex_anim;
 pub mod bench;
 pub mod compare;
 pub mod cpu_path;
@@ -109,5 +110,32 @@ pub fn posed_bounds(model: &Model, clip: Option<usize>, t: f32) -> (Vec3, Vec3) 
         (Vec3::ZERO, Vec3::ZERO)
     } else {
         (lo, hi)
+    }
+}
+
+/// The baked vertex animation a `--skinning explicit` command plays (baked on first use and
+/// cached, 30 samples per second, 16-bit positions), or None for the skeletal modes.
+pub fn vertex_anim_for(
+    model: &crate::asset::Model,
+    mode: crate::frame::SkinningMode,
+) -> Result<Option<crate::anim::explicit::VertexAnim>> {
+    if mode != crate::frame::SkinningMode::Explicit {
+        return Ok(None);
+    }
+    Ok(Some(crate::bake::vertex_anim::cached(model, &crate::bake::vertex_anim::VaOptions::default())?))
+}
+
+/// One character for a renderer under `mode` (explicit: every LOD plays `va`).
+pub fn character_spec<'a>(
+    model: &'a crate::asset::Model,
+    instances: u32,
+    mode: crate::frame::SkinningMode,
+    va: Option<&'a crate::anim::explicit::VertexAnim>,
+) -> crate::frame::CharacterSpec<'a> {
+    crate::frame::CharacterSpec {
+        model,
+        instances,
+        skinning: mode.skeletal(),
+        explicit: va.map(|anim| crate::frame::Explicit { anim, from_lod: 0 }),
     }
 }

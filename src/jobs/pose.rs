@@ -5,7 +5,8 @@ use super::{clip_time, close_context, cpu_pose, open_context, pick_clip, GpuArgs
 use crate::anim;
 use crate::asset::{Model, PaletteEntry};
 use crate::error::{usage, write_atomic, Result};
-use crate::frame::Renderer;
+use crate::anim::explicit::VertexAnim;
+use crate::frame::{Renderer, SkinningMode};
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use bytemuck::Zeroable;
 use glam::{Mat4, Vec3};
@@ -24,6 +25,7 @@ pub struct PoseArgs {
     pub clip: Option<String>,
     pub time: f64,
     pub backend: Backend,
+    pub skinning: SkinningMode,
     pub json: PathBuf,
     pub obj: Option<PathBuf>,
     pub gpu: GpuArgs,
@@ -52,6 +54,8 @@ pub struct PoseOut {
     pub clip_index: usize,
     pub time: f32,
     pub backend: Backend,
+    /// `lbs`, `dqs` or `explicit`. Explicit playback has no skeleton: `joints` is empty.
+    pub skinning: SkinningMode,
     pub joints: Vec<JointOut>,
     pub meshes: Vec<MeshOut>,
 }
@@ -62,24 +66,49 @@ pub struct Posed {
     pub positions: Vec<Vec<Vec3>>,
 }
 
-pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32) -> Posed {
+/// The CPU oracle's pose: LBS, DQS, or explicit playback of `va` (LOD0, every primitive).
+pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32, mode: SkinningMode, va: Option<&VertexAnim>) -> Posed {
     let p = cpu_pose(model, clip, t, Mat4::IDENTITY);
     let mut out = anim::SkinnedVertices::default();
+    if let (SkinningMode::Explicit, Some(va)) = (mode, va) {
+        let layers = [anim::Layer { clip: clip.unwrap_or(0) as u32, time: t, weight: 1.0 }];
+        anim::explicit::play(va, &layers, 0, Mat4::IDENTITY, &mut out);
+        let mut positions = Vec::new();
+        let mut at = 0;
+        for prim in &model.primitives {
+            positions.push(out.positions[at..at + prim.positions.len()].to_vec());
+            at += prim.positions.len();
+        }
+        return Posed { model: p.model, positions };
+    }
+    let mut dq = Vec::new();
+    anim::dqs::palette_to_dq(&p.palette, &mut dq);
     let positions = model
         .primitives
         .iter()
         .map(|prim| {
-            anim::skin_primitive(prim, &p.palette, &mut out);
+            match mode {
+                SkinningMode::Dqs => anim::dqs::skin_primitive_dqs(prim, &p.palette, &dq, &mut out),
+                _ => anim::skin_primitive(prim, &p.palette, &mut out),
+            }
             out.positions.clone()
         })
         .collect();
     Posed { model: p.model, positions }
 }
 
-pub fn pose_gpu(model: &Model, clip: Option<usize>, t: f32, gpu: &GpuArgs) -> Result<Posed> {
+pub fn pose_gpu(
+    model: &Model,
+    clip: Option<usize>,
+    t: f32,
+    mode: SkinningMode,
+    va: Option<&VertexAnim>,
+    gpu: &GpuArgs,
+) -> Result<Posed> {
     let ctx = open_context(gpu)?;
     let posed = (|| {
-        let mut r = Renderer::new(&ctx, model, 1, 16, 16)?;
+        let spec = super::character_spec(model, 1, mode, va);
+        let mut r = Renderer::with_characters(&ctx, &[spec], 16, 16, crate::frame::CullOptions::off())?;
         let inst = InstanceGpu::new(Mat4::IDENTITY, clip.unwrap_or(0) as u32, t, [1.0; 4]);
         r.frame(&FrameGpu::zeroed(), &[inst], false)?;
         let globals = r.read_globals(1)?;
@@ -103,11 +132,16 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     }
     let clip = pick_clip(&model, a.clip.as_deref())?;
     let t = clip_time(&model, clip, a.time)?;
+    let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
-        Backend::Cpu => pose_cpu(&model, clip, t),
-        Backend::Gpu => pose_gpu(&model, clip, t, &a.gpu)?,
+        Backend::Cpu => pose_cpu(&model, clip, t, a.skinning, va.as_ref()),
+        Backend::Gpu => pose_gpu(&model, clip, t, a.skinning, va.as_ref(), &a.gpu)?,
     };
-    let out = to_json(&model, clip, t, a.backend, &posed);
+    let mut out = to_json(&model, clip, t, a.backend, &posed);
+    out.skinning = a.skinning;
+    if a.skinning == SkinningMode::Explicit {
+        out.joints.clear();
+    }
     let json = serde_json::to_vec_pretty(&out).map_err(|e| usage(e.to_string()))?;
     let obj = a.obj.as_ref().map(|_| to_obj(&model, &posed));
     write_atomic(&a.json, &json)?;
@@ -155,6 +189,7 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
         clip_index: clip.unwrap_or(0),
         time: t,
         backend,
+        skinning: SkinningMode::Lbs,
         joints,
         meshes,
     }

@@ -16,6 +16,7 @@ pub struct RenderArgs {
     pub instances: u32,
     pub size: String,
     pub out: PathBuf,
+    pub skinning: crate::frame::SkinningMode,
     pub gpu: GpuArgs,
 }
 
@@ -109,9 +110,11 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     let t = clip_time(&model, clip, a.time)?;
     let aspect = w as f32 / h as f32;
     let (instances, view) = grid_scene(&model, clip, t, a.instances, aspect);
+    let va = super::vertex_anim_for(&model, a.skinning)?;
     let ctx = open_context(&a.gpu)?;
     let img = (|| {
-        let mut r = Renderer::new(&ctx, &model, a.instances, w, h)?;
+        let spec = super::character_spec(&model, a.instances, a.skinning, va.as_ref());
+        let mut r = Renderer::with_characters(&ctx, &[spec], w, h, crate::frame::CullOptions::off())?;
         let times = r.frame(&frame_constants(&view, aspect), &instances, true)?;
         eprintln!("{} instances, {}x{}: {}", a.instances, w, h, format_times(&times.pass_ms));
         Ok::<_, crate::Error>(r.image())

@@ -1,7 +1,10 @@
 //! A scene brought to life: its characters loaded, its terrain built, its crowds placed, and
 //! the per-frame hand-over from the CPU crowd update to the GPU instance lists.
 
+use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::anim::{Layer, MAX_LAYERS};
+use crate::bake::vertex_anim::VaOptions;
+use crate::frame::{CharacterSpec, Explicit};
 use crate::asset::Model;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
@@ -19,6 +22,16 @@ use std::path::Path;
 /// Where the scene came from, for reports and errors.
 pub fn scene_label(path: Option<&Path>) -> String {
     path.map(|p| p.display().to_string()).unwrap_or_else(|| "default (built in)".into())
+}
+
+/// The bake options of a crowd's explicit LODs: its rate and bits, skinned as its near LODs.
+pub fn vertex_anim_options(desc: &crate::crowd::scene::CrowdDesc) -> VaOptions {
+    VaOptions {
+        fps: desc.vertex_anim_fps,
+        quantize: Quantize::from_bits(desc.vertex_anim_bits).unwrap_or_default(),
+        clips: Vec::new(),
+        skinning: desc.skinning.skeletal(),
+    }
 }
 
 /// Load a scene file, or the built-in default scene.
@@ -44,6 +57,8 @@ pub fn set_total_instances(scene: &mut Scene, total: u32) {
 pub struct SceneRun {
     pub scene: Scene,
     pub models: Vec<Model>,
+    /// Per crowd: its baked vertex animation when some of its LODs play it (explicit).
+    pub vertex_anims: Vec<Option<VertexAnim>>,
     pub terrain: Terrain,
     pub crowds: Vec<Crowd>,
     /// Per crowd: GPU instance parameters of the current frame.
@@ -74,10 +89,15 @@ impl SceneRun {
         let terrain = Terrain::new(&scene.terrain);
         let mut models = Vec::new();
         let mut crowds = Vec::new();
+        let mut vertex_anims = Vec::new();
         for (i, desc) in scene.crowds.iter().enumerate() {
             let model = crate::asset::load(&desc.character)?;
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
             crowds.push(Crowd::new(desc, &terrain, space, scene.crowd_seed(i)));
+            vertex_anims.push(match desc.explicit_from() {
+                Some(_) => Some(crate::bake::vertex_anim::cached(&model, &vertex_anim_options(desc))?),
+                None => None,
+            });
             models.push(model);
         }
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
@@ -87,6 +107,7 @@ impl SceneRun {
         let mut run = SceneRun {
             scene,
             models,
+            vertex_anims,
             terrain,
             crowds,
             instances,
@@ -146,8 +167,10 @@ impl SceneRun {
         let t0 = std::time::Instant::now();
         let mut solved = 0;
         for (ci, crowd) in self.crowds.iter().enumerate() {
+            // A crowd that plays baked vertex animation at every LOD has no skeleton to correct.
+            let all_explicit = self.scene.crowds[ci].explicit_from() == Some(0);
             match &self.ik_rigs[ci] {
-                Some(rig) => {
+                Some(rig) if !all_explicit => {
                     let st = solve_crowd(
                         &self.models[ci],
                         rig,
@@ -160,7 +183,7 @@ impl SceneRun {
                     );
                     solved += st.solved;
                 }
-                None => {
+                _ => {
                     self.ik[ci].clear();
                     self.ik_agents[ci].clear();
                 }
@@ -254,7 +277,20 @@ impl SceneRun {
         Ok(r.submit_with_ik(&consts, &self.instance_slices(), ik, true)?)
     }
 
-    pub fn characters(&self) -> Vec<(&Model, u32)> {
-        self.models.iter().zip(&self.crowds).map(|(m, c)| (m, c.len() as u32)).collect()
+    /// What the renderer needs per crowd: model, instances, skinning, vertex animation.
+    pub fn characters(&self) -> Vec<CharacterSpec<'_>> {
+        (0..self.models.len())
+            .map(|i| {
+                let desc = &self.scene.crowds[i];
+                CharacterSpec {
+                    model: &self.models[i],
+                    instances: self.crowds[i].len() as u32,
+                    skinning: desc.skinning.skeletal(),
+                    explicit: self.vertex_anims[i]
+                        .as_ref()
+                        .map(|anim| Explicit { anim, from_lod: desc.explicit_from().unwrap_or(0) }),
+                }
+            })
+            .collect()
     }
 }

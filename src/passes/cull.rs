@@ -34,6 +34,8 @@ pub struct CullBuffers {
     pub lod_params: Buffer,
     /// Instances whose local pose the sample pass recomputes this frame.
     pub update_list: Buffer,
+    /// Visible slots whose skeleton runs (fk, dq): all but the explicit ones.
+    pub fk_list: Buffer,
 }
 
 const SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
@@ -81,11 +83,21 @@ impl CullBuffers {
             indirect,
             lod_params,
             update_list: gpu("animation update list", n * 4)?,
+            fk_list: gpu("skeletal visible list", n * 4)?,
         })
     }
 
     pub fn bytes(&self) -> u64 {
-        [&self.lod_state, &self.counters, &self.visible, &self.lod_lists, &self.indirect, &self.lod_params]
+        [
+            &self.lod_state,
+            &self.counters,
+            &self.visible,
+            &self.lod_lists,
+            &self.indirect,
+            &self.lod_params,
+            &self.update_list,
+            &self.fk_list,
+        ]
             .iter()
             .map(|b| b.size)
             .sum()
@@ -100,7 +112,7 @@ pub struct CullPass {
 
 impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(7)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(8)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
         Ok(CullPass { layout, cull, finalize })
@@ -130,6 +142,7 @@ impl CullPass {
                 (5, s, &b.lod_lists),
                 (6, s, &b.indirect),
                 (7, s, &b.update_list),
+                (8, s, &b.fk_list),
             ],
         );
         Ok(set)

@@ -36,7 +36,7 @@ pub struct DqPass {
 
 impl DqPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "dq", &[&compute_types(3)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "dq", &[&compute_types(4)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "dq", spirv::DQ, c"main", &layout)?;
         Ok(DqPass { layout, pipeline })
     }
@@ -52,7 +52,13 @@ impl DqPass {
     ) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
-        let bufs = [(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, palette), (2, s, palette_dq), (3, s, &cull.counters)];
+        let bufs = [
+            (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
+            (1, s, palette),
+            (2, s, palette_dq),
+            (3, s, &cull.counters),
+            (4, s, &cull.fk_list),
+        ];
         write_buffers(ctx, set, &bufs);
         Ok(set)
     }

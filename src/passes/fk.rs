@@ -25,7 +25,7 @@ pub struct FkBuffers<'a> {
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "fk", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "fk", &[&compute_types(11)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
         Ok(FkPass { layout, pipeline })
     }
@@ -48,12 +48,13 @@ impl FkPass {
             (8, s, &b.cull.visible),
             (9, s, &b.cull.counters),
             (10, s, b.ik),
+            (11, s, &b.cull.fk_list),
         ];
         write_buffers(ctx, set, &bufs);
         Ok(set)
     }
 
-    /// Grid from the cull pass: one invocation per visible instance.
+    /// Grid from the cull pass: one invocation per visible skeletal instance.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers) {
         dispatch_indirect(ctx, cmd, &self.pipeline, &self.layout, set, &[], &cull.indirect, FK_ARGS);
     }

@@ -5,6 +5,7 @@ pub mod character;
 pub mod cull;
 pub mod dqs;
 pub mod draw;
+pub mod explicit;
 pub mod fk;
 pub mod sample;
 pub mod skin;
@@ -22,6 +23,7 @@ pub mod spirv {
     pub const SAMPLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/sample.spv"));
     pub const FK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fk.spv"));
     pub const DQ: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/dq.spv"));
+    pub const EXPLICIT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/explicit.spv"));
     pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));
     pub const DRAW: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/draw.spv"));
     pub const TERRAIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/terrain.spv"));

@@ -10,7 +10,9 @@ use super::cpu_path::{CpuCrowd, CpuInstance, CPU_STAGES};
 use super::scene_run::{load_scene, scene_label, set_total_instances, SceneRun};
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Result};
-use crate::frame::{estimate_memory, lod_histogram, CullOptions, FrameTimes, MemoryUse, Renderer, PASS_NAMES};
+use crate::frame::{
+    estimate_memory, lod_histogram, CullOptions, FrameTimes, MemoryUse, Renderer, SkinningMode, PASS_NAMES,
+};
 use crate::gpu::Context;
 use crate::host_memory::RssSampler;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -93,7 +95,92 @@ pub struct BenchArgs {
     pub ik_compare: bool,
     /// Also run with these IK instance caps (frames: --sweep-frames).
     pub ik_sweep: Vec<usize>,
+    /// Every crowd's skinning over the scene's, or the three-way comparison.
+    pub skinning: Option<BenchSkinning>,
     pub gpu: GpuArgs,
+}
+
+/// `bench --skinning`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchSkinning {
+    Lbs,
+    Dqs,
+    Explicit,
+    /// All LBS (the main run), all DQS, and hybrid (LBS, explicit from LOD2), one process.
+    Compare,
+}
+
+/// Every crowd of `scene` skinned with `mode`, explicit from `from` (None: not at all).
+fn set_skinning(scene: &mut crate::crowd::Scene, mode: SkinningMode, from: Option<u32>) {
+    for c in &mut scene.crowds {
+        c.skinning = mode;
+        c.explicit_from_lod = from;
+    }
+}
+
+/// How a crowd's vertices move, for the report.
+fn skinning_label(c: &crate::crowd::scene::CrowdDesc) -> String {
+    match (c.skinning, c.explicit_from_lod) {
+        (m, Some(l)) if m != SkinningMode::Explicit => format!("{}, explicit from LOD{l}", m.name()),
+        (m, _) => m.name().to_string(),
+    }
+}
+
+/// Worst vertex distance (mm, world) between LBS and crowd 0's own skinning, over up to 64
+/// agents at their current layers (LOD0 meshes, CPU oracles).
+fn worst_vs_lbs_mm(run: &SceneRun) -> f64 {
+    use crate::anim::{self, Layer};
+    let (model, desc) = (&run.models[0], &run.scene.crowds[0]);
+    let explicit = run.vertex_anims[0].as_ref();
+    let skel = &model.skeleton;
+    let mut local = vec![crate::asset::Transform::IDENTITY; skel.nodes.len()];
+    let mut mats = vec![glam::Mat4::IDENTITY; skel.nodes.len()];
+    let mut pal = vec![glam::Mat4::IDENTITY; skel.palette.len()];
+    let (mut dq, mut a, mut b) = (Vec::new(), anim::SkinnedVertices::default(), anim::SkinnedVertices::default());
+    let n = run.crowds[0].len();
+    let mut worst = 0f32;
+    for i in (0..n).step_by((n / 64).max(1)).take(64) {
+        let layers: Vec<Layer> = run.crowds[0].layers(i).to_vec();
+        anim::sample_blended(skel, &model.clips, &layers, &mut local);
+        anim::local_to_model(skel, &local, &mut mats);
+        anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
+        let mut at = 0;
+        if let Some(va) = explicit {
+            anim::explicit::play(va, &layers, 0, glam::Mat4::IDENTITY, &mut b);
+        } else if desc.skinning == SkinningMode::Dqs {
+            anim::dqs::palette_to_dq(&pal, &mut dq);
+        }
+        for p in &model.primitives {
+            anim::skin_primitive(p, &pal, &mut a);
+            if explicit.is_none() {
+                match desc.skinning {
+                    SkinningMode::Dqs => anim::dqs::skin_primitive_dqs(p, &pal, &dq, &mut b),
+                    _ => anim::skin_primitive(p, &pal, &mut b),
+                }
+            }
+            let off = if explicit.is_some() { at } else { 0 };
+            for v in 0..p.positions.len() {
+                worst = worst.max((a.positions[v] - b.positions[off + v]).length());
+            }
+            at += p.positions.len();
+        }
+    }
+    worst as f64 * desc.scale as f64 * 1e3
+}
+
+fn skinning_point(mode: &str, p: &PointReport, lbs_frame: f64, worst_mm: f64) -> SkinningPoint {
+    let med = |n: &str| p.passes.get(n).map_or(0.0, |s| s.median_ms);
+    SkinningPoint {
+        mode: mode.to_string(),
+        skin_ms: med("skin"),
+        sample_fk_ms: med("sample") + med("fk"),
+        gpu_total_ms: p.gpu_total.median_ms,
+        frame_ms: p.frame_wall.median_ms,
+        frame_ratio: p.frame_wall.median_ms / lbs_frame.max(1e-9),
+        skinned_vertices: p.lod.skinned_vertices,
+        memory: p.memory.clone(),
+        worst_vs_lbs_mm: worst_mm,
+    }
 }
 
 pub fn cpu_model() -> String {
@@ -122,11 +209,12 @@ pub(crate) fn check_memory(
     let budget = budget_mib.map(|m| m << 20).unwrap_or(heap / 10 * 9);
     if need.total() > budget {
         return Err(usage(format!(
-            "{} instances at {w}x{h} need {:.0} MiB of device memory (skinned vertices {:.0} MiB, per-frame {:.0} MiB), over the budget of {:.0} MiB{}",
+            "{} instances at {w}x{h} need {:.0} MiB of device memory (skinned vertices {:.0} MiB, per-frame {:.0} MiB, vertex animation {:.1} MiB), over the budget of {:.0} MiB{}",
             run.total_instances(),
             need.total() as f64 / 1048576.0,
             need.skinned_vertices as f64 / 1048576.0,
             need.per_frame as f64 / 1048576.0,
+            need.vertex_animation as f64 / 1048576.0,
             budget as f64 / 1048576.0,
             if budget_mib.is_some() { " (--memory-budget)" } else { " (90 % of the device-local heap)" }
         )));
@@ -430,6 +518,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return Err(usage("--sweep: instance counts must be at least 1"));
     }
     let (cull, compare_lod_off) = a.lod.resolve(&scene)?;
+    match a.skinning {
+        Some(BenchSkinning::Lbs | BenchSkinning::Compare) => set_skinning(&mut scene, SkinningMode::Lbs, None),
+        Some(BenchSkinning::Dqs) => set_skinning(&mut scene, SkinningMode::Dqs, None),
+        Some(BenchSkinning::Explicit) => set_skinning(&mut scene, SkinningMode::Explicit, None),
+        None => {}
+    }
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = a.ik;
@@ -476,11 +570,26 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         } else {
             None
         };
-        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep))
+        let mut skinning_compare = Vec::new();
+        if a.skinning == Some(BenchSkinning::Compare) {
+            let lbs_frame = main.point.frame_wall.median_ms;
+            skinning_compare.push(skinning_point("lbs", &main.point, lbs_frame, 0.0));
+            for (label, mode, from) in
+                [("dqs", SkinningMode::Dqs, None), ("lbs, explicit from LOD2", SkinningMode::Lbs, Some(2))]
+            {
+                let mut sc = base.clone();
+                set_skinning(&mut sc, mode, from);
+                let mut r = SceneRun::new(sc)?;
+                r.ik_settings = a.ik;
+                let p = measure(&ctx, &mut r, a, cull, frames, warmup, w, h, false)?.point;
+                skinning_compare.push(skinning_point(label, &p, lbs_frame, worst_vs_lbs_mm(&r)));
+            }
+        }
+        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep, skinning_compare))
     })();
     let (info, device_limits) = (ctx.info.clone(), ctx.device_limits);
     close_context(ctx)?;
-    let (main, sweep, lod_off, ik_overlap, ik_sweep) = result?;
+    let (main, sweep, lod_off, ik_overlap, ik_sweep, skinning_compare) = result?;
     let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
     let p = main.point;
     let report = Report {
@@ -514,6 +623,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         foot_sliding: sliding(&run),
         animation_lod: if cull.lod { anim_lod_errors(&base, &[2, 4])? } else { Vec::new() },
         sweep,
+        skinning: base.crowds.iter().map(skinning_label).collect(),
+        skinning_compare,
     };
     print_report(&report);
     if let Some(path) = &a.json {

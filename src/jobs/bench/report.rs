@@ -132,6 +132,8 @@ pub struct MemoryReport {
     pub character: u64,
     pub per_frame: u64,
     pub skinned_vertices: u64,
+    /// Baked vertex animation (explicit LODs).
+    pub vertex_animation: u64,
     pub targets: u64,
     pub total: u64,
     /// Chunks the crowds were split into so that no storage buffer passes the device's limits
@@ -145,6 +147,7 @@ impl From<&MemoryUse> for MemoryReport {
             character: m.character,
             per_frame: m.per_frame,
             skinned_vertices: m.skinned_vertices,
+            vertex_animation: m.vertex_animation,
             targets: m.targets,
             total: m.total(),
             chunks: m.chunks,
@@ -218,6 +221,32 @@ pub struct Report {
     pub ik_overlap: Option<IkOverlapReport>,
     /// With --ik-sweep: IK cost against the number of IK instances.
     pub ik_sweep: Vec<IkSweepPoint>,
+    /// How each crowd's vertices moved in the main run (`lbs`, `dqs`, `explicit`, or
+    /// `lbs, explicit from LOD2` for a hybrid).
+    pub skinning: Vec<String>,
+    /// With --skinning compare: the scene all LBS (the main run), all DQS, and hybrid
+    /// (LBS, explicit from LOD2), in one process.
+    pub skinning_compare: Vec<SkinningPoint>,
+}
+
+/// One variant of `bench --skinning compare`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SkinningPoint {
+    pub mode: String,
+    /// Median GPU ms of the skin stage (skin pass, plus the dq and explicit passes it holds).
+    pub skin_ms: f64,
+    /// Medians of sample + fk (what explicit instances skip).
+    pub sample_fk_ms: f64,
+    pub gpu_total_ms: f64,
+    pub frame_ms: f64,
+    /// Frame wall median over the all-LBS run's.
+    pub frame_ratio: f64,
+    /// Vertices written to the pool per frame (every LOD), mean.
+    pub skinned_vertices: f64,
+    pub memory: MemoryReport,
+    /// Worst vertex distance (mm, world) from LBS over a sample of the crowd's agents at the
+    /// end of the run (LOD0 meshes; explicit: the bake's playback at the agents' layers).
+    pub worst_vs_lbs_mm: f64,
 }
 
 pub fn write_sweep_plot(path: &std::path::Path, r: &Report) -> Result<()> {
@@ -301,12 +330,33 @@ pub fn print_report(r: &Report) {
         }
     }
     let mib = |b: u64| b as f64 / 1048576.0;
+    if !r.skinning_compare.is_empty() {
+        println!(
+            "{:<26} {:>9} {:>9} {:>9} {:>9} {:>7} {:>11} {:>9} {:>11}",
+            "skinning", "skin ms", "samp+fk", "gpu ms", "frame ms", "ratio", "vertices", "MiB", "vs LBS mm"
+        );
+        for p in &r.skinning_compare {
+            println!(
+                "{:<26} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>7.2} {:>11.0} {:>9.1} {:>11.2}",
+                p.mode,
+                p.skin_ms,
+                p.sample_fk_ms,
+                p.gpu_total_ms,
+                p.frame_ms,
+                p.frame_ratio,
+                p.skinned_vertices,
+                mib(p.memory.total),
+                p.worst_vs_lbs_mm
+            );
+        }
+    }
     let m = &r.memory;
     println!(
-        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, targets {:.1}, total {:.1}; {} chunk{} within the storage-buffer limit",
+        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, vertex animation {:.1}, targets {:.1}, total {:.1}; {} chunk{} within the storage-buffer limit",
         mib(m.character),
         mib(m.per_frame),
         mib(m.skinned_vertices),
+        mib(m.vertex_animation),
         mib(m.targets),
         mib(m.total),
         m.chunks,
