@@ -197,4 +197,75 @@ mod tests {
         assert!(!from_matrix(shear).uniform);
         assert!(from_matrix(Mat4::from_scale_rotation_translation(Vec3::splat(1.0004), q, Vec3::ONE)).uniform);
     }
+
+    fn skin(mode: u8, prim: &Primitive, palette: &[Mat4]) -> SkinnedVertices {
+        let mut out = SkinnedVertices::default();
+        if mode == 0 {
+            super::super::skin::skin_primitive(prim, palette, &mut out);
+        } else {
+            let mut dq = Vec::new();
+            palette_to_dq(palette, &mut dq);
+            skin_primitive_dqs(prim, palette, &dq, &mut out);
+        }
+        out
+    }
+
+    /// The twist cylinder's palette with the upper joint turned `deg` about the axis.
+    fn twisted(deg: f32) -> (crate::asset::Model, Vec<Mat4>) {
+        use crate::anim::{local_to_model, model_to_palette, sample_blended, Layer};
+        let m = crate::asset::cylinder::twist_cylinder();
+        let mut local = vec![crate::asset::Transform::IDENTITY; 2];
+        let layer = Layer { clip: 0, time: crate::asset::cylinder::time_for_twist(deg), weight: 1.0 };
+        sample_blended(&m.skeleton, &m.clips, &[layer], &mut local);
+        let mut g = vec![Mat4::IDENTITY; 2];
+        local_to_model(&m.skeleton, &local, &mut g);
+        let mut pal = vec![Mat4::IDENTITY; 2];
+        model_to_palette(&m.skeleton, &g, Mat4::from_scale(Vec3::splat(1.3)), &mut pal);
+        (m, pal)
+    }
+
+    #[test]
+    fn dqs_equals_lbs_for_one_influence_and_for_all_weight_on_one_joint() {
+        let (m, pal) = twisted(120.0);
+        let mut p = m.primitives[0].clone();
+        // One influence per vertex (the nearer joint), and the same joint in every slot.
+        for (j, w) in p.joints.iter_mut().zip(p.weights.iter_mut()) {
+            let k = if w[0] >= w[1] { j[0] } else { j[1] };
+            let single = (0..MAX_INFLUENCES).map(|i| if i < 3 { 1.0 / 3.0 } else { 0.0 }).collect::<Vec<_>>();
+            *j = [k; MAX_INFLUENCES];
+            w.copy_from_slice(&single);
+        }
+        let (a, b) = (skin(0, &p, &pal), skin(1, &p, &pal));
+        for v in 0..p.positions.len() {
+            assert!(a.positions[v].abs_diff_eq(b.positions[v], 1e-5), "vertex {v}: {} vs {}", a.positions[v], b.positions[v]);
+            assert!(a.normals[v].abs_diff_eq(b.normals[v], 1e-5));
+        }
+        for (j, w) in p.joints.iter_mut().zip(p.weights.iter_mut()) {
+            *w = crate::asset::single_weight();
+            let other = j[0] ^ 1;
+            j[1..].fill(other);
+        }
+        let (a, b) = (skin(0, &p, &pal), skin(1, &p, &pal));
+        assert!(a.positions.iter().zip(&b.positions).all(|(x, y)| x.abs_diff_eq(*y, 1e-5)));
+    }
+
+    #[test]
+    fn dqs_keeps_the_twisted_cylinders_cross_section_where_lbs_collapses() {
+        use crate::asset::cylinder::{cross_section_area, ring_vertex, LENGTH, MIDDLE_RING, SEGMENTS};
+        for deg in [90.0, 150.0] {
+            let (m, pal) = twisted(deg);
+            let p = &m.primitives[0];
+            let ring = |out: &SkinnedVertices| -> f32 {
+                let pts: Vec<Vec3> = (0..SEGMENTS).map(|s| out.positions[ring_vertex(MIDDLE_RING, s)]).collect();
+                cross_section_area(&pts, pal[0].transform_point3(Vec3::Y * LENGTH * 0.5), Vec3::Y)
+            };
+            let rest: Vec<Vec3> = (0..SEGMENTS).map(|s| pal[0].transform_point3(p.positions[ring_vertex(MIDDLE_RING, s)])).collect();
+            let a0 = cross_section_area(&rest, pal[0].transform_point3(Vec3::Y * LENGTH * 0.5), Vec3::Y);
+            let (lbs, dqs) = (ring(&skin(0, p, &pal)) / a0, ring(&skin(1, p, &pal)) / a0);
+            assert!((dqs - 1.0).abs() <= 0.02, "{deg} degrees: DQS keeps {:.1} % of the area", dqs * 100.0);
+            if deg >= 150.0 {
+                assert!(lbs < 0.7, "{deg} degrees: LBS keeps {:.1} %, expected a collapse", lbs * 100.0);
+            }
+        }
+    }
 }

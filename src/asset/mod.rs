@@ -9,6 +9,7 @@
 pub mod builtin;
 pub mod builtin_high;
 pub mod contain;
+pub mod cylinder;
 pub mod export;
 mod gltf_check;
 pub mod gltf_import;

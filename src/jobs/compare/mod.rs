@@ -10,6 +10,7 @@ pub mod experiments;
 pub mod grid;
 pub mod html;
 pub mod interp;
+pub mod skinning;
 
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Error, Result};
@@ -66,6 +67,16 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "ccd",
         summary: "CCD vs two-bone vs FABRIK reaching one target with the left arm",
         run: experiments::ccd,
+    },
+    ExperimentDef {
+        name: "skinning",
+        summary: "LBS vs dual quaternions vs explicit playback on a twisted cylinder and a forearm twisted 150 degrees",
+        run: skinning::skinning,
+    },
+    ExperimentDef {
+        name: "explicit",
+        summary: "explicit vertex keyframes at 30, 10 and 5 samples/s against the skeletal pose on a fast swing",
+        run: skinning::explicit,
     },
 ];
 
