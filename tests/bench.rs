@@ -222,3 +222,71 @@ fn lod_and_ik_comparisons_report_their_keys() {
     assert_eq!(anim.len(), 2, "errors for every 2nd and every 4th frame");
     assert!(anim[1]["mean_m"].as_f64().unwrap() >= anim[0]["mean_m"].as_f64().unwrap(), "staler poses err more");
 }
+
+#[test]
+fn skinning_compare_reports_lbs_dqs_and_hybrid_explicit() {
+    let d = scratch("skinning");
+    let json = d.join("bench.json");
+    let o = horde(&[
+        "bench",
+        &scene("small.toml"),
+        "--instances",
+        "60",
+        "--frames",
+        "3",
+        "--warmup",
+        "1",
+        "--size",
+        "320x180",
+        "--skinning",
+        "compare",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let c = r["skinning_compare"].as_array().unwrap();
+    let modes: Vec<&str> = c.iter().map(|p| p["mode"].as_str().unwrap()).collect();
+    assert_eq!(modes, ["lbs", "dqs", "lbs, explicit from LOD2"]);
+    assert_eq!(r["skinning"][0], "lbs");
+    for p in c {
+        for k in ["skin_ms", "sample_fk_ms", "gpu_total_ms", "frame_ms", "frame_ratio", "skinned_vertices", "worst_vs_lbs_mm"] {
+            let x = p[k].as_f64().unwrap_or_else(|| panic!("{k} missing in {p}"));
+            assert!(x.is_finite() && x >= 0.0, "{k} = {x}");
+        }
+    }
+    assert_eq!(c[0]["memory"]["vertex_animation"], 0);
+    assert!(c[2]["memory"]["vertex_animation"].as_u64().unwrap() > 1 << 20, "the hybrid run holds the bake");
+    assert!(c[1]["worst_vs_lbs_mm"].as_f64().unwrap() > 0.1, "DQS moves vertices LBS does not");
+}
+
+#[test]
+fn explicit_bake_over_the_memory_budget_is_refused_before_allocating() {
+    // A budget the skeletal run fits in and the explicit run does not: the refusal must come
+    // from the bake, named, and nothing may be written.
+    use horde::jobs::scene_run::{load_scene, set_total_instances, SceneRun};
+    let path = PathBuf::from(scene("small.toml"));
+    let mut sc = load_scene(Some(&path)).unwrap();
+    set_total_instances(&mut sc, 20);
+    sc.crowds.iter_mut().for_each(|c| c.skinning = horde::frame::SkinningMode::Explicit);
+    let run = SceneRun::new(sc).unwrap();
+    let opts = horde::frame::CullOptions::default();
+    let m = horde::frame::estimate_memory(&run.characters(), 320, 180, &opts, 128 << 20).unwrap();
+    assert!(m.vertex_animation > 4 << 20, "{m:?}");
+    let budget_mib = (m.total() - m.vertex_animation / 2) >> 20;
+    let d = scratch("explicit-budget");
+    let json = d.join("bench.json");
+    let budget = budget_mib.to_string();
+    let args = ["bench", &scene("small.toml"), "--instances", "20", "--frames", "1", "--size", "320x180"];
+    let more = ["--skinning", "explicit", "--memory-budget", &budget, "--json", json.to_str().unwrap()];
+    let o = horde(&[&args[..], &more[..]].concat());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("vertex animation") && err.contains("over the budget"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!json.exists());
+    // The same budget is enough without the bake.
+    let o = horde(&[&args[..], &["--skinning", "lbs", "--memory-budget", &budget][..]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+

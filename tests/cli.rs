@@ -200,6 +200,55 @@ fn pose_json_has_schema_and_gpu_equals_cpu() {
 }
 
 #[test]
+fn pose_skinning_modes_agree_on_gpu_and_cpu() {
+    let d = scratch("pose-skinning");
+    for mode in ["lbs", "dqs", "explicit"] {
+        let run = |backend: &str| {
+            let out = d.join(format!("{mode}-{backend}.json"));
+            let args = ["pose", "builtin:humanoid", "--clip", "run", "--time", "0.37", "--backend", backend];
+            let o = horde(&[&args[..], &["--skinning", mode, "--json", out.to_str().unwrap()]].concat());
+            assert!(o.status.success(), "{mode} {backend}: {}", String::from_utf8_lossy(&o.stderr));
+            serde_json::from_slice::<serde_json::Value>(&std::fs::read(&out).unwrap()).unwrap()
+        };
+        let (gpu, cpu) = (run("gpu"), run("cpu"));
+        assert_eq!(gpu["skinning"], mode);
+        // Explicit playback has no skeleton at run time: no joints, on either backend.
+        assert_eq!(gpu["joints"].as_array().unwrap().is_empty(), mode == "explicit");
+        let diff = max_diff(&gpu["meshes"], &cpu["meshes"]);
+        assert!(diff < 1e-4, "{mode}: GPU and CPU differ by {diff}");
+    }
+    let o = horde(&["pose", "builtin:humanoid", "--time", "0", "--skinning", "quat", "--json", "x.json"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn export_builtin_8_influences_and_bake_vertex_anim() {
+    let d = scratch("export8");
+    let glb = d.join("humanoid8.glb");
+    let o = horde(&["export-builtin", "--influences", "8", glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info = String::from_utf8_lossy(&horde(&["info", glb.to_str().unwrap()]).stdout).into_owned();
+    assert!(info.contains("JOINTS_1") && info.contains("vertices with more than 4"), "{info}");
+    let o = horde(&["export-builtin", "--influences", "6", d.join("x.glb").to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("must be 4 or 8"));
+    assert!(!d.join("x.glb").exists());
+    let hva = d.join("h8.hva");
+    let o = horde(&["bake-vertex-anim", glb.to_str().unwrap(), "--clip", "walk", "--fps", "12", "--out", hva.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (va, _, _) = horde::bake::vertex_anim::from_bytes(&std::fs::read(&hva).unwrap(), &hva).unwrap();
+    assert_eq!(va.clips.len(), 2, "walk and the rest pose");
+    assert_eq!(va.fps, 12.0);
+    for bad in [&["--fps", "0"][..], &["--quantize", "8"], &["--clip", "nope"]] {
+        let out = d.join("bad.hva");
+        let o = horde(&[&["bake-vertex-anim", "builtin:humanoid"][..], bad, &["--out", out.to_str().unwrap()]].concat());
+        assert!(!o.status.success(), "{bad:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().count(), 1, "{bad:?}: {err}");
+        assert!(!out.exists(), "{bad:?} left a file");
+    }
+}
+
+#[test]
 fn export_builtin_round_trips_through_the_importer() {
     let d = scratch("export");
     let glb = d.join("humanoid.glb");

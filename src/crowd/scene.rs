@@ -827,6 +827,25 @@ mod tests {
     }
 
     #[test]
+    fn scene_skinning_keys_are_checked() {
+        let ok = parse(&format!("{MINIMAL}skinning = \"dqs\"\nexplicit_from_lod = 2\n"), Path::new("s.toml")).unwrap();
+        assert_eq!((ok.crowds[0].skinning, ok.crowds[0].explicit_from()), (SkinningMode::Dqs, Some(2)));
+        let all = parse(&format!("{MINIMAL}skinning = \"explicit\"\n"), Path::new("s.toml")).unwrap();
+        assert_eq!(all.crowds[0].explicit_from(), Some(0));
+        assert_eq!(parse(MINIMAL, Path::new("s.toml")).unwrap().crowds[0].explicit_from(), None);
+        let e = err(&format!("{MINIMAL}explicit_from_lod = 4\n"));
+        assert_eq!(e, "scenes/bad.toml:3: crowd.explicit_from_lod: must be a LOD from 0 to 3");
+        let e = err(&format!("{MINIMAL}skinning = \"explicit\"\nexplicit_from_lod = 1\n"));
+        assert!(e.starts_with("scenes/bad.toml:4: crowd.explicit_from_lod: skinning = \"explicit\" already"), "{e}");
+        let e = err(&format!("{MINIMAL}skinning = \"quaternion\"\n"));
+        assert!(e.starts_with("scenes/bad.toml:3:12: crowd.skinning: unknown variant `quaternion`"), "{e}");
+        let e = err(&format!("{MINIMAL}skinning = \"explicit\"\nvertex_anim_bits = 12\n"));
+        assert_eq!(e, "scenes/bad.toml:4: crowd.vertex_anim_bits: must be 16 or 32");
+        let e = err(&format!("{MINIMAL}vertex_anim_fps = 0.0\n"));
+        assert_eq!(e, "scenes/bad.toml:3: crowd.vertex_anim_fps: must be 1 to 240 samples per second");
+    }
+
+    #[test]
     fn scene_second_crowd_errors_point_at_it() {
         let text = format!("{MINIMAL}count = 5\n{MINIMAL}count = 0\n");
         assert!(err(&text).starts_with("scenes/bad.toml:6: crowd.count:"), "{}", err(&text));
