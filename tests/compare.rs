@@ -113,6 +113,38 @@ fn ccd_draws_three_solvers_and_reports_joint_rotations() {
     assert!(two[0] < 0.5, "two-bone leaves the shoulder alone: {two:?}");
 }
 
+/// The number after `key` in a caption line ("area kept 6.7 %" -> 6.7).
+fn figure(text: &str, key: &str) -> f32 {
+    let rest = text.split(key).nth(1).unwrap_or_else(|| panic!("no '{key}' in {text}"));
+    rest.trim_start().split(' ').next().unwrap().parse().unwrap_or_else(|_| panic!("{text}"))
+}
+
+#[test]
+fn skinning_dqs_keeps_the_twisted_sections_that_lbs_and_its_bake_lose() {
+    // Measured on the vertices the GPU skinned for the images (issue 10: DQS within 2 % of
+    // the rest cross-section where LBS loses more than 30 %).
+    let ctx = common::context();
+    let x = horde::jobs::compare::skinning::skinning(&ctx, CELL, CELL).expect("skinning");
+    common::finish(ctx);
+    assert_eq!(x.variants.len(), 6);
+    for row in x.variants.chunks(3) {
+        let kept: Vec<f32> = row.iter().map(|v| figure(&v.figures, "area kept")).collect();
+        assert!(kept[0] < 70.0, "{}: LBS keeps {} %", row[0].label, kept[0]);
+        assert!((kept[1] - 100.0).abs() <= 2.0, "{}: DQS keeps {} %", row[1].label, kept[1]);
+        assert!((kept[2] - kept[0]).abs() < 0.5, "{}: the LBS bake keeps what LBS keeps", row[2].label);
+    }
+}
+
+#[test]
+fn explicit_error_grows_as_the_sample_rate_falls() {
+    let ctx = common::context();
+    let x = horde::jobs::compare::skinning::explicit(&ctx, CELL, CELL).expect("explicit");
+    common::finish(ctx);
+    assert_eq!(x.variants.len(), 4);
+    let mm: Vec<f32> = x.variants[1..].iter().map(|v| figure(&v.figures, "worst")).collect();
+    assert!(mm[0] < 15.0 && mm[0] < mm[1] && mm[1] < mm[2], "30 / 10 / 5 samples/s: {mm:?} mm");
+}
+
 fn scratch(name: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("compare-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
