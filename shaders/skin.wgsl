@@ -63,36 +63,45 @@ struct Blend {
     r2: vec4<f32>,
 }
 
-fn add_influence(b: ptr<function, Blend>, base: u32, joint: u32, w: f32) {
-    if w != 0.0 {
-        let o = (base + joint) * 3u;
-        (*b).r0 += palette[o] * w;
-        (*b).r1 += palette[o + 1u] * w;
-        (*b).r2 += palette[o + 2u] * w;
-    }
-}
-
 // Sum of weight * palette matrix over the vertex's influences, in slot order (as
-// anim::skin::blend_matrix). Unrolled (no private arrays: see ../shared/LAVAPIPE.md); a vertex
-// with at most 4 influences reads nothing more than before.
-fn blend_lbs(v: SkinVertex, base: u32) -> Blend {
-    var b = Blend(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
-    let wide = (v.joints01 & EXTRA_BIT) != 0u;
-    let j0 = v.joints01 & 0x7fffu;
-    add_influence(&b, base, j0, v.w0);
-    add_influence(&b, base, v.joints01 >> 16u, v.w1);
-    add_influence(&b, base, v.joints23 & 0xffffu, v.w2);
-    if !wide {
-        add_influence(&b, base, v.joints23 >> 16u, v.w3);
-    } else {
-        let e = extra[bitcast<u32>(v.w3)];
-        add_influence(&b, base, v.joints23 >> 16u, e.w3);
-        add_influence(&b, base, e.joints45 & 0xffffu, e.w4);
-        add_influence(&b, base, e.joints45 >> 16u, e.w5);
-        add_influence(&b, base, e.joints67 & 0xffffu, e.w6);
-        add_influence(&b, base, e.joints67 >> 16u, e.w7);
+// anim::skin::blend_matrix). A vertex with at most 4 influences runs the loop it always ran
+// (no private arrays: see ../shared/LAVAPIPE.md); only a wide one reads its extra record.
+fn blend_lbs(v: SkinVertex, base: u32, wide_char: bool) -> Blend {
+    var r0 = vec4<f32>(0.0);
+    var r1 = vec4<f32>(0.0);
+    var r2 = vec4<f32>(0.0);
+    let wide = wide_char && (v.joints01 & EXTRA_BIT) != 0u;
+    var w3 = v.w3;
+    var e: ExtraInfluences;
+    if wide {
+        e = extra[bitcast<u32>(v.w3)];
+        w3 = e.w3;
     }
-    return b;
+    let js = vec4<u32>(v.joints01 & 0x7fffu, v.joints01 >> 16u, v.joints23 & 0xffffu, v.joints23 >> 16u);
+    let ws = vec4<f32>(v.w0, v.w1, v.w2, w3);
+    for (var k = 0u; k < 4u; k++) {
+        let wk = ws[k];
+        if wk != 0.0 {
+            let o = (base + js[k]) * 3u;
+            r0 += palette[o] * wk;
+            r1 += palette[o + 1u] * wk;
+            r2 += palette[o + 2u] * wk;
+        }
+    }
+    if wide {
+        let jx = vec4<u32>(e.joints45 & 0xffffu, e.joints45 >> 16u, e.joints67 & 0xffffu, e.joints67 >> 16u);
+        let wx = vec4<f32>(e.w4, e.w5, e.w6, e.w7);
+        for (var k = 0u; k < 4u; k++) {
+            let wk = wx[k];
+            if wk != 0.0 {
+                let o = (base + jx[k]) * 3u;
+                r0 += palette[o] * wk;
+                r1 += palette[o + 1u] * wk;
+                r2 += palette[o + 2u] * wk;
+            }
+        }
+    }
+    return Blend(r0, r1, r2);
 }
 
 // The vertex an invocation skins: which LOD vertex, its pool index, its palette base.
@@ -120,8 +129,8 @@ fn find_target(gid: vec3<u32>) -> SkinTarget {
     return t;
 }
 
-fn write_lbs(v: SkinVertex, base: u32, idx: u32) {
-    let b = blend_lbs(v, base);
+fn write_lbs(v: SkinVertex, base: u32, idx: u32, wide_char: bool) {
+    let b = blend_lbs(v, base, wide_char);
     let p = vec4<f32>(v.px, v.py, v.pz, 1.0);
     let n = vec4<f32>(oct_decode(v.normal), 0.0);
     let t = vec4<f32>(oct_decode(v.tangent), 0.0);
@@ -136,12 +145,24 @@ fn write_lbs(v: SkinVertex, base: u32, idx: u32) {
     skinned[idx] = out;
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+// LBS of one vertex. `wide_char` is a constant of each entry point: false for characters
+// without any vertex of more than 4 influences, so that their shader carries no wide path at
+// all (lavapipe's SIMD code paid 13 % for the untaken branch, measured).
+fn skin_lbs(gid: vec3<u32>, wide_char: bool) {
     let t = find_target(gid);
     if t.ok {
-        write_lbs(t.v, t.base, t.idx);
+        write_lbs(t.v, t.base, t.idx, wide_char);
     }
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_lbs(gid, false);
+}
+
+@compute @workgroup_size(64)
+fn main_wide(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_lbs(gid, true);
 }
 
 // Dual-quaternion blend of one vertex (anim::dqs::blend): real, dual, scale; `ok` false when
@@ -174,8 +195,7 @@ fn dq_rotate(r: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     return v + 2.0 * cross(r.xyz, cross(r.xyz, v) + r.w * v);
 }
 
-@compute @workgroup_size(64)
-fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn skin_dqs(gid: vec3<u32>, wide_char: bool) {
     let t = find_target(gid);
     if !t.ok {
         return;
@@ -186,7 +206,7 @@ fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
     add_dq(&b, t.base, j0, v.w0);
     add_dq(&b, t.base, v.joints01 >> 16u, v.w1);
     add_dq(&b, t.base, v.joints23 & 0xffffu, v.w2);
-    if (v.joints01 & EXTRA_BIT) == 0u {
+    if !(wide_char && (v.joints01 & EXTRA_BIT) != 0u) {
         add_dq(&b, t.base, v.joints23 >> 16u, v.w3);
     } else {
         let e = extra[bitcast<u32>(v.w3)];
@@ -198,7 +218,7 @@ fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let len = length(b.r);
     if !b.ok || len <= 0.0 {
-        write_lbs(v, t.base, t.idx);
+        write_lbs(v, t.base, t.idx, wide_char);
         return;
     }
     let r = b.r / len;
@@ -213,4 +233,14 @@ fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
     out.normal = oct_encode(normalize(dq_rotate(r, oct_decode(v.normal))));
     out.tangent = oct_encode(normalize(dq_rotate(r, oct_decode(v.tangent))));
     skinned[t.idx] = out;
+}
+
+@compute @workgroup_size(64)
+fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_dqs(gid, false);
+}
+
+@compute @workgroup_size(64)
+fn main_dqs_wide(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_dqs(gid, true);
 }

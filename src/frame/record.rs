@@ -151,7 +151,7 @@ impl Renderer {
         for batch in &self.batches {
             let c = &self.characters[batch.character];
             let from = (c.explicit_from as usize).min(LOD_LEVELS);
-            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, c.skinning, 0..from);
+            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, c.skinning, c.gpu.wide_influences, 0..from);
             if let Some(va) = &c.vertex_anim {
                 self.explicit.record(ctx, cmd, batch.sets[k][6], &batch.cull, va.quantize, from..LOD_LEVELS);
             }

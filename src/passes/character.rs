@@ -42,6 +42,8 @@ pub struct GpuCharacter {
     pub vertices: Buffer,
     /// Influences 4-7 of the vertices with more than 4 (passes::types::ExtraInfluencesGpu).
     pub extra_influences: Buffer,
+    /// Whether any vertex has more than 4 influences (the skin pass's wide variant).
+    pub wide_influences: bool,
     pub attrs: Buffer,
     pub indices: Buffer,
     /// LOD0..LOD3: vertex ranges and draws.
@@ -331,6 +333,7 @@ impl GpuCharacter {
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
             vertices: up("bind-pose vertices (all LODs)", cast_slice(verts), STORAGE)?,
             extra_influences: up("influences 4-7 (all LODs)", cast_slice(&lods.extra), STORAGE)?,
+            wide_influences: lods.verts.iter().any(|v| v.joints01 & EXTRA_INFLUENCES_BIT != 0),
             attrs: up("vertex uv+sign (all LODs)", cast_slice(attrs), STORAGE)?,
             indices: up("indices (all LODs)", cast_slice(indices), vk::BufferUsageFlags::INDEX_BUFFER)?,
             lods: lods.levels.clone(),

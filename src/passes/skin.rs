@@ -13,8 +13,10 @@ use std::sync::Arc;
 
 pub struct SkinPass {
     layout: Layout,
-    pipeline: Pipeline,
-    dqs: Pipeline,
+    /// LBS and DQS, each without and with the path for vertices of more than 4 influences
+    /// (a character uses the wide variant only when it has such vertices).
+    lbs: [Pipeline; 2],
+    dqs: [Pipeline; 2],
 }
 
 impl SkinPass {
@@ -33,9 +35,15 @@ impl SkinPass {
             T::STORAGE_BUFFER,
         ];
         let layout = Layout::new(ctx, "skin", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
-        let pipeline = compute_pipeline(ctx, "skin", spirv::SKIN, c"main", &layout)?;
-        let dqs = compute_pipeline(ctx, "skin (DQS)", spirv::SKIN, c"main_dqs", &layout)?;
-        Ok(SkinPass { layout, pipeline, dqs })
+        let lbs = [
+            compute_pipeline(ctx, "skin", spirv::SKIN, c"main", &layout)?,
+            compute_pipeline(ctx, "skin (8 influences)", spirv::SKIN, c"main_wide", &layout)?,
+        ];
+        let dqs = [
+            compute_pipeline(ctx, "skin (DQS)", spirv::SKIN, c"main_dqs", &layout)?,
+            compute_pipeline(ctx, "skin (DQS, 8 influences)", spirv::SKIN, c"main_dqs_wide", &layout)?,
+        ];
+        Ok(SkinPass { layout, lbs, dqs })
     }
 
     /// Reads: frame, palette (and for DQS its dual quaternions; LBS binds the palette there
@@ -78,7 +86,8 @@ impl SkinPass {
         Ok(set)
     }
 
-    /// One dispatch per skeletal LOD (`lods`), grids from the cull pass.
+    /// One dispatch per skeletal LOD (`lods`), grids from the cull pass; `wide`: the
+    /// character has vertices with more than 4 influences.
     pub fn record(
         &self,
         ctx: &Context,
@@ -86,11 +95,12 @@ impl SkinPass {
         set: vk::DescriptorSet,
         cull: &CullBuffers,
         mode: Skinning,
+        wide: bool,
         lods: std::ops::Range<usize>,
     ) {
         let p = match mode {
-            Skinning::Lbs => &self.pipeline,
-            Skinning::Dqs => &self.dqs,
+            Skinning::Lbs => &self.lbs[wide as usize],
+            Skinning::Dqs => &self.dqs[wide as usize],
         };
         for l in lods {
             let off = [(l as u64 * LOD_PARAMS_STRIDE) as u32];
