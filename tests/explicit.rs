@@ -278,3 +278,42 @@ fn vertex_anim_file_round_trips_and_refuses_damage() {
     assert!(err(&magic).contains("bad magic"));
     assert!(err(&[]).contains("bad magic"));
 }
+
+#[test]
+fn explicit_error_against_the_skeletal_pose_single_clips_and_blends() {
+    // What explicit playback costs in accuracy on the built-in at 30 samples/s: a single
+    // clip between samples (chords instead of arcs) stays within 25 mm (17.4 mm measured, at
+    // the run's feet); a walk/run blend
+    // (vertex lerp of two poses instead of the pose of the blended skeleton) costs more, and
+    // the figure is printed for the README.
+    let model = load("builtin:humanoid");
+    let va = bake(&model, Quantize::Q16, 30.0, &[]);
+    let (walk, run) = (model.find_clip("walk").unwrap() as u32, model.find_clip("run").unwrap() as u32);
+    let mut out = SkinnedVertices::default();
+    let worst = |layers: &[Layer], out: &mut SkinnedVertices| {
+        play(&va, layers, 0, Mat4::IDENTITY, out);
+        let cpu = skeletal(&model, layers);
+        out.positions.iter().zip(&cpu.positions).map(|(a, b)| (*a - *b).length()).fold(0.0, f32::max)
+    };
+    let mut single = 0f32;
+    for clip in 0..model.clips.len() as u32 {
+        let d = model.clips[clip as usize].duration;
+        for k in 0..40 {
+            let t = d * (k as f32 + 0.5) / 40.0;
+            single = single.max(worst(&[Layer { clip, time: t, weight: 1.0 }], &mut out));
+        }
+    }
+    let mut blend = 0f32;
+    for k in 0..20 {
+        let f = k as f32 / 20.0;
+        let w = 0.25 + 0.5 * (k % 3) as f32 / 2.0;
+        let layers = [
+            Layer { clip: walk, time: model.clips[walk as usize].duration * f, weight: w },
+            Layer { clip: run, time: model.clips[run as usize].duration * f, weight: 1.0 - w },
+        ];
+        blend = blend.max(worst(&layers, &mut out));
+    }
+    eprintln!("explicit vs skeletal LBS, built-in, 30 samples/s: single clips worst {:.1} mm, walk/run blends worst {:.1} mm", single * 1e3, blend * 1e3);
+    assert!(single < 0.025, "single clips: {} mm", single * 1e3);
+    assert!(blend > single, "a blend of two poses' vertices is not the blended skeleton's pose");
+}
