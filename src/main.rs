@@ -1,10 +1,10 @@
 //! The `horde` command line.
 
 use clap::{Parser, Subcommand};
+use horde::frame::SkinningMode;
 use horde::jobs::bench::{BenchArgs, BenchBackend, BenchSkinning};
 use horde::jobs::stress::{StressArgs, StressMode};
 use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
-use horde::frame::SkinningMode;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -458,7 +458,14 @@ fn run(cli: Cli) -> horde::Result<()> {
         }
         Cmd::ExportBuiltin { out, name, influences } => jobs::export::run(&name, influences, &out),
         Cmd::BakeVertexAnim { asset, clips, fps, quantize, skinning, out } => {
-            jobs::bake_vertex_anim::run(&jobs::bake_vertex_anim::BakeVaArgs { asset, clips, fps, quantize, skinning, out })
+            jobs::bake_vertex_anim::run(&jobs::bake_vertex_anim::BakeVaArgs {
+                asset,
+                clips,
+                fps,
+                quantize,
+                skinning,
+                out,
+            })
         }
         Cmd::BakeNormals { high, low, out, size, ao, max_distance } => {
             if !(16..=16384).contains(&size) {

@@ -250,7 +250,15 @@ fn skinning_compare_reports_lbs_dqs_and_hybrid_explicit() {
     assert_eq!(modes, ["lbs", "dqs", "lbs, explicit from LOD2"]);
     assert_eq!(r["skinning"][0], "lbs");
     for p in c {
-        for k in ["skin_ms", "sample_fk_ms", "gpu_total_ms", "frame_ms", "frame_ratio", "skinned_vertices", "worst_vs_lbs_mm"] {
+        for k in [
+            "skin_ms",
+            "sample_fk_ms",
+            "gpu_total_ms",
+            "frame_ms",
+            "frame_ratio",
+            "skinned_vertices",
+            "worst_vs_lbs_mm",
+        ] {
             let x = p[k].as_f64().unwrap_or_else(|| panic!("{k} missing in {p}"));
             assert!(x.is_finite() && x >= 0.0, "{k} = {x}");
         }
@@ -289,4 +297,3 @@ fn explicit_bake_over_the_memory_budget_is_refused_before_allocating() {
     let o = horde(&[&args[..], &["--skinning", "lbs", "--memory-budget", &budget][..]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
-

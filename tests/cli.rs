@@ -233,14 +233,24 @@ fn export_builtin_8_influences_and_bake_vertex_anim() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("must be 4 or 8"));
     assert!(!d.join("x.glb").exists());
     let hva = d.join("h8.hva");
-    let o = horde(&["bake-vertex-anim", glb.to_str().unwrap(), "--clip", "walk", "--fps", "12", "--out", hva.to_str().unwrap()]);
+    let o = horde(&[
+        "bake-vertex-anim",
+        glb.to_str().unwrap(),
+        "--clip",
+        "walk",
+        "--fps",
+        "12",
+        "--out",
+        hva.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (va, _, _) = horde::bake::vertex_anim::from_bytes(&std::fs::read(&hva).unwrap(), &hva).unwrap();
     assert_eq!(va.clips.len(), 2, "walk and the rest pose");
     assert_eq!(va.fps, 12.0);
     for bad in [&["--fps", "0"][..], &["--quantize", "8"], &["--clip", "nope"]] {
         let out = d.join("bad.hva");
-        let o = horde(&[&["bake-vertex-anim", "builtin:humanoid"][..], bad, &["--out", out.to_str().unwrap()]].concat());
+        let o =
+            horde(&[&["bake-vertex-anim", "builtin:humanoid"][..], bad, &["--out", out.to_str().unwrap()]].concat());
         assert!(!o.status.success(), "{bad:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(err.lines().count(), 1, "{bad:?}: {err}");

@@ -80,7 +80,11 @@ fn check_bake_against_skeletal(rel: &str, q: Quantize) {
             for v in 0..va.lod_vertices[0] {
                 let got = va.play_vertex(slot, 0, t, v);
                 let e = (got.position - cpu.positions[v as usize]).length();
-                assert!(e <= bound, "{rel} {q:?} clip {} sample {k} vertex {v}: {e} m from the skeletal pose (bound {bound})", c.name);
+                assert!(
+                    e <= bound,
+                    "{rel} {q:?} clip {} sample {k} vertex {v}: {e} m from the skeletal pose (bound {bound})",
+                    c.name
+                );
                 worst_p = worst_p.max(e);
                 let a = angle_deg(got.normal, cpu.normals[v as usize]);
                 assert!(a <= 0.05, "{rel} clip {} sample {k} vertex {v}: normal {a} degrees off", c.name);
@@ -171,7 +175,12 @@ fn check_gpu_explicit(rel: &str, q: Quantize, only: &[&str]) {
             for v in 0..verts {
                 let g = skinned[i * verts + v];
                 let e = (g.position() - out.positions[v]).length();
-                assert!(e <= 1e-4 * d, "{rel} {q:?} case {i} {layers:?} vertex {v}: gpu {:?} cpu {:?}", g.position(), out.positions[v]);
+                assert!(
+                    e <= 1e-4 * d,
+                    "{rel} {q:?} case {i} {layers:?} vertex {v}: gpu {:?} cpu {:?}",
+                    g.position(),
+                    out.positions[v]
+                );
                 worst_p = worst_p.max(e / d);
                 let a = angle_deg(oct_decode(g.normal), out.normals[v]);
                 assert!(a <= 0.2, "{rel} case {i} vertex {v}: normal {a} degrees off");
@@ -215,8 +224,10 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
     f.camera_pos = eye.extend(1.0).to_array();
     f.proj_scale = horde::frame::proj_scale(fov, h);
     let n = 24u32;
-    let worlds: Vec<Mat4> = (0..n).map(|i| Mat4::from_translation(Vec3::new(0.0, 0.0, -(i as f32).powf(1.6)))).collect();
-    let layers: Vec<Vec<Layer>> = (0..n).map(|i| vec![Layer { clip: walk, time: 0.05 * i as f32, weight: 1.0 }]).collect();
+    let worlds: Vec<Mat4> =
+        (0..n).map(|i| Mat4::from_translation(Vec3::new(0.0, 0.0, -(i as f32).powf(1.6)))).collect();
+    let layers: Vec<Vec<Layer>> =
+        (0..n).map(|i| vec![Layer { clip: walk, time: 0.05 * i as f32, weight: 1.0 }]).collect();
     let ctx = common::context();
     {
         let spec = CharacterSpec {
@@ -227,7 +238,8 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
         };
         let opts = CullOptions { anim_every: [1; 4], lod_px: Some([50.0, 30.0, 15.0]), ..Default::default() };
         let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
-        let inst: Vec<InstanceGpu> = (0..n as usize).map(|i| InstanceGpu::with_layers(worlds[i], &layers[i], [1.0; 4])).collect();
+        let inst: Vec<InstanceGpu> =
+            (0..n as usize).map(|i| InstanceGpu::with_layers(worlds[i], &layers[i], [1.0; 4])).collect();
         let t = r.frame(&f, &inst, true).unwrap();
         let vis = r.visible_instances(0).unwrap();
         let near = vis.iter().filter(|v| v.1 < 2).count() as u32;
@@ -245,7 +257,10 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
                 out.positions.clone()
             } else {
                 let cpu = skeletal(&model, &layers[i as usize]);
-                sources[lod as usize].iter().map(|s| worlds[i as usize].transform_point3(cpu.positions[s.vertex as usize])).collect()
+                sources[lod as usize]
+                    .iter()
+                    .map(|s| worlds[i as usize].transform_point3(cpu.positions[s.vertex as usize]))
+                    .collect()
             };
             assert_eq!(got.skinned.len(), want.len(), "instance {i} LOD{lod}");
             for (v, (g, c)) in got.skinned.iter().zip(&want).enumerate() {
@@ -313,7 +328,11 @@ fn explicit_error_against_the_skeletal_pose_single_clips_and_blends() {
         ];
         blend = blend.max(worst(&layers, &mut out));
     }
-    eprintln!("explicit vs skeletal LBS, built-in, 30 samples/s: single clips worst {:.1} mm, walk/run blends worst {:.1} mm", single * 1e3, blend * 1e3);
+    eprintln!(
+        "explicit vs skeletal LBS, built-in, 30 samples/s: single clips worst {:.1} mm, walk/run blends worst {:.1} mm",
+        single * 1e3,
+        blend * 1e3
+    );
     assert!(single < 0.025, "single clips: {} mm", single * 1e3);
     assert!(blend > single, "a blend of two poses' vertices is not the blended skeleton's pose");
 }

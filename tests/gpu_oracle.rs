@@ -21,8 +21,8 @@ use horde::anim::Layer;
 use horde::asset::Model;
 use horde::asset::Transform;
 use horde::frame::{CharacterSpec, CullOptions, Renderer};
-use horde::passes::dqs::Skinning;
 use horde::jobs::posed_bounds;
+use horde::passes::dqs::Skinning;
 use horde::passes::types::{oct_decode, FrameGpu, IkEntryGpu, IkInstanceGpu, InstanceGpu};
 
 /// Times to test for a clip: 0, up to 6 key times of its longest channel, the midpoints
@@ -284,9 +284,19 @@ fn gpu_matches_oracle_builtin_8_influences_exported() {
     let model = import_temp("humanoid8", &horde::asset::export::to_glb_bytes(&built));
     let p = &model.primitives[0];
     let wide = p.weights.iter().filter(|w| w[4..].iter().any(|&x| x > 0.0)).count();
-    assert!(p.influences() > 4 && wide > 100 && wide < p.positions.len() / 2, "{} influences, {wide} wide vertices", p.influences());
+    assert!(
+        p.influences() > 4 && wide > 100 && wide < p.positions.len() / 2,
+        "{} influences, {wide} wide vertices",
+        p.influences()
+    );
     // Renormalised on import, so equal to a few ulps.
-    let worst = p.weights.iter().flatten().zip(built.primitives[0].weights.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    let worst = p
+        .weights
+        .iter()
+        .flatten()
+        .zip(built.primitives[0].weights.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
     assert!(worst < 1e-6, "the weights survive the glTF round trip (worst {worst})");
     let cases = cases(&model);
     check_cases("humanoid8", &model, &cases);

@@ -35,7 +35,8 @@ pub struct DualQuat {
 }
 
 impl DualQuat {
-    pub const IDENTITY: DualQuat = DualQuat { real: Quat::IDENTITY, dual: Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), scale: 1.0, uniform: true };
+    pub const IDENTITY: DualQuat =
+        DualQuat { real: Quat::IDENTITY, dual: Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), scale: 1.0, uniform: true };
 
     /// Packed as the GPU stores it: real (xyzw), dual (xyzw), (scale, uniform ? 1 : 0, 0, 0).
     pub fn to_rows(&self) -> [[f32; 4]; 3] {
@@ -81,7 +82,12 @@ pub fn from_matrix(m: Mat4) -> DualQuat {
         && a.y_axis.dot(a.z_axis).abs() <= tol * s2;
     let uniform = lengths_ok && ortho && a.determinant() > 0.0;
     if !uniform {
-        return DualQuat { real: Quat::IDENTITY, dual: Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), scale: 1.0, uniform: false };
+        return DualQuat {
+            real: Quat::IDENTITY,
+            dual: Quat::from_xyzw(0.0, 0.0, 0.0, 0.0),
+            scale: 1.0,
+            uniform: false,
+        };
     }
     let real = quat_from_rotation(a * (1.0 / s));
     let dual = Quat::from_xyzw(t.x, t.y, t.z, 0.0) * real * 0.5;
@@ -96,7 +102,11 @@ pub fn palette_to_dq(palette: &[Mat4], out: &mut Vec<DualQuat>) {
 
 /// The blended, normalised dual quaternion of one vertex and its blended scale; `None` when
 /// an influence is not rigid with uniform scale (the vertex falls back to LBS).
-pub fn blend(dq: &[DualQuat], joints: &[u16; MAX_INFLUENCES], weights: &[f32; MAX_INFLUENCES]) -> Option<(Vec4, Vec4, f32)> {
+pub fn blend(
+    dq: &[DualQuat],
+    joints: &[u16; MAX_INFLUENCES],
+    weights: &[f32; MAX_INFLUENCES],
+) -> Option<(Vec4, Vec4, f32)> {
     let first = dq[joints[0] as usize].real;
     let (mut r, mut d, mut s) = (Vec4::ZERO, Vec4::ZERO, 0.0f32);
     for k in 0..MAX_INFLUENCES {
@@ -183,7 +193,11 @@ mod tests {
             let p = Vec3::new(0.3, -0.7, 1.1);
             let r = Vec4::from(e.real);
             let got = transform_point(r, Vec4::from(e.dual), p * e.scale);
-            assert!(got.abs_diff_eq(m.transform_point3(p), 1e-4 * (1.0 + t.length())), "{got} vs {}", m.transform_point3(p));
+            assert!(
+                got.abs_diff_eq(m.transform_point3(p), 1e-4 * (1.0 + t.length())),
+                "{got} vs {}",
+                m.transform_point3(p)
+            );
         }
     }
 
@@ -237,7 +251,12 @@ mod tests {
         }
         let (a, b) = (skin(0, &p, &pal), skin(1, &p, &pal));
         for v in 0..p.positions.len() {
-            assert!(a.positions[v].abs_diff_eq(b.positions[v], 1e-5), "vertex {v}: {} vs {}", a.positions[v], b.positions[v]);
+            assert!(
+                a.positions[v].abs_diff_eq(b.positions[v], 1e-5),
+                "vertex {v}: {} vs {}",
+                a.positions[v],
+                b.positions[v]
+            );
             assert!(a.normals[v].abs_diff_eq(b.normals[v], 1e-5));
         }
         for (j, w) in p.joints.iter_mut().zip(p.weights.iter_mut()) {
@@ -259,7 +278,8 @@ mod tests {
                 let pts: Vec<Vec3> = (0..SEGMENTS).map(|s| out.positions[ring_vertex(MIDDLE_RING, s)]).collect();
                 cross_section_area(&pts, pal[0].transform_point3(Vec3::Y * LENGTH * 0.5), Vec3::Y)
             };
-            let rest: Vec<Vec3> = (0..SEGMENTS).map(|s| pal[0].transform_point3(p.positions[ring_vertex(MIDDLE_RING, s)])).collect();
+            let rest: Vec<Vec3> =
+                (0..SEGMENTS).map(|s| pal[0].transform_point3(p.positions[ring_vertex(MIDDLE_RING, s)])).collect();
             let a0 = cross_section_area(&rest, pal[0].transform_point3(Vec3::Y * LENGTH * 0.5), Vec3::Y);
             let (lbs, dqs) = (ring(&skin(0, p, &pal)) / a0, ring(&skin(1, p, &pal)) / a0);
             assert!((dqs - 1.0).abs() <= 0.02, "{deg} degrees: DQS keeps {:.1} % of the area", dqs * 100.0);

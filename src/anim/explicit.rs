@@ -205,7 +205,8 @@ pub fn play(va: &VertexAnim, layers: &[Layer], lod: usize, world: Mat4, out: &mu
 pub fn encode(q: Quantize, p: Vec3, n: Vec3, t: Vec3, bmin: Vec3, step: Vec3, out: &mut Vec<u32>) {
     match q {
         Quantize::Q16 => {
-            let u = |x: f32, lo: f32, s: f32| if s > 0.0 { ((x - lo) / s).round().clamp(0.0, 65535.0) as u32 } else { 0 };
+            let u =
+                |x: f32, lo: f32, s: f32| if s > 0.0 { ((x - lo) / s).round().clamp(0.0, 65535.0) as u32 } else { 0 };
             out.push(u(p.x, bmin.x, step.x) | u(p.y, bmin.y, step.y) << 16);
             out.push(u(p.z, bmin.z, step.z));
         }

@@ -5,8 +5,8 @@
 //! the DQS tests use it.
 
 use super::{
-    Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, SkelNode,
-    Skeleton, Skin, Transform,
+    Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, SkelNode, Skeleton, Skin,
+    Transform,
 };
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 
@@ -81,7 +81,8 @@ pub fn twist_cylinder() -> Model {
     }
     for r in 0..RINGS - 1 {
         for s in 0..SEGMENTS {
-            let (a, b, c, d) = (ring_vertex(r, s), ring_vertex(r, s + 1), ring_vertex(r + 1, s), ring_vertex(r + 1, s + 1));
+            let (a, b, c, d) =
+                (ring_vertex(r, s), ring_vertex(r, s + 1), ring_vertex(r + 1, s), ring_vertex(r + 1, s + 1));
             // Outward, counter-clockwise seen from outside.
             p.indices.extend_from_slice(&[a as u32, c as u32, b as u32, b as u32, c as u32, d as u32]);
         }
@@ -108,14 +109,18 @@ pub fn twist_cylinder() -> Model {
     p.attributes = vec!["(built by code: the twist cylinder)".into()];
     let keys = 7;
     let times: Vec<f32> = (0..keys).map(|k| TWIST_SECONDS * k as f32 / (keys - 1) as f32).collect();
-    let values = times
-        .iter()
-        .map(|t| Vec4::from(Quat::from_rotation_y(std::f32::consts::PI * t / TWIST_SECONDS)))
-        .collect();
+    let values =
+        times.iter().map(|t| Vec4::from(Quat::from_rotation_y(std::f32::consts::PI * t / TWIST_SECONDS))).collect();
     let clip = Clip {
         name: Some("twist".into()),
         duration: TWIST_SECONDS,
-        channels: vec![Channel { node: 1, path: ChannelPath::Rotation, interpolation: Interpolation::Linear, times, values }],
+        channels: vec![Channel {
+            node: 1,
+            path: ChannelPath::Rotation,
+            interpolation: Interpolation::Linear,
+            times,
+            values,
+        }],
     };
     let model = Model {
         source: "twist cylinder".into(),

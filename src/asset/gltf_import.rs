@@ -6,8 +6,8 @@
 //! input must give an [`AssetError`], never a panic.
 
 use super::{
-    tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, Result,
-    Joints, SkelNode, Skeleton, Skin, Texture, Transform, Weights, MAX_INFLUENCES, MAX_NODES, MAX_PALETTE,
+    tangents, AssetError, Channel, ChannelPath, Clip, Interpolation, Joints, Material, Model, PaletteEntry, Primitive,
+    Result, SkelNode, Skeleton, Skin, Texture, Transform, Weights, MAX_INFLUENCES, MAX_NODES, MAX_PALETTE,
     MAX_VERTICES,
 };
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -572,8 +572,10 @@ fn bind_vertex(j: &[u32], w: &[f32], base: u16, count: usize) -> std::result::Re
 fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
     use gltf::Semantic as S;
     for (sem, _) in prim.attributes() {
-        let used =
-            matches!(sem, S::Positions | S::Normals | S::Tangents | S::TexCoords(0) | S::Joints(0 | 1) | S::Weights(0 | 1));
+        let used = matches!(
+            sem,
+            S::Positions | S::Normals | S::Tangents | S::TexCoords(0) | S::Joints(0 | 1) | S::Weights(0 | 1)
+        );
         if !used {
             p.attributes.push(format!("{} (ignored)", sem.to_string()));
         }
@@ -639,7 +641,8 @@ impl<'a> Ctx<'a> {
                 j.extend_from_slice(&js[4 * v..4 * v + 4]);
                 w.extend_from_slice(&ws[4 * v..4 * v + 4]);
             }
-            let (jv, wv) = bind_vertex(&j, &w, base, count).map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
+            let (jv, wv) =
+                bind_vertex(&j, &w, base, count).map_err(|m| self.err(format!("{label}: vertex {v} {m}")))?;
             p.joints.push(jv);
             p.weights.push(wv);
         }

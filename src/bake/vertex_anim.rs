@@ -145,7 +145,8 @@ pub(crate) fn bake_with(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<VertexAnim, BakeError> {
     let clips = clip_list(model, &o.clips)?;
-    let mut entries: Vec<(Option<u32>, f32)> = clips.iter().map(|&c| (Some(c), model.clips[c as usize].duration)).collect();
+    let mut entries: Vec<(Option<u32>, f32)> =
+        clips.iter().map(|&c| (Some(c), model.clips[c as usize].duration)).collect();
     entries.push((None, 0.0));
     let total: usize = entries.iter().map(|e| intervals(e.1, o.fps) as usize + 1).sum();
     let lod_vertices: [u32; BAKED_LODS] = std::array::from_fn(|l| lods.sources[l].len() as u32);
@@ -240,7 +241,10 @@ pub(crate) fn bake_with(
 }
 
 fn too_big(model: &Model) -> BakeError {
-    BakeError::Mesh(format!("{}: the vertex animation needs more than 16 GiB of records; bake fewer clips or a lower --fps", model.source))
+    BakeError::Mesh(format!(
+        "{}: the vertex animation needs more than 16 GiB of records; bake fewer clips or a lower --fps",
+        model.source
+    ))
 }
 
 /// The file bytes of a bake (see the module's format).
@@ -390,17 +394,30 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinnin
 }
 
 /// Check a bake against the model it is for (the LOD layout must match the renderer's).
-pub fn check_matches(va: &VertexAnim, key: u64, model: &Model, lods: &LodMeshes, o: &VaOptions, path: &Path) -> Result<(), BakeError> {
+pub fn check_matches(
+    va: &VertexAnim,
+    key: u64,
+    model: &Model,
+    lods: &LodMeshes,
+    o: &VaOptions,
+    path: &Path,
+) -> Result<(), BakeError> {
     let want = fingerprint(model, lods, o);
     if key != want {
         return Err(BakeError::file(
             path,
-            format!("baked for another model or other options (key {key:016x}, {} needs {want:016x}); bake it again", model.source),
+            format!(
+                "baked for another model or other options (key {key:016x}, {} needs {want:016x}); bake it again",
+                model.source
+            ),
         ));
     }
     for l in 0..BAKED_LODS {
         if va.lod_vertices[l] as usize != lods.sources[l].len() {
-            return Err(BakeError::file(path, format!("LOD{l} has {} vertices, the model {}", va.lod_vertices[l], lods.sources[l].len())));
+            return Err(BakeError::file(
+                path,
+                format!("LOD{l} has {} vertices, the model {}", va.lod_vertices[l], lods.sources[l].len()),
+            ));
         }
     }
     Ok(())

@@ -11,9 +11,9 @@
 //! size; a crowd that fits in one buffer is one chunk, as before.
 
 use super::{CharacterSpec, CullOptions, FRAMES_IN_FLIGHT};
-use crate::passes::dqs::Skinning;
 use crate::asset::Model;
 use crate::gpu::{GpuError, Result};
+use crate::passes::dqs::Skinning;
 use crate::passes::types::{IkInstanceGpu, InstanceGpu, SkinnedVertexGpu, VisibleGpu};
 use std::mem::size_of;
 

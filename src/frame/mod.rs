@@ -26,8 +26,8 @@ mod record;
 mod spec;
 
 pub use chunks::{estimate_memory, ChunkPlan, MemoryUse};
-pub use spec::{CharacterSpec, Explicit, SkinningMode};
 pub use readback::InstanceReadback;
+pub use spec::{CharacterSpec, Explicit, SkinningMode};
 
 use crate::asset::Model;
 use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps, VkContext};
@@ -506,7 +506,10 @@ impl Renderer {
 
     /// Descriptor sets this renderer holds (allocated once, at creation).
     pub fn descriptor_sets(&self) -> usize {
-        self.batches.iter().map(|b| b.sets.iter().flatten().filter(|s| **s != vk::DescriptorSet::null()).count()).sum::<usize>()
+        self.batches
+            .iter()
+            .map(|b| b.sets.iter().flatten().filter(|s| **s != vk::DescriptorSet::null()).count())
+            .sum::<usize>()
             + self.characters.iter().map(|c| c.material_sets.len()).sum::<usize>()
     }
 

@@ -6,8 +6,8 @@ use super::{Batch, Renderer};
 use crate::gpu::image::barrier;
 use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{Context, Image, Result, VkContext};
-use crate::passes::draw::{begin_rendering, end_rendering, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::character::LOD_LEVELS;
+use crate::passes::draw::{begin_rendering, end_rendering, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::types::COUNTERS;
 use ash::vk;
 

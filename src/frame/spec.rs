@@ -27,7 +27,8 @@ pub struct Explicit<'a> {
 impl CharacterSpec<'_> {
     /// The first explicit LOD, or 4 (LOD_LEVELS) when none.
     pub fn explicit_from(&self) -> u32 {
-        self.explicit.map_or(crate::passes::types::EXPLICIT_NEVER, |e| e.from_lod.min(crate::passes::types::EXPLICIT_NEVER))
+        self.explicit
+            .map_or(crate::passes::types::EXPLICIT_NEVER, |e| e.from_lod.min(crate::passes::types::EXPLICIT_NEVER))
     }
 }
 

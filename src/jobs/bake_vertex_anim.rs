@@ -19,8 +19,8 @@ pub struct BakeVaArgs {
 }
 
 pub fn run(a: &BakeVaArgs) -> Result<()> {
-    let quantize = Quantize::from_bits(a.quantize)
-        .ok_or_else(|| usage(format!("--quantize {}: must be 16 or 32", a.quantize)))?;
+    let quantize =
+        Quantize::from_bits(a.quantize).ok_or_else(|| usage(format!("--quantize {}: must be 16 or 32", a.quantize)))?;
     if a.skinning == SkinningMode::Explicit {
         return Err(usage("--skinning explicit: a bake is skinned with lbs or dqs"));
     }

@@ -10,7 +10,9 @@ pub fn run(name: &str, influences: usize, out: &Path) -> Result<()> {
             usage(format!("unknown built-in '{name}' (known: {})", crate::asset::builtin::NAMES.join(", ")))
         })?,
         ("humanoid", 8) => crate::asset::builtin::build_humanoid_with(8),
-        (_, 8) => return Err(usage(format!("--influences 8: only the humanoid has an 8-influence variant, not '{name}'"))),
+        (_, 8) => {
+            return Err(usage(format!("--influences 8: only the humanoid has an 8-influence variant, not '{name}'")))
+        }
         (_, n) => return Err(usage(format!("--influences {n}: must be 4 or 8"))),
     };
     write_atomic(out, &crate::asset::export::to_glb_bytes(&model))

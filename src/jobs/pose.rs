@@ -3,9 +3,9 @@
 
 use super::{clip_time, close_context, cpu_pose, open_context, pick_clip, GpuArgs};
 use crate::anim;
+use crate::anim::explicit::VertexAnim;
 use crate::asset::{Model, PaletteEntry};
 use crate::error::{usage, write_atomic, Result};
-use crate::anim::explicit::VertexAnim;
 use crate::frame::{Renderer, SkinningMode};
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use bytemuck::Zeroable;

@@ -3,15 +3,15 @@
 
 use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::anim::{Layer, MAX_LAYERS};
-use crate::bake::vertex_anim::VaOptions;
-use crate::frame::{CharacterSpec, Explicit};
 use crate::asset::Model;
+use crate::bake::vertex_anim::VaOptions;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
 use crate::crowd::foot_ik::{solve_crowd, IkRig, IkSettings};
 use crate::crowd::scene::{auto_frame, Scene};
 use crate::crowd::terrain::Terrain;
 use crate::error::{usage, Result};
+use crate::frame::{CharacterSpec, Explicit};
 use crate::jobs::cpu_path::CpuInstance;
 use crate::jobs::render::tint;
 use crate::passes::types::{FrameGpu, IkInstanceGpu, InstanceGpu};

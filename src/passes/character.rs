@@ -136,7 +136,11 @@ pub struct LodMeshes {
     pub sources: Vec<Vec<VertexSource>>,
 }
 
-fn pack_vertex(p: &crate::asset::Primitive, i: usize, extra: &mut Vec<ExtraInfluencesGpu>) -> (SkinVertexGpu, [f32; 4]) {
+fn pack_vertex(
+    p: &crate::asset::Primitive,
+    i: usize,
+    extra: &mut Vec<ExtraInfluencesGpu>,
+) -> (SkinVertexGpu, [f32; 4]) {
     let (pos, j, w) = (p.positions[i], p.joints[i], p.weights[i]);
     let mut v = SkinVertexGpu {
         px: pos.x,

@@ -98,9 +98,9 @@ impl CullBuffers {
             &self.update_list,
             &self.fk_list,
         ]
-            .iter()
-            .map(|b| b.size)
-            .sum()
+        .iter()
+        .map(|b| b.size)
+        .sum()
     }
 }
 

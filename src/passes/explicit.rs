@@ -52,7 +52,10 @@ impl GpuVertexAnim {
         for c in &va.clips {
             let at = c.clip.map_or(n, |c| c as usize);
             if at > n {
-                return Err(GpuError::Limit(format!("{}: vertex animation for clip {at}, which the model lacks", model.source)));
+                return Err(GpuError::Limit(format!(
+                    "{}: vertex animation for clip {at}, which the model lacks",
+                    model.source
+                )));
             }
             table[at] = VaClipGpu {
                 lod_offset: c.lod_offset,

@@ -160,8 +160,11 @@ pub fn eight_influence_glb() -> Vec<u8> {
         })
         .collect();
     let ibm_acc = add(&mut bin, &f32s(&ibm), json!({"componentType": 5126, "count": CHAIN_JOINTS, "type": "MAT4"}));
-    let t_acc =
-        add(&mut bin, &f32s(&[0.0, 1.0]), json!({"componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]}));
+    let t_acc = add(
+        &mut bin,
+        &f32s(&[0.0, 1.0]),
+        json!({"componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]}),
+    );
     // Bend 0.35 rad about Z and twist 0.5 rad about Y at t = 1.
     let (bz, ty) = (0.35f32 / 2.0, 0.5f32 / 2.0);
     let q = glam::Quat::from_xyzw(0.0, 0.0, bz.sin(), bz.cos()) * glam::Quat::from_xyzw(0.0, ty.sin(), 0.0, ty.cos());
@@ -183,9 +186,8 @@ pub fn eight_influence_glb() -> Vec<u8> {
         })
         .collect();
     nodes.push(json!({"name": "strip", "mesh": 0, "skin": 0}));
-    let channels: Vec<_> = (0..CHAIN_JOINTS)
-        .map(|k| json!({"sampler": 0, "target": {"node": k, "path": "rotation"}}))
-        .collect();
+    let channels: Vec<_> =
+        (0..CHAIN_JOINTS).map(|k| json!({"sampler": 0, "target": {"node": k, "path": "rotation"}})).collect();
     let doc = json!({
         "asset": {"version": "2.0", "generator": "horde tests (by hand)"},
         "scene": 0,

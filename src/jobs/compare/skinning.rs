@@ -63,7 +63,14 @@ fn skin_ms(t: &FrameTimes) -> f64 {
 
 fn cell(label: &str, image: RgbaImage, figures: String) -> (Cell, Variant) {
     eprintln!("  {label}: {figures}");
-    let v = Variant { label: label.into(), image: image.clone(), triangles: None, draw_ms: None, frame_ms: None, figures: figures.clone() };
+    let v = Variant {
+        label: label.into(),
+        image: image.clone(),
+        triangles: None,
+        draw_ms: None,
+        frame_ms: None,
+        figures: figures.clone(),
+    };
     (Cell { image, label: label.into(), figures }, v)
 }
 
@@ -85,7 +92,13 @@ fn forearm_twist(deg: f32) -> Result<(Model, u32, u32, Vec3)> {
     m.clips.push(Clip {
         name: Some("forearm twist".into()),
         duration: 1.0,
-        channels: vec![Channel { node: fore, path: ChannelPath::Rotation, interpolation: Interpolation::Linear, times, values }],
+        channels: vec![Channel {
+            node: fore,
+            path: ChannelPath::Rotation,
+            interpolation: Interpolation::Linear,
+            times,
+            values,
+        }],
     });
     Ok((m.clone(), m.clips.len() as u32 - 1, fore, axis))
 }
@@ -95,8 +108,12 @@ fn forearm_twist(deg: f32) -> Result<(Model, u32, u32, Vec3)> {
 fn elbow_area(m: &Model, fore: u32, axis: Vec3, pos: &[Vec3], joint_at: Vec3, bind_joint: Vec3) -> f32 {
     let p = &m.primitives[0];
     let pts: Vec<Vec3> = (0..p.positions.len())
-        .filter(|&v| (p.positions[v] - bind_joint).dot(axis).abs() < 0.015 && (p.positions[v] - bind_joint).length() < 0.1)
-        .filter(|&v| p.joints[v].iter().zip(&p.weights[v]).any(|(&j, &w)| w > 0.0 && (j as u32 == fore || j as u32 + 1 == fore)))
+        .filter(|&v| {
+            (p.positions[v] - bind_joint).dot(axis).abs() < 0.015 && (p.positions[v] - bind_joint).length() < 0.1
+        })
+        .filter(|&v| {
+            p.joints[v].iter().zip(&p.weights[v]).any(|(&j, &w)| w > 0.0 && (j as u32 == fore || j as u32 + 1 == fore))
+        })
         .map(|v| pos[v])
         .collect();
     cross_section_area(&pts, joint_at, axis)
@@ -205,7 +222,13 @@ fn fast_swing() -> Result<(Model, u32)> {
     m.clips.push(Clip {
         name: Some("fast swing".into()),
         duration: 0.5,
-        channels: vec![Channel { node: arm, path: ChannelPath::Rotation, interpolation: Interpolation::Linear, times, values }],
+        channels: vec![Channel {
+            node: arm,
+            path: ChannelPath::Rotation,
+            interpolation: Interpolation::Linear,
+            times,
+            values,
+        }],
     });
     Ok((m.clone(), m.clips.len() as u32 - 1))
 }
@@ -237,7 +260,8 @@ pub fn explicit(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let (img, times, _) = shoot(ctx, &m, How::Skeletal(Skinning::Lbs), (w, h), &view, clip, t)?;
     let mut cells = Vec::new();
     let mut variants = Vec::new();
-    let (c, v) = cell("skeletal (LBS)", img, format!("sample + fk + skin {:.2} ms", times.pass_ms[1..4].iter().sum::<f64>()));
+    let (c, v) =
+        cell("skeletal (LBS)", img, format!("sample + fk + skin {:.2} ms", times.pass_ms[1..4].iter().sum::<f64>()));
     cells.push(c);
     variants.push(v);
     let mut errs = Vec::new();
