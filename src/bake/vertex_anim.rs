@@ -383,8 +383,8 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinnin
     let data: Vec<u32> = body[r.at..].chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
     let w = quantize.words() as u64;
     for (e, c) in heads.iter().enumerate() {
-        for l in 0..BAKED_LODS {
-            let end = c.lod_offset[l] as u64 + (c.frames as u64 + 1) * lod_vertices[l] as u64 * w;
+        for (l, &count) in lod_vertices.iter().enumerate() {
+            let end = c.lod_offset[l] as u64 + (c.frames as u64 + 1) * count as u64 * w;
             if end > data.len() as u64 {
                 return Err(bad(format!("entry {e} '{}' LOD{l}: records past the end of the data", c.name)));
             }

@@ -88,6 +88,7 @@ impl SkinPass {
 
     /// One dispatch per skeletal LOD (`lods`), grids from the cull pass; `wide`: the
     /// character has vertices with more than 4 influences.
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         ctx: &Context,
