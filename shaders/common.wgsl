@@ -90,6 +90,15 @@ const COUNTERS: u32 = 16u;
 
 const MAX_LAYERS: u32 = 4u;
 
+// Which LOD a per-LOD dispatch (skin, explicit) works on: one 16-byte block per LOD in a
+// dynamic uniform buffer (host: passes::types::LodParamsGpu).
+struct LodParams {
+    lod: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
 // One clip layer of an instance (host: anim::blend::Layer).
 struct Layer {
     clip: u32,

@@ -22,12 +22,6 @@ struct VaClip {
     _pad1: u32,
 }
 
-struct LodParams {
-    lod: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;

@@ -34,14 +34,6 @@ struct ExtraInfluences {
     _pad: u32,
 }
 
-// Which LOD this dispatch skins (one dispatch per LOD, a dynamic uniform offset each).
-struct LodParams {
-    lod: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> palette: array<vec4<f32>>;
 // Bind-pose vertices of every LOD, LOD l from frame.lod_vertex_offset[l].

@@ -80,6 +80,19 @@ impl Layout {
     }
 }
 
+/// Point a dynamic uniform-buffer binding of `set` at the first `range` bytes of `buffer`
+/// (the draw or dispatch picks its block by a dynamic offset).
+pub fn write_dynamic_uniform(ctx: &Context, set: vk::DescriptorSet, binding: u32, buffer: &Buffer, range: u64) {
+    let info = [vk::DescriptorBufferInfo::default().buffer(buffer.raw).offset(0).range(range)];
+    let w = [vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(binding)
+        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC)
+        .buffer_info(&info)];
+    // SAFETY: set and buffer live; the caller's layout has a dynamic uniform buffer there.
+    unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
+}
+
 /// Point bindings of `set` at whole buffers: `(binding, type, buffer)`.
 pub fn write_buffers(ctx: &Context, set: vk::DescriptorSet, bufs: &[(u32, vk::DescriptorType, &Buffer)]) {
     let infos: Vec<[vk::DescriptorBufferInfo; 1]> = bufs.iter().map(|(_, _, b)| [b.descriptor()]).collect();

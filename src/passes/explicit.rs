@@ -8,7 +8,7 @@ use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
 use super::spirv;
 use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::asset::Model;
-use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, Layout, Pipeline};
+use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline};
 use crate::gpu::{Buffer, Context, GpuError, Result};
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
@@ -121,14 +121,7 @@ impl ExplicitPass {
             (8, s, skinned),
         ];
         write_buffers(ctx, set, &bufs);
-        let info = [vk::DescriptorBufferInfo::default().buffer(cull.lod_params.raw).offset(0).range(16)];
-        let w = [vk::WriteDescriptorSet::default()
-            .dst_set(set)
-            .dst_binding(5)
-            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC)
-            .buffer_info(&info)];
-        // SAFETY: set and buffer live; the type matches the layout.
-        unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
+        write_dynamic_uniform(ctx, set, 5, &cull.lod_params, 16);
         Ok(set)
     }
 

@@ -6,7 +6,7 @@
 use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
 use super::dqs::Skinning;
 use super::{spirv, GpuCharacter};
-use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, Layout, Pipeline};
+use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline};
 use crate::gpu::{Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
@@ -75,14 +75,7 @@ impl SkinPass {
         ];
         write_buffers(ctx, set, &bufs);
         // The LOD parameters: one 16-byte block per LOD, selected by dynamic offset.
-        let info = [vk::DescriptorBufferInfo::default().buffer(cull.lod_params.raw).offset(0).range(16)];
-        let w = [vk::WriteDescriptorSet::default()
-            .dst_set(set)
-            .dst_binding(7)
-            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC)
-            .buffer_info(&info)];
-        // SAFETY: set and buffer live; the type matches the layout.
-        unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
+        write_dynamic_uniform(ctx, set, 7, &cull.lod_params, 16);
         Ok(set)
     }
 
