@@ -99,6 +99,39 @@ struct LodParams {
     _pad2: u32,
 }
 
+// One baked entry of a character's vertex animation (host: passes::explicit::VaClipGpu),
+// indexed by the model's clip; entry frame.clip_count is the rest pose.
+struct VaClip {
+    // Word offset of sample 0 per LOD.
+    lod_offset: vec4<u32>,
+    // Q16 box: minimum corner (xyz), w: duration in seconds.
+    bmin: vec4<f32>,
+    // Q16 step per unit (xyz).
+    step: vec4<f32>,
+    // Intervals (samples - 1).
+    frames: u32,
+    // 1 when the clip was baked, 0 when it was not (its layers are then ignored).
+    baked: u32,
+    // 32-bit words per vertex record: 4 (16-bit positions) or 5 (32-bit).
+    words: u32,
+    _pad1: u32,
+}
+
+// What an explicit instance plays this frame, chosen by the cull pass (host:
+// passes::explicit::ExplicitHeaderGpu): per layer a and b, the word offsets of the two
+// samples around its time at its LOD (x, y), the fraction and the normalised weight (x, y),
+// and the clip's 16-bit box.
+struct ExplicitHeader {
+    oa: vec4<u32>,
+    fa: vec4<f32>,
+    ob: vec4<u32>,
+    fb: vec4<f32>,
+    bmin_a: vec4<f32>,
+    step_a: vec4<f32>,
+    bmin_b: vec4<f32>,
+    step_b: vec4<f32>,
+}
+
 // One clip layer of an instance (host: anim::blend::Layer).
 struct Layer {
     clip: u32,

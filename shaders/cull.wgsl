@@ -20,6 +20,74 @@
 @group(0) @binding(7) var<storage, read_write> update_list: array<u32>;
 // Visible slots whose skeleton runs this frame (fk and dq read them): not explicit.
 @group(0) @binding(8) var<storage, read_write> fk_list: array<u32>;
+// Characters with baked vertex animation: its entry table, and per visible slot what an
+// explicit instance plays (unused, and bound to a placeholder, for other characters).
+@group(0) @binding(9) var<storage, read> va_clips: array<VaClip>;
+@group(0) @binding(10) var<storage, read_write> headers: array<ExplicitHeader>;
+
+// Entry c at time t at LOD lod: word offsets of the two samples around t, and the fraction
+// (anim::explicit::VertexAnim::frame_at).
+fn locate(c: VaClip, lod: u32, t: f32) -> vec4<u32> {
+    let n = max(c.frames, 1u);
+    var u = 0.0;
+    if c.bmin.w > 0.0 {
+        u = clamp(t / c.bmin.w, 0.0, 1.0) * f32(n);
+    }
+    let k = min(u32(floor(u)), n - 1u);
+    let stride = frame.lod_vertex_count[lod] * c.words;
+    return vec4<u32>(c.lod_offset[lod] + k * stride, c.lod_offset[lod] + (k + 1u) * stride, bitcast<u32>(u - f32(k)), 0u);
+}
+
+// The two heaviest layers with baked clips, weights normalised, else the rest pose
+// (anim::explicit::explicit_layers), and their samples at `lod`.
+fn explicit_header(i: u32, lod: u32) -> ExplicitHeader {
+    var ca = frame.clip_count;
+    var ta = 0.0;
+    var wa = 0.0;
+    var cb = frame.clip_count;
+    var tb = 0.0;
+    var wb = 0.0;
+    for (var l = 0u; l < MAX_LAYERS; l++) {
+        let layer = instances[i].layers[l];
+        if layer.weight > 0.0 && layer.clip < frame.clip_count && va_clips[layer.clip].baked != 0u {
+            if layer.weight > wa {
+                cb = ca;
+                tb = ta;
+                wb = wa;
+                ca = layer.clip;
+                ta = layer.time;
+                wa = layer.weight;
+            } else if layer.weight > wb {
+                cb = layer.clip;
+                tb = layer.time;
+                wb = layer.weight;
+            }
+        }
+    }
+    if wa <= 0.0 {
+        ca = frame.clip_count;
+        ta = 0.0;
+        wa = 1.0;
+    } else {
+        let s = wa + wb;
+        wa = wa / s;
+        wb = wb / s;
+    }
+    let a = va_clips[ca];
+    let b = va_clips[cb];
+    let la = locate(a, lod, ta);
+    let lb = locate(b, lod, tb);
+    var h: ExplicitHeader;
+    h.oa = vec4<u32>(la.x, la.y, 0u, 0u);
+    h.fa = vec4<f32>(bitcast<f32>(la.z), wa, 0.0, 0.0);
+    h.ob = vec4<u32>(lb.x, lb.y, 0u, 0u);
+    h.fb = vec4<f32>(bitcast<f32>(lb.z), wb, 0.0, 0.0);
+    h.bmin_a = a.bmin;
+    h.step_a = a.step;
+    h.bmin_b = b.bmin;
+    h.step_b = b.step;
+    return h;
+}
 
 const INDIRECT_DRAWS: u32 = 18u;
 
@@ -116,7 +184,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     lod_state[i] = lod;
     let k = atomicAdd(&counters[C_VISIBLE], 1u);
     visible[k] = Visible(i, lod, base, 0u);
-    if !baked {
+    if baked {
+        headers[k] = explicit_header(i, lod);
+    } else {
         fk_list[atomicAdd(&counters[C_SKELETAL], 1u)] = k;
     }
     let j = atomicAdd(&counters[lod], 1u);

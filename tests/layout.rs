@@ -91,6 +91,13 @@ fn skin_vertex_matches_wgsl() {
 }
 
 #[test]
+fn explicit_structs_match_wgsl() {
+    use horde::passes::explicit::{ExplicitHeaderGpu, VaClipGpu};
+    check("VaClip", host_layout!(VaClipGpu { lod_offset, bmin, step, frames, baked, words, _pad1 }));
+    check("ExplicitHeader", host_layout!(ExplicitHeaderGpu { oa, fa, ob, fb, bmin_a, step_a, bmin_b, step_b }));
+}
+
+#[test]
 fn extra_influences_match_wgsl() {
     check("ExtraInfluences", host_layout!(ExtraInfluencesGpu { w3, joints45, joints67, w4, w5, w6, w7, _pad }));
 }

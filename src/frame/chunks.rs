@@ -142,7 +142,8 @@ where
         }
         m.per_frame += plan.ik_capacity as u64 * size_of::<IkInstanceGpu>() as u64 * slots;
         if let Some(e) = spec.explicit {
-            m.vertex_animation += e.anim.bytes() + (model.clips.len() as u64 + 1) * 48;
+            // The bake, its entry table, and a 128-byte header per instance (cull lists).
+            m.vertex_animation += e.anim.bytes() + (model.clips.len() as u64 + 1) * 48 + n as u64 * 128;
         }
         m.chunks += plan.chunks();
         let tex: u64 = model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum();

@@ -255,7 +255,7 @@ impl Batch {
             first: j * plan.per_chunk,
             max_instances: n,
             pool_vertices: plan.pool_vertices,
-            cull: CullBuffers::new(ctx, ch, &name, n)?,
+            cull: CullBuffers::new(ctx, ch, &name, n, spec.explicit.is_some())?,
             locals: gpu("local poses", locals)?,
             globals: gpu("model matrices", globals)?,
             palette: gpu("skinning palettes", palette)?,
@@ -438,7 +438,7 @@ impl Renderer {
                 };
                 let pdq = b.palette_dq.as_ref().unwrap_or(&b.palette);
                 b.sets.push([
-                    cull.bind(ctx, frame, inst, &b.cull)?,
+                    cull.bind(ctx, frame, inst, &b.cull, va.map(|v| &v.clips))?,
                     sample.bind(ctx, frame, inst, ch, &b.locals, &b.cull)?,
                     fk.bind(ctx, &fb, ch)?,
                     skin.bind(ctx, frame, &b.palette, pdq, ch, &b.skinned, &b.cull)?,

@@ -36,6 +36,9 @@ pub struct CullBuffers {
     pub update_list: Buffer,
     /// Visible slots whose skeleton runs (fk, dq): all but the explicit ones.
     pub fk_list: Buffer,
+    /// Per visible slot, what an explicit instance plays (`ExplicitHeaderGpu`); a 16-byte
+    /// placeholder for characters without vertex animation.
+    pub explicit_headers: Buffer,
 }
 
 const SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
@@ -45,7 +48,7 @@ const SRC: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
 );
 
 impl CullBuffers {
-    pub fn new(ctx: &Arc<Context>, ch: &GpuCharacter, name: &str, n: u32) -> Result<CullBuffers> {
+    pub fn new(ctx: &Arc<Context>, ch: &GpuCharacter, name: &str, n: u32, explicit: bool) -> Result<CullBuffers> {
         let n = n.max(1) as u64;
         let gpu =
             |what: &str, bytes: u64| Buffer::new(ctx, &format!("{name}: {what}"), bytes, SRC, MemoryLocation::GpuOnly);
@@ -84,6 +87,10 @@ impl CullBuffers {
             lod_params,
             update_list: gpu("animation update list", n * 4)?,
             fk_list: gpu("skeletal visible list", n * 4)?,
+            explicit_headers: match explicit {
+                true => gpu("explicit headers", n * std::mem::size_of::<super::explicit::ExplicitHeaderGpu>() as u64)?,
+                false => gpu("explicit headers (none)", 16)?,
+            },
         })
     }
 
@@ -97,6 +104,7 @@ impl CullBuffers {
             &self.lod_params,
             &self.update_list,
             &self.fk_list,
+            &self.explicit_headers,
         ]
         .iter()
         .map(|b| b.size)
@@ -112,20 +120,22 @@ pub struct CullPass {
 
 impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(8)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
         Ok(CullPass { layout, cull, finalize })
     }
 
-    /// Reads: frame, instances. Writes: LOD state, counters, visible list, per-LOD lists,
-    /// indirect arguments.
+    /// Reads: frame, instances, the vertex animation's entry table (`va_clips`; None: the
+    /// character has none). Writes: LOD state, counters, visible list, per-LOD lists,
+    /// indirect arguments, explicit headers.
     pub fn bind(
         &self,
         ctx: &Context,
         frame: &Buffer,
         instances: &Buffer,
         b: &CullBuffers,
+        va_clips: Option<&Buffer>,
     ) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
@@ -143,6 +153,8 @@ impl CullPass {
                 (6, s, &b.indirect),
                 (7, s, &b.update_list),
                 (8, s, &b.fk_list),
+                (9, s, va_clips.unwrap_or(&b.explicit_headers)),
+                (10, s, &b.explicit_headers),
             ],
         );
         Ok(set)

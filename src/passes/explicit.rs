@@ -24,8 +24,24 @@ pub struct VaClipGpu {
     pub step: [f32; 4],
     pub frames: u32,
     pub baked: u32,
-    pub _pad0: u32,
+    /// 32-bit words per vertex record (4 or 5).
+    pub words: u32,
     pub _pad1: u32,
+}
+
+/// `ExplicitHeader` in shaders/common.wgsl: what one explicit instance plays this frame,
+/// written by the cull pass per visible slot.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ExplicitHeaderGpu {
+    pub oa: [u32; 4],
+    pub fa: [f32; 4],
+    pub ob: [u32; 4],
+    pub fb: [f32; 4],
+    pub bmin_a: [f32; 4],
+    pub step_a: [f32; 4],
+    pub bmin_b: [f32; 4],
+    pub step_b: [f32; 4],
 }
 
 /// A character's baked vertex animation on the device.
@@ -63,6 +79,7 @@ impl GpuVertexAnim {
                 step: c.step.extend(0.0).to_array(),
                 frames: c.frames,
                 baked: 1,
+                words: va.quantize.words() as u32,
                 ..Default::default()
             };
         }
@@ -98,7 +115,8 @@ impl ExplicitPass {
         Ok(ExplicitPass { layout, q16, q32 })
     }
 
-    /// Reads: frame, instances, the visible and per-LOD lists, the bake. Writes: the pool.
+    /// Reads: frame, instances, the visible and per-LOD lists, the headers the cull pass
+    /// wrote, the bake's records. Writes: the pool.
     pub fn bind(
         &self,
         ctx: &Context,
@@ -116,7 +134,7 @@ impl ExplicitPass {
             (2, s, &cull.visible),
             (3, s, &cull.counters),
             (4, s, &cull.lod_lists),
-            (6, s, &va.clips),
+            (6, s, &cull.explicit_headers),
             (7, s, &va.records),
             (8, s, skinned),
         ];
