@@ -263,6 +263,11 @@ fn skinning_compare_reports_lbs_dqs_and_hybrid_explicit() {
             assert!(x.is_finite() && x >= 0.0, "{k} = {x}");
         }
     }
+    for p in c {
+        for pass in ["cull", "sample", "fk", "skin", "draw"] {
+            assert!(p["passes"][pass].as_f64().is_some_and(|x| x >= 0.0), "passes.{pass} in {p}");
+        }
+    }
     assert_eq!(c[0]["memory"]["vertex_animation"], 0);
     assert!(c[2]["memory"]["vertex_animation"].as_u64().unwrap() > 1 << 20, "the hybrid run holds the bake");
     assert!(c[1]["worst_vs_lbs_mm"].as_f64().unwrap() > 0.1, "DQS moves vertices LBS does not");

@@ -172,6 +172,7 @@ fn skinning_point(mode: &str, p: &PointReport, lbs_frame: f64, worst_mm: f64) ->
     let med = |n: &str| p.passes.get(n).map_or(0.0, |s| s.median_ms);
     SkinningPoint {
         mode: mode.to_string(),
+        passes: p.passes.iter().map(|(k, s)| (k.clone(), s.median_ms)).collect(),
         skin_ms: med("skin"),
         sample_fk_ms: med("sample") + med("fk"),
         gpu_total_ms: p.gpu_total.median_ms,

@@ -233,6 +233,8 @@ pub struct Report {
 #[derive(Clone, Debug, Serialize)]
 pub struct SkinningPoint {
     pub mode: String,
+    /// Median GPU ms of every pass (`cull`, `sample`, `fk`, `skin`, `draw`).
+    pub passes: BTreeMap<String, f64>,
     /// Median GPU ms of the skin stage (skin pass, plus the dq and explicit passes it holds).
     pub skin_ms: f64,
     /// Medians of sample + fk (what explicit instances skip).
