@@ -46,6 +46,35 @@ fn verify_passes_on_a_small_scene_with_every_kind_of_instance() {
 }
 
 #[test]
+fn verify_checks_dqs_near_and_explicit_far_against_their_oracles() {
+    // The small scene as a hybrid DQS crowd: instances at LOD0-1 are DQS-skinned, those at
+    // LOD2-3 play the bake; each is compared with its own oracle.
+    let d = scratch("verify-hybrid");
+    let scene = d.join("hybrid.toml");
+    let text = std::fs::read_to_string(small()).unwrap() + "skinning = \"dqs\"\nexplicit_from_lod = 2\n";
+    std::fs::write(&scene, text).unwrap();
+    let (o, r) = stress(&[
+        "verify",
+        scene.to_str().unwrap(),
+        "--frames",
+        "10",
+        "--every",
+        "5",
+        "--size",
+        "320x180",
+        "--lod-px",
+        "13,10,8",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out} {}", String::from_utf8_lossy(&o.stderr));
+    let v = &r["verify"];
+    for l in 0..4 {
+        assert!(v["per_lod"][l].as_u64().unwrap() > 0, "no instance checked at LOD{l}: {v}");
+    }
+    assert_eq!(v["mismatch_count"], 0, "{v}");
+}
+
+#[test]
 fn verify_reports_a_palette_corrupted_on_the_gpu() {
     let (o, r) =
         stress(&["verify", &small(), "--frames", "10", "--every", "5", "--size", "160x90", "--test-corrupt-palette"]);

@@ -60,7 +60,15 @@ struct OraclePose {
     authored: Vec<Vec<anim::SkinnedVertices>>,
 }
 
-fn oracle(m: &Model, inst: &InstanceGpu, ik: Option<&IkInstanceGpu>) -> OraclePose {
+/// How a crowd's instances are checked: its skeletal skinning, and its bake with the first
+/// explicit LOD (explicit instances are compared with `anim::explicit::play`).
+#[derive(Clone, Copy)]
+struct Motion<'a> {
+    skinning: crate::passes::dqs::Skinning,
+    explicit: Option<(&'a crate::anim::explicit::VertexAnim, u32)>,
+}
+
+fn oracle(m: &Model, inst: &InstanceGpu, ik: Option<&IkInstanceGpu>, skinning: crate::passes::dqs::Skinning) -> OraclePose {
     let skel = &m.skeleton;
     let layers: Vec<Layer> =
         inst.layers.iter().map(|l| Layer { clip: l.clip, time: l.time, weight: l.weight }).collect();
@@ -73,9 +81,14 @@ fn oracle(m: &Model, inst: &InstanceGpu, ik: Option<&IkInstanceGpu>) -> OraclePo
     anim::local_to_model(skel, &local, &mut model);
     let mut pal = vec![Mat4::IDENTITY; skel.palette.len()];
     anim::model_to_palette(skel, &model, Mat4::from_cols_array_2d(&inst.world), &mut pal);
+    let mut dq = Vec::new();
+    anim::dqs::palette_to_dq(&pal, &mut dq);
     let skin = |p: &crate::asset::Primitive| {
         let mut out = anim::SkinnedVertices::default();
-        anim::skin_primitive(p, &pal, &mut out);
+        match skinning {
+            crate::passes::dqs::Skinning::Lbs => anim::skin_primitive(p, &pal, &mut out),
+            crate::passes::dqs::Skinning::Dqs => anim::dqs::skin_primitive_dqs(p, &pal, &dq, &mut out),
+        }
         out
     };
     OraclePose {
@@ -131,9 +144,13 @@ fn check_instance(
     ik: Option<&IkInstanceGpu>,
     got: &crate::frame::InstanceReadback,
     sources: &[VertexSource],
+    motion: Motion,
 ) -> Vec<Mismatch> {
-    let o = oracle(m, inst, ik);
     let world = Mat4::from_cols_array_2d(&inst.world);
+    if let Some((va, _)) = motion.explicit.filter(|&(_, from)| got.lod >= from) {
+        return check_explicit(rep, frame, c, i, diag, inst, got, va);
+    }
+    let o = oracle(m, inst, ik, motion.skinning);
     let (tol_j, tol_p) = (1e-4 * diag, 1e-4 * diag * max_scale(world));
     let mut bad = Vec::new();
     let mut report = |what: String, error: f32, tolerance: f32| {
@@ -178,6 +195,48 @@ fn check_instance(
     bad
 }
 
+/// An explicit instance: no skeleton ran, so only its played-back vertices are compared,
+/// with `anim::explicit::play` at its LOD.
+#[allow(clippy::too_many_arguments)]
+fn check_explicit(
+    rep: &mut VerifyReport,
+    frame: u32,
+    c: usize,
+    i: u32,
+    diag: f32,
+    inst: &InstanceGpu,
+    got: &crate::frame::InstanceReadback,
+    va: &crate::anim::explicit::VertexAnim,
+) -> Vec<Mismatch> {
+    let world = Mat4::from_cols_array_2d(&inst.world);
+    let tol_p = 1e-4 * diag * max_scale(world);
+    let layers: Vec<Layer> =
+        inst.layers.iter().map(|l| Layer { clip: l.clip, time: l.time, weight: l.weight }).collect();
+    let mut out = anim::SkinnedVertices::default();
+    anim::explicit::play(va, &layers, got.lod as usize, world, &mut out);
+    let mut bad = Vec::new();
+    for (k, v) in got.skinned.iter().enumerate() {
+        let p = out.positions[k];
+        let d = (v.position() - p).length();
+        rep.worst_position_ratio = rep.worst_position_ratio.max(d / tol_p);
+        if (d > tol_p || !d.is_finite()) && bad.len() < 3 {
+            let what = format!("explicit vertex {k} position {:?}, oracle {p:?}", v.position());
+            bad.push(Mismatch { frame, character: c, instance: i, lod: got.lod, what, error: d, tolerance: tol_p });
+        }
+        let n = out.normals[k];
+        if n.length_squared() > 0.5 {
+            let ang = oct_decode(v.normal).dot(n).clamp(-1.0, 1.0).acos().to_degrees();
+            rep.worst_normal_deg = rep.worst_normal_deg.max(ang);
+            if ang > 0.2 && bad.len() < 3 {
+                let what = format!("explicit vertex {k} normal off by {ang} degrees");
+                bad.push(Mismatch { frame, character: c, instance: i, lod: got.lod, what, error: ang, tolerance: 0.2 });
+            }
+        }
+    }
+    rep.vertices_checked += got.skinned.len() as u64;
+    bad
+}
+
 /// Sample and check the last completed frame.
 fn check_frame(
     r: &Renderer,
@@ -199,7 +258,12 @@ fn check_frame(
             let x = &inst[i as usize];
             let ik = (x.ik != NO_IK).then(|| &ik_list[x.ik as usize]);
             let sources = &r.lod_sources(c)[got.lod as usize];
-            let bad = check_instance(rep, frame, c, i, m, diags[c], x, ik, &got, sources);
+            let desc = &run.scene.crowds[c];
+            let motion = Motion {
+                skinning: desc.skinning.skeletal(),
+                explicit: run.vertex_anims[c].as_ref().map(|va| (va, desc.explicit_from().unwrap_or(0))),
+            };
+            let bad = check_instance(rep, frame, c, i, m, diags[c], x, ik, &got, sources, motion);
             rep.instances_checked += 1;
             rep.per_lod[got.lod as usize] += 1;
             rep.with_ik += ik.is_some() as u64;
