@@ -456,12 +456,13 @@ impl Renderer {
         }
         let mut memory = estimate_memory::<CharacterSpec>(&chars, width, height, &options, limit)?;
         memory.character = characters.iter().map(|c| c.gpu.bytes).sum();
-        memory.vertex_animation = characters.iter().filter_map(|c| c.vertex_anim.as_ref()).map(|v| v.bytes()).sum::<u64>()
-            + batches
-                .iter()
-                .filter(|b| characters[b.character].vertex_anim.is_some())
-                .map(|b| b.cull.explicit_headers.size)
-                .sum::<u64>();
+        memory.vertex_animation =
+            characters.iter().filter_map(|c| c.vertex_anim.as_ref()).map(|v| v.bytes()).sum::<u64>()
+                + batches
+                    .iter()
+                    .filter(|b| characters[b.character].vertex_anim.is_some())
+                    .map(|b| b.cull.explicit_headers.size)
+                    .sum::<u64>();
         let r = Renderer {
             ctx: ctx.clone(),
             extent,

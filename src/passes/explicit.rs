@@ -8,7 +8,9 @@ use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
 use super::spirv;
 use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::asset::Model;
-use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline};
+use crate::gpu::pipeline::{
+    compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline,
+};
 use crate::gpu::{Buffer, Context, GpuError, Result};
 use ash::vk;
 use bytemuck::{Pod, Zeroable};

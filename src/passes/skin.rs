@@ -6,7 +6,9 @@
 use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
 use super::dqs::Skinning;
 use super::{spirv, GpuCharacter};
-use crate::gpu::pipeline::{compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline};
+use crate::gpu::pipeline::{
+    compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline,
+};
 use crate::gpu::{Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;

@@ -68,7 +68,12 @@ struct Motion<'a> {
     explicit: Option<(&'a crate::anim::explicit::VertexAnim, u32)>,
 }
 
-fn oracle(m: &Model, inst: &InstanceGpu, ik: Option<&IkInstanceGpu>, skinning: crate::passes::dqs::Skinning) -> OraclePose {
+fn oracle(
+    m: &Model,
+    inst: &InstanceGpu,
+    ik: Option<&IkInstanceGpu>,
+    skinning: crate::passes::dqs::Skinning,
+) -> OraclePose {
     let skel = &m.skeleton;
     let layers: Vec<Layer> =
         inst.layers.iter().map(|l| Layer { clip: l.clip, time: l.time, weight: l.weight }).collect();

@@ -1,0 +1,228 @@
+//! Scene-file validation: every value checked after parsing, built-in defaults filled in,
+//! character paths resolved. A child of `crowd::scene`.
+
+use super::*;
+
+fn bad(table: Table, key: &str, msg: impl Into<String>) -> Invalid {
+    (table, key.to_string(), msg.into())
+}
+
+fn finite_all(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+pub(super) fn validate(scene: &mut Scene, base: &Path) -> Result<(), Invalid> {
+    validate_top(scene)?;
+    validate_camera(&scene.camera)?;
+    validate_light(&scene.light)?;
+    validate_terrain(&scene.terrain)?;
+    validate_lod(&scene.lod)?;
+    if scene.crowds.is_empty() {
+        return Err(bad(Table::Top, "crowd", "at least one [[crowd]] is required"));
+    }
+    let half = 0.5 * scene.terrain.size;
+    for (i, c) in scene.crowds.iter_mut().enumerate() {
+        validate_crowd(c, Table::Crowd(i), base, half)?;
+    }
+    Ok(())
+}
+
+fn validate_top(s: &Scene) -> Result<(), Invalid> {
+    if s.resolution.iter().any(|r| !(16..=16384).contains(r)) {
+        return Err(bad(Table::Top, "resolution", "each side must be 16 to 16384"));
+    }
+    if s.frames < 1 {
+        return Err(bad(Table::Top, "frames", "must be at least 1"));
+    }
+    if !(s.time_step.is_finite() && s.time_step > 0.0 && s.time_step <= 1.0) {
+        return Err(bad(Table::Top, "time_step", "must be a number of seconds in (0, 1]"));
+    }
+    Ok(())
+}
+
+fn validate_camera(c: &CameraDesc) -> Result<(), Invalid> {
+    let t = || Table::Named("camera");
+    if !finite_all(&c.eye) || !finite_all(&c.target) {
+        return Err(bad(t(), "eye", "eye and target must be finite"));
+    }
+    if !c.auto && c.eye == c.target {
+        return Err(bad(t(), "target", "must differ from eye"));
+    }
+    if !(c.fov_y_deg.is_finite() && (1.0..=170.0).contains(&c.fov_y_deg)) {
+        return Err(bad(t(), "fov_y_deg", "must be 1 to 170 degrees"));
+    }
+    Ok(())
+}
+
+fn validate_light(l: &LightDesc) -> Result<(), Invalid> {
+    let t = || Table::Named("light");
+    if !finite_all(&l.direction) || l.direction.iter().all(|&d| d == 0.0) {
+        return Err(bad(t(), "direction", "must be a finite, non-zero vector"));
+    }
+    for (key, v) in [("color", &l.color), ("ambient", &l.ambient)] {
+        if !finite_all(v) || v.iter().any(|&x| x < 0.0) {
+            return Err(bad(t(), key, "components must be finite and >= 0"));
+        }
+    }
+    if !(l.intensity.is_finite() && l.intensity >= 0.0) {
+        return Err(bad(t(), "intensity", "must be finite and >= 0"));
+    }
+    Ok(())
+}
+
+fn validate_lod(d: &LodDesc) -> Result<(), Invalid> {
+    let t = || Table::Named("lod");
+    if !(d.error_px.is_finite() && d.error_px > 0.0) {
+        return Err(bad(t(), "error_px", "must be a number of pixels > 0"));
+    }
+    if d.animation_every.iter().any(|n| !(1..=16).contains(n)) {
+        return Err(bad(t(), "animation_every", "each must be 1 to 16 frames"));
+    }
+    Ok(())
+}
+
+fn validate_terrain(d: &TerrainDesc) -> Result<(), Invalid> {
+    let t = || Table::Named("terrain");
+    if !(d.size.is_finite() && d.size >= 1.0 && d.size <= 100_000.0) {
+        return Err(bad(t(), "size", "must be 1 to 100000 metres"));
+    }
+    if !(1..=4096).contains(&d.resolution) {
+        return Err(bad(t(), "resolution", "must be 1 to 4096 cells per side"));
+    }
+    if !(d.height.is_finite() && d.height >= 0.0) {
+        return Err(bad(t(), "height", "must be finite and >= 0 metres"));
+    }
+    if !(d.hills.is_finite() && d.hills > 0.0) {
+        return Err(bad(t(), "hills", "must be finite and > 0 metres"));
+    }
+    Ok(())
+}
+
+fn check_range(t: &Table, key: &str, r: [f32; 2], what: &str) -> Result<(), Invalid> {
+    if !finite_all(&r) || r[0] < 0.0 || r[1] < r[0] {
+        return Err(bad(t.clone(), key, format!("must be [min, max] {what} with 0 <= min <= max")));
+    }
+    Ok(())
+}
+
+fn positive(t: &Table, key: &str, v: f32) -> Result<(), Invalid> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(bad(t.clone(), key, "must be a finite number > 0"));
+    }
+    Ok(())
+}
+
+fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result<(), Invalid> {
+    resolve_character(c, &t, base)?;
+    if !(1..=1_000_000).contains(&c.count) {
+        return Err(bad(t, "count", "must be at least 1 (and at most 1000000)"));
+    }
+    positive(&t, "spacing", c.spacing)?;
+    positive(&t, "scale", c.scale)?;
+    positive(&t, "crossfade", c.crossfade)?;
+    positive(&t, "acceleration", c.acceleration)?;
+    positive(&t, "turn_rate_deg", c.turn_rate_deg)?;
+    positive(&t, "personal_space", c.personal_space)?;
+    if let Some(r) = c.radius {
+        positive(&t, "radius", r)?;
+    }
+    if !finite_all(&c.centre) {
+        return Err(bad(t, "centre", "must be finite"));
+    }
+    check_range(&t, "speed", c.speed, "m/s")?;
+    check_range(&t, "walk_time", c.walk_time, "seconds")?;
+    check_range(&t, "stop_time", c.stop_time, "seconds")?;
+    if c.walk_time[1] <= 0.0 {
+        return Err(bad(t, "walk_time", "max must be > 0"));
+    }
+    match (c.skinning, c.explicit_from_lod) {
+        (_, Some(l)) if l > 3 => return Err(bad(t, "explicit_from_lod", "must be a LOD from 0 to 3")),
+        (SkinningMode::Explicit, Some(_)) => {
+            let msg = "skinning = \"explicit\" already plays every LOD explicitly; for a hybrid crowd set skinning = \"lbs\" or \"dqs\" with explicit_from_lod";
+            return Err(bad(t, "explicit_from_lod", msg));
+        }
+        _ => {}
+    }
+    if !(c.vertex_anim_fps.is_finite() && (1.0..=240.0).contains(&c.vertex_anim_fps)) {
+        return Err(bad(t, "vertex_anim_fps", "must be 1 to 240 samples per second"));
+    }
+    if ![16, 32].contains(&c.vertex_anim_bits) {
+        return Err(bad(t, "vertex_anim_bits", "must be 16 or 32"));
+    }
+    let reach = c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs());
+    if reach > half {
+        let msg = format!("the start area reaches {reach:.1} m from the origin; terrain.size allows {half:.1} m");
+        let key = if c.placement == Placement::Grid { "spacing" } else { "radius" };
+        return Err(bad(t, key, msg));
+    }
+    validate_clips(c, &t)
+}
+
+/// Builtin names stay as they are; paths are made relative to the scene folder and must exist.
+fn resolve_character(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {
+    if c.character.is_empty() {
+        return Err(bad(t.clone(), "character", format!("required ('{BUILTIN_HUMANOID}' or a .glb/.gltf path)")));
+    }
+    if let Some(name) = c.character.strip_prefix("builtin:") {
+        if !builtin::NAMES.contains(&name) {
+            let known = builtin::NAMES.join(", ");
+            return Err(bad(t.clone(), "character", format!("unknown built-in '{name}' (known: {known})")));
+        }
+        return Ok(());
+    }
+    let p = base.join(&c.character);
+    if !p.is_file() {
+        return Err(bad(t.clone(), "character", format!("no such file: {}", p.display())));
+    }
+    c.character = p.to_string_lossy().into_owned();
+    Ok(())
+}
+
+fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
+    if c.is_builtin() {
+        fill_builtin(&mut c.clips.idle, "idle", 0.0, 0.0);
+        fill_builtin(&mut c.clips.walk, "walk", builtin::WALK_SPEED_MPS * c.scale, 0.0);
+        let (run_speed, run_phase) = (builtin::RUN_SPEED_MPS * c.scale, BUILTIN_RUN_PHASE);
+        fill_builtin(&mut c.clips.run, "run", run_speed, run_phase);
+        if c.feet.is_empty() {
+            c.feet = vec!["toe.L".into(), "toe.R".into()];
+        }
+    }
+    let (idle, walk, run) = (&c.clips.idle, &c.clips.walk, &c.clips.run);
+    for (role, d) in [("idle", idle), ("walk", walk)] {
+        if d.name.is_empty() {
+            return Err(bad(t.clone(), &format!("clips.{role}"), "a clip name is required for a glTF character"));
+        }
+    }
+    for (role, d) in [("idle", idle), ("walk", walk), ("run", run)] {
+        if d.phase.is_some_and(|p| !(p.is_finite() && (0.0..=1.0).contains(&p))) {
+            return Err(bad(t.clone(), &format!("clips.{role}.phase"), "must be 0 to 1"));
+        }
+    }
+    if idle.speed.is_some_and(|s| s != 0.0) {
+        return Err(bad(t.clone(), "clips.idle.speed", "must be 0 (idle stands still)"));
+    }
+    let ws = walk.speed.unwrap_or(0.0);
+    if !(ws.is_finite() && ws > 0.0) {
+        return Err(bad(t.clone(), "clips.walk.speed", "required, a speed in m/s > 0"));
+    }
+    if !run.name.is_empty() {
+        let rs = run.speed.unwrap_or(0.0);
+        if !(rs.is_finite() && rs > ws) {
+            return Err(bad(t.clone(), "clips.run.speed", "required, a speed in m/s above the walk's"));
+        }
+    }
+    Ok(())
+}
+
+fn fill_builtin(d: &mut ClipDesc, name: &str, speed: f32, phase: f32) {
+    if d.name.is_empty() && d.phase.is_none() {
+        d.phase = Some(phase);
+    }
+    if d.name.is_empty() {
+        d.name = name.into();
+    }
+    if d.speed.is_none() {
+        d.speed = Some(speed);
+    }
+}
