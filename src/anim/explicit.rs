@@ -150,7 +150,7 @@ impl VertexAnim {
 }
 
 /// The (entry, time, weight) pairs an explicit instance plays (see the module notes), weights
-/// normalised; `clip_count` is the model's clip count.
+/// normalised.
 pub fn explicit_layers(va: &VertexAnim, layers: &[Layer]) -> [(usize, f32, f32); 2] {
     let mut best: [Option<(usize, f32, f32)>; 2] = [None, None];
     for l in layers {

@@ -419,7 +419,7 @@ fn pn_triangle(p: [Vec3; 3], n: [Vec3; 3], b: [f32; 3]) -> (Vec3, Vec3) {
     (pos, nrm.normalize_or(n1))
 }
 
-fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+pub(crate) fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }

@@ -4,6 +4,7 @@
 //! "candy wrapper"); dual quaternions keep its cross-section. `horde compare skinning` and
 //! the DQS tests use it.
 
+use super::builtin_high::smoothstep;
 use super::{
     Channel, ChannelPath, Clip, Interpolation, Material, Model, PaletteEntry, Primitive, SkelNode, Skeleton, Skin,
     Transform,
@@ -31,11 +32,6 @@ pub const MIDDLE_RING: usize = RINGS / 2;
 /// The time of the twist clip at which the upper joint has turned `deg` degrees.
 pub fn time_for_twist(deg: f32) -> f32 {
     TWIST_SECONDS * (deg / 180.0).clamp(0.0, 1.0)
-}
-
-fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 /// The twist cylinder: joints `lower` (root) and `upper` (at the middle), clip `twist`.

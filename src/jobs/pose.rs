@@ -82,7 +82,9 @@ pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32, mode: SkinningMode, 
         return Posed { model: p.model, positions };
     }
     let mut dq = Vec::new();
-    anim::dqs::palette_to_dq(&p.palette, &mut dq);
+    if mode == SkinningMode::Dqs {
+        anim::dqs::palette_to_dq(&p.palette, &mut dq);
+    }
     let positions = model
         .primitives
         .iter()

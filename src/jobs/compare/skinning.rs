@@ -100,23 +100,23 @@ fn forearm_twist(deg: f32) -> Result<(Model, u32, u32, Vec3)> {
             values,
         }],
     });
-    Ok((m.clone(), m.clips.len() as u32 - 1, fore, axis))
+    let clip = m.clips.len() as u32 - 1;
+    Ok((m, clip, fore, axis))
 }
 
 /// Cross-section area at the elbow: the arm vertices within 1.5 cm of the plane through the
-/// forearm joint (bind pose), skinned, in the plane through the joint's posed position.
-fn elbow_area(m: &Model, fore: u32, axis: Vec3, pos: &[Vec3], joint_at: Vec3, bind_joint: Vec3) -> f32 {
+/// forearm joint (bind pose), at `pos`, in that plane (a twist about the bone's own axis
+/// leaves the elbow where it was).
+fn elbow_area(m: &Model, fore: u32, axis: Vec3, pos: &[Vec3], elbow: Vec3) -> f32 {
     let p = &m.primitives[0];
     let pts: Vec<Vec3> = (0..p.positions.len())
-        .filter(|&v| {
-            (p.positions[v] - bind_joint).dot(axis).abs() < 0.015 && (p.positions[v] - bind_joint).length() < 0.1
-        })
+        .filter(|&v| (p.positions[v] - elbow).dot(axis).abs() < 0.015 && (p.positions[v] - elbow).length() < 0.1)
         .filter(|&v| {
             p.joints[v].iter().zip(&p.weights[v]).any(|(&j, &w)| w > 0.0 && (j as u32 == fore || j as u32 + 1 == fore))
         })
         .map(|v| pos[v])
         .collect();
-    cross_section_area(&pts, joint_at, axis)
+    cross_section_area(&pts, elbow, axis)
 }
 
 /// `horde compare skinning`: the twisted cylinder at 150 degrees and the built-in's forearm
@@ -162,7 +162,7 @@ pub fn skinning(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let mut g = vec![Mat4::IDENTITY; rest.len()];
     anim::local_to_model(&m.skeleton, &rest, &mut g);
     let elbow = g[fore as usize].w_axis.truncate();
-    let rest_area = elbow_area(&m, fore, axis, &m.primitives[0].positions, elbow, elbow);
+    let rest_area = elbow_area(&m, fore, axis, &m.primitives[0].positions, elbow);
     let view = frame_box(elbow - Vec3::new(0.2, 0.32, 0.2), elbow + Vec3::new(0.2, 0.12, 0.2), aspect);
     let mut row = Vec::new();
     for (label, how) in [
@@ -172,8 +172,7 @@ pub fn skinning(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     ] {
         let (img, times, sk) = shoot(ctx, &m, how, (w, h), &view, clip, 1.0)?;
         let pos: Vec<Vec3> = sk.iter().map(|v| v.position()).collect();
-        // The twist is about the bone's own axis, so the elbow stays where it was.
-        let keep = elbow_area(&m, fore, axis, &pos, elbow, elbow) / rest_area.max(1e-12);
+        let keep = elbow_area(&m, fore, axis, &pos, elbow) / rest_area.max(1e-12);
         figures.push((format!("forearm {label}"), keep));
         let (c, v) = cell(
             &format!("forearm 150°, {label}"),
@@ -230,7 +229,8 @@ fn fast_swing() -> Result<(Model, u32)> {
             values,
         }],
     });
-    Ok((m.clone(), m.clips.len() as u32 - 1))
+    let clip = m.clips.len() as u32 - 1;
+    Ok((m, clip))
 }
 
 /// `horde compare explicit`: explicit playback at 30, 10 and 5 samples/s against the skeletal
