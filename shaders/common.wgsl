@@ -88,7 +88,9 @@ const C_UPDATE: u32 = 9u;
 const C_SKELETAL: u32 = 10u;
 const COUNTERS: u32 = 16u;
 
-const MAX_LAYERS: u32 = 4u;
+const MAX_LAYERS: u32 = 8u;
+// The "none" of a Layer's 16-bit mask and additive fields.
+const LAYER_NONE: u32 = 0xffffu;
 
 // Which LOD a per-LOD dispatch (skin, explicit) works on: one 16-byte block per LOD in a
 // dynamic uniform buffer (host: passes::types::LodParamsGpu).
@@ -137,9 +139,10 @@ struct Layer {
     clip: u32,
     // Seconds, already wrapped into [0, duration] on the CPU.
     time: f32,
-    // Blend weight; layers with weight 0 are skipped.
+    // Blend weight (> 0: the host drops zero-weight layers).
     weight: f32,
-    _pad: u32,
+    // Mask index (low 16 bits) and additive reference pose (high 16); LAYER_NONE: none.
+    flags: u32,
 }
 
 // One character instance this frame.
@@ -148,11 +151,15 @@ struct Instance {
     world: mat4x4<f32>,
     // Multiplies the base colour (crowd variety).
     tint: vec4<f32>,
-    layers: array<Layer, 4>,
+    // The contributing layers: normal ones in [0, normal_layers), additive ones after them
+    // in their order, up to layer_count.
+    layers: array<Layer, 8>,
     // Slot of this instance's IK corrections in the frame's compact IK list (fk.wgsl),
     // 0xffffffff for none.
     ik: u32,
-    _pad: array<u32, 3>,
+    normal_layers: u32,
+    layer_count: u32,
+    _pad: u32,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

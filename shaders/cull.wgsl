@@ -38,7 +38,7 @@ fn locate(c: VaClip, lod: u32, t: f32) -> vec4<u32> {
     return vec4<u32>(c.lod_offset[lod] + k * stride, c.lod_offset[lod] + (k + 1u) * stride, bitcast<u32>(u - f32(k)), 0u);
 }
 
-// The two heaviest layers with baked clips, weights normalised, else the rest pose
+// The two heaviest unmasked normal layers with baked clips, weights normalised, else the rest pose
 // (anim::explicit::explicit_layers), and their samples at `lod`.
 fn explicit_header(i: u32, lod: u32) -> ExplicitHeader {
     var ca = frame.clip_count;
@@ -47,9 +47,9 @@ fn explicit_header(i: u32, lod: u32) -> ExplicitHeader {
     var cb = frame.clip_count;
     var tb = 0.0;
     var wb = 0.0;
-    for (var l = 0u; l < MAX_LAYERS; l++) {
+    for (var l = 0u; l < instances[i].normal_layers; l++) {
         let layer = instances[i].layers[l];
-        if layer.weight > 0.0 && layer.clip < frame.clip_count && va_clips[layer.clip].baked != 0u {
+        if layer.weight > 0.0 && layer.flags == 0xffffffffu && layer.clip < frame.clip_count && va_clips[layer.clip].baked != 0u {
             if layer.weight > wa {
                 cb = ca;
                 tb = ta;

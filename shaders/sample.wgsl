@@ -2,7 +2,9 @@
 // instance's clip layers sampled as glTF 2.0 defines STEP / LINEAR (slerp on the shorter arc)
 // / CUBICSPLINE (rest value where a clip does not animate a path), then blended by weight:
 // weighted mean of translations and scales, hemisphere-aligned weighted sum of rotations,
-// normalised. Oracle: anim::blend::sample_blended (and anim::sample::sample_channel).
+// normalised, each layer's weight times its mask at the node; then the additive layers'
+// deltas against their reference poses. Oracle: anim::blend::sample_layered (and
+// anim::sample::sample_channel).
 
 // A clip's channel for one (clip, node, path); key_count == 0: not animated (rest value).
 struct ChannelRef {
@@ -26,6 +28,10 @@ struct ChannelRef {
 // The instances to resample this frame (pass cull_lod) and their count.
 @group(0) @binding(7) var<storage, read> update_list: array<u32>;
 @group(0) @binding(8) var<storage, read> counters: array<u32, 16>;
+// The character's layer masks: mask * node_count + node (anim::mask).
+@group(0) @binding(9) var<storage, read> masks: array<f32>;
+// Additive reference poses: (pose * node_count + node) * 3 + path.
+@group(0) @binding(10) var<storage, read> additive_refs: array<vec4<f32>>;
 
 // Mirrors anim::quat::slerp_short.
 fn slerp_short(a: vec4<f32>, b_in: vec4<f32>, t: f32) -> vec4<f32> {
@@ -126,6 +132,25 @@ fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
     return sample_channel(ch, path == 1u, t);
 }
 
+// Hamilton product a * b, quaternions as (x, y, z, w).
+fn qmul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(a.w * b.xyz + b.w * a.xyz + cross(a.xyz, b.xyz), a.w * b.w - dot(a.xyz, b.xyz));
+}
+
+// A layer's weight at `node`: its weight times its mask's (anim::blend::node_weight).
+fn node_weight(layer: Layer, node: u32) -> f32 {
+    let m = layer.flags & 0xffffu;
+    if m == LAYER_NONE {
+        return layer.weight;
+    }
+    return layer.weight * masks[m * frame.node_count + node];
+}
+
+// a / b per component, 1 where b is 0.
+fn scale_ratio(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
+    return select(a / b, vec4<f32>(1.0), b == vec4<f32>(0.0));
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let idx = linear_index(gid, nwg);
@@ -140,28 +165,50 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var s = vec4<f32>(0.0);
     var first = vec4<f32>(0.0);
     var have_first = false;
-    for (var l = 0u; l < MAX_LAYERS; l++) {
+    // Normal layers: weighted mean (the host dropped zero-weight layers and put these first).
+    let normal = instances[inst].normal_layers;
+    for (var l = 0u; l < normal; l++) {
         let layer = instances[inst].layers[l];
-        total += layer.weight;
-        if layer.weight > 0.0 {
-            t += layer_value(layer.clip, node, 0u, layer.time) * layer.weight;
-            s += layer_value(layer.clip, node, 2u, layer.time) * layer.weight;
+        let w = node_weight(layer, node);
+        if w > 0.0 {
+            total += w;
+            t += layer_value(layer.clip, node, 0u, layer.time) * w;
+            s += layer_value(layer.clip, node, 2u, layer.time) * w;
             let q = layer_value(layer.clip, node, 1u, layer.time);
             if !have_first {
                 first = q;
                 have_first = true;
             }
-            r += select(q, -q, dot(q, first) < 0.0) * layer.weight;
+            r += select(q, -q, dot(q, first) < 0.0) * w;
+        }
+    }
+    var ot = rest[node * 3u];
+    var orot = rest[node * 3u + 1u];
+    var os = rest[node * 3u + 2u];
+    if total > 0.0 {
+        ot = t / total;
+        orot = normalize(r);
+        os = s / total;
+    }
+    // Additive layers, in order: the delta against the reference pose, scaled by weight.
+    let count = instances[inst].layer_count;
+    for (var l = normal; l < count; l++) {
+        let layer = instances[inst].layers[l];
+        let w = node_weight(layer, node);
+        if w > 0.0 {
+            let ro = ((layer.flags >> 16u) * frame.node_count + node) * 3u;
+            let ct = layer_value(layer.clip, node, 0u, layer.time);
+            let cq = layer_value(layer.clip, node, 1u, layer.time);
+            let cs = layer_value(layer.clip, node, 2u, layer.time);
+            let rq = additive_refs[ro + 1u];
+            let dq = normalize(qmul(vec4<f32>(-rq.xyz, rq.w), cq));
+            orot = normalize(qmul(orot, slerp_short(vec4<f32>(0.0, 0.0, 0.0, 1.0), dq, w)));
+            ot += (ct - additive_refs[ro]) * w;
+            os *= vec4<f32>(1.0) + (scale_ratio(cs, additive_refs[ro + 2u]) - vec4<f32>(1.0)) * w;
         }
     }
     let o = (inst * frame.node_count + node) * 3u;
-    if total <= 0.0 {
-        locals[o] = rest[node * 3u];
-        locals[o + 1u] = rest[node * 3u + 1u];
-        locals[o + 2u] = rest[node * 3u + 2u];
-        return;
-    }
-    locals[o] = t / total;
-    locals[o + 1u] = normalize(r);
-    locals[o + 2u] = s / total;
+    locals[o] = vec4<f32>(ot.xyz, 0.0);
+    locals[o + 1u] = orot;
+    locals[o + 2u] = vec4<f32>(os.xyz, 0.0);
 }

@@ -62,8 +62,13 @@ enum Cmd {
         #[arg(long)]
         clip: Option<String>,
         /// Seconds (finite, >= 0).
-        #[arg(long, allow_hyphen_values = true)]
-        time: f64,
+        #[arg(long, allow_hyphen_values = true, required_unless_present = "layers")]
+        time: Option<f64>,
+        /// Pose a layer stack from a TOML file instead of one clip: per layer a clip, time,
+        /// weight, optional mask, optional `additive = true` and reference pose (README,
+        /// "Layers file").
+        #[arg(long, value_name = "LAYERS.toml", conflicts_with_all = ["clip", "time"])]
+        layers: Option<PathBuf>,
         #[arg(long, value_enum, default_value = "gpu")]
         backend: Backend,
         /// How vertices move: linear blend skinning, dual quaternions, or explicit playback of
@@ -85,6 +90,9 @@ enum Cmd {
         /// Seconds (finite, >= 0); wraps past the clip's end.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         time: f64,
+        /// Render a layer stack from a TOML file instead of one clip (as `pose --layers`).
+        #[arg(long, value_name = "LAYERS.toml", conflicts_with_all = ["clip", "time"])]
+        layers: Option<PathBuf>,
         #[arg(long, default_value_t = 1)]
         instances: u32,
         #[arg(long, default_value = "1280x720")]
@@ -390,11 +398,12 @@ fn run(cli: Cli) -> horde::Result<()> {
             Ok(())
         }
         Cmd::Info { asset } => jobs::info::run(&asset),
-        Cmd::Pose { asset, clip, time, backend, skinning, json, obj } => {
-            jobs::pose::run(&PoseArgs { asset, clip, time, backend, skinning, json, obj, gpu })
+        Cmd::Pose { asset, clip, time, layers, backend, skinning, json, obj } => {
+            let time = time.unwrap_or(0.0);
+            jobs::pose::run(&PoseArgs { asset, clip, time, layers, backend, skinning, json, obj, gpu })
         }
-        Cmd::Render { asset, clip, time, instances, size, out, skinning } => {
-            jobs::render::run(&RenderArgs { asset, clip, time, instances, size, out, skinning, gpu })
+        Cmd::Render { asset, clip, time, layers, instances, size, out, skinning } => {
+            jobs::render::run(&RenderArgs { asset, clip, time, layers, instances, size, out, skinning, gpu })
         }
         Cmd::Bench {
             scene,

@@ -76,7 +76,7 @@ fn check_bake_against_skeletal(rel: &str, q: Quantize) {
         };
         for k in 0..=c.frames {
             let t = c.duration * k as f32 / c.frames as f32;
-            let cpu = skeletal(&model, &[Layer { clip, time: t, weight: 1.0 }]);
+            let cpu = skeletal(&model, &[Layer::new(clip, t, 1.0)]);
             for v in 0..va.lod_vertices[0] {
                 let got = va.play_vertex(slot, 0, t, v);
                 let e = (got.position - cpu.positions[v as usize]).length();
@@ -130,10 +130,10 @@ fn cases(model: &Model) -> Vec<(Vec<Layer>, Mat4)> {
     for c in 0..n {
         let d = model.clips[c as usize].duration;
         for f in [0.0, 0.013, 0.37, 0.5, 0.999, 1.0] {
-            v.push(vec![Layer { clip: c, time: d * f, weight: 1.0 }]);
+            v.push(vec![Layer::new(c, d * f, 1.0)]);
         }
     }
-    let l = |c: u32, f: f32, w: f32| Layer { clip: c % n, time: model.clips[(c % n) as usize].duration * f, weight: w };
+    let l = |c: u32, f: f32, w: f32| Layer::new(c % n, model.clips[(c % n) as usize].duration * f, w);
     v.push(vec![l(0, 0.2, 0.3), l(1, 0.6, 0.7)]);
     v.push(vec![l(1, 0.1, 0.5), l(2, 0.9, 0.25), l(0, 0.4, 0.25)]);
     v.push(vec![l(1, 0.3, 0.0), l(2, 0.45, 2.0)]);
@@ -226,8 +226,7 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
     let n = 24u32;
     let worlds: Vec<Mat4> =
         (0..n).map(|i| Mat4::from_translation(Vec3::new(0.0, 0.0, -(i as f32).powf(1.6)))).collect();
-    let layers: Vec<Vec<Layer>> =
-        (0..n).map(|i| vec![Layer { clip: walk, time: 0.05 * i as f32, weight: 1.0 }]).collect();
+    let layers: Vec<Vec<Layer>> = (0..n).map(|i| vec![Layer::new(walk, 0.05 * i as f32, 1.0)]).collect();
     let ctx = common::context();
     {
         let spec = CharacterSpec {
@@ -315,7 +314,7 @@ fn explicit_error_against_the_skeletal_pose_single_clips_and_blends() {
         let d = model.clips[clip as usize].duration;
         for k in 0..40 {
             let t = d * (k as f32 + 0.5) / 40.0;
-            single = single.max(worst(&[Layer { clip, time: t, weight: 1.0 }], &mut out));
+            single = single.max(worst(&[Layer::new(clip, t, 1.0)], &mut out));
         }
     }
     let mut blend = 0f32;
@@ -323,8 +322,8 @@ fn explicit_error_against_the_skeletal_pose_single_clips_and_blends() {
         let f = k as f32 / 20.0;
         let w = 0.25 + 0.5 * (k % 3) as f32 / 2.0;
         let layers = [
-            Layer { clip: walk, time: model.clips[walk as usize].duration * f, weight: w },
-            Layer { clip: run, time: model.clips[run as usize].duration * f, weight: 1.0 - w },
+            Layer::new(walk, model.clips[walk as usize].duration * f, w),
+            Layer::new(run, model.clips[run as usize].duration * f, 1.0 - w),
         ];
         blend = blend.max(worst(&layers, &mut out));
     }

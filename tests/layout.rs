@@ -69,12 +69,12 @@ fn lod_params_matches_wgsl() {
 
 #[test]
 fn instance_matches_wgsl() {
-    check("Instance", host_layout!(InstanceGpu { world, tint, layers, ik, _pad }));
+    check("Instance", host_layout!(InstanceGpu { world, tint, layers, ik, normal_layers, layer_count, _pad }));
 }
 
 #[test]
 fn layer_matches_wgsl() {
-    check("Layer", host_layout!(LayerGpu { clip, time, weight, _pad }));
+    check("Layer", host_layout!(LayerGpu { clip, time, weight, flags }));
 }
 
 #[test]

@@ -229,7 +229,7 @@ mod tests {
         use crate::anim::{local_to_model, model_to_palette, sample_blended, Layer};
         let m = crate::asset::cylinder::twist_cylinder();
         let mut local = vec![crate::asset::Transform::IDENTITY; 2];
-        let layer = Layer { clip: 0, time: crate::asset::cylinder::time_for_twist(deg), weight: 1.0 };
+        let layer = Layer::new(0, crate::asset::cylinder::time_for_twist(deg), 1.0);
         sample_blended(&m.skeleton, &m.clips, &[layer], &mut local);
         let mut g = vec![Mat4::IDENTITY; 2];
         local_to_model(&m.skeleton, &local, &mut g);

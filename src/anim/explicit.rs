@@ -9,8 +9,9 @@
 //! `u = t / d * N`, `k = min(floor(u), N - 1)`, `a = u - k`; positions are lerped between
 //! samples `k` and `k + 1`, normals and tangents nlerped.
 //!
-//! **Layers.** An explicit instance plays at most two clips: the two layers with the largest
-//! weights (earlier layer on ties) whose clips are baked; the results are lerped by their
+//! **Layers.** An explicit instance plays at most two clips: the two unmasked normal layers
+//! with the largest weights (earlier layer on ties) whose clips are baked (masked and additive
+//! layers need a skeleton, which explicit instances do not run); the results are lerped by their
 //! normalised weights (positions) and nlerped (normals). Without such a layer it shows the
 //! rest pose (a one-interval "rest" entry baked with the clips).
 //!
@@ -154,7 +155,7 @@ impl VertexAnim {
 pub fn explicit_layers(va: &VertexAnim, layers: &[Layer]) -> [(usize, f32, f32); 2] {
     let mut best: [Option<(usize, f32, f32)>; 2] = [None, None];
     for l in layers {
-        if l.weight <= 0.0 {
+        if l.weight <= 0.0 || l.additive.is_some() || l.mask.is_some() {
             continue;
         }
         let Some(slot) = va.slot_of(l.clip) else { continue };

@@ -9,12 +9,13 @@ pub mod dqs;
 pub mod explicit;
 pub mod fk;
 pub mod ik;
+pub mod layers;
 pub mod oct;
 pub mod quat;
 pub mod sample;
 pub mod skin;
 
-pub use blend::{sample_blended, Layer, MAX_LAYERS};
+pub use blend::{sample_blended, sample_layered, sample_model, Layer, MAX_LAYERS};
 pub use fk::{local_to_model, model_to_palette};
 pub use sample::{sample_clip, wrap_time};
 pub use skin::{skin_primitive, SkinnedVertices};

@@ -21,16 +21,20 @@ use super::{
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::f32::consts::{PI, TAU};
 
+#[path = "builtin_actions.rs"]
+mod actions;
 #[path = "builtin_motion.rs"]
 mod motion;
 #[cfg(test)]
 #[path = "builtin_tests.rs"]
 mod tests;
 
+pub use actions::{ACTION_CLIPS, ADDITIVE_CLIPS, MASKS};
 use motion::{gait_clip, idle_clip, BALL, RUN, WALK};
 
 pub const NAMES: &[&str] = &["humanoid", "humanoid-high"];
-/// Names of the built-in's clips, in clip order.
+/// Names of the built-in's locomotion clips, the first three clips; [`ACTION_CLIPS`] and
+/// [`ADDITIVE_CLIPS`] follow them.
 pub const CLIP_NAMES: &[&str] = &["idle", "walk", "run"];
 
 /// Seconds per idle loop (one breath).
@@ -69,7 +73,10 @@ pub fn build_humanoid_with(influences: usize) -> Model {
     let skeleton = skeleton();
     let mut prim = mesh(influences > 4);
     super::tangents::generate(&mut prim);
-    let clips = vec![idle_clip(), gait_clip("walk", &WALK), gait_clip("run", &RUN)];
+    let mut clips = vec![idle_clip(), gait_clip("walk", &WALK), gait_clip("run", &RUN)];
+    clips.extend(actions::action_clips());
+    clips.extend(actions::additive_clips());
+    let (masks, additive) = (actions::masks(&skeleton), actions::additive_poses(&skeleton));
     Model {
         source: if influences > 4 { "builtin:humanoid-8" } else { "builtin:humanoid" }.into(),
         skeleton,
@@ -84,6 +91,8 @@ pub fn build_humanoid_with(influences: usize) -> Model {
         }],
         textures: vec![texture()],
         lods: Vec::new(),
+        masks,
+        additive,
     }
 }
 

@@ -10,7 +10,7 @@ pub(super) struct Pose {
 }
 
 impl Pose {
-    fn rest() -> Pose {
+    pub(super) fn rest() -> Pose {
         Pose { rot: [Quat::IDENTITY; JOINT_COUNT], hips: Vec3::new(0.0, HIPS_Y, 0.0) }
     }
 }

@@ -132,6 +132,8 @@ pub fn twist_cylinder() -> Model {
         }],
         lods: Vec::new(),
         textures: Vec::new(),
+        masks: Vec::new(),
+        additive: Vec::new(),
     };
     debug_assert!(model.validate().is_ok());
     model

@@ -563,6 +563,8 @@ mod tests {
             clips: vec![clip],
             primitives: vec![prim],
             materials: vec![mat],
+            masks: Vec::new(),
+            additive: Vec::new(),
             textures: vec![],
             lods: Vec::new(),
         }

@@ -164,7 +164,17 @@ impl<'a> Ctx<'a> {
         let clips = self.doc.animations().map(|a| self.clip(&a, &map)).collect::<Result<_>>()?;
         let skeleton = Skeleton { nodes, skins: setup.skins, palette: setup.palette };
         let source = self.path.display().to_string();
-        Ok(Model { source, skeleton, clips, primitives, materials, textures, lods })
+        Ok(Model {
+            source,
+            skeleton,
+            clips,
+            primitives,
+            materials,
+            textures,
+            lods,
+            masks: Vec::new(),
+            additive: Vec::new(),
+        })
     }
 
     /// All nodes of the scene, depth-first pre-order (parent before child), and the map from

@@ -14,6 +14,7 @@ pub mod export;
 mod gltf_check;
 pub mod gltf_import;
 pub mod lod;
+pub mod mask;
 pub mod tangents;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -309,9 +310,47 @@ pub struct Model {
     /// primitive per primitive of LOD0, same skin and materials. Empty: LODs are generated.
     pub lods: Vec<Vec<Primitive>>,
     pub textures: Vec<Texture>,
+    /// Named per-node layer masks (anim::mask): the built-in's `lower`, `upper`, `head` and
+    /// `full`; a glTF model gets them from the scene or a layers file. A layer names one by
+    /// index ([`crate::anim::Layer::mask`]).
+    pub masks: Vec<Mask>,
+    /// Reference poses of additive layers ([`crate::anim::Layer::additive`]): the built-in's
+    /// additive clips against their first key; others from the scene or a layers file.
+    pub additive: Vec<AdditivePose>,
 }
 
+/// A layer mask: a weight in [0, 1] per skeleton node (anim::mask builds them from subtrees).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mask {
+    pub name: String,
+    pub weights: Vec<f32>,
+}
+
+/// The reference pose an additive layer's deltas are taken against: delta rotation
+/// q_ref^-1 q_clip, delta translation t_clip - t_ref, delta scale s_clip / s_ref.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdditivePose {
+    /// What it is called where layers name it (the additive clip's own name for the
+    /// built-in's, or `clip@reference` for one a layers file made).
+    pub name: String,
+    /// One local transform per skeleton node.
+    pub pose: Vec<Transform>,
+}
+
+/// Most masks and additive reference poses one model can hold (the 16-bit fields of the
+/// GPU's layer record, with 0xffff meaning none).
+pub const MAX_MASKS: usize = 256;
+pub const MAX_ADDITIVE_POSES: usize = 256;
+
 impl Model {
+    /// The index of the mask named `name`.
+    pub fn mask_index(&self, name: &str) -> Option<u16> {
+        self.masks.iter().position(|m| m.name == name).map(|i| i as u16)
+    }
+    /// The index of the additive reference pose named `name`.
+    pub fn additive_index(&self, name: &str) -> Option<u16> {
+        self.additive.iter().position(|m| m.name == name).map(|i| i as u16)
+    }
     pub fn vertex_count(&self) -> usize {
         self.primitives.iter().map(|p| p.positions.len()).sum()
     }

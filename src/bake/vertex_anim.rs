@@ -165,7 +165,7 @@ pub(crate) fn bake_with(
         let mut samples: Vec<Vec<(Vec3, Vec3, Vec3)>> = Vec::with_capacity(n as usize + 1);
         for k in 0..=n {
             let t = duration * k as f32 / n as f32;
-            let layers: Vec<Layer> = clip.map(|c| Layer { clip: c, time: t, weight: 1.0 }).into_iter().collect();
+            let layers: Vec<Layer> = clip.map(|c| Layer::new(c, t, 1.0)).into_iter().collect();
             anim::sample_blended(skel, &model.clips, &layers, &mut local);
             anim::local_to_model(skel, &local, &mut mats);
             anim::model_to_palette(skel, &mats, Mat4::IDENTITY, &mut pal);

@@ -129,7 +129,7 @@ impl BlendSpace {
         for (i, e) in self.entries.iter().enumerate() {
             let time =
                 if i == 0 { idle_t.rem_euclid(e.duration) } else { (phase + e.phase).rem_euclid(1.0) * e.duration };
-            out[i] = Layer { clip: e.clip, time: time.min(e.duration), weight: w[i] };
+            out[i] = Layer::new(e.clip, time.min(e.duration), w[i]);
         }
         out
     }
@@ -171,11 +171,11 @@ mod tests {
     fn blend_weights_at_and_between_reference_speeds() {
         let bs = builtin_space();
         let (vw, vr) = (WALK_SPEED_MPS, RUN_SPEED_MPS);
-        assert_eq!(bs.weights(-1.0), [1.0, 0.0, 0.0, 0.0]);
-        assert_eq!(bs.weights(0.0), [1.0, 0.0, 0.0, 0.0]);
-        assert_eq!(bs.weights(vw), [0.0, 1.0, 0.0, 0.0]);
-        assert_eq!(bs.weights(vr), [0.0, 0.0, 1.0, 0.0]);
-        assert_eq!(bs.weights(vr + 5.0), [0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(bs.weights(-1.0)[..4], [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(bs.weights(0.0)[..4], [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(bs.weights(vw)[..4], [0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(bs.weights(vr)[..4], [0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(bs.weights(vr + 5.0)[..4], [0.0, 0.0, 1.0, 0.0]);
         let w = bs.weights(0.25 * vw);
         assert!((w[0] - 0.75).abs() < 1e-6 && (w[1] - 0.25).abs() < 1e-6);
         let w = bs.weights(0.5 * (vw + vr));
@@ -222,8 +222,10 @@ mod tests {
 
     #[test]
     fn crossfade_is_rate_limited_and_sums_to_one() {
-        let mut w = [1.0, 0.0, 0.0, 0.0];
-        let target = [0.0, 1.0, 0.0, 0.0];
+        let mut w = [0.0; MAX_LAYERS];
+        w[0] = 1.0;
+        let mut target = [0.0; MAX_LAYERS];
+        target[1] = 1.0;
         for step in 1..=4 {
             crossfade(&mut w, &target, 0.25);
             assert!((w[1] - 0.25 * step as f32).abs() < 1e-6);

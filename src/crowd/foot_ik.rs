@@ -539,6 +539,11 @@ pub fn foot_contact_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `layers` padded with empty layers to a full stack.
+    fn pad(layers: &[Layer]) -> [Layer; MAX_LAYERS] {
+        std::array::from_fn(|k| layers.get(k).copied().unwrap_or_default())
+    }
     use crate::asset::builtin;
     use crate::crowd::blend_space::BlendSpace;
     use crate::crowd::rng::Rng;
@@ -708,12 +713,7 @@ mod tests {
         let n = model.skeleton.nodes.len();
         for (k, lift) in [5.0f32, 50.0, -5.0, 1e6].into_iter().enumerate() {
             for step in 0..8 {
-                let layers = [
-                    Layer { clip: walk, time: dur * step as f32 / 8.0, weight: 1.0 },
-                    Layer::default(),
-                    Layer::default(),
-                    Layer::default(),
-                ];
+                let layers = pad(&[Layer::new(walk, dur * step as f32 / 8.0, 1.0)]);
                 let (x, z) = (3.0 * k as f32, -2.0 + step as f32);
                 let world = Mat4::from_rotation_translation(
                     Quat::from_rotation_y(0.3 * step as f32),
@@ -759,12 +759,10 @@ mod tests {
         let limits = rig.look_axes.map(look_limit);
         let (mut worst, mut turned) = (0.0f32, 0);
         for trial in 0..400 {
-            let layers = [
-                Layer { clip: walk, time: rng.range(0.0, 1.0), weight: rng.range(0.0, 1.0) },
-                Layer { clip: idle, time: rng.range(0.0, 2.0), weight: rng.range(0.01, 1.0) },
-                Layer::default(),
-                Layer::default(),
-            ];
+            let layers = pad(&[
+                Layer::new(walk, rng.range(0.0, 1.0), rng.range(0.0, 1.0)),
+                Layer::new(idle, rng.range(0.0, 2.0), rng.range(0.01, 1.0)),
+            ]);
             let (x, z) = (rng.range(-10.0, 10.0), rng.range(-10.0, 10.0));
             let world = Mat4::from_rotation_translation(
                 Quat::from_rotation_y(rng.range(-3.0, 3.0)),
@@ -792,8 +790,7 @@ mod tests {
         println!("look-at: largest applied correction {:.1} deg", worst.to_degrees());
         assert!(turned > 350 && worst > 0.5, "the look-at should turn the head");
         // In reach: a target 20 degrees to the side at 3 m is looked at (head weight 1).
-        let layers =
-            [Layer { clip: idle, time: 0.0, weight: 1.0 }, Layer::default(), Layer::default(), Layer::default()];
+        let layers = pad(&[Layer::new(idle, 0.0, 1.0)]);
         let world = Mat4::from_translation(Vec3::new(0.0, terrain.height(0.0, 0.0), 0.0));
         let head = |ik: &IkInstanceGpu, s: &IkScratch| {
             let mut local = s.sampled.clone();

@@ -66,6 +66,25 @@ pub fn pick_clip(model: &Model, clip: Option<&str>) -> Result<Option<usize>> {
     }
 }
 
+/// The layer stack `pose` and `render` play: `--layers FILE` (its masks and reference poses
+/// added to `model`), else `--clip` at `--time` (no clip on a model without animations: the
+/// rest pose, an empty stack). Also the clip that names the pose (the first layer's).
+pub fn layer_stack(
+    model: &mut Model,
+    clip: Option<&str>,
+    time: f64,
+    layers: Option<&std::path::Path>,
+) -> Result<(Vec<anim::Layer>, Option<usize>)> {
+    if let Some(path) = layers {
+        let l = anim::layers::load(path, model).map_err(usage)?;
+        let first = l.first().map(|l| l.clip as usize);
+        return Ok((l, first));
+    }
+    let c = pick_clip(model, clip)?;
+    let t = clip_time(model, c, time)?;
+    Ok((c.map(|c| vec![anim::Layer::new(c as u32, t, 1.0)]).unwrap_or_default(), c))
+}
+
 /// The sampling time for a requested time: NaN, infinite and negative are errors; past the end
 /// wraps (clips loop).
 pub fn clip_time(model: &Model, clip: Option<usize>, time: f64) -> Result<f32> {
@@ -87,6 +106,18 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, t: f32, world: Mat4) -> CpuP
         Some(c) => anim::sample_clip(skel, &model.clips[c], t, &mut local),
         None => local.iter_mut().zip(&skel.nodes).for_each(|(l, n)| *l = n.rest),
     }
+    pose_from_local(model, local, world)
+}
+
+/// [`cpu_pose`] of a layer stack (the blend the sample pass does).
+pub fn cpu_pose_layers(model: &Model, layers: &[anim::Layer], world: Mat4) -> CpuPose {
+    let mut local = vec![Transform::IDENTITY; model.skeleton.nodes.len()];
+    anim::sample_model(model, layers, &mut local);
+    pose_from_local(model, local, world)
+}
+
+fn pose_from_local(model: &Model, local: Vec<Transform>, world: Mat4) -> CpuPose {
+    let skel = &model.skeleton;
     let mut m = vec![Mat4::IDENTITY; skel.nodes.len()];
     anim::local_to_model(skel, &local, &mut m);
     let mut palette = vec![Mat4::IDENTITY; skel.palette.len()];
@@ -96,7 +127,15 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, t: f32, world: Mat4) -> CpuP
 
 /// World-space bounds of one instance (identity world) posed at `t`, by the oracle.
 pub fn posed_bounds(model: &Model, clip: Option<usize>, t: f32) -> (Vec3, Vec3) {
-    let pose = cpu_pose(model, clip, t, Mat4::IDENTITY);
+    bounds_of(model, &cpu_pose(model, clip, t, Mat4::IDENTITY))
+}
+
+/// [`posed_bounds`] of a layer stack.
+pub fn posed_bounds_layers(model: &Model, layers: &[anim::Layer]) -> (Vec3, Vec3) {
+    bounds_of(model, &cpu_pose_layers(model, layers, Mat4::IDENTITY))
+}
+
+fn bounds_of(model: &Model, pose: &CpuPose) -> (Vec3, Vec3) {
     let mut out = anim::SkinnedVertices::default();
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for p in &model.primitives {

@@ -1,7 +1,7 @@
 //! `horde pose`: the skinned pose of an asset at an exact time, from the GPU passes or the CPU
 //! oracle, as JSON (and optionally OBJ).
 
-use super::{clip_time, close_context, cpu_pose, open_context, pick_clip, GpuArgs};
+use super::{close_context, cpu_pose_layers, layer_stack, open_context, GpuArgs};
 use crate::anim;
 use crate::anim::explicit::VertexAnim;
 use crate::asset::{Model, PaletteEntry};
@@ -24,6 +24,8 @@ pub struct PoseArgs {
     pub asset: String,
     pub clip: Option<String>,
     pub time: f64,
+    /// A layers file (anim::layers) instead of `clip` at `time`.
+    pub layers: Option<PathBuf>,
     pub backend: Backend,
     pub skinning: SkinningMode,
     pub json: PathBuf,
@@ -47,6 +49,18 @@ pub struct MeshOut {
     pub positions: Vec<f32>,
 }
 
+/// One layer of the stack that was posed.
+#[derive(Serialize)]
+pub struct LayerOut {
+    pub clip: String,
+    pub time: f32,
+    pub weight: f32,
+    /// The mask's name, or null (every node).
+    pub mask: Option<String>,
+    /// The additive reference pose's name, or null (a normal layer).
+    pub additive: Option<String>,
+}
+
 #[derive(Serialize)]
 pub struct PoseOut {
     pub asset: String,
@@ -56,6 +70,8 @@ pub struct PoseOut {
     pub backend: Backend,
     /// `lbs`, `dqs` or `explicit`. Explicit playback has no skeleton: `joints` is empty.
     pub skinning: SkinningMode,
+    /// The layer stack (one layer for `--clip`; none for the rest pose).
+    pub layers: Vec<LayerOut>,
     pub joints: Vec<JointOut>,
     pub meshes: Vec<MeshOut>,
 }
@@ -67,12 +83,11 @@ pub struct Posed {
 }
 
 /// The CPU oracle's pose: LBS, DQS, or explicit playback of `va` (LOD0, every primitive).
-pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32, mode: SkinningMode, va: Option<&VertexAnim>) -> Posed {
-    let p = cpu_pose(model, clip, t, Mat4::IDENTITY);
+pub fn pose_cpu(model: &Model, layers: &[anim::Layer], mode: SkinningMode, va: Option<&VertexAnim>) -> Posed {
+    let p = cpu_pose_layers(model, layers, Mat4::IDENTITY);
     let mut out = anim::SkinnedVertices::default();
     if let (SkinningMode::Explicit, Some(va)) = (mode, va) {
-        let layers = [anim::Layer { clip: clip.unwrap_or(0) as u32, time: t, weight: 1.0 }];
-        anim::explicit::play(va, &layers, 0, Mat4::IDENTITY, &mut out);
+        anim::explicit::play(va, layers, 0, Mat4::IDENTITY, &mut out);
         let mut positions = Vec::new();
         let mut at = 0;
         for prim in &model.primitives {
@@ -101,8 +116,7 @@ pub fn pose_cpu(model: &Model, clip: Option<usize>, t: f32, mode: SkinningMode, 
 
 pub fn pose_gpu(
     model: &Model,
-    clip: Option<usize>,
-    t: f32,
+    layers: &[anim::Layer],
     mode: SkinningMode,
     va: Option<&VertexAnim>,
     gpu: &GpuArgs,
@@ -111,7 +125,7 @@ pub fn pose_gpu(
     let posed = (|| {
         let spec = super::character_spec(model, 1, mode, va);
         let mut r = Renderer::with_characters(&ctx, &[spec], 16, 16, crate::frame::CullOptions::off())?;
-        let inst = InstanceGpu::new(Mat4::IDENTITY, clip.unwrap_or(0) as u32, t, [1.0; 4]);
+        let inst = InstanceGpu::with_layers(Mat4::IDENTITY, layers, [1.0; 4]);
         r.frame(&FrameGpu::zeroed(), &[inst], false)?;
         let globals = r.read_globals(1)?;
         let skinned = r.read_skinned(1)?;
@@ -128,18 +142,19 @@ pub fn pose_gpu(
 }
 
 pub fn run(a: &PoseArgs) -> Result<()> {
-    let model = crate::asset::load(&a.asset)?;
+    let mut model = crate::asset::load(&a.asset)?;
     if !model.has_skin() {
         return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
     }
-    let clip = pick_clip(&model, a.clip.as_deref())?;
-    let t = clip_time(&model, clip, a.time)?;
+    let (layers, clip) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
-        Backend::Cpu => pose_cpu(&model, clip, t, a.skinning, va.as_ref()),
-        Backend::Gpu => pose_gpu(&model, clip, t, a.skinning, va.as_ref(), &a.gpu)?,
+        Backend::Cpu => pose_cpu(&model, &layers, a.skinning, va.as_ref()),
+        Backend::Gpu => pose_gpu(&model, &layers, a.skinning, va.as_ref(), &a.gpu)?,
     };
+    let t = layers.first().map_or(0.0, |l| l.time);
     let mut out = to_json(&model, clip, t, a.backend, &posed);
+    out.layers = layers_out(&model, &layers);
     out.skinning = a.skinning;
     if a.skinning == SkinningMode::Explicit {
         out.joints.clear();
@@ -192,9 +207,24 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
         time: t,
         backend,
         skinning: SkinningMode::Lbs,
+        layers: Vec::new(),
         joints,
         meshes,
     }
+}
+
+/// The stack as the JSON shows it, by names.
+pub fn layers_out(model: &Model, layers: &[anim::Layer]) -> Vec<LayerOut> {
+    layers
+        .iter()
+        .map(|l| LayerOut {
+            clip: model.clips[l.clip as usize].label(l.clip as usize),
+            time: l.time,
+            weight: l.weight,
+            mask: l.mask.map(|m| model.masks[m as usize].name.clone()),
+            additive: l.additive.map(|m| model.additive[m as usize].name.clone()),
+        })
+        .collect()
 }
 
 fn to_obj(model: &Model, posed: &Posed) -> String {

@@ -1,6 +1,7 @@
 //! `horde render`: N instances of one character on a grid, at one exact time, to PNG.
 
-use super::{clip_time, close_context, open_context, parse_size, pick_clip, posed_bounds, GpuArgs};
+use super::{close_context, layer_stack, open_context, parse_size, posed_bounds_layers, GpuArgs};
+use crate::anim::Layer;
 use crate::asset::Model;
 use crate::error::{usage, write_png, Result};
 use crate::frame::Renderer;
@@ -13,6 +14,7 @@ pub struct RenderArgs {
     pub asset: String,
     pub clip: Option<String>,
     pub time: f64,
+    pub layers: Option<PathBuf>,
     pub instances: u32,
     pub size: String,
     pub out: PathBuf,
@@ -85,15 +87,18 @@ pub fn frame_constants(v: &View, aspect: f32) -> FrameGpu {
 
 /// Instances on a grid and a view framing them, for `model` posed at `t`.
 pub fn grid_scene(model: &Model, clip: Option<usize>, t: f32, n: u32, aspect: f32) -> (Vec<InstanceGpu>, View) {
-    let (lo, hi) = posed_bounds(model, clip, t);
+    let layers: Vec<Layer> = clip.map(|c| vec![Layer::new(c as u32, t, 1.0)]).unwrap_or_default();
+    grid_scene_layers(model, &layers, n, aspect)
+}
+
+/// [`grid_scene`] for a layer stack.
+pub fn grid_scene_layers(model: &Model, layers: &[Layer], n: u32, aspect: f32) -> (Vec<InstanceGpu>, View) {
+    let (lo, hi) = posed_bounds_layers(model, layers);
     let size = hi - lo;
     let spacing = size.x.max(size.z).max(size.y * 0.35) * 1.3;
     let worlds = grid(n, spacing, 0.0);
-    let instances: Vec<InstanceGpu> = worlds
-        .iter()
-        .enumerate()
-        .map(|(i, w)| InstanceGpu::new(*w, clip.unwrap_or(0) as u32, t, tint(i as u32)))
-        .collect();
+    let instances: Vec<InstanceGpu> =
+        worlds.iter().enumerate().map(|(i, w)| InstanceGpu::with_layers(*w, layers, tint(i as u32))).collect();
     let cols = (n as f32).sqrt().ceil();
     let rows = (n as f32 / cols).ceil();
     let half = Vec3::new((cols - 1.0) * spacing * 0.5, 0.0, (rows - 1.0) * spacing * 0.5);
@@ -105,11 +110,10 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     if a.instances == 0 {
         return Err(usage("--instances 0: need at least one instance to render"));
     }
-    let model = crate::asset::load(&a.asset)?;
-    let clip = pick_clip(&model, a.clip.as_deref())?;
-    let t = clip_time(&model, clip, a.time)?;
+    let mut model = crate::asset::load(&a.asset)?;
+    let (layers, _) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let aspect = w as f32 / h as f32;
-    let (instances, view) = grid_scene(&model, clip, t, a.instances, aspect);
+    let (instances, view) = grid_scene_layers(&model, &layers, a.instances, aspect);
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let ctx = open_context(&a.gpu)?;
     let img = (|| {

@@ -29,7 +29,13 @@ pub fn vertex_anim_options(desc: &crate::crowd::scene::CrowdDesc) -> VaOptions {
     VaOptions {
         fps: desc.vertex_anim_fps,
         quantize: Quantize::from_bits(desc.vertex_anim_bits).unwrap_or_default(),
-        clips: Vec::new(),
+        // The locomotion clips the crowd's blend space plays (explicit playback takes only
+        // unmasked normal layers; actions and additive layers need the skeleton).
+        clips: [&desc.clips.idle, &desc.clips.walk, &desc.clips.run]
+            .iter()
+            .filter(|c| !c.name.is_empty())
+            .map(|c| c.name.clone())
+            .collect(),
         skinning: desc.skinning.skeletal(),
     }
 }
@@ -150,11 +156,10 @@ impl SceneRun {
         out.clear();
         out.extend(self.instances[ci].iter().map(|g| CpuInstance {
             world: Mat4::from_cols_array_2d(&g.world),
-            layers: std::array::from_fn(|k| Layer {
-                clip: g.layers[k].clip,
-                time: g.layers[k].time,
-                weight: g.layers[k].weight,
-            }),
+            layers: {
+                let active = g.active_layers();
+                std::array::from_fn(|k| active.get(k).copied().unwrap_or_default())
+            },
         }));
     }
 

@@ -36,6 +36,10 @@ pub struct GpuCharacter {
     pub times: Buffer,
     pub values: Buffer,
     pub rest: Buffer,
+    /// Layer masks, mask * node_count + node (at least one value).
+    pub masks: Buffer,
+    /// Additive reference poses, (pose * node_count + node) * 3 + path (at least one).
+    pub additive_refs: Buffer,
     pub parents: Buffer,
     pub palette_nodes: Buffer,
     pub inverse_bind: Buffer,
@@ -283,7 +287,7 @@ pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
     pose(&[], &mut pts);
     for (c, clip) in model.clips.iter().enumerate() {
         for k in 0..=24 {
-            pose(&[Layer { clip: c as u32, time: clip.duration * k as f32 / 24.0, weight: 1.0 }], &mut pts);
+            pose(&[Layer::new(c as u32, clip.duration * k as f32 / 24.0, 1.0)], &mut pts);
         }
     }
     let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
@@ -314,6 +318,15 @@ impl GpuCharacter {
                 ]
             })
             .collect();
+        let mut masks: Vec<f32> = model.masks.iter().flat_map(|m| m.weights.iter().copied()).collect();
+        masks.resize(masks.len().max(1), 0.0);
+        let mut refs: Vec<[f32; 4]> = model
+            .additive
+            .iter()
+            .flat_map(|a| a.pose.iter())
+            .flat_map(|t| [t.translation.extend(0.0).to_array(), t.rotation.to_array(), t.scale.extend(0.0).to_array()])
+            .collect();
+        refs.resize(refs.len().max(1), [0.0; 4]);
         let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
         let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
         let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
@@ -332,6 +345,8 @@ impl GpuCharacter {
             times: up("key times", cast_slice(&times), STORAGE)?,
             values: up("key values", cast_slice(&values), STORAGE)?,
             rest: up("rest pose", cast_slice(&rest), STORAGE)?,
+            masks: up("layer masks", cast_slice(&masks), STORAGE)?,
+            additive_refs: up("additive reference poses", cast_slice(&refs), STORAGE)?,
             parents: up("parents", cast_slice(&parents), STORAGE)?,
             palette_nodes: up("palette nodes", cast_slice(&palette_nodes), STORAGE)?,
             inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
@@ -352,6 +367,8 @@ impl GpuCharacter {
             &c.times,
             &c.values,
             &c.rest,
+            &c.masks,
+            &c.additive_refs,
             &c.parents,
             &c.palette_nodes,
             &c.inverse_bind,

@@ -1,5 +1,6 @@
 //! Pass 1, sample (shaders/sample.wgsl): local TRS per (visible instance, node), each
-//! instance's clip layers sampled and blended. Oracle: [`crate::anim::sample_blended`].
+//! instance's clip layers sampled and blended through their masks, additive layers on top.
+//! Oracle: [`crate::anim::sample_layered`].
 
 use super::cull::{CullBuffers, SAMPLE_ARGS};
 use super::{spirv, GpuCharacter};
@@ -15,7 +16,7 @@ pub struct SamplePass {
 
 impl SamplePass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "sample", &[&compute_types(8)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "sample", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "sample", spirv::SAMPLE, c"main", &layout)?;
         Ok(SamplePass { layout, pipeline })
     }
@@ -44,6 +45,8 @@ impl SamplePass {
             (6, s, locals),
             (7, s, &cull.update_list),
             (8, s, &cull.counters),
+            (9, s, &ch.masks),
+            (10, s, &ch.additive_refs),
         ];
         write_buffers(ctx, set, &bufs);
         Ok(set)

@@ -47,7 +47,28 @@ pub struct LayerGpu {
     pub clip: u32,
     pub time: f32,
     pub weight: f32,
-    pub _pad: u32,
+    /// Mask index in the low 16 bits, additive reference pose in the high 16; 0xffff: none.
+    pub flags: u32,
+}
+
+/// The 16-bit "none" of [`LayerGpu::flags`]' mask and additive fields.
+pub const LAYER_NONE: u32 = 0xffff;
+
+impl LayerGpu {
+    pub fn from_layer(l: &Layer) -> LayerGpu {
+        let f = |v: Option<u16>| v.map_or(LAYER_NONE, u32::from);
+        LayerGpu { clip: l.clip, time: l.time, weight: l.weight, flags: f(l.mask) | f(l.additive) << 16 }
+    }
+    pub fn to_layer(&self) -> Layer {
+        let f = |v: u32| (v != LAYER_NONE).then_some(v as u16);
+        Layer {
+            clip: self.clip,
+            time: self.time,
+            weight: self.weight,
+            mask: f(self.flags & 0xffff),
+            additive: f(self.flags >> 16),
+        }
+    }
 }
 
 /// `Instance` in shaders/common.wgsl.
@@ -56,10 +77,16 @@ pub struct LayerGpu {
 pub struct InstanceGpu {
     pub world: [[f32; 4]; 4],
     pub tint: [f32; 4],
-    pub layers: [LayerGpu; 4],
+    /// The layers with a non-zero weight: normal ones first, then additive ones in their
+    /// order, so the sample pass loops over exactly the layers that contribute.
+    pub layers: [LayerGpu; MAX_LAYERS],
     /// Slot in the frame's compact IK list ([`NO_IK`]: none).
     pub ik: u32,
-    pub _pad: [u32; 3],
+    /// Normal layers in `layers` (the first ones).
+    pub normal_layers: u32,
+    /// All layers in `layers` (the additive ones follow the normal ones).
+    pub layer_count: u32,
+    pub _pad: u32,
 }
 
 /// `Instance::ik` of an instance without IK corrections.
@@ -68,21 +95,36 @@ pub const NO_IK: u32 = u32::MAX;
 impl InstanceGpu {
     /// One clip at full weight.
     pub fn new(world: Mat4, clip: u32, time: f32, tint: [f32; 4]) -> Self {
-        Self::with_layers(world, &[Layer { clip, time, weight: 1.0 }], tint)
+        Self::with_layers(world, &[Layer::new(clip, time, 1.0)], tint)
     }
 
-    /// Up to [`MAX_LAYERS`] blended layers (the rest get weight 0).
+    /// Up to [`MAX_LAYERS`] layers. Zero-weight layers are dropped here, normal layers are
+    /// put first (their blend is a weighted mean, so their order does not matter) and the
+    /// additive ones keep their order.
     pub fn with_layers(world: Mat4, layers: &[Layer], tint: [f32; 4]) -> Self {
         assert!(layers.len() <= MAX_LAYERS, "at most {MAX_LAYERS} layers");
-        let mut l = [LayerGpu::default(); 4];
-        for (o, i) in l.iter_mut().zip(layers) {
-            *o = LayerGpu { clip: i.clip, time: i.time, weight: i.weight, _pad: 0 };
+        let mut l = [LayerGpu::default(); MAX_LAYERS];
+        let live = |add: bool| layers.iter().filter(move |x| x.weight > 0.0 && x.additive.is_some() == add);
+        let mut n = 0;
+        for x in live(false).chain(live(true)) {
+            l[n] = LayerGpu::from_layer(x);
+            n += 1;
         }
-        InstanceGpu { world: world.to_cols_array_2d(), tint, layers: l, ik: NO_IK, _pad: [0; 3] }
+        let normal = live(false).count() as u32;
+        InstanceGpu {
+            world: world.to_cols_array_2d(),
+            tint,
+            layers: l,
+            ik: NO_IK,
+            normal_layers: normal,
+            layer_count: n as u32,
+            _pad: 0,
+        }
     }
 
-    pub fn set_time(&mut self, layer: usize, time: f32) {
-        self.layers[layer].time = time;
+    /// The layers the GPU blends, as the oracle takes them.
+    pub fn active_layers(&self) -> Vec<Layer> {
+        self.layers[..self.layer_count as usize].iter().map(LayerGpu::to_layer).collect()
     }
 }
 

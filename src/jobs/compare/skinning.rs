@@ -250,7 +250,7 @@ pub fn explicit(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     // The skeletal oracle at t, for the error figures.
     let skel = &m.skeleton;
     let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
-    anim::sample_blended(skel, &m.clips, &[Layer { clip, time: t, weight: 1.0 }], &mut local);
+    anim::sample_blended(skel, &m.clips, &[Layer::new(clip, t, 1.0)], &mut local);
     let mut g = vec![Mat4::IDENTITY; skel.nodes.len()];
     anim::local_to_model(skel, &local, &mut g);
     let mut pal = vec![Mat4::IDENTITY; skel.palette.len()];

@@ -11,7 +11,7 @@
 //! instance resampled every frame), so that the oracle's pose is the GPU's.
 
 use super::Rng;
-use crate::anim::{self, ik::apply::apply_overrides, Layer};
+use crate::anim::{self, ik::apply::apply_overrides};
 use crate::asset::{Model, Transform};
 use crate::frame::{CullOptions, Renderer};
 use crate::jobs::scene_run::SceneRun;
@@ -75,10 +75,9 @@ fn oracle(
     skinning: crate::passes::dqs::Skinning,
 ) -> OraclePose {
     let skel = &m.skeleton;
-    let layers: Vec<Layer> =
-        inst.layers.iter().map(|l| Layer { clip: l.clip, time: l.time, weight: l.weight }).collect();
+    let layers = inst.active_layers();
     let mut local = vec![Transform::IDENTITY; skel.nodes.len()];
-    anim::sample_blended(skel, &m.clips, &layers, &mut local);
+    anim::sample_model(m, &layers, &mut local);
     if let Some(ik) = ik {
         apply_overrides(&mut local, ik);
     }
@@ -215,8 +214,7 @@ fn check_explicit(
 ) -> Vec<Mismatch> {
     let world = Mat4::from_cols_array_2d(&inst.world);
     let tol_p = 1e-4 * diag * max_scale(world);
-    let layers: Vec<Layer> =
-        inst.layers.iter().map(|l| Layer { clip: l.clip, time: l.time, weight: l.weight }).collect();
+    let layers = inst.active_layers();
     let mut out = anim::SkinnedVertices::default();
     anim::explicit::play(va, &layers, got.lod as usize, world, &mut out);
     let mut bad = Vec::new();
