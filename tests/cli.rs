@@ -356,3 +356,83 @@ fn msft_lod_levels_in_the_file_are_used() {
     }
     common::finish(ctx);
 }
+
+#[test]
+fn pose_layers_file_gpu_equals_cpu_and_bad_layers_are_one_line_errors() {
+    let d = scratch("layers");
+    let layers = d.join("aim_walk.toml");
+    std::fs::write(
+        &layers,
+        "[[layer]]\nclip = \"walk\"\ntime = 0.2\nmask = \"lower\"\n\n[[layer]]\nclip = \"aim\"\ntime = 0.5\nmask = \"upper\"\n\n[[layer]]\nclip = \"lean_left\"\ntime = 1.0\nweight = 0.6\nadditive = true\n",
+    )
+    .unwrap();
+    let run = |backend: &str| {
+        let out = d.join(format!("{backend}.json"));
+        let o = horde(&[
+            "pose",
+            "builtin:humanoid",
+            "--layers",
+            layers.to_str().unwrap(),
+            "--backend",
+            backend,
+            "--json",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(&out).unwrap()).unwrap()
+    };
+    let (gpu, cpu) = (run("gpu"), run("cpu"));
+    assert!(max_diff(&gpu, &cpu) < 1e-4);
+    let l = gpu["layers"].as_array().unwrap();
+    assert_eq!(l.len(), 3);
+    assert_eq!((l[0]["mask"].as_str(), l[2]["additive"].as_str()), (Some("lower"), Some("lean_left")));
+    // The stack differs from walk alone (the upper body aims).
+    let walk = pose_json("builtin:humanoid", "walk", "0.2", "cpu", &d);
+    assert!(max_diff(&gpu["meshes"], &walk["meshes"]) > 0.05);
+    let bad_dir = scratch("layers-bad");
+    let out = bad_dir.join("p.json");
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[[layer]]\nclip = \"walk\"\nmask = \"legs\"\n").unwrap();
+    expect_error(
+        &["pose", "builtin:humanoid", "--layers", bad.to_str().unwrap(), "--json", out.to_str().unwrap()],
+        &["bad.toml:3", "no mask 'legs'"],
+        &out,
+    );
+}
+
+#[test]
+fn scene_masks_and_actions_are_checked_against_the_character() {
+    let d = scratch("scene-actions");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let json = out.join("b.json");
+    let base =
+        "frames = 1\nwarmup = 0\nresolution = [64, 36]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n";
+    let cases = [
+        (
+            "mask.toml",
+            format!("{base}[crowd.masks]\narms = {{ include = [\"wing.L\"] }}\n"),
+            vec!["mask.toml:8", "crowd.masks.arms", "unknown joint \"wing.L\""],
+        ),
+        (
+            "clip.toml",
+            format!("{base}[[crowd.actions]]\nclip = \"dance\"\n"),
+            vec!["clip.toml:8", "crowd.actions[0].clip", "no clip 'dance'"],
+        ),
+        (
+            "amask.toml",
+            format!("{base}[[crowd.actions]]\nclip = \"wave\"\nmask = \"torso\"\n"),
+            vec!["amask.toml:9", "crowd.actions[0].mask", "no mask 'torso'"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let scene = d.join(name);
+        std::fs::write(&scene, text).unwrap();
+        expect_error(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()], &needles, &json);
+    }
+    // A good one runs, its agents' actions included.
+    let scene = d.join("good.toml");
+    std::fs::write(&scene, format!("{base}[crowd.masks]\narms = {{ include = [\"shoulder.L\", \"shoulder.R\"] }}\n[[crowd.actions]]\nclip = \"wave\"\nmask = \"arms\"\nprobability = 1.0\n")).unwrap();
+    let o = horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -5,6 +5,7 @@
 //! matrix is translation to (x, height(x, z), z) * rotation about +Y by `heading` (0 faces
 //! +Z, the glTF convention) * uniform `scale`. Characters stay upright on slopes.
 
+use super::actions::{Action, Running};
 use super::blend_space::{crossfade, BlendSpace};
 use super::grid::SpatialGrid;
 use super::rng::Rng;
@@ -62,6 +63,8 @@ pub struct Agent {
     pub idle_t: f32,
     /// Blend weights now (per blend-space entry), crossfaded towards the speed's weights.
     pub weights: [f32; MAX_LAYERS],
+    /// The action being played, if any (crowd::actions).
+    pub action: Option<Running>,
     rng: Rng,
 }
 
@@ -98,6 +101,8 @@ pub struct Crowd {
     scratch: Vec<Vec2>,
     /// Ground-plane velocities (m/s) at the start of the step.
     vel: Vec<Vec2>,
+    /// Actions agents play on top of the locomotion.
+    actions: Vec<Action>,
 }
 
 /// (x, z) direction of a heading: (sin h, cos h).
@@ -149,7 +154,26 @@ impl Crowd {
             .enumerate()
             .map(|(i, p)| new_agent(desc, &params, &space, terrain, p, Rng::new(seed, i as u64)))
             .collect();
-        Crowd { agents, space, params, grid: SpatialGrid::default(), half, scratch: Vec::new(), vel: Vec::new() }
+        Crowd {
+            agents,
+            space,
+            params,
+            grid: SpatialGrid::default(),
+            half,
+            scratch: Vec::new(),
+            vel: Vec::new(),
+            actions: Vec::new(),
+        }
+    }
+
+    /// The crowd with `actions` its agents start at random (none: pure locomotion).
+    pub fn with_actions(mut self, actions: Vec<Action>) -> Crowd {
+        self.actions = actions;
+        self
+    }
+
+    pub fn actions(&self) -> &[Action] {
+        &self.actions
     }
 
     pub fn len(&self) -> usize {
@@ -191,6 +215,7 @@ impl Crowd {
         for a in &mut self.agents {
             a.y = terrain.height(a.pos.x, a.pos.y);
             animate(a, &self.space, fade, dt);
+            super::actions::step(&mut a.action, &self.actions, &mut a.rng, dt);
         }
     }
 
@@ -230,7 +255,12 @@ impl Crowd {
     /// Animation layers of agent `i` (times wrapped into [0, duration], unused slots weight 0).
     pub fn layers(&self, i: usize) -> [Layer; MAX_LAYERS] {
         let a = &self.agents[i];
-        self.space.layers(&a.weights, a.phase, a.idle_t)
+        let mut l = self.space.layers(&a.weights, a.phase, a.idle_t);
+        if let Some(r) = &a.action {
+            let locomotion: f32 = l.iter().map(|x| x.weight).sum();
+            l[self.space.len()] = r.layer(&self.actions[r.action], locomotion);
+        }
+        l
     }
 
     /// Append every agent's (world matrix, layers) to `out` (cleared first).
@@ -309,6 +339,7 @@ fn new_agent(desc: &CrowdDesc, p: &Params, space: &BlendSpace, terrain: &Terrain
         phase: rng.unit(),
         idle_t: rng.range(0.0, space.entries[0].duration),
         weights,
+        action: None,
         rng,
     }
 }

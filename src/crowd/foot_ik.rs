@@ -55,7 +55,7 @@ use super::agents::Crowd;
 use super::terrain::Terrain;
 use crate::anim::ik::apply::apply_overrides;
 use crate::anim::ik::{rotation_of, shortest_arc, CcdJob, JointLimit, TwoBoneJob};
-use crate::anim::{local_to_model, sample_blended, Layer, MAX_LAYERS};
+use crate::anim::{local_to_model, sample_model, Layer, MAX_LAYERS};
 use crate::asset::{Model, Transform};
 use crate::passes::types::{IkEntryGpu, IkInstanceGpu, MAX_IK_ENTRIES};
 use glam::{Mat4, Quat, Vec3};
@@ -288,7 +288,7 @@ pub fn solve(
     if !inv_world.is_finite() {
         return (IkInstanceGpu::NONE, stats);
     }
-    sample_blended(skel, &model.clips, layers, &mut s.sampled);
+    sample_model(model, layers, &mut s.sampled);
     local_to_model(skel, &s.sampled, &mut s.anim);
     s.local.copy_from_slice(&s.sampled);
     let scale = world.y_axis.truncate().length();
@@ -516,7 +516,7 @@ pub fn foot_contact_errors(
     let mut local = vec![Transform::IDENTITY; n];
     let mut anim = vec![Mat4::IDENTITY; n];
     let mut posed = vec![Mat4::IDENTITY; n];
-    sample_blended(skel, &model.clips, layers, &mut local);
+    sample_model(model, layers, &mut local);
     local_to_model(skel, &local, &mut anim);
     apply_overrides(&mut local, ik);
     local_to_model(skel, &local, &mut posed);

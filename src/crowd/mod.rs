@@ -2,6 +2,7 @@
 //! instance a world matrix and up to [`crate::anim::MAX_LAYERS`] animation layers, which the
 //! GPU passes (and the CPU oracle) blend exactly like [`crate::anim::sample_blended`].
 
+pub mod actions;
 pub mod agents;
 pub mod blend_space;
 pub mod foot_ik;

@@ -59,6 +59,9 @@ pub struct Scene {
     /// `[[crowd]]`, one or more.
     #[serde(rename = "crowd")]
     pub crowds: Vec<CrowdDesc>,
+    /// The file it was read from (None: the embedded default), for errors found later.
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
 }
 
 impl Scene {
@@ -82,6 +85,7 @@ impl Default for Scene {
             terrain: TerrainDesc::default(),
             lod: LodDesc::default(),
             crowds: Vec::new(),
+            source: None,
         }
     }
 }
@@ -268,6 +272,45 @@ pub struct CrowdDesc {
     pub vertex_anim_fps: f32,
     /// Bits per baked position component: 16 (relative to each clip's box) or 32 (float).
     pub vertex_anim_bits: u32,
+    /// `[crowd.masks]`: layer masks of this crowd's character by joint names (added to the
+    /// character's own; the built-in has `lower`, `upper`, `head` and `full`).
+    pub masks: std::collections::BTreeMap<String, crate::asset::mask::MaskDef>,
+    /// `[[crowd.actions]]`: masked actions agents play at random while they move or stand.
+    pub actions: Vec<ActionDesc>,
+    /// Lines of keys whose values are checked against the character when it is loaded
+    /// (`masks.NAME`, `actions#K.clip`, `actions#K.mask`), for `file:line` errors then.
+    #[serde(skip)]
+    pub key_lines: std::collections::BTreeMap<String, usize>,
+}
+
+/// `[[crowd.actions]]`: one action the crowd's agents can play (crowd::actions).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionDesc {
+    /// The clip (name or `#N`); it loops while the action lasts.
+    pub clip: String,
+    /// The mask it plays on (the character's or this crowd's); default `upper`.
+    pub mask: String,
+    /// Chance that an agent with no action starts this one within a second, 0 to 1.
+    pub probability: f32,
+    /// Seconds an action lasts, `[min, max]`.
+    pub duration: [f32; 2],
+    /// Seconds to blend in and out.
+    pub blend_in: f32,
+    pub blend_out: f32,
+}
+
+impl Default for ActionDesc {
+    fn default() -> Self {
+        ActionDesc {
+            clip: String::new(),
+            mask: "upper".into(),
+            probability: 0.05,
+            duration: [2.0, 5.0],
+            blend_in: 0.35,
+            blend_out: 0.45,
+        }
+    }
 }
 
 impl CrowdDesc {
@@ -305,6 +348,9 @@ impl Default for CrowdDesc {
             explicit_from_lod: None,
             vertex_anim_fps: 30.0,
             vertex_anim_bits: 16,
+            masks: Default::default(),
+            actions: Vec::new(),
+            key_lines: Default::default(),
         }
     }
 }
@@ -382,6 +428,19 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
         let (line, key) = locate(text, &table, &key);
         SceneError::At { path: path.to_path_buf(), line, col: None, msg: format!("{key}: {msg}") }
     })?;
+    for (i, c) in scene.crowds.iter_mut().enumerate() {
+        let t = Table::Crowd(i);
+        let mut keys: Vec<String> = c.masks.keys().map(|m| format!("masks.{m}")).collect();
+        for k in 0..c.actions.len() {
+            keys.push(format!("actions#{k}.clip"));
+            keys.push(format!("actions#{k}.mask"));
+        }
+        for k in keys {
+            let line = locate(text, &t, &k).0;
+            c.key_lines.insert(k, line);
+        }
+    }
+    scene.source = Some(path.to_path_buf());
     Ok(scene)
 }
 

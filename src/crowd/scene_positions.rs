@@ -75,11 +75,30 @@ pub(super) fn locate(text: &str, table: &Table, key: &str) -> (usize, String) {
         Table::Named(t) => format!("{t}.{key}"),
         Table::Crowd(_) => format!("crowd.{key}"),
     };
+    // `actions#2.clip` is shown as `actions[2].clip`.
+    let shown: String = shown
+        .split('.')
+        .map(|p| match p.split_once('#') {
+            Some((n, k)) => format!("{n}[{k}]"),
+            None => p.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(".");
     let Some((start, end)) = section else {
         return (1, shown);
     };
     let mut at = start;
     for part in key.split('.') {
+        // `actions#K`: the K-th `[[crowd.actions]]` of this crowd.
+        if let Some((name, k)) = part.split_once('#') {
+            let header = format!("[[crowd.{name}]]");
+            let k: usize = k.parse().unwrap_or(0);
+            match text[at..end].match_indices(&header).nth(k) {
+                Some((i, _)) => at += i,
+                None => break,
+            }
+            continue;
+        }
         match find_key(&text[at..end], part) {
             Some(i) => at += i,
             None => break,

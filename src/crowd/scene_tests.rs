@@ -125,3 +125,30 @@ fn scene_syntax_error_has_position() {
     assert!(e.starts_with("scenes/bad.toml:1:"), "{e}");
     assert!(!e.contains('\n'));
 }
+
+#[test]
+fn scene_actions_and_masks_parse_and_errors_name_the_line() {
+    let text = format!(
+        "{MINIMAL}[crowd.masks]\narms = {{ include = [\"shoulder.L\", \"shoulder.R\"] }}\n\n[[crowd.actions]]\nclip = \"wave\"\n\n[[crowd.actions]]\nclip = \"look_around\"\nmask = \"head\"\nprobability = 0.5\nduration = [1.0, 2.0]\n"
+    );
+    let s = parse(&text, Path::new("s.toml")).unwrap();
+    let c = &s.crowds[0];
+    assert_eq!(c.actions.len(), 2);
+    assert_eq!((c.actions[0].mask.as_str(), c.actions[1].probability), ("upper", 0.5));
+    assert_eq!(c.key_lines["masks.arms"], 4);
+    assert_eq!((c.key_lines["actions#0.clip"], c.key_lines["actions#1.mask"]), (7, 11));
+    assert_eq!(c.masks["arms"].include, ["shoulder.L", "shoulder.R"]);
+    let bad = format!(
+        "{MINIMAL}[[crowd.actions]]\nclip = \"wave\"\n\n[[crowd.actions]]\nclip = \"aim\"\nprobability = 1.5\n"
+    );
+    assert_eq!(
+        err(&bad),
+        "scenes/bad.toml:8: crowd.actions[1].probability: 1.5 is outside [0, 1] (a chance per second)"
+    );
+    let bad = format!("{MINIMAL}[[crowd.actions]]\nmask = \"upper\"\n");
+    assert!(err(&bad).starts_with("scenes/bad.toml:3: crowd.actions[0].clip: required"), "{}", err(&bad));
+    let bad = format!("{MINIMAL}[[crowd.actions]]\nclip = \"wave\"\nduration = [3.0, 1.0]\n");
+    assert!(err(&bad).starts_with("scenes/bad.toml:5: crowd.actions[0].duration"), "{}", err(&bad));
+    let bad = format!("{MINIMAL}[[crowd.actions]]\nclip = \"wave\"\nchance = 0.2\n");
+    assert!(err(&bad).contains("unknown key 'chance'"), "{}", err(&bad));
+}

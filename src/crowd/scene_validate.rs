@@ -155,7 +155,34 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
         let key = if c.placement == Placement::Grid { "spacing" } else { "radius" };
         return Err(bad(t, key, msg));
     }
-    validate_clips(c, &t)
+    validate_clips(c, &t)?;
+    validate_actions(c, &t)
+}
+
+fn validate_actions(c: &CrowdDesc, t: &Table) -> Result<(), Invalid> {
+    for (k, a) in c.actions.iter().enumerate() {
+        let key = |f: &str| format!("actions#{k}.{f}");
+        if a.clip.is_empty() {
+            return Err(bad(t.clone(), &key("clip"), "required: the clip the action plays"));
+        }
+        if !(a.probability.is_finite() && (0.0..=1.0).contains(&a.probability)) {
+            return Err(bad(
+                t.clone(),
+                &key("probability"),
+                format!("{} is outside [0, 1] (a chance per second)", a.probability),
+            ));
+        }
+        let d = a.duration;
+        if !(finite_all(&d) && d[0] > 0.0 && d[1] >= d[0]) {
+            return Err(bad(t.clone(), &key("duration"), "must be [min, max] seconds with 0 < min <= max"));
+        }
+        for (f, v) in [("blend_in", a.blend_in), ("blend_out", a.blend_out)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(t.clone(), &key(f), "must be seconds >= 0"));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Builtin names stay as they are; paths are made relative to the scene folder and must exist.

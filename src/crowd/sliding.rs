@@ -13,7 +13,7 @@ use super::blend_space::{BlendSpace, ClipError};
 use super::scene::CrowdDesc;
 use super::terrain::Terrain;
 use super::Crowd;
-use crate::anim::{local_to_model, sample_blended};
+use crate::anim::{local_to_model, sample_model};
 use crate::asset::{Model, Transform};
 use glam::{Mat4, Vec2, Vec3};
 
@@ -42,10 +42,11 @@ struct FootTrack {
 
 /// Simulate `desc` on `terrain` for `frames` steps of `dt` seconds (seeded by `desc.seed`,
 /// else 0) and measure the feet named in `desc.feet` on `sample_agents` agents spread over
-/// the crowd.
+/// the crowd, its agents playing `actions` as the crowd does.
 pub fn measure_foot_sliding(
     model: &Model,
     desc: &CrowdDesc,
+    actions: &[crate::crowd::actions::Action],
     terrain: &Terrain,
     frames: usize,
     dt: f32,
@@ -53,7 +54,7 @@ pub fn measure_foot_sliding(
 ) -> Result<FootSlideStats, ClipError> {
     let feet = foot_joints(model, desc)?;
     let space = BlendSpace::from_model(model, desc)?;
-    let mut crowd = Crowd::new(desc, terrain, space, desc.seed.unwrap_or(0));
+    let mut crowd = Crowd::new(desc, terrain, space, desc.seed.unwrap_or(0)).with_actions(actions.to_vec());
     let n = sample_agents.clamp(1, crowd.len());
     let sample: Vec<usize> = (0..n).map(|k| k * crowd.len() / n).collect();
     let size = character_size(model, desc.scale);
@@ -127,7 +128,7 @@ impl Poser {
 
     /// Model-space matrices of every node for `layers`.
     fn pose(&mut self, model: &Model, layers: &[crate::anim::Layer]) -> &[Mat4] {
-        sample_blended(&model.skeleton, &model.clips, layers, &mut self.local);
+        sample_model(model, layers, &mut self.local);
         local_to_model(&model.skeleton, &self.local, &mut self.model);
         &self.model
     }
@@ -153,7 +154,7 @@ mod tests {
         let scene = default_scene();
         let terrain = Terrain::new(&scene.terrain);
         let model = builtin::build_humanoid();
-        let s = measure_foot_sliding(&model, &scene.crowds[0], &terrain, 900, scene.time_step, 60).unwrap();
+        let s = measure_foot_sliding(&model, &scene.crowds[0], &[], &terrain, 900, scene.time_step, 60).unwrap();
         println!("foot sliding (default scene, 60 agents, 15 s): {s:?}");
         assert!(s.planted_samples > 10_000, "{s:?}");
         assert!(s.median_mps < 0.05, "{s:?}");
@@ -173,7 +174,7 @@ mod tests {
             );
             let scene = crate::crowd::parse(&text, std::path::Path::new("t.toml")).unwrap();
             let t = Terrain::new(&scene.terrain);
-            let s = measure_foot_sliding(&model, &scene.crowds[0], &t, 600, 1.0 / 60.0, 1).unwrap();
+            let s = measure_foot_sliding(&model, &scene.crowds[0], &[], &t, 600, 1.0 / 60.0, 1).unwrap();
             println!("foot sliding at {v} m/s straight: {s:?}");
             assert!(s.planted_samples > 200, "{v} m/s: {s:?}");
             assert!(s.median_mps < 0.07 && s.p95_mps < 0.15, "{v} m/s: {s:?}");
@@ -188,7 +189,7 @@ mod tests {
         let mut desc = scene.crowds[0].clone();
         desc.count = 10;
         desc.feet = vec!["paw".into()];
-        let e = measure_foot_sliding(&model, &desc, &terrain, 10, 0.1, 2).unwrap_err();
+        let e = measure_foot_sliding(&model, &desc, &[], &terrain, 10, 0.1, 2).unwrap_err();
         assert_eq!(e.to_string(), "builtin:humanoid: no joint 'paw'");
     }
 }

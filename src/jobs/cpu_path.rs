@@ -54,7 +54,7 @@ impl CpuCrowd {
         let (nodes, pal, verts) = (self.nodes, self.palette, self.vertices);
         let t0 = Instant::now();
         self.locals[..n * nodes].par_chunks_mut(nodes).zip(inst).for_each(|(out, i)| {
-            anim::sample_blended(skel, &model.clips, &i.layers, out);
+            anim::sample_model(model, &i.layers, out);
         });
         let t1 = Instant::now();
         let locals = &self.locals;

@@ -5,6 +5,7 @@ use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::anim::{Layer, MAX_LAYERS};
 use crate::asset::Model;
 use crate::bake::vertex_anim::VaOptions;
+use crate::crowd::actions::Action;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
 use crate::crowd::foot_ik::{solve_crowd, IkRig, IkSettings};
@@ -38,6 +39,61 @@ pub fn vertex_anim_options(desc: &crate::crowd::scene::CrowdDesc) -> VaOptions {
             .collect(),
         skinning: desc.skinning.skeletal(),
     }
+}
+
+/// A crowd's `[crowd.masks]` (added to its character's masks) and `[[crowd.actions]]`,
+/// checked against the character: an unknown joint, clip or mask is a `file:line` error.
+fn resolve_layers(
+    scene: &Scene,
+    desc: &crate::crowd::CrowdDesc,
+    model: &mut crate::asset::Model,
+) -> Result<Vec<Action>> {
+    let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
+    let at = |key: &str, msg: String| {
+        let line = desc.key_lines.get(key).copied().unwrap_or(1);
+        let shown = key.replace('#', "[").replace(".clip", "].clip").replace(".mask", "].mask");
+        usage(format!("{file}:{line}: crowd.{shown}: {msg}"))
+    };
+    for (name, def) in &desc.masks {
+        let key = format!("masks.{name}");
+        let mask = def.resolve(&model.skeleton, name).map_err(|e| at(&key, format!("{e} in {}", model.source)))?;
+        match model.mask_index(name) {
+            Some(k) => model.masks[k as usize] = mask,
+            None if model.masks.len() >= crate::asset::MAX_MASKS => {
+                return Err(at(&key, format!("more than {} masks", crate::asset::MAX_MASKS)))
+            }
+            None => model.masks.push(mask),
+        }
+    }
+    let mut out = Vec::new();
+    for (k, a) in desc.actions.iter().enumerate() {
+        let clip = model.find_clip(&a.clip).ok_or_else(|| {
+            let names: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
+            at(
+                &format!("actions#{k}.clip"),
+                format!("no clip '{}' in {} (clips: {})", a.clip, model.source, names.join(", ")),
+            )
+        })?;
+        let mask = match a.mask.as_str() {
+            "" => None,
+            m => Some(model.mask_index(m).ok_or_else(|| {
+                let names: Vec<&str> = model.masks.iter().map(|m| m.name.as_str()).collect();
+                let have =
+                    if names.is_empty() { "none; define it in [crowd.masks]".to_string() } else { names.join(", ") };
+                at(&format!("actions#{k}.mask"), format!("no mask '{m}' for {} (masks: {have})", model.source))
+            })?),
+        };
+        out.push(Action {
+            clip: clip as u32,
+            clip_duration: model.clips[clip].duration,
+            mask,
+            probability: a.probability,
+            duration: a.duration,
+            blend_in: a.blend_in,
+            blend_out: a.blend_out,
+        });
+    }
+    Ok(out)
 }
 
 /// Load a scene file, or the built-in default scene.
@@ -97,9 +153,10 @@ impl SceneRun {
         let mut crowds = Vec::new();
         let mut vertex_anims = Vec::new();
         for (i, desc) in scene.crowds.iter().enumerate() {
-            let model = crate::asset::load(&desc.character)?;
+            let mut model = crate::asset::load(&desc.character)?;
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
-            crowds.push(Crowd::new(desc, &terrain, space, scene.crowd_seed(i)));
+            let actions = resolve_layers(&scene, desc, &mut model)?;
+            crowds.push(Crowd::new(desc, &terrain, space, scene.crowd_seed(i)).with_actions(actions));
             vertex_anims.push(match desc.explicit_from() {
                 Some(_) => Some(crate::bake::vertex_anim::cached(&model, &vertex_anim_options(desc))?),
                 None => None,

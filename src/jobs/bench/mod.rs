@@ -141,7 +141,7 @@ fn worst_vs_lbs_mm(run: &SceneRun) -> f64 {
     let mut worst = 0f32;
     for i in (0..n).step_by((n / 64).max(1)).take(64) {
         let layers: Vec<Layer> = run.crowds[0].layers(i).to_vec();
-        anim::sample_blended(skel, &model.clips, &layers, &mut local);
+        anim::sample_model(model, &layers, &mut local);
         anim::local_to_model(skel, &local, &mut mats);
         anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
         let mut at = 0;
@@ -417,7 +417,7 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
 }
 
 fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<AnimLodError>> {
-    use crate::anim::{local_to_model, sample_blended};
+    use crate::anim::{local_to_model, sample_model};
     let mut sc = scene.clone();
     sc.crowds.truncate(1);
     let agents = 24usize.min(sc.crowds[0].count as usize);
@@ -435,7 +435,7 @@ fn anim_lod_errors(scene: &crate::crowd::Scene, every: &[u32]) -> Result<Vec<Ani
         run.update(run.scene.time_step);
         let per_agent = (0..agents)
             .map(|a| {
-                sample_blended(skel, &model.clips, &run.crowds[0].layers(a), &mut local);
+                sample_model(&model, &run.crowds[0].layers(a), &mut local);
                 local_to_model(skel, &local, &mut mats);
                 mats.iter().map(|m| m.w_axis.truncate()).collect()
             })
@@ -487,8 +487,16 @@ fn sliding(run: &SceneRun) -> Option<SlidingReport> {
         desc.count = SLIDING_MAX_AGENTS;
     }
     let (frames, agents) = (600usize, 40usize.min(desc.count as usize));
-    let st =
-        crate::crowd::measure_foot_sliding(model, &desc, &run.terrain, frames, run.scene.time_step, agents).ok()?;
+    let st = crate::crowd::measure_foot_sliding(
+        model,
+        &desc,
+        run.crowds[0].actions(),
+        &run.terrain,
+        frames,
+        run.scene.time_step,
+        agents,
+    )
+    .ok()?;
     Some(SlidingReport {
         median_mps: st.median_mps,
         p95_mps: st.p95_mps,
