@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use horde::frame::SkinningMode;
 use horde::jobs::bench::{BenchArgs, BenchBackend, BenchSkinning};
 use horde::jobs::stress::{StressArgs, StressMode};
-use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, GpuArgs};
+use horde::jobs::{self, pose::Backend, pose::PoseArgs, render::RenderArgs, render_scene::SceneRenderArgs, GpuArgs};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -31,6 +31,12 @@ enum LodMode {
     On,
     Off,
     Compare,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    On,
+    Off,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -81,9 +87,11 @@ enum Cmd {
         #[arg(long, value_name = "OUT.obj")]
         obj: Option<PathBuf>,
     },
-    /// Render N instances of a character on a grid at one exact time to a PNG.
+    /// Render N instances of a character on a grid at one exact time to a PNG; or, given a
+    /// scene file (.toml) and --frames, the scene over time as numbered PNGs in --out DIR
+    /// and/or an animated GIF (--gif), through the benchmark's runtime (crowd, IK, LOD).
     Render {
-        /// .glb / .gltf path or builtin:humanoid.
+        /// .glb / .gltf path or builtin:humanoid; or a scene .toml (with --frames).
         asset: String,
         #[arg(long)]
         clip: Option<String>,
@@ -95,13 +103,28 @@ enum Cmd {
         layers: Option<PathBuf>,
         #[arg(long, default_value_t = 1)]
         instances: u32,
-        #[arg(long, default_value = "1280x720")]
-        size: String,
-        #[arg(long, value_name = "FILE.png")]
-        out: PathBuf,
+        /// WIDTHxHEIGHT (default 1280x720; for a scene, its resolution).
+        #[arg(long)]
+        size: Option<String>,
+        /// The PNG to write; for a scene, the folder of frame_NNNNN.png (created if missing).
+        #[arg(long, value_name = "FILE.png|DIR")]
+        out: Option<PathBuf>,
         /// How vertices move: lbs, dqs, or explicit (the baked vertex animation).
         #[arg(long, value_enum, default_value = "lbs")]
         skinning: SkinningMode,
+        /// Scene only: frames to simulate and render.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Scene only: keep every K-th frame (the first always).
+        #[arg(long, default_value_t = 1)]
+        every: u32,
+        /// Scene only: also (or instead) write the kept frames as an animated GIF (scaled to
+        /// at most 640 pixels wide, frame delay = K x the scene's time step).
+        #[arg(long, value_name = "OUT.gif")]
+        gif: Option<PathBuf>,
+        /// Scene only: the crowd's foot IK and look-at (CPU, one frame ahead), as in bench.
+        #[arg(long, value_enum, default_value = "on")]
+        ik: OnOff,
     },
     /// The crowd benchmark (the main job): frames of a scene with the CPU crowd update,
     /// per-pass GPU times from timestamp queries (median, p95, min, max), frame wall time,
@@ -402,7 +425,22 @@ fn run(cli: Cli) -> horde::Result<()> {
             let time = time.unwrap_or(0.0);
             jobs::pose::run(&PoseArgs { asset, clip, time, layers, backend, skinning, json, obj, gpu })
         }
-        Cmd::Render { asset, clip, time, layers, instances, size, out, skinning } => {
+        Cmd::Render { asset, clip, time, layers, instances, size, out, skinning, frames, every, gif, ik } => {
+            if asset.ends_with(".toml") {
+                let Some(frames) = frames else {
+                    return Err(horde::error::usage(format!("{asset}: a scene renders over time: give --frames N")));
+                };
+                let ik = ik == OnOff::On;
+                let scene = PathBuf::from(asset);
+                return jobs::render_scene::run(&SceneRenderArgs { scene, frames, every, out, gif, size, ik, gpu });
+            }
+            if frames.is_some() || gif.is_some() {
+                return Err(horde::error::usage(format!(
+                    "--frames and --gif are for a scene file; {asset} is not one"
+                )));
+            }
+            let Some(out) = out else { return Err(horde::error::usage("render: --out FILE.png is required")) };
+            let size = size.unwrap_or_else(|| "1280x720".into());
             jobs::render::run(&RenderArgs { asset, clip, time, layers, instances, size, out, skinning, gpu })
         }
         Cmd::Bench {

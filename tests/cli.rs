@@ -436,3 +436,48 @@ fn scene_masks_and_actions_are_checked_against_the_character() {
     let o = horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn render_scene_over_time_writes_numbered_pngs_and_a_gif() {
+    use image::AnimationDecoder;
+    let d = scratch("render-scene");
+    let scene = d.join("s.toml");
+    std::fs::write(
+        &scene,
+        "resolution = [96, 64]\n[camera]\nauto = false\neye = [0.0, 2.0, -8.0]\ntarget = [0.0, 1.0, 0.0]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n[[crowd.actions]]\nclip = \"wave\"\nprobability = 1.0\n",
+    )
+    .unwrap();
+    let (out, gif) = (d.join("frames"), d.join("s.gif"));
+    let o = horde(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--frames",
+        "7",
+        "--every",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, ["frame_00000.png", "frame_00003.png", "frame_00006.png"]);
+    let img = image::open(out.join("frame_00003.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (96, 64));
+    let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
+    assert_eq!(dec.into_frames().count(), 3);
+    // Misuse: a scene without --frames, --frames on an asset, no output at all.
+    let none = d.join("none");
+    std::fs::create_dir_all(&none).unwrap();
+    let png = none.join("x.png");
+    expect_error(&["render", scene.to_str().unwrap(), "--out", png.to_str().unwrap()], &["give --frames"], &png);
+    expect_error(
+        &["render", "builtin:humanoid", "--frames", "3", "--out", png.to_str().unwrap()],
+        &["for a scene file"],
+        &png,
+    );
+    expect_error(&["render", scene.to_str().unwrap(), "--frames", "3"], &["--out DIR", "--gif"], &png);
+}

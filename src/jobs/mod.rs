@@ -11,6 +11,7 @@ pub mod info;
 pub mod plot;
 pub mod pose;
 pub mod render;
+pub mod render_scene;
 pub mod scene_run;
 pub mod stress;
 
