@@ -159,7 +159,8 @@ struct Instance {
     ik: u32,
     normal_layers: u32,
     layer_count: u32,
-    _pad: u32,
+    // Which attached props (asset::props) this instance carries, one bit each.
+    props: u32,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

@@ -6,7 +6,8 @@ struct Material {
     base_color: vec4<f32>,
     normal_scale: f32,
     has_normal_map: u32,
-    _pad0: u32,
+    // 0: not a prop; b + 1: the attached prop with bit b.
+    prop_bit: u32,
     _pad1: u32,
 }
 
@@ -55,6 +56,12 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     let p = vec3<f32>(s.px, s.py, s.pz);
     var o: VsOut;
     o.clip = frame.view_proj * vec4<f32>(p, 1.0);
+    // A prop this instance does not carry: every vertex of its triangles goes to one point
+    // behind the far plane, so they are clipped before rasterisation.
+    let pb = material_flags.prop_bit;
+    if pb != 0u && (instances[vis.instance].props & (1u << (pb - 1u))) == 0u {
+        o.clip = vec4<f32>(0.0, 0.0, 2.0, 1.0);
+    }
     o.world = p;
     o.normal = oct_decode(s.normal);
     o.tangent = vec4<f32>(oct_decode(s.tangent), a.z);

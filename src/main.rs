@@ -75,6 +75,11 @@ enum Cmd {
         /// "Layers file").
         #[arg(long, value_name = "LAYERS.toml", conflicts_with_all = ["clip", "time"])]
         layers: Option<PathBuf>,
+        /// Attach a prop at a socket, SOCKET=PROP (repeatable): builtin:sword, builtin:rifle,
+        /// builtin:box, builtin:hat, builtin:backpack or a glTF file; sockets: the model's
+        /// (built-in: hand.L, hand.R, head_top, back, carry) or any node name.
+        #[arg(long = "prop", value_name = "SOCKET=PROP")]
+        props: Vec<String>,
         #[arg(long, value_enum, default_value = "gpu")]
         backend: Backend,
         /// How vertices move: linear blend skinning, dual quaternions, or explicit playback of
@@ -101,6 +106,9 @@ enum Cmd {
         /// Render a layer stack from a TOML file instead of one clip (as `pose --layers`).
         #[arg(long, value_name = "LAYERS.toml", conflicts_with_all = ["clip", "time"])]
         layers: Option<PathBuf>,
+        /// Attach a prop at a socket, SOCKET=PROP (repeatable), as `pose --prop`.
+        #[arg(long = "prop", value_name = "SOCKET=PROP")]
+        props: Vec<String>,
         #[arg(long, default_value_t = 1)]
         instances: u32,
         /// WIDTHxHEIGHT (default 1280x720; for a scene, its resolution).
@@ -421,11 +429,11 @@ fn run(cli: Cli) -> horde::Result<()> {
             Ok(())
         }
         Cmd::Info { asset } => jobs::info::run(&asset),
-        Cmd::Pose { asset, clip, time, layers, backend, skinning, json, obj } => {
+        Cmd::Pose { asset, clip, time, layers, props, backend, skinning, json, obj } => {
             let time = time.unwrap_or(0.0);
-            jobs::pose::run(&PoseArgs { asset, clip, time, layers, backend, skinning, json, obj, gpu })
+            jobs::pose::run(&PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, gpu })
         }
-        Cmd::Render { asset, clip, time, layers, instances, size, out, skinning, frames, every, gif, ik } => {
+        Cmd::Render { asset, clip, time, layers, props, instances, size, out, skinning, frames, every, gif, ik } => {
             if asset.ends_with(".toml") {
                 let Some(frames) = frames else {
                     return Err(horde::error::usage(format!("{asset}: a scene renders over time: give --frames N")));
@@ -441,7 +449,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             }
             let Some(out) = out else { return Err(horde::error::usage("render: --out FILE.png is required")) };
             let size = size.unwrap_or_else(|| "1280x720".into());
-            jobs::render::run(&RenderArgs { asset, clip, time, layers, instances, size, out, skinning, gpu })
+            jobs::render::run(&RenderArgs { asset, clip, time, layers, props, instances, size, out, skinning, gpu })
         }
         Cmd::Bench {
             scene,

@@ -77,6 +77,7 @@ pub fn build_humanoid_with(influences: usize) -> Model {
     clips.extend(actions::action_clips());
     clips.extend(actions::additive_clips());
     let (masks, additive) = (actions::masks(&skeleton), actions::additive_poses(&skeleton));
+    let sockets = actions::sockets(&skeleton);
     Model {
         source: if influences > 4 { "builtin:humanoid-8" } else { "builtin:humanoid" }.into(),
         skeleton,
@@ -88,11 +89,15 @@ pub fn build_humanoid_with(influences: usize) -> Model {
             base_color_texture: Some(0),
             normal_texture: None,
             normal_scale: 1.0,
+            prop: None,
         }],
         textures: vec![texture()],
         lods: Vec::new(),
         masks,
         additive,
+        sockets,
+        props: Vec::new(),
+        prop_lods: 3,
     }
 }
 

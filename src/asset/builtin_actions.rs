@@ -8,6 +8,7 @@
 //! their deltas are zero at time 0.
 
 use super::super::mask::{self, MaskDef};
+use super::super::props::Socket;
 use super::super::{AdditivePose, Mask};
 use super::motion::{clip_from, ease, idle_pose, rot_x, rot_y, rot_z, Pose};
 use super::*;
@@ -209,4 +210,60 @@ fn pose_transforms(skel: &Skeleton, p: &Pose) -> Vec<Transform> {
             t
         })
         .collect()
+}
+
+/// Model-space (rotation, position) of every joint of `p` (FK over the pose's rotations and
+/// the skeleton's rest translations, the hips at the pose's height).
+fn pose_globals(skel: &Skeleton, p: &Pose) -> Vec<(Quat, Vec3)> {
+    let mut g: Vec<(Quat, Vec3)> = Vec::with_capacity(skel.nodes.len());
+    for (j, n) in skel.nodes.iter().enumerate() {
+        let t = if j == HIPS { p.hips } else { n.rest.translation };
+        g.push(match n.parent {
+            None => (p.rot[j], t),
+            Some(q) => {
+                let (pr, pp) = g[q as usize];
+                (pr * p.rot[j], pp + pr * t)
+            }
+        });
+    }
+    g
+}
+
+/// A socket on `node` whose world rotation is `want` and position `at` when the body is in
+/// pose `g`.
+fn socket_for(name: &str, g: &[(Quat, Vec3)], node: usize, want: Quat, at: Vec3) -> Socket {
+    let (r, p) = g[node];
+    let offset =
+        Transform { translation: r.inverse() * (at - p), rotation: (r.inverse() * want).normalize(), scale: Vec3::ONE };
+    Socket { name: name.into(), node: node as u32, offset }
+}
+
+/// The built-in's sockets: `hand.R` holds a rifle or sword pointing where the chest faces
+/// in the `aim` pose; `hand.L` holds a sword raised forward in the idle stance; `head_top`
+/// (a hat), `back` (a backpack hanging from the shoulders) and `carry` (a box between the
+/// hands in the `carry` pose, moving with the right hand).
+pub(super) fn sockets(skel: &Skeleton) -> Vec<Socket> {
+    let palm = |s: usize| arm_dir(s) * 0.075;
+    let aim = pose_globals(skel, &aim_pose(0.0));
+    let idle = pose_globals(skel, &idle_pose(0.0));
+    let carry = pose_globals(skel, &carry_pose(0.0));
+    let (hr, hl) = (arm(1, 3), arm(0, 3));
+    let grip_r = aim[hr].1 + aim[hr].0 * palm(1);
+    let grip_l = idle[hl].1 + idle[hl].0 * palm(0);
+    let between = 0.5 * (carry[arm(0, 3)].1 + carry[hr].1) + carry[CHEST].0 * Vec3::new(0.0, -0.02, 0.06);
+    vec![
+        socket_for("hand.R", &aim, hr, aim[CHEST].0, grip_r),
+        socket_for("hand.L", &idle, hl, idle[CHEST].0 * rot_x(-0.8), grip_l),
+        Socket {
+            name: "head_top".into(),
+            node: HEAD as u32,
+            offset: Transform { translation: Vec3::new(0.0, 0.195, -0.005), ..Transform::IDENTITY },
+        },
+        Socket {
+            name: "back".into(),
+            node: CHEST as u32,
+            offset: Transform { translation: Vec3::new(0.0, 0.19, -0.115), ..Transform::IDENTITY },
+        },
+        socket_for("carry", &carry, hr, carry[CHEST].0, between),
+    ]
 }

@@ -129,11 +129,15 @@ pub fn twist_cylinder() -> Model {
             base_color_texture: None,
             normal_texture: None,
             normal_scale: 1.0,
+            prop: None,
         }],
         lods: Vec::new(),
         textures: Vec::new(),
         masks: Vec::new(),
         additive: Vec::new(),
+        sockets: Vec::new(),
+        props: Vec::new(),
+        prop_lods: 3,
     };
     debug_assert!(model.validate().is_ok());
     model

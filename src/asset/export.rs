@@ -565,6 +565,9 @@ mod tests {
             materials: vec![mat],
             masks: Vec::new(),
             additive: Vec::new(),
+            sockets: Vec::new(),
+            props: Vec::new(),
+            prop_lods: 3,
             textures: vec![],
             lods: Vec::new(),
         }

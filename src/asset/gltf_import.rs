@@ -174,6 +174,9 @@ impl<'a> Ctx<'a> {
             lods,
             masks: Vec::new(),
             additive: Vec::new(),
+            sockets: Vec::new(),
+            props: Vec::new(),
+            prop_lods: 3,
         })
     }
 
@@ -763,6 +766,7 @@ impl<'a> Ctx<'a> {
                 base_color_texture,
                 normal_texture,
                 normal_scale: normal.map_or(1.0, |n| n.scale()),
+                prop: None,
             });
         }
         Ok((materials, textures))

@@ -15,6 +15,7 @@ mod gltf_check;
 pub mod gltf_import;
 pub mod lod;
 pub mod mask;
+pub mod props;
 pub mod tangents;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -273,6 +274,8 @@ pub struct Material {
     pub base_color_texture: Option<usize>,
     pub normal_texture: Option<usize>,
     pub normal_scale: f32,
+    /// The bit of the attached prop this material belongs to (asset::props), if any.
+    pub prop: Option<u32>,
 }
 
 impl Default for Material {
@@ -283,6 +286,7 @@ impl Default for Material {
             base_color_texture: None,
             normal_texture: None,
             normal_scale: 1.0,
+            prop: None,
         }
     }
 }
@@ -317,6 +321,13 @@ pub struct Model {
     /// Reference poses of additive layers ([`crate::anim::Layer::additive`]): the built-in's
     /// additive clips against their first key; others from the scene or a layers file.
     pub additive: Vec<AdditivePose>,
+    /// Named sockets (asset::props): the built-in's `hand.L`, `hand.R`, `head_top`, `back`
+    /// and `carry`; others from a scene. Any node name is a socket too.
+    pub sockets: Vec<props::Socket>,
+    /// Props attached at sockets, one bit each in an instance's `props` mask.
+    pub props: Vec<props::AttachedProp>,
+    /// Props are drawn at LODs below this one and dropped from it on (4: never dropped).
+    pub prop_lods: u32,
 }
 
 /// A layer mask: a weight in [0, 1] per skeleton node (anim::mask builds them from subtrees).

@@ -30,6 +30,8 @@ pub struct Action {
     pub duration: [f32; 2],
     pub blend_in: f32,
     pub blend_out: f32,
+    /// Props mask: when not 0, only agents carrying one of these props play it.
+    pub props: u32,
 }
 
 /// An agent's running action.
@@ -69,7 +71,7 @@ impl Running {
 
 /// Advance an agent's action by `dt`: end it when its time is up, or maybe start one (each
 /// action in turn gets its chance, `1 - (1 - p)^dt`).
-pub fn step(running: &mut Option<Running>, actions: &[Action], rng: &mut Rng, dt: f32) {
+pub fn step(running: &mut Option<Running>, actions: &[Action], carried: u32, rng: &mut Rng, dt: f32) {
     if let Some(r) = running {
         r.t += dt;
         if r.t >= r.length {
@@ -78,6 +80,9 @@ pub fn step(running: &mut Option<Running>, actions: &[Action], rng: &mut Rng, dt
         return;
     }
     for (k, a) in actions.iter().enumerate() {
+        if a.props != 0 && a.props & carried == 0 {
+            continue;
+        }
         let chance = 1.0 - (1.0 - a.probability).powf(dt);
         if rng.unit() < chance {
             *running = Some(Running { action: k, t: 0.0, length: rng.range(a.duration[0], a.duration[1]) });
@@ -99,6 +104,7 @@ mod tests {
             duration: [2.0, 2.0],
             blend_in: 0.4,
             blend_out: 0.4,
+            props: 0,
         }
     }
 
@@ -131,7 +137,7 @@ mod tests {
         let mut rng = Rng::new(7, 1);
         let (dt, mut starts, mut run) = (1.0 / 60.0, 0, None);
         for _ in 0..60 * 2000 {
-            step(&mut run, std::slice::from_ref(&a), &mut rng, dt);
+            step(&mut run, std::slice::from_ref(&a), 0, &mut rng, dt);
             if run.is_some() {
                 starts += 1;
             }
@@ -139,5 +145,12 @@ mod tests {
         // Zero-length actions end on the next step; about 0.2 starts per second of waiting.
         let rate = starts as f32 / 2000.0;
         assert!((rate - 0.2).abs() < 0.03, "{rate} starts per second");
+        // An action that needs a prop starts only for agents carrying it.
+        let rifle = Action { props: 0b10, ..a };
+        let mut run = None;
+        for _ in 0..600 {
+            step(&mut run, std::slice::from_ref(&rifle), 0b01, &mut rng, dt);
+            assert!(run.is_none());
+        }
     }
 }

@@ -65,6 +65,8 @@ pub struct Agent {
     pub weights: [f32; MAX_LAYERS],
     /// The action being played, if any (crowd::actions).
     pub action: Option<Running>,
+    /// The props this agent carries (crowd::props), one bit each.
+    pub props: u32,
     rng: Rng,
 }
 
@@ -176,6 +178,14 @@ impl Crowd {
         &self.actions
     }
 
+    /// Give every agent its props from `choices` (crowd::props), drawn from `seed`.
+    pub fn with_props(mut self, choices: &[super::props::PropChoice], seed: u64) -> Crowd {
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            a.props = super::props::choose(choices, seed, i as u64);
+        }
+        self
+    }
+
     pub fn len(&self) -> usize {
         self.agents.len()
     }
@@ -215,7 +225,7 @@ impl Crowd {
         for a in &mut self.agents {
             a.y = terrain.height(a.pos.x, a.pos.y);
             animate(a, &self.space, fade, dt);
-            super::actions::step(&mut a.action, &self.actions, &mut a.rng, dt);
+            super::actions::step(&mut a.action, &self.actions, a.props, &mut a.rng, dt);
         }
     }
 
@@ -340,6 +350,7 @@ fn new_agent(desc: &CrowdDesc, p: &Params, space: &BlendSpace, terrain: &Terrain
         idle_t: rng.range(0.0, space.entries[0].duration),
         weights,
         action: None,
+        props: 0,
         rng,
     }
 }

@@ -7,6 +7,7 @@ pub mod agents;
 pub mod blend_space;
 pub mod foot_ik;
 pub mod grid;
+pub mod props;
 pub mod rng;
 pub mod scene;
 pub mod sliding;

@@ -277,10 +277,38 @@ pub struct CrowdDesc {
     pub masks: std::collections::BTreeMap<String, crate::asset::mask::MaskDef>,
     /// `[[crowd.actions]]`: masked actions agents play at random while they move or stand.
     pub actions: Vec<ActionDesc>,
+    /// `[crowd.sockets]`: sockets added to the character (a joint and a local offset).
+    pub sockets: std::collections::BTreeMap<String, SocketDesc>,
+    /// `[[crowd.props]]`: props agents may carry, each with its chance (at most one prop per
+    /// joint: props whose sockets hang on the same joint exclude each other).
+    pub props: Vec<PropDesc>,
+    /// Props are drawn at LODs below this one (0 to 4; 4: at every LOD).
+    pub props_max_lod: u32,
     /// Lines of keys whose values are checked against the character when it is loaded
     /// (`masks.NAME`, `actions#K.clip`, `actions#K.mask`), for `file:line` errors then.
     #[serde(skip)]
     pub key_lines: std::collections::BTreeMap<String, usize>,
+}
+
+/// `[crowd.sockets]` entry: `{ joint = "hand.R", offset = [x, y, z], rotation_deg = [x, y, z] }`.
+#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct SocketDesc {
+    pub joint: String,
+    /// Metres, in the joint's space.
+    pub offset: [f32; 3],
+    /// XYZ Euler angles in degrees, in the joint's space.
+    pub rotation_deg: [f32; 3],
+}
+
+/// `[[crowd.props]]`: a prop (`builtin:rifle`, or a .glb/.gltf path relative to the scene)
+/// at a socket, carried by each agent with `probability`.
+#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct PropDesc {
+    pub prop: String,
+    pub socket: String,
+    pub probability: f32,
 }
 
 /// `[[crowd.actions]]`: one action the crowd's agents can play (crowd::actions).
@@ -298,6 +326,8 @@ pub struct ActionDesc {
     /// Seconds to blend in and out.
     pub blend_in: f32,
     pub blend_out: f32,
+    /// Only agents carrying one of these props (as named in `[[crowd.props]]`) play it.
+    pub props: Vec<String>,
 }
 
 impl Default for ActionDesc {
@@ -309,6 +339,7 @@ impl Default for ActionDesc {
             duration: [2.0, 5.0],
             blend_in: 0.35,
             blend_out: 0.45,
+            props: Vec::new(),
         }
     }
 }
@@ -350,6 +381,9 @@ impl Default for CrowdDesc {
             vertex_anim_bits: 16,
             masks: Default::default(),
             actions: Vec::new(),
+            sockets: Default::default(),
+            props: Vec::new(),
+            props_max_lod: 3,
             key_lines: Default::default(),
         }
     }
@@ -431,9 +465,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
     for (i, c) in scene.crowds.iter_mut().enumerate() {
         let t = Table::Crowd(i);
         let mut keys: Vec<String> = c.masks.keys().map(|m| format!("masks.{m}")).collect();
+        keys.extend(c.sockets.keys().map(|m| format!("sockets.{m}")));
         for k in 0..c.actions.len() {
             keys.push(format!("actions#{k}.clip"));
             keys.push(format!("actions#{k}.mask"));
+            keys.push(format!("actions#{k}.props"));
+        }
+        for k in 0..c.props.len() {
+            keys.push(format!("props#{k}.prop"));
+            keys.push(format!("props#{k}.socket"));
         }
         for k in keys {
             let line = locate(text, &t, &k).0;

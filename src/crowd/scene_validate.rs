@@ -156,7 +156,47 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
         return Err(bad(t, key, msg));
     }
     validate_clips(c, &t)?;
-    validate_actions(c, &t)
+    validate_actions(c, &t)?;
+    validate_props(c, &t, base)
+}
+
+fn validate_props(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {
+    if c.props_max_lod > 4 {
+        return Err(bad(t.clone(), "props_max_lod", "must be 0 to 4 (4: props at every LOD)"));
+    }
+    for (name, s) in &c.sockets {
+        if s.joint.is_empty() {
+            return Err(bad(t.clone(), &format!("sockets.{name}"), "needs a joint"));
+        }
+        if !finite_all(&s.offset) || !finite_all(&s.rotation_deg) {
+            return Err(bad(t.clone(), &format!("sockets.{name}"), "offset and rotation_deg must be finite"));
+        }
+    }
+    for (k, p) in c.props.iter_mut().enumerate() {
+        let key = |f: &str| format!("props#{k}.{f}");
+        if p.prop.is_empty() || p.socket.is_empty() {
+            return Err(bad(t.clone(), &key("prop"), "a prop needs prop and socket"));
+        }
+        if !(p.probability.is_finite() && (0.0..=1.0).contains(&p.probability)) {
+            return Err(bad(t.clone(), &key("probability"), format!("{} is outside [0, 1]", p.probability)));
+        }
+        if !p.prop.starts_with("builtin:") {
+            let path = base.join(&p.prop);
+            if !path.is_file() {
+                return Err(bad(t.clone(), &key("prop"), format!("no file {}", path.display())));
+            }
+            p.prop = path.display().to_string();
+        }
+    }
+    for (k, a) in c.actions.iter().enumerate() {
+        for name in &a.props {
+            if !c.props.iter().any(|p| &p.prop == name || p.prop.ends_with(name.as_str())) {
+                let msg = format!("no prop '{name}' in this crowd's [[crowd.props]]");
+                return Err(bad(t.clone(), &format!("actions#{k}.props"), msg));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn validate_actions(c: &CrowdDesc, t: &Table) -> Result<(), Invalid> {

@@ -86,6 +86,20 @@ pub fn layer_stack(
     Ok((c.map(|c| vec![anim::Layer::new(c as u32, t, 1.0)]).unwrap_or_default(), c))
 }
 
+/// Attach `--prop SOCKET=PROP` props (each repeatable) to `model`: a built-in prop
+/// (`builtin:rifle`) or a glTF file.
+pub fn attach_props(model: &mut Model, specs: &[String]) -> Result<()> {
+    for s in specs {
+        let (socket, prop) = s
+            .split_once('=')
+            .filter(|(a, b)| !a.is_empty() && !b.is_empty())
+            .ok_or_else(|| usage(format!("--prop {s}: expected SOCKET=PROP, e.g. hand.R=builtin:rifle")))?;
+        let mesh = crate::asset::props::load_prop(prop)?;
+        model.attach(&mesh, socket)?;
+    }
+    Ok(())
+}
+
 /// The sampling time for a requested time: NaN, infinite and negative are errors; past the end
 /// wraps (clips loop).
 pub fn clip_time(model: &Model, clip: Option<usize>, time: f64) -> Result<f32> {

@@ -26,6 +26,8 @@ pub struct PoseArgs {
     pub time: f64,
     /// A layers file (anim::layers) instead of `clip` at `time`.
     pub layers: Option<PathBuf>,
+    /// `SOCKET=PROP` attachments.
+    pub props: Vec<String>,
     pub backend: Backend,
     pub skinning: SkinningMode,
     pub json: PathBuf,
@@ -47,6 +49,16 @@ pub struct MeshOut {
     pub primitive: usize,
     pub vertex_count: usize,
     pub positions: Vec<f32>,
+}
+
+/// A socket's world matrix (the pose's world is the identity).
+#[derive(Serialize)]
+pub struct SocketOut {
+    pub name: String,
+    /// The node it hangs on (index in the file; for the built-in, in the exported file).
+    pub node: usize,
+    /// Column-major.
+    pub world: [f32; 16],
 }
 
 /// One layer of the stack that was posed.
@@ -72,6 +84,9 @@ pub struct PoseOut {
     pub skinning: SkinningMode,
     /// The layer stack (one layer for `--clip`; none for the rest pose).
     pub layers: Vec<LayerOut>,
+    /// The model's sockets and those with props attached (`--prop`): the props' from the
+    /// socket node the fk pass computes, the others from their node's matrix and offset.
+    pub sockets: Vec<SocketOut>,
     pub joints: Vec<JointOut>,
     pub meshes: Vec<MeshOut>,
 }
@@ -146,6 +161,7 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     if !model.has_skin() {
         return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
     }
+    super::attach_props(&mut model, &a.props)?;
     let (layers, clip) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
@@ -208,9 +224,33 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
         backend,
         skinning: SkinningMode::Lbs,
         layers: Vec::new(),
+        sockets: sockets_out(model, posed),
         joints,
         meshes,
     }
+}
+
+/// Every defined socket, then each attached prop's socket node.
+pub fn sockets_out(model: &Model, posed: &Posed) -> Vec<SocketOut> {
+    let skel = &model.skeleton;
+    let mut out: Vec<SocketOut> = model
+        .sockets
+        .iter()
+        .map(|s| SocketOut {
+            name: s.name.clone(),
+            node: skel.nodes[s.node as usize].source_node,
+            world: (posed.model[s.node as usize] * s.offset.to_mat4()).to_cols_array(),
+        })
+        .collect();
+    for p in &model.props {
+        let parent = skel.nodes[p.node as usize].parent.unwrap_or(0) as usize;
+        out.push(SocketOut {
+            name: format!("{} ({})", p.socket, p.source),
+            node: skel.nodes[parent].source_node,
+            world: posed.model[p.node as usize].to_cols_array(),
+        });
+    }
+    out
 }
 
 /// The stack as the JSON shows it, by names.

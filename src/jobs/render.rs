@@ -15,6 +15,8 @@ pub struct RenderArgs {
     pub clip: Option<String>,
     pub time: f64,
     pub layers: Option<PathBuf>,
+    /// `SOCKET=PROP` attachments.
+    pub props: Vec<String>,
     pub instances: u32,
     pub size: String,
     pub out: PathBuf,
@@ -111,6 +113,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         return Err(usage("--instances 0: need at least one instance to render"));
     }
     let mut model = crate::asset::load(&a.asset)?;
+    super::attach_props(&mut model, &a.props)?;
     let (layers, _) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let aspect = w as f32 / h as f32;
     let (instances, view) = grid_scene_layers(&model, &layers, a.instances, aspect);

@@ -41,6 +41,53 @@ pub fn vertex_anim_options(desc: &crate::crowd::scene::CrowdDesc) -> VaOptions {
     }
 }
 
+/// `file:line: crowd.KEY: msg` for a key recorded when the scene was parsed.
+fn scene_error(scene: &Scene, desc: &crate::crowd::CrowdDesc, key: &str, msg: String) -> crate::Error {
+    let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
+    let line = desc.key_lines.get(key).copied().unwrap_or(1);
+    // `actions#2.clip` is shown as `actions[2].clip`.
+    let shown: Vec<String> = key
+        .split('.')
+        .map(|p| match p.split_once('#') {
+            Some((n, k)) => format!("{n}[{k}]"),
+            None => p.to_string(),
+        })
+        .collect();
+    usage(format!("{file}:{line}: crowd.{}: {msg}", shown.join(".")))
+}
+
+/// A crowd's `[crowd.sockets]` (added to its character) and `[[crowd.props]]` (attached to
+/// it); returns each prop's choice for the agents.
+fn resolve_props(
+    scene: &Scene,
+    desc: &crate::crowd::CrowdDesc,
+    model: &mut crate::asset::Model,
+) -> Result<Vec<crate::crowd::props::PropChoice>> {
+    for (name, s) in &desc.sockets {
+        let key = format!("sockets.{name}");
+        let node = model.skeleton.find(&s.joint).ok_or_else(|| {
+            scene_error(scene, desc, &key, format!("unknown joint \"{}\" in {}", s.joint, model.source))
+        })?;
+        let socket = crate::asset::props::socket_at(name, node, s.offset.into(), s.rotation_deg.into());
+        model.sockets.retain(|x| x.name != *name);
+        model.sockets.push(socket);
+    }
+    model.prop_lods = desc.props_max_lod;
+    let mut out = Vec::new();
+    for (k, p) in desc.props.iter().enumerate() {
+        let mesh = crate::asset::props::load_prop(&p.prop)
+            .map_err(|e| scene_error(scene, desc, &format!("props#{k}.prop"), e.to_string()))?;
+        let bit = model.attach(&mesh, &p.socket).map_err(|e| {
+            let msg = e.to_string();
+            let msg = msg.split_once(": ").map_or(msg.clone(), |(_, m)| m.to_string());
+            scene_error(scene, desc, &format!("props#{k}.socket"), msg)
+        })?;
+        let joint = model.skeleton.nodes[model.props[bit as usize].node as usize].parent.unwrap_or(0);
+        out.push(crate::crowd::props::PropChoice { bit, joint, probability: p.probability });
+    }
+    Ok(out)
+}
+
 /// A crowd's `[crowd.masks]` (added to its character's masks) and `[[crowd.actions]]`,
 /// checked against the character: an unknown joint, clip or mask is a `file:line` error.
 fn resolve_layers(
@@ -48,12 +95,7 @@ fn resolve_layers(
     desc: &crate::crowd::CrowdDesc,
     model: &mut crate::asset::Model,
 ) -> Result<Vec<Action>> {
-    let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
-    let at = |key: &str, msg: String| {
-        let line = desc.key_lines.get(key).copied().unwrap_or(1);
-        let shown = key.replace('#', "[").replace(".clip", "].clip").replace(".mask", "].mask");
-        usage(format!("{file}:{line}: crowd.{shown}: {msg}"))
-    };
+    let at = |key: &str, msg: String| scene_error(scene, desc, key, msg);
     for (name, def) in &desc.masks {
         let key = format!("masks.{name}");
         let mask = def.resolve(&model.skeleton, name).map_err(|e| at(&key, format!("{e} in {}", model.source)))?;
@@ -83,7 +125,16 @@ fn resolve_layers(
                 at(&format!("actions#{k}.mask"), format!("no mask '{m}' for {} (masks: {have})", model.source))
             })?),
         };
+        let mut props = 0;
+        for name in &a.props {
+            for p in &model.props {
+                if p.source == *name || p.source.ends_with(name.as_str()) {
+                    props |= 1 << p.bit;
+                }
+            }
+        }
         out.push(Action {
+            props,
             clip: clip as u32,
             clip_duration: model.clips[clip].duration,
             mask,
@@ -155,8 +206,10 @@ impl SceneRun {
         for (i, desc) in scene.crowds.iter().enumerate() {
             let mut model = crate::asset::load(&desc.character)?;
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
+            let props = resolve_props(&scene, desc, &mut model)?;
             let actions = resolve_layers(&scene, desc, &mut model)?;
-            crowds.push(Crowd::new(desc, &terrain, space, scene.crowd_seed(i)).with_actions(actions));
+            let seed = scene.crowd_seed(i);
+            crowds.push(Crowd::new(desc, &terrain, space, seed).with_actions(actions).with_props(&props, seed));
             vertex_anims.push(match desc.explicit_from() {
                 Some(_) => Some(crate::bake::vertex_anim::cached(&model, &vertex_anim_options(desc))?),
                 None => None,
@@ -199,12 +252,10 @@ impl SceneRun {
             c.write_instances(&mut self.pairs);
             let out = &mut self.instances[ci];
             out.clear();
-            out.extend(
-                self.pairs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, (w, l))| InstanceGpu::with_layers(*w, l, tint(i as u32 + ci as u32 * 7919))),
-            );
+            out.extend(self.pairs.iter().enumerate().zip(c.agents()).map(|((i, (w, l)), a)| InstanceGpu {
+                props: a.props,
+                ..InstanceGpu::with_layers(*w, l, tint(i as u32 + ci as u32 * 7919))
+            }));
         }
     }
 

@@ -219,6 +219,9 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
                     (p, &lod.vertices, &lod.local_indices)
                 }
             };
+            // Props are dropped at `prop_lods` and coarser: no vertices, no triangles.
+            let dropped = model.materials[p.material].prop.is_some() && l as u32 >= model.prop_lods;
+            let (vertices, local) = if dropped { (&[][..], &[][..]) } else { (vertices, local) };
             let authored_level = if authored.is_some() { l as u32 } else { 0 };
             for &v in vertices {
                 let (sv, a) = pack_vertex(src, v as usize, &mut m.extra);
@@ -420,7 +423,7 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
             base_color: m.base_color.to_array(),
             normal_scale: m.normal_scale,
             has_normal_map: m.normal_texture.is_some() as u32,
-            _pad0: 0,
+            prop_bit: m.prop.map_or(0, |b| b + 1),
             _pad1: 0,
         };
         let mut uniform = Buffer::new(

@@ -86,8 +86,13 @@ pub struct InstanceGpu {
     pub normal_layers: u32,
     /// All layers in `layers` (the additive ones follow the normal ones).
     pub layer_count: u32,
-    pub _pad: u32,
+    /// Which of the character's attached props this instance carries, one bit each
+    /// (asset::props); the draw pass drops the others' triangles.
+    pub props: u32,
 }
+
+/// `Instance::props` of an instance carrying every attached prop.
+pub const ALL_PROPS: u32 = u32::MAX;
 
 /// `Instance::ik` of an instance without IK corrections.
 pub const NO_IK: u32 = u32::MAX;
@@ -118,7 +123,7 @@ impl InstanceGpu {
             ik: NO_IK,
             normal_layers: normal,
             layer_count: n as u32,
-            _pad: 0,
+            props: ALL_PROPS,
         }
     }
 
@@ -280,7 +285,8 @@ pub struct MaterialGpu {
     pub base_color: [f32; 4],
     pub normal_scale: f32,
     pub has_normal_map: u32,
-    pub _pad0: u32,
+    /// 0: not a prop; b + 1: the attached prop with bit b (asset::props).
+    pub prop_bit: u32,
     pub _pad1: u32,
 }
 
