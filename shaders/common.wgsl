@@ -52,7 +52,9 @@ struct Frame {
     // Instances at this LOD or coarser play the character's baked vertex animation (explicit
     // mode: no sample, fk or skin); 4 or more: none.
     explicit_from: u32,
-    _pad1: u32,
+    // Radius (model space) whose projection picks the LOD: the body's animated bounds
+    // without props (LOD errors are relative to the body); 0: bounds.w.
+    lod_radius: f32,
     _pad2: u32,
 }
 

@@ -139,7 +139,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var lod = 0u;
     if (frame.cull_flags & 2u) != 0u {
         let d = max(length(c - frame.camera_pos.xyz), 1e-3);
-        lod = select_lod(r * frame.proj_scale / d, lod_state[i]);
+        let rl = select(r, frame.lod_radius * max_scale(world), frame.lod_radius > 0.0);
+        lod = select_lod(rl * frame.proj_scale / d, lod_state[i]);
     }
     // Take a pool range, falling back to coarser LODs when the pool is short. A range is
     // taken only if it fits, by compare-and-swap: an add that is undone when it overshoots

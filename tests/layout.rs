@@ -51,7 +51,7 @@ fn frame_matches_wgsl() {
             anim_every,
             instance_base,
             explicit_from,
-            _pad1,
+            lod_radius,
             _pad2
         }),
     );

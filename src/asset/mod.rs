@@ -371,11 +371,11 @@ impl Model {
     pub fn has_skin(&self) -> bool {
         !self.skeleton.skins.is_empty()
     }
-    /// Bind-pose bounding box over all primitives (mesh space).
+    /// Bind-pose bounding box of the body: every primitive but attached props (mesh space).
     pub fn bind_bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        for p in &self.primitives {
+        for p in self.primitives.iter().filter(|p| self.materials[p.material].prop.is_none()) {
             for v in &p.positions {
                 lo = lo.min(*v);
                 hi = hi.max(*v);

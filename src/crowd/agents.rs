@@ -68,6 +68,8 @@ pub struct Agent {
     /// The props this agent carries (crowd::props), one bit each.
     pub props: u32,
     rng: Rng,
+    /// The actions' own stream, so that a crowd moves the same with and without actions.
+    action_rng: Rng,
 }
 
 /// Crowd parameters from its description, in the units the update uses.
@@ -154,7 +156,10 @@ impl Crowd {
         let agents = positions
             .into_iter()
             .enumerate()
-            .map(|(i, p)| new_agent(desc, &params, &space, terrain, p, Rng::new(seed, i as u64)))
+            .map(|(i, p)| {
+                let action_rng = Rng::new(seed ^ 0x4143_5449_4f4e, i as u64);
+                new_agent(desc, &params, &space, terrain, p, Rng::new(seed, i as u64), action_rng)
+            })
             .collect();
         Crowd {
             agents,
@@ -225,7 +230,7 @@ impl Crowd {
         for a in &mut self.agents {
             a.y = terrain.height(a.pos.x, a.pos.y);
             animate(a, &self.space, fade, dt);
-            super::actions::step(&mut a.action, &self.actions, a.props, &mut a.rng, dt);
+            super::actions::step(&mut a.action, &self.actions, a.props, &mut a.action_rng, dt);
         }
     }
 
@@ -323,7 +328,15 @@ fn place(desc: &CrowdDesc, rng: &mut Rng) -> Vec<Vec2> {
     }
 }
 
-fn new_agent(desc: &CrowdDesc, p: &Params, space: &BlendSpace, terrain: &Terrain, pos: Vec2, mut rng: Rng) -> Agent {
+fn new_agent(
+    desc: &CrowdDesc,
+    p: &Params,
+    space: &BlendSpace,
+    terrain: &Terrain,
+    pos: Vec2,
+    mut rng: Rng,
+    action_rng: Rng,
+) -> Agent {
     let inner = terrain.half_size() - 0.25 * p.margin;
     let pos = pos.clamp(Vec2::splat(-inner), Vec2::splat(inner));
     let cruise = rng.range(desc.speed[0], desc.speed[1]);
@@ -352,6 +365,7 @@ fn new_agent(desc: &CrowdDesc, p: &Params, space: &BlendSpace, terrain: &Terrain
         action: None,
         props: 0,
         rng,
+        action_rng,
     }
 }
 

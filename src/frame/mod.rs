@@ -561,6 +561,7 @@ impl Renderer {
                 [t[0], t[1], t[2], o.hysteresis]
             },
             bounds: ch.bounds,
+            lod_radius: ch.lod_radius,
             lod_vertex_offset: std::array::from_fn(|l| ch.lods[l].vertex_offset),
             lod_vertex_count: std::array::from_fn(|l| ch.lods[l].vertex_count),
             pool_capacity: batch.pool_vertices.min(u32::MAX as u64) as u32,

@@ -56,6 +56,8 @@ pub struct GpuCharacter {
     pub lod_sources: Vec<Vec<VertexSource>>,
     /// Conservative animated bounding sphere, model space: centre xyz, radius w.
     pub bounds: [f32; 4],
+    /// The same without props: the size whose projection picks the LOD.
+    pub lod_radius: f32,
     pub materials: Vec<GpuMaterial>,
     /// Bytes of device memory this character holds.
     pub bytes: u64,
@@ -215,7 +217,11 @@ pub fn build_lods(model: &Model, ratios: &[f32; 3]) -> LodMeshes {
                 }
                 None => {
                     let lod = &simplified[pi][l - 1];
-                    level.error = level.error.max(lod.error);
+                    // A prop's error is relative to its own small extent: it does not choose
+                    // the character's LOD distances (props are small and dropped early).
+                    if model.materials[p.material].prop.is_none() {
+                        level.error = level.error.max(lod.error);
+                    }
                     (p, &lod.vertices, &lod.local_indices)
                 }
             };
@@ -271,6 +277,11 @@ pub fn authored_error(lod0: &crate::asset::Primitive, lod: &crate::asset::Primit
 /// A conservative bounding sphere (model space: centre, radius) of the character over every
 /// clip: the oracle's skinned vertices at 24 times per clip plus each clip's end, 5 % margin.
 pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
+    animated_bounds_of(model, true)
+}
+
+/// [`animated_bounds`] of the primitives that are not props (`with_props` false), or of all.
+pub fn animated_bounds_of(model: &Model, with_props: bool) -> (glam::Vec3, f32) {
     use crate::anim::{self, Layer};
     let skel = &model.skeleton;
     let mut local = vec![crate::asset::Transform::IDENTITY; skel.nodes.len()];
@@ -282,7 +293,7 @@ pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
         anim::sample_blended(skel, &model.clips, layers, &mut local);
         anim::local_to_model(skel, &local, &mut mats);
         anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
-        for p in &model.primitives {
+        for p in model.primitives.iter().filter(|p| with_props || model.materials[p.material].prop.is_none()) {
             anim::skin_primitive(p, &pal, &mut out);
             pts.extend_from_slice(&out.positions);
         }
@@ -361,6 +372,7 @@ impl GpuCharacter {
             lods: lods.levels.clone(),
             lod_sources: lods.sources.clone(),
             bounds: [bounds_centre.x, bounds_centre.y, bounds_centre.z, bounds_radius],
+            lod_radius: if model.props.is_empty() { bounds_radius } else { animated_bounds_of(model, false).1 },
             materials: Vec::new(),
             bytes: 0,
         };

@@ -235,7 +235,8 @@ pub fn cull_lod_cpu(f: &FrameGpu, worlds: &[Mat4], prev: &mut [u32]) -> Vec<Cull
                 return CullResult::Culled;
             }
             let lod = if f.cull_flags & CULL_LOD != 0 {
-                select_lod(r * f.proj_scale / (c - cam).length().max(1e-3), *prev, f.lod_px)
+                let rl = if f.lod_radius > 0.0 { f.lod_radius * s.sqrt() } else { r };
+                select_lod(rl * f.proj_scale / (c - cam).length().max(1e-3), *prev, f.lod_px)
             } else {
                 0
             };

@@ -36,7 +36,8 @@ pub struct FrameGpu {
     pub instance_base: u32,
     /// Instances at this LOD or coarser are explicit (baked vertex animation); >= 4: none.
     pub explicit_from: u32,
-    pub _pad1: u32,
+    /// Radius (model space) whose projection picks the LOD (0: `bounds[3]`).
+    pub lod_radius: f32,
     pub _pad2: u32,
 }
 
