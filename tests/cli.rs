@@ -373,6 +373,8 @@ fn pose_layers_file_gpu_equals_cpu_and_bad_layers_are_one_line_errors() {
             "builtin:humanoid",
             "--layers",
             layers.to_str().unwrap(),
+            "--prop",
+            "hand.R=builtin:rifle",
             "--backend",
             backend,
             "--json",
@@ -386,6 +388,12 @@ fn pose_layers_file_gpu_equals_cpu_and_bad_layers_are_one_line_errors() {
     let l = gpu["layers"].as_array().unwrap();
     assert_eq!(l.len(), 3);
     assert_eq!((l[0]["mask"].as_str(), l[2]["additive"].as_str()), (Some("lower"), Some("lean_left")));
+    // Sockets: the built-in's five and the rifle's socket node (GPU = CPU checked above).
+    let sockets = gpu["sockets"].as_array().unwrap();
+    let names: Vec<&str> = sockets.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["hand.R", "hand.L", "head_top", "back", "carry", "hand.R (builtin:rifle)"]);
+    let (a, b) = (&sockets[0]["world"], &sockets[5]["world"]);
+    assert!(max_diff(a, b) < 1e-5, "the prop's socket node is its socket");
     // The stack differs from walk alone (the upper body aims).
     let walk = pose_json("builtin:humanoid", "walk", "0.2", "cpu", &d);
     assert!(max_diff(&gpu["meshes"], &walk["meshes"]) > 0.05);

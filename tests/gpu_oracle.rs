@@ -578,3 +578,24 @@ fn gpu_masked_and_additive_layers_match_oracle_cesium_man() {
     let cases = layered_cases(&mut model, "Skeleton_torso_joint_1", "Skeleton_torso_joint_2", "Skeleton_neck_joint_1");
     check_cases("CesiumMan (masks, additive)", &model, &cases);
 }
+
+/// Props at sockets: the socket nodes' model matrices and the props' vertices (rigid on
+/// their socket's palette entry) against the oracle, on the built-in (its sockets) and on
+/// CesiumMan (a node name as the socket, and a scene-style socket with an offset).
+#[test]
+fn gpu_props_at_sockets_match_oracle() {
+    use horde::asset::props::{builtin_prop, socket_at};
+    let mut model = load("builtin:humanoid");
+    for (prop, socket) in [("rifle", "hand.R"), ("hat", "head_top"), ("backpack", "back"), ("box", "carry"), ("sword", "hand.L")] {
+        model.attach(&builtin_prop(prop).unwrap(), socket).unwrap();
+    }
+    let mut built = cases(&model);
+    built.truncate(40);
+    check_cases("builtin:humanoid (props)", &model, &built);
+    let mut cesium = load("CesiumMan/CesiumMan.glb");
+    cesium.attach(&builtin_prop("sword").unwrap(), "Skeleton_arm_joint_R__3_").unwrap();
+    let node = cesium.skeleton.find("Skeleton_neck_joint_2").unwrap();
+    cesium.sockets.push(socket_at("crown", node, Vec3::new(0.0, 0.0, 0.15), Vec3::new(-90.0, 0.0, 0.0)));
+    cesium.attach(&builtin_prop("hat").unwrap(), "crown").unwrap();
+    check_cases("CesiumMan (props)", &cesium, &cases(&cesium));
+}

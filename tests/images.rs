@@ -164,3 +164,49 @@ fn generated_tangents_match_the_supplied_ones() {
         assert!(ang < 2.0, "vertex {i}: tangents {ang} degrees apart");
     }
 }
+
+/// Props land at their sockets: a box at `carry` and a hat at `head_top` on 2 built-ins in
+/// the `carry` pose (side by side, so neither hides the other's); each prop's centre, from the oracle's socket matrix, projects onto
+/// pixels of the prop's own colour (cardboard brown, felt blue-grey), not the character's.
+#[test]
+fn props_land_at_their_sockets() {
+    let mut model = horde::asset::load("builtin:humanoid").unwrap();
+    let box_bit = model.attach(&horde::asset::props::builtin_prop("box").unwrap(), "carry").unwrap();
+    let hat_bit = model.attach(&horde::asset::props::builtin_prop("hat").unwrap(), "head_top").unwrap();
+    let clip = model.find_clip("carry");
+    let (w, h) = (480, 360);
+    let aspect = w as f32 / h as f32;
+    let (instances, view) = grid_scene(&model, clip, 0.5, 2, aspect);
+    let consts = frame_constants(&view, aspect);
+    let ctx = common::context();
+    let img = {
+        let mut r = Renderer::new(&ctx, &model, 2, w, h).expect("renderer");
+        r.frame(&consts, &instances, true).expect("frame");
+        r.image()
+    };
+    common::finish(ctx);
+    let pose = horde::jobs::cpu_pose(&model, clip, 0.5, Mat4::IDENTITY);
+    let vp = Mat4::from_cols_array_2d(&consts.view_proj);
+    let colour_at = |p: Vec3| {
+        let c = vp * p.extend(1.0);
+        let (x, y) = (((c.x / c.w) * 0.5 + 0.5) * w as f32, (0.5 - (c.y / c.w) * 0.5) * h as f32);
+        // The mean of a 5x5 window.
+        let mut s = [0f32; 3];
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                let q = img.get_pixel((x as i32 + dx).clamp(0, w as i32 - 1) as u32, (y as i32 + dy).clamp(0, h as i32 - 1) as u32).0;
+                (0..3).for_each(|k| s[k] += q[k] as f32 / 25.0);
+            }
+        }
+        s
+    };
+    for (i, inst) in instances.iter().enumerate() {
+        let world = Mat4::from_cols_array_2d(&inst.world);
+        let node = |bit: u32| model.props[bit as usize].node as usize;
+        let box_c = colour_at(world.transform_point3(pose.model[node(box_bit)].w_axis.truncate()));
+        let hat_c = colour_at(world.transform_point3(pose.model[node(hat_bit)].transform_point3(Vec3::new(0.0, 0.08, 0.0))));
+        let brown = box_c[0] > box_c[1] && box_c[1] > box_c[2] && box_c[1] / box_c[0] > 0.55 && box_c[2] / box_c[0] < 0.7;
+        assert!(brown, "instance {i}: the box's centre shows {box_c:?}, not cardboard");
+        assert!(hat_c[2] > hat_c[0] && hat_c[0] < 120.0, "instance {i}: the hat's centre shows {hat_c:?}, not felt");
+    }
+}
