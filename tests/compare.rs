@@ -213,3 +213,19 @@ fn foot_ik_changes_the_legs_and_nothing_else() {
     assert_eq!(bg, 0.0);
     assert!(x.variants[1].figures.contains("median 0.0 cm"), "IK on: {}", x.variants[1].figures);
 }
+
+#[test]
+fn layers_mask_stops_the_skating_and_additive_scales_with_weight() {
+    let x = run(horde::jobs::compare::layers::layers);
+    let slide: Vec<f32> = x.variants.iter().map(|v| figure(&v.figures, "slides")).collect();
+    assert!(slide[0] > 1.0, "full-body aim while moving must skate: {slide:?}");
+    assert!(slide[1] < 0.1 && slide[2] < 0.1, "the masked walk keeps the planted foot: {slide:?}");
+    let a = run(horde::jobs::compare::layers::additive);
+    let tilt: Vec<f32> = a.variants.iter().map(|v| figure(&v.figures, "tilted")).collect();
+    assert_eq!((tilt[0], tilt[1]), (0.0, 0.0), "weight 0 changes nothing");
+    assert!((tilt[2] - 0.5 * tilt[3]).abs() < 0.2 && tilt[3] > 5.0, "half weight, half the bend: {tilt:?}");
+    assert_eq!(a.variants[0].image, a.variants[1].image, "weight 0 renders the base exactly");
+    let p = run(horde::jobs::compare::layers::props);
+    assert_eq!(p.variants.len(), 3);
+    assert!(p.variants.iter().all(|v| v.figures.contains("props")));
+}

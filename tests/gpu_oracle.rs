@@ -586,7 +586,9 @@ fn gpu_masked_and_additive_layers_match_oracle_cesium_man() {
 fn gpu_props_at_sockets_match_oracle() {
     use horde::asset::props::{builtin_prop, socket_at};
     let mut model = load("builtin:humanoid");
-    for (prop, socket) in [("rifle", "hand.R"), ("hat", "head_top"), ("backpack", "back"), ("box", "carry"), ("sword", "hand.L")] {
+    for (prop, socket) in
+        [("rifle", "hand.R"), ("hat", "head_top"), ("backpack", "back"), ("box", "carry"), ("sword", "hand.L")]
+    {
         model.attach(&builtin_prop(prop).unwrap(), socket).unwrap();
     }
     let mut built = cases(&model);

@@ -194,7 +194,12 @@ fn props_land_at_their_sockets() {
         let mut s = [0f32; 3];
         for dy in -2..=2 {
             for dx in -2..=2 {
-                let q = img.get_pixel((x as i32 + dx).clamp(0, w as i32 - 1) as u32, (y as i32 + dy).clamp(0, h as i32 - 1) as u32).0;
+                let q = img
+                    .get_pixel(
+                        (x as i32 + dx).clamp(0, w as i32 - 1) as u32,
+                        (y as i32 + dy).clamp(0, h as i32 - 1) as u32,
+                    )
+                    .0;
                 (0..3).for_each(|k| s[k] += q[k] as f32 / 25.0);
             }
         }
@@ -204,8 +209,10 @@ fn props_land_at_their_sockets() {
         let world = Mat4::from_cols_array_2d(&inst.world);
         let node = |bit: u32| model.props[bit as usize].node as usize;
         let box_c = colour_at(world.transform_point3(pose.model[node(box_bit)].w_axis.truncate()));
-        let hat_c = colour_at(world.transform_point3(pose.model[node(hat_bit)].transform_point3(Vec3::new(0.0, 0.08, 0.0))));
-        let brown = box_c[0] > box_c[1] && box_c[1] > box_c[2] && box_c[1] / box_c[0] > 0.55 && box_c[2] / box_c[0] < 0.7;
+        let hat_c =
+            colour_at(world.transform_point3(pose.model[node(hat_bit)].transform_point3(Vec3::new(0.0, 0.08, 0.0))));
+        let brown =
+            box_c[0] > box_c[1] && box_c[1] > box_c[2] && box_c[1] / box_c[0] > 0.55 && box_c[2] / box_c[0] < 0.7;
         assert!(brown, "instance {i}: the box's centre shows {box_c:?}, not cardboard");
         assert!(hat_c[2] > hat_c[0] && hat_c[0] < 120.0, "instance {i}: the hat's centre shows {hat_c:?}, not felt");
     }

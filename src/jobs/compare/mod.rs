@@ -10,6 +10,7 @@ pub mod experiments;
 pub mod grid;
 pub mod html;
 pub mod interp;
+pub mod layers;
 pub mod skinning;
 
 use super::{close_context, open_context, parse_size, GpuArgs};
@@ -77,6 +78,23 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "explicit",
         summary: "explicit vertex keyframes at 30, 10 and 5 samples/s against the skeletal pose on a fast swing",
         run: skinning::explicit,
+    },
+    ExperimentDef {
+        name: "layers",
+        summary:
+            "full-body aim while moving (skating) vs walk on lower + aim on upper vs + additive lean, over one stride",
+        run: layers::layers,
+    },
+    ExperimentDef {
+        name: "additive",
+        summary: "an additive lean on the idle pose at weights 0, 0.5 and 1",
+        run: layers::additive,
+    },
+    ExperimentDef {
+        name: "props",
+        summary:
+            "props at sockets: the built-in with a rifle, hat, backpack, box and sword; CesiumMan with a sword and hat",
+        run: layers::props,
     },
 ];
 
