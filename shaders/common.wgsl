@@ -163,6 +163,9 @@ struct Instance {
     layer_count: u32,
     // Which attached props (asset::props) this instance carries, one bit each.
     props: u32,
+    // Per texture region (skin, shirt, trousers, hair): colour ratios as half floats,
+    // (r, g) and (b, 1) (crowd::variety).
+    regions: array<vec2<u32>, 4>,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

@@ -8,7 +8,8 @@ struct Material {
     has_normal_map: u32,
     // 0: not a prop; b + 1: the attached prop with bit b.
     prop_bit: u32,
-    _pad1: u32,
+    // 1: the base texture's alpha holds region codes (crowd::variety).
+    regions: u32,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -86,7 +87,19 @@ fn mapped_normal(n: vec3<f32>, t: vec4<f32>, uv: vec2<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
-    let albedo = textureSample(base_tex, samp, in.uv) * material.base_color * instances[in.inst].tint;
+    var albedo = textureSample(base_tex, samp, in.uv) * material.base_color * instances[in.inst].tint;
+    if material_flags.regions != 0u {
+        // The region at the nearest texel (unfiltered: a seam never blends two codes into a
+        // third), recoloured by this instance's ratio for it.
+        let dims = vec2<i32>(textureDimensions(base_tex, 0));
+        let tc = clamp(vec2<i32>(in.uv * vec2<f32>(dims)), vec2<i32>(0), dims - vec2<i32>(1));
+        let code = i32(round(textureLoad(base_tex, tc, 0).a * 4.0)) - 1;
+        if code >= 0 && code < 4 {
+            let q = instances[in.inst].regions[code];
+            let rg = unpack2x16float(q.x);
+            albedo = vec4<f32>(albedo.rgb * vec3<f32>(rg, unpack2x16float(q.y).x), albedo.a);
+        }
+    }
     if frame_flags.shading == 2u {
         return vec4<f32>(albedo.rgb * in.vdiffuse + in.vspec, 1.0);
     }

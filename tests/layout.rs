@@ -69,7 +69,10 @@ fn lod_params_matches_wgsl() {
 
 #[test]
 fn instance_matches_wgsl() {
-    check("Instance", host_layout!(InstanceGpu { world, tint, layers, ik, normal_layers, layer_count, props }));
+    check(
+        "Instance",
+        host_layout!(InstanceGpu { world, tint, layers, ik, normal_layers, layer_count, props, regions }),
+    );
 }
 
 #[test]
@@ -109,7 +112,7 @@ fn skinned_vertex_matches_wgsl() {
 
 #[test]
 fn material_matches_wgsl() {
-    check("Material", host_layout!(MaterialGpu { base_color, normal_scale, has_normal_map, prop_bit, _pad1 }));
+    check("Material", host_layout!(MaterialGpu { base_color, normal_scale, has_normal_map, prop_bit, regions }));
 }
 
 #[test]

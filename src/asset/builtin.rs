@@ -90,6 +90,7 @@ pub fn build_humanoid_with(influences: usize) -> Model {
             normal_texture: None,
             normal_scale: 1.0,
             prop: None,
+            regions: true,
         }],
         textures: vec![texture()],
         lods: Vec::new(),
@@ -98,6 +99,7 @@ pub fn build_humanoid_with(influences: usize) -> Model {
         sockets,
         props: Vec::new(),
         prop_lods: 3,
+        region_colours: Some(region_colours()),
     }
 }
 
@@ -637,6 +639,7 @@ const SKIN: [u8; 3] = [224, 172, 138];
 const SHIRT: [u8; 3] = [178, 52, 48];
 const TROUSERS: [u8; 3] = [52, 62, 92];
 const SHOE: [u8; 3] = [70, 44, 30];
+const HAIR: [u8; 3] = [58, 38, 24];
 
 /// Small deterministic per-texel noise in [-1, 1] (integer hash), for fabric grain.
 fn hash(x: u32, y: u32) -> f32 {
@@ -667,11 +670,48 @@ fn paint(kind: Paint, u: f32, v: f32) -> [u8; 3] {
     }
 }
 
+/// The region code (crowd::variety) of a painted texel: 0 none, 64 skin, 128 shirt, 191
+/// trousers, 255 hair, mirroring [`paint`].
+fn region(kind: Paint, u: f32, v: f32) -> u8 {
+    const SKIN_R: u8 = 64;
+    const SHIRT_R: u8 = 128;
+    const TROUSERS_R: u8 = 191;
+    const HAIR_R: u8 = 255;
+    match kind {
+        Paint::Torso if v < 0.27 => TROUSERS_R,
+        Paint::Torso if v < 0.31 => 0,
+        Paint::Torso => SHIRT_R,
+        Paint::Arm if v < 0.42 => SHIRT_R,
+        Paint::Neck | Paint::Hand | Paint::Arm => SKIN_R,
+        Paint::Head if is_hair(u, v) => HAIR_R,
+        Paint::Head => SKIN_R,
+        Paint::Leg => TROUSERS_R,
+        Paint::Foot => 0,
+    }
+}
+
+fn is_hair(u: f32, v: f32) -> bool {
+    v > 0.72 || ((u - 0.5).abs() > 0.32 && v > 0.38)
+}
+
+/// Linear reference colours of the regions (skin, shirt, trousers, hair).
+fn region_colours() -> [Vec3; 4] {
+    let f = |x: u8| {
+        let x = x as f32 / 255.0;
+        if x <= 0.04045 {
+            x / 12.92
+        } else {
+            ((x + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let lin = |c: [u8; 3]| Vec3::new(f(c[0]), f(c[1]), f(c[2]));
+    [lin(SKIN), lin(SHIRT), lin(TROUSERS), lin(HAIR)]
+}
+
 /// Head: face at u = 0.5 (+Z), hair on top and at the back, two eyes.
 fn head_paint(u: f32, v: f32) -> [u8; 3] {
-    let back = (u - 0.5).abs() > 0.32;
-    if v > 0.72 || (back && v > 0.38) {
-        return [58, 38, 24];
+    if is_hair(u, v) {
+        return HAIR;
     }
     let eye = ((u - 0.5).abs() - 0.055).abs() < 0.025 && (v - 0.56).abs() < 0.03;
     if eye {
@@ -693,7 +733,7 @@ fn texture() -> Texture {
                 let v = (((y as f32 + 0.5) / TEX as f32 - v0) / (v1 - v0)).clamp(0.0, 1.0);
                 let c = shade(paint(p.paint, u, v), 1.0 + 0.04 * hash(x as u32, y as u32));
                 let o = ((y as u32 * TEX + x as u32) * 4) as usize;
-                rgba[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], 255]);
+                rgba[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], region(p.paint, u, v)]);
             }
         }
     }

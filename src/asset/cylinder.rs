@@ -130,6 +130,7 @@ pub fn twist_cylinder() -> Model {
             normal_texture: None,
             normal_scale: 1.0,
             prop: None,
+            regions: false,
         }],
         lods: Vec::new(),
         textures: Vec::new(),
@@ -138,6 +139,7 @@ pub fn twist_cylinder() -> Model {
         sockets: Vec::new(),
         props: Vec::new(),
         prop_lods: 3,
+        region_colours: None,
     };
     debug_assert!(model.validate().is_ok());
     model

@@ -568,6 +568,7 @@ mod tests {
             sockets: Vec::new(),
             props: Vec::new(),
             prop_lods: 3,
+            region_colours: None,
             textures: vec![],
             lods: Vec::new(),
         }

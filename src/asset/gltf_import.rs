@@ -177,6 +177,7 @@ impl<'a> Ctx<'a> {
             sockets: Vec::new(),
             props: Vec::new(),
             prop_lods: 3,
+            region_colours: None,
         })
     }
 
@@ -767,6 +768,7 @@ impl<'a> Ctx<'a> {
                 normal_texture,
                 normal_scale: normal.map_or(1.0, |n| n.scale()),
                 prop: None,
+                regions: false,
             });
         }
         Ok((materials, textures))

@@ -276,6 +276,9 @@ pub struct Material {
     pub normal_scale: f32,
     /// The bit of the attached prop this material belongs to (asset::props), if any.
     pub prop: Option<u32>,
+    /// The base texture's alpha holds region codes (crowd::variety): 0 none, 1-4 skin, shirt,
+    /// trousers, hair (as 64, 128, 191, 255).
+    pub regions: bool,
 }
 
 impl Default for Material {
@@ -287,6 +290,7 @@ impl Default for Material {
             normal_texture: None,
             normal_scale: 1.0,
             prop: None,
+            regions: false,
         }
     }
 }
@@ -328,6 +332,9 @@ pub struct Model {
     pub props: Vec<props::AttachedProp>,
     /// Props are drawn at LODs below this one and dropped from it on (4: never dropped).
     pub prop_lods: u32,
+    /// Linear reference colours of the texture regions (skin, shirt, trousers, hair) when
+    /// a material has region codes (the built-in): what crowd variety recolours from.
+    pub region_colours: Option<[Vec3; 4]>,
 }
 
 /// A layer mask: a weight in [0, 1] per skeleton node (anim::mask builds them from subtrees).

@@ -67,6 +67,10 @@ pub struct Agent {
     pub action: Option<Running>,
     /// The props this agent carries (crowd::props), one bit each.
     pub props: u32,
+    /// Height scale on top of the crowd's `scale` (crowd::variety); 1 without variety.
+    pub height: f32,
+    /// Colour ratios per texture region, packed for `InstanceGpu::regions`.
+    pub regions: [u32; 8],
     rng: Rng,
     /// The actions' own stream, so that a crowd moves the same with and without actions.
     action_rng: Rng,
@@ -183,6 +187,22 @@ impl Crowd {
         &self.actions
     }
 
+    /// Give every agent its look from `variety` (crowd::variety), drawn from `seed`: region
+    /// colours where the character has region codes (`reference`), and a height.
+    pub fn with_variety(
+        mut self,
+        variety: &super::variety::Variety,
+        reference: Option<&[Vec3; 4]>,
+        seed: u64,
+    ) -> Crowd {
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            let look = variety.choose(reference, seed, i as u64);
+            a.height = look.height;
+            a.regions = super::variety::pack_ratios(&look.ratios);
+        }
+        self
+    }
+
     /// Give every agent its props from `choices` (crowd::props), drawn from `seed`.
     pub fn with_props(mut self, choices: &[super::props::PropChoice], seed: u64) -> Crowd {
         for (i, a) in self.agents.iter_mut().enumerate() {
@@ -261,7 +281,7 @@ impl Crowd {
     pub fn world(&self, i: usize) -> Mat4 {
         let a = &self.agents[i];
         Mat4::from_scale_rotation_translation(
-            Vec3::splat(self.params.scale),
+            Vec3::splat(self.params.scale * a.height),
             Quat::from_rotation_y(a.heading),
             Vec3::new(a.pos.x, a.y, a.pos.y),
         )
@@ -364,6 +384,8 @@ fn new_agent(
         weights,
         action: None,
         props: 0,
+        height: 1.0,
+        regions: crate::passes::types::NEUTRAL_REGIONS,
         rng,
         action_rng,
     }
@@ -491,9 +513,12 @@ fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params) -> (Vec2, f32) {
 /// Blend weights follow the speed's weights, crossfaded at most `dt / crossfade_s` per frame;
 /// the locomotion phase advances at the stride-matching rate; the idle clock runs on.
 fn animate(a: &mut Agent, space: &BlendSpace, crossfade_s: f32, dt: f32) {
-    let target = space.weights(a.speed);
+    // A taller agent's stride is longer: its clips play as for speed / height, so the
+    // planted foot stays fixed at the agent's real speed.
+    let v = a.speed / a.height;
+    let target = space.weights(v);
     crossfade(&mut a.weights, &target, dt / crossfade_s);
-    let rate = space.cycle_rate(a.speed, &a.weights);
+    let rate = space.cycle_rate(v, &a.weights);
     a.phase = (a.phase + rate * dt).rem_euclid(1.0);
     a.idle_t = (a.idle_t + dt).rem_euclid(space.entries[0].duration);
 }

@@ -12,6 +12,7 @@ pub mod rng;
 pub mod scene;
 pub mod sliding;
 pub mod terrain;
+pub mod variety;
 
 pub use agents::{Agent, Crowd};
 pub use blend_space::{BlendSpace, ClipError, Entry};

@@ -284,6 +284,8 @@ pub struct CrowdDesc {
     pub props: Vec<PropDesc>,
     /// Props are drawn at LODs below this one (0 to 4; 4: at every LOD).
     pub props_max_lod: u32,
+    /// `[crowd.variety]`: colour palettes per texture region and a height range.
+    pub variety: Option<VarietyDesc>,
     /// Lines of keys whose values are checked against the character when it is loaded
     /// (`masks.NAME`, `actions#K.clip`, `actions#K.mask`), for `file:line` errors then.
     #[serde(skip)]
@@ -299,6 +301,36 @@ pub struct SocketDesc {
     pub offset: [f32; 3],
     /// XYZ Euler angles in degrees, in the joint's space.
     pub rotation_deg: [f32; 3],
+}
+
+/// `[crowd.variety]`: per region a palette of `#rrggbb` sRGB colours each agent draws one
+/// from (regions: the built-in's skin, shirt, trousers and hair), and a height scale range.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct VarietyDesc {
+    pub skin: Vec<String>,
+    pub shirt: Vec<String>,
+    pub trousers: Vec<String>,
+    pub hair: Vec<String>,
+    /// Uniform scale per agent, `[min, max]`, within [0.5, 2].
+    pub height: [f32; 2],
+}
+
+impl Default for VarietyDesc {
+    fn default() -> Self {
+        VarietyDesc { skin: Vec::new(), shirt: Vec::new(), trousers: Vec::new(), hair: Vec::new(), height: [1.0, 1.0] }
+    }
+}
+
+impl VarietyDesc {
+    /// The palettes in linear RGB, in crowd::variety::REGIONS order (checked at parse time).
+    pub fn variety(&self) -> crate::crowd::variety::Variety {
+        let conv = |v: &Vec<String>| v.iter().filter_map(|s| crate::crowd::variety::parse_hex(s)).collect();
+        crate::crowd::variety::Variety {
+            palettes: [conv(&self.skin), conv(&self.shirt), conv(&self.trousers), conv(&self.hair)],
+            height: self.height,
+        }
+    }
 }
 
 /// `[[crowd.props]]`: a prop (`builtin:rifle`, or a .glb/.gltf path relative to the scene)
@@ -384,6 +416,7 @@ impl Default for CrowdDesc {
             sockets: Default::default(),
             props: Vec::new(),
             props_max_lod: 3,
+            variety: None,
             key_lines: Default::default(),
         }
     }

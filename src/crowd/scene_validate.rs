@@ -157,7 +157,24 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
     }
     validate_clips(c, &t)?;
     validate_actions(c, &t)?;
+    validate_variety(c, &t)?;
     validate_props(c, &t, base)
+}
+
+fn validate_variety(c: &CrowdDesc, t: &Table) -> Result<(), Invalid> {
+    let Some(v) = &c.variety else { return Ok(()) };
+    for (name, list) in [("skin", &v.skin), ("shirt", &v.shirt), ("trousers", &v.trousers), ("hair", &v.hair)] {
+        for s in list {
+            if crate::crowd::variety::parse_hex(s).is_none() {
+                return Err(bad(t.clone(), &format!("variety.{name}"), format!("'{s}' is not a #rrggbb colour")));
+            }
+        }
+    }
+    let h = v.height;
+    if !(finite_all(&h) && h[0] >= 0.5 && h[1] <= 2.0 && h[0] <= h[1]) {
+        return Err(bad(t.clone(), "variety.height", "must be [min, max] with 0.5 <= min <= max <= 2"));
+    }
+    Ok(())
 }
 
 fn validate_props(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {

@@ -209,7 +209,19 @@ impl SceneRun {
             let props = resolve_props(&scene, desc, &mut model)?;
             let actions = resolve_layers(&scene, desc, &mut model)?;
             let seed = scene.crowd_seed(i);
-            crowds.push(Crowd::new(desc, &terrain, space, seed).with_actions(actions).with_props(&props, seed));
+            let mut crowd = Crowd::new(desc, &terrain, space, seed).with_actions(actions).with_props(&props, seed);
+            if let Some(v) = &desc.variety {
+                let variety = v.variety();
+                let colours = variety.palettes.iter().any(|p| !p.is_empty());
+                if colours && model.region_colours.is_none() {
+                    eprintln!(
+                        "warning: {}: has no texture regions, so [crowd.variety] colours do not apply (heights do)",
+                        model.source
+                    );
+                }
+                crowd = crowd.with_variety(&variety, model.region_colours.as_ref(), seed);
+            }
+            crowds.push(crowd);
             vertex_anims.push(match desc.explicit_from() {
                 Some(_) => Some(crate::bake::vertex_anim::cached(&model, &vertex_anim_options(desc))?),
                 None => None,
@@ -254,6 +266,7 @@ impl SceneRun {
             out.clear();
             out.extend(self.pairs.iter().enumerate().zip(c.agents()).map(|((i, (w, l)), a)| InstanceGpu {
                 props: a.props,
+                regions: a.regions,
                 ..InstanceGpu::with_layers(*w, l, tint(i as u32 + ci as u32 * 7919))
             }));
         }

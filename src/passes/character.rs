@@ -274,46 +274,60 @@ pub fn authored_error(lod0: &crate::asset::Primitive, lod: &crate::asset::Primit
     (worst.sqrt() / diag).max(1e-6)
 }
 
+/// The radius whose projection picks a character's LOD: half the diagonal of the body's
+/// bind-pose box (props left out), the extent meshoptimizer's errors are relative to. (The
+/// cull sphere, which must hold every pose of every clip and the props, is larger, and grows
+/// with a raised arm or a rifle; LOD distances should not.)
+pub fn lod_radius(model: &Model) -> f32 {
+    let (lo, hi) = model.bind_bounds();
+    if lo.x > hi.x {
+        return 1.0;
+    }
+    (0.5 * (hi - lo).length()).max(1e-4)
+}
+
 /// A conservative bounding sphere (model space: centre, radius) of the character over every
 /// clip: the oracle's skinned vertices at 24 times per clip plus each clip's end, 5 % margin.
 pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
-    animated_bounds_of(model, true)
-}
-
-/// [`animated_bounds`] of the primitives that are not props (`with_props` false), or of all.
-pub fn animated_bounds_of(model: &Model, with_props: bool) -> (glam::Vec3, f32) {
     use crate::anim::{self, Layer};
     let skel = &model.skeleton;
     let mut local = vec![crate::asset::Transform::IDENTITY; skel.nodes.len()];
     let mut mats = vec![glam::Mat4::IDENTITY; skel.nodes.len()];
     let mut pal = vec![glam::Mat4::IDENTITY; skel.palette.len()];
     let mut out = anim::SkinnedVertices::default();
-    let mut pts = Vec::new();
-    let mut pose = |layers: &[Layer], pts: &mut Vec<glam::Vec3>| {
-        anim::sample_blended(skel, &model.clips, layers, &mut local);
-        anim::local_to_model(skel, &local, &mut mats);
-        anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
-        for p in model.primitives.iter().filter(|p| with_props || model.materials[p.material].prop.is_none()) {
-            anim::skin_primitive(p, &pal, &mut out);
-            pts.extend_from_slice(&out.positions);
+    // Two passes over the same poses (box, then the farthest point from its centre), so no
+    // pose's vertices are kept: 11 clips x 25 poses of the built-in were 11 MB, which made
+    // the heap grow in `stress churn`.
+    let mut each_pose = |f: &mut dyn FnMut(&[glam::Vec3])| {
+        let mut pose = |layers: &[Layer]| {
+            anim::sample_blended(skel, &model.clips, layers, &mut local);
+            anim::local_to_model(skel, &local, &mut mats);
+            anim::model_to_palette(skel, &mats, glam::Mat4::IDENTITY, &mut pal);
+            for p in &model.primitives {
+                anim::skin_primitive(p, &pal, &mut out);
+                f(&out.positions);
+            }
+        };
+        pose(&[]);
+        for (c, clip) in model.clips.iter().enumerate() {
+            for k in 0..=24 {
+                pose(&[Layer::new(c as u32, clip.duration * k as f32 / 24.0, 1.0)]);
+            }
         }
     };
-    pose(&[], &mut pts);
-    for (c, clip) in model.clips.iter().enumerate() {
-        for k in 0..=24 {
-            pose(&[Layer::new(c as u32, clip.duration * k as f32 / 24.0, 1.0)], &mut pts);
-        }
-    }
     let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
-    for p in &pts {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
-    if pts.is_empty() {
+    each_pose(&mut |pts| {
+        for p in pts {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+    });
+    if lo.x > hi.x {
         return (glam::Vec3::ZERO, 1.0);
     }
     let centre = (lo + hi) * 0.5;
-    let r = pts.iter().map(|p| (*p - centre).length()).fold(0.0, f32::max);
+    let mut r = 0f32;
+    each_pose(&mut |pts| r = pts.iter().map(|p| (*p - centre).length()).fold(r, f32::max));
     (centre, (r * 1.05).max(1e-4))
 }
 
@@ -372,7 +386,7 @@ impl GpuCharacter {
             lods: lods.levels.clone(),
             lod_sources: lods.sources.clone(),
             bounds: [bounds_centre.x, bounds_centre.y, bounds_centre.z, bounds_radius],
-            lod_radius: if model.props.is_empty() { bounds_radius } else { animated_bounds_of(model, false).1 },
+            lod_radius: lod_radius(model),
             materials: Vec::new(),
             bytes: 0,
         };
@@ -436,7 +450,7 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
             normal_scale: m.normal_scale,
             has_normal_map: m.normal_texture.is_some() as u32,
             prop_bit: m.prop.map_or(0, |b| b + 1),
-            _pad1: 0,
+            regions: m.regions as u32,
         };
         let mut uniform = Buffer::new(
             ctx,

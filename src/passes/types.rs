@@ -90,7 +90,42 @@ pub struct InstanceGpu {
     /// Which of the character's attached props this instance carries, one bit each
     /// (asset::props); the draw pass drops the others' triangles.
     pub props: u32,
+    /// Per texture region (skin, shirt, trousers, hair): the colour ratio the draw pass
+    /// multiplies the texel by, as half floats (r, g) and (b, 1) (crowd::variety).
+    pub regions: [u32; 8],
 }
+
+/// A non-negative f32 as IEEE half-float bits (round to nearest; tiny values flush to 0,
+/// large ones saturate at 65504).
+pub fn f16_bits(x: f32) -> u16 {
+    let x = x.clamp(0.0, 65504.0);
+    if x < 6.1035156e-5 {
+        return 0;
+    }
+    let b = x.to_bits();
+    let exp = ((b >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = b & 0x7f_ffff;
+    let mut h = ((exp as u32) << 10) | (mant >> 13);
+    // Round to nearest (ties up), carrying into the exponent.
+    if mant & 0x1000 != 0 {
+        h += 1;
+    }
+    h.min(0x7bff) as u16
+}
+
+/// Colour ratios packed as `InstanceGpu::regions` expects: per region, (r, g) and (b, 1)
+/// as two pairs of half floats (WGSL's unpack2x16float).
+pub fn pack_ratios(r: &[glam::Vec3; 4]) -> [u32; 8] {
+    let mut out = [0u32; 8];
+    for k in 0..4 {
+        out[2 * k] = f16_bits(r[k].x) as u32 | (f16_bits(r[k].y) as u32) << 16;
+        out[2 * k + 1] = f16_bits(r[k].z) as u32 | (f16_bits(1.0) as u32) << 16;
+    }
+    out
+}
+
+/// Every region unchanged.
+pub const NEUTRAL_REGIONS: [u32; 8] = [0x3c00_3c00; 8];
 
 /// `Instance::props` of an instance carrying every attached prop.
 pub const ALL_PROPS: u32 = u32::MAX;
@@ -125,6 +160,7 @@ impl InstanceGpu {
             normal_layers: normal,
             layer_count: n as u32,
             props: ALL_PROPS,
+            regions: NEUTRAL_REGIONS,
         }
     }
 
@@ -288,7 +324,8 @@ pub struct MaterialGpu {
     pub has_normal_map: u32,
     /// 0: not a prop; b + 1: the attached prop with bit b (asset::props).
     pub prop_bit: u32,
-    pub _pad1: u32,
+    /// 1: the base texture's alpha holds region codes (crowd::variety).
+    pub regions: u32,
 }
 
 pub use crate::anim::oct::{oct_decode, oct_encode};

@@ -1,7 +1,8 @@
 //! Comparison images of layered animation (issue 9): `layers` (full-body aim skating vs walk
 //! on the legs + aim on the upper body, with and without an additive lean), `additive` (an
-//! additive lean at weights 0, 0.5 and 1) and `props` (the built-in and CesiumMan carrying
-//! props at sockets).
+//! additive lean at weights 0, 0.5 and 1), `props` (the built-in and CesiumMan carrying
+//! props at sockets) and `variety` (16 agents without and with per-agent colours and
+//! heights).
 
 use super::grid::{self, Cell};
 use super::{Experiment, Variant};
@@ -247,4 +248,49 @@ pub fn props(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let rows = vec![vs.iter().map(cell).collect()];
     let image = grid::compose("props: sockets on the built-in and CesiumMan", &rows);
     Ok(Experiment { name: "props", image, diff: None, caption, variants: vs })
+}
+
+/// 4. The same 16 agents (idle, a grid) with variety off and on: the default scene's
+/// palettes and heights.
+pub fn variety(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
+    let m = crate::asset::load("builtin:humanoid")?;
+    let idle = clip(&m, "idle")?;
+    let scene = crate::crowd::default_scene();
+    let v = scene.crowds[0].variety.as_ref().map(|v| v.variety()).unwrap_or_default();
+    let aspect = w as f32 / h as f32;
+    let (base, view) = crate::jobs::render::grid_scene(&m, Some(idle as usize), 0.8, 16, aspect);
+    let mut vs = Vec::new();
+    for (label, on) in
+        [("variety off: 16 clones", false), ("variety on: the default scene's palettes and heights", true)]
+    {
+        let inst: Vec<InstanceGpu> = base
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let mut x = InstanceGpu { tint: WHITE, ..*b };
+                if on {
+                    let look = v.choose(m.region_colours.as_ref(), 1, i as u64);
+                    x.regions = crate::passes::types::pack_ratios(&look.ratios);
+                    let world = Mat4::from_cols_array_2d(&b.world) * Mat4::from_scale(Vec3::splat(look.height));
+                    x.world = world.to_cols_array_2d();
+                }
+                x
+            })
+            .collect();
+        let heights: Vec<f32> = inst.iter().map(|x| Mat4::from_cols_array_2d(&x.world).y_axis.length()).collect();
+        let (lo, hi) = heights.iter().fold((f32::MAX, f32::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        let (img, times) = shoot(ctx, &m, (w, h), &view, &inst)?;
+        vs.push(variant(label, img, &times, format!("heights {lo:.2}-{hi:.2}")));
+    }
+    let caption = "The same 16 built-in humanoids idling, without and with the default scene's [crowd.variety]: \
+                   each agent draws a skin, shirt, trousers and hair colour from the palettes and a height \
+                   scale from 0.92 to 1.08. The built-in's texture carries a region code in its alpha; the \
+                   draw pass reads it at the nearest texel and multiplies the texel by the agent's ratio for \
+                   that region (palette colour over the region's own colour, in linear light), so stripes \
+                   and grain keep their shading while the hue changes, and shoes, belt and eyes stay as \
+                   they are."
+        .to_string();
+    let rows = vec![vs.iter().map(cell).collect()];
+    let image = grid::compose("variety: off vs on", &rows);
+    Ok(Experiment { name: "variety", image, diff: None, caption, variants: vs })
 }

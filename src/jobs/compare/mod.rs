@@ -96,6 +96,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
             "props at sockets: the built-in with a rifle, hat, backpack, box and sword; CesiumMan with a sword and hat",
         run: layers::props,
     },
+    ExperimentDef {
+        name: "variety",
+        summary: "the same 16 agents with per-agent colours (skin, shirt, trousers, hair) and heights off and on",
+        run: layers::variety,
+    },
 ];
 
 /// One variant as rendered, before composition.
