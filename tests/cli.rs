@@ -489,3 +489,64 @@ fn render_scene_over_time_writes_numbered_pngs_and_a_gif() {
     );
     expect_error(&["render", scene.to_str().unwrap(), "--frames", "3"], &["--out DIR", "--gif"], &png);
 }
+
+#[test]
+fn scene_sockets_props_and_variety_are_checked_and_a_gltf_prop_runs() {
+    let d = scratch("scene-props");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let json = out.join("b.json");
+    let base =
+        "frames = 1\nwarmup = 0\nresolution = [64, 36]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n";
+    let cases = [
+        (
+            "sock.toml",
+            format!("{base}[crowd.sockets]\ngrip = {{ joint = \"claw.R\" }}\n"),
+            vec!["sock.toml:8", "crowd.sockets.grip", "unknown joint \"claw.R\""],
+        ),
+        (
+            "lance.toml",
+            format!("{base}[[crowd.props]]\nprop = \"builtin:lance\"\nsocket = \"hand.R\"\nprobability = 0.5\n"),
+            vec!["lance.toml:8", "crowd.props[0].prop", "no built-in prop 'lance'"],
+        ),
+        (
+            "tail.toml",
+            format!("{base}[[crowd.props]]\nprop = \"builtin:hat\"\nsocket = \"tail\"\nprobability = 0.5\n"),
+            vec!["tail.toml:9", "crowd.props[0].socket", "no socket or node 'tail'"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let scene = d.join(name);
+        std::fs::write(&scene, text).unwrap();
+        expect_error(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()], &needles, &json);
+    }
+    // Parse-time errors: a probability outside [0, 1], a colour that is not #rrggbb.
+    let bad = d.join("p.toml");
+    std::fs::write(
+        &bad,
+        format!("{base}[[crowd.props]]\nprop = \"builtin:hat\"\nsocket = \"head_top\"\nprobability = 2.0\n"),
+    )
+    .unwrap();
+    expect_error(
+        &["bench", bad.to_str().unwrap(), "--json", json.to_str().unwrap()],
+        &["p.toml:10", "outside [0, 1]"],
+        &json,
+    );
+    std::fs::write(&bad, format!("{base}[crowd.variety]\nshirt = [\"#12345g\"]\n")).unwrap();
+    expect_error(
+        &["bench", bad.to_str().unwrap(), "--json", json.to_str().unwrap()],
+        &["p.toml:8", "crowd.variety.shirt", "not a #rrggbb"],
+        &json,
+    );
+    // A glTF file as a prop (RiggedSimple, flattened at its rest pose) at a scene socket,
+    // with variety, runs.
+    let prop = common::asset("RiggedSimple/RiggedSimple.glb");
+    let scene = d.join("good.toml");
+    std::fs::write(
+        &scene,
+        format!("{base}[crowd.sockets]\ngrip = {{ joint = \"hand.R\", offset = [0.0, -0.08, 0.0], rotation_deg = [90.0, 0.0, 0.0] }}\n[[crowd.props]]\nprop = \"{prop}\"\nsocket = \"grip\"\nprobability = 1.0\n[crowd.variety]\nshirt = [\"#2040c0\"]\nheight = [0.9, 1.1]\n"),
+    )
+    .unwrap();
+    let o = horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -217,3 +217,48 @@ fn props_land_at_their_sockets() {
         assert!(hat_c[2] > hat_c[0] && hat_c[0] < 120.0, "instance {i}: the hat's centre shows {hat_c:?}, not felt");
     }
 }
+
+/// Variety recolours only its region: the built-in with its shirt ratio set to turn the red
+/// shirt blue; the chest's pixels turn blue, the trousers and the background do not change.
+#[test]
+fn variety_recolours_the_shirt_region_only() {
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let clip = model.find_clip("idle");
+    let (w, h) = (240, 360);
+    let aspect = w as f32 / h as f32;
+    let (mut instances, view) = grid_scene(&model, clip, 0.5, 1, aspect);
+    let consts = frame_constants(&view, aspect);
+    let reference = model.region_colours.expect("the built-in has texture regions");
+    let blue = horde::crowd::variety::parse_hex("#2040c0").unwrap();
+    let mut ratios = [Vec3::ONE; 4];
+    ratios[1] = blue / reference[1];
+    let ctx = common::context();
+    let shots: Vec<RgbaImage> = [false, true]
+        .iter()
+        .map(|&on| {
+            instances[0].tint = [1.0; 4];
+            if on {
+                instances[0].regions = horde::passes::types::pack_ratios(&ratios);
+            }
+            let mut r = Renderer::new(&ctx, &model, 1, w, h).expect("renderer");
+            r.frame(&consts, &instances, true).expect("frame");
+            r.image()
+        })
+        .collect();
+    common::finish(ctx);
+    let pose = horde::jobs::cpu_pose(&model, clip, 0.5, Mat4::IDENTITY);
+    let vp = Mat4::from_cols_array_2d(&consts.view_proj);
+    let at = |img: &RgbaImage, node: &str, up: f32| {
+        let n = model.skeleton.find(node).unwrap() as usize;
+        let p = pose.model[n].w_axis.truncate() + Vec3::new(0.0, up, 0.12);
+        let c = vp * p.extend(1.0);
+        let (x, y) = (((c.x / c.w) * 0.5 + 0.5) * w as f32, (0.5 - (c.y / c.w) * 0.5) * h as f32);
+        img.get_pixel(x as u32, y as u32).0
+    };
+    let (off, on) = (at(&shots[0], "chest", 0.0), at(&shots[1], "chest", 0.0));
+    assert!(off[0] > off[2] + 40, "the shirt starts red: {off:?}");
+    assert!(on[2] > on[0] + 40, "and turns blue: {on:?}");
+    let (l0, l1) = (at(&shots[0], "shin.L", 0.0), at(&shots[1], "shin.L", 0.0));
+    assert_eq!(l0, l1, "the trousers keep their colour");
+    assert_eq!(shots[0].get_pixel(2, 2), shots[1].get_pixel(2, 2), "the background too");
+}

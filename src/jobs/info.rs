@@ -62,6 +62,23 @@ pub fn describe(m: &Model) -> String {
             kinds.join(", ")
         );
     }
+    if !m.masks.is_empty() {
+        let names: Vec<String> = m
+            .masks
+            .iter()
+            .map(|k| format!("{} ({} nodes)", k.name, k.weights.iter().filter(|w| **w > 0.0).count()))
+            .collect();
+        let _ = writeln!(s, "masks: {}", names.join(", "));
+    }
+    if !m.additive.is_empty() {
+        let names: Vec<&str> = m.additive.iter().map(|a| a.name.as_str()).collect();
+        let _ = writeln!(s, "additive reference poses: {}", names.join(", "));
+    }
+    if !m.sockets.is_empty() {
+        let names: Vec<String> =
+            m.sockets.iter().map(|k| format!("{} (on {})", k.name, m.skeleton.nodes[k.node as usize].name)).collect();
+        let _ = writeln!(s, "sockets: {} (and every node name)", names.join(", "));
+    }
     let _ = writeln!(
         s,
         "meshes: {} primitives, {} vertices, {} triangles",
