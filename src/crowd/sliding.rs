@@ -42,7 +42,8 @@ struct FootTrack {
 
 /// Simulate `desc` on `terrain` for `frames` steps of `dt` seconds (seeded by `desc.seed`,
 /// else 0) and measure the feet named in `desc.feet` on `sample_agents` agents spread over
-/// the crowd, its agents playing `actions` as the crowd does.
+/// the crowd, its agents playing `actions` and with their heights ([crowd.variety]) as the
+/// crowd has them.
 pub fn measure_foot_sliding(
     model: &Model,
     desc: &CrowdDesc,
@@ -54,7 +55,12 @@ pub fn measure_foot_sliding(
 ) -> Result<FootSlideStats, ClipError> {
     let feet = foot_joints(model, desc)?;
     let space = BlendSpace::from_model(model, desc)?;
-    let mut crowd = Crowd::new(desc, terrain, space, desc.seed.unwrap_or(0)).with_actions(actions.to_vec());
+    let seed = desc.seed.unwrap_or(0);
+    let mut crowd = Crowd::new(desc, terrain, space, seed).with_actions(actions.to_vec());
+    // Heights change strides and playback rates: measure the crowd as it is drawn.
+    if let Some(v) = &desc.variety {
+        crowd = crowd.with_variety(&v.variety(), model.region_colours.as_ref(), seed);
+    }
     let n = sample_agents.clamp(1, crowd.len());
     let sample: Vec<usize> = (0..n).map(|k| k * crowd.len() / n).collect();
     let size = character_size(model, desc.scale);
