@@ -3,7 +3,10 @@
 //!
 //! Layers: [`asset`] (import, built-in character) and [`anim`] (the CPU oracle) know nothing of
 //! Vulkan; [`gpu`] knows nothing of animation; [`passes`] joins them, one file per GPU pass;
-//! [`frame`] orders the passes; [`jobs`] is what users run.
+//! [`frame`] orders the passes; [`crowd`] simulates agents (steering, blend space, actions,
+//! props, variety, IK); [`runtime`] brings a scene to life and hands each frame from the crowd
+//! to the renderer (what `bench`, `stress` and `render` of a scene drive); [`jobs`] is what
+//! users run.
 
 pub mod anim;
 pub mod asset;
@@ -15,5 +18,6 @@ pub mod gpu;
 pub mod host_memory;
 pub mod jobs;
 pub mod passes;
+pub mod runtime;
 
 pub use error::{Error, Result};

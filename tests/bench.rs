@@ -156,8 +156,8 @@ fn scene_that_does_not_fit_fails_before_allocating() {
 fn twenty_thousand_instances_fit_in_4_gib() {
     // The estimate the benchmark checks before allocating, at 1280x720 (issue 3, section 6).
     let mut scene = horde::crowd::default_scene();
-    horde::jobs::scene_run::set_total_instances(&mut scene, 20_000);
-    let run = horde::jobs::scene_run::SceneRun::new(scene).unwrap();
+    horde::runtime::set_total_instances(&mut scene, 20_000);
+    let run = horde::runtime::SceneRun::new(scene).unwrap();
     for opts in [horde::frame::CullOptions::default(), horde::frame::CullOptions::off()] {
         // Chunked as on lavapipe (maxStorageBufferRange 128 MiB).
         let m = horde::frame::estimate_memory(&run.characters(), 1280, 720, &opts, 128 << 20).unwrap();
@@ -277,7 +277,7 @@ fn skinning_compare_reports_lbs_dqs_and_hybrid_explicit() {
 fn explicit_bake_over_the_memory_budget_is_refused_before_allocating() {
     // A budget the skeletal run fits in and the explicit run does not: the refusal must come
     // from the bake, named, and nothing may be written.
-    use horde::jobs::scene_run::{load_scene, set_total_instances, SceneRun};
+    use horde::runtime::{load_scene, set_total_instances, SceneRun};
     let path = PathBuf::from(scene("small.toml"));
     let mut sc = load_scene(Some(&path)).unwrap();
     set_total_instances(&mut sc, 20);

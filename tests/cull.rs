@@ -6,9 +6,9 @@ mod common;
 
 use glam::{Mat4, Vec3};
 use horde::frame::{CullOptions, Renderer};
-use horde::jobs::scene_run::{set_total_instances, SceneRun};
 use horde::passes::cull::{cull_lod_cpu, select_lod, CullResult};
 use horde::passes::types::{FrameGpu, InstanceGpu};
+use horde::runtime::{set_total_instances, SceneRun};
 
 /// The GPU's decision per instance from the visible list: culled or visible at a LOD.
 fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {

@@ -150,8 +150,8 @@ pub fn resolve(text: &str, path: &Path, model: &mut Model) -> Result<Vec<Layer>,
                 )
             })?),
         };
-        if l.reference.is_some() && !l.additive {
-            let off = l.reference.as_ref().unwrap().span().start;
+        if let (Some(r), false) = (&l.reference, l.additive) {
+            let off = r.span().start;
             return Err(at(path, text, off, "layer.reference: only an additive layer has a reference pose"));
         }
         let additive = if l.additive {

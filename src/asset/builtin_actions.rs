@@ -134,8 +134,8 @@ fn flinch_pose(ph: f32) -> Pose {
 }
 
 /// A clip that does not loop: `keys` + 1 keys from phase 0 to 1 inclusive.
-fn clip_once(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose) -> Clip {
-    let mut c = clip_from(name, duration, keys, |ph| pose(ph));
+fn clip_once(name: &str, duration: f32, keys: usize, pose: impl Fn(f32) -> Pose + Copy) -> Clip {
+    let mut c = clip_from(name, duration, keys, pose);
     // clip_from repeats the first key at the end (a loop); overwrite it with phase 1.
     let last = pose(1.0);
     for ch in &mut c.channels {

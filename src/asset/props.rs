@@ -380,7 +380,7 @@ mod tests {
         for name in BUILTIN_PROPS {
             let p = builtin_prop(name).unwrap();
             let prim = &p.primitives[0];
-            assert!(prim.indices.len() >= 36 && prim.indices.len() % 3 == 0, "{name}");
+            assert!(prim.indices.len() >= 36 && prim.indices.len().is_multiple_of(3), "{name}");
             assert!(prim.indices.iter().all(|&i| (i as usize) < prim.positions.len()));
             assert_eq!(prim.tangents.len(), prim.positions.len(), "{name}: tangents");
             assert!(prim.uvs.iter().all(|uv| (0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y)));

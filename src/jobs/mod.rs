@@ -4,7 +4,6 @@
 pub mod bake_vertex_anim;
 pub mod bench;
 pub mod compare;
-pub mod cpu_path;
 pub mod devices;
 pub mod export;
 pub mod info;
@@ -12,7 +11,6 @@ pub mod plot;
 pub mod pose;
 pub mod render;
 pub mod render_scene;
-pub mod scene_run;
 pub mod stress;
 
 use crate::anim;

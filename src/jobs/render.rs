@@ -34,12 +34,7 @@ pub struct View {
     pub far: f32,
 }
 
-/// A small hash-based tint so a crowd is not one colour: ±12 % per channel, deterministic.
-pub fn tint(i: u32) -> [f32; 4] {
-    let h = i.wrapping_mul(0x9E37_79B9).rotate_left(13).wrapping_mul(0x85EB_CA6B);
-    let c = |s: u32| 0.88 + 0.24 * ((h >> s) & 0xff) as f32 / 255.0;
-    [c(0), c(8), c(16), 1.0]
-}
+pub use crate::runtime::tint;
 
 /// `n` instances on a square grid in the XZ plane, centred on the origin, `spacing` apart,
 /// all facing +Z. Returns world matrices.

@@ -3,10 +3,10 @@
 //! culling and LOD), so layered motion, LOD switches and foot sliding can be judged in
 //! motion.
 
-use super::scene_run::{load_scene, SceneRun};
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Error, Result};
 use crate::frame::Renderer;
+use crate::runtime::{load_scene, SceneRun};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 

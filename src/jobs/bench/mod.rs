@@ -6,8 +6,6 @@ mod report;
 
 pub use report::*;
 
-use super::cpu_path::{CpuCrowd, CpuInstance, CPU_STAGES};
-use super::scene_run::{load_scene, scene_label, set_total_instances, SceneRun};
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Result};
 use crate::frame::{
@@ -15,6 +13,8 @@ use crate::frame::{
 };
 use crate::gpu::Context;
 use crate::host_memory::RssSampler;
+use crate::runtime::cpu_path::{CpuCrowd, CpuInstance, CPU_STAGES};
+use crate::runtime::{load_scene, scene_label, set_total_instances, SceneRun};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;

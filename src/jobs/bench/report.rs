@@ -1,13 +1,13 @@
 //! What `horde bench` reports: the JSON schema (every struct here is serialised as is) and the
 //! printed table and sweep plot.
 
-use super::super::cpu_path::CPU_STAGES;
 use super::super::plot::{line_plot, Series};
 use super::BenchBackend;
 use crate::error::Result;
 use crate::frame::{MemoryUse, PASS_NAMES};
 use crate::gpu::{DeviceInfo, DeviceLimits};
 use crate::host_memory::HostMemoryReport;
+use crate::runtime::cpu_path::CPU_STAGES;
 use serde::Serialize;
 use std::collections::BTreeMap;
 

@@ -599,7 +599,7 @@ pub fn ccd(_ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
 /// placement, pelvis lowered), seen low from the side; the contact error of each is measured.
 pub fn ik(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     use crate::crowd::foot_ik::{foot_contact_errors, IkRig, IkSettings};
-    use crate::jobs::scene_run::SceneRun;
+    use crate::runtime::SceneRun;
     // Steep hills (slopes of 15-35 degrees under the feet), a small group standing still.
     let terrain_toml = "[terrain]\nsize = 80.0\nresolution = 160\nheight = 3.5\nhills = 14.0\nseed = 11\n";
     let desc: crate::crowd::scene::TerrainDesc = {

@@ -67,7 +67,7 @@ fn toes(m: &Model, layers: &[Layer], world: Mat4) -> [Vec3; 2] {
     [world.transform_point3(l), world.transform_point3(r)]
 }
 
-/// 1. Full-body aim while moving (the legs stand still: skating), walk on `lower` + aim on
+/// Full-body aim while moving (the legs stand still: skating), walk on `lower` + aim on
 /// `upper` and `head`, and the same plus an additive lean; each a strip of 5 frames over one
 /// stride, seen from the side, with the planted foot's sliding speed.
 pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
@@ -146,7 +146,7 @@ fn median_of(v: &Variant) -> f32 {
     v.figures.split_whitespace().find_map(|s| s.parse::<f32>().ok()).unwrap_or(0.0)
 }
 
-/// 2. An additive lean on the idle pose at weights 0, 0.5 and 1, and the base pose alone.
+/// An additive lean on the idle pose at weights 0, 0.5 and 1, and the base pose alone.
 pub fn additive(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let m = crate::asset::load("builtin:humanoid")?;
     let (idle, lean) = (clip(&m, "idle")?, clip(&m, "lean_left")?);
@@ -192,7 +192,7 @@ pub fn additive(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     Ok(Experiment { name: "additive", image, diff: None, caption, variants: vs })
 }
 
-/// 3. Props at sockets: the built-in aiming a rifle with a hat and backpack, the built-in
+/// Props at sockets: the built-in aiming a rifle with a hat and backpack, the built-in
 /// carrying a box with a sword in the other hand, and CesiumMan with a sword at a hand node
 /// and a hat at a socket defined by an offset from its neck.
 pub fn props(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
@@ -250,7 +250,7 @@ pub fn props(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     Ok(Experiment { name: "props", image, diff: None, caption, variants: vs })
 }
 
-/// 4. The same 16 agents (idle, a grid) with variety off and on: the default scene's
+/// The same 16 agents (idle, a grid) with variety off and on: the default scene's
 /// palettes and heights.
 pub fn variety(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let m = crate::asset::load("builtin:humanoid")?;

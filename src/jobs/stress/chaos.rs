@@ -6,7 +6,7 @@
 
 use super::verify::{verify, VerifyReport, VerifySettings};
 use super::Rng;
-use crate::jobs::scene_run::SceneRun;
+use crate::runtime::SceneRun;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

@@ -18,7 +18,7 @@ use super::median;
 use crate::frame::CullOptions;
 use crate::gpu::{Context, ContextOptions};
 use crate::host_memory::resident_bytes;
-use crate::jobs::scene_run::SceneRun;
+use crate::runtime::SceneRun;
 use serde::Serialize;
 use std::sync::Arc;
 use std::time::Instant;

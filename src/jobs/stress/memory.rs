@@ -13,7 +13,7 @@
 use super::super::bench::check_memory;
 use crate::frame::{lod_histogram, CullOptions, Renderer};
 use crate::gpu::GpuError;
-use crate::jobs::scene_run::{set_total_instances, SceneRun};
+use crate::runtime::{set_total_instances, SceneRun};
 use serde::Serialize;
 use std::sync::Arc;
 

@@ -24,10 +24,10 @@ pub use soak::{SoakReport, SoakSample};
 pub use threads::{ThreadsPoint, ThreadsReport};
 pub use verify::{Mismatch, VerifyReport};
 
-use super::scene_run::{load_scene, scene_label, SceneRun};
 use super::{parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, Result};
 use crate::gpu::{Context, ContextOptions};
+use crate::runtime::{load_scene, scene_label, SceneRun};
 use serde::Serialize;
 use std::path::PathBuf;
 

@@ -7,7 +7,7 @@
 use super::median;
 use crate::frame::{CullOptions, PASS_NAMES};
 use crate::jobs::plot::{line_plot, Series};
-use crate::jobs::scene_run::{set_total_instances, SceneRun};
+use crate::runtime::{set_total_instances, SceneRun};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;

@@ -14,7 +14,7 @@ use super::median;
 use crate::frame::CullOptions;
 use crate::host_memory::{resident_bytes, slope};
 use crate::jobs::plot::{line_plot, Series};
-use crate::jobs::scene_run::SceneRun;
+use crate::runtime::SceneRun;
 use serde::Serialize;
 use std::time::Instant;
 

@@ -10,7 +10,7 @@
 use super::median;
 use crate::error::{usage, write_png, Result};
 use crate::frame::CullOptions;
-use crate::jobs::scene_run::SceneRun;
+use crate::runtime::SceneRun;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

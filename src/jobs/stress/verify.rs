@@ -14,9 +14,9 @@ use super::Rng;
 use crate::anim::{self, ik::apply::apply_overrides};
 use crate::asset::{Model, Transform};
 use crate::frame::{CullOptions, Renderer};
-use crate::jobs::scene_run::SceneRun;
 use crate::passes::character::VertexSource;
 use crate::passes::types::{oct_decode, IkInstanceGpu, InstanceGpu, NO_IK};
+use crate::runtime::SceneRun;
 use glam::Mat4;
 use serde::Serialize;
 

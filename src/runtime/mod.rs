@@ -1,22 +1,33 @@
-//! A scene brought to life: its characters loaded, its terrain built, its crowds placed, and
-//! the per-frame hand-over from the CPU crowd update to the GPU instance lists.
+//! The runtime: a scene brought to life (its characters loaded, its terrain built, its crowds
+//! placed) and the per-frame hand-over from the CPU crowd update to the GPU instance lists,
+//! with its IK; and the CPU path beside it. `bench`, `stress` and `render` of a scene drive it.
+
+pub mod cpu_path;
+mod resolve;
+
+use resolve::{resolve_layers, resolve_props};
 
 use crate::anim::explicit::{Quantize, VertexAnim};
 use crate::anim::{Layer, MAX_LAYERS};
 use crate::asset::Model;
 use crate::bake::vertex_anim::VaOptions;
-use crate::crowd::actions::Action;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
 use crate::crowd::foot_ik::{solve_crowd, IkRig, IkSettings};
 use crate::crowd::scene::{auto_frame, Scene};
 use crate::crowd::terrain::Terrain;
 use crate::error::{usage, Result};
+
+/// A small hash-based tint so a crowd is not one colour: ±12 % per channel, deterministic.
+pub fn tint(i: u32) -> [f32; 4] {
+    let h = i.wrapping_mul(0x9E37_79B9).rotate_left(13).wrapping_mul(0x85EB_CA6B);
+    let c = |s: u32| 0.88 + 0.24 * ((h >> s) & 0xff) as f32 / 255.0;
+    [c(0), c(8), c(16), 1.0]
+}
 use crate::frame::{CharacterSpec, Explicit};
-use crate::jobs::cpu_path::CpuInstance;
-use crate::jobs::render::tint;
 use crate::passes::types::{FrameGpu, IkInstanceGpu, InstanceGpu};
 use bytemuck::Zeroable;
+use cpu_path::CpuInstance;
 use glam::{Mat4, Vec3};
 use std::path::Path;
 
@@ -39,112 +50,6 @@ pub fn vertex_anim_options(desc: &crate::crowd::scene::CrowdDesc) -> VaOptions {
             .collect(),
         skinning: desc.skinning.skeletal(),
     }
-}
-
-/// `file:line: crowd.KEY: msg` for a key recorded when the scene was parsed.
-fn scene_error(scene: &Scene, desc: &crate::crowd::CrowdDesc, key: &str, msg: String) -> crate::Error {
-    let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
-    let line = desc.key_lines.get(key).copied().unwrap_or(1);
-    // `actions#2.clip` is shown as `actions[2].clip`.
-    let shown: Vec<String> = key
-        .split('.')
-        .map(|p| match p.split_once('#') {
-            Some((n, k)) => format!("{n}[{k}]"),
-            None => p.to_string(),
-        })
-        .collect();
-    usage(format!("{file}:{line}: crowd.{}: {msg}", shown.join(".")))
-}
-
-/// A crowd's `[crowd.sockets]` (added to its character) and `[[crowd.props]]` (attached to
-/// it); returns each prop's choice for the agents.
-fn resolve_props(
-    scene: &Scene,
-    desc: &crate::crowd::CrowdDesc,
-    model: &mut crate::asset::Model,
-) -> Result<Vec<crate::crowd::props::PropChoice>> {
-    for (name, s) in &desc.sockets {
-        let key = format!("sockets.{name}");
-        let node = model.skeleton.find(&s.joint).ok_or_else(|| {
-            scene_error(scene, desc, &key, format!("unknown joint \"{}\" in {}", s.joint, model.source))
-        })?;
-        let socket = crate::asset::props::socket_at(name, node, s.offset.into(), s.rotation_deg.into());
-        model.sockets.retain(|x| x.name != *name);
-        model.sockets.push(socket);
-    }
-    model.prop_lods = desc.props_max_lod;
-    let mut out = Vec::new();
-    for (k, p) in desc.props.iter().enumerate() {
-        let mesh = crate::asset::props::load_prop(&p.prop)
-            .map_err(|e| scene_error(scene, desc, &format!("props#{k}.prop"), e.to_string()))?;
-        let bit = model.attach(&mesh, &p.socket).map_err(|e| {
-            let msg = e.to_string();
-            let msg = msg.split_once(": ").map_or(msg.clone(), |(_, m)| m.to_string());
-            scene_error(scene, desc, &format!("props#{k}.socket"), msg)
-        })?;
-        let joint = model.skeleton.nodes[model.props[bit as usize].node as usize].parent.unwrap_or(0);
-        out.push(crate::crowd::props::PropChoice { bit, joint, probability: p.probability });
-    }
-    Ok(out)
-}
-
-/// A crowd's `[crowd.masks]` (added to its character's masks) and `[[crowd.actions]]`,
-/// checked against the character: an unknown joint, clip or mask is a `file:line` error.
-fn resolve_layers(
-    scene: &Scene,
-    desc: &crate::crowd::CrowdDesc,
-    model: &mut crate::asset::Model,
-) -> Result<Vec<Action>> {
-    let at = |key: &str, msg: String| scene_error(scene, desc, key, msg);
-    for (name, def) in &desc.masks {
-        let key = format!("masks.{name}");
-        let mask = def.resolve(&model.skeleton, name).map_err(|e| at(&key, format!("{e} in {}", model.source)))?;
-        match model.mask_index(name) {
-            Some(k) => model.masks[k as usize] = mask,
-            None if model.masks.len() >= crate::asset::MAX_MASKS => {
-                return Err(at(&key, format!("more than {} masks", crate::asset::MAX_MASKS)))
-            }
-            None => model.masks.push(mask),
-        }
-    }
-    let mut out = Vec::new();
-    for (k, a) in desc.actions.iter().enumerate() {
-        let clip = model.find_clip(&a.clip).ok_or_else(|| {
-            let names: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
-            at(
-                &format!("actions#{k}.clip"),
-                format!("no clip '{}' in {} (clips: {})", a.clip, model.source, names.join(", ")),
-            )
-        })?;
-        let mask = match a.mask.as_str() {
-            "" => None,
-            m => Some(model.mask_index(m).ok_or_else(|| {
-                let names: Vec<&str> = model.masks.iter().map(|m| m.name.as_str()).collect();
-                let have =
-                    if names.is_empty() { "none; define it in [crowd.masks]".to_string() } else { names.join(", ") };
-                at(&format!("actions#{k}.mask"), format!("no mask '{m}' for {} (masks: {have})", model.source))
-            })?),
-        };
-        let mut props = 0;
-        for name in &a.props {
-            for p in &model.props {
-                if p.source == *name || p.source.ends_with(name.as_str()) {
-                    props |= 1 << p.bit;
-                }
-            }
-        }
-        out.push(Action {
-            props,
-            clip: clip as u32,
-            clip_duration: model.clips[clip].duration,
-            mask,
-            probability: a.probability,
-            duration: a.duration,
-            blend_in: a.blend_in,
-            blend_out: a.blend_out,
-        });
-    }
-    Ok(out)
 }
 
 /// Load a scene file, or the built-in default scene.
