@@ -408,14 +408,29 @@ fn pose_layers_file_gpu_equals_cpu_and_bad_layers_are_one_line_errors() {
     );
 }
 
-#[test]
-fn scene_masks_and_actions_are_checked_against_the_character() {
-    let d = scratch("scene-actions");
+/// A tiny one-crowd scene of 4 built-ins, one frame, to which tests append tables.
+const TINY_SCENE: &str =
+    "frames = 1\nwarmup = 0\nresolution = [64, 36]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n";
+
+/// For each (file name, scene text, needles): `bench` of that scene (written in `d`) fails
+/// with a one-line error containing every needle and writes no report. Returns the report
+/// path for further runs.
+fn expect_scene_errors(d: &Path, cases: &[(&str, String, Vec<&str>)]) -> PathBuf {
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     let json = out.join("b.json");
-    let base =
-        "frames = 1\nwarmup = 0\nresolution = [64, 36]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n";
+    for (name, text, needles) in cases {
+        let scene = d.join(name);
+        std::fs::write(&scene, text).unwrap();
+        expect_error(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()], needles, &json);
+    }
+    json
+}
+
+#[test]
+fn scene_masks_and_actions_are_checked_against_the_character() {
+    let d = scratch("scene-actions");
+    let base = TINY_SCENE;
     let cases = [
         (
             "mask.toml",
@@ -433,11 +448,7 @@ fn scene_masks_and_actions_are_checked_against_the_character() {
             vec!["amask.toml:9", "crowd.actions[0].mask", "no mask 'torso'"],
         ),
     ];
-    for (name, text, needles) in cases {
-        let scene = d.join(name);
-        std::fs::write(&scene, text).unwrap();
-        expect_error(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()], &needles, &json);
-    }
+    let json = expect_scene_errors(&d, &cases);
     // A good one runs, its agents' actions included.
     let scene = d.join("good.toml");
     std::fs::write(&scene, format!("{base}[crowd.masks]\narms = {{ include = [\"shoulder.L\", \"shoulder.R\"] }}\n[[crowd.actions]]\nclip = \"wave\"\nmask = \"arms\"\nprobability = 1.0\n")).unwrap();
@@ -493,11 +504,7 @@ fn render_scene_over_time_writes_numbered_pngs_and_a_gif() {
 #[test]
 fn scene_sockets_props_and_variety_are_checked_and_a_gltf_prop_runs() {
     let d = scratch("scene-props");
-    let out = d.join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    let json = out.join("b.json");
-    let base =
-        "frames = 1\nwarmup = 0\nresolution = [64, 36]\n[[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 4\n";
+    let base = TINY_SCENE;
     let cases = [
         (
             "sock.toml",
@@ -515,11 +522,7 @@ fn scene_sockets_props_and_variety_are_checked_and_a_gltf_prop_runs() {
             vec!["tail.toml:9", "crowd.props[0].socket", "no socket or node 'tail'"],
         ),
     ];
-    for (name, text, needles) in cases {
-        let scene = d.join(name);
-        std::fs::write(&scene, text).unwrap();
-        expect_error(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()], &needles, &json);
-    }
+    let json = expect_scene_errors(&d, &cases);
     // Parse-time errors: a probability outside [0, 1], a colour that is not #rrggbb.
     let bad = d.join("p.toml");
     std::fs::write(

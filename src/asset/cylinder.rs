@@ -118,29 +118,15 @@ pub fn twist_cylinder() -> Model {
             values,
         }],
     };
-    let model = Model {
-        source: "twist cylinder".into(),
-        skeleton,
-        clips: vec![clip],
-        primitives: vec![p],
-        materials: vec![Material {
-            name: "cylinder".into(),
-            base_color: Vec4::new(0.75, 0.72, 0.68, 1.0),
-            base_color_texture: None,
-            normal_texture: None,
-            normal_scale: 1.0,
-            prop: None,
-            regions: false,
-        }],
-        lods: Vec::new(),
-        textures: Vec::new(),
-        masks: Vec::new(),
-        additive: Vec::new(),
-        sockets: Vec::new(),
-        props: Vec::new(),
-        prop_lods: 3,
-        region_colours: None,
+    let material = Material {
+        name: "cylinder".into(),
+        base_color: Vec4::new(0.75, 0.72, 0.68, 1.0),
+        base_color_texture: None,
+        normal_texture: None,
+        ..Material::default()
     };
+    let model =
+        Model::new("twist cylinder".into(), skeleton, vec![clip], vec![p], vec![material], Vec::new(), Vec::new());
     debug_assert!(model.validate().is_ok());
     model
 }

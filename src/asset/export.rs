@@ -557,21 +557,7 @@ mod tests {
         };
         let clip = step_and_spline_clip();
         let mat = Material { normal_texture: None, ..Default::default() };
-        Model {
-            source: "test".into(),
-            skeleton,
-            clips: vec![clip],
-            primitives: vec![prim],
-            materials: vec![mat],
-            masks: Vec::new(),
-            additive: Vec::new(),
-            sockets: Vec::new(),
-            props: Vec::new(),
-            prop_lods: 3,
-            region_colours: None,
-            textures: vec![],
-            lods: Vec::new(),
-        }
+        Model::new("test".into(), skeleton, vec![clip], vec![prim], vec![mat], vec![], Vec::new())
     }
 
     #[test]

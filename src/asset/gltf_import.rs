@@ -164,21 +164,7 @@ impl<'a> Ctx<'a> {
         let clips = self.doc.animations().map(|a| self.clip(&a, &map)).collect::<Result<_>>()?;
         let skeleton = Skeleton { nodes, skins: setup.skins, palette: setup.palette };
         let source = self.path.display().to_string();
-        Ok(Model {
-            source,
-            skeleton,
-            clips,
-            primitives,
-            materials,
-            textures,
-            lods,
-            masks: Vec::new(),
-            additive: Vec::new(),
-            sockets: Vec::new(),
-            props: Vec::new(),
-            prop_lods: 3,
-            region_colours: None,
-        })
+        Ok(Model::new(source, skeleton, clips, primitives, materials, textures, lods))
     }
 
     /// All nodes of the scene, depth-first pre-order (parent before child), and the map from

@@ -361,6 +361,34 @@ pub const MAX_MASKS: usize = 256;
 pub const MAX_ADDITIVE_POSES: usize = 256;
 
 impl Model {
+    /// A model of these parts, with no masks, additive poses, sockets, props or texture
+    /// regions (what a file brings; scenes and the built-in add the rest).
+    pub fn new(
+        source: String,
+        skeleton: Skeleton,
+        clips: Vec<Clip>,
+        primitives: Vec<Primitive>,
+        materials: Vec<Material>,
+        textures: Vec<Texture>,
+        lods: Vec<Vec<Primitive>>,
+    ) -> Model {
+        Model {
+            source,
+            skeleton,
+            clips,
+            primitives,
+            materials,
+            lods,
+            textures,
+            masks: Vec::new(),
+            additive: Vec::new(),
+            sockets: Vec::new(),
+            props: Vec::new(),
+            prop_lods: 3,
+            region_colours: None,
+        }
+    }
+
     /// The index of the mask named `name`.
     pub fn mask_index(&self, name: &str) -> Option<u16> {
         self.masks.iter().position(|m| m.name == name).map(|i| i as u16)

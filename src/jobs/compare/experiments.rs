@@ -31,7 +31,7 @@ fn clip(model: &Model, name: &str) -> Result<u32> {
 }
 
 /// Render one variant: a fresh renderer, a warm-up frame, then the measured frame.
-fn shoot(
+pub(super) fn shoot(
     ctx: &Arc<Context>,
     model: &Model,
     (w, h): (u32, u32),
