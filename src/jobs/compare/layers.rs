@@ -10,7 +10,7 @@ use crate::anim::Layer;
 use crate::asset::props::{builtin_prop, socket_at};
 use crate::asset::Model;
 use crate::error::{usage, Result};
-use crate::frame::{FrameTimes, Renderer};
+use crate::frame::FrameTimes;
 use crate::gpu::Context;
 use crate::jobs::render::{frame_box, frame_constants, View};
 use crate::passes::types::InstanceGpu;
@@ -35,12 +35,8 @@ fn shoot(
     view: &View,
     inst: &[InstanceGpu],
 ) -> Result<(RgbaImage, FrameTimes)> {
-    let aspect = w as f32 / h as f32;
-    let f = frame_constants(view, aspect);
-    let mut r = Renderer::new(ctx, m, inst.len() as u32, w, h)?;
-    r.frame(&f, inst, true)?;
-    let t = r.frame(&f, inst, true)?;
-    Ok((r.image(), t))
+    let f = frame_constants(view, w as f32 / h as f32);
+    super::experiments::shoot(ctx, m, (w, h), &f, inst, None)
 }
 
 fn variant(label: &str, image: RgbaImage, t: &FrameTimes, figures: String) -> Variant {
