@@ -28,9 +28,12 @@ mod motion;
 #[cfg(test)]
 #[path = "builtin_tests.rs"]
 mod tests;
+#[path = "builtin_texture.rs"]
+mod texture;
 
 pub use actions::{ACTION_CLIPS, ADDITIVE_CLIPS, MASKS};
 use motion::{gait_clip, idle_clip, BALL, RUN, WALK};
+use texture::{region_colours, texture};
 
 pub const NAMES: &[&str] = &["humanoid", "humanoid-high"];
 /// Names of the built-in's locomotion clips, the first three clips; [`ACTION_CLIPS`] and
@@ -628,114 +631,4 @@ fn mesh(smooth: bool) -> Primitive {
         prim.attributes.splice(5..5, ["JOINTS_1", "WEIGHTS_1"].map(String::from));
     }
     prim
-}
-
-// ---------------------------------------------------------------------------------------------
-// Texture: 256x256 RGBA8, each piece's atlas rectangle painted by its clothing region.
-// ---------------------------------------------------------------------------------------------
-
-const TEX: u32 = 256;
-const SKIN: [u8; 3] = [224, 172, 138];
-const SHIRT: [u8; 3] = [178, 52, 48];
-const TROUSERS: [u8; 3] = [52, 62, 92];
-const SHOE: [u8; 3] = [70, 44, 30];
-const HAIR: [u8; 3] = [58, 38, 24];
-
-/// Small deterministic per-texel noise in [-1, 1] (integer hash), for fabric grain.
-fn hash(x: u32, y: u32) -> f32 {
-    let mut h = x.wrapping_mul(0x9E37_79B1) ^ y.wrapping_mul(0x85EB_CA77);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x2C1B_3C6D);
-    h ^= h >> 13;
-    (h & 0xFFFF) as f32 / 32767.5 - 1.0
-}
-
-fn shade(c: [u8; 3], k: f32) -> [u8; 3] {
-    c.map(|v| (v as f32 * k).clamp(0.0, 255.0) as u8)
-}
-
-/// Colour of a piece at its local (u around, v along the axis from the start pole), both [0, 1].
-fn paint(kind: Paint, u: f32, v: f32) -> [u8; 3] {
-    match kind {
-        Paint::Torso if v < 0.27 => TROUSERS,
-        Paint::Torso if v < 0.31 => [40, 28, 20],
-        Paint::Torso => shade(SHIRT, if (v * 40.0).fract() < 0.25 { 0.8 } else { 1.0 }),
-        Paint::Arm if v < 0.42 => shade(SHIRT, if (v * 40.0).fract() < 0.25 { 0.8 } else { 1.0 }),
-        Paint::Neck | Paint::Hand | Paint::Arm => SKIN,
-        Paint::Head => head_paint(u, v),
-        Paint::Leg => shade(TROUSERS, if (u * 24.0).fract() < 0.5 { 1.0 } else { 0.92 }),
-        // The sole is the bottom quarter of the cross-section (angle 3/4 turn, -e2 = down).
-        Paint::Foot if (u - 0.75).abs() < 0.15 => [30, 26, 24],
-        Paint::Foot => SHOE,
-    }
-}
-
-/// The region code (crowd::variety) of a painted texel: 0 none, 64 skin, 128 shirt, 191
-/// trousers, 255 hair, mirroring [`paint`].
-fn region(kind: Paint, u: f32, v: f32) -> u8 {
-    const SKIN_R: u8 = 64;
-    const SHIRT_R: u8 = 128;
-    const TROUSERS_R: u8 = 191;
-    const HAIR_R: u8 = 255;
-    match kind {
-        Paint::Torso if v < 0.27 => TROUSERS_R,
-        Paint::Torso if v < 0.31 => 0,
-        Paint::Torso => SHIRT_R,
-        Paint::Arm if v < 0.42 => SHIRT_R,
-        Paint::Neck | Paint::Hand | Paint::Arm => SKIN_R,
-        Paint::Head if is_hair(u, v) => HAIR_R,
-        Paint::Head => SKIN_R,
-        Paint::Leg => TROUSERS_R,
-        Paint::Foot => 0,
-    }
-}
-
-fn is_hair(u: f32, v: f32) -> bool {
-    v > 0.72 || ((u - 0.5).abs() > 0.32 && v > 0.38)
-}
-
-/// Linear reference colours of the regions (skin, shirt, trousers, hair).
-fn region_colours() -> [Vec3; 4] {
-    let f = |x: u8| {
-        let x = x as f32 / 255.0;
-        if x <= 0.04045 {
-            x / 12.92
-        } else {
-            ((x + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let lin = |c: [u8; 3]| Vec3::new(f(c[0]), f(c[1]), f(c[2]));
-    [lin(SKIN), lin(SHIRT), lin(TROUSERS), lin(HAIR)]
-}
-
-/// Head: face at u = 0.5 (+Z), hair on top and at the back, two eyes.
-fn head_paint(u: f32, v: f32) -> [u8; 3] {
-    if is_hair(u, v) {
-        return HAIR;
-    }
-    let eye = ((u - 0.5).abs() - 0.055).abs() < 0.025 && (v - 0.56).abs() < 0.03;
-    if eye {
-        [30, 30, 40]
-    } else {
-        SKIN
-    }
-}
-
-fn texture() -> Texture {
-    let mut rgba = vec![128u8; (TEX * TEX * 4) as usize];
-    let px = |f: f32| (f * TEX as f32).round() as i32;
-    for p in pieces() {
-        let [u0, v0, u1, v1] = p.rect;
-        // Paint 2 texels past the rectangle (clamped) so filtering at its border stays inside.
-        for y in (px(v0) - 2).max(0)..(px(v1) + 2).min(TEX as i32) {
-            for x in (px(u0) - 2).max(0)..(px(u1) + 2).min(TEX as i32) {
-                let u = (((x as f32 + 0.5) / TEX as f32 - u0) / (u1 - u0)).clamp(0.0, 1.0);
-                let v = (((y as f32 + 0.5) / TEX as f32 - v0) / (v1 - v0)).clamp(0.0, 1.0);
-                let c = shade(paint(p.paint, u, v), 1.0 + 0.04 * hash(x as u32, y as u32));
-                let o = ((y as u32 * TEX + x as u32) * 4) as usize;
-                rgba[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], region(p.paint, u, v)]);
-            }
-        }
-    }
-    Texture { name: "humanoid_base_color".into(), width: TEX, height: TEX, rgba }
 }

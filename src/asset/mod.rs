@@ -337,6 +337,12 @@ pub struct Model {
     pub region_colours: Option<[Vec3; 4]>,
 }
 
+/// An sRGB-encoded colour (components 0 to 1) in linear light.
+pub fn srgb_to_linear(c: Vec3) -> Vec3 {
+    let f = |x: f32| if x <= 0.04045 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) };
+    Vec3::new(f(c.x), f(c.y), f(c.z))
+}
+
 /// A layer mask: a weight in [0, 1] per skeleton node (anim::mask builds them from subtrees).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mask {

@@ -17,6 +17,7 @@ mod tests;
 #[path = "scene_validate.rs"]
 mod validation;
 
+pub use positions::shown_key;
 use positions::{locate, syntax_error, Invalid, Table};
 use validation::validate;
 

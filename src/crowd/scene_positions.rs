@@ -56,6 +56,18 @@ pub(super) fn syntax_error(text: &str, path: &Path, e: &toml::de::Error) -> Scen
     SceneError::At { path: path.to_path_buf(), line, col: Some(col), msg }
 }
 
+/// A key path as errors show it: `actions#2.clip` (the 3rd `[[crowd.actions]]`) is shown as
+/// `actions[2].clip`.
+pub fn shown_key(key: &str) -> String {
+    key.split('.')
+        .map(|p| match p.split_once('#') {
+            Some((n, k)) => format!("{n}[{k}]"),
+            None => p.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
 /// Which table a validation error is about.
 #[derive(Clone, Debug, PartialEq)]
 pub(super) enum Table {
@@ -75,15 +87,7 @@ pub(super) fn locate(text: &str, table: &Table, key: &str) -> (usize, String) {
         Table::Named(t) => format!("{t}.{key}"),
         Table::Crowd(_) => format!("crowd.{key}"),
     };
-    // `actions#2.clip` is shown as `actions[2].clip`.
-    let shown: String = shown
-        .split('.')
-        .map(|p| match p.split_once('#') {
-            Some((n, k)) => format!("{n}[{k}]"),
-            None => p.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join(".");
+    let shown = shown_key(&shown);
     let Some((start, end)) = section else {
         return (1, shown);
     };

@@ -37,11 +37,7 @@ impl Default for Look {
     }
 }
 
-/// sRGB (0..1) to linear.
-pub fn srgb_to_linear(c: Vec3) -> Vec3 {
-    let f = |x: f32| if x <= 0.04045 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) };
-    Vec3::new(f(c.x), f(c.y), f(c.z))
-}
+pub use crate::asset::srgb_to_linear;
 
 /// `#rrggbb` to linear RGB.
 pub fn parse_hex(s: &str) -> Option<Vec3> {

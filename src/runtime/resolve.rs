@@ -9,15 +9,7 @@ use crate::error::{usage, Result};
 fn scene_error(scene: &Scene, desc: &crate::crowd::CrowdDesc, key: &str, msg: String) -> crate::Error {
     let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
     let line = desc.key_lines.get(key).copied().unwrap_or(1);
-    // `actions#2.clip` is shown as `actions[2].clip`.
-    let shown: Vec<String> = key
-        .split('.')
-        .map(|p| match p.split_once('#') {
-            Some((n, k)) => format!("{n}[{k}]"),
-            None => p.to_string(),
-        })
-        .collect();
-    usage(format!("{file}:{line}: crowd.{}: {msg}", shown.join(".")))
+    usage(format!("{file}:{line}: crowd.{}: {msg}", crate::crowd::scene::shown_key(key)))
 }
 
 /// A crowd's `[crowd.sockets]` (added to its character) and `[[crowd.props]]` (attached to

@@ -81,7 +81,7 @@ fn variant(label: &str, img: RgbaImage, tris: u64, t: &FrameTimes) -> Variant {
     }
 }
 
-fn cell(v: &Variant) -> Cell {
+pub(super) fn cell(v: &Variant) -> Cell {
     Cell { image: v.image.clone(), label: v.label.clone(), figures: v.figures.clone() }
 }
 

@@ -4,6 +4,7 @@
 //! props at sockets) and `variety` (16 agents without and with per-agent colours and
 //! heights).
 
+use super::experiments::cell;
 use super::grid::{self, Cell};
 use super::{Experiment, Variant};
 use crate::anim::Layer;
@@ -49,10 +50,6 @@ fn variant(label: &str, image: RgbaImage, t: &FrameTimes, figures: String) -> Va
         frame_ms: Some(t.pass_ms.iter().sum()),
         figures,
     }
-}
-
-fn cell(v: &Variant) -> Cell {
-    Cell { image: v.image.clone(), label: v.label.clone(), figures: v.figures.clone() }
 }
 
 /// World-space toe positions of `layers` at `world` (oracle).
@@ -102,7 +99,7 @@ pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let d = (view.eye - view.target).length();
     view.eye = c + Vec3::new(1.0, 0.25, 0.15).normalize() * d;
     view.target = c;
-    let mut vs = Vec::new();
+    let (mut vs, mut medians) = (Vec::new(), Vec::new());
     for (k, label) in labels.iter().enumerate() {
         let ts: Vec<f32> = (0..frames).map(|f| period * f as f32 / (frames - 1) as f32).collect();
         let inst: Vec<InstanceGpu> =
@@ -119,6 +116,7 @@ pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         }
         slide.sort_by(f32::total_cmp);
         let median = slide[slide.len() / 2];
+        medians.push(median);
         let (img, times) = shoot(ctx, &m, (w, h), &view, &inst)?;
         vs.push(variant(label, img, &times, format!("planted foot slides {median:.2} m/s (median, at {speed} m/s)")));
     }
@@ -129,17 +127,11 @@ pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
          and aim on `upper` and `head` (Quake 3's legs/torso split): the legs step and the planted foot \
          stays put ({:.2} m/s) while the arms hold the aim. Bottom: the same with the additive `lean_left` \
          at weight 0.7 on top, bending the spine sideways without touching the legs.",
-        median_of(&vs[0]),
-        median_of(&vs[1])
+        medians[0], medians[1]
     );
     let rows: Vec<Vec<Cell>> = vs.iter().map(|v| vec![cell(v)]).collect();
     let image = grid::compose("layers: full-body vs masked upper body vs + additive", &rows);
     Ok(Experiment { name: "layers", image, diff: None, caption, variants: vs })
-}
-
-/// The median sliding figure parsed back from a variant's caption line.
-fn median_of(v: &Variant) -> f32 {
-    v.figures.split_whitespace().find_map(|s| s.parse::<f32>().ok()).unwrap_or(0.0)
 }
 
 /// An additive lean on the idle pose at weights 0, 0.5 and 1, and the base pose alone.
