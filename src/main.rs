@@ -276,6 +276,9 @@ enum Cmd {
         /// Test hook: overwrite one palette word on the GPU after FK, so verify must fail.
         #[arg(long, hide = true)]
         test_corrupt_palette: bool,
+        /// Test hook: leak this many KiB of touched host memory every frame, so soak must fail.
+        #[arg(long, hide = true, default_value_t = 0)]
+        test_leak_kib: u32,
         /// threads-child (internal): where to write the image, poses and times.
         #[arg(long, hide = true)]
         child_dir: Option<PathBuf>,
@@ -401,6 +404,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             lod_px,
             no_validate,
             test_corrupt_palette,
+            test_leak_kib,
             child_dir,
         } => {
             let passed = jobs::stress::run(&StressArgs {
@@ -420,6 +424,7 @@ fn run(cli: Cli) -> horde::Result<()> {
                 lod_px: fixed::<3, f32>("--lod-px", lod_px)?,
                 validate: !no_validate,
                 corrupt_palette: test_corrupt_palette,
+                leak_kib: test_leak_kib,
                 child_dir,
                 gpu,
             })?;

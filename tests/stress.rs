@@ -102,6 +102,18 @@ fn soak_of_a_few_seconds_passes_with_flat_memory() {
 }
 
 #[test]
+fn soak_fails_on_a_host_leak() {
+    // 64 KiB a frame, written so it is resident, never freed: 16 times the bound.
+    let (o, r) = stress(&["soak", &small(), "--seconds", "6", "--size", "160x90", "--test-leak-kib", "64"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    let last = out.lines().last().unwrap();
+    assert!(last.starts_with("FAIL: ") && last.contains("host memory grows"), "{last}");
+    let g = r["soak"]["second_half_new_high_bytes_per_frame"].as_f64().unwrap();
+    assert!(g > 32.0 * 1024.0 && g < 96.0 * 1024.0, "measured {g} bytes/frame for a 64 KiB leak");
+}
+
+#[test]
 fn stress_rejects_bad_arguments_in_one_line() {
     let (o, _) = stress(&["soak", &small(), "--seconds", "0"]);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -70,6 +70,8 @@ pub struct StressArgs {
     pub validate: bool,
     /// Test hook: corrupt one palette word on the GPU (verify must fail).
     pub corrupt_palette: bool,
+    /// Test hook: soak leaks this many KiB of touched host memory a frame (soak must fail).
+    pub leak_kib: u32,
     /// threads-child: where to write the image, poses and times.
     pub child_dir: Option<PathBuf>,
     pub gpu: GpuArgs,
@@ -191,7 +193,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         }
         StressMode::Soak => {
             let pb = progress_bar(seconds.ceil() as u64, "soak");
-            let r = soak::soak(&ctx, &mut run, cull, w, h, seconds, &|s, msg| {
+            let r = soak::soak(&ctx, &mut run, cull, w, h, seconds, a.leak_kib, &|s, msg| {
                 pb.set_position(s as u64);
                 pb.set_message(msg);
             });

@@ -2,14 +2,17 @@
 //! the device memory gpu-allocator holds, the Vulkan objects horde holds, and the frame times
 //! are recorded. Memory must not grow.
 //!
-//! The host criterion is growth to new highs: the largest RSS of the second half minus the
-//! largest of the first half, per frame of the second half, at most 4 KiB (the leak test's
-//! bound, tests/host_memory.rs). A leak keeps setting new highs; a process that has settled
-//! moves within a band (lavapipe's binning memory and malloc's arenas rise and fall by tens of
-//! MiB with what is on screen), which a least-squares slope over a few minutes can mistake for
-//! growth. The slope is reported too. Device memory must not change at all after the first
-//! frame (horde allocates everything up front), and nothing may be left at shutdown.
-
+//! The host criterion is sustained growth to new highs. The second half is cut in two quarters;
+//! in each, the largest RSS minus the largest of everything before it, per frame of that
+//! quarter; the smaller of the two is the rate judged, at most 4 KiB a frame (the leak test's
+//! bound, tests/host_memory.rs). A leak keeps setting new highs, in both quarters; a process
+//! that has settled moves within a band and reaches its ceiling once. lavapipe's queue thread
+//! allocates and frees 5-8 MiB of small blocks every frame (heaptrack, small scene), and the
+//! first time that churn lands on untouched pages RSS steps up by ~4 MiB, once, a few hundred
+//! frames in; a six-second soak on a slow machine used to see that step in its second half and
+//! fail with nothing leaking. A least-squares slope can mistake the same band for growth; it is
+//! reported for information. Device memory must not change at all after the first frame (horde
+//! allocates everything up front), and nothing may be left at shutdown.
 use super::median;
 use crate::frame::CullOptions;
 use crate::host_memory::{resident_bytes, slope};
@@ -39,7 +42,8 @@ pub struct SoakReport {
     pub seconds: f64,
     pub frames: u64,
     pub samples: Vec<SoakSample>,
-    /// Max RSS of the second half minus max RSS of the first, per second-half frame.
+    /// Sustained growth to new highs, bytes per frame: for each quarter of the second half, its
+    /// largest RSS minus the largest before it, per frame of that quarter; the smaller of the two.
     pub second_half_new_high_bytes_per_frame: f64,
     /// Least-squares slope of RSS against frames over the second half (information only).
     pub second_half_slope_bytes_per_frame: f64,
@@ -64,10 +68,14 @@ pub fn judge(rep: &mut SoakReport) {
         return;
     }
     let half = s.len() / 2;
-    let (first, second) = (&s[..half], &s[half..]);
+    let second = &s[half..];
     let max = |v: &[SoakSample]| v.iter().map(|x| x.host_rss_bytes).max().unwrap_or(0) as f64;
+    // The frames a span of samples covers: from the sample before it to its last.
+    let frames_to = |from: usize, to: usize| (s[to - 1].frames - s[from - 1].frames).max(1) as f64;
+    let quarter = half + (s.len() - half) / 2;
+    let rate = |from: usize, to: usize| (max(&s[from..to]) - max(&s[..from])).max(0.0) / frames_to(from, to);
+    rep.second_half_new_high_bytes_per_frame = rate(half, quarter).min(rate(quarter, s.len()));
     let frames = (second.last().unwrap().frames - second[0].frames).max(1) as f64;
-    rep.second_half_new_high_bytes_per_frame = (max(second) - max(first)).max(0.0) / frames;
     let per_frame: Vec<u64> = second.iter().map(|x| x.host_rss_bytes).collect();
     let frames_per_sample = frames / (second.len() - 1).max(1) as f64;
     rep.second_half_slope_bytes_per_frame = slope(&per_frame) / frames_per_sample.max(1e-9);
@@ -93,6 +101,7 @@ pub fn soak(
     w: u32,
     h: u32,
     seconds: f64,
+    leak_kib: u32,
     progress: &dyn Fn(f64, String),
 ) -> crate::Result<SoakReport> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
@@ -103,6 +112,10 @@ pub fn soak(
     let mut times = Vec::new();
     loop {
         run.step(&mut r, w, h)?;
+        if leak_kib > 0 {
+            // The test hook: memory written (so resident) and never freed.
+            std::hint::black_box(Vec::leak(vec![1u8; leak_kib as usize * 1024]));
+        }
         frames += 1;
         times.push(last.elapsed().as_secs_f64() * 1e3);
         last = Instant::now();
@@ -184,6 +197,18 @@ mod tests {
         assert_eq!(leak.failures.len(), 1, "{:?}", leak.failures);
         let g = leak.second_half_new_high_bytes_per_frame;
         assert!(g > 4096.0 && g < 12000.0, "{g}");
+        // One step of 4 MiB in the second half, flat after it (lavapipe's churn reaching new
+        // pages once): a pass, wherever in the second half the step falls.
+        for at in 10..20 {
+            let mut step = samples(|i| (150 << 20) + if i >= at { 4 << 20 } else { 0 });
+            judge(&mut step);
+            assert!(step.failures.is_empty(), "step at {at}: {:?}", step.failures);
+        }
+        // A leak that sets new highs in steps (malloc growing its heap 1 MiB at a time, every
+        // other second) still fails.
+        let mut steps = samples(|i| (400 << 20) + (i / 2) * (1 << 20));
+        judge(&mut steps);
+        assert_eq!(steps.failures.len(), 1, "{:?}", steps.failures);
         let mut short = samples(|_| 0);
         short.samples.truncate(2);
         judge(&mut short);
