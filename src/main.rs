@@ -22,6 +22,10 @@ struct Cli {
     /// any message then makes the command fail.
     #[arg(long, global = true)]
     validate: bool,
+    /// BVH files: metres per file unit (default: detected from the skeleton's height as
+    /// metres, centimetres, millimetres, inches, feet or CMU mocap units; `info` says which).
+    #[arg(long, global = true, value_name = "METRES", allow_hyphen_values = true)]
+    bvh_scale: Option<f32>,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -57,8 +61,23 @@ enum Cmd {
         #[arg(long, short)]
         verbose: bool,
     },
-    /// Joint tree, clips, meshes, materials and textures of an asset (.glb, .gltf or builtin:humanoid).
+    /// Joint tree, clips, meshes, materials and textures of an asset (.glb, .gltf, .bvh or
+    /// builtin:humanoid); for a BVH also the units it was read in.
     Info { asset: String },
+    /// The humanoid rig mapping of a skeleton: which node is the hips, each thigh, shin, foot,
+    /// hand... (22 canonical bones), found from names across Mixamo, Blender, CMU, Unreal and
+    /// numbered conventions and checked against the rest pose; its confidence, checks and what
+    /// is missing (horde rig ASSET [--json OUT.json|-] [--rig MAP.toml]).
+    Rig {
+        asset: String,
+        /// Override file: `[bones]` with `canonical = "node name"` (`""` unmaps), e.g.
+        /// `"thigh.L" = "leg_joint_L_1"`.
+        #[arg(long, value_name = "MAP.toml")]
+        rig: Option<PathBuf>,
+        /// Write JSON (`-` for standard output) instead of the text table.
+        #[arg(long, value_name = "OUT.json")]
+        json: Option<PathBuf>,
+    },
     /// The skinned pose at an exact time as JSON: world matrices of the skin joints and skinned
     /// world-space positions per primitive. Clips loop: a time past the clip's end wraps
     /// (t mod duration); the end itself samples the last keys.
@@ -385,6 +404,7 @@ enum Cmd {
 
 fn run(cli: Cli) -> horde::Result<()> {
     let gpu = GpuArgs { device: cli.device, validate: cli.validate };
+    let load = horde::asset::LoadOptions { bvh_scale: cli.bvh_scale };
     match cli.cmd {
         Cmd::Devices { verbose } => jobs::devices::run(verbose),
         Cmd::Stress {
@@ -433,10 +453,11 @@ fn run(cli: Cli) -> horde::Result<()> {
             }
             Ok(())
         }
-        Cmd::Info { asset } => jobs::info::run(&asset),
+        Cmd::Info { asset } => jobs::info::run(&asset, &load),
+        Cmd::Rig { asset, rig, json } => jobs::rig::run(&jobs::rig::RigArgs { asset, rig, json, load }),
         Cmd::Pose { asset, clip, time, layers, props, backend, skinning, json, obj } => {
             let time = time.unwrap_or(0.0);
-            jobs::pose::run(&PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, gpu })
+            jobs::pose::run(&PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, gpu, load })
         }
         Cmd::Render { asset, clip, time, layers, props, instances, size, out, skinning, frames, every, gif, ik } => {
             if asset.ends_with(".toml") {

@@ -103,6 +103,7 @@ pub fn build_humanoid_with(influences: usize) -> Model {
         props: Vec::new(),
         prop_lods: 3,
         region_colours: Some(region_colours()),
+        notes: Vec::new(),
     }
 }
 

@@ -8,6 +8,7 @@
 
 pub mod builtin;
 pub mod builtin_high;
+pub mod bvh;
 pub mod contain;
 pub mod cylinder;
 pub mod export;
@@ -16,6 +17,7 @@ pub mod gltf_import;
 pub mod lod;
 pub mod mask;
 pub mod props;
+pub mod rig;
 pub mod tangents;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -335,6 +337,9 @@ pub struct Model {
     /// Linear reference colours of the texture regions (skin, shirt, trousers, hair) when
     /// a material has region codes (the built-in): what crowd variety recolours from.
     pub region_colours: Option<[Vec3; 4]>,
+    /// What the importer decided and a user should hear (`info` prints them): a BVH file's
+    /// detected units, for one.
+    pub notes: Vec<String>,
 }
 
 /// An sRGB-encoded colour (components 0 to 1) in linear light.
@@ -392,6 +397,7 @@ impl Model {
             props: Vec::new(),
             prop_lods: 3,
             region_colours: None,
+            notes: Vec::new(),
         }
     }
 
@@ -435,8 +441,25 @@ impl Model {
     }
 }
 
-/// Load an asset: `builtin:humanoid`, or a `.glb` / `.gltf` path.
+/// How [`load_with`] reads files whose format leaves something open.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    /// BVH: metres per file unit (`None`: detected from the skeleton's height).
+    pub bvh_scale: Option<f32>,
+}
+
+/// Load an asset: `builtin:humanoid`, a `.glb` / `.gltf` path, or a `.bvh` motion capture
+/// (skeleton and clip, no mesh), with default [`LoadOptions`].
 pub fn load(source: &str) -> Result<Model> {
+    load_with(source, &LoadOptions::default())
+}
+
+/// [`load`] with options.
+pub fn load_with(source: &str, opts: &LoadOptions) -> Result<Model> {
+    let path = Path::new(source);
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+        return contain::contain_panics(path, || bvh::import(path, opts.bvh_scale));
+    }
     if source == "builtin:humanoid" {
         let mut m = builtin::build_humanoid();
         attach_builtin_normal_map(&mut m)?;
@@ -450,7 +473,6 @@ pub fn load(source: &str) -> Result<Model> {
             )
         });
     }
-    let path = Path::new(source);
     contain::contain_panics(path, || gltf_import::import(path))
 }
 

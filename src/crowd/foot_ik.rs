@@ -56,6 +56,7 @@ use super::terrain::Terrain;
 use crate::anim::ik::apply::apply_overrides;
 use crate::anim::ik::{rotation_of, shortest_arc, CcdJob, JointLimit, TwoBoneJob};
 use crate::anim::{local_to_model, sample_model, Layer, MAX_LAYERS};
+use crate::asset::rig::{self, RigMap};
 use crate::asset::{Model, Transform};
 use crate::passes::types::{IkEntryGpu, IkInstanceGpu, MAX_IK_ENTRIES};
 use glam::{Mat4, Quat, Vec3};
@@ -95,7 +96,7 @@ pub struct Leg {
     pub knee_forward: Vec3,
 }
 
-/// Joints the IK moves, found by the built-in humanoid's names.
+/// Joints the IK moves, found by the rig mapping (asset::rig).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkRig {
     /// The node `pelvis_offset` moves (`hips`).
@@ -111,32 +112,50 @@ pub struct IkRig {
 }
 
 impl IkRig {
-    /// The rig of a model with the built-in humanoid's joint names (hips, neck, head,
-    /// thigh/shin/foot/toe.L/R), each leg and the neck-head pair parent-to-child. `None` if a
-    /// name is missing, the hierarchy differs, or a leg has zero length.
+    /// The rig of a humanoid, from its rig mapping (asset::rig): hips, thigh, shin, foot and
+    /// toes per side (toes optional: the sole point alone then measures contact), neck and
+    /// head; each leg and the neck-head pair parent-to-child, poles and forwards along the
+    /// mapping's forward. `None` when there is no such rig ([`IkRig::from_model_why`] says why).
     pub fn from_model(model: &Model) -> Option<IkRig> {
+        Self::from_model_why(model).ok()
+    }
+
+    /// [`IkRig::from_model`], or why the model has no IK rig.
+    pub fn from_model_why(model: &Model) -> Result<IkRig, String> {
+        let map = crate::asset::rig::map(model);
+        if let Some(r) = map.not_humanoid_reason() {
+            return Err(r);
+        }
+        Self::from_rig(model, &map)
+    }
+
+    /// The IK rig of a mapped humanoid.
+    pub fn from_rig(model: &Model, map: &RigMap) -> Result<IkRig, String> {
         let skel = &model.skeleton;
-        let find = |n: &str| skel.find(n);
+        let name = |b: usize| rig::BONES[b];
+        let get = |b: usize| map.get(b).ok_or_else(|| format!("no {} bone", name(b)));
         let child_of = |c: u32, p: u32| skel.nodes[c as usize].parent == Some(p);
         let local: Vec<Transform> = skel.nodes.iter().map(|n| n.rest).collect();
         let mut rest = vec![Mat4::IDENTITY; local.len()];
         local_to_model(skel, &local, &mut rest);
         let pos = |j: u32| rest[j as usize].w_axis.truncate();
         let inv_rot = |j: u32| rotation_of(&rest[j as usize]).conjugate();
-        let leg = |tag: &str| -> Option<Leg> {
-            let thigh = find(&format!("thigh.{tag}"))?;
-            let shin = find(&format!("shin.{tag}"))?;
-            let foot = find(&format!("foot.{tag}"))?;
-            let toe = find(&format!("toe.{tag}"))?;
-            if !(child_of(shin, thigh) && child_of(foot, shin) && child_of(toe, foot)) {
-                return None;
+        let forward = Vec3::from(map.forward);
+        let leg = |side: usize| -> Result<Leg, String> {
+            let b = rig::side_base(side);
+            let (thigh, shin, foot) = (get(b + rig::THIGH)?, get(b + rig::SHIN)?, get(b + rig::FOOT)?);
+            let toe = map.get(b + rig::TOES).filter(|&t| child_of(t, foot)).unwrap_or(foot);
+            for (c, p, cb, pb) in [(shin, thigh, rig::SHIN, rig::THIGH), (foot, shin, rig::FOOT, rig::SHIN)] {
+                if !child_of(c, p) {
+                    return Err(format!("{} is not a child of {}", name(b + cb), name(b + pb)));
+                }
             }
             let length = pos(thigh).distance(pos(shin)) + pos(shin).distance(pos(foot));
             if length.is_nan() || length <= 1e-4 {
-                return None;
+                return Err(format!("leg {} has no length", ["L", "R"][side]));
             }
             let rest_height = pos(foot).y.max(0.0);
-            Some(Leg {
+            Ok(Leg {
                 thigh,
                 shin,
                 foot,
@@ -144,21 +163,21 @@ impl IkRig {
                 length,
                 rest_height,
                 sole: inv_rot(foot) * Vec3::new(0.0, -rest_height, 0.0),
-                knee_forward: inv_rot(thigh) * Vec3::Z,
+                knee_forward: inv_rot(thigh) * forward,
             })
         };
-        let legs = [leg("L")?, leg("R")?];
-        let (pelvis, neck, head) = (find("hips")?, find("neck")?, find("head")?);
+        let legs = [leg(0)?, leg(1)?];
+        let (pelvis, neck, head) = (get(rig::HIPS)?, get(rig::NECK)?, get(rig::HEAD)?);
         if !child_of(head, neck) {
-            return None;
+            return Err("head is not a child of neck".into());
         }
         let neck_dir = (pos(head) - pos(neck)).normalize_or(Vec3::Y);
-        Some(IkRig {
+        Ok(IkRig {
             pelvis,
             legs,
             neck,
             head,
-            head_forward: inv_rot(head) * Vec3::Z,
+            head_forward: inv_rot(head) * forward,
             look_axes: [inv_rot(neck) * neck_dir, inv_rot(head) * Vec3::Y],
         })
     }

@@ -111,6 +111,11 @@ impl Drop for Buffer {
 /// Copy `size` bytes at `offset` of a device buffer (created with TRANSFER_SRC) back to the
 /// host. Blocks until done. For tests, `horde pose` and one-off read-backs, not per frame.
 pub fn download(ctx: &Arc<Context>, src: &Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+    if size == 0 {
+        // Nothing to copy (a model with no mesh has no skinned vertices), and a zero-sized
+        // copy region is invalid (VUID-VkBufferCopy-size-01988).
+        return Ok(Vec::new());
+    }
     let dst = Buffer::new(
         ctx,
         &format!("{} (read-back)", src.name),

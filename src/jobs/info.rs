@@ -4,8 +4,8 @@ use crate::asset::{ChannelPath, Interpolation, Model, PaletteEntry};
 use crate::error::Result;
 use std::fmt::Write as _;
 
-pub fn run(source: &str) -> Result<()> {
-    let model = crate::asset::load(source)?;
+pub fn run(source: &str, load: &crate::asset::LoadOptions) -> Result<()> {
+    let model = crate::asset::load_with(source, load)?;
     print!("{}", describe(&model));
     Ok(())
 }
@@ -30,6 +30,9 @@ pub fn describe(m: &Model) -> String {
     let mut s = String::new();
     let skel = &m.skeleton;
     let _ = writeln!(s, "{}", m.source);
+    for n in &m.notes {
+        let _ = writeln!(s, "{n}");
+    }
     let joint_of: std::collections::HashMap<u32, usize> = skel
         .palette
         .iter()
@@ -101,8 +104,13 @@ pub fn describe(m: &Model) -> String {
         );
     }
     let ratios = crate::asset::lod::DEFAULT_LOD_RATIOS;
-    let _ =
-        writeln!(s, "LODs (meshoptimizer, targets {:?} of the triangles; error relative to the mesh extent):", ratios);
+    let _ = m.primitives.is_empty()
+        || writeln!(
+            s,
+            "LODs (meshoptimizer, targets {:?} of the triangles; error relative to the mesh extent):",
+            ratios
+        )
+        .is_ok();
     for (pi, p) in m.primitives.iter().enumerate() {
         let lods = crate::asset::lod::generate_lods(p, &ratios);
         let mut line = format!("  primitive {pi}: LOD0 {} triangles", p.indices.len() / 3);

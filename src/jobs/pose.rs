@@ -33,6 +33,7 @@ pub struct PoseArgs {
     pub json: PathBuf,
     pub obj: Option<PathBuf>,
     pub gpu: GpuArgs,
+    pub load: crate::asset::LoadOptions,
 }
 
 #[derive(Serialize)]
@@ -157,7 +158,7 @@ pub fn pose_gpu(
 }
 
 pub fn run(a: &PoseArgs) -> Result<()> {
-    let mut model = crate::asset::load(&a.asset)?;
+    let mut model = crate::asset::load_with(&a.asset, &a.load)?;
     if !model.has_skin() {
         return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
     }

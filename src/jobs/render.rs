@@ -108,6 +108,12 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         return Err(usage("--instances 0: need at least one instance to render"));
     }
     let mut model = crate::asset::load(&a.asset)?;
+    if model.primitives.is_empty() {
+        return Err(usage(format!(
+            "{}: has no mesh to render (a BVH file is a skeleton and motion: pose it, or use it as a clip source)",
+            a.asset
+        )));
+    }
     super::attach_props(&mut model, &a.props)?;
     let (layers, _) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let aspect = w as f32 / h as f32;

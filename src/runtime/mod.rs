@@ -90,6 +90,8 @@ pub struct SceneRun {
     pub ik: Vec<Vec<IkInstanceGpu>>,
     pub ik_agents: Vec<Vec<u32>>,
     ik_rigs: Vec<Option<IkRig>>,
+    /// Per crowd: why its character has no IK rig; said once, at the first frame with IK on.
+    ik_missing: Vec<Option<String>>,
     pub ik_settings: Option<IkSettings>,
 }
 
@@ -134,7 +136,9 @@ impl SceneRun {
             models.push(model);
         }
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
-        let ik_rigs = models.iter().map(IkRig::from_model).collect();
+        let found: Vec<std::result::Result<IkRig, String>> = models.iter().map(IkRig::from_model_why).collect();
+        let ik_rigs = found.iter().map(|r| r.as_ref().ok().copied()).collect();
+        let ik_missing = found.into_iter().map(|r| r.err()).collect();
         let ik = crowds.iter().map(|_| Vec::new()).collect();
         let ik_agents = crowds.iter().map(|_| Vec::new()).collect();
         let mut run = SceneRun {
@@ -149,6 +153,7 @@ impl SceneRun {
             ik,
             ik_agents,
             ik_rigs,
+            ik_missing,
             ik_settings: None,
         };
         run.camera = run.place_camera();
@@ -197,6 +202,11 @@ impl SceneRun {
         settings.look_at = Some(self.camera.0);
         let t0 = std::time::Instant::now();
         let mut solved = 0;
+        for (ci, why) in self.ik_missing.iter_mut().enumerate() {
+            if let Some(why) = why.take() {
+                eprintln!("note: {}: no foot IK or look-at for this crowd ({why})", self.scene.crowds[ci].character);
+            }
+        }
         for (ci, crowd) in self.crowds.iter().enumerate() {
             // A crowd that plays baked vertex animation at every LOD has no skeleton to correct.
             let all_explicit = self.scene.crowds[ci].explicit_from() == Some(0);

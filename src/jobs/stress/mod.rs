@@ -193,7 +193,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         }
         StressMode::Soak => {
             let pb = progress_bar(seconds.ceil() as u64, "soak");
-            let r = soak::soak(&ctx, &mut run, cull, w, h, seconds, a.leak_kib, &|s, msg| {
+            let r = soak::soak(&ctx, &mut run, cull, w, h, (seconds, a.leak_kib), &|s, msg| {
                 pb.set_position(s as u64);
                 pb.set_message(msg);
             });

@@ -100,8 +100,7 @@ pub fn soak(
     opts: CullOptions,
     w: u32,
     h: u32,
-    seconds: f64,
-    leak_kib: u32,
+    (seconds, leak_kib): (f64, u32),
     progress: &dyn Fn(f64, String),
 ) -> crate::Result<SoakReport> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;

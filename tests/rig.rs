@@ -1,0 +1,162 @@
+//! BVH import and humanoid rig mapping from the command line: `info` and `pose` on motion
+//! capture, `rig` on every shared humanoid (and the Fox, which is not one).
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn horde(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_horde")).args(args).env("HORDE_VALIDATE", "1").output().expect("run horde")
+}
+
+fn bvh(name: &str) -> String {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/bvh").join(name);
+    assert!(p.is_file(), "test asset missing: looked for {}", p.display());
+    p.to_string_lossy().into_owned()
+}
+
+const WALK: &str = "cmu_131_01_start_walk_stop.bvh";
+const HOP: &str = "cmu_131_03_start_hop_stop.bvh";
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("horde-rig-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn one_line_error(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "succeeded: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.lines().filter(|l| !l.trim().is_empty()).count(), 1, "{err}");
+    err
+}
+
+#[test]
+fn info_says_the_units_it_read_a_bvh_in() {
+    let o = horde(&["info", &bvh(WALK)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("units: CMU mocap units") && out.contains("detected"), "{out}");
+    assert!(out.contains("nodes: 38") && out.contains("cmu_131_01_start_walk_stop  duration 8.275 s"), "{out}");
+    let o = horde(&["--bvh-scale", "0.01", "info", &bvh(HOP)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("units: 0.01 m per file unit (--bvh-scale)"), "{out}");
+    let e = one_line_error(&horde(&["--bvh-scale", "-1", "info", &bvh(HOP)]));
+    assert!(e.contains("--bvh-scale") && e.contains(HOP), "{e}");
+}
+
+#[test]
+fn a_bvh_poses_its_joints_the_same_on_gpu_and_cpu() {
+    let d = scratch("pose");
+    let mut joints = Vec::new();
+    for backend in ["gpu", "cpu"] {
+        let out = d.join(format!("{backend}.json"));
+        let o = horde(&["pose", &bvh(WALK), "--time", "3.1", "--backend", backend, "--json", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        assert_eq!(v["meshes"].as_array().unwrap().len(), 0);
+        joints.push(v["joints"].as_array().unwrap().clone());
+    }
+    assert_eq!(joints[0].len(), 38);
+    // Metres: GPU and CPU FK agree to 0.1 mm (float rounding over a 7-joint chain).
+    for (g, c) in joints[0].iter().zip(&joints[1]) {
+        for (a, b) in g["world"].as_array().unwrap().iter().zip(c["world"].as_array().unwrap()) {
+            assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-4, "{} {a} {b}", g["name"]);
+        }
+    }
+    // The walk has moved the hips away from the start by 3.1 s.
+    let hips = |t: &str| {
+        let out = d.join("t.json");
+        let o = horde(&["pose", &bvh(WALK), "--time", t, "--backend", "cpu", "--json", out.to_str().unwrap()]);
+        assert!(o.status.success());
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        let w = v["joints"][0]["world"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+        (w[12], w[13], w[14])
+    };
+    let (a, b) = (hips("0"), hips("5"));
+    let moved = ((a.0 - b.0).powi(2) + (a.2 - b.2).powi(2)).sqrt();
+    assert!(moved > 1.0 && moved < 10.0, "hips moved {moved} m in 5 s of walking");
+}
+
+#[test]
+fn a_bvh_has_no_mesh_to_render_and_bad_files_name_the_line() {
+    let d = scratch("bad");
+    let png = d.join("out.png");
+    let e = one_line_error(&horde(&["render", &bvh(HOP), "--out", png.to_str().unwrap()]));
+    assert!(e.contains("has no mesh to render"), "{e}");
+    assert!(!png.exists());
+    let src = std::fs::read_to_string(bvh(WALK)).unwrap();
+    // Frame 3 loses its last value.
+    let mut lines: Vec<String> = src.lines().map(String::from).collect();
+    let f = lines.iter().position(|l| l.starts_with("Frame Time")).unwrap() + 4;
+    let cut = lines[f].trim_end().rsplit_once(' ').unwrap().0.to_string();
+    lines[f] = cut;
+    let bad = d.join("short.bvh");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let json = d.join("p.json");
+    let e = one_line_error(&horde(&["pose", bad.to_str().unwrap(), "--time", "0", "--json", json.to_str().unwrap()]));
+    assert!(e.contains("short.bvh") && e.contains(&format!("line {}", f + 1)) && e.contains("95 values"), "{e}");
+    assert!(!json.exists());
+    let e = one_line_error(&horde(&["rig", bad.to_str().unwrap()]));
+    assert!(e.contains(&format!("line {}", f + 1)), "{e}");
+}
+
+fn rig_json(asset: &str) -> (Output, serde_json::Value) {
+    let o = horde(&["rig", asset, "--json", "-"]);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (o, v)
+}
+
+#[test]
+fn rig_maps_every_shared_humanoid_and_refuses_the_fox() {
+    let assets = [
+        "builtin:humanoid".to_string(),
+        common::asset("CesiumMan/CesiumMan.glb"),
+        common::asset("RiggedFigure/RiggedFigure.glb"),
+        common::asset("Gobot/Gobot.glb"),
+        bvh(WALK),
+        bvh(HOP),
+    ];
+    for a in &assets {
+        let (o, v) = rig_json(a);
+        assert!(o.status.success(), "{a}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(v["humanoid"], true, "{a}");
+        assert_eq!(v["missing_required"].as_array().unwrap().len(), 0, "{a}: {v}");
+        let bones = v["bones"].as_array().unwrap();
+        assert_eq!(bones.len(), 22);
+        for b in bones.iter().filter(|b| b["required"] == true) {
+            assert!(b["node"].is_string() && b["how"].is_string(), "{a}: {b}");
+        }
+        assert!(v["confidence"].as_f64().unwrap() > 0.5, "{a}: {}", v["confidence"]);
+    }
+    // The text table names the bones and the checks.
+    let o = horde(&["rig", &bvh(WALK)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("humanoid, confidence") && out.contains("upper_arm.L  LeftShoulder"), "{out}");
+    assert!(out.contains("check sides: ok"), "{out}");
+    // The Fox: the table, then a one-line error and exit 1.
+    let fox = common::asset("Fox/Fox.glb");
+    let o = horde(&["rig", &fox]);
+    let e = one_line_error(&o);
+    assert!(e.contains("Fox.glb: not a humanoid: the spine runs"), "{e}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("check upright: FAILED"));
+}
+
+#[test]
+fn rig_overrides_come_from_a_file_and_its_errors_name_the_line() {
+    let d = scratch("override");
+    let f = d.join("map.toml");
+    std::fs::write(&f, "[bones]\n\"toes.L\" = \"\"\n").unwrap();
+    let cm = common::asset("CesiumMan/CesiumMan.glb");
+    let o = horde(&["rig", &cm, "--rig", f.to_str().unwrap(), "--json", "-"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let toes = v["bones"].as_array().unwrap().iter().find(|b| b["bone"] == "toes.L").unwrap().clone();
+    assert!(toes["node"].is_null(), "{toes}");
+    std::fs::write(&f, "[bones]\nhips = \"pelvis\"\n").unwrap();
+    let e = one_line_error(&horde(&["rig", &cm, "--rig", f.to_str().unwrap()]));
+    assert!(e.contains("map.toml: line 2: hips = \"pelvis\": no node of that name"), "{e}");
+}
