@@ -18,6 +18,7 @@ pub mod gpu;
 pub mod host_memory;
 pub mod jobs;
 pub mod passes;
+pub mod retarget;
 pub mod runtime;
 
 pub use error::{Error, Result};

@@ -64,6 +64,33 @@ enum Cmd {
     /// Joint tree, clips, meshes, materials and textures of an asset (.glb, .gltf, .bvh or
     /// builtin:humanoid); for a BVH also the units it was read in.
     Info { asset: String },
+    /// Play a humanoid's clips on another humanoid (BVH, glTF or built-in): bones mapped by
+    /// their rig mappings, rest poses aligned, root motion scaled by the leg-length ratio, foot
+    /// contacts kept planted with IK; writes the target with the new clips added, each named
+    /// `<clip>@<source file>`, as GLB (horde retarget SOURCE TARGET --out OUT.glb).
+    Retarget {
+        /// The humanoid whose motion is taken.
+        source: String,
+        /// The humanoid that plays it.
+        target: String,
+        /// One clip of the source (name or index; default: every clip).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Rig override files (`[bones]`, as `horde rig --rig`) for the source and the target.
+        #[arg(long, value_name = "MAP.toml")]
+        rig_source: Option<PathBuf>,
+        #[arg(long, value_name = "MAP.toml")]
+        rig_target: Option<PathBuf>,
+        /// Leave the feet as the rotations put them (no contact cleanup).
+        #[arg(long)]
+        no_cleanup: bool,
+        #[arg(long, value_name = "OUT.glb")]
+        out: PathBuf,
+        /// Also measure naive, adjusted and adjusted + cleanup retargets (foot sliding, bone
+        /// lengths, hand and foot path error, ground penetration): a table, and JSON here.
+        #[arg(long, value_name = "REPORT.json")]
+        report: Option<PathBuf>,
+    },
     /// The humanoid rig mapping of a skeleton: which node is the hips, each thigh, shin, foot,
     /// hand... (22 canonical bones), found from names across Mixamo, Blender, CMU, Unreal and
     /// numbered conventions and checked against the rest pose; its confidence, checks and what
@@ -454,6 +481,19 @@ fn run(cli: Cli) -> horde::Result<()> {
             Ok(())
         }
         Cmd::Info { asset } => jobs::info::run(&asset, &load),
+        Cmd::Retarget { source, target, clip, rig_source, rig_target, no_cleanup, out, report } => {
+            jobs::retarget::run(&jobs::retarget::RetargetArgs {
+                source,
+                target,
+                clip,
+                rig_source,
+                rig_target,
+                cleanup: !no_cleanup,
+                out,
+                report,
+                load,
+            })
+        }
         Cmd::Rig { asset, rig, json } => jobs::rig::run(&jobs::rig::RigArgs { asset, rig, json, load }),
         Cmd::Pose { asset, clip, time, layers, props, backend, skinning, json, obj } => {
             let time = time.unwrap_or(0.0);

@@ -160,3 +160,69 @@ fn rig_overrides_come_from_a_file_and_its_errors_name_the_line() {
     let e = one_line_error(&horde(&["rig", &cm, "--rig", f.to_str().unwrap()]));
     assert!(e.contains("map.toml: line 2: hips = \"pelvis\": no node of that name"), "{e}");
 }
+
+#[test]
+fn retarget_writes_a_glb_that_imports_and_poses_the_same_on_gpu_and_cpu() {
+    let d = scratch("retarget");
+    let out = d.join("cesium_walk.glb");
+    let report = d.join("report.json");
+    let cm = common::asset("CesiumMan/CesiumMan.glb");
+    let o = horde(&["retarget", &bvh(WALK), &cm, "--out", out.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("adjusted+cleanup"), "{table}");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let v = r["clips"][0]["variants"].as_array().unwrap();
+    assert_eq!(v.len(), 3);
+    // Cleanup plants the feet: less sliding than without; adjusted beats naive on the paths.
+    assert!(v[2]["sliding_p95"].as_f64() < v[1]["sliding_p95"].as_f64(), "{v:?}");
+    assert!(v[1]["effector_error_mean"].as_f64() < v[0]["effector_error_mean"].as_f64(), "{v:?}");
+    // The output is a glTF horde imports, with the new clip named after the source.
+    let clip = "cmu_131_01_start_walk_stop@cmu_131_01_start_walk_stop.bvh";
+    let o = horde(&["info", out.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains(clip));
+    let mut poses = Vec::new();
+    for backend in ["gpu", "cpu"] {
+        let j = d.join(format!("{backend}.json"));
+        let o = horde(&[
+            "pose",
+            out.to_str().unwrap(),
+            "--clip",
+            clip,
+            "--time",
+            "4.2",
+            "--backend",
+            backend,
+            "--json",
+            j.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
+        poses.push(
+            v["meshes"][0]["positions"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(poses[0].len(), poses[1].len());
+    // Skinned positions in metres: GPU and CPU within 0.1 mm (the oracle tests' bound).
+    let worst = poses[0].iter().zip(&poses[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-4, "GPU and CPU differ by {worst} m");
+}
+
+#[test]
+fn retarget_refuses_what_it_cannot_do_in_one_line_and_writes_nothing() {
+    let d = scratch("retarget-bad");
+    let out = d.join("out.glb");
+    let o = out.to_str().unwrap();
+    let fox = common::asset("Fox/Fox.glb");
+    for (args, needle) in [
+        (vec!["retarget", &bvh(WALK), fox.as_str(), "--out", o], "not a humanoid"),
+        (vec!["retarget", &bvh(WALK), "builtin:humanoid", "--clip", "dance", "--out", o], "no clip 'dance'"),
+        (vec!["retarget", &bvh(WALK), "builtin:humanoid", "--out", "/tmp/x.gltf"], "binary glTF"),
+        (vec!["retarget", "/nonexistent.bvh", "builtin:humanoid", "--out", o], "/nonexistent.bvh"),
+    ] {
+        let e = one_line_error(&horde(&args));
+        assert!(e.contains(needle), "{args:?}: {e}");
+        assert!(!out.exists());
+    }
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0);
+}

@@ -1,0 +1,318 @@
+//! Foot contacts: found in the source motion, kept planted on the retargeted target.
+//!
+//! **Detection** ([`detect`]): per side and sample, the source foot's contact point (the
+//! lower of the sole point under the ankle and the toe joint: [`FootGeom`]) is low when within [`HEIGHT_FRAC`] leg lengths of the lowest height it visits in the clip
+//! (its 5th percentile, so the ground is found from the motion). The *ground velocity* is the
+//! median horizontal velocity of the low ankles: about zero for a clip with root motion, minus
+//! the walking speed for one in place (the ground slides under a treadmill walk), refined
+//! once from the contact runs' own displacement. A low point is in contact when it moves with
+//! the ground, within [`SPEED_FRAC`] leg lengths a second.
+//! Runs shorter than [`MIN_RUN`] samples are dropped and gaps shorter than it filled.
+//!
+//! **Planting** ([`plant`]): during a run the foot's slip against the ground (moving with the
+//! ground velocity carried into the target's frame and scaled by the leg ratio) is summed
+//! outwards from the run's middle sample, per step the slower of its heel and ball points
+//! ([`slip`]: a rolling foot keeps one still), and the ankle is moved back by it, by the two-bone IK (anim::ik::TwoBoneJob) on thigh, shin and foot,
+//! pole along the knee's forward; the foot keeps its retargeted world rotation. The weight is
+//! 1 within the run and ramps linearly to 0 over [`BLEND`] samples before and after it.
+
+use super::{posed_model, Rigged};
+use crate::anim::ik::{rotation_of, TwoBoneJob};
+use crate::anim::local_to_model;
+use crate::asset::rig;
+use crate::asset::Transform;
+use glam::{Mat4, Vec3};
+
+pub const HEIGHT_FRAC: f32 = 0.05;
+pub const SPEED_FRAC: f32 = 0.25;
+pub const MIN_RUN: usize = 3;
+pub const BLEND: usize = 4;
+
+/// Per side (left, right), per sample: in contact.
+#[derive(Clone, Debug, Default)]
+pub struct Contacts {
+    pub sides: [Vec<bool>; 2],
+    /// The ground's horizontal velocity under the feet, source model units a second.
+    pub ground_velocity: Vec3,
+}
+
+impl Contacts {
+    /// Runs of contact per side: (first, last) sample, inclusive.
+    pub fn runs(&self, side: usize) -> Vec<(usize, usize)> {
+        let v = &self.sides[side];
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < v.len() {
+            if v[i] {
+                let a = i;
+                while i + 1 < v.len() && v[i + 1] {
+                    i += 1;
+                }
+                out.push((a, i));
+            }
+            i += 1;
+        }
+        out
+    }
+}
+
+fn percentile(mut v: Vec<f32>, p: f32) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() - 1) as f32 * p).round() as usize]
+}
+
+/// Horizontal velocity of a path sampled at `times` (central differences).
+pub fn velocities(path: &[Vec3], times: &[f32]) -> Vec<Vec3> {
+    let n = path.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let dt = times[b] - times[a];
+            if dt <= 0.0 {
+                return Vec3::ZERO;
+            }
+            let d = (path[b] - path[a]) / dt;
+            Vec3::new(d.x, 0.0, d.z)
+        })
+        .collect()
+}
+
+/// Where a foot meets the ground, per rig and side: the foot bone and its toes (if mapped
+/// and below it), and the *sole point*: the ground point under the ankle in the rest pose,
+/// carried rigidly with the foot. A foot's contact point in a pose is the lower of the sole
+/// point and the toe joint (the heel, then the ball of the foot, as it rolls).
+#[derive(Clone, Copy, Debug)]
+pub struct FootGeom {
+    pub foot: u32,
+    pub toe: Option<u32>,
+    /// Ankle to sole point, in the foot's frame.
+    pub sole: Vec3,
+}
+
+impl FootGeom {
+    pub fn new(r: &Rigged, side: usize) -> Option<FootGeom> {
+        let b = rig::side_base(side);
+        let foot = r.map.get(b + rig::FOOT)?;
+        let toe = r.map.get(b + rig::TOES);
+        let rest = super::rest_model(r.model);
+        let p = |i: u32| rest[i as usize].w_axis.truncate();
+        let ground = toe.map_or(p(foot).y, |t| p(t).y.min(p(foot).y));
+        let h = (p(foot).y - ground).max(0.0);
+        let sole = rotation_of(&rest[foot as usize]).conjugate() * Vec3::new(0.0, -h, 0.0);
+        Some(FootGeom { foot, toe, sole })
+    }
+    /// The contact point in a pose (model matrices): the lower of sole point and toe.
+    pub fn contact(&self, m: &[Mat4]) -> Vec3 {
+        let [sole, toe] = self.points(m);
+        if toe.y < sole.y {
+            toe
+        } else {
+            sole
+        }
+    }
+    /// The sole point and the toe joint (the sole point again without toes).
+    pub fn points(&self, m: &[Mat4]) -> [Vec3; 2] {
+        let f = &m[self.foot as usize];
+        let sole = f.w_axis.truncate() + rotation_of(f) * self.sole;
+        [sole, self.toe.map_or(sole, |t| m[t as usize].w_axis.truncate())]
+    }
+}
+
+/// How fast a foot slips against the ground moving at `ground`, between two poses `dt`
+/// apart: the slower of its two points (a rolling foot keeps one of them still), and that
+/// point's displacement minus the ground's.
+pub fn slip(g: &FootGeom, a: &[Mat4], b: &[Mat4], dt: f32, ground: Vec3) -> (f32, Vec3) {
+    let (pa, pb) = (g.points(a), g.points(b));
+    let mut best = (f32::INFINITY, Vec3::ZERO);
+    for k in 0..2 {
+        let d = pb[k] - pa[k] - ground * dt;
+        let d = Vec3::new(d.x, 0.0, d.z);
+        let v = d.length() / dt;
+        if v < best.0 {
+            best = (v, d);
+        }
+    }
+    best
+}
+
+/// Foot contacts of the source clip at `times`.
+pub fn detect(source: &Rigged, clip: usize, times: &[f32]) -> Contacts {
+    let leg = source.map.leg_length.max(1e-6);
+    let posed: Vec<Vec<Mat4>> =
+        times.iter().map(|&t| posed_model(source.model, &source.model.clips[clip], t)).collect();
+    let mut low: [Vec<bool>; 2] = [vec![false; times.len()], vec![false; times.len()]];
+    // Per side and sample: the horizontal velocities of the sole point and the toe.
+    let mut vel: [Vec<[Vec3; 2]>; 2] = [vec![[Vec3::ZERO; 2]; times.len()], vec![[Vec3::ZERO; 2]; times.len()]];
+    for s in 0..2 {
+        let Some(g) = FootGeom::new(source, s) else { continue };
+        let pts: Vec<[Vec3; 2]> = posed.iter().map(|p| g.points(p)).collect();
+        let lowest: Vec<f32> = pts.iter().map(|p| p[0].y.min(p[1].y)).collect();
+        let ground = percentile(lowest.clone(), 0.05);
+        low[s] = lowest.iter().map(|&y| y < ground + HEIGHT_FRAC * leg).collect();
+        let v0 = velocities(&pts.iter().map(|p| p[0]).collect::<Vec<_>>(), times);
+        let v1 = velocities(&pts.iter().map(|p| p[1]).collect::<Vec<_>>(), times);
+        vel[s] = v0.into_iter().zip(v1).map(|(a, b)| [a, b]).collect();
+    }
+    // The ground velocity: the median over low samples of the slower point's velocity, first
+    // against a still ground, then against that estimate, then over the contacts found.
+    let median_of = |g: Vec3, pick: &dyn Fn(usize, usize) -> bool| {
+        let (mut xs, mut zs) = (Vec::new(), Vec::new());
+        for (s, side) in vel.iter().enumerate() {
+            for (k, v) in side.iter().enumerate() {
+                if pick(s, k) {
+                    let w = if v[0].distance(g) <= v[1].distance(g) { v[0] } else { v[1] };
+                    xs.push(w.x);
+                    zs.push(w.z);
+                }
+            }
+        }
+        Vec3::new(percentile(xs, 0.5), 0.0, percentile(zs, 0.5))
+    };
+    let mut ground_velocity = median_of(Vec3::ZERO, &|s, k| low[s][k]);
+    ground_velocity = median_of(ground_velocity, &|s, k| low[s][k]);
+    let mut c = Contacts::default();
+    for pass in 0..2 {
+        for s in 0..2 {
+            let mut on: Vec<bool> = low[s]
+                .iter()
+                .zip(&vel[s])
+                .map(|(&l, v)| {
+                    l && v[0].distance(ground_velocity).min(v[1].distance(ground_velocity)) < SPEED_FRAC * leg
+                })
+                .collect();
+            clean(&mut on);
+            c.sides[s] = on;
+        }
+        if pass == 0 {
+            let sides = c.sides.clone();
+            ground_velocity = median_of(ground_velocity, &|s, k| sides[s][k]);
+        }
+    }
+    c.ground_velocity = ground_velocity;
+    c
+}
+
+/// Fill gaps shorter than [`MIN_RUN`], then drop runs shorter than it.
+fn clean(on: &mut [bool]) {
+    let n = on.len();
+    let runs = |v: &[bool], value: bool| {
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < n {
+            if v[i] == value {
+                let a = i;
+                while i + 1 < n && v[i + 1] == value {
+                    i += 1;
+                }
+                out.push((a, i));
+            }
+            i += 1;
+        }
+        out
+    };
+    for (a, b) in runs(on, false) {
+        if a > 0 && b + 1 < n && b + 1 - a < MIN_RUN {
+            on[a..=b].fill(true);
+        }
+    }
+    for (a, b) in runs(on, true) {
+        if b + 1 - a < MIN_RUN {
+            on[a..=b].fill(false);
+        }
+    }
+}
+
+/// Plant the target's feet during the source's contacts (see the module docs). Sides whose
+/// thigh, shin and foot are not a parent-to-child chain are left as they are.
+pub fn plant(target: &Rigged, plan: &super::Plan, contacts: &Contacts, times: &[f32], frames: &mut [Vec<Transform>]) {
+    let skel = &target.model.skeleton;
+    let ground = plan.c * contacts.ground_velocity * plan.k;
+    let rest = super::rest_model(target.model);
+    let forward = Vec3::from(target.map.forward);
+    let mut model = vec![Mat4::IDENTITY; skel.nodes.len()];
+    for s in 0..2 {
+        let b = rig::side_base(s);
+        let (Some(thigh), Some(shin), Some(foot)) =
+            (target.map.get(b + rig::THIGH), target.map.get(b + rig::SHIN), target.map.get(b + rig::FOOT))
+        else {
+            continue;
+        };
+        let child = |c: u32, p: u32| skel.nodes[c as usize].parent == Some(p);
+        if !(child(shin, thigh) && child(foot, shin)) {
+            continue;
+        }
+        let Some(geom) = FootGeom::new(target, s) else { continue };
+        let knee_forward = rotation_of(&rest[thigh as usize]).conjugate() * forward;
+        for (a, z) in contacts.runs(s) {
+            let mid = (a + z) / 2;
+            let lo = a.saturating_sub(BLEND);
+            let hi = (z + BLEND).min(times.len() - 1);
+            // The retargeted poses over the run and its blends, and the slip of the foot's
+            // slower point accumulated outwards from the middle: the ankle is moved back by
+            // it, which keeps the heel or ball still while the foot rolls as retargeted.
+            let posed: Vec<Vec<Mat4>> = (lo..=hi)
+                .map(|f| {
+                    local_to_model(skel, &frames[f], &mut model);
+                    model.clone()
+                })
+                .collect();
+            let mut err = vec![Vec3::ZERO; posed.len()];
+            let m = mid - lo;
+            for k in m + 1..posed.len() {
+                let dt = times[lo + k] - times[lo + k - 1];
+                err[k] = err[k - 1] + slip(&geom, &posed[k - 1], &posed[k], dt.max(1e-6), ground).1;
+            }
+            for k in (0..m).rev() {
+                let dt = times[lo + k + 1] - times[lo + k];
+                err[k] = err[k + 1] - slip(&geom, &posed[k], &posed[k + 1], dt.max(1e-6), ground).1;
+            }
+            for f in lo..=hi {
+                let w = if f < a {
+                    1.0 - (a - f) as f32 / (BLEND + 1) as f32
+                } else if f > z {
+                    1.0 - (f - z) as f32 / (BLEND + 1) as f32
+                } else {
+                    1.0
+                };
+                let model = &posed[f - lo];
+                let target_pos = model[foot as usize].w_axis.truncate() - err[f - lo];
+                let foot_rot = rotation_of(&model[foot as usize]);
+                let pole = rotation_of(&model[thigh as usize]) * knee_forward;
+                let mut job = TwoBoneJob::new(
+                    model[thigh as usize],
+                    model[shin as usize],
+                    model[foot as usize],
+                    target_pos,
+                    pole,
+                );
+                job.weight = w;
+                let Ok(corr) = job.run() else { continue };
+                let pose = &mut frames[f];
+                pose[thigh as usize].rotation = (pose[thigh as usize].rotation * corr.start).normalize();
+                pose[shin as usize].rotation = (pose[shin as usize].rotation * corr.mid).normalize();
+                let mut after = vec![Mat4::IDENTITY; skel.nodes.len()];
+                local_to_model(skel, pose, &mut after);
+                let shin_rot = rotation_of(&after[shin as usize]);
+                pose[foot as usize].rotation = (shin_rot.conjugate() * foot_rot).normalize();
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_gaps_fill_and_short_runs_drop() {
+        let mut v = [true, true, true, false, true, true, false, false, false, true, false, false, false];
+        clean(&mut v);
+        assert_eq!(v, [true, true, true, true, true, true, false, false, false, false, false, false, false]);
+        let c = Contacts { sides: [v.to_vec(), vec![false; 13]], ground_velocity: Vec3::ZERO };
+        assert_eq!(c.runs(0), vec![(0, 5)]);
+        assert!(c.runs(1).is_empty());
+    }
+}

@@ -1,0 +1,141 @@
+//! Retargeting on real skeletons: onto itself (identity), onto a built-in with longer legs,
+//! and the CMU takes onto CesiumMan.
+
+use super::*;
+use crate::asset::rig;
+
+fn shared(rel: &str) -> Model {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel);
+    assert!(p.exists(), "test asset missing: looked for {}", p.display());
+    crate::asset::load(p.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Every node's model-space position, source vs retargeted target, at each sample.
+fn worst_joint_error(source: &Rigged, clip: usize, target: &Rigged, frames: &[Vec<Transform>], times: &[f32]) -> f32 {
+    let mut m = vec![Mat4::IDENTITY; target.model.skeleton.nodes.len()];
+    let mut worst = 0f32;
+    for (f, &t) in frames.iter().zip(times) {
+        local_to_model(&target.model.skeleton, f, &mut m);
+        let src = posed_model(source.model, &source.model.clips[clip], t);
+        for (a, b) in src.iter().zip(&m) {
+            worst = worst.max(a.w_axis.truncate().distance(b.w_axis.truncate()));
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_clip_retargeted_onto_its_own_skeleton_is_reproduced() {
+    let builtin = crate::asset::builtin::build_humanoid();
+    let cesium = shared("gltf/CesiumMan/CesiumMan.glb");
+    let cmu = shared("bvh/cmu_131_03_start_hop_stop.bvh");
+    for (m, clip) in [(&builtin, "walk"), (&builtin, "run"), (&builtin, "wave"), (&cesium, "0"), (&cmu, "0")] {
+        let map = rig::map(m);
+        let r = Rigged { model: m, map: &map };
+        let ci = m.find_clip(clip).unwrap();
+        let times = sample_times(m.clips[ci].duration.min(3.0));
+        let frames = retarget_frames(&r, ci, &r, Mode::Adjusted, &times);
+        let e = worst_joint_error(&r, ci, &r, &frames, &times);
+        assert!(e < 1e-5 * map.leg_length, "{} {clip}: worst joint {e} (leg {})", m.source, map.leg_length);
+    }
+}
+
+/// The built-in with shins and feet 1.3 times as long (the ankle and the knee further down
+/// the leg), standing on the ground, through the glTF exporter and importer.
+fn long_legged() -> Model {
+    let mut m = crate::asset::builtin::build_humanoid();
+    let map = rig::map(&m);
+    let rest = rest_model(&m);
+    let low = |m: &Model| {
+        let r = rest_model(m);
+        (0..2)
+            .map(|s| r[map.get(rig::side_base(s) + rig::TOES).unwrap() as usize].w_axis.y)
+            .fold(f32::INFINITY, f32::min)
+    };
+    let before = low(&m);
+    for s in 0..2 {
+        for b in [rig::SHIN, rig::FOOT] {
+            let n = map.get(rig::side_base(s) + b).unwrap() as usize;
+            m.skeleton.nodes[n].rest.translation *= 1.3;
+        }
+    }
+    let hips = map.get(rig::HIPS).unwrap() as usize;
+    m.skeleton.nodes[hips].rest.translation.y += before - low(&m);
+    let _ = rest;
+    m.clips.clear();
+    let bytes = crate::asset::export::to_glb_bytes(&m);
+    crate::asset::gltf_import::import_bytes(std::path::Path::new("long-legged.glb"), &bytes).unwrap()
+}
+
+#[test]
+fn longer_legs_keep_their_lengths_scale_the_stride_and_stay_planted() {
+    let src = crate::asset::builtin::build_humanoid();
+    let smap = rig::map(&src);
+    let tgt = long_legged();
+    let tmap = rig::map(&tgt);
+    assert!(tmap.is_humanoid(), "{:?}", tmap.not_humanoid_reason());
+    let (s, t) = (Rigged { model: &src, map: &smap }, Rigged { model: &tgt, map: &tmap });
+    let plan = Plan::new(&s, &t);
+    let leg_ratio = plan.k;
+    assert!((leg_ratio - 1.3).abs() < 0.05, "leg ratio {leg_ratio}");
+    for clip in ["walk", "run"] {
+        let ci = src.find_clip(clip).unwrap();
+        let times = sample_times(src.clips[ci].duration);
+        let c = contacts::detect(&s, ci, &times);
+        let adjusted = retarget_frames(&s, ci, &t, Mode::Adjusted, &times);
+        let mut frames = adjusted.clone();
+        contacts::plant(&t, &plan, &c, &times, &mut frames);
+        let m = metrics::measure(&s, ci, &t, &plan, &c, &times, &frames);
+        assert!(m.bone_length_error < 1e-5, "{clip}: bone lengths change by {} leg lengths", m.bone_length_error);
+        assert!(
+            m.contact_samples > times.len() / 2,
+            "{clip}: {} contact samples of {}",
+            m.contact_samples,
+            times.len()
+        );
+        assert!(m.sliding_p95 < 0.05, "{clip}: sliding p95 {} m/s with cleanup", m.sliding_p95);
+        // The stride (fore-aft range of each ankle) of the adjusted retarget scales by the leg
+        // ratio within 2 % (the cleanup then moves the feet by up to a few centimetres).
+        for side in 0..2 {
+            let range = |r: &Rigged, f: &dyn Fn(usize) -> Vec<Mat4>| {
+                let n = r.map.get(rig::side_base(side) + rig::FOOT).unwrap() as usize;
+                let z: Vec<f32> = (0..times.len()).map(|k| f(k)[n].w_axis.z).collect();
+                z.iter().cloned().fold(f32::NEG_INFINITY, f32::max) - z.iter().cloned().fold(f32::INFINITY, f32::min)
+            };
+            let src_range = range(&s, &|k| posed_model(&src, &src.clips[ci], times[k]));
+            let tgt_range = range(&t, &|k| {
+                let mut m = vec![Mat4::IDENTITY; tgt.skeleton.nodes.len()];
+                local_to_model(&tgt.skeleton, &adjusted[k], &mut m);
+                m
+            });
+            let r = tgt_range / src_range;
+            assert!((r / leg_ratio - 1.0).abs() < 0.02, "{clip} side {side}: stride ratio {r}, leg ratio {leg_ratio}");
+        }
+    }
+}
+
+#[test]
+fn the_cmu_walk_on_cesium_man_adjusted_beats_naive_and_cleanup_plants_the_feet() {
+    let src = shared("bvh/cmu_131_01_start_walk_stop.bvh");
+    let tgt = shared("gltf/CesiumMan/CesiumMan.glb");
+    let (smap, tmap) = (rig::map(&src), rig::map(&tgt));
+    let (s, t) = (Rigged { model: &src, map: &smap }, Rigged { model: &tgt, map: &tmap });
+    let plan = Plan::new(&s, &t);
+    let times = sample_times(src.clips[0].duration);
+    let c = contacts::detect(&s, 0, &times);
+    // The take starts and stops standing: most samples have a foot down, and the ground
+    // does not move (root motion).
+    assert!(c.ground_velocity.length() < 0.05, "{:?}", c.ground_velocity);
+    let run = |mode, clean| {
+        let mut f = retarget_frames(&s, 0, &t, mode, &times);
+        if clean {
+            contacts::plant(&t, &plan, &c, &times, &mut f);
+        }
+        metrics::measure(&s, 0, &t, &plan, &c, &times, &f)
+    };
+    let (naive, adjusted, cleaned) = (run(Mode::Naive, false), run(Mode::Adjusted, false), run(Mode::Adjusted, true));
+    assert!(adjusted.effector_error_mean < naive.effector_error_mean / 3.0, "{naive:?} {adjusted:?}");
+    assert!(adjusted.penetration < naive.penetration, "{naive:?} {adjusted:?}");
+    assert!(cleaned.sliding_p95 < adjusted.sliding_p95 / 2.0, "{adjusted:?} {cleaned:?}");
+    assert!(cleaned.bone_length_error < 1e-5, "{cleaned:?}");
+}
