@@ -16,8 +16,10 @@
 //! **Naive** ([`Mode::Naive`]): the source's local rotations copied onto the mapped bones
 //! (the "improper reference pose" retarget, for comparison).
 //!
-//! **Root.** The hips' model-space position is `C p_s(t) * k`, `k` the ratio of leg lengths
-//! (thigh + shin, rest pose, each in its own model units), ground at y = 0 in both. When a
+//! **Root.** The hips' model-space position is `C p_s(t)` scaled horizontally by `k`, the
+//! ratio of leg lengths (thigh + shin, rest pose, each in its own model units), and
+//! vertically by the ratio of hip heights (hips above the feet at rest: the same for most
+//! humanoids, not for Gobot's stubby legs under a tall pelvis), ground at y = 0 in both. When a
 //! mapped bone sits above the hips (Gobot's `Body`), that bone is moved instead so that the
 //! hips land there. Every other bone keeps the target's own rest translation, so its bone
 //! lengths are kept exactly, plus the source's own translation animation of that bone if it
@@ -149,8 +151,10 @@ fn character_frame(map: &RigMap) -> Quat {
 pub struct Plan {
     /// Target-model rotation of the source's character frame.
     pub c: Quat,
-    /// Leg-length ratio, target over source.
+    /// Leg-length ratio, target over source (horizontal root motion, ground velocity).
     pub k: f32,
+    /// Hip-height ratio, target over source (the hips' height above the ground).
+    pub k_height: f32,
     /// Per canonical bone with both sides mapped: (bone, source node, target node); then
     /// same-named joints, with bone `usize::MAX`.
     pub pairs: Vec<(Bone, u32, u32)>,
@@ -173,6 +177,7 @@ impl Plan {
         let target_rest = rest_model(target.model);
         let c = character_frame(target.map) * character_frame(source.map).conjugate();
         let k = if source.map.leg_length > 0.0 { target.map.leg_length / source.map.leg_length } else { 1.0 };
+        let k_height = if source.map.hip_height > 0.0 { target.map.hip_height / source.map.hip_height } else { k };
         let mut pairs: Vec<(Bone, u32, u32)> =
             (0..BONES.len()).filter_map(|b| Some((b, source.map.get(b)?, target.map.get(b)?))).collect();
         // Beyond the canonical bones, joints of the same name on both sides pair up (fingers,
@@ -242,7 +247,7 @@ impl Plan {
                 carried.push((t, p, off_r, off_p));
             }
         }
-        Plan { c, k, pairs, align, source_rest, target_rest, root, root_is_hips_parent, carried }
+        Plan { c, k, k_height, pairs, align, source_rest, target_rest, root, root_is_hips_parent, carried }
     }
 }
 
@@ -270,7 +275,8 @@ pub fn retarget_pose(
         src_of[t as usize] = Some(s);
     }
     let hips_s = source.map.get(rig::HIPS).unwrap_or(0);
-    let hips_pos = plan.c * src[hips_s as usize].w_axis.truncate() * plan.k;
+    let hips_pos = plan.c * src[hips_s as usize].w_axis.truncate();
+    let hips_pos = Vec3::new(hips_pos.x * plan.k, hips_pos.y * plan.k_height, hips_pos.z * plan.k);
     let mut local: Vec<Transform> = skel.nodes.iter().map(|x| x.rest).collect();
     if mode == Mode::Naive {
         for &(_, s, t) in &plan.pairs {
@@ -323,7 +329,7 @@ pub fn retarget_pose(
                 // source's rest, in world terms), carried over scaled by the leg ratio: none
                 // for BVH and the built-in, millimetres for CesiumMan's keyed joints.
                 let mut t = rest.translation;
-                if let Some(s) = src_of[i] {
+                if let Some(s) = src_of[i].filter(|&s| s != hips_s) {
                     let d =
                         src_local[s as usize].translation - source.model.skeleton.nodes[s as usize].rest.translation;
                     if d != Vec3::ZERO {
