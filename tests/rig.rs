@@ -226,3 +226,44 @@ fn retarget_refuses_what_it_cannot_do_in_one_line_and_writes_nothing() {
     }
     assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0);
 }
+
+#[test]
+fn a_cesium_man_crowd_gets_foot_ik_and_a_measured_walk_speed() {
+    let d = scratch("cesium-scene");
+    let scene = d.join("cesium.toml");
+    let cm = common::asset("CesiumMan/CesiumMan.glb");
+    std::fs::write(
+        &scene,
+        format!(
+            "name = \"cesium\"\nresolution = [320, 180]\nframes = 3\nwarmup = 2\n[camera]\nauto = true\n\
+             [terrain]\nsize = 30.0\nresolution = 16\nheight = 1.0\nhills = 10.0\n\
+             [[crowd]]\ncharacter = \"{cm}\"\ncount = 30\nplacement = \"disc\"\nspacing = 2.0\nspeed = [0.6, 1.0]\n\
+             [crowd.clips]\nidle = {{ name = \"#0\" }}\nwalk = {{ name = \"#0\", speed = \"auto\" }}\n"
+        ),
+    )
+    .unwrap();
+    let json = d.join("bench.json");
+    let o = horde(&["bench", scene.to_str().unwrap(), "--ik", "on", "--json", json.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("no foot IK"), "{err}");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(r["cpu_ik"]["enabled"], true);
+    assert!(r["cpu_ik"]["instances"].as_f64().unwrap() > 0.0, "{}", r["cpu_ik"]);
+    // The Fox has no humanoid rig: it runs without IK and says so once.
+    let fox = common::asset("Fox/Fox.glb");
+    std::fs::write(
+        &scene,
+        format!(
+            "name = \"fox\"\nresolution = [320, 180]\nframes = 3\nwarmup = 2\n[camera]\nauto = true\n\
+             [[crowd]]\ncharacter = \"{fox}\"\ncount = 10\nscale = 0.01\nfeet = [\"b_LeftFoot02_018\", \"b_RightFoot02_022\"]\n\
+             [crowd.clips]\nidle = {{ name = \"Survey\" }}\nwalk = {{ name = \"Walk\", speed = 0.9 }}\n"
+        ),
+    )
+    .unwrap();
+    let o = horde(&["bench", scene.to_str().unwrap(), "--ik", "on", "--json", json.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("no foot IK").count(), 1, "{err}");
+    assert!(err.contains("not a humanoid"), "{err}");
+}

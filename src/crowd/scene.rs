@@ -204,11 +204,29 @@ pub struct ClipDesc {
     /// Clip name in the model (or `#N`, its index). Built-in: defaults to the role's name.
     pub name: String,
     /// Speed in m/s (world, after `scale`) at which the clip's feet do not slide. Idle: 0.
-    /// Built-in: defaults to the clip's documented speed times `scale`.
+    /// Built-in: defaults to the clip's documented speed times `scale`. Missing or `"auto"`
+    /// on a glTF or BVH character: measured from the motion when the scene loads (the rig's
+    /// feet, else `feet`: retarget::locomotion).
+    #[serde(deserialize_with = "speed_or_auto")]
     pub speed: Option<f32>,
     /// Normalised phase (0 to 1) of this clip's cycle at the crowd's phase 0, to line up
     /// walk and run foot contacts. Default 0; built-in run: [`BUILTIN_RUN_PHASE`].
     pub phase: Option<f32>,
+}
+
+/// A clip speed: a number (m/s) or `"auto"` (None: measured).
+fn speed_or_auto<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum S {
+        N(f64),
+        W(String),
+    }
+    match S::deserialize(d)? {
+        S::N(x) => Ok(Some(x as f32)),
+        S::W(w) if w == "auto" => Ok(None),
+        S::W(w) => Err(serde::de::Error::custom(format!("expected a speed in m/s or \"auto\", found \"{w}\""))),
+    }
 }
 
 /// `clips`: the clips the blend space uses for each role.

@@ -286,14 +286,15 @@ fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     if idle.speed.is_some_and(|s| s != 0.0) {
         return Err(bad(t.clone(), "clips.idle.speed", "must be 0 (idle stands still)"));
     }
-    let ws = walk.speed.unwrap_or(0.0);
-    if !(ws.is_finite() && ws > 0.0) {
-        return Err(bad(t.clone(), "clips.walk.speed", "required, a speed in m/s > 0"));
+    // A missing speed is measured when the scene loads (runtime::resolve_speeds).
+    if let Some(ws) = walk.speed {
+        if !(ws.is_finite() && ws > 0.0) {
+            return Err(bad(t.clone(), "clips.walk.speed", "a speed in m/s > 0, or \"auto\""));
+        }
     }
-    if !run.name.is_empty() {
-        let rs = run.speed.unwrap_or(0.0);
-        if !(rs.is_finite() && rs > ws) {
-            return Err(bad(t.clone(), "clips.run.speed", "required, a speed in m/s above the walk's"));
+    if let (false, Some(rs)) = (run.name.is_empty(), run.speed) {
+        if !(rs.is_finite() && rs > walk.speed.unwrap_or(0.0)) {
+            return Err(bad(t.clone(), "clips.run.speed", "a speed in m/s above the walk's, or \"auto\""));
         }
     }
     Ok(())

@@ -65,6 +65,36 @@ pub fn describe(m: &Model) -> String {
             kinds.join(", ")
         );
     }
+    // Locomotion of each clip, measured from the motion, for a humanoid (the rig's feet).
+    let map = crate::asset::rig::map(m);
+    if let Some((feet, leg)) = crate::retarget::locomotion::feet_of(m, Some(&map), &[]) {
+        let _ = writeln!(s, "locomotion (measured: ground speed where the planted feet do not slide; contact phases):");
+        for ci in 0..m.clips.len() {
+            let label = m.clips[ci].label(ci);
+            match crate::retarget::locomotion::analyse(m, ci, &feet, leg) {
+                Some(a) => {
+                    let phases = |v: &[(f32, f32)]| {
+                        if v.is_empty() {
+                            "none".to_string()
+                        } else {
+                            v.iter().map(|(a, b)| format!("{a:.2}-{b:.2}")).collect::<Vec<_>>().join(" ")
+                        }
+                    };
+                    let _ = writeln!(
+                        s,
+                        "  {ci}: {label}  {:.2} units/s ({}), contacts L {}, R {}",
+                        a.speed,
+                        if a.root_motion { "root motion" } else { "in place" },
+                        phases(&a.contacts[0]),
+                        phases(&a.contacts[1])
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "  {ci}: {label}  no foot contacts");
+                }
+            }
+        }
+    }
     if !m.masks.is_empty() {
         let names: Vec<String> = m
             .masks

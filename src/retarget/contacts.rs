@@ -20,7 +20,7 @@ use super::{posed_model, Rigged};
 use crate::anim::ik::{rotation_of, TwoBoneJob};
 use crate::anim::local_to_model;
 use crate::asset::rig;
-use crate::asset::Transform;
+use crate::asset::{Model, Transform};
 use glam::{Mat4, Vec3};
 
 pub const HEIGHT_FRAC: f32 = 0.05;
@@ -95,14 +95,16 @@ pub struct FootGeom {
 impl FootGeom {
     pub fn new(r: &Rigged, side: usize) -> Option<FootGeom> {
         let b = rig::side_base(side);
-        let foot = r.map.get(b + rig::FOOT)?;
-        let toe = r.map.get(b + rig::TOES);
-        let rest = super::rest_model(r.model);
+        Some(Self::of(r.model, r.map.get(b + rig::FOOT)?, r.map.get(b + rig::TOES)))
+    }
+    /// The foot of node `foot` (and its toe joint, if any) of a model.
+    pub fn of(model: &Model, foot: u32, toe: Option<u32>) -> FootGeom {
+        let rest = super::rest_model(model);
         let p = |i: u32| rest[i as usize].w_axis.truncate();
         let ground = toe.map_or(p(foot).y, |t| p(t).y.min(p(foot).y));
         let h = (p(foot).y - ground).max(0.0);
         let sole = rotation_of(&rest[foot as usize]).conjugate() * Vec3::new(0.0, -h, 0.0);
-        Some(FootGeom { foot, toe, sole })
+        FootGeom { foot, toe, sole }
     }
     /// The contact point in a pose (model matrices): the lower of sole point and toe.
     pub fn contact(&self, m: &[Mat4]) -> Vec3 {
@@ -140,14 +142,20 @@ pub fn slip(g: &FootGeom, a: &[Mat4], b: &[Mat4], dt: f32, ground: Vec3) -> (f32
 
 /// Foot contacts of the source clip at `times`.
 pub fn detect(source: &Rigged, clip: usize, times: &[f32]) -> Contacts {
-    let leg = source.map.leg_length.max(1e-6);
-    let posed: Vec<Vec<Mat4>> =
-        times.iter().map(|&t| posed_model(source.model, &source.model.clips[clip], t)).collect();
+    let feet = [FootGeom::new(source, 0), FootGeom::new(source, 1)];
+    detect_feet(source.model, clip, &feet, source.map.leg_length, times)
+}
+
+/// Foot contacts of `clip` of `model` at `times`, for these feet (left, right) and a leg
+/// length (model units) the thresholds scale with.
+pub fn detect_feet(model: &Model, clip: usize, feet: &[Option<FootGeom>; 2], leg: f32, times: &[f32]) -> Contacts {
+    let leg = leg.max(1e-6);
+    let posed: Vec<Vec<Mat4>> = times.iter().map(|&t| posed_model(model, &model.clips[clip], t)).collect();
     let mut low: [Vec<bool>; 2] = [vec![false; times.len()], vec![false; times.len()]];
     // Per side and sample: the horizontal velocities of the sole point and the toe.
     let mut vel: [Vec<[Vec3; 2]>; 2] = [vec![[Vec3::ZERO; 2]; times.len()], vec![[Vec3::ZERO; 2]; times.len()]];
     for s in 0..2 {
-        let Some(g) = FootGeom::new(source, s) else { continue };
+        let Some(g) = feet[s] else { continue };
         let pts: Vec<[Vec3; 2]> = posed.iter().map(|p| g.points(p)).collect();
         let lowest: Vec<f32> = pts.iter().map(|p| p[0].y.min(p[1].y)).collect();
         let ground = percentile(lowest.clone(), 0.05);

@@ -37,6 +37,7 @@
 //! every mapped bone, translation keys for the moved root and carried bones.
 
 pub mod contacts;
+pub mod locomotion;
 pub mod metrics;
 
 use crate::anim::ik::{rotation_of, shortest_arc};

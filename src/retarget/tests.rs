@@ -139,3 +139,24 @@ fn the_cmu_walk_on_cesium_man_adjusted_beats_naive_and_cleanup_plants_the_feet()
     assert!(cleaned.sliding_p95 < adjusted.sliding_p95 / 2.0, "{adjusted:?} {cleaned:?}");
     assert!(cleaned.bone_length_error < 1e-5, "{cleaned:?}");
 }
+
+#[test]
+fn measured_speeds_of_the_builtin_match_the_authored_ones() {
+    let b = crate::asset::builtin::build_humanoid();
+    let map = rig::map(&b);
+    let (feet, leg) = locomotion::feet_of(&b, Some(&map), &[]).unwrap();
+    for (clip, authored) in [("walk", 1.4), ("run", 3.0)] {
+        let a = locomotion::analyse(&b, b.find_clip(clip).unwrap(), &feet, leg).unwrap();
+        assert!((a.speed / authored - 1.0).abs() < 0.03, "{clip}: measured {} m/s, authored {authored}", a.speed);
+        assert!(!a.root_motion, "{clip} is in place");
+        // Left and right strike half a cycle apart.
+        let (l, r) = (a.strike[0].unwrap(), a.strike[1].unwrap());
+        assert!(((r - l).rem_euclid(1.0) - 0.5).abs() < 0.05, "{clip}: strikes at {l} and {r}");
+    }
+    // The CMU walk moves itself (root motion): the same analysis measures its travel.
+    let cmu = shared("bvh/cmu_131_01_start_walk_stop.bvh");
+    let cmap = rig::map(&cmu);
+    let (feet, leg) = locomotion::feet_of(&cmu, Some(&cmap), &[]).unwrap();
+    let a = locomotion::analyse(&cmu, 0, &feet, leg).unwrap();
+    assert!(a.root_motion && a.speed > 0.1 && a.speed < 1.5, "{a:?}");
+}

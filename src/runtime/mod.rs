@@ -105,13 +105,17 @@ pub struct IkFrame {
 impl SceneRun {
     /// Load every crowd's character (a path was resolved against the scene file's folder by
     /// the scene loader) and place the agents.
-    pub fn new(scene: Scene) -> Result<SceneRun> {
+    pub fn new(mut scene: Scene) -> Result<SceneRun> {
         let terrain = Terrain::new(&scene.terrain);
         let mut models = Vec::new();
         let mut crowds = Vec::new();
         let mut vertex_anims = Vec::new();
-        for (i, desc) in scene.crowds.iter().enumerate() {
-            let mut model = crate::asset::load(&desc.character)?;
+        for i in 0..scene.crowds.len() {
+            let mut model = crate::asset::load(&scene.crowds[i].character)?;
+            // Clip speeds left to "auto" are measured from the motion (retarget::locomotion).
+            resolve::resolve_speeds(&model, &mut scene.crowds[i])
+                .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
+            let desc = &scene.crowds[i];
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
             let props = resolve_props(&scene, desc, &mut model)?;
             let actions = resolve_layers(&scene, desc, &mut model)?;

@@ -102,3 +102,51 @@ pub(super) fn resolve_layers(
     }
     Ok(out)
 }
+
+/// Fill a crowd's walk and run clips' missing (or `"auto"`) speeds with measured ones (world
+/// m/s: model units times `scale`), and the run's phase offset from the left foot's strikes
+/// when it has none. Errors say which clip could not be measured.
+pub fn resolve_speeds(
+    model: &crate::asset::Model,
+    desc: &mut crate::crowd::scene::CrowdDesc,
+) -> std::result::Result<(), String> {
+    let c = &desc.clips;
+    let need = c.walk.speed.is_none() || (!c.run.name.is_empty() && (c.run.speed.is_none() || c.run.phase.is_none()));
+    if !need {
+        return Ok(());
+    }
+    let map = crate::asset::rig::map(model);
+    let (feet, leg) = crate::retarget::locomotion::feet_of(model, Some(&map), &desc.feet).ok_or_else(|| {
+        format!(
+            "cannot measure clip speeds: {} and crowd.feet does not name two joints (give speed = ... per clip, or feet)",
+            map.not_humanoid_reason().unwrap_or_else(|| "no feet".into())
+        )
+    })?;
+    let measure = |name: &str| -> std::result::Result<crate::retarget::locomotion::Locomotion, String> {
+        let ci = model.find_clip(name).ok_or_else(|| format!("no clip '{name}'"))?;
+        crate::retarget::locomotion::analyse(model, ci, &feet, leg).ok_or_else(|| {
+            format!("cannot measure the speed of clip '{name}': no foot contacts found (give its speed)")
+        })
+    };
+    let walk = measure(&desc.clips.walk.name)?;
+    if desc.clips.walk.speed.is_none() {
+        desc.clips.walk.speed = Some(walk.speed * desc.scale);
+    }
+    if !desc.clips.run.name.is_empty() {
+        let run = measure(&desc.clips.run.name)?;
+        if desc.clips.run.speed.is_none() {
+            desc.clips.run.speed = Some(run.speed * desc.scale);
+        }
+        if desc.clips.run.phase.is_none() {
+            if let (Some(sr), Some(sw)) = (run.strike[0], walk.strike[0]) {
+                let pw = desc.clips.walk.phase.unwrap_or(0.0);
+                desc.clips.run.phase = Some((sr - sw + pw).rem_euclid(1.0));
+            }
+        }
+        let (ws, rs) = (desc.clips.walk.speed.unwrap_or(0.0), desc.clips.run.speed.unwrap_or(0.0));
+        if rs <= ws {
+            return Err(format!("the run ({rs:.2} m/s) is not faster than the walk ({ws:.2} m/s): give their speeds"));
+        }
+    }
+    Ok(())
+}
