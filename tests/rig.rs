@@ -267,3 +267,44 @@ fn a_cesium_man_crowd_gets_foot_ik_and_a_measured_walk_speed() {
     assert_eq!(err.matches("no foot IK").count(), 1, "{err}");
     assert!(err.contains("not a humanoid"), "{err}");
 }
+
+#[test]
+fn a_scene_takes_its_walk_from_a_bvh_retargeted_on_load() {
+    let d = scratch("bvh-scene");
+    let scene = d.join("mocap.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "name = \"mocap\"\nresolution = [320, 180]\nframes = 3\nwarmup = 2\n[camera]\nauto = true\n\
+             [[crowd]]\ncharacter = \"builtin:humanoid\"\ncount = 20\nplacement = \"disc\"\nspacing = 2.0\nspeed = [0.3, 0.6]\n\
+             [crowd.clips]\nwalk = {{ file = \"{}\", clip = \"#0\" }}\n",
+            bvh(WALK)
+        ),
+    )
+    .unwrap();
+    let json = d.join("bench.json");
+    let o = horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(r["instances"], 20);
+    // A missing file and a clip without a file are file:line errors.
+    std::fs::write(
+        &scene,
+        "[[crowd]]\ncharacter = \"builtin:humanoid\"\n[crowd.clips]\nwalk = { file = \"nope.bvh\" }\n",
+    )
+    .unwrap();
+    let e = one_line_error(&horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]));
+    assert!(e.contains("mocap.toml:4") && e.contains("clips.walk.file") && e.contains("nope.bvh"), "{e}");
+    // The Fox cannot take a humanoid's clip.
+    let fox = common::asset("Fox/Fox.glb");
+    std::fs::write(
+        &scene,
+        format!(
+            "[[crowd]]\ncharacter = \"{fox}\"\nscale = 0.01\n[crowd.clips]\nidle = {{ name = \"Survey\" }}\nwalk = {{ file = \"{}\" }}\n",
+            bvh(WALK)
+        ),
+    )
+    .unwrap();
+    let e = one_line_error(&horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]));
+    assert!(e.contains("not a humanoid"), "{e}");
+}

@@ -212,6 +212,12 @@ pub struct ClipDesc {
     /// Normalised phase (0 to 1) of this clip's cycle at the crowd's phase 0, to line up
     /// walk and run foot contacts. Default 0; built-in run: [`BUILTIN_RUN_PHASE`].
     pub phase: Option<f32>,
+    /// Take the clip from another humanoid's file (a `.bvh`, `.glb` or `.gltf`, relative to
+    /// the scene file): it is retargeted onto the character when the scene loads
+    /// (crate::retarget, with contact cleanup) and added to it as `<clip>@<file>`.
+    pub file: Option<String>,
+    /// With `file`: that file's clip (name or `#N`; default `#0`).
+    pub clip: Option<String>,
 }
 
 /// A clip speed: a number (m/s) or `"auto"` (None: measured).

@@ -155,6 +155,7 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
         let key = if c.placement == Placement::Grid { "spacing" } else { "radius" };
         return Err(bad(t, key, msg));
     }
+    resolve_clip_files(c, &t, base)?;
     validate_clips(c, &t)?;
     validate_actions(c, &t)?;
     validate_variety(c, &t)?;
@@ -262,12 +263,46 @@ fn resolve_character(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), In
     Ok(())
 }
 
+/// Clips taken from other files: the path made relative to the scene folder and checked; the
+/// role's name becomes the retargeted clip's, `<clip>@<file name>`.
+fn resolve_clip_files(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {
+    for (role, d) in [("idle", &mut c.clips.idle), ("walk", &mut c.clips.walk), ("run", &mut c.clips.run)] {
+        let Some(f) = &d.file else {
+            if d.clip.is_some() {
+                return Err(bad(
+                    t.clone(),
+                    &format!("clips.{role}.clip"),
+                    "needs a file (clip names a clip of that file)",
+                ));
+            }
+            continue;
+        };
+        let p = base.join(f);
+        if !p.is_file() {
+            return Err(bad(t.clone(), &format!("clips.{role}.file"), format!("no such file: {}", p.display())));
+        }
+        let clip = d.clip.clone().unwrap_or_else(|| "#0".into());
+        let file_name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        d.name = format!("{clip}@{file_name}");
+        d.file = Some(p.to_string_lossy().into_owned());
+        d.clip = Some(clip);
+    }
+    Ok(())
+}
+
 fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
     if c.is_builtin() {
-        fill_builtin(&mut c.clips.idle, "idle", 0.0, 0.0);
-        fill_builtin(&mut c.clips.walk, "walk", builtin::WALK_SPEED_MPS * c.scale, 0.0);
+        // Roles taken from other files keep their own (measured) speeds.
+        if c.clips.idle.file.is_none() {
+            fill_builtin(&mut c.clips.idle, "idle", 0.0, 0.0);
+        }
+        if c.clips.walk.file.is_none() {
+            fill_builtin(&mut c.clips.walk, "walk", builtin::WALK_SPEED_MPS * c.scale, 0.0);
+        }
         let (run_speed, run_phase) = (builtin::RUN_SPEED_MPS * c.scale, BUILTIN_RUN_PHASE);
-        fill_builtin(&mut c.clips.run, "run", run_speed, run_phase);
+        if c.clips.run.file.is_none() {
+            fill_builtin(&mut c.clips.run, "run", run_speed, run_phase);
+        }
         if c.feet.is_empty() {
             c.feet = vec!["toe.L".into(), "toe.R".into()];
         }

@@ -112,6 +112,9 @@ impl SceneRun {
         let mut vertex_anims = Vec::new();
         for i in 0..scene.crowds.len() {
             let mut model = crate::asset::load(&scene.crowds[i].character)?;
+            // Clips from other files are retargeted onto the character first.
+            resolve::retarget_clip_files(&mut model, &mut scene.crowds[i])
+                .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
             // Clip speeds left to "auto" are measured from the motion (retarget::locomotion).
             resolve::resolve_speeds(&model, &mut scene.crowds[i])
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;

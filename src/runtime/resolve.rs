@@ -150,3 +150,33 @@ pub fn resolve_speeds(
     }
     Ok(())
 }
+
+/// Retarget every role clip a crowd takes from another file onto its character (adjusted, with
+/// contact cleanup) and add it as the role's clip (`<clip>@<file>`, named by the scene loader).
+/// Retargeting runs in a fraction of a second, so it is done on every load, not cached on disk.
+pub fn retarget_clip_files(
+    model: &mut crate::asset::Model,
+    desc: &mut crate::crowd::scene::CrowdDesc,
+) -> std::result::Result<(), String> {
+    use crate::asset::rig;
+    let roles = [desc.clips.idle.clone(), desc.clips.walk.clone(), desc.clips.run.clone()];
+    if roles.iter().all(|r| r.file.is_none()) {
+        return Ok(());
+    }
+    let tmap =
+        rig::map(model).require_humanoid(model).map_err(|e| format!("cannot take clips from other files: {e}"))?;
+    for r in roles.iter() {
+        let (Some(file), Some(clip)) = (&r.file, &r.clip) else { continue };
+        if model.find_clip(&r.name).is_some() {
+            continue;
+        }
+        let src = crate::asset::load(file).map_err(|e| e.to_string())?;
+        let smap = rig::map(&src).require_humanoid(&src).map_err(|e| e.to_string())?;
+        let ci = src.find_clip(clip).ok_or_else(|| format!("{file}: no clip '{clip}'"))?;
+        let s = crate::retarget::Rigged { model: &src, map: &smap };
+        let t = crate::retarget::Rigged { model, map: &tmap };
+        let c = crate::retarget::retarget_clip(&s, ci, &t, crate::retarget::Mode::Adjusted, true, r.name.clone());
+        model.clips.push(c);
+    }
+    model.validate().map_err(|e| e.to_string())
+}
