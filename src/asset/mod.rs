@@ -168,6 +168,20 @@ impl Skeleton {
     pub fn find(&self, name: &str) -> Option<u32> {
         self.nodes.iter().position(|n| n.name == name).map(|i| i as u32)
     }
+    /// Per node: is it a joint of some skin (every node, when there is no skin: a BVH or an
+    /// unskinned hierarchy). Mesh and helper nodes of a skinned file are not.
+    pub fn joint_mask(&self) -> Vec<bool> {
+        if self.skins.is_empty() {
+            return vec![true; self.nodes.len()];
+        }
+        let mut j = vec![false; self.nodes.len()];
+        for s in &self.skins {
+            for &x in &s.joints {
+                j[x as usize] = true;
+            }
+        }
+        j
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

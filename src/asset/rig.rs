@@ -189,17 +189,7 @@ pub fn map(model: &Model) -> RigMap {
     let mut rest = vec![Mat4::IDENTITY; n];
     crate::anim::local_to_model(skel, &local, &mut rest);
     // Only skin joints take part when there is a skin (mesh and helper nodes do not).
-    let joint: Vec<bool> = if skel.skins.is_empty() {
-        vec![true; n]
-    } else {
-        let mut j = vec![false; n];
-        for s in &skel.skins {
-            for &x in &s.joints {
-                j[x as usize] = true;
-            }
-        }
-        j
-    };
+    let joint = skel.joint_mask();
     let named: Vec<Named> = skel.nodes.iter().map(|x| role_of(&x.name)).collect();
     let parent = |i: u32| skel.nodes[i as usize].parent;
     let ancestors = |i: u32| std::iter::successors(parent(i), move |&p| parent(p));

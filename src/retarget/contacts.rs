@@ -56,7 +56,8 @@ impl Contacts {
     }
 }
 
-fn percentile(mut v: Vec<f32>, p: f32) -> f32 {
+/// The `p` quantile (0 to 1, nearest rank) of `v`, sorting it; 0 for none.
+pub(super) fn percentile(v: &mut [f32], p: f32) -> f32 {
     if v.is_empty() {
         return 0.0;
     }
@@ -158,7 +159,7 @@ pub fn detect_feet(model: &Model, clip: usize, feet: &[Option<FootGeom>; 2], leg
         let Some(g) = feet[s] else { continue };
         let pts: Vec<[Vec3; 2]> = posed.iter().map(|p| g.points(p)).collect();
         let lowest: Vec<f32> = pts.iter().map(|p| p[0].y.min(p[1].y)).collect();
-        let ground = percentile(lowest.clone(), 0.05);
+        let ground = percentile(&mut lowest.clone(), 0.05);
         low[s] = lowest.iter().map(|&y| y < ground + HEIGHT_FRAC * leg).collect();
         let v0 = velocities(&pts.iter().map(|p| p[0]).collect::<Vec<_>>(), times);
         let v1 = velocities(&pts.iter().map(|p| p[1]).collect::<Vec<_>>(), times);
@@ -177,7 +178,7 @@ pub fn detect_feet(model: &Model, clip: usize, feet: &[Option<FootGeom>; 2], leg
                 }
             }
         }
-        Vec3::new(percentile(xs, 0.5), 0.0, percentile(zs, 0.5))
+        Vec3::new(percentile(&mut xs, 0.5), 0.0, percentile(&mut zs, 0.5))
     };
     let mut ground_velocity = median_of(Vec3::ZERO, &|s, k| low[s][k]);
     ground_velocity = median_of(ground_velocity, &|s, k| low[s][k]);

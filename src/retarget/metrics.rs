@@ -14,7 +14,7 @@
 //! * **Ground penetration**: how far the target's ankle and toe joints go below their rest
 //!   heights (the rest pose stands on the ground), largest, as a fraction of the leg length.
 
-use super::contacts::{slip, Contacts, FootGeom};
+use super::contacts::{percentile, slip, Contacts, FootGeom};
 use super::{posed_model, Plan, Rigged};
 use crate::anim::local_to_model;
 use crate::asset::rig;
@@ -32,14 +32,6 @@ pub struct Metrics {
     pub effector_error_mean: f32,
     pub effector_error_p95: f32,
     pub penetration: f32,
-}
-
-fn quantile(v: &mut [f32], p: f32) -> f32 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[((v.len() - 1) as f32 * p).round() as usize]
 }
 
 /// Measure target poses `frames` (local transforms at `times`) retargeted from `clip` of
@@ -80,8 +72,8 @@ pub fn measure(
         }
     }
     m.contact_samples = slide.len();
-    m.sliding_median = quantile(&mut slide, 0.5);
-    m.sliding_p95 = quantile(&mut slide, 0.95);
+    m.sliding_median = percentile(&mut slide, 0.5);
+    m.sliding_p95 = percentile(&mut slide, 0.95);
     // Bone lengths.
     // Bones whose translation the retarget sets (the root, carried ones) have no fixed length.
     let moved: Vec<u32> = std::iter::once(plan.root).chain(plan.carried.iter().map(|c| c.0)).collect();
@@ -113,7 +105,7 @@ pub fn measure(
         }
     }
     m.effector_error_mean = if err.is_empty() { 0.0 } else { err.iter().sum::<f32>() / err.len() as f32 };
-    m.effector_error_p95 = quantile(&mut err, 0.95);
+    m.effector_error_p95 = percentile(&mut err, 0.95);
     // Penetration.
     let mut pen = 0f32;
     for s in 0..2 {

@@ -184,20 +184,7 @@ impl Plan {
         // Beyond the canonical bones, joints of the same name on both sides pair up (fingers,
         // CMU's hip joints and lower neck on another CMU take, every joint of a variant of the
         // same rig), so that a skeleton onto itself loses nothing.
-        let joints = |m: &Model| -> Vec<bool> {
-            let n = m.skeleton.nodes.len();
-            if m.skeleton.skins.is_empty() {
-                return vec![true; n];
-            }
-            let mut j = vec![false; n];
-            for s in &m.skeleton.skins {
-                for &x in &s.joints {
-                    j[x as usize] = true;
-                }
-            }
-            j
-        };
-        let (sj, tj) = (joints(source.model), joints(target.model));
+        let (sj, tj) = (source.model.skeleton.joint_mask(), target.model.skeleton.joint_mask());
         for (t, node) in target.model.skeleton.nodes.iter().enumerate() {
             if !tj[t] || pairs.iter().any(|p| p.2 == t as u32) {
                 continue;
