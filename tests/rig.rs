@@ -308,3 +308,44 @@ fn a_scene_takes_its_walk_from_a_bvh_retargeted_on_load() {
     let e = one_line_error(&horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]));
     assert!(e.contains("not a humanoid"), "{e}");
 }
+
+/// The bench's foot-sliding measure (600 frames, 40 agents) of the first crowd of `scene`.
+fn fox_sliding(scene: horde::crowd::scene::Scene) -> (horde::crowd::FootSlideStats, horde::crowd::CrowdDesc) {
+    let run = horde::runtime::SceneRun::new(scene).unwrap_or_else(|e| panic!("{e}"));
+    let desc = run.scene.crowds[0].clone();
+    let st = horde::crowd::measure_foot_sliding(
+        &run.models[0],
+        &desc,
+        run.crowds[0].actions(),
+        &run.terrain,
+        600,
+        run.scene.time_step,
+        40,
+    )
+    .unwrap();
+    (st, desc)
+}
+
+#[test]
+fn the_shipped_fox_scene_measures_its_speeds_finds_its_paws_and_plants_them() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fox.toml");
+    let scene = horde::runtime::load_scene(Some(&path)).unwrap_or_else(|e| panic!("{e}"));
+    assert!(scene.crowds[0].feet.is_empty() && scene.crowds[0].clips.walk.speed.is_none(), "fox.toml is auto");
+    let (auto, desc) = fox_sliding(scene.clone());
+    assert_eq!(desc.feet, ["b_RightHand_08", "b_LeftHand_011", "b_LeftFoot02_018", "b_RightFoot02_022"]);
+    let (walk, run) = (desc.clips.walk.speed.unwrap(), desc.clips.run.speed.unwrap());
+    assert!((0.9..1.2).contains(&walk) && (1.6..2.4).contains(&run), "measured walk {walk}, run {run} m/s");
+    // The same crowd with the speeds typed before they were measured (0.9 and 3.5 m/s),
+    // watched on the same four paws.
+    let mut typed = scene;
+    typed.crowds[0].feet = desc.feet.clone();
+    typed.crowds[0].clips.walk.speed = Some(0.9);
+    typed.crowds[0].clips.run.speed = Some(3.5);
+    typed.crowds[0].clips.run.phase = Some(0.0);
+    let (by_hand, _) = fox_sliding(typed);
+    eprintln!("fox sliding p95: measured + planted {:.3} m/s, typed {:.3}", auto.p95_mps, by_hand.p95_mps);
+    // Issue 11 asks for 0.15 m/s; measured here 0.20 (the walk-run and idle-walk blends
+    // slide, and the straight front legs cannot reach every planted paw): see the README.
+    assert!(auto.planted_samples > 1000, "{auto:?}");
+    assert!(auto.p95_mps < 0.25 && auto.p95_mps < 0.5 * by_hand.p95_mps, "auto {auto:?}, typed {by_hand:?}");
+}

@@ -170,7 +170,10 @@ fn agents_crossfade_has_no_pop() {
 #[test]
 fn agents_fox_scene_resolves_clips_and_runs() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let s = crate::crowd::load(&dir.join("fox.toml")).unwrap();
+    let mut s = crate::crowd::load(&dir.join("fox.toml")).unwrap();
+    // The shipped scene's speeds are measured on load (runtime::resolve; tests/rig.rs).
+    s.crowds[0].clips.walk.speed = Some(1.0);
+    s.crowds[0].clips.run.speed = Some(1.9);
     let model = crate::asset::load(&s.crowds[0].character).unwrap();
     let space = BlendSpace::from_model(&model, &s.crowds[0]).unwrap();
     assert_eq!(space.len(), 3);

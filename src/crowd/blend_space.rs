@@ -73,6 +73,15 @@ impl BlendSpace {
                     msg: format!("clip '{}' has no duration", r.name),
                 });
             }
+            if let Some(prev) = entries.last().filter(|e: &&Entry| !(r.speed > e.speed)) {
+                return Err(ClipError {
+                    model: model.source.clone(),
+                    msg: format!(
+                        "clip '{}' has speed {} m/s, not above the previous role's {} m/s (speeds must increase: idle 0, walk, run)",
+                        r.name, r.speed, prev.speed
+                    ),
+                });
+            }
             entries.push(Entry { clip: clip as u32, duration, speed: r.speed, phase: r.phase });
         }
         Ok(BlendSpace::new(entries))

@@ -287,7 +287,12 @@ pub struct CrowdDesc {
     /// Seconds a stop lasts, `[min, max]`.
     pub stop_time: [f32; 2],
     /// Joints whose ground contact the foot-sliding measurement watches. Built-in: the toes.
+    /// Empty on a glTF or BVH character: its feet (the rig's, else leaf joints near the
+    /// ground), filled in when the scene loads.
     pub feet: Vec<String>,
+    /// Clips whose speed is measured get their feet planted at that speed on load
+    /// (retarget::locomotion::plant_clip). `false`: measured, played as authored.
+    pub plant_feet: bool,
     /// `lbs`, `dqs` (dual quaternions) or `explicit` (baked vertex animation at every LOD).
     pub skinning: SkinningMode,
     /// Hybrid crowds: instances at this LOD (0 to 3) and coarser play the baked vertex
@@ -432,6 +437,7 @@ impl Default for CrowdDesc {
             walk_time: [6.0, 20.0],
             stop_time: [1.5, 5.0],
             feet: Vec::new(),
+            plant_feet: true,
             skinning: SkinningMode::Lbs,
             explicit_from_lod: None,
             vertex_anim_fps: 30.0,

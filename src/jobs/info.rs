@@ -65,13 +65,25 @@ pub fn describe(m: &Model) -> String {
             kinds.join(", ")
         );
     }
-    // Locomotion of each clip, measured from the motion, for a humanoid (the rig's feet).
+    // Locomotion of each clip, measured from the motion: the rig's feet for a humanoid, else
+    // leaf joints near the ground (retarget::locomotion).
     let map = crate::asset::rig::map(m);
-    if let Some((feet, leg)) = crate::retarget::locomotion::feet_of(m, Some(&map), &[]) {
-        let _ = writeln!(s, "locomotion (measured: ground speed where the planted feet do not slide; contact phases):");
+    if let Ok(feet) = crate::retarget::locomotion::feet_of(m, Some(&map), &[]) {
+        let names: Vec<&str> = feet.joints().iter().map(|&j| m.skeleton.nodes[j as usize].name.as_str()).collect();
+        let how = if feet.how == "rig" { "the rig's" } else { "leaf joints near the ground" };
+        let _ = writeln!(
+            s,
+            "locomotion (measured; feet: {how}: {}; speed: where the planted feet do not slide, slip: how fast they slide at it as animated, p95):",
+            names.join(", ")
+        );
+        let label_of = |k: usize| match (feet.how, k) {
+            ("rig", 0) => "L".to_string(),
+            ("rig", 1) => "R".to_string(),
+            _ => names[k].to_string(),
+        };
         for ci in 0..m.clips.len() {
             let label = m.clips[ci].label(ci);
-            match crate::retarget::locomotion::analyse(m, ci, &feet, leg) {
+            match crate::retarget::locomotion::analyse(m, ci, &feet) {
                 Some(a) => {
                     let phases = |v: &[(f32, f32)]| {
                         if v.is_empty() {
@@ -80,13 +92,15 @@ pub fn describe(m: &Model) -> String {
                             v.iter().map(|(a, b)| format!("{a:.2}-{b:.2}")).collect::<Vec<_>>().join(" ")
                         }
                     };
+                    let contacts: Vec<String> =
+                        a.contacts.iter().enumerate().map(|(k, c)| format!("{} {}", label_of(k), phases(c))).collect();
                     let _ = writeln!(
                         s,
-                        "  {ci}: {label}  {:.2} units/s ({}), contacts L {}, R {}",
+                        "  {ci}: {label}  {:.2} units/s ({}), slip {:.2} units/s, contacts {}",
                         a.speed,
                         if a.root_motion { "root motion" } else { "in place" },
-                        phases(&a.contacts[0]),
-                        phases(&a.contacts[1])
+                        a.slip_p95,
+                        contacts.join(", ")
                     );
                 }
                 None => {

@@ -26,12 +26,13 @@ use glam::{Mat4, Vec3};
 pub const HEIGHT_FRAC: f32 = 0.05;
 pub const SPEED_FRAC: f32 = 0.25;
 pub const MIN_RUN: usize = 3;
+
 pub const BLEND: usize = 4;
 
-/// Per side (left, right), per sample: in contact.
+/// Per foot (a humanoid's: left, right), per sample: in contact.
 #[derive(Clone, Debug, Default)]
 pub struct Contacts {
-    pub sides: [Vec<bool>; 2],
+    pub sides: Vec<Vec<bool>>,
     /// The ground's horizontal velocity under the feet, source model units a second.
     pub ground_velocity: Vec3,
 }
@@ -144,18 +145,29 @@ pub fn slip(g: &FootGeom, a: &[Mat4], b: &[Mat4], dt: f32, ground: Vec3) -> (f32
 /// Foot contacts of the source clip at `times`.
 pub fn detect(source: &Rigged, clip: usize, times: &[f32]) -> Contacts {
     let feet = [FootGeom::new(source, 0), FootGeom::new(source, 1)];
-    detect_feet(source.model, clip, &feet, source.map.leg_length, times)
+    detect_feet(source.model, clip, &feet, source.map.leg_length, times, false)
 }
 
-/// Foot contacts of `clip` of `model` at `times`, for these feet (left, right) and a leg
-/// length (model units) the thresholds scale with.
-pub fn detect_feet(model: &Model, clip: usize, feet: &[Option<FootGeom>; 2], leg: f32, times: &[f32]) -> Contacts {
+/// Foot contacts of `clip` of `model` at `times`, for these feet (a humanoid's: left, right;
+/// `None`: a foot not there) and a leg length (model units) the thresholds scale with.
+/// `by_height`: every low sample is a contact, however the foot moves (a crowd clip: a foot
+/// on the ground that moves slides, and planting stops it; hand-made cycles such as the Fox's
+/// move a paw on the ground at speeds from a fifth to twice the ground's).
+pub fn detect_feet(
+    model: &Model,
+    clip: usize,
+    feet: &[Option<FootGeom>],
+    leg: f32,
+    times: &[f32],
+    by_height: bool,
+) -> Contacts {
     let leg = leg.max(1e-6);
     let posed: Vec<Vec<Mat4>> = times.iter().map(|&t| posed_model(model, &model.clips[clip], t)).collect();
-    let mut low: [Vec<bool>; 2] = [vec![false; times.len()], vec![false; times.len()]];
-    // Per side and sample: the horizontal velocities of the sole point and the toe.
-    let mut vel: [Vec<[Vec3; 2]>; 2] = [vec![[Vec3::ZERO; 2]; times.len()], vec![[Vec3::ZERO; 2]; times.len()]];
-    for s in 0..2 {
+    let nf = feet.len();
+    let mut low: Vec<Vec<bool>> = vec![vec![false; times.len()]; nf];
+    // Per foot and sample: the horizontal velocities of the sole point and the toe.
+    let mut vel: Vec<Vec<[Vec3; 2]>> = vec![vec![[Vec3::ZERO; 2]; times.len()]; nf];
+    for s in 0..nf {
         let Some(g) = feet[s] else { continue };
         let pts: Vec<[Vec3; 2]> = posed.iter().map(|p| g.points(p)).collect();
         let lowest: Vec<f32> = pts.iter().map(|p| p[0].y.min(p[1].y)).collect();
@@ -182,15 +194,14 @@ pub fn detect_feet(model: &Model, clip: usize, feet: &[Option<FootGeom>; 2], leg
     };
     let mut ground_velocity = median_of(Vec3::ZERO, &|s, k| low[s][k]);
     ground_velocity = median_of(ground_velocity, &|s, k| low[s][k]);
-    let mut c = Contacts::default();
+    let mut c = Contacts { sides: vec![Vec::new(); nf], ground_velocity: Vec3::ZERO };
     for pass in 0..2 {
-        for s in 0..2 {
+        let bound = if by_height { f32::INFINITY } else { SPEED_FRAC * leg };
+        for s in 0..nf {
             let mut on: Vec<bool> = low[s]
                 .iter()
                 .zip(&vel[s])
-                .map(|(&l, v)| {
-                    l && v[0].distance(ground_velocity).min(v[1].distance(ground_velocity)) < SPEED_FRAC * leg
-                })
+                .map(|(&l, v)| l && v[0].distance(ground_velocity).min(v[1].distance(ground_velocity)) < bound)
                 .collect();
             clean(&mut on);
             c.sides[s] = on;
@@ -234,81 +245,180 @@ fn clean(on: &mut [bool]) {
     }
 }
 
+/// A leg to plant: the two-bone chain the IK moves (`upper`, `mid`, `end`, each the parent of
+/// the next) and where its end meets the ground.
+#[derive(Clone, Copy, Debug)]
+pub struct Leg {
+    pub upper: u32,
+    pub mid: u32,
+    pub end: u32,
+    pub geom: FootGeom,
+    /// The way the knee bends, in `upper`'s frame; `None`: the way it bends in each pose.
+    pub knee: Option<Vec3>,
+}
+
+impl Leg {
+    /// A humanoid's leg on side `side` (thigh, shin, foot, with its toes), if they are a chain.
+    pub fn humanoid(r: &Rigged, side: usize) -> Option<Leg> {
+        let b = rig::side_base(side);
+        let (upper, mid, end) = (r.map.get(b + rig::THIGH)?, r.map.get(b + rig::SHIN)?, r.map.get(b + rig::FOOT)?);
+        let mut leg = Self::chain(r.model, end, r.map.get(b + rig::TOES))?;
+        if (leg.upper, leg.mid) != (upper, mid) {
+            return None;
+        }
+        let rest = super::rest_model(r.model);
+        leg.knee = Some(rotation_of(&rest[upper as usize]).conjugate() * Vec3::from(r.map.forward));
+        Some(leg)
+    }
+
+    /// The leg ending at node `end` (its parent and grandparent are the chain), touching the
+    /// ground at `end`'s sole point or `toe`; `None` without two ancestors.
+    pub fn chain(model: &Model, end: u32, toe: Option<u32>) -> Option<Leg> {
+        let skel = &model.skeleton;
+        let mid = skel.nodes[end as usize].parent?;
+        let upper = skel.nodes[mid as usize].parent?;
+        Some(Leg { upper, mid, end, geom: FootGeom::of(model, end, toe), knee: None })
+    }
+}
+
 /// Plant the target's feet during the source's contacts (see the module docs). Sides whose
 /// thigh, shin and foot are not a parent-to-child chain are left as they are.
 pub fn plant(target: &Rigged, plan: &super::Plan, contacts: &Contacts, times: &[f32], frames: &mut [Vec<Transform>]) {
-    let skel = &target.model.skeleton;
     let ground = plan.c * contacts.ground_velocity * plan.k;
-    let rest = super::rest_model(target.model);
-    let forward = Vec3::from(target.map.forward);
-    let mut model = vec![Mat4::IDENTITY; skel.nodes.len()];
-    for s in 0..2 {
-        let b = rig::side_base(s);
-        let (Some(thigh), Some(shin), Some(foot)) =
-            (target.map.get(b + rig::THIGH), target.map.get(b + rig::SHIN), target.map.get(b + rig::FOOT))
-        else {
-            continue;
-        };
-        let child = |c: u32, p: u32| skel.nodes[c as usize].parent == Some(p);
-        if !(child(shin, thigh) && child(foot, shin)) {
-            continue;
+    let legs: Vec<Option<Leg>> = (0..2).map(|s| Leg::humanoid(target, s)).collect();
+    plant_legs(&target.model.skeleton, &legs, contacts, ground, times, frames, false);
+}
+
+/// Plant `legs[i]` during `contacts.sides[i]` in `frames` (local poses at `times`) against a
+/// ground moving at `ground` (model units a second). `cyclic`: the frames are a loop whose
+/// last frame repeats the first (a crowd's walk), so a contact that runs over the seam is
+/// planted as one and the seam stays closed.
+pub fn plant_legs(
+    skel: &crate::asset::Skeleton,
+    legs: &[Option<Leg>],
+    contacts: &Contacts,
+    ground: Vec3,
+    times: &[f32],
+    frames: &mut [Vec<Transform>],
+    cyclic: bool,
+) {
+    let n = times.len().min(frames.len());
+    if n < 2 {
+        return;
+    }
+    // Virtual sample indices: in a loop they run on past either end into the next cycle.
+    let period = if cyclic { n - 1 } else { n };
+    let dur = times[n - 1];
+    let frame_of =
+        |v: i64| if cyclic { v.rem_euclid(period as i64) as usize } else { v.clamp(0, n as i64 - 1) as usize };
+    let time_of = |v: i64| {
+        if cyclic {
+            times[frame_of(v)] + v.div_euclid(period as i64) as f32 * dur
+        } else {
+            times[frame_of(v)]
         }
-        let Some(geom) = FootGeom::new(target, s) else { continue };
-        let knee_forward = rotation_of(&rest[thigh as usize]).conjugate() * forward;
-        for (a, z) in contacts.runs(s) {
+    };
+    let mut model = vec![Mat4::IDENTITY; skel.nodes.len()];
+    for (s, leg) in legs.iter().enumerate() {
+        let (Some(leg), Some(on)) = (leg, contacts.sides.get(s)) else { continue };
+        let runs = runs_of(&on[..period.min(on.len())], cyclic);
+        for (i, &(a, z)) in runs.iter().enumerate() {
+            let (a, z) = (a as i64, z as i64);
             let mid = (a + z) / 2;
-            let lo = a.saturating_sub(BLEND);
-            let hi = (z + BLEND).min(times.len() - 1);
-            // The retargeted poses over the run and its blends, and the slip of the foot's
-            // slower point accumulated outwards from the middle: the ankle is moved back by
-            // it, which keeps the heel or ball still while the foot rolls as retargeted.
+            // Blends reach at most half way to the neighbouring runs, so a run's blend never
+            // undoes its neighbour's planting (around the loop in a cycle).
+            let (p, q) = (period as i64, runs.len());
+            let prev_end = match (i, cyclic) {
+                (0, true) => runs[q - 1].1 as i64 - p,
+                (0, false) => -(2 * BLEND as i64) - 2,
+                _ => runs[i - 1].1 as i64,
+            };
+            let next_start = match (i + 1 == q, cyclic) {
+                (true, true) => runs[0].0 as i64 + p,
+                (true, false) => n as i64 + 2 * BLEND as i64 + 2,
+                _ => runs[i + 1].0 as i64,
+            };
+            let before = (BLEND as i64).min((a - prev_end - 1) / 2).max(0);
+            let after = (BLEND as i64).min((next_start - z - 1) / 2).max(0);
+            let (mut lo, mut hi) = (a - before, z + after);
+            if !cyclic {
+                (lo, hi) = (lo.max(0), hi.min(n as i64 - 1));
+            }
+            // The poses over the run and its blends, and the slip of the foot's slower point
+            // accumulated outwards from the middle: the end is moved back by it, which keeps
+            // the heel or ball still while the foot rolls as animated.
             let posed: Vec<Vec<Mat4>> = (lo..=hi)
-                .map(|f| {
-                    local_to_model(skel, &frames[f], &mut model);
+                .map(|v| {
+                    local_to_model(skel, &frames[frame_of(v)], &mut model);
                     model.clone()
                 })
                 .collect();
             let mut err = vec![Vec3::ZERO; posed.len()];
-            let m = mid - lo;
+            let m = (mid - lo) as usize;
             for k in m + 1..posed.len() {
-                let dt = times[lo + k] - times[lo + k - 1];
-                err[k] = err[k - 1] + slip(&geom, &posed[k - 1], &posed[k], dt.max(1e-6), ground).1;
+                let dt = time_of(lo + k as i64) - time_of(lo + k as i64 - 1);
+                err[k] = err[k - 1] + slip(&leg.geom, &posed[k - 1], &posed[k], dt.max(1e-6), ground).1;
             }
             for k in (0..m).rev() {
-                let dt = times[lo + k + 1] - times[lo + k];
-                err[k] = err[k + 1] - slip(&geom, &posed[k], &posed[k + 1], dt.max(1e-6), ground).1;
+                let dt = time_of(lo + k as i64 + 1) - time_of(lo + k as i64);
+                err[k] = err[k + 1] - slip(&leg.geom, &posed[k], &posed[k + 1], dt.max(1e-6), ground).1;
             }
-            for f in lo..=hi {
-                let w = if f < a {
-                    1.0 - (a - f) as f32 / (BLEND + 1) as f32
-                } else if f > z {
-                    1.0 - (f - z) as f32 / (BLEND + 1) as f32
+            for v in lo..=hi {
+                let w = if v < a {
+                    1.0 - (a - v) as f32 / (before + 1) as f32
+                } else if v > z {
+                    1.0 - (v - z) as f32 / (after + 1) as f32
                 } else {
                     1.0
                 };
-                let model = &posed[f - lo];
-                let target_pos = model[foot as usize].w_axis.truncate() - err[f - lo];
-                let foot_rot = rotation_of(&model[foot as usize]);
-                let pole = rotation_of(&model[thigh as usize]) * knee_forward;
-                let mut job = TwoBoneJob::new(
-                    model[thigh as usize],
-                    model[shin as usize],
-                    model[foot as usize],
-                    target_pos,
-                    pole,
-                );
-                job.weight = w;
-                let Ok(corr) = job.run() else { continue };
-                let pose = &mut frames[f];
-                pose[thigh as usize].rotation = (pose[thigh as usize].rotation * corr.start).normalize();
-                pose[shin as usize].rotation = (pose[shin as usize].rotation * corr.mid).normalize();
-                let mut after = vec![Mat4::IDENTITY; skel.nodes.len()];
-                local_to_model(skel, pose, &mut after);
-                let shin_rot = rotation_of(&after[shin as usize]);
-                pose[foot as usize].rotation = (shin_rot.conjugate() * foot_rot).normalize();
+                let k = (v - lo) as usize;
+                solve_leg(skel, leg, &posed[k], err[k], w, &mut frames[frame_of(v)]);
             }
         }
     }
+    if cyclic {
+        frames[n - 1] = frames[0].clone();
+    }
+}
+
+/// Move `leg`'s end back by `err` (weight `w`) in `pose`, keeping the end's world rotation.
+fn solve_leg(skel: &crate::asset::Skeleton, leg: &Leg, model: &[Mat4], err: Vec3, w: f32, pose: &mut [Transform]) {
+    let (u, m, e) = (leg.upper as usize, leg.mid as usize, leg.end as usize);
+    let p = |i: usize| model[i].w_axis.truncate();
+    let target_pos = p(e) - err;
+    let end_rot = rotation_of(&model[e]);
+    let pole = match leg.knee {
+        Some(k) => rotation_of(&model[u]) * k,
+        None => {
+            // The knee's side of the hip-to-end line, as it bends in this pose.
+            let axis = (p(e) - p(u)).normalize_or_zero();
+            let off = p(m) - p(u);
+            off - axis * off.dot(axis)
+        }
+    };
+    let mut job = TwoBoneJob::new(model[u], model[m], model[e], target_pos, pole);
+    job.weight = w;
+    let Ok(corr) = job.run() else { return };
+    pose[u].rotation = (pose[u].rotation * corr.start).normalize();
+    pose[m].rotation = (pose[m].rotation * corr.mid).normalize();
+    let mut after = vec![Mat4::IDENTITY; skel.nodes.len()];
+    local_to_model(skel, pose, &mut after);
+    let mid_rot = rotation_of(&after[m]);
+    pose[e].rotation = (mid_rot.conjugate() * end_rot).normalize();
+}
+
+/// Runs of `true` in `on`: (first, last), inclusive. `cyclic`: `on` is one period of a loop,
+/// and a run over its end and start is one run, its last index past the end.
+pub fn runs_of(on: &[bool], cyclic: bool) -> Vec<(usize, usize)> {
+    let c = Contacts { sides: vec![on.to_vec()], ground_velocity: Vec3::ZERO };
+    let mut runs = c.runs(0);
+    let n = on.len();
+    if cyclic && runs.len() >= 2 && runs[0].0 == 0 && runs[runs.len() - 1].1 == n - 1 {
+        let first = runs.remove(0);
+        let last = runs.last_mut().expect("two runs");
+        last.1 = n + first.1;
+    }
+    runs
 }
 
 #[cfg(test)]
@@ -320,7 +430,7 @@ mod tests {
         let mut v = [true, true, true, false, true, true, false, false, false, true, false, false, false];
         clean(&mut v);
         assert_eq!(v, [true, true, true, true, true, true, false, false, false, false, false, false, false]);
-        let c = Contacts { sides: [v.to_vec(), vec![false; 13]], ground_velocity: Vec3::ZERO };
+        let c = Contacts { sides: vec![v.to_vec(), vec![false; 13]], ground_velocity: Vec3::ZERO };
         assert_eq!(c.runs(0), vec![(0, 5)]);
         assert!(c.runs(1).is_empty());
     }

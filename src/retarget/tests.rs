@@ -144,9 +144,9 @@ fn the_cmu_walk_on_cesium_man_adjusted_beats_naive_and_cleanup_plants_the_feet()
 fn measured_speeds_of_the_builtin_match_the_authored_ones() {
     let b = crate::asset::builtin::build_humanoid();
     let map = rig::map(&b);
-    let (feet, leg) = locomotion::feet_of(&b, Some(&map), &[]).unwrap();
+    let feet = locomotion::feet_of(&b, Some(&map), &[]).unwrap();
     for (clip, authored) in [("walk", 1.4), ("run", 3.0)] {
-        let a = locomotion::analyse(&b, b.find_clip(clip).unwrap(), &feet, leg).unwrap();
+        let a = locomotion::analyse(&b, b.find_clip(clip).unwrap(), &feet).unwrap();
         assert!((a.speed / authored - 1.0).abs() < 0.03, "{clip}: measured {} m/s, authored {authored}", a.speed);
         assert!(!a.root_motion, "{clip} is in place");
         // Left and right strike half a cycle apart.
@@ -156,7 +156,67 @@ fn measured_speeds_of_the_builtin_match_the_authored_ones() {
     // The CMU walk moves itself (root motion): the same analysis measures its travel.
     let cmu = shared("bvh/cmu_131_01_start_walk_stop.bvh");
     let cmap = rig::map(&cmu);
-    let (feet, leg) = locomotion::feet_of(&cmu, Some(&cmap), &[]).unwrap();
-    let a = locomotion::analyse(&cmu, 0, &feet, leg).unwrap();
+    let feet = locomotion::feet_of(&cmu, Some(&cmap), &[]).unwrap();
+    let a = locomotion::analyse(&cmu, 0, &feet).unwrap();
     assert!(a.root_motion && a.speed > 0.1 && a.speed < 1.5, "{a:?}");
+}
+
+#[test]
+fn the_fox_has_four_paws_and_its_planted_walk_holds_them_to_the_ground_speed() {
+    let fox = shared("gltf/Fox/Fox.glb");
+    let found: Vec<&str> =
+        locomotion::find_feet(&fox).iter().map(|&j| fox.skeleton.nodes[j as usize].name.as_str()).collect();
+    assert_eq!(found, ["b_RightHand_08", "b_LeftHand_011", "b_LeftFoot02_018", "b_RightFoot02_022"]);
+    let feet = locomotion::feet_of(&fox, Some(&rig::map(&fox)), &[]).unwrap();
+    assert_eq!(feet.how, "found");
+    assert!(feet.legs.iter().all(|l| l.is_some()), "every paw has a leg: {:?}", feet.legs);
+    for name in ["Walk", "Run"] {
+        let ci = fox.find_clip(name).unwrap();
+        let before = locomotion::analyse(&fox, ci, &feet).unwrap();
+        let planted = locomotion::plant_clip(&fox, ci, &feet).unwrap();
+        let clip = &fox.clips[ci];
+        let times = sample_times(clip.duration);
+        let opt: Vec<Option<contacts::FootGeom>> = feet.geoms.iter().copied().map(Some).collect();
+        let c = contacts::detect_feet(&fox, ci, &opt, feet.leg_length, &times, true);
+        let posed: Vec<Vec<Mat4>> = times.iter().map(|&t| posed_model(&fox, &planted, t)).collect();
+        // Within each contact run (cyclic, as planted), the planted paw moves with the ground.
+        let period = times.len() - 1;
+        let mut slips = Vec::new();
+        for (s, g) in feet.geoms.iter().enumerate() {
+            for (a, z) in contacts::runs_of(&c.sides[s][..period], true) {
+                for v in a + 1..=z {
+                    let (p, q) = ((v - 1) % period, v % period);
+                    let dt = if q == 0 { times[period] - times[p] } else { times[q] - times[p] };
+                    let (pa, pb) = (&posed[p], if q == 0 { &posed[period] } else { &posed[q] });
+                    slips.push(contacts::slip(g, pa, pb, dt, c.ground_velocity).0);
+                }
+            }
+        }
+        // Fox units are centimetres. Most planted samples hold still to float rounding; the
+        // rest are where the IK cannot reach: the front legs are straight in the rest pose,
+        // and a paw held back over a long contact runs out of leg (it then slides as little
+        // as the leg allows).
+        let n = slips.len();
+        let still = slips.iter().filter(|&&v| v < 0.5).count();
+        let p95 = contacts::percentile(&mut slips, 0.95);
+        eprintln!("{name}: {still} of {n} planted samples still; p95 {p95} units/s, authored {}", before.slip_p95);
+        assert!(n > 20 && still * 4 >= n * 3, "{name}: {still} of {n} planted samples hold still");
+        assert!(p95 < 0.5 * before.slip_p95, "{name}: planted p95 {p95} units/s, authored {}", before.slip_p95);
+        assert!(before.slip_p95 > 20.0, "{name}: the authored clip slips ({})", before.slip_p95);
+        // The loop stays closed: the planted clip's first and last poses match.
+        let (first, last) = (&posed[0], &posed[period]);
+        let gap = first.iter().zip(last).map(|(a, b)| a.w_axis.distance(b.w_axis)).fold(0f32, f32::max);
+        let orig_gap = {
+            let (a, b) = (posed_model(&fox, clip, 0.0), posed_model(&fox, clip, clip.duration));
+            a.iter().zip(&b).map(|(a, b)| a.w_axis.distance(b.w_axis)).fold(0f32, f32::max)
+        };
+        assert!(gap <= orig_gap + 1e-3, "{name}: seam {gap} units, authored {orig_gap}");
+        // The speed is the authored one: planting turns the legs' joints only.
+        let after = {
+            let mut m = fox.clone();
+            m.clips[ci] = planted.clone();
+            locomotion::analyse(&m, ci, &feet).unwrap()
+        };
+        assert!((after.speed / before.speed - 1.0).abs() < 0.02, "{name}: speed {} -> {}", before.speed, after.speed);
+    }
 }

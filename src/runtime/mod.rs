@@ -116,7 +116,7 @@ impl SceneRun {
             resolve::retarget_clip_files(&mut model, &mut scene.crowds[i])
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
             // Clip speeds left to "auto" are measured from the motion (retarget::locomotion).
-            resolve::resolve_speeds(&model, &mut scene.crowds[i])
+            resolve::resolve_speeds(&mut model, &mut scene.crowds[i])
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
             let desc = &scene.crowds[i];
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;

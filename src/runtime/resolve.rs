@@ -104,41 +104,60 @@ pub(super) fn resolve_layers(
 }
 
 /// Fill a crowd's walk and run clips' missing (or `"auto"`) speeds with measured ones (world
-/// m/s: model units times `scale`), and the run's phase offset from the left foot's strikes
-/// when it has none. Errors say which clip could not be measured.
+/// m/s: model units times `scale`), and the run's phase offset from the strikes of the first foot
+/// that strikes in both clips when it has none; a measured clip gets its feet planted at its speed (unless
+/// `plant_feet = false`), and an empty `feet` the feet it was measured with. Errors say which
+/// clip could not be measured.
 pub fn resolve_speeds(
-    model: &crate::asset::Model,
+    model: &mut crate::asset::Model,
     desc: &mut crate::crowd::scene::CrowdDesc,
 ) -> std::result::Result<(), String> {
+    use crate::retarget::locomotion;
     let c = &desc.clips;
     let need = c.walk.speed.is_none() || (!c.run.name.is_empty() && (c.run.speed.is_none() || c.run.phase.is_none()));
-    if !need {
+    if !need && !desc.feet.is_empty() {
         return Ok(());
     }
     let map = crate::asset::rig::map(model);
-    let (feet, leg) = crate::retarget::locomotion::feet_of(model, Some(&map), &desc.feet).ok_or_else(|| {
-        format!(
-            "cannot measure clip speeds: {} and crowd.feet does not name two joints (give speed = ... per clip, or feet)",
-            map.not_humanoid_reason().unwrap_or_else(|| "no feet".into())
-        )
-    })?;
-    let measure = |name: &str| -> std::result::Result<crate::retarget::locomotion::Locomotion, String> {
+    let feet = locomotion::feet_of(model, Some(&map), &desc.feet);
+    if desc.feet.is_empty() {
+        if let Ok(f) = &feet {
+            desc.feet = f.joints().iter().map(|&j| model.skeleton.nodes[j as usize].name.clone()).collect();
+        }
+    }
+    if !need {
+        return Ok(());
+    }
+    let feet = feet.map_err(|e| format!("cannot measure clip speeds: {e} (give speed = ... per clip, or feet)"))?;
+    let measure = |model: &crate::asset::Model, name: &str| {
         let ci = model.find_clip(name).ok_or_else(|| format!("no clip '{name}'"))?;
-        crate::retarget::locomotion::analyse(model, ci, &feet, leg).ok_or_else(|| {
+        let a = locomotion::analyse(model, ci, &feet).ok_or_else(|| {
             format!("cannot measure the speed of clip '{name}': no foot contacts found (give its speed)")
-        })
+        })?;
+        std::result::Result::<_, String>::Ok((ci, a))
     };
-    let walk = measure(&desc.clips.walk.name)?;
+    let plant = |model: &mut crate::asset::Model, ci: usize| {
+        if desc.plant_feet {
+            if let Some(clip) = locomotion::plant_clip(model, ci, &feet) {
+                model.clips[ci] = clip;
+            }
+        }
+    };
+    let (wi, walk) = measure(model, &desc.clips.walk.name)?;
     if desc.clips.walk.speed.is_none() {
         desc.clips.walk.speed = Some(walk.speed * desc.scale);
+        plant(model, wi);
     }
     if !desc.clips.run.name.is_empty() {
-        let run = measure(&desc.clips.run.name)?;
+        let (ri, run) = measure(model, &desc.clips.run.name)?;
         if desc.clips.run.speed.is_none() {
             desc.clips.run.speed = Some(run.speed * desc.scale);
+            plant(model, ri);
         }
         if desc.clips.run.phase.is_none() {
-            if let (Some(sr), Some(sw)) = (run.strike[0], walk.strike[0]) {
+            // The first foot that strikes in both clips strikes at the same crowd phase.
+            let both = walk.strike.iter().zip(&run.strike).find_map(|(w, r)| Some((w.as_ref()?, r.as_ref()?)));
+            if let Some((sw, sr)) = both {
                 let pw = desc.clips.walk.phase.unwrap_or(0.0);
                 desc.clips.run.phase = Some((sr - sw + pw).rem_euclid(1.0));
             }
