@@ -349,3 +349,45 @@ fn the_shipped_fox_scene_measures_its_speeds_finds_its_paws_and_plants_them() {
     assert!(auto.planted_samples > 1000, "{auto:?}");
     assert!(auto.p95_mps < 0.25 && auto.p95_mps < 0.5 * by_hand.p95_mps, "auto {auto:?}, typed {by_hand:?}");
 }
+
+#[test]
+fn a_scene_crowd_takes_its_rig_mapping_from_a_file() {
+    let d = scratch("crowd-rig");
+    let scene = d.join("cesium.toml");
+    let map = d.join("map.toml");
+    let cm = common::asset("CesiumMan/CesiumMan.glb");
+    let write = |rig: &str| {
+        std::fs::write(
+            &scene,
+            format!(
+                "name = \"cesium\"\nresolution = [320, 180]\nframes = 2\nwarmup = 1\n[camera]\nauto = true\n\
+                 [[crowd]]\ncharacter = \"{cm}\"\ncount = 8\nplacement = \"disc\"\nspacing = 2.0\nspeed = [0.6, 1.0]\n{rig}\n\
+                 [crowd.clips]\nidle = {{ name = \"#0\" }}\nwalk = {{ name = \"#0\", speed = 0.9 }}\n"
+            ),
+        )
+        .unwrap();
+    };
+    let json = d.join("bench.json");
+    let bench = || horde(&["bench", scene.to_str().unwrap(), "--ik", "on", "--json", json.to_str().unwrap()]);
+    // Unmapping a left foot takes the crowd's IK away: said once, and it runs without.
+    std::fs::write(&map, "[bones]\n\"foot.L\" = \"\"\n").unwrap();
+    write("rig = \"map.toml\"");
+    let o = bench();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("no foot IK").count(), 1, "{err}");
+    assert!(err.contains("foot.L"), "{err}");
+    // Without the file the same crowd has IK.
+    write("");
+    let o = bench();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && !err.contains("no foot IK"), "{err}");
+    // A bad line in the file names the file and line; a missing file names the scene's key.
+    std::fs::write(&map, "[bones]\nhips = \"pelvis\"\n").unwrap();
+    write("rig = \"map.toml\"");
+    let e = one_line_error(&bench());
+    assert!(e.contains("map.toml: line 2") && e.contains("no node of that name"), "{e}");
+    write("rig = \"nope.toml\"");
+    let e = one_line_error(&bench());
+    assert!(e.contains("cesium.toml:") && e.contains("crowd.rig") && e.contains("nope.toml"), "{e}");
+}

@@ -122,11 +122,15 @@ impl IkRig {
 
     /// [`IkRig::from_model`], or why the model has no IK rig.
     pub fn from_model_why(model: &Model) -> Result<IkRig, String> {
-        let map = crate::asset::rig::map(model);
+        Self::from_map_why(model, &crate::asset::rig::map(model))
+    }
+
+    /// The IK rig of `model` under the mapping `map`, or why it has none.
+    pub fn from_map_why(model: &Model, map: &RigMap) -> Result<IkRig, String> {
         if let Some(r) = map.not_humanoid_reason() {
             return Err(r);
         }
-        Self::from_rig(model, &map)
+        Self::from_rig(model, map)
     }
 
     /// The IK rig of a mapped humanoid.

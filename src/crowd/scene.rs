@@ -290,6 +290,10 @@ pub struct CrowdDesc {
     /// Empty on a glTF or BVH character: its feet (the rig's, else leaf joints near the
     /// ground), filled in when the scene loads.
     pub feet: Vec<String>,
+    /// A rig override file (TOML `[bones]`, as `horde rig --rig`), relative to the scene file;
+    /// after loading, the resolved path. Used by the crowd's foot IK, measured speeds and
+    /// clips taken from other files.
+    pub rig: Option<String>,
     /// Clips whose speed is measured get their feet planted at that speed on load
     /// (retarget::locomotion::plant_clip). `false`: measured, played as authored.
     pub plant_feet: bool,
@@ -438,6 +442,7 @@ impl Default for CrowdDesc {
             stop_time: [1.5, 5.0],
             feet: Vec::new(),
             plant_feet: true,
+            rig: None,
             skinning: SkinningMode::Lbs,
             explicit_from_lod: None,
             vertex_anim_fps: 30.0,

@@ -156,6 +156,13 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
         return Err(bad(t, key, msg));
     }
     resolve_clip_files(c, &t, base)?;
+    if let Some(r) = &c.rig {
+        let p = base.join(r);
+        if !p.is_file() {
+            return Err(bad(t.clone(), "rig", format!("no such file: {}", p.display())));
+        }
+        c.rig = Some(p.to_string_lossy().into_owned());
+    }
     validate_clips(c, &t)?;
     validate_actions(c, &t)?;
     validate_variety(c, &t)?;

@@ -110,14 +110,17 @@ impl SceneRun {
         let mut models = Vec::new();
         let mut crowds = Vec::new();
         let mut vertex_anims = Vec::new();
+        let mut rig_maps = Vec::new();
         for i in 0..scene.crowds.len() {
             let mut model = crate::asset::load(&scene.crowds[i].character)?;
+            let map = resolve::crowd_rig(&model, &scene.crowds[i])?;
             // Clips from other files are retargeted onto the character first.
-            resolve::retarget_clip_files(&mut model, &mut scene.crowds[i])
+            resolve::retarget_clip_files(&mut model, &map, &mut scene.crowds[i])
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
             // Clip speeds left to "auto" are measured from the motion (retarget::locomotion).
-            resolve::resolve_speeds(&mut model, &mut scene.crowds[i])
+            resolve::resolve_speeds(&mut model, &map, &mut scene.crowds[i])
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
+            rig_maps.push(map);
             let desc = &scene.crowds[i];
             let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
             let props = resolve_props(&scene, desc, &mut model)?;
@@ -143,7 +146,8 @@ impl SceneRun {
             models.push(model);
         }
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
-        let found: Vec<std::result::Result<IkRig, String>> = models.iter().map(IkRig::from_model_why).collect();
+        let found: Vec<std::result::Result<IkRig, String>> =
+            models.iter().zip(&rig_maps).map(|(m, r)| IkRig::from_map_why(m, r)).collect();
         let ik_rigs = found.iter().map(|r| r.as_ref().ok().copied()).collect();
         let ik_missing = found.into_iter().map(|r| r.err()).collect();
         let ik = crowds.iter().map(|_| Vec::new()).collect();

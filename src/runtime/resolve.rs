@@ -110,6 +110,7 @@ pub(super) fn resolve_layers(
 /// clip could not be measured.
 pub fn resolve_speeds(
     model: &mut crate::asset::Model,
+    map: &crate::asset::rig::RigMap,
     desc: &mut crate::crowd::scene::CrowdDesc,
 ) -> std::result::Result<(), String> {
     use crate::retarget::locomotion;
@@ -118,8 +119,7 @@ pub fn resolve_speeds(
     if !need && !desc.feet.is_empty() {
         return Ok(());
     }
-    let map = crate::asset::rig::map(model);
-    let feet = locomotion::feet_of(model, Some(&map), &desc.feet);
+    let feet = locomotion::feet_of(model, Some(map), &desc.feet);
     if desc.feet.is_empty() {
         if let Ok(f) = &feet {
             desc.feet = f.joints().iter().map(|&j| model.skeleton.nodes[j as usize].name.clone()).collect();
@@ -175,6 +175,7 @@ pub fn resolve_speeds(
 /// Retargeting runs in a fraction of a second, so it is done on every load, not cached on disk.
 pub fn retarget_clip_files(
     model: &mut crate::asset::Model,
+    map: &crate::asset::rig::RigMap,
     desc: &mut crate::crowd::scene::CrowdDesc,
 ) -> std::result::Result<(), String> {
     use crate::asset::rig;
@@ -182,8 +183,7 @@ pub fn retarget_clip_files(
     if roles.iter().all(|r| r.file.is_none()) {
         return Ok(());
     }
-    let tmap =
-        rig::map(model).require_humanoid(model).map_err(|e| format!("cannot take clips from other files: {e}"))?;
+    let tmap = map.clone().require_humanoid(model).map_err(|e| format!("cannot take clips from other files: {e}"))?;
     for r in roles.iter() {
         let (Some(file), Some(clip)) = (&r.file, &r.clip) else { continue };
         if model.find_clip(&r.name).is_some() {
@@ -198,4 +198,13 @@ pub fn retarget_clip_files(
         model.clips.push(c);
     }
     model.validate().map_err(|e| e.to_string())
+}
+
+/// A crowd character's humanoid mapping: found from the skeleton, with the crowd's `rig`
+/// override file applied (its errors name that file and line).
+pub fn crowd_rig(
+    model: &crate::asset::Model,
+    desc: &crate::crowd::scene::CrowdDesc,
+) -> Result<crate::asset::rig::RigMap> {
+    Ok(crate::asset::rig::map_with(model, desc.rig.as_deref().map(std::path::Path::new))?)
 }
