@@ -73,7 +73,9 @@ impl BlendSpace {
                     msg: format!("clip '{}' has no duration", r.name),
                 });
             }
-            if let Some(prev) = entries.last().filter(|e: &&Entry| !(r.speed > e.speed)) {
+            if let Some(prev) =
+                entries.last().filter(|e: &&Entry| r.speed.partial_cmp(&e.speed) != Some(std::cmp::Ordering::Greater))
+            {
                 return Err(ClipError {
                     model: model.source.clone(),
                     msg: format!(
