@@ -179,6 +179,20 @@ mod tests {
     }
 
     #[test]
+    fn speeds_that_do_not_increase_are_an_error_not_a_panic() {
+        let model = crate::asset::builtin::build_humanoid();
+        let mut desc = crate::crowd::scene::default_scene().crowds[0].clone();
+        desc.clips.walk.speed = Some(3.0);
+        desc.clips.run.speed = Some(2.0);
+        let e = BlendSpace::from_model(&model, &desc).err().expect("run slower than walk");
+        assert!(e.to_string().contains("speeds must increase"), "{e}");
+        desc.clips.run.speed = Some(f32::NAN);
+        assert!(BlendSpace::from_model(&model, &desc).is_err());
+        desc.clips.run.speed = Some(4.0);
+        assert!(BlendSpace::from_model(&model, &desc).is_ok());
+    }
+
+    #[test]
     fn blend_weights_at_and_between_reference_speeds() {
         let bs = builtin_space();
         let (vw, vr) = (WALK_SPEED_MPS, RUN_SPEED_MPS);
