@@ -4,7 +4,7 @@
 //! adjusted + cleanup retargets of each clip.
 
 use crate::asset::rig::{self, RigMap};
-use crate::asset::{LoadOptions, Model};
+use crate::asset::{LoadOptions, Model, Transform};
 use crate::error::{usage, write_atomic, Result};
 use crate::retarget::{self, contacts, metrics, Mode, Plan, Rigged};
 use serde::Serialize;
@@ -56,25 +56,40 @@ pub fn rigged(source: &str, rig_file: Option<&Path>, load: &LoadOptions) -> Resu
     Ok((model, map))
 }
 
-/// The metrics of naive, adjusted and adjusted + cleanup retargets of one clip.
-pub fn measure_variants(source: &Rigged, clip: usize, target: &Rigged) -> Vec<VariantReport> {
+/// One retarget of one clip as `--report` measures it: the variant's name, the target poses
+/// at the sample times, and their metrics.
+pub struct RetargetVariant {
+    pub variant: &'static str,
+    pub frames: Vec<Vec<Transform>>,
+    pub metrics: metrics::Metrics,
+}
+
+/// The naive, adjusted and adjusted + cleanup retargets of one clip at `times`
+/// ([`retarget::sample_times`] of its duration), with their metrics.
+pub fn retarget_variants(source: &Rigged, clip: usize, target: &Rigged, times: &[f32]) -> Vec<RetargetVariant> {
     let plan = Plan::new(source, target);
-    let times = retarget::sample_times(source.model.clips[clip].duration);
-    let c = contacts::detect(source, clip, &times);
+    let c = contacts::detect(source, clip, times);
     let mut out = Vec::new();
     for (variant, mode, clean) in
         [("naive", Mode::Naive, false), ("adjusted", Mode::Adjusted, false), ("adjusted+cleanup", Mode::Adjusted, true)]
     {
-        let mut frames = retarget::retarget_frames(source, clip, target, mode, &times);
+        let mut frames = retarget::retarget_frames(source, clip, target, mode, times);
         if clean {
-            contacts::plant(target, &plan, &c, &times, &mut frames);
+            contacts::plant(target, &plan, &c, times, &mut frames);
         }
-        out.push(VariantReport {
-            variant,
-            metrics: metrics::measure(source, clip, target, &plan, &c, &times, &frames),
-        });
+        let metrics = metrics::measure(source, clip, target, &plan, &c, times, &frames);
+        out.push(RetargetVariant { variant, frames, metrics });
     }
     out
+}
+
+/// The metrics of naive, adjusted and adjusted + cleanup retargets of one clip.
+pub fn measure_variants(source: &Rigged, clip: usize, target: &Rigged) -> Vec<VariantReport> {
+    let times = retarget::sample_times(source.model.clips[clip].duration);
+    retarget_variants(source, clip, target, &times)
+        .into_iter()
+        .map(|v| VariantReport { variant: v.variant, metrics: v.metrics })
+        .collect()
 }
 
 /// The table `--report` prints.
