@@ -385,9 +385,13 @@ enum Cmd {
     ///
     ///   ccd            CCD vs two-bone vs FABRIK reaching one target with the left arm, drawn as
     ///                  lines, with each joint's rotation: CCD loads the joints near the hand.
+    ///
+    ///   retarget       CMU walk, CMU hop and the built-in's run retargeted onto CesiumMan, the
+    ///                  built-in and Gobot (naive, adjusted, adjusted + cleanup): five frames
+    ///                  over one stride from the side, with `retarget --report`'s metrics.
     #[command(verbatim_doc_comment)]
     Compare {
-        /// lighting, normal-map, interpolation, long-arc, lod, ik, ccd, or all.
+        /// lighting, normal-map, interpolation, long-arc, lod, ik, ccd, retarget, ..., or all.
         experiment: String,
         /// Output folder (created if missing).
         #[arg(long, default_value = "out/compare", value_name = "DIR")]

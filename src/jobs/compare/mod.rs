@@ -11,7 +11,9 @@ pub mod grid;
 pub mod html;
 pub mod interp;
 pub mod layers;
+pub mod retarget;
 pub mod skinning;
+pub mod sticks;
 
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Error, Result};
@@ -100,6 +102,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "variety",
         summary: "the same 16 agents with per-agent colours (skin, shirt, trousers, hair) and heights off and on",
         run: layers::variety,
+    },
+    ExperimentDef {
+        name: "retarget",
+        summary: "CMU walk, CMU hop and the built-in's run onto CesiumMan, the built-in and Gobot: naive vs adjusted vs + cleanup, over one stride",
+        run: retarget::retarget,
     },
 ];
 
