@@ -229,3 +229,80 @@ fn layers_mask_stops_the_skating_and_additive_scales_with_weight() {
     assert_eq!(p.variants.len(), 3);
     assert!(p.variants.iter().all(|v| v.figures.contains("props")));
 }
+
+/// Pixels of a cell that are neither sky (the clear colour) nor ground (green-dominant grass).
+fn figure_pixels(img: &image::RgbaImage) -> usize {
+    let sky = grid::background_mask(img);
+    img.pixels().zip(sky).filter(|(p, s)| !s && !(p.0[1] > p.0[0] && p.0[1] > p.0[2])).count()
+}
+
+#[test]
+fn stick_figure_follows_the_skeleton_it_is_built_from() {
+    use horde::asset::rig;
+    let b = horde::asset::load("builtin:humanoid").unwrap();
+    let map = rig::map(&b).require_humanoid(&b).unwrap();
+    let s = horde::jobs::compare::sticks::stick_figure(&b, &map, 0.04);
+    s.validate().unwrap();
+    assert_eq!(s.primitives.len(), 3, "centre, left and right bones");
+    // Posed by the run, the sticks span the skeleton's joints (the mesh is a little larger).
+    let run = b.find_clip("run").unwrap();
+    let (lo, hi) = horde::jobs::posed_bounds(&s, Some(run), 0.2);
+    let (blo, bhi) = horde::jobs::posed_bounds(&b, Some(run), 0.2);
+    assert!((hi.y - bhi.y).abs() < 0.25 && (lo.y - blo.y).abs() < 0.15, "sticks {lo} {hi}, mesh {blo} {bhi}");
+    assert!((hi.z - lo.z) > 0.5 * (bhi.z - blo.z), "the legs' stride shows: sticks {lo} {hi}, mesh {blo} {bhi}");
+}
+
+#[test]
+fn retarget_cells_show_each_variant_with_the_reports_metrics() {
+    use horde::jobs::compare::retarget::{figures, sources, targets, VARIANTS};
+    use horde::jobs::retarget::{measure_variants, rigged};
+    use horde::retarget::Rigged;
+    let x = run(horde::jobs::compare::retarget::retarget);
+    assert_eq!(x.variants.len(), 30, "3 rows of source + 3 targets x 3 variants");
+    let cell = |r: usize, c: usize| &x.variants[r * 10 + c];
+    for v in &x.variants {
+        // 2 % of the cell: well above what the anti-aliased horizon line alone gives.
+        let n = figure_pixels(&v.image);
+        assert!(n > (CELL * CELL / 50) as usize, "{}: only {n} figure pixels", v.label);
+    }
+    // The captions are what `horde retarget --report` computes.
+    let load = horde::asset::LoadOptions::default();
+    let tg: Vec<_> = targets().iter().map(|t| rigged(&t.1, None, &load).unwrap()).collect();
+    for (r, (label, path, clip)) in sources().into_iter().enumerate() {
+        let (m, map) = rigged(&path, None, &load).unwrap();
+        let ci = clip.map_or(0, |c| m.find_clip(c).unwrap());
+        let src = Rigged { model: &m, map: &map };
+        assert!(cell(r, 0).label.starts_with(label) && cell(r, 0).figures.starts_with("stride "));
+        for (j, (tm, tmap)) in tg.iter().enumerate() {
+            let rep = measure_variants(&src, ci, &Rigged { model: tm, map: tmap });
+            for (k, v) in rep.iter().enumerate() {
+                assert_eq!(v.variant, VARIANTS[k]);
+                let c = cell(r, 1 + 3 * j + k);
+                assert_eq!(c.figures, figures(&v.metrics), "{label} onto {}: {}", targets()[j].0, c.label);
+            }
+        }
+    }
+    // Naive and adjusted differ on every target with rest orientations unlike the source's
+    // (CesiumMan, Gobot; the built-in onto itself is the identity), and the cleanup moves the
+    // feet of the targets it can plant (CesiumMan, the built-in).
+    let diff = |a: &horde::jobs::compare::Variant, b: &horde::jobs::compare::Variant| {
+        grid::mean_abs_diff(&a.image, &b.image, &grid::character_mask(&a.image, &b.image))
+    };
+    for r in 0..3 {
+        for j in [0, 2] {
+            let d = diff(cell(r, 1 + 3 * j), cell(r, 2 + 3 * j));
+            assert!(d > 5.0, "row {r}, {}: naive vs adjusted differ by {d}", cell(r, 1 + 3 * j).label);
+        }
+        if r < 2 {
+            let d = diff(cell(r, 2), cell(r, 3));
+            assert!(d > 0.05, "row {r}: CesiumMan's cleanup changes nothing visible ({d})");
+        }
+    }
+    let same = diff(cell(2, 4), cell(2, 5));
+    eprintln!("retarget: the built-in's run onto itself, naive vs adjusted: {same:.3}");
+    assert!(same < 0.5, "the built-in's run onto itself: naive and adjusted differ by {same}");
+    // The walk's stride is a whole gait cycle of the steady part, not a contact split by noise.
+    let f = &cell(0, 0).figures;
+    let metres: f32 = f.split(", ").nth(1).and_then(|s| s.strip_suffix(" m")).unwrap().parse().unwrap();
+    assert!(metres > 1.0, "walk stride: {f}");
+}
