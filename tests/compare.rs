@@ -233,7 +233,8 @@ fn layers_mask_stops_the_skating_and_additive_scales_with_weight() {
 /// Pixels of a cell that are neither sky (the clear colour) nor ground (green-dominant grass).
 fn figure_pixels(img: &image::RgbaImage) -> usize {
     let sky = grid::background_mask(img);
-    img.pixels().zip(sky).filter(|(p, s)| !s && !(p.0[1] > p.0[0] && p.0[1] > p.0[2])).count()
+    let grass = |p: &image::Rgba<u8>| p.0[1] > p.0[0] && p.0[1] > p.0[2];
+    img.pixels().zip(sky).filter(|&(p, s)| !s && !grass(p)).count()
 }
 
 #[test]
