@@ -370,8 +370,8 @@ fn caption(t: &[Vec<Metrics>], strides: &[(&str, f32, f32)]) -> String {
          them. Each cell shows {FRAMES} frames over one stride of the source, from one foot strike to its next \
          (the stride that covers the most ground: {}), seen from the side on the ground plane y = 0. A clip in \
          place is moved by the ground's travel, so a planted foot stands still; where the frames would overlap \
-         they are set further apart along the path (the source cell says by how much), so a planted foot then \
-         steps forward by that much between frames. Captions: the metrics `horde retarget --report` prints for \
+         they are set further apart along the path (each group of cells by its own amount; the source cell gives \
+         its own), so a planted foot then steps forward by that much between frames. Captions: the metrics `horde retarget --report` prints for \
          the variant, over the whole clip: foot sliding p95 during the source's contacts (target units a \
          second: metres for the built-in, the files' own units for CesiumMan and Gobot), the mean hand and \
          foot path error and the ground penetration (ankles and toes below their rest height), both as \
