@@ -30,7 +30,7 @@ pub use readback::InstanceReadback;
 pub use spec::{CharacterSpec, Explicit, SkinningMode};
 
 use crate::asset::Model;
-use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps, VkContext};
+use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
 use crate::passes::dqs::{DqPass, Skinning};
@@ -166,26 +166,6 @@ struct Batch {
     palette_override: Option<Buffer>,
 }
 
-/// A slot's command buffer and fence, freed when dropped: also when a renderer's
-/// construction fails half-way (running out of memory must not leak them).
-struct SlotSync {
-    ctx: Arc<Context>,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-}
-
-impl Drop for SlotSync {
-    fn drop(&mut self) {
-        let pool = *self.ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
-        // SAFETY: the owner waited for the device (Renderer::drop) or never submitted; the
-        // handles are ours, and a null fence is ignored by vkDestroyFence.
-        unsafe {
-            self.ctx.device.destroy_fence(self.fence, None);
-            self.ctx.device.free_command_buffers(pool, &[self.cmd]);
-        }
-    }
-}
-
 /// What the CPU writes for one frame, and how it learns the frame is done.
 struct Slot {
     /// Frame constants, one buffer per batch (the counts differ per chunk).
@@ -199,7 +179,7 @@ struct Slot {
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
     stats: Buffer,
-    sync: SlotSync,
+    sync: crate::gpu::FrameCommands,
     timestamps: Timestamps,
     pending: bool,
 }
@@ -323,13 +303,7 @@ fn new_slot(
         host_buffer(ctx, format!("colour read-back [{i}]"), extent.width as u64 * extent.height as u64 * 4, dst, back)?;
     let stats =
         host_buffer(ctx, format!("cull counters read-back [{i}]"), (batches.len() * COUNTERS * 4) as u64, dst, back)?;
-    let pool = *ctx.command_pool.lock().unwrap_or_else(|p| p.into_inner());
-    let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
-    // SAFETY: the pool is only used from the thread that owns the renderer and the context.
-    let cmd = unsafe { ctx.device.allocate_command_buffers(&ai) }.what("frame command buffer")?[0];
-    let mut sync = SlotSync { ctx: ctx.clone(), cmd, fence: vk::Fence::null() };
-    // SAFETY: live device.
-    sync.fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
+    let sync = crate::gpu::FrameCommands::new(ctx)?;
     let timestamps = Timestamps::new(ctx, 8)?;
     Ok(Slot {
         frames,
@@ -656,12 +630,7 @@ impl Renderer {
         if !s.pending {
             return Ok(None);
         }
-        let d = &self.ctx.device;
-        // SAFETY: the fence belongs to a submitted frame.
-        unsafe {
-            d.wait_for_fences(&[s.sync.fence], true, u64::MAX).what("wait for frame")?;
-            d.reset_fences(&[s.sync.fence]).what("reset frame fence")?;
-        }
+        s.sync.wait()?;
         s.pending = false;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&s.stats.mapped()[..self.batches.len() * COUNTERS * 4]);
         // Per character: its chunks' counters added up (every counter is a count).

@@ -3,9 +3,10 @@
 //! submission.
 
 use super::{Batch, Renderer};
+use crate::gpu::commands::{copy_buffer, copy_image_to_buffer, fill_buffer};
 use crate::gpu::image::barrier;
 use crate::gpu::pipeline::memory_barrier;
-use crate::gpu::{Context, Image, Result, VkContext};
+use crate::gpu::{Context, Image, Result};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::draw::{begin_rendering, end_rendering, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::types::COUNTERS;
@@ -67,27 +68,14 @@ impl Renderer {
     /// followed at once by a barrier, which makes interval i exactly pass i there. On other
     /// drivers an ALL_COMMANDS timestamp waits for earlier work, which gives the same split.
     pub(super) fn record_and_submit(&mut self, k: usize, draw: bool) -> Result<()> {
-        let ctx = self.ctx.clone();
-        let d = &ctx.device;
-        let cmd = self.slots[k].sync.cmd;
-        // SAFETY: the slot's previous submission completed (waited in `submit`).
-        unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).what("reset frame commands")?;
-            let bi = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-            d.begin_command_buffer(cmd, &bi).what("begin frame commands")?;
-        }
+        // The slot's previous submission completed (waited in `submit`).
+        self.slots[k].sync.begin()?;
         self.record_compute(k);
         if draw {
             self.record_draw(k);
         }
         self.record_stats_copy(k);
-        // SAFETY: recording finished; fence unsignalled.
-        unsafe {
-            d.end_command_buffer(cmd).what("end frame commands")?;
-            let cmds = [cmd];
-            d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[k].sync.fence)
-                .what("submit frame")?;
-        }
+        self.slots[k].sync.submit()?;
         self.slots[k].pending = true;
         Ok(())
     }
@@ -100,8 +88,7 @@ impl Renderer {
         s.timestamps.mark(cmd);
         previous_frame_to_compute(ctx, cmd);
         for b in &self.batches {
-            // SAFETY: recording; the counters buffer was created with TRANSFER_DST.
-            unsafe { ctx.device.cmd_fill_buffer(cmd, b.cull.counters.raw, 0, vk::WHOLE_SIZE, 0) };
+            fill_buffer(ctx, cmd, &b.cull.counters, 0, vk::WHOLE_SIZE, 0);
         }
         memory_barrier(
             ctx,
@@ -133,8 +120,8 @@ impl Renderer {
             memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
             // Slot 0's whole palette (a row of a matrix that no vertex used would show nothing).
             let bytes = self.characters[b.character].gpu.palette_count as u64 * 48;
-            // SAFETY: recording; the palette buffer holds at least one instance's palette.
-            unsafe { ctx.device.cmd_fill_buffer(cmd, b.palette.raw, 0, bytes, v.to_bits()) };
+            // The palette buffer holds at least one instance's palette.
+            fill_buffer(ctx, cmd, &b.palette, 0, bytes, v.to_bits());
             memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         }
         s.timestamps.mark(cmd);
@@ -205,16 +192,8 @@ impl Renderer {
                 vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
             )
             .image_extent(vk::Extent3D { width: self.extent.width, height: self.extent.height, depth: 1 });
-        // SAFETY: image in TRANSFER_SRC layout; the read-back holds w*h*4 bytes.
-        unsafe {
-            ctx.device.cmd_copy_image_to_buffer(
-                cmd,
-                self.color.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                s.readback.raw,
-                &[copy],
-            )
-        };
+        // The image is in TRANSFER_SRC layout (the barrier above); the read-back holds w*h*4 bytes.
+        copy_image_to_buffer(ctx, cmd, &self.color, &s.readback, &[copy]);
     }
 }
 
@@ -225,8 +204,8 @@ fn record_palette_overrides(ctx: &Context, batches: &[Batch], cmd: vk::CommandBu
             let Some(src) = &b.palette_override else { continue };
             memory_barrier(ctx, cmd, S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE, S::TRANSFER, A::TRANSFER_WRITE);
             let region = vk::BufferCopy::default().size(src.size);
-            // SAFETY: recording; the palette buffer holds at least one instance's palette.
-            unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, b.palette.raw, &[region]) };
+            // The palette buffer holds at least one instance's palette.
+            copy_buffer(ctx, cmd, src, &b.palette, &[region]);
             memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         }
     }
@@ -239,8 +218,7 @@ impl Renderer {
         let s = &self.slots[k];
         for (b, batch) in self.batches.iter().enumerate() {
             let region = vk::BufferCopy::default().dst_offset((b * COUNTERS * 4) as u64).size((COUNTERS * 4) as u64);
-            // SAFETY: recording; both buffers live and large enough.
-            unsafe { ctx.device.cmd_copy_buffer(s.sync.cmd, batch.cull.counters.raw, s.stats.raw, &[region]) };
+            copy_buffer(ctx, s.sync.cmd, &batch.cull.counters, &s.stats, &[region]);
         }
         memory_barrier(ctx, s.sync.cmd, S::TRANSFER, A::TRANSFER_WRITE, S::HOST, A::HOST_READ);
     }

@@ -266,6 +266,21 @@ fn choose_device(instance: &ash::Instance, wanted: Option<&str>) -> Result<(vk::
     ok.into_iter().next().ok_or(GpuError::NoSuitableDevice(if names.is_empty() { "none".into() } else { names }))
 }
 
+/// Every Vulkan device with its limits, what horde reads of it, and its usable queue family
+/// (`None`: horde cannot use it), from an instance made for the purpose and destroyed after.
+pub fn list_devices() -> Result<Vec<(DeviceLimits, DeviceInfo, Option<u32>)>> {
+    let entry = load_entry()?;
+    let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
+    // SAFETY: loaded entry; the instance is destroyed below.
+    let instance = unsafe { entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None) }
+        .what("vkCreateInstance")?;
+    let list = enumerate(&instance)
+        .map(|l| l.into_iter().map(|(pd, d, q)| (device_limits(&instance, pd), d, q)).collect::<Vec<_>>());
+    // SAFETY: nothing else was created from the instance.
+    unsafe { instance.destroy_instance(None) };
+    list
+}
+
 pub fn load_entry() -> Result<ash::Entry> {
     // SAFETY: loading the system Vulkan loader; no other Vulkan calls are in flight.
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))

@@ -1,21 +1,10 @@
 //! `horde devices`: every Vulkan device with its driver, and whether horde can use it.
 
 use crate::error::Result;
-use crate::gpu::context::{device_limits, enumerate, load_entry};
-use crate::gpu::GpuError;
-use ash::vk;
+use crate::gpu::context::list_devices;
 
 pub fn run(verbose: bool) -> Result<()> {
-    let entry = load_entry()?;
-    let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
-    // SAFETY: loaded entry; the instance is destroyed below.
-    let instance = unsafe { entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None) }
-        .map_err(|result| GpuError::Vk { what: "vkCreateInstance".into(), result })?;
-    let list = enumerate(&instance)
-        .map(|l| l.into_iter().map(|(pd, d, q)| (device_limits(&instance, pd), d, q)).collect::<Vec<_>>());
-    // SAFETY: nothing else was created from the instance.
-    unsafe { instance.destroy_instance(None) };
-    let list = list?;
+    let list = list_devices()?;
     if list.is_empty() {
         println!("no Vulkan devices (run tools/setup-vulkan.sh to install lavapipe)");
     }

@@ -3,8 +3,11 @@
 
 use super::cull::{CullBuffers, INDIRECT_DRAWS};
 use super::{spirv, GpuCharacter};
+use crate::gpu::commands::{
+    bind_graphics_pipeline, bind_graphics_sets, bind_index_u32, draw_indexed_indirect, update_descriptor_sets, Sampler,
+};
 use crate::gpu::pipeline::{graphics_pipeline, write_buffers, GraphicsDesc, Layout, Pipeline};
-use crate::gpu::{Buffer, Context, Image, Result, VkContext};
+use crate::gpu::{Buffer, Context, Image, Result};
 use ash::vk;
 use std::sync::Arc;
 
@@ -17,7 +20,7 @@ pub struct DrawPass {
     ctx: Arc<Context>,
     layout: Layout,
     pipeline: Pipeline,
-    sampler: vk::Sampler,
+    sampler: Sampler,
 }
 
 impl DrawPass {
@@ -60,8 +63,7 @@ impl DrawPass {
             .address_mode_u(vk::SamplerAddressMode::REPEAT)
             .address_mode_v(vk::SamplerAddressMode::REPEAT)
             .max_lod(vk::LOD_CLAMP_NONE);
-        // SAFETY: live device.
-        let sampler = unsafe { ctx.device.create_sampler(&sci, None) }.what("vkCreateSampler")?;
+        let sampler = Sampler::new(ctx, &sci)?;
         Ok(DrawPass { ctx: ctx.clone(), layout, pipeline, sampler })
     }
 
@@ -103,7 +105,7 @@ impl DrawPass {
                         .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]
                 };
                 let (b, n) = (img(m.base.view), img(m.normal.view));
-                let s = [vk::DescriptorImageInfo::default().sampler(self.sampler)];
+                let s = [vk::DescriptorImageInfo::default().sampler(self.sampler.raw)];
                 let w = [
                     vk::WriteDescriptorSet::default()
                         .dst_set(set)
@@ -121,8 +123,8 @@ impl DrawPass {
                         .descriptor_type(vk::DescriptorType::SAMPLER)
                         .image_info(&s),
                 ];
-                // SAFETY: set, views and sampler are live; types match the layout.
-                unsafe { self.ctx.device.update_descriptor_sets(&w, &[]) };
+                // The set, views and sampler are live; the types match the layout.
+                update_descriptor_sets(&self.ctx, &w);
                 Ok(set)
             })
             .collect()
@@ -137,22 +139,18 @@ impl DrawPass {
         ch: &GpuCharacter,
         cull: &CullBuffers,
     ) {
-        let d = &self.ctx.device;
-        let layout = self.layout.pipeline_layout;
+        let ctx = &self.ctx;
         let prims = ch.lods[0].draws.len();
-        // SAFETY: recording inside a dynamic rendering scope; all handles live; the indirect
-        // buffer holds 4 x prims DrawIndexedIndirectCommands from word INDIRECT_DRAWS.
-        unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 0, &[frame_set], &[]);
-            d.cmd_bind_index_buffer(cmd, ch.indices.raw, 0, vk::IndexType::UINT32);
-            for (l, level) in ch.lods.iter().enumerate() {
-                for (p, r) in level.draws.iter().enumerate() {
-                    let set = [material_sets[r.material]];
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 1, &set, &[]);
-                    let off = ((INDIRECT_DRAWS + 5 * (l * prims + p)) * 4) as u64;
-                    d.cmd_draw_indexed_indirect(cmd, cull.indirect.raw, off, 1, 20);
-                }
+        // The indirect buffer holds 4 x prims DrawIndexedIndirectCommands from word
+        // INDIRECT_DRAWS (written by the cull pass).
+        bind_graphics_pipeline(ctx, cmd, &self.pipeline);
+        bind_graphics_sets(ctx, cmd, &self.layout, 0, &[frame_set]);
+        bind_index_u32(ctx, cmd, &ch.indices);
+        for (l, level) in ch.lods.iter().enumerate() {
+            for (p, r) in level.draws.iter().enumerate() {
+                bind_graphics_sets(ctx, cmd, &self.layout, 1, &[material_sets[r.material]]);
+                let off = ((INDIRECT_DRAWS + 5 * (l * prims + p)) * 4) as u64;
+                draw_indexed_indirect(ctx, cmd, &cull.indirect, off, 1, 20);
             }
         }
     }
@@ -183,22 +181,10 @@ pub fn begin_rendering(ctx: &Context, cmd: vk::CommandBuffer, color: &Image, dep
         .depth_attachment(&da);
     let (w, h) = (ext.width as f32, ext.height as f32);
     let vp = vk::Viewport { x: 0.0, y: h, width: w, height: -h, min_depth: 0.0, max_depth: 1.0 };
-    // SAFETY: recording command buffer; attachments live and in the documented layouts.
-    unsafe {
-        ctx.device.cmd_begin_rendering(cmd, &ri);
-        ctx.device.cmd_set_viewport(cmd, 0, &[vp]);
-        ctx.device.cmd_set_scissor(cmd, 0, &[ext.into()]);
-    }
+    // The attachments are in the documented layouts (the caller's barriers).
+    crate::gpu::commands::begin_rendering(ctx, cmd, &ri, vp, ext.into());
 }
 
 pub fn end_rendering(ctx: &Context, cmd: vk::CommandBuffer) {
-    // SAFETY: matches begin_rendering.
-    unsafe { ctx.device.cmd_end_rendering(cmd) };
-}
-
-impl Drop for DrawPass {
-    fn drop(&mut self) {
-        // SAFETY: not in use (owners wait idle first).
-        unsafe { self.ctx.device.destroy_sampler(self.sampler, None) };
-    }
+    crate::gpu::commands::end_rendering(ctx, cmd);
 }

@@ -83,20 +83,12 @@ impl TerrainPass {
 
     /// Draw inside the render pass, with the descriptor set of frame slot `slot`.
     pub fn record(&self, cmd: vk::CommandBuffer, slot: usize) {
-        let d = &self.ctx.device;
-        // SAFETY: inside a dynamic rendering scope; handles live.
-        unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.layout.pipeline_layout,
-                0,
-                &[self.sets[slot]],
-                &[],
-            );
-            d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-            d.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0);
-        }
+        use crate::gpu::commands::{bind_graphics_pipeline, bind_graphics_sets, bind_index_u32, draw_indexed};
+        let ctx = &self.ctx;
+        bind_graphics_pipeline(ctx, cmd, &self.pipeline);
+        bind_graphics_sets(ctx, cmd, &self.layout, 0, &[self.sets[slot]]);
+        bind_index_u32(ctx, cmd, &self.indices);
+        // The index buffer holds the mesh's index_count indices.
+        draw_indexed(ctx, cmd, self.index_count);
     }
 }
