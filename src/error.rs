@@ -1,4 +1,6 @@
-//! The error every command returns: one line, naming the file and what is wrong.
+//! The error every command returns: one line, naming the file and what is wrong. It sits at
+//! the top with `runtime` and `jobs`, wrapping the lower layers' errors; nothing below them uses
+//! it (files are written through `crate::fsio`).
 
 use crate::asset::AssetError;
 use crate::gpu::GpuError;
@@ -24,29 +26,10 @@ pub fn usage(msg: impl Into<String>) -> Error {
     Error::Usage(msg.into())
 }
 
-/// Write `bytes` to `path` through a temporary file in the same folder and a rename, so a
-/// failure never leaves a partial file behind.
+/// Write `bytes` to `path` atomically ([`crate::fsio::write_atomic`]): a failure never
+/// leaves a partial file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let err = |e: std::io::Error| Error::Output { path: path.to_path_buf(), msg: e.to_string() };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(Error::Output {
-            path: path.to_path_buf(),
-            msg: format!("folder {} does not exist", dir.display()),
-        });
-    }
-    let name =
-        path.file_name().ok_or_else(|| Error::Output { path: path.to_path_buf(), msg: "not a file name".into() })?;
-    // Unique per process and per call, so concurrent writers of one path never share a
-    // temporary file (the last rename wins, and every rename moves a complete file).
-    static SERIAL: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = dir.join(format!(".{}.tmp{}-{serial}", name.to_string_lossy(), std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e)
-    })
+    crate::fsio::write_atomic(path, bytes).map_err(|e| Error::Output { path: e.path, msg: e.msg })
 }
 
 /// Encode an RGBA image as PNG and write it atomically.

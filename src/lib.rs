@@ -14,6 +14,7 @@ pub mod bake;
 pub mod crowd;
 pub mod error;
 pub mod frame;
+pub mod fsio;
 pub mod gpu;
 pub mod host_memory;
 pub mod jobs;

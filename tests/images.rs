@@ -23,7 +23,7 @@ const BAD_DELTA: u8 = 24;
 const MAX_MEAN_DIFF: f64 = 1.5;
 
 fn render(asset: &str, clip: &str, time: f32, n: u32, w: u32, h: u32) -> (RgbaImage, Vec<Vec3>, Mat4) {
-    let model = horde::asset::load(asset).expect("load");
+    let model = horde::runtime::load_asset(asset).expect("load");
     let clip = model.find_clip(clip);
     let aspect = w as f32 / h as f32;
     let (instances, view) = grid_scene(&model, clip, time, n, aspect);
@@ -170,7 +170,7 @@ fn generated_tangents_match_the_supplied_ones() {
 /// pixels of the prop's own colour (cardboard brown, felt blue-grey), not the character's.
 #[test]
 fn props_land_at_their_sockets() {
-    let mut model = horde::asset::load("builtin:humanoid").unwrap();
+    let mut model = horde::runtime::load_asset("builtin:humanoid").unwrap();
     let box_bit = model.attach(&horde::asset::props::builtin_prop("box").unwrap(), "carry").unwrap();
     let hat_bit = model.attach(&horde::asset::props::builtin_prop("hat").unwrap(), "head_top").unwrap();
     let clip = model.find_clip("carry");
@@ -222,7 +222,7 @@ fn props_land_at_their_sockets() {
 /// shirt blue; the chest's pixels turn blue, the trousers and the background do not change.
 #[test]
 fn variety_recolours_the_shirt_region_only() {
-    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let model = horde::runtime::load_asset("builtin:humanoid").unwrap();
     let clip = model.find_clip("idle");
     let (w, h) = (240, 360);
     let aspect = w as f32 / h as f32;

@@ -463,7 +463,8 @@ pub struct LoadOptions {
 }
 
 /// Load an asset: `builtin:humanoid`, a `.glb` / `.gltf` path, or a `.bvh` motion capture
-/// (skeleton and clip, no mesh), with default [`LoadOptions`].
+/// (skeleton and clip, no mesh), with default [`LoadOptions`]. Nothing baked is attached (the
+/// built-in humanoid's normal map: `runtime::load::load_asset`).
 pub fn load(source: &str) -> Result<Model> {
     load_with(source, &LoadOptions::default())
 }
@@ -475,9 +476,7 @@ pub fn load_with(source: &str, opts: &LoadOptions) -> Result<Model> {
         return contain::contain_panics(path, || bvh::import(path, opts.bvh_scale));
     }
     if source == "builtin:humanoid" {
-        let mut m = builtin::build_humanoid();
-        attach_builtin_normal_map(&mut m)?;
-        return Ok(m);
+        return Ok(builtin::build_humanoid());
     }
     if let Some(name) = source.strip_prefix("builtin:") {
         return builtin::build(name).ok_or_else(|| {
@@ -623,20 +622,5 @@ fn validate_primitive(p: &Primitive, palette: usize, materials: usize) -> std::r
             return Err(format!("vertex {v} has weights {w:?} (must be finite and sum to 1)"));
         }
     }
-    Ok(())
-}
-
-/// Size of the built-in humanoid's baked normal map (texels per side).
-pub const BUILTIN_NORMAL_MAP_SIZE: u32 = 1024;
-
-/// Give the built-in humanoid its normal map, baked by horde from `builtin:humanoid-high`
-/// (crate::bake), cached on disk after the first use and identical on every run.
-pub fn attach_builtin_normal_map(m: &mut Model) -> Result<()> {
-    let tex = crate::bake::cached_builtin_normal_map(BUILTIN_NORMAL_MAP_SIZE)
-        .map_err(|e| AssetError::invalid(Path::new("builtin:humanoid"), format!("normal map: {e}")))?;
-    m.textures.push(tex);
-    let mat = &mut m.materials[0];
-    mat.normal_texture = Some(m.textures.len() - 1);
-    mat.normal_scale = 1.0;
     Ok(())
 }

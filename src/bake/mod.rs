@@ -145,10 +145,7 @@ pub fn png_bytes(tex: &Texture) -> Result<Vec<u8>, String> {
 /// Write a texture as PNG through a temporary file in the same folder and a rename.
 pub fn write_png_atomic(path: &Path, tex: &Texture) -> Result<(), BakeError> {
     let bytes = png_bytes(tex).map_err(|m| BakeError::file(path, m))?;
-    crate::error::write_atomic(path, &bytes).map_err(|e| match e {
-        crate::Error::Output { path, msg } => BakeError::File { path, msg },
-        other => BakeError::file(path, other.to_string()),
-    })
+    crate::fsio::write_atomic(path, &bytes).map_err(|e| BakeError::File { path: e.path, msg: e.msg })
 }
 
 /// Rest-pose (bind) global matrix of every skeleton node.

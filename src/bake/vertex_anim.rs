@@ -445,7 +445,7 @@ pub fn cached(model: &Model, o: &VaOptions) -> Result<VertexAnim, BakeError> {
     log::info!("baked the vertex animation of {} in {:.2} s", model.source, t0.elapsed().as_secs_f64());
     let write = std::fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
-        .and_then(|_| crate::error::write_atomic(&path, &to_bytes(&va, key, o.skinning)).map_err(|e| e.to_string()));
+        .and_then(|_| crate::fsio::write_atomic(&path, &to_bytes(&va, key, o.skinning)).map_err(|e| e.to_string()));
     if let Err(e) = write {
         log::warn!("cannot cache the vertex animation: {e}");
     }

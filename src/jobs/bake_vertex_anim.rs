@@ -27,7 +27,7 @@ pub fn run(a: &BakeVaArgs) -> Result<()> {
     if !vertex_anim::FPS_RANGE.contains(&a.fps) {
         return Err(usage(format!("--fps {}: must be 1 to 240", a.fps)));
     }
-    let model = crate::asset::load(&a.asset)?;
+    let model = crate::runtime::load_asset(&a.asset)?;
     let o = VaOptions { fps: a.fps, quantize, clips: a.clips.clone(), skinning: a.skinning.skeletal() };
     let t0 = std::time::Instant::now();
     let lods = build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS);

@@ -5,7 +5,7 @@ use crate::error::Result;
 use std::fmt::Write as _;
 
 pub fn run(source: &str, load: &crate::asset::LoadOptions) -> Result<()> {
-    let model = crate::asset::load_with(source, load)?;
+    let model = crate::runtime::load_asset_with(source, load)?;
     print!("{}", describe(&model));
     Ok(())
 }

@@ -158,7 +158,7 @@ pub fn pose_gpu(
 }
 
 pub fn run(a: &PoseArgs) -> Result<()> {
-    let mut model = crate::asset::load_with(&a.asset, &a.load)?;
+    let mut model = crate::runtime::load_asset_with(&a.asset, &a.load)?;
     if !model.has_skin() {
         return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
     }

@@ -107,7 +107,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     if a.instances == 0 {
         return Err(usage("--instances 0: need at least one instance to render"));
     }
-    let mut model = crate::asset::load(&a.asset)?;
+    let mut model = crate::runtime::load_asset(&a.asset)?;
     if model.primitives.is_empty() {
         return Err(usage(format!(
             "{}: has no mesh to render (a BVH file is a skeleton and motion: pose it, or use it as a clip source)",

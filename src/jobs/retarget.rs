@@ -51,7 +51,7 @@ pub struct Report {
 
 /// A model and its humanoid mapping (an error if it is not one).
 pub fn rigged(source: &str, rig_file: Option<&Path>, load: &LoadOptions) -> Result<(Model, RigMap)> {
-    let model = crate::asset::load_with(source, load)?;
+    let model = crate::runtime::load_asset_with(source, load)?;
     let map = rig::map_with(&model, rig_file)?.require_humanoid(&model)?;
     Ok((model, map))
 }

@@ -89,7 +89,7 @@ pub fn describe(model: &Model, map: &RigMap) -> String {
 }
 
 pub fn run(a: &RigArgs) -> Result<()> {
-    let model = crate::asset::load_with(&a.asset, &a.load)?;
+    let model = crate::runtime::load_asset_with(&a.asset, &a.load)?;
     let map = rig::map_with(&model, a.rig.as_deref())?;
     match &a.json {
         None => print!("{}", describe(&model, &map)),

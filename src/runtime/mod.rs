@@ -3,6 +3,8 @@
 //! with its IK; and the CPU path beside it. `bench`, `stress` and `render` of a scene drive it.
 
 pub mod cpu_path;
+pub mod load;
+pub use load::{load_asset, load_asset_with};
 mod resolve;
 
 use resolve::{resolve_layers, resolve_props};
@@ -112,7 +114,7 @@ impl SceneRun {
         let mut vertex_anims = Vec::new();
         let mut rig_maps = Vec::new();
         for i in 0..scene.crowds.len() {
-            let mut model = crate::asset::load(&scene.crowds[i].character)?;
+            let mut model = crate::runtime::load_asset(&scene.crowds[i].character)?;
             let map = resolve::crowd_rig(&model, &scene.crowds[i])?;
             // Clips from other files are retargeted onto the character first.
             resolve::retarget_clip_files(&mut model, &map, &mut scene.crowds[i])

@@ -189,7 +189,7 @@ pub fn retarget_clip_files(
         if model.find_clip(&r.name).is_some() {
             continue;
         }
-        let src = crate::asset::load(file).map_err(|e| e.to_string())?;
+        let src = crate::runtime::load_asset(file).map_err(|e| e.to_string())?;
         let smap = rig::map(&src).require_humanoid(&src).map_err(|e| e.to_string())?;
         let ci = src.find_clip(clip).ok_or_else(|| format!("{file}: no clip '{clip}'"))?;
         let s = crate::retarget::Rigged { model: &src, map: &smap };

@@ -23,7 +23,7 @@ pub const DIFF_GAIN: f32 = 4.0;
 
 fn load(source: &str) -> Result<Model> {
     eprintln!("  loading {source}");
-    Ok(crate::asset::load(source)?)
+    Ok(crate::runtime::load_asset(source)?)
 }
 
 fn clip(model: &Model, name: &str) -> Result<u32> {

@@ -64,7 +64,7 @@ fn toes(m: &Model, layers: &[Layer], world: Mat4) -> [Vec3; 2] {
 /// `upper` and `head`, and the same plus an additive lean; each a strip of 5 frames over one
 /// stride, seen from the side, with the planted foot's sliding speed.
 pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
-    let m = crate::asset::load("builtin:humanoid")?;
+    let m = crate::runtime::load_asset("builtin:humanoid")?;
     let (walk, aim, lean) = (clip(&m, "walk")?, clip(&m, "aim")?, clip(&m, "lean_left")?);
     let (lower, upper, head) = (mask(&m, "lower")?, mask(&m, "upper")?, mask(&m, "head")?);
     let (period, speed) = (crate::asset::builtin::WALK_CYCLE_S, crate::asset::builtin::WALK_SPEED_MPS);
@@ -136,7 +136,7 @@ pub fn layers(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
 
 /// An additive lean on the idle pose at weights 0, 0.5 and 1, and the base pose alone.
 pub fn additive(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
-    let m = crate::asset::load("builtin:humanoid")?;
+    let m = crate::runtime::load_asset("builtin:humanoid")?;
     let (idle, lean) = (clip(&m, "idle")?, clip(&m, "lean_left")?);
     let r = m.additive_index("lean_left");
     let base = Layer::new(idle, 0.6, 1.0);
@@ -185,18 +185,18 @@ pub fn additive(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
 /// and a hat at a socket defined by an offset from its neck.
 pub fn props(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let prop = |n: &str| builtin_prop(n).ok_or_else(|| usage(format!("no built-in prop {n}")));
-    let mut soldier = crate::asset::load("builtin:humanoid")?;
+    let mut soldier = crate::runtime::load_asset("builtin:humanoid")?;
     for (p, s) in [("rifle", "hand.R"), ("hat", "head_top"), ("backpack", "back")] {
         soldier.attach(&prop(p)?, s)?;
     }
-    let mut porter = crate::asset::load("builtin:humanoid")?;
+    let mut porter = crate::runtime::load_asset("builtin:humanoid")?;
     for (p, s) in [("box", "carry"), ("sword", "hand.L")] {
         porter.attach(&prop(p)?, s)?;
     }
     // The shared sample assets beside the repository (a missing file is an error naming it).
     let path =
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/gltf/CesiumMan/CesiumMan.glb");
-    let mut cesium = crate::asset::load(&path.display().to_string())?;
+    let mut cesium = crate::runtime::load_asset(&path.display().to_string())?;
     cesium.attach(&prop("sword")?, "Skeleton_arm_joint_R__3_")?;
     let neck = cesium.skeleton.find("Skeleton_neck_joint_2").unwrap_or(0);
     // Its neck's local +X points up the head.
@@ -241,7 +241,7 @@ pub fn props(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
 /// The same 16 agents (idle, a grid) with variety off and on: the default scene's
 /// palettes and heights.
 pub fn variety(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
-    let m = crate::asset::load("builtin:humanoid")?;
+    let m = crate::runtime::load_asset("builtin:humanoid")?;
     let idle = clip(&m, "idle")?;
     let scene = crate::crowd::default_scene();
     let v = scene.crowds[0].variety.as_ref().map(|v| v.variety()).unwrap_or_default();

@@ -78,7 +78,7 @@ fn cell(label: &str, image: RgbaImage, figures: String) -> (Cell, Variant) {
 /// over one second (keys every 10 degrees). Returns the model, the clip and the elbow data
 /// (joint, axis) for the cross-section.
 fn forearm_twist(deg: f32) -> Result<(Model, u32, u32, Vec3)> {
-    let mut m = crate::asset::load("builtin:humanoid")?;
+    let mut m = crate::runtime::load_asset("builtin:humanoid")?;
     let fore = m.skeleton.find("forearm.L").ok_or_else(|| usage("builtin:humanoid: no forearm.L"))?;
     let hand = m.skeleton.find("hand.L").ok_or_else(|| usage("builtin:humanoid: no hand.L"))?;
     // Rest pose: translation-only locals, so the bone's model-space direction is its axis.
@@ -207,7 +207,7 @@ pub fn skinning(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
 /// The built-in with a fast swing: the left upper arm turning 160° about Z in 0.5 s
 /// (smoothstep, keys every 0.05 s). Returns the model and the clip.
 fn fast_swing() -> Result<(Model, u32)> {
-    let mut m = crate::asset::load("builtin:humanoid")?;
+    let mut m = crate::runtime::load_asset("builtin:humanoid")?;
     let arm = m.skeleton.find("upper_arm.L").ok_or_else(|| usage("builtin:humanoid: no upper_arm.L"))?;
     let times: Vec<f32> = (0..=10).map(|k| 0.05 * k as f32).collect();
     let values = times
