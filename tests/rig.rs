@@ -331,6 +331,7 @@ fn the_shipped_fox_scene_measures_its_speeds_finds_its_paws_and_plants_them() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fox.toml");
     let scene = horde::runtime::load_scene(Some(&path)).unwrap_or_else(|e| panic!("{e}"));
     assert!(scene.crowds[0].feet.is_empty() && scene.crowds[0].clips.walk.speed.is_none(), "fox.toml is auto");
+    assert!(scene.crowds[0].clips.run.speed.is_none() && scene.crowds[0].clips.run.phase.is_none());
     let (auto, desc) = fox_sliding(scene.clone());
     assert_eq!(desc.feet, ["b_RightHand_08", "b_LeftHand_011", "b_LeftFoot02_018", "b_RightFoot02_022"]);
     let (walk, run) = (desc.clips.walk.speed.unwrap(), desc.clips.run.speed.unwrap());
@@ -344,10 +345,9 @@ fn the_shipped_fox_scene_measures_its_speeds_finds_its_paws_and_plants_them() {
     typed.crowds[0].clips.run.phase = Some(0.0);
     let (by_hand, _) = fox_sliding(typed);
     eprintln!("fox sliding p95: measured + planted {:.3} m/s, typed {:.3}", auto.p95_mps, by_hand.p95_mps);
-    // Issue 11 asks for 0.15 m/s; measured here 0.20 (the walk-run and idle-walk blends
-    // slide, and the straight front legs cannot reach every planted paw): see the README.
+    // Issue 11's bound: 0.15 m/s (measured here 0.124).
     assert!(auto.planted_samples > 1000, "{auto:?}");
-    assert!(auto.p95_mps < 0.25 && auto.p95_mps < 0.5 * by_hand.p95_mps, "auto {auto:?}, typed {by_hand:?}");
+    assert!(auto.p95_mps <= 0.15 && auto.p95_mps < 0.5 * by_hand.p95_mps, "auto {auto:?}, typed {by_hand:?}");
 }
 
 #[test]

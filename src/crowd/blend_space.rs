@@ -1,7 +1,10 @@
 //! A 1D locomotion blend space: idle (speed 0) <-> walk <-> run, driven by speed.
 //!
 //! * Weights are piecewise linear in speed between neighbouring reference speeds; at or below
-//!   0 only idle, at or above the fastest clip only that clip.
+//!   0 only idle, at or above the fastest clip only that clip. Between two gaits (walk and
+//!   run) the blend can be narrowed to the middle `gait_blend` of the gap (scene
+//!   `clips.gait_blend`): a walk and a gallop blended half and half move no paw with the
+//!   ground, so below the band the walk plays faster and above it the run slower.
 //! * Locomotion clips (every entry but idle) share one normalised phase per agent, so walk
 //!   and run stay foot-synchronised; clip time = ((phase + clip phase offset) mod 1) * duration.
 //! * The phase advances at the rate that makes the blended stride cover the ground at the
@@ -38,6 +41,9 @@ impl Entry {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BlendSpace {
     pub entries: Vec<Entry>,
+    /// The part of each gap between locomotion entries (walk to run), centred, over which
+    /// they blend; 1: all of it (scene `clips.gait_blend`).
+    pub gait_blend: f32,
 }
 
 /// Why a crowd's clips do not fit its model.
@@ -55,7 +61,13 @@ impl BlendSpace {
         assert!((2..=MAX_LAYERS).contains(&entries.len()));
         assert_eq!(entries[0].speed, 0.0);
         assert!(entries.windows(2).all(|w| w[1].speed > w[0].speed));
-        BlendSpace { entries }
+        BlendSpace { entries, gait_blend: 1.0 }
+    }
+
+    /// The same space with locomotion entries blending over `band` (0 to 1] of each gap.
+    pub fn with_gait_blend(mut self, band: f32) -> BlendSpace {
+        self.gait_blend = band.clamp(1e-3, 1.0);
+        self
     }
 
     /// Resolve a crowd's clip roles against its model (names or `#N` indices).
@@ -86,7 +98,7 @@ impl BlendSpace {
             }
             entries.push(Entry { clip: clip as u32, duration, speed: r.speed, phase: r.phase });
         }
-        Ok(BlendSpace::new(entries))
+        Ok(BlendSpace::new(entries).with_gait_blend(desc.clips.gait_blend))
     }
 
     pub fn len(&self) -> usize {
@@ -107,7 +119,11 @@ impl BlendSpace {
             return w;
         }
         let k = e.iter().rposition(|x| x.speed <= speed).unwrap_or(0);
-        let t = ((speed - e[k].speed) / (e[k + 1].speed - e[k].speed)).clamp(0.0, 1.0);
+        let mut t = ((speed - e[k].speed) / (e[k + 1].speed - e[k].speed)).clamp(0.0, 1.0);
+        if k >= 1 {
+            // Between two gaits: the blend happens over the middle `gait_blend` of the gap.
+            t = ((t - 0.5) / self.gait_blend + 0.5).clamp(0.0, 1.0);
+        }
         w[k] = 1.0 - t;
         w[k + 1] = t;
         w
@@ -176,6 +192,29 @@ mod tests {
             Entry { clip: 1, duration: WALK_CYCLE_S, speed: WALK_SPEED_MPS, phase: 0.0 },
             Entry { clip: 2, duration: RUN_CYCLE_S, speed: RUN_SPEED_MPS, phase: 0.0 },
         ])
+    }
+
+    #[test]
+    fn a_narrow_gait_blend_plays_one_gait_outside_its_band_and_keeps_the_stride() {
+        let bs = builtin_space().with_gait_blend(0.5);
+        let (vw, vr) = (WALK_SPEED_MPS, RUN_SPEED_MPS);
+        let at = |f: f32| bs.weights(vw + f * (vr - vw));
+        // The first and last quarters of the gap play one gait; the middle blends linearly.
+        assert_eq!(&at(0.2)[..3], &[0.0, 1.0, 0.0]);
+        assert_eq!(&at(0.8)[..3], &[0.0, 0.0, 1.0]);
+        let mid = at(0.5);
+        assert!((mid[1] - 0.5).abs() < 1e-6 && (mid[2] - 0.5).abs() < 1e-6, "{mid:?}");
+        let q = at(0.375);
+        assert!((q[1] - 0.75).abs() < 1e-5, "{q:?}");
+        // Idle to walk is not a gait change: still linear.
+        assert_eq!(bs.weights(0.5 * vw), builtin_space().weights(0.5 * vw));
+        // Whatever the weights, the cycle rate covers the ground: rate * blended stride = v.
+        for f in [0.1f32, 0.3, 0.5, 0.7, 0.9] {
+            let v = vw + f * (vr - vw);
+            let w = bs.weights(v);
+            let stride: f32 = bs.entries.iter().zip(&w).map(|(e, &wi)| wi * e.stride()).sum();
+            assert!((bs.cycle_rate(v, &w) * stride - v).abs() < 1e-4, "at {v} m/s");
+        }
     }
 
     #[test]

@@ -236,7 +236,7 @@ fn speed_or_auto<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, 
 }
 
 /// `clips`: the clips the blend space uses for each role.
-#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ClipsDesc {
     /// Standing clip (speed 0).
@@ -245,6 +245,16 @@ pub struct ClipsDesc {
     pub walk: ClipDesc,
     /// Running clip; optional for glTF characters (an empty name: none).
     pub run: ClipDesc,
+    /// The part of the walk-to-run speed range, centred on its middle, over which the walk
+    /// and the run blend (0 to 1; 1: the whole range). Below it the walk plays faster, above
+    /// it the run slower. Gaits that do not blend (a walk and a gallop) want a narrow band.
+    pub gait_blend: f32,
+}
+
+impl Default for ClipsDesc {
+    fn default() -> Self {
+        ClipsDesc { idle: ClipDesc::default(), walk: ClipDesc::default(), run: ClipDesc::default(), gait_blend: 1.0 }
+    }
 }
 
 /// `[[crowd]]`: a group of agents sharing a character and a behaviour.

@@ -325,6 +325,10 @@ fn validate_clips(c: &mut CrowdDesc, t: &Table) -> Result<(), Invalid> {
             return Err(bad(t.clone(), &format!("clips.{role}.phase"), "must be 0 to 1"));
         }
     }
+    let g = c.clips.gait_blend;
+    if !(g > 0.0 && g <= 1.0) {
+        return Err(bad(t.clone(), "clips.gait_blend", "must be above 0 and at most 1"));
+    }
     if idle.speed.is_some_and(|s| s != 0.0) {
         return Err(bad(t.clone(), "clips.idle.speed", "must be 0 (idle stands still)"));
     }
