@@ -99,6 +99,12 @@ fn scene_second_crowd_errors_point_at_it() {
     assert!(err(&text).starts_with("scenes/bad.toml:6: crowd.count:"), "{}", err(&text));
     let text = format!("{MINIMAL}[crowd.clips]\nwalk = {{ speed = -1.0 }}\n");
     assert!(err(&text).starts_with("scenes/bad.toml:4: crowd.clips.walk.speed:"), "{}", err(&text));
+    for g in ["0.0", "1.5", "nan"] {
+        let text = format!("{MINIMAL}[crowd.clips]\ngait_blend = {g}\n");
+        assert_eq!(err(&text), "scenes/bad.toml:4: crowd.clips.gait_blend: must be above 0 and at most 1", "{g}");
+    }
+    let text = format!("{MINIMAL}rig = \"nope.toml\"\n");
+    assert_eq!(err(&text), "scenes/bad.toml:3: crowd.rig: no such file: scenes/nope.toml");
 }
 
 #[test]
