@@ -285,7 +285,8 @@ fn retarget_cells_show_each_variant_with_the_reports_metrics() {
     }
     // Naive and adjusted differ on every target with rest orientations unlike the source's
     // (CesiumMan, Gobot; the built-in onto itself is the identity), and the cleanup moves the
-    // feet of the targets it can plant (CesiumMan, the built-in).
+    // feet of CesiumMan (by IK) and of Gobot (its feet, which hang from the hips, by their
+    // own translation) on the mocap rows.
     let diff = |a: &horde::jobs::compare::Variant, b: &horde::jobs::compare::Variant| {
         grid::mean_abs_diff(&a.image, &b.image, &grid::character_mask(&a.image, &b.image))
     };
@@ -297,6 +298,8 @@ fn retarget_cells_show_each_variant_with_the_reports_metrics() {
         if r < 2 {
             let d = diff(cell(r, 2), cell(r, 3));
             assert!(d > 0.05, "row {r}: CesiumMan's cleanup changes nothing visible ({d})");
+            let d = diff(cell(r, 8), cell(r, 9));
+            assert!(d > 0.05, "row {r}: Gobot's cleanup changes nothing visible ({d})");
         }
     }
     let same = diff(cell(2, 4), cell(2, 5));

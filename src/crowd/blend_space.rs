@@ -98,7 +98,24 @@ impl BlendSpace {
             }
             entries.push(Entry { clip: clip as u32, duration, speed: r.speed, phase: r.phase });
         }
-        Ok(BlendSpace::new(entries).with_gait_blend(desc.clips.gait_blend))
+        let space = BlendSpace::new(entries).with_gait_blend(desc.clips.gait_blend);
+        // Outside the band one gait plays alone, at most twice or half its own rate
+        // (cycle_rate): the band must reach within that of both.
+        let g = space.gait_blend;
+        for w in space.entries.windows(2).skip(1) {
+            let (a, b) = (w[0].speed, w[1].speed);
+            let side = 0.5 * (1.0 - g) * (b - a);
+            if side > a || side > 0.5 * b {
+                let need = (1.0 - 2.0 * a / (b - a)).max(1.0 - b / (b - a));
+                return Err(ClipError {
+                    model: model.source.clone(),
+                    msg: format!(
+                        "clips.gait_blend {g}: the {a:.2} and {b:.2} m/s gaits would each play alone beyond twice or half their rate; use at least {need:.2}"
+                    ),
+                });
+            }
+        }
+        Ok(space)
     }
 
     pub fn len(&self) -> usize {
@@ -228,6 +245,14 @@ mod tests {
         desc.clips.run.speed = Some(f32::NAN);
         assert!(BlendSpace::from_model(&model, &desc).is_err());
         desc.clips.run.speed = Some(4.0);
+        assert!(BlendSpace::from_model(&model, &desc).is_ok());
+        // A band so narrow that the walk would play alone at more than twice its rate.
+        desc.clips.walk.speed = Some(1.0);
+        desc.clips.run.speed = Some(5.0);
+        desc.clips.gait_blend = 0.3;
+        let e = BlendSpace::from_model(&model, &desc).err().expect("band too narrow");
+        assert!(e.to_string().contains("use at least 0.50"), "{e}");
+        desc.clips.gait_blend = 0.5;
         assert!(BlendSpace::from_model(&model, &desc).is_ok());
     }
 

@@ -179,9 +179,9 @@ struct Slot {
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
     stats: Buffer,
+    /// The slot's command buffer and fence; it knows whether a frame is in flight.
     sync: crate::gpu::FrameCommands,
     timestamps: Timestamps,
-    pending: bool,
 }
 
 pub struct Renderer {
@@ -305,17 +305,7 @@ fn new_slot(
         host_buffer(ctx, format!("cull counters read-back [{i}]"), (batches.len() * COUNTERS * 4) as u64, dst, back)?;
     let sync = crate::gpu::FrameCommands::new(ctx)?;
     let timestamps = Timestamps::new(ctx, 8)?;
-    Ok(Slot {
-        frames,
-        instances,
-        ik,
-        counts: vec![0; batches.len()],
-        readback,
-        stats,
-        sync,
-        timestamps,
-        pending: false,
-    })
+    Ok(Slot { frames, instances, ik, counts: vec![0; batches.len()], readback, stats, sync, timestamps })
 }
 
 impl Renderer {
@@ -627,11 +617,10 @@ impl Renderer {
 
     fn wait_slot(&mut self, k: usize) -> Result<Option<FrameTimes>> {
         let s = &mut self.slots[k];
-        if !s.pending {
+        if !s.sync.pending() {
             return Ok(None);
         }
         s.sync.wait()?;
-        s.pending = false;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&s.stats.mapped()[..self.batches.len() * COUNTERS * 4]);
         // Per character: its chunks' counters added up (every counter is a count).
         let mut counters = vec![[0u32; COUNTERS]; self.characters.len()];

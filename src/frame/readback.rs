@@ -66,7 +66,7 @@ impl Renderer {
     pub fn image(&self) -> image::RgbaImage {
         let (w, h) = (self.extent.width, self.extent.height);
         let k = self.last_drawn.expect("no frame was drawn");
-        assert!(!self.slots[k].pending, "frame still in flight: call wait_all first");
+        assert!(!self.slots[k].sync.pending(), "frame still in flight: call wait_all first");
         let bytes = self.slots[k].readback.mapped()[..(w * h * 4) as usize].to_vec();
         image::RgbaImage::from_raw(w, h, bytes).expect("read-back size")
     }

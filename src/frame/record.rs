@@ -76,7 +76,6 @@ impl Renderer {
         }
         self.record_stats_copy(k);
         self.slots[k].sync.submit()?;
-        self.slots[k].pending = true;
         Ok(())
     }
 

@@ -15,10 +15,12 @@ use std::sync::Arc;
 
 /// A primary command buffer and the fence its submission signals, freed when dropped (also
 /// when a renderer's construction fails half-way: running out of memory must not leak them).
-pub struct FrameCommands {
+pub(crate) struct FrameCommands {
     ctx: Arc<Context>,
     pub cmd: vk::CommandBuffer,
     fence: vk::Fence,
+    /// Submitted and not yet waited for.
+    pending: bool,
 }
 
 impl FrameCommands {
@@ -27,17 +29,18 @@ impl FrameCommands {
         let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
         // SAFETY: the pool is only used from the thread that owns the renderer and the context.
         let cmd = unsafe { ctx.device.allocate_command_buffers(&ai) }.what("frame command buffer")?[0];
-        let mut out = FrameCommands { ctx: ctx.clone(), cmd, fence: vk::Fence::null() };
+        let mut out = FrameCommands { ctx: ctx.clone(), cmd, fence: vk::Fence::null(), pending: false };
         // SAFETY: live device; on failure `out` frees the command buffer (a null fence is ignored).
         out.fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.what("frame fence")?;
         Ok(out)
     }
 
-    /// Reset the command buffer and begin a one-time recording. The previous submission must
-    /// have completed ([`FrameCommands::wait`]).
-    pub fn begin(&self) -> Result<()> {
+    /// Reset the command buffer and begin a one-time recording, first waiting for the last
+    /// submission if it is still in flight.
+    pub fn begin(&mut self) -> Result<()> {
+        self.wait()?;
         let d = &self.ctx.device;
-        // SAFETY: the previous submission completed (the caller waited); the buffer is ours.
+        // SAFETY: no submission of this buffer is in flight (waited above); the buffer is ours.
         unsafe {
             d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty()).what("reset frame commands")?;
             let bi = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
@@ -45,26 +48,40 @@ impl FrameCommands {
         }
     }
 
-    /// End the recording and submit it; the fence signals when the device is done.
-    pub fn submit(&self) -> Result<()> {
+    /// End the recording begun by [`FrameCommands::begin`] and submit it; the fence signals
+    /// when the device is done.
+    pub fn submit(&mut self) -> Result<()> {
         let d = &self.ctx.device;
         let cmds = [self.cmd];
-        // SAFETY: recording began in `begin`; the fence is unsignalled (reset in `wait`, or new).
+        // SAFETY: recording began in `begin` (callers record between the two); the fence is
+        // unsignalled (new, or reset in `wait`) and nothing else is pending on it.
         unsafe {
             d.end_command_buffer(self.cmd).what("end frame commands")?;
             d.queue_submit(self.ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.fence)
-                .what("submit frame")
+                .what("submit frame")?;
         }
+        self.pending = true;
+        Ok(())
     }
 
-    /// Wait for the last submission and reset the fence for the next.
-    pub fn wait(&self) -> Result<()> {
+    /// Whether a submission is in flight (not yet waited for).
+    pub fn pending(&self) -> bool {
+        self.pending
+    }
+
+    /// Wait for the submission in flight, if any, and reset the fence for the next.
+    pub fn wait(&mut self) -> Result<()> {
+        if !self.pending {
+            return Ok(());
+        }
         let d = &self.ctx.device;
-        // SAFETY: the fence belongs to a submitted frame (callers track that).
+        // SAFETY: the fence belongs to the submission in flight.
         unsafe {
             d.wait_for_fences(&[self.fence], true, u64::MAX).what("wait for frame")?;
-            d.reset_fences(&[self.fence]).what("reset frame fence")
+            d.reset_fences(&[self.fence]).what("reset frame fence")?;
         }
+        self.pending = false;
+        Ok(())
     }
 }
 
@@ -82,19 +99,25 @@ impl Drop for FrameCommands {
 
 /// Fill `size` bytes of `buf` from `offset` (both multiples of 4, or `vk::WHOLE_SIZE`) with
 /// the word `value`. `buf` was created with TRANSFER_DST.
-pub fn fill_buffer(ctx: &Context, cmd: vk::CommandBuffer, buf: &Buffer, offset: u64, size: u64, value: u32) {
+pub(crate) fn fill_buffer(ctx: &Context, cmd: vk::CommandBuffer, buf: &Buffer, offset: u64, size: u64, value: u32) {
     // SAFETY: recording (module contract); the buffer is live and a transfer destination.
     unsafe { ctx.device.cmd_fill_buffer(cmd, buf.raw, offset, size, value) };
 }
 
 /// Copy `regions` from `src` to `dst` (TRANSFER_SRC and TRANSFER_DST buffers holding them).
-pub fn copy_buffer(ctx: &Context, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer, regions: &[vk::BufferCopy]) {
+pub(crate) fn copy_buffer(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    src: &Buffer,
+    dst: &Buffer,
+    regions: &[vk::BufferCopy],
+) {
     // SAFETY: recording (module contract); both buffers live and large enough (caller's sizes).
     unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, dst.raw, regions) };
 }
 
 /// Copy `regions` of `image` (in TRANSFER_SRC_OPTIMAL) into `dst`.
-pub fn copy_image_to_buffer(
+pub(crate) fn copy_image_to_buffer(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     image: &super::Image,
@@ -109,7 +132,7 @@ pub fn copy_image_to_buffer(
 }
 
 /// Begin dynamic rendering with `info`, and set the viewport and scissor.
-pub fn begin_rendering(
+pub(crate) fn begin_rendering(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     info: &vk::RenderingInfo,
@@ -126,19 +149,19 @@ pub fn begin_rendering(
 }
 
 /// End the dynamic rendering scope [`begin_rendering`] opened.
-pub fn end_rendering(ctx: &Context, cmd: vk::CommandBuffer) {
+pub(crate) fn end_rendering(ctx: &Context, cmd: vk::CommandBuffer) {
     // SAFETY: matches begin_rendering in the same command buffer.
     unsafe { ctx.device.cmd_end_rendering(cmd) };
 }
 
 /// Bind a graphics pipeline.
-pub fn bind_graphics_pipeline(ctx: &Context, cmd: vk::CommandBuffer, p: &Pipeline) {
+pub(crate) fn bind_graphics_pipeline(ctx: &Context, cmd: vk::CommandBuffer, p: &Pipeline) {
     // SAFETY: recording (module contract); the pipeline is live.
     unsafe { ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.raw) };
 }
 
 /// Bind descriptor sets for graphics from set number `first`.
-pub fn bind_graphics_sets(
+pub(crate) fn bind_graphics_sets(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     layout: &Layout,
@@ -160,13 +183,13 @@ pub fn bind_graphics_sets(
 }
 
 /// Bind `buf` as the 32-bit index buffer.
-pub fn bind_index_u32(ctx: &Context, cmd: vk::CommandBuffer, buf: &Buffer) {
+pub(crate) fn bind_index_u32(ctx: &Context, cmd: vk::CommandBuffer, buf: &Buffer) {
     // SAFETY: recording (module contract); the buffer is live and an index buffer.
     unsafe { ctx.device.cmd_bind_index_buffer(cmd, buf.raw, 0, vk::IndexType::UINT32) };
 }
 
 /// One indexed draw of `index_count` indices from the first, one instance.
-pub fn draw_indexed(ctx: &Context, cmd: vk::CommandBuffer, index_count: u32) {
+pub(crate) fn draw_indexed(ctx: &Context, cmd: vk::CommandBuffer, index_count: u32) {
     // SAFETY: recording inside a rendering scope with a pipeline and index buffer bound
     // (module contract); the bound index buffer holds `index_count` indices.
     unsafe { ctx.device.cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0) };
@@ -174,7 +197,7 @@ pub fn draw_indexed(ctx: &Context, cmd: vk::CommandBuffer, index_count: u32) {
 
 /// `count` indexed draws read from `args` at `offset` bytes, `stride` bytes apart (each a
 /// VkDrawIndexedIndirectCommand, written by an earlier pass).
-pub fn draw_indexed_indirect(
+pub(crate) fn draw_indexed_indirect(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     args: &Buffer,
@@ -188,7 +211,7 @@ pub fn draw_indexed_indirect(
 }
 
 /// A sampler, destroyed when dropped.
-pub struct Sampler {
+pub(crate) struct Sampler {
     ctx: Arc<Context>,
     pub raw: vk::Sampler,
 }
@@ -210,7 +233,7 @@ impl Drop for Sampler {
 
 /// Write descriptor sets (the sets, buffers, views and samplers they name are live, and the
 /// types match the sets' layouts: the caller's contract, as for [`super::pipeline::write_buffers`]).
-pub fn update_descriptor_sets(ctx: &Context, writes: &[vk::WriteDescriptorSet]) {
+pub(crate) fn update_descriptor_sets(ctx: &Context, writes: &[vk::WriteDescriptorSet]) {
     // SAFETY: as documented above; the write structs borrow their infos for this call.
     unsafe { ctx.device.update_descriptor_sets(writes, &[]) };
 }

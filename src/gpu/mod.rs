@@ -7,14 +7,14 @@
 //! validation layer said anything.
 
 pub mod buffer;
-pub mod commands;
+pub(crate) mod commands;
 pub mod context;
 pub mod image;
 pub mod pipeline;
 pub mod timestamps;
 
 pub use buffer::Buffer;
-pub use commands::{FrameCommands, Sampler};
+pub(crate) use commands::FrameCommands;
 pub use context::{Context, ContextOptions, DeviceInfo, DeviceLimits};
 pub use image::Image;
 pub use timestamps::Timestamps;

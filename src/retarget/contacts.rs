@@ -245,29 +245,37 @@ fn clean(on: &mut [bool]) {
     }
 }
 
-/// A leg to plant: the two-bone chain the IK moves (`upper`, `mid`, `end`, each the parent of
-/// the next) and where its end meets the ground.
+/// A leg to plant: where its end meets the ground, and how the end is moved: by the two-bone
+/// IK on `chain` (`upper`, `mid`, then `end`, each the parent of the next), or, with no chain,
+/// by the end's own translation (a foot that hangs from elsewhere than its shin, as Gobot's
+/// do from the hips).
 #[derive(Clone, Copy, Debug)]
 pub struct Leg {
-    pub upper: u32,
-    pub mid: u32,
     pub end: u32,
+    /// (upper, mid) of the IK chain above `end`.
+    pub chain: Option<(u32, u32)>,
     pub geom: FootGeom,
     /// The way the knee bends, in `upper`'s frame; `None`: the way it bends in each pose.
     pub knee: Option<Vec3>,
 }
 
 impl Leg {
-    /// A humanoid's leg on side `side` (thigh, shin, foot, with its toes), if they are a chain.
+    /// A humanoid's leg on side `side` (thigh, shin, foot, with its toes): a chain when they
+    /// are one, else the foot alone (moved by its translation).
     pub fn humanoid(r: &Rigged, side: usize) -> Option<Leg> {
         let b = rig::side_base(side);
         let (upper, mid, end) = (r.map.get(b + rig::THIGH)?, r.map.get(b + rig::SHIN)?, r.map.get(b + rig::FOOT)?);
-        let mut leg = Self::chain(r.model, end, r.map.get(b + rig::TOES))?;
-        if (leg.upper, leg.mid) != (upper, mid) {
-            return None;
+        let toe = r.map.get(b + rig::TOES);
+        let mut leg = Self::chain(r.model, end, toe).filter(|l| l.chain == Some((upper, mid))).unwrap_or(Leg {
+            end,
+            chain: None,
+            geom: FootGeom::of(r.model, end, toe),
+            knee: None,
+        });
+        if leg.chain.is_some() {
+            let rest = super::rest_model(r.model);
+            leg.knee = Some(rotation_of(&rest[upper as usize]).conjugate() * Vec3::from(r.map.forward));
         }
-        let rest = super::rest_model(r.model);
-        leg.knee = Some(rotation_of(&rest[upper as usize]).conjugate() * Vec3::from(r.map.forward));
         Some(leg)
     }
 
@@ -277,12 +285,12 @@ impl Leg {
         let skel = &model.skeleton;
         let mid = skel.nodes[end as usize].parent?;
         let upper = skel.nodes[mid as usize].parent?;
-        Some(Leg { upper, mid, end, geom: FootGeom::of(model, end, toe), knee: None })
+        Some(Leg { end, chain: Some((upper, mid)), geom: FootGeom::of(model, end, toe), knee: None })
     }
 }
 
-/// Plant the target's feet during the source's contacts (see the module docs). Sides whose
-/// thigh, shin and foot are not a parent-to-child chain are left as they are.
+/// Plant the target's feet during the source's contacts (see the module docs). A foot that is
+/// not below its shin is moved by its own translation.
 pub fn plant(target: &Rigged, plan: &super::Plan, contacts: &Contacts, times: &[f32], frames: &mut [Vec<Transform>]) {
     let ground = plan.c * contacts.ground_velocity * plan.k;
     let legs: Vec<Option<Leg>> = (0..2).map(|s| Leg::humanoid(target, s)).collect();
@@ -322,6 +330,11 @@ pub fn plant_legs(
     for (s, leg) in legs.iter().enumerate() {
         let (Some(leg), Some(on)) = (leg, contacts.sides.get(s)) else { continue };
         let runs = runs_of(&on[..period.min(on.len())], cyclic);
+        // A foot down for the whole loop has no middle to hold it from: the slip would pile
+        // up at the seam (a shuffle, a stand). It is left as animated.
+        if cyclic && runs.len() == 1 && runs[0] == (0, period - 1) {
+            continue;
+        }
         for (i, &(a, z)) in runs.iter().enumerate() {
             let (a, z) = (a as i64, z as i64);
             let mid = (a + z) / 2;
@@ -383,8 +396,17 @@ pub fn plant_legs(
 
 /// Move `leg`'s end back by `err` (weight `w`) in `pose`, keeping the end's world rotation.
 fn solve_leg(skel: &crate::asset::Skeleton, leg: &Leg, model: &[Mat4], err: Vec3, w: f32, pose: &mut [Transform]) {
-    let (u, m, e) = (leg.upper as usize, leg.mid as usize, leg.end as usize);
+    let e = leg.end as usize;
     let p = |i: usize| model[i].w_axis.truncate();
+    let Some((u, m)) = leg.chain.map(|(u, m)| (u as usize, m as usize)) else {
+        // No chain: shift the end itself, in its parent's frame.
+        let back = match skel.nodes[e].parent {
+            Some(parent) => model[parent as usize].inverse().transform_vector3(err * w),
+            None => err * w,
+        };
+        pose[e].translation -= back;
+        return;
+    };
     let target_pos = p(e) - err;
     let end_rot = rotation_of(&model[e]);
     let pole = match leg.knee {

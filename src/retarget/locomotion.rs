@@ -24,8 +24,8 @@
 use super::contacts::{detect_feet, percentile, plant_legs, slip, FootGeom, Leg};
 use crate::anim::sample_clip;
 use crate::asset::rig::{self, RigMap};
-use crate::asset::{Channel, ChannelPath, Clip, Interpolation, Model, Transform};
-use glam::{Mat4, Quat, Vec3, Vec4};
+use crate::asset::{Channel, ChannelPath, Clip, Model, Transform};
+use glam::{Mat4, Vec3};
 
 /// Leaf joints lower than this fraction of the skeleton's rest height (above its lowest
 /// joint) are feet, for a character that is not a humanoid.
@@ -82,8 +82,12 @@ pub fn feet_of(model: &Model, map: Option<&RigMap>, names: &[String]) -> Result<
     let p = |i: u32| rest[i as usize].w_axis.truncate();
     let legs: Vec<Option<Leg>> = nodes.iter().map(|&n| Leg::chain(model, n, None)).collect();
     // Thresholds scale with the two bones above each foot (its leg).
-    let lens: Vec<f32> =
-        legs.iter().flatten().map(|l| p(l.end).distance(p(l.mid)) + p(l.mid).distance(p(l.upper))).collect();
+    let lens: Vec<f32> = legs
+        .iter()
+        .flatten()
+        .filter_map(|l| l.chain.map(|(u, m)| (u, m, l.end)))
+        .map(|(u, m, e)| p(e).distance(p(m)) + p(m).distance(p(u)))
+        .collect();
     let leg_length = if lens.is_empty() {
         let (lo, hi) = model.bind_bounds();
         0.5 * (hi.y - lo.y).max(1e-3)
@@ -95,7 +99,8 @@ pub fn feet_of(model: &Model, map: Option<&RigMap>, names: &[String]) -> Result<
 }
 
 /// The skin's leaf joints (no joint below them) within [`FOOT_HEIGHT_FRAC`] of the rest
-/// skeleton's height above its lowest joint, and with two joints above them, in node order.
+/// skeleton's height above its lowest joint, and with two joints above them, in node order;
+/// of several under one joint, the lowest.
 pub fn find_feet(model: &Model) -> Vec<u32> {
     let skel = &model.skeleton;
     let joint = skel.joint_mask();
@@ -113,12 +118,20 @@ pub fn find_feet(model: &Model) -> Vec<u32> {
         }
     }
     let is_joint = |i: Option<u32>| i.is_some_and(|i| joint[i as usize]);
-    joints
+    let low: Vec<usize> = joints
         .into_iter()
         .filter(|&i| !has_child[i] && y(i) <= lo + FOOT_HEIGHT_FRAC * (hi - lo))
         .filter(|&i| {
             let p = skel.nodes[i].parent;
             is_joint(p) && is_joint(p.and_then(|p| skel.nodes[p as usize].parent))
+        })
+        .collect();
+    // Two leaves of one joint (a heel and a toe) are one foot: its lowest, so no two legs
+    // share the joints the planting turns.
+    low.iter()
+        .copied()
+        .filter(|&i| {
+            !low.iter().any(|&j| j != i && skel.nodes[j].parent == skel.nodes[i].parent && (y(j), j) < (y(i), i))
         })
         .map(|i| i as u32)
         .collect()
@@ -205,35 +218,20 @@ pub fn plant_clip(model: &Model, clip: usize, feet: &Feet) -> Option<Clip> {
         })
         .collect();
     plant_legs(skel, &feet.legs, &c, c.ground_velocity, &times, &mut frames, true);
-    let mut moved: Vec<u32> = feet.legs.iter().flatten().flat_map(|l| [l.upper, l.mid, l.end]).collect();
+    // Rotations of the chains' joints; translations of ends with no chain.
+    let mut moved: Vec<u32> =
+        feet.legs.iter().flatten().flat_map(|l| l.chain.map_or(vec![], |(u, m)| vec![u, m, l.end])).collect();
+    let shifted: Vec<u32> = feet.legs.iter().flatten().filter(|l| l.chain.is_none()).map(|l| l.end).collect();
     moved.sort_unstable();
     moved.dedup();
     let mut channels: Vec<Channel> = src
         .channels
         .iter()
         .filter(|ch| !(ch.path == ChannelPath::Rotation && moved.contains(&ch.node)))
+        .filter(|ch| !(ch.path == ChannelPath::Translation && shifted.contains(&ch.node)))
         .cloned()
         .collect();
-    for &n in &moved {
-        let mut prev = Quat::IDENTITY;
-        let values = frames
-            .iter()
-            .map(|f| {
-                let mut q = f[n as usize].rotation;
-                if q.dot(prev) < 0.0 {
-                    q = -q;
-                }
-                prev = q;
-                Vec4::from(q)
-            })
-            .collect();
-        channels.push(Channel {
-            node: n,
-            path: ChannelPath::Rotation,
-            interpolation: Interpolation::Linear,
-            times: times.clone(),
-            values,
-        });
-    }
+    channels.extend(moved.iter().map(|&n| super::rotation_channel(n, &times, &frames)));
+    channels.extend(shifted.iter().map(|&n| super::translation_channel(n, &times, &frames)));
     Some(Clip { name: src.name.clone(), duration: src.duration, channels })
 }

@@ -397,37 +397,48 @@ pub fn frames_to_clip(
     let (rot, tr) = animated_nodes(plan, skel, frames);
     let mut channels = Vec::new();
     for &n in &rot {
-        let mut prev = Quat::IDENTITY;
-        let values = frames
-            .iter()
-            .map(|f| {
-                let mut q = f[n as usize].rotation;
-                if q.dot(prev) < 0.0 {
-                    q = -q;
-                }
-                prev = q;
-                Vec4::from(q)
-            })
-            .collect();
-        channels.push(Channel {
-            node: n,
-            path: ChannelPath::Rotation,
-            interpolation: Interpolation::Linear,
-            times: times.to_vec(),
-            values,
-        });
+        channels.push(rotation_channel(n, times, frames));
     }
     for &n in &tr {
-        let values = frames.iter().map(|f| f[n as usize].translation.extend(0.0)).collect();
-        channels.push(Channel {
-            node: n,
-            path: ChannelPath::Translation,
-            interpolation: Interpolation::Linear,
-            times: times.to_vec(),
-            values,
-        });
+        channels.push(translation_channel(n, times, frames));
     }
     Clip { name: Some(name), duration: times.last().copied().unwrap_or(0.0), channels }
+}
+
+/// A LINEAR rotation channel of node `n` keyed at `times` from per-time local poses, each key
+/// on the same hemisphere as the last (so interpolation takes the short way).
+pub fn rotation_channel(n: u32, times: &[f32], frames: &[Vec<Transform>]) -> Channel {
+    let mut prev = Quat::IDENTITY;
+    let values = frames
+        .iter()
+        .map(|f| {
+            let mut q = f[n as usize].rotation;
+            if q.dot(prev) < 0.0 {
+                q = -q;
+            }
+            prev = q;
+            Vec4::from(q)
+        })
+        .collect();
+    Channel {
+        node: n,
+        path: ChannelPath::Rotation,
+        interpolation: Interpolation::Linear,
+        times: times.to_vec(),
+        values,
+    }
+}
+
+/// A LINEAR translation channel of node `n` keyed at `times` from per-time local poses.
+pub fn translation_channel(n: u32, times: &[f32], frames: &[Vec<Transform>]) -> Channel {
+    let values = frames.iter().map(|f| f[n as usize].translation.extend(0.0)).collect();
+    Channel {
+        node: n,
+        path: ChannelPath::Translation,
+        interpolation: Interpolation::Linear,
+        times: times.to_vec(),
+        values,
+    }
 }
 
 /// Retarget clip `clip` of `source` onto `target` (adjusted, with contact cleanup when

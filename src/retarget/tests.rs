@@ -203,14 +203,14 @@ fn the_fox_has_four_paws_and_its_planted_walk_holds_them_to_the_ground_speed() {
         assert!(n > 20 && still * 4 >= n * 3, "{name}: {still} of {n} planted samples hold still");
         assert!(p95 < 0.5 * before.slip_p95, "{name}: planted p95 {p95} units/s, authored {}", before.slip_p95);
         assert!(before.slip_p95 > 20.0, "{name}: the authored clip slips ({})", before.slip_p95);
-        // The loop stays closed: the planted clip's first and last poses match.
-        let (first, last) = (&posed[0], &posed[period]);
-        let gap = first.iter().zip(last).map(|(a, b)| a.w_axis.distance(b.w_axis)).fold(0f32, f32::max);
-        let orig_gap = {
-            let (a, b) = (posed_model(&fox, clip, 0.0), posed_model(&fox, clip, clip.duration));
-            a.iter().zip(&b).map(|(a, b)| a.w_axis.distance(b.w_axis)).fold(0f32, f32::max)
-        };
-        assert!(gap <= orig_gap + 1e-3, "{name}: seam {gap} units, authored {orig_gap}");
+        // No jump at the seam: stepping from the last distinct sample into the loop's start
+        // moves no joint further than the largest step anywhere else in the planted clip
+        // (a seam planted as two separate runs jumps by the slip of the whole contact).
+        let step =
+            |a: &[Mat4], b: &[Mat4]| a.iter().zip(b).map(|(x, y)| x.w_axis.distance(y.w_axis)).fold(0f32, f32::max);
+        let seam = step(&posed[period - 1], &posed[period]);
+        let inner = (1..period).map(|k| step(&posed[k - 1], &posed[k])).fold(0f32, f32::max);
+        assert!(seam <= inner, "{name}: seam step {seam} units, largest other step {inner}");
         // The speed is the authored one: planting turns the legs' joints only.
         let after = {
             let mut m = fox.clone();
@@ -219,4 +219,26 @@ fn the_fox_has_four_paws_and_its_planted_walk_holds_them_to_the_ground_speed() {
         };
         assert!((after.speed / before.speed - 1.0).abs() < 0.02, "{name}: speed {} -> {}", before.speed, after.speed);
     }
+}
+
+#[test]
+fn a_foot_down_for_the_whole_loop_is_left_as_animated() {
+    let fox = shared("gltf/Fox/Fox.glb");
+    let feet = locomotion::feet_of(&fox, None, &[]).unwrap();
+    let ci = fox.find_clip("Walk").unwrap();
+    let times = sample_times(fox.clips[ci].duration);
+    let frames: Vec<Vec<Transform>> = times
+        .iter()
+        .map(|&t| {
+            let mut l = vec![Transform::IDENTITY; fox.skeleton.nodes.len()];
+            crate::anim::sample_clip(&fox.skeleton, &fox.clips[ci], t, &mut l);
+            l
+        })
+        .collect();
+    // Every paw "in contact" on every sample against a moving ground: nothing to hold.
+    let c =
+        contacts::Contacts { sides: vec![vec![true; times.len()]; 4], ground_velocity: Vec3::new(0.0, 0.0, -100.0) };
+    let mut planted = frames.clone();
+    contacts::plant_legs(&fox.skeleton, &feet.legs, &c, c.ground_velocity, &times, &mut planted, true);
+    assert_eq!(planted[..times.len() - 1], frames[..times.len() - 1]);
 }

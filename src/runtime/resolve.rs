@@ -136,8 +136,10 @@ pub fn resolve_speeds(
         })?;
         std::result::Result::<_, String>::Ok((ci, a))
     };
-    let plant = |model: &mut crate::asset::Model, ci: usize| {
-        if desc.plant_feet {
+    // Only an in-place cycle is planted as a loop: a clip with root motion (a mocap take
+    // retargeted on load, already cleaned up) does not come back to where it started.
+    let plant = |model: &mut crate::asset::Model, ci: usize, a: &locomotion::Locomotion| {
+        if desc.plant_feet && !a.root_motion {
             if let Some(clip) = locomotion::plant_clip(model, ci, &feet) {
                 model.clips[ci] = clip;
             }
@@ -146,13 +148,15 @@ pub fn resolve_speeds(
     let (wi, walk) = measure(model, &desc.clips.walk.name)?;
     if desc.clips.walk.speed.is_none() {
         desc.clips.walk.speed = Some(walk.speed * desc.scale);
-        plant(model, wi);
+        plant(model, wi, &walk);
     }
     if !desc.clips.run.name.is_empty() {
         let (ri, run) = measure(model, &desc.clips.run.name)?;
         if desc.clips.run.speed.is_none() {
             desc.clips.run.speed = Some(run.speed * desc.scale);
-            plant(model, ri);
+            if ri != wi {
+                plant(model, ri, &run);
+            }
         }
         if desc.clips.run.phase.is_none() {
             // The first foot that strikes in both clips strikes at the same crowd phase.
@@ -167,7 +171,7 @@ pub fn resolve_speeds(
             return Err(format!("the run ({rs:.2} m/s) is not faster than the walk ({ws:.2} m/s): give their speeds"));
         }
     }
-    Ok(())
+    model.validate().map_err(|e| e.to_string())
 }
 
 /// Retarget every role clip a crowd takes from another file onto its character (adjusted, with

@@ -379,8 +379,8 @@ fn caption(t: &[Vec<Metrics>], strides: &[(&str, f32, f32)]) -> String {
          orientations differ, so CesiumMan and Gobot tumble (walk path error {:.2} and {:.2} L) and the feet \
          skate ({:.2} u/s on CesiumMan); adjusted walks upright ({:.2} L, {:.2} u/s) and the cleanup plants \
          the contacts ({:.3} u/s). The built-in's run onto the built-in is the identity (naive = adjusted). \
-         Gobot's feet are not children of its shins, so the cleanup leaves it unchanged, and its feet sink \
-         ({:.2} L on the walk).",
+         Gobot's feet do not hang from its shins, so the cleanup moves them by their own translation; they \
+         sink ({:.2} L on the walk) in every adjusted cell.",
         s.join("; "),
         walk[0].effector_error_mean,
         walk[gobot].effector_error_mean,
