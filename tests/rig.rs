@@ -338,11 +338,21 @@ fn the_shipped_fox_scene_measures_its_speeds_finds_its_paws_and_plants_them() {
     assert!((0.9..1.2).contains(&walk) && (1.6..2.4).contains(&run), "measured walk {walk}, run {run} m/s");
     // The same crowd with the speeds typed before they were measured (0.9 and 3.5 m/s),
     // watched on the same four paws.
+    // Typed speeds this far apart need a wider band: a file:line error says how wide.
+    let mut narrow = scene.clone();
+    narrow.crowds[0].clips.walk.speed = Some(0.9);
+    narrow.crowds[0].clips.run.speed = Some(3.5);
+    let e = horde::runtime::SceneRun::new(narrow).err().expect("band too narrow").to_string();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let line = text.lines().position(|l| l.starts_with("gait_blend")).unwrap() + 1;
+    let at = format!("fox.toml:{line}: crowd.clips.gait_blend: 0.3:");
+    assert!(e.contains(&at) && e.contains("use at least 0.31"), "{e}");
     let mut typed = scene;
     typed.crowds[0].feet = desc.feet.clone();
     typed.crowds[0].clips.walk.speed = Some(0.9);
     typed.crowds[0].clips.run.speed = Some(3.5);
     typed.crowds[0].clips.run.phase = Some(0.0);
+    typed.crowds[0].clips.gait_blend = 1.0;
     let (by_hand, _) = fox_sliding(typed);
     eprintln!("fox sliding p95: measured + planted {:.3} m/s, typed {:.3}", auto.p95_mps, by_hand.p95_mps);
     // Issue 11's bound: 0.15 m/s (measured here 0.124).

@@ -98,24 +98,25 @@ impl BlendSpace {
             }
             entries.push(Entry { clip: clip as u32, duration, speed: r.speed, phase: r.phase });
         }
-        let space = BlendSpace::new(entries).with_gait_blend(desc.clips.gait_blend);
-        // Outside the band one gait plays alone, at most twice or half its own rate
-        // (cycle_rate): the band must reach within that of both.
-        let g = space.gait_blend;
-        for w in space.entries.windows(2).skip(1) {
+        Ok(BlendSpace::new(entries).with_gait_blend(desc.clips.gait_blend))
+    }
+
+    /// Why the gait band is too narrow, if it is: outside it one gait plays alone, at most
+    /// twice or half its own rate ([`BlendSpace::cycle_rate`]), so the band must reach within
+    /// that of both gaits.
+    pub fn gait_band_error(&self) -> Option<String> {
+        let g = self.gait_blend;
+        for w in self.entries.windows(2).skip(1) {
             let (a, b) = (w[0].speed, w[1].speed);
             let side = 0.5 * (1.0 - g) * (b - a);
             if side > a || side > 0.5 * b {
                 let need = (1.0 - 2.0 * a / (b - a)).max(1.0 - b / (b - a));
-                return Err(ClipError {
-                    model: model.source.clone(),
-                    msg: format!(
-                        "clips.gait_blend {g}: the {a:.2} and {b:.2} m/s gaits would each play alone beyond twice or half their rate; use at least {need:.2}"
-                    ),
-                });
+                return Some(format!(
+                    "{g}: the {a:.2} and {b:.2} m/s gaits would each play alone beyond twice or half their rate; use at least {need:.2}"
+                ));
             }
         }
-        Ok(space)
+        None
     }
 
     pub fn len(&self) -> usize {
@@ -250,10 +251,10 @@ mod tests {
         desc.clips.walk.speed = Some(1.0);
         desc.clips.run.speed = Some(5.0);
         desc.clips.gait_blend = 0.3;
-        let e = BlendSpace::from_model(&model, &desc).err().expect("band too narrow");
-        assert!(e.to_string().contains("use at least 0.50"), "{e}");
+        let e = BlendSpace::from_model(&model, &desc).unwrap().gait_band_error().expect("band too narrow");
+        assert!(e.contains("use at least 0.50"), "{e}");
         desc.clips.gait_blend = 0.5;
-        assert!(BlendSpace::from_model(&model, &desc).is_ok());
+        assert_eq!(BlendSpace::from_model(&model, &desc).unwrap().gait_band_error(), None);
     }
 
     #[test]

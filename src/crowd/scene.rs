@@ -543,7 +543,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
     })?;
     for (i, c) in scene.crowds.iter_mut().enumerate() {
         let t = Table::Crowd(i);
-        let mut keys: Vec<String> = c.masks.keys().map(|m| format!("masks.{m}")).collect();
+        // Keys checked when the scene loads (against its characters) rather than here.
+        let mut keys: Vec<String> = vec!["clips.gait_blend".to_string()];
+        keys.extend(c.masks.keys().map(|m| format!("masks.{m}")));
         keys.extend(c.sockets.keys().map(|m| format!("sockets.{m}")));
         for k in 0..c.actions.len() {
             keys.push(format!("actions#{k}.clip"));

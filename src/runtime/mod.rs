@@ -124,7 +124,10 @@ impl SceneRun {
                 .map_err(|e| usage(format!("{}: {e}", scene.crowds[i].character)))?;
             rig_maps.push(map);
             let desc = &scene.crowds[i];
-            let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(format!("{}: {e}", desc.character)))?;
+            let space = BlendSpace::from_model(&model, desc).map_err(|e| usage(e.to_string()))?;
+            if let Some(e) = space.gait_band_error() {
+                return Err(resolve::scene_error(&scene, desc, "clips.gait_blend", e));
+            }
             let props = resolve_props(&scene, desc, &mut model)?;
             let actions = resolve_layers(&scene, desc, &mut model)?;
             let seed = scene.crowd_seed(i);

@@ -6,7 +6,7 @@ use crate::crowd::scene::Scene;
 use crate::error::{usage, Result};
 
 /// `file:line: crowd.KEY: msg` for a key recorded when the scene was parsed.
-fn scene_error(scene: &Scene, desc: &crate::crowd::CrowdDesc, key: &str, msg: String) -> crate::Error {
+pub(super) fn scene_error(scene: &Scene, desc: &crate::crowd::CrowdDesc, key: &str, msg: String) -> crate::Error {
     let file = scene.source.as_ref().map_or("scenes/default.toml".to_string(), |p| p.display().to_string());
     let line = desc.key_lines.get(key).copied().unwrap_or(1);
     usage(format!("{file}:{line}: crowd.{}: {msg}", crate::crowd::scene::shown_key(key)))
