@@ -103,14 +103,17 @@ fn soak_of_a_few_seconds_passes_with_flat_memory() {
 
 #[test]
 fn soak_fails_on_a_host_leak() {
-    // 64 KiB a frame, written so it is resident, never freed: 16 times the bound.
-    let (o, r) = stress(&["soak", &small(), "--seconds", "6", "--size", "160x90", "--test-leak-kib", "64"]);
+    // 256 KiB a frame, written so it is resident, never freed: 64 times the bound. (At 64 KiB
+    // a frame a six-second run measured anywhere from 15 to 62 KiB: the allocator trimming
+    // and reusing a few MiB in a quarter of the run hides that much of a small leak; 256 KiB
+    // measured 192 to 254 in six runs.)
+    let (o, r) = stress(&["soak", &small(), "--seconds", "6", "--size", "160x90", "--test-leak-kib", "256"]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     let last = out.lines().last().unwrap();
     assert!(last.starts_with("FAIL: ") && last.contains("host memory grows"), "{last}");
     let g = r["soak"]["second_half_new_high_bytes_per_frame"].as_f64().unwrap();
-    assert!(g > 32.0 * 1024.0 && g < 96.0 * 1024.0, "measured {g} bytes/frame for a 64 KiB leak");
+    assert!(g > 128.0 * 1024.0 && g < 384.0 * 1024.0, "measured {g} bytes/frame for a 256 KiB leak");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `horde stress soak`: a scene runs for minutes; once a second the host's resident memory,
+//! `horde stress soak`: a scene runs for minutes; four times a second the host's resident memory,
 //! the device memory gpu-allocator holds, the Vulkan objects horde holds, and the frame times
 //! are recorded. Memory must not grow.
 //!
@@ -11,7 +11,8 @@
 //! first time that churn lands on untouched pages RSS steps up by ~4 MiB, once, a few hundred
 //! frames in; a six-second soak on a slow machine used to see that step in its second half and
 //! fail with nothing leaking. A least-squares slope can mistake the same band for growth; it is
-//! reported for information. Device memory must not change at all after the first frame (horde
+//! reported for information. The first second is left out of the judgement (warm-up: its
+//! transient highs could hide a leak for seconds). Device memory must not change at all after the first frame (horde
 //! allocates everything up front), and nothing may be left at shutdown.
 use super::median;
 use crate::frame::CullOptions;
@@ -23,6 +24,10 @@ use std::time::Instant;
 
 /// Host growth allowed over the second half, bytes per frame.
 pub const HOST_BOUND_BYTES_PER_FRAME: f64 = 4096.0;
+/// Seconds between samples: four a second, so each quarter of even a short run has several.
+pub const SAMPLE_S: f64 = 0.25;
+/// Seconds of warm-up the judge leaves out.
+pub const WARMUP_S: f64 = 1.0;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct SoakSample {
@@ -62,9 +67,13 @@ fn device_use(ctx: &crate::gpu::Context) -> (u64, usize) {
 
 /// Judge the samples (split out for tests).
 pub fn judge(rep: &mut SoakReport) {
-    let s = &rep.samples;
+    // The first second is warm-up: loading and pipeline builds leave transient highs that a
+    // leak would have to climb over before it set a new one (a 6-second run with a 64 KiB a
+    // frame leak passed that way), so the reference starts after it.
+    let skip = rep.samples.iter().position(|x| x.t >= WARMUP_S).unwrap_or(rep.samples.len());
+    let s = &rep.samples[skip..];
     if s.len() < 4 {
-        rep.failures.push(format!("only {} samples: run longer (at least 4 seconds)", s.len()));
+        rep.failures.push(format!("only {} samples after warm-up: run longer (at least 3 seconds)", s.len()));
         return;
     }
     let half = s.len() / 2;
@@ -107,13 +116,25 @@ pub fn soak(
     let mut rep =
         SoakReport { descriptor_sets: r.descriptor_sets(), command_buffers: r.command_buffers(), ..Default::default() };
     let start = Instant::now();
-    let (mut next, mut frames, mut last) = (1.0, 0u64, Instant::now());
+    let (mut next, mut frames, mut last) = (SAMPLE_S, 0u64, Instant::now());
+    // The test hook: `leak_kib` a frame written (so resident) and never freed, by a thread of
+    // its own. Its allocator arena holds nothing else, so every block is fresh memory; from
+    // the render thread, blocks were carved from the heap lavapipe's per-frame churn leaves
+    // free, and a 64 KiB a frame leak measured anywhere from 0 to 60 KiB a frame.
+    let leaker = (leak_kib > 0).then(|| {
+        let (tx, rx) = std::sync::mpsc::channel::<usize>();
+        std::thread::spawn(move || {
+            while let Ok(n) = rx.recv() {
+                std::hint::black_box(Vec::leak(vec![1u8; n]));
+            }
+        });
+        tx
+    });
     let mut times = Vec::new();
     loop {
         run.step(&mut r, w, h)?;
-        if leak_kib > 0 {
-            // The test hook: memory written (so resident) and never freed.
-            std::hint::black_box(Vec::leak(vec![1u8; leak_kib as usize * 1024]));
+        if let Some(tx) = &leaker {
+            let _ = tx.send(leak_kib as usize * 1024);
         }
         frames += 1;
         times.push(last.elapsed().as_secs_f64() * 1e3);
@@ -138,7 +159,7 @@ pub fn soak(
                 format!("{:.0} MiB host, {:.1} ms/frame", s.host_rss_bytes as f64 / 1048576.0, s.frame_ms),
             );
             rep.samples.push(s);
-            next += 1.0;
+            next += SAMPLE_S;
         }
         if t >= seconds {
             break;
@@ -208,8 +229,12 @@ mod tests {
         let mut steps = samples(|i| (400 << 20) + (i / 2) * (1 << 20));
         judge(&mut steps);
         assert_eq!(steps.failures.len(), 1, "{:?}", steps.failures);
+        // A transient high in the warm-up second does not hide a leak after it.
+        let mut hidden = samples(|i| if i == 0 { 900 << 20 } else { (400 << 20) + i * 100 * 10240 });
+        judge(&mut hidden);
+        assert_eq!(hidden.failures.len(), 1, "{:?}", hidden.failures);
         let mut short = samples(|_| 0);
-        short.samples.truncate(2);
+        short.samples.truncate(3);
         judge(&mut short);
         assert!(short.failures[0].contains("samples"));
     }
