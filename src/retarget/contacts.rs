@@ -40,21 +40,25 @@ pub struct Contacts {
 impl Contacts {
     /// Runs of contact per side: (first, last) sample, inclusive.
     pub fn runs(&self, side: usize) -> Vec<(usize, usize)> {
-        let v = &self.sides[side];
-        let mut out = Vec::new();
-        let mut i = 0;
-        while i < v.len() {
-            if v[i] {
-                let a = i;
-                while i + 1 < v.len() && v[i + 1] {
-                    i += 1;
-                }
-                out.push((a, i));
-            }
-            i += 1;
-        }
-        out
+        runs_where(&self.sides[side], true)
     }
+}
+
+/// Runs of samples equal to `value`: (first, last), inclusive.
+fn runs_where(v: &[bool], value: bool) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        if v[i] == value {
+            let a = i;
+            while i + 1 < v.len() && v[i + 1] == value {
+                i += 1;
+            }
+            out.push((a, i));
+        }
+        i += 1;
+    }
+    out
 }
 
 /// The `p` quantile (0 to 1, nearest rank) of `v`, sorting it; 0 for none.
@@ -218,27 +222,12 @@ pub fn detect_feet(
 /// Fill gaps shorter than [`MIN_RUN`], then drop runs shorter than it.
 fn clean(on: &mut [bool]) {
     let n = on.len();
-    let runs = |v: &[bool], value: bool| {
-        let mut out = Vec::new();
-        let mut i = 0;
-        while i < n {
-            if v[i] == value {
-                let a = i;
-                while i + 1 < n && v[i + 1] == value {
-                    i += 1;
-                }
-                out.push((a, i));
-            }
-            i += 1;
-        }
-        out
-    };
-    for (a, b) in runs(on, false) {
+    for (a, b) in runs_where(on, false) {
         if a > 0 && b + 1 < n && b + 1 - a < MIN_RUN {
             on[a..=b].fill(true);
         }
     }
-    for (a, b) in runs(on, true) {
+    for (a, b) in runs_where(on, true) {
         if b + 1 - a < MIN_RUN {
             on[a..=b].fill(false);
         }
@@ -432,8 +421,7 @@ fn solve_leg(skel: &crate::asset::Skeleton, leg: &Leg, model: &[Mat4], err: Vec3
 /// Runs of `true` in `on`: (first, last), inclusive. `cyclic`: `on` is one period of a loop,
 /// and a run over its end and start is one run, its last index past the end.
 pub fn runs_of(on: &[bool], cyclic: bool) -> Vec<(usize, usize)> {
-    let c = Contacts { sides: vec![on.to_vec()], ground_velocity: Vec3::ZERO };
-    let mut runs = c.runs(0);
+    let mut runs = runs_where(on, true);
     let n = on.len();
     if cyclic && runs.len() >= 2 && runs[0].0 == 0 && runs[runs.len() - 1].1 == n - 1 {
         let first = runs.remove(0);
