@@ -260,6 +260,27 @@ pub struct Primitive {
     /// tangents that disagree at a corner) are appended after the file's own, which keep
     /// their order; empty means no split (every vertex is the file's own).
     pub file_vertex: Vec<u32>,
+    /// Morph targets (blend shapes), each stored sparsely as the vertices it moves; empty for
+    /// a primitive without any. Applied before skinning: v = base + sum_k w_k * delta_k.
+    pub morphs: Vec<MorphTarget>,
+    /// Default weight per morph target (the mesh's `weights`, or the node's when it overrides
+    /// them); empty means all 0. Same length as `morphs` otherwise.
+    pub morph_weights: Vec<f32>,
+}
+
+/// One morph target of a primitive, sparse: only the vertices it moves, in ascending order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MorphTarget {
+    /// `extras.targetNames[k]` from the file, or a unit name on the built-in; may be empty.
+    pub name: String,
+    /// Ascending vertex indices into the primitive's vertices (after any import split).
+    pub vertices: Vec<u32>,
+    /// Position deltas (mesh space), one per entry of `vertices`.
+    pub positions: Vec<Vec3>,
+    /// Normal deltas, one per entry of `vertices`, or empty when the target has none.
+    pub normals: Vec<Vec3>,
+    /// Tangent (xyz) deltas, one per entry of `vertices`, or empty when the target has none.
+    pub tangents: Vec<Vec3>,
 }
 
 impl Primitive {

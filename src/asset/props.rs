@@ -305,6 +305,7 @@ impl Builder {
             material: 0,
             attributes: vec!["POSITION, NORMAL, TEXCOORD_0 (generated)".into()],
             file_vertex: Vec::new(),
+            ..Default::default()
         };
         super::tangents::generate(&mut prim);
         PropMesh {
