@@ -10,28 +10,20 @@ use super::blend_space::{crossfade, BlendSpace};
 use super::grid::SpatialGrid;
 use super::rng::Rng;
 use super::scene::{Behaviour, CrowdDesc, Placement};
+use super::sim_lod::SimView;
+use super::steering::{advance, decide, random_goal, steer, Near, AVOID_RANGE, FAR_NEIGHBOURS};
 use super::terrain::Terrain;
 use crate::anim::{Layer, MAX_LAYERS};
 use glam::{Mat4, Quat, Vec2, Vec3};
+use rayon::prelude::*;
 use std::f32::consts::{PI, TAU};
 
-/// Seconds over which the wander turning rate decorrelates.
-const WANDER_TAU_S: f32 = 2.5;
-/// Typical (one standard deviation) wander turning rate, rad/s.
-const WANDER_SIGMA: f32 = 0.1;
-/// Largest wander turning rate, rad/s.
-const WANDER_MAX: f32 = 0.3;
-/// Heading controller gain (1/s): turn rate = gain * angle to the desired direction.
-const TURN_GAIN: f32 = 2.0;
-/// Seconds ahead the collision avoidance looks.
-const LOOKAHEAD_S: f32 = 2.0;
-/// Neighbours within this many personal spaces are considered for avoidance.
-const AVOID_RANGE: f32 = 2.5;
-/// Weight of the separation push against the desired direction.
-const SEPARATION_GAIN: f32 = 1.0;
-/// Slowest fraction of the target speed braking for an agent ahead leaves.
-const BRAKE_FLOOR: f32 = 0.3;
-/// Fastest sideways correction (m/s) that pushes overlapping agents apart.
+pub use super::steering::forward;
+
+/// Crowds at least this large are updated on rayon's workers (smaller ones cost less than
+/// handing them out). Measured with the GPU busy: see the README's crowd-update figures.
+pub(crate) const PARALLEL_MIN: usize = 4096;
+
 const PUSH_MPS: f32 = 0.3;
 
 /// One agent's state.
@@ -71,30 +63,42 @@ pub struct Agent {
     pub height: f32,
     /// Colour ratios per texture region, packed for `InstanceGpu::regions`.
     pub regions: [u32; 8],
-    rng: Rng,
+    pub(super) rng: Rng,
     /// The actions' own stream, so that a crowd moves the same with and without actions.
     action_rng: Rng,
+    /// Seconds of steering not yet applied (simulation LOD: a far agent coasts between its
+    /// steering frames, then steers over the time it coasted).
+    pending: f32,
+    /// Seconds the separation push covers this frame: the steering step just taken, 0 when
+    /// the agent coasted.
+    sep_dt: f32,
+    /// Separation drift (m/s) until the agent next steers.
+    drift: Vec2,
+    /// The speed steering last asked for (m/s), braking included; `speed` approaches it.
+    pub(super) steer_speed: f32,
 }
 
 /// Crowd parameters from its description, in the units the update uses.
 #[derive(Clone, Debug)]
-struct Params {
-    behaviour: Behaviour,
-    scale: f32,
-    crossfade_s: f32,
-    accel: f32,
+pub(super) struct Params {
+    pub behaviour: Behaviour,
+    pub scale: f32,
+    pub crossfade_s: f32,
+    pub accel: f32,
     /// rad/s
-    turn_rate: f32,
+    pub turn_rate: f32,
     /// m
-    space: f32,
+    pub space: f32,
     /// Slowest speed (m/s) braking leaves: 0.75 of the walk's reference speed.
-    stroll: f32,
+    pub stroll: f32,
     /// Distance (m) below which agents are pushed apart.
-    min_dist: f32,
-    walk_time: [f32; 2],
-    stop_time: [f32; 2],
+    pub min_dist: f32,
+    /// Fastest cruising speed (m/s): no agent moves faster.
+    pub top_speed: f32,
+    pub walk_time: [f32; 2],
+    pub stop_time: [f32; 2],
     /// Distance (m) from the terrain edge where agents start turning back.
-    margin: f32,
+    pub margin: f32,
 }
 
 /// A crowd: agents sharing one character, blend space and behaviour.
@@ -106,35 +110,15 @@ pub struct Crowd {
     grid: SpatialGrid,
     /// Half the terrain side (m).
     half: f32,
+    /// Positions at the start of the step (what the grid holds), then after the move.
     scratch: Vec<Vec2>,
+    moved: Vec<Vec2>,
     /// Ground-plane velocities (m/s) at the start of the step.
     vel: Vec<Vec2>,
+    /// Steps taken (the simulation LOD's stagger).
+    frame: u64,
     /// Actions agents play on top of the locomotion.
     actions: Vec<Action>,
-}
-
-/// (x, z) direction of a heading: (sin h, cos h).
-pub fn forward(heading: f32) -> Vec2 {
-    Vec2::new(heading.sin(), heading.cos())
-}
-
-/// Heading of a (x, z) direction.
-fn heading_of(d: Vec2) -> f32 {
-    d.x.atan2(d.y)
-}
-
-/// `a - b` wrapped to (-pi, pi].
-fn angle_diff(a: f32, b: f32) -> f32 {
-    let d = (a - b).rem_euclid(TAU);
-    if d > PI {
-        d - TAU
-    } else {
-        d
-    }
-}
-
-fn approach(x: f32, target: f32, max_step: f32) -> f32 {
-    x + (target - x).clamp(-max_step, max_step)
 }
 
 impl Crowd {
@@ -150,6 +134,7 @@ impl Crowd {
             turn_rate: desc.turn_rate_deg.to_radians(),
             space: desc.personal_space,
             min_dist: 0.45 * desc.personal_space,
+            top_speed: desc.speed[0].max(desc.speed[1]).max(0.0),
             stroll: 0.75 * space.entries[1].speed,
             walk_time: desc.walk_time,
             stop_time: desc.stop_time,
@@ -172,7 +157,9 @@ impl Crowd {
             grid: SpatialGrid::default(),
             half,
             scratch: Vec::new(),
+            moved: Vec::new(),
             vel: Vec::new(),
+            frame: 0,
             actions: Vec::new(),
         }
     }
@@ -229,51 +216,112 @@ impl Crowd {
 
     /// Advance every agent by `dt` seconds: decide, steer, move, separate, follow the ground,
     /// then update the animation state. Every agent reads the others' previous positions, so
-    /// the result does not depend on the order agents are visited in.
+    /// the result does not depend on the order agents are visited in (large crowds are
+    /// updated in parallel).
     pub fn update(&mut self, dt: f32, terrain: &Terrain) {
+        self.update_in_view(dt, terrain, None);
+    }
+
+    /// As [`Crowd::update`], with the simulation LOD of `view` (crowd::sim_lod): agents it
+    /// finds far or off screen steer every `view.every()` frames, staggered, weighing at most
+    /// [`FAR_NEIGHBOURS`] neighbours, and coast between; everything else about them (move,
+    /// ground, blend weights, phase, actions) advances every frame. `None`: full rate.
+    pub fn update_in_view(&mut self, dt: f32, terrain: &Terrain, view: Option<&SimView>) {
         if dt <= 0.0 {
             return;
         }
+        self.frame = self.frame.wrapping_add(1);
         self.scratch.clear();
         self.scratch.extend(self.agents.iter().map(|a| a.pos));
         self.vel.clear();
         self.vel.extend(self.agents.iter().map(|a| forward(a.heading) * a.speed));
-        self.grid.build(&self.scratch, AVOID_RANGE * self.params.space);
-        let (p, half) = (&self.params, self.half);
+        // One grid of the start positions serves both queries: avoidance looks within its
+        // cell size, and separation (closer than `min_dist` after the move) finds every pair
+        // in the 3x3 cells as long as a cell is at least `min_dist` plus one frame's move.
+        let p = &self.params;
+        let cell = (AVOID_RANGE * p.space).max(p.min_dist + p.top_speed * dt * 1.01 + 1e-4);
+        self.grid.build(&self.scratch, cell);
+        let (half, frame) = (self.half, self.frame);
+        let every = view.map_or(1, SimView::every) as u64;
         let near = Near { pos: &self.scratch, vel: &self.vel, grid: &self.grid };
-        for (i, a) in self.agents.iter_mut().enumerate() {
-            decide(a, p, dt, half);
-            steer(a, i, &near, p, dt, half);
+        let steer_one = |(i, a): (usize, &mut Agent)| {
+            a.pending += dt;
+            let full = match view {
+                None => true,
+                Some(v) => v.full_rate(Vec3::new(a.pos.x, a.y, a.pos.y), p.scale * a.height),
+            };
+            // A far agent also steers on the frame its walk or stop ends (or it reaches its
+            // goal), so it starts and stops on time, as it would at full rate.
+            let event = match p.behaviour {
+                Behaviour::Wander => a.timer <= a.pending,
+                Behaviour::Goals if a.stopped => a.timer <= a.pending,
+                Behaviour::Goals => a.goal.distance(a.pos) < p.scale.max(0.5),
+                Behaviour::Idle => false,
+            };
+            if full || event || (i as u64).wrapping_add(frame) % every == 0 {
+                // Timers take all the time that passed; the controllers (turn, speed, wander)
+                // take one frame when the agent is at full rate, so coming into view turns
+                // and accelerates it no more than any other frame does.
+                let step = std::mem::take(&mut a.pending);
+                let frames = if full { 1 } else { ((step / dt).round() as u32).max(1) };
+                decide(a, p, step, half);
+                steer(a, i, &near, p, frames, dt, half, if full { usize::MAX } else { FAR_NEIGHBOURS });
+                a.sep_dt = dt * frames as f32;
+            } else {
+                a.sep_dt = 0.0;
+            }
+            advance(a, p.accel, dt);
+        };
+        if self.agents.len() >= PARALLEL_MIN {
+            self.agents.par_iter_mut().enumerate().for_each(steer_one);
+        } else {
+            self.agents.iter_mut().enumerate().for_each(steer_one);
         }
         self.separate(dt);
-        let fade = self.params.crossfade_s;
-        for a in &mut self.agents {
+        let (space, actions, fade) = (&self.space, &self.actions, self.params.crossfade_s);
+        let follow = |a: &mut Agent| {
             a.y = terrain.height(a.pos.x, a.pos.y);
-            animate(a, &self.space, fade, dt);
-            super::actions::step(&mut a.action, &self.actions, a.props, &mut a.action_rng, dt);
+            animate(a, space, fade, dt);
+            super::actions::step(&mut a.action, actions, a.props, &mut a.action_rng, dt);
+        };
+        if self.agents.len() >= PARALLEL_MIN {
+            self.agents.par_iter_mut().for_each(follow);
+        } else {
+            self.agents.iter_mut().for_each(follow);
         }
     }
 
-    /// Push agents closer than `min_dist` apart (half the overlap each, at most
-    /// [`PUSH_MPS`] * scale per second), then clamp everyone inside the terrain.
+    /// Separation: agents that steered this step and are closer than `min_dist` apart take a
+    /// push (half the overlap each, at most [`PUSH_MPS`] * scale per second of their step) as
+    /// a drift velocity until they next steer, so a far agent's push is spread over the frames
+    /// it coasts; then everyone is clamped inside the terrain. The grid holds the start
+    /// positions (see `update_in_view`).
     fn separate(&mut self, dt: f32) {
-        self.scratch.clear();
-        self.scratch.extend(self.agents.iter().map(|a| a.pos));
-        self.grid.build(&self.scratch, self.params.space);
-        let (min_d, limit) = (self.params.min_dist, PUSH_MPS * self.params.scale.max(0.3) * dt);
+        self.moved.clear();
+        self.moved.extend(self.agents.iter().map(|a| a.pos));
+        let (min_d, rate) = (self.params.min_dist, PUSH_MPS * self.params.scale.max(0.3));
         let inner = self.half - 0.25 * self.params.margin;
-        for (i, a) in self.agents.iter_mut().enumerate() {
-            let p = self.scratch[i];
-            let mut push = Vec2::ZERO;
-            self.grid.for_each_near(p, |j| {
-                let off = p - self.scratch[j];
-                let d = off.length();
-                if j != i && d < min_d {
-                    let dir = if d > 1e-6 { off / d } else { forward(i as f32 - j as f32) };
-                    push += dir * 0.5 * (min_d - d);
-                }
-            });
-            a.pos = (p + push.clamp_length_max(limit)).clamp(Vec2::splat(-inner), Vec2::splat(inner));
+        let (grid, moved) = (&self.grid, &self.moved);
+        let push_one = |(i, a): (usize, &mut Agent)| {
+            let p = moved[i];
+            if a.sep_dt > 0.0 {
+                let mut push = Vec2::ZERO;
+                grid.for_each_near(p, |j| {
+                    let off = p - moved[j];
+                    let d = off.length();
+                    if j != i && d < min_d {
+                        let dir = if d > 1e-6 { off / d } else { forward(i as f32 - j as f32) };
+                        push += dir * 0.5 * (min_d - d);
+                    }
+                });
+                a.drift = push.clamp_length_max(rate * a.sep_dt) / a.sep_dt;
+            }
+            a.pos = (p + a.drift * dt).clamp(Vec2::splat(-inner), Vec2::splat(inner));
+        };
+        if self.agents.len() >= PARALLEL_MIN {
+            self.agents.par_iter_mut().enumerate().for_each(push_one);
+        } else {
+            self.agents.iter_mut().enumerate().for_each(push_one);
         }
     }
 
@@ -345,6 +393,21 @@ fn place(desc: &CrowdDesc, rng: &mut Rng) -> Vec<Vec2> {
             let r = desc.placement_radius();
             (0..n).map(|_| c + forward(rng.range(0.0, TAU)) * r * rng.unit().sqrt()).collect()
         }
+        Placement::Sector => {
+            // Even in area: agent i at the radius that holds a share (i + 0.5) / n of the
+            // ring's area, at the golden-ratio angle sequence (a low-discrepancy spread).
+            let (a, b) = (desc.inner_radius, desc.placement_radius());
+            let half = desc.half_angle_deg.to_radians();
+            let phi = 0.5 * (5f32.sqrt() - 1.0);
+            (0..n)
+                .map(|i| {
+                    let u = (i as f32 + 0.5) / n as f32;
+                    let r = (a * a + u * (b * b - a * a)).sqrt();
+                    let t = (i as f32 * phi).fract() * 2.0 - 1.0;
+                    c + forward(desc.heading_deg.to_radians() + t * half) * r
+                })
+                .collect()
+        }
     }
 }
 
@@ -388,126 +451,11 @@ fn new_agent(
         regions: crate::passes::types::NEUTRAL_REGIONS,
         rng,
         action_rng,
+        pending: 0.0,
+        sep_dt: 0.0,
+        drift: Vec2::ZERO,
+        steer_speed: speed,
     }
-}
-
-fn random_goal(rng: &mut Rng, half: f32) -> Vec2 {
-    let h = half.max(0.0);
-    Vec2::new(rng.range(-h, h), rng.range(-h, h))
-}
-
-/// Behaviour timers: when to stop, when to walk on, which goal.
-fn decide(a: &mut Agent, p: &Params, dt: f32, half: f32) {
-    a.timer -= dt;
-    match p.behaviour {
-        Behaviour::Idle => {
-            a.stopped = true;
-            a.target_speed = 0.0;
-        }
-        Behaviour::Wander => {
-            if a.timer <= 0.0 {
-                toggle_stop(a, p, !a.stopped);
-            }
-        }
-        Behaviour::Goals => {
-            let dist = a.goal.distance(a.pos);
-            if !a.stopped && dist < 1.0 * p.scale.max(0.5) {
-                a.goal = random_goal(&mut a.rng, half - p.margin);
-                toggle_stop(a, p, true);
-            } else if a.stopped && a.timer <= 0.0 {
-                toggle_stop(a, p, false);
-            } else if !a.stopped {
-                // Slow down over the last 3 m (never below a stroll).
-                a.target_speed = a.cruise * (dist / 3.0).clamp(0.35, 1.0);
-            }
-        }
-    }
-}
-
-fn toggle_stop(a: &mut Agent, p: &Params, stop: bool) {
-    let (lo, hi) = if stop { (p.stop_time[0], p.stop_time[1]) } else { (p.walk_time[0], p.walk_time[1]) };
-    if stop && hi <= 0.0 {
-        a.timer = a.rng.range(p.walk_time[0], p.walk_time[1]);
-        return;
-    }
-    a.stopped = stop;
-    a.timer = a.rng.range(lo, hi);
-    a.target_speed = if stop { 0.0 } else { a.cruise };
-}
-
-/// Desired direction, separation, heading and speed control, then the move.
-/// The other agents at the start of the step: positions, velocities, and their grid.
-struct Near<'a> {
-    pos: &'a [Vec2],
-    vel: &'a [Vec2],
-    grid: &'a SpatialGrid,
-}
-
-fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, dt: f32, half: f32) {
-    let fwd = forward(a.heading);
-    let mut desired = match p.behaviour {
-        Behaviour::Wander => {
-            let n = a.rng.range(-1.0, 1.0) * 3f32.sqrt();
-            let sigma = WANDER_SIGMA * (2.0 / WANDER_TAU_S).sqrt();
-            a.wander += -a.wander * dt / WANDER_TAU_S + sigma * dt.sqrt() * n;
-            a.wander = a.wander.clamp(-WANDER_MAX, WANDER_MAX);
-            forward(a.heading + a.wander / TURN_GAIN)
-        }
-        Behaviour::Goals => (a.goal - a.pos).try_normalize().unwrap_or(fwd),
-        Behaviour::Idle => fwd,
-    };
-    desired += edge_push(a.pos, half, p.margin);
-    let (sep, brake) = neighbours(a, i, near, p);
-    desired += sep * SEPARATION_GAIN;
-    if let Some(d) = desired.try_normalize() {
-        if !a.stopped || a.speed > 0.05 {
-            let turn = (angle_diff(heading_of(d), a.heading) * TURN_GAIN).clamp(-p.turn_rate, p.turn_rate);
-            a.heading = angle_diff(a.heading + turn * dt, 0.0);
-        }
-    }
-    // Braking never slows a walker below a comfortable stroll (a shuffle would slide).
-    let target = (a.target_speed * brake).max(a.target_speed.min(p.stroll));
-    a.speed = approach(a.speed, target, p.accel * dt).max(0.0);
-    a.pos += forward(a.heading) * a.speed * dt;
-}
-
-/// Inward push near the terrain edge, 0 farther than `margin` (m) inside, growing to 2.
-fn edge_push(pos: Vec2, half: f32, margin: f32) -> Vec2 {
-    let k = |x: f32| {
-        let inside = half - x.abs();
-        -x.signum() * (2.0 * (1.0 - inside / margin)).clamp(0.0, 2.0)
-    };
-    Vec2::new(k(pos.x), k(pos.y))
-}
-
-/// Avoidance push and braking factor. Push: for each neighbour within
-/// `AVOID_RANGE` personal spaces, the offset at the time of closest approach (within
-/// `LOOKAHEAD_S`, velocities held) pushes away when it is inside personal space, weighted by
-/// how deep and how soon. Brake: a neighbour ahead inside personal space slows the agent.
-fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params) -> (Vec2, f32) {
-    let (fwd, me, my_v) = (forward(a.heading), near.pos[i], near.vel[i]);
-    let (mut push, mut brake) = (Vec2::ZERO, 1.0f32);
-    let range = AVOID_RANGE * p.space;
-    near.grid.for_each_near(me, |j| {
-        let dp = near.pos[j] - me;
-        let d = dp.length();
-        if j == i || d >= range || d <= 1e-6 {
-            return;
-        }
-        let dv = near.vel[j] - my_v;
-        let t = (-dp.dot(dv) / dv.length_squared().max(1e-6)).clamp(0.0, LOOKAHEAD_S);
-        let closest = dp + dv * t;
-        let c = closest.length();
-        if c < p.space {
-            let away = -closest.try_normalize().unwrap_or(dp / d);
-            push += away * (1.0 - c / p.space) * (1.0 - t / LOOKAHEAD_S);
-        }
-        if d < p.space && fwd.dot(dp / d) > 0.7 {
-            let k = ((d - p.min_dist) / (p.space - p.min_dist)).clamp(0.0, 1.0);
-            brake = brake.min(BRAKE_FLOOR + (1.0 - BRAKE_FLOOR) * k);
-        }
-    });
-    (push, brake)
 }
 
 /// Blend weights follow the speed's weights, crossfaded at most `dt / crossfade_s` per frame;

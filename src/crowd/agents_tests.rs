@@ -1,5 +1,6 @@
 //! Tests of `crowd::agents`.
 
+use super::super::steering::heading_of;
 use super::*;
 use crate::anim::{local_to_model, sample_blended};
 use crate::asset::{builtin, Model, Transform};
@@ -184,4 +185,139 @@ fn agents_fox_scene_resolves_clips_and_runs() {
     c.write_instances(&mut out);
     assert_eq!(out.len(), 200);
     assert!((out[0].0.x_axis.length() - 0.01).abs() < 1e-6);
+}
+
+/// A view that finds every agent far (every agent is shorter than `far_px` = infinity),
+/// steering every `every` frames.
+fn all_far(every: u32) -> SimView {
+    use super::super::sim_lod::SimLod;
+    let eye = Vec3::new(0.0, 30.0, -40.0);
+    let vp = Mat4::perspective_rh(1.0, 1.0, 0.1, 500.0) * Mat4::look_at_rh(eye, Vec3::ZERO, Vec3::Y);
+    SimView::new(vp, eye, 500.0, SimLod { every, far_px: f32::INFINITY })
+}
+
+#[test]
+fn sim_lod_far_agents_steer_every_nth_frame_staggered() {
+    let s = scene("count = 40\nplacement = \"disc\"\nspacing = 3.0\nspeed = [1.0, 2.0]\nwalk_time = [20.0, 30.0]\n");
+    let (mut c, t) = crowd(&s, 11);
+    // Agents whose walk or stop ends within the test also steer on that frame (an event):
+    // leave them out.
+    let quiet: Vec<bool> = c.agents().iter().map(|a| a.timer > 1.0).collect();
+    assert!(quiet.iter().filter(|&&q| q).count() >= 30, "too few agents without an event");
+    let v = all_far(4);
+    let mut steps: Vec<Vec<u64>> = vec![Vec::new(); c.len()];
+    for _ in 0..40 {
+        c.update_in_view(DT, &t, Some(&v));
+        for (i, a) in c.agents().iter().enumerate() {
+            if a.sep_dt > 0.0 && quiet[i] {
+                steps[i].push(c.frame);
+                // The step covers the frames the agent coasted: 4 of them (fewer the first time).
+                assert!((a.sep_dt - 4.0 * DT).abs() < 1e-6 || steps[i].len() == 1, "agent {i}: {}", a.sep_dt);
+            }
+        }
+    }
+    for (i, f) in steps.iter().enumerate().filter(|(i, _)| quiet[*i]) {
+        // Every 4th frame, and staggered: agent i on the frames where i + frame is a multiple
+        // of 4, so a quarter of the crowd steers each frame.
+        assert_eq!(f.len(), 10, "agent {i} steered on frames {f:?}");
+        assert!(f.iter().all(|&k| (i as u64 + k) % 4 == 0), "agent {i} steered on frames {f:?}");
+    }
+}
+
+/// Over `frames`, the largest per-frame step of any agent's position (m), phase (cycles) and
+/// heading (rad), on the frames `check` says.
+fn largest_steps(
+    c: &mut Crowd,
+    t: &Terrain,
+    views: &[Option<SimView>],
+    frames: usize,
+    check: impl Fn(usize) -> bool,
+) -> (f32, f32, f32) {
+    let (mut dp, mut dphase, mut dh) = (0f32, 0f32, 0f32);
+    for f in 0..frames {
+        let before: Vec<(Vec2, f32, f32)> = c.agents().iter().map(|a| (a.pos, a.phase, a.heading)).collect();
+        c.update_in_view(DT, t, views[f % views.len()].as_ref());
+        if !check(f) {
+            continue;
+        }
+        for (a, (p, ph, h)) in c.agents().iter().zip(before) {
+            dp = dp.max(a.pos.distance(p));
+            let d = (a.phase - ph).rem_euclid(1.0);
+            dphase = dphase.max(d.min(1.0 - d));
+            dh = dh.max(super::super::steering::angle_diff(a.heading, h).abs());
+        }
+    }
+    (dp, dphase, dh)
+}
+
+#[test]
+fn sim_lod_agents_come_into_view_without_a_jump() {
+    // Agents alternate between far (coasting, steering every 4th frame) and full rate every
+    // 7 frames: each switch must look like any other frame of motion. The bounds: for the
+    // position, the fastest any agent can move; for phase and heading, what a full-rate
+    // crowd itself does in a frame (measured alongside), plus 1 %.
+    let s = scene("count = 200\nplacement = \"disc\"\nspacing = 1.5\nspeed = [1.0, 3.0]\n");
+    let (mut full, t) = crowd(&s, 4);
+    let mut lod = full.clone();
+    let (p_full, ph_full, h_full) = largest_steps(&mut full, &t, &[None], 600, |_| true);
+    let mut views: Vec<Option<SimView>> = (0..7).map(|_| Some(all_far(4))).collect();
+    views.extend((0..7).map(|_| None));
+    // Position and phase on every frame; the heading on the frames at full rate (the first
+    // of them is the switch), as a far agent turns in steps of 4 frames while it is far.
+    let (p_lod, ph_lod, _) = largest_steps(&mut lod.clone(), &t, &views, 600, |_| true);
+    let (_, _, h_lod) = largest_steps(&mut lod, &t, &views, 600, |f| f % 14 >= 7);
+    // Nobody moves faster than the top cruising speed plus the separation push (0.3 m/s).
+    let most = (3.0 + 0.3) * DT + 1e-5;
+    assert!(p_full <= most && p_lod <= most, "position step {p_lod} m (full rate {p_full} m), limit {most} m");
+    assert!(ph_lod <= ph_full * 1.01 + 1e-5, "phase step {ph_lod} vs full rate {ph_full}");
+    assert!(h_lod <= h_full * 1.01 + 1e-5, "heading step {h_lod} rad vs full rate {h_full}");
+}
+
+#[test]
+fn sim_lod_keeps_phase_and_position_close_to_full_rate() {
+    // Two seconds of a spread-out crowd (no neighbours in range, so the difference is the
+    // staggered steering alone) all far, steering every 4th frame, against full rate. The
+    // heading controller sees a 4x longer step (turns, accelerations and wander land in one
+    // go every 67 ms instead of spread over 4 frames), so positions drift by a few cm a
+    // second and phases by the speed difference that causes; bounds: 0.25 m and 0.05 cycles
+    // after 2 s (measured: see the assertion messages).
+    let s = scene("count = 60\nplacement = \"disc\"\nspacing = 6.0\nspeed = [1.0, 3.0]\nwalk_time = [30.0, 40.0]\n");
+    let (mut full, t) = crowd(&s, 8);
+    let mut lod = full.clone();
+    let v = all_far(4);
+    for _ in 0..120 {
+        full.update(DT, &t);
+        lod.update_in_view(DT, &t, Some(&v));
+    }
+    let (mut dp, mut dph) = (0f32, 0f32);
+    for (a, b) in full.agents().iter().zip(lod.agents()) {
+        dp = dp.max(a.pos.distance(b.pos));
+        let d = (a.phase - b.phase).rem_euclid(1.0);
+        dph = dph.max(d.min(1.0 - d));
+    }
+    assert!(dp < 0.25, "largest position difference after 2 s: {dp} m");
+    assert!(dph < 0.05, "largest phase difference after 2 s: {dph} cycles");
+    assert!(dp > 0.0, "the simulation LOD changed nothing: the test would not see it");
+}
+
+#[test]
+fn sector_placement_fills_its_wedge_evenly() {
+    let s = scene(
+        "count = 2000\nplacement = \"sector\"\nheading_deg = 90.0\nhalf_angle_deg = 20.0\ninner_radius = 5.0\nradius = 25.0\n",
+    );
+    let (c, _) = crowd(&s, 1);
+    let (mut near_half, mut left) = (0, 0);
+    let mid = ((25f32 * 25.0 + 5.0 * 5.0) / 2.0).sqrt();
+    for a in c.agents() {
+        let r = a.pos.length();
+        let ang = heading_of(a.pos).to_degrees();
+        assert!((4.99..=25.01).contains(&r), "radius {r}");
+        assert!((ang - 90.0).abs() <= 20.001, "angle {ang}");
+        near_half += (r < mid) as usize;
+        left += (ang < 90.0) as usize;
+    }
+    // Even in area: half the agents inside the radius that halves the ring's area, half on
+    // each side of the heading (+-2 % for the discrete sequences).
+    assert!((960..=1040).contains(&near_half), "{near_half} of 2000 inside the area's median radius");
+    assert!((960..=1040).contains(&left), "{left} of 2000 left of the heading");
 }

@@ -10,7 +10,9 @@ pub mod grid;
 pub mod props;
 pub mod rng;
 pub mod scene;
+pub mod sim_lod;
 pub mod sliding;
+mod steering;
 pub mod terrain;
 pub mod variety;
 

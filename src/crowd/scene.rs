@@ -143,11 +143,30 @@ pub struct LodDesc {
     /// Animation LOD: instances at LOD0..LOD3 resample their clips every this many frames,
     /// staggered (each 1 to 16; 1 = every frame).
     pub animation_every: [u32; 4],
+    /// Simulation LOD (crowd::sim_lod): agents off screen or shorter than `steer_far_px` on
+    /// screen steer every this many frames, staggered, and coast between (1 to 16; 1 = off).
+    pub steer_every: u32,
+    /// A visible agent shorter than this many pixels counts as far for the simulation LOD.
+    pub steer_far_px: f32,
 }
 
 impl Default for LodDesc {
     fn default() -> Self {
-        LodDesc { enabled: true, error_px: 1.0, animation_every: [1, 1, 2, 4] }
+        let sim = crate::crowd::sim_lod::SimLod::default();
+        LodDesc {
+            enabled: true,
+            error_px: 1.0,
+            animation_every: [1, 1, 2, 4],
+            steer_every: sim.every,
+            steer_far_px: sim.far_px,
+        }
+    }
+}
+
+impl LodDesc {
+    /// The simulation LOD settings.
+    pub fn sim(&self) -> crate::crowd::sim_lod::SimLod {
+        crate::crowd::sim_lod::SimLod { every: self.steer_every, far_px: self.steer_far_px }
     }
 }
 
@@ -183,6 +202,10 @@ pub enum Placement {
     Disc,
     /// Uniformly random in a disc of `radius`.
     Random,
+    /// An even spread over a sector of a ring (a wedge with its tip cut off): tip at `centre`,
+    /// opening `half_angle_deg` either side of `heading_deg`, from `inner_radius` to `radius`.
+    /// A camera's view of the ground is close to one.
+    Sector,
 }
 
 /// What a crowd's agents do.
@@ -266,14 +289,20 @@ pub struct CrowdDesc {
     pub character: String,
     /// Number of agents (1 to 1,000,000).
     pub count: u32,
-    /// `grid`, `disc` or `random`.
+    /// `grid`, `disc`, `random` or `sector`.
     pub placement: Placement,
     /// Grid spacing in metres (grid), also the density used for the default `radius`.
     pub spacing: f32,
     /// Disc radius in metres (disc, random); default: enough for `count` at `spacing`.
     pub radius: Option<f32>,
-    /// Centre of the placement, `[x, z]` in metres.
+    /// Centre of the placement, `[x, z]` in metres (sector: its tip).
     pub centre: [f32; 2],
+    /// Sector: the direction it opens towards, degrees about +Y (0: +Z, 90: +X).
+    pub heading_deg: f32,
+    /// Sector: half its opening angle, degrees (0 to 180).
+    pub half_angle_deg: f32,
+    /// Sector: the inner radius (m) below `radius`; 0: a full wedge.
+    pub inner_radius: f32,
     /// Seed of this crowd; default: the scene seed plus the crowd's index.
     pub seed: Option<u64>,
     /// Uniform scale of the character (e.g. 0.01 for a model authored in centimetres).
@@ -439,6 +468,9 @@ impl Default for CrowdDesc {
             spacing: 2.0,
             radius: None,
             centre: [0.0, 0.0],
+            heading_deg: 0.0,
+            half_angle_deg: 30.0,
+            inner_radius: 0.0,
             seed: None,
             scale: 1.0,
             speed: [1.0, 1.8],
@@ -492,9 +524,21 @@ impl CrowdDesc {
         v
     }
 
-    /// Radius of the disc the agents start in (m).
+    /// Radius of the disc (or outer radius of the sector) the agents start in (m).
     pub fn placement_radius(&self) -> f32 {
-        self.radius.unwrap_or_else(|| self.spacing * (self.count as f32 / std::f32::consts::PI).sqrt() * 1.05)
+        if let Some(r) = self.radius {
+            return r;
+        }
+        match self.placement {
+            Placement::Sector => {
+                // The area `count` agents need at `spacing` (10 % to spare); a sector of
+                // half-angle h (rad) between radii a and b has area h (b^2 - a^2).
+                let area = self.count as f32 * self.spacing * self.spacing * 1.1;
+                let half = self.half_angle_deg.to_radians().max(1e-3);
+                (self.inner_radius * self.inner_radius + area / half).sqrt()
+            }
+            _ => self.spacing * (self.count as f32 / std::f32::consts::PI).sqrt() * 1.05,
+        }
     }
 
     /// Half the side (grid) or the radius (disc, random) of the start area (m).

@@ -78,6 +78,12 @@ fn validate_lod(d: &LodDesc) -> Result<(), Invalid> {
     if d.animation_every.iter().any(|n| !(1..=16).contains(n)) {
         return Err(bad(t(), "animation_every", "each must be 1 to 16 frames"));
     }
+    if !(1..=16).contains(&d.steer_every) {
+        return Err(bad(t(), "steer_every", "must be 1 to 16 frames (1: every agent steers every frame)"));
+    }
+    if !(d.steer_far_px.is_finite() && d.steer_far_px >= 0.0) {
+        return Err(bad(t(), "steer_far_px", "must be a number of pixels >= 0"));
+    }
     Ok(())
 }
 
@@ -148,6 +154,18 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
     }
     if ![16, 32].contains(&c.vertex_anim_bits) {
         return Err(bad(t, "vertex_anim_bits", "must be 16 or 32"));
+    }
+    if !(c.heading_deg.is_finite()) {
+        return Err(bad(t, "heading_deg", "must be a finite angle in degrees"));
+    }
+    if !(c.half_angle_deg.is_finite() && c.half_angle_deg > 0.0 && c.half_angle_deg <= 180.0) {
+        return Err(bad(t, "half_angle_deg", "must be more than 0 and at most 180 degrees"));
+    }
+    if !(c.inner_radius.is_finite() && c.inner_radius >= 0.0) {
+        return Err(bad(t, "inner_radius", "must be a distance in metres >= 0"));
+    }
+    if c.placement == Placement::Sector && c.inner_radius >= c.placement_radius() {
+        return Err(bad(t, "inner_radius", format!("must be less than the radius ({:.1} m)", c.placement_radius())));
     }
     let reach = c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs());
     if reach > half {

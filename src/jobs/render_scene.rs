@@ -51,6 +51,7 @@ pub fn run(a: &SceneRenderArgs) -> Result<()> {
     }
     let dt = scene.time_step;
     let mut run = SceneRun::new(scene)?;
+    run.set_view_size(w, h);
     if a.ik {
         run.ik_settings = Some(Default::default());
     }

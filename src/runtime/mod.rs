@@ -10,13 +10,13 @@ mod resolve;
 use resolve::{resolve_layers, resolve_props};
 
 use crate::anim::explicit::{Quantize, VertexAnim};
-use crate::anim::{Layer, MAX_LAYERS};
 use crate::asset::Model;
 use crate::bake::vertex_anim::VaOptions;
 use crate::crowd::agents::Crowd;
 use crate::crowd::blend_space::BlendSpace;
 use crate::crowd::foot_ik::{solve_crowd, IkRig, IkSettings};
 use crate::crowd::scene::{auto_frame, Scene};
+use crate::crowd::sim_lod::SimView;
 use crate::crowd::terrain::Terrain;
 use crate::error::{usage, Result};
 
@@ -83,7 +83,8 @@ pub struct SceneRun {
     pub crowds: Vec<Crowd>,
     /// Per crowd: GPU instance parameters of the current frame.
     pub instances: Vec<Vec<InstanceGpu>>,
-    pairs: Vec<(Mat4, [Layer; MAX_LAYERS])>,
+    /// Image size the simulation LOD's view is for.
+    view_size: (u32, u32),
     /// Camera eye and target (world), fixed at the start.
     camera: (Vec3, Vec3),
     /// IK corrections per crowd (empty lists when off or the character has no rig).
@@ -164,7 +165,7 @@ impl SceneRun {
             terrain,
             crowds,
             instances,
-            pairs: Vec::new(),
+            view_size: (0, 0),
             camera: (Vec3::ZERO, Vec3::ONE),
             ik,
             ik_agents,
@@ -173,28 +174,49 @@ impl SceneRun {
             ik_settings: None,
         };
         run.camera = run.place_camera();
+        run.view_size = (run.scene.resolution[0], run.scene.resolution[1]);
         run.write_instances();
         Ok(run)
     }
 
-    /// Advance every crowd by `dt` seconds and refresh the instance lists.
+    /// Advance every crowd by `dt` seconds and refresh the instance lists. Far and off-screen
+    /// agents (for the view of [`SceneRun::set_view_size`]) steer less often: the scene's
+    /// `[lod] steer_every`.
     pub fn update(&mut self, dt: f32) {
+        let (w, h) = self.view_size;
+        let f = self.frame_constants(w, h);
+        let view =
+            SimView::new(Mat4::from_cols_array_2d(&f.view_proj), self.camera.0, f.proj_scale, self.scene.lod.sim());
         for c in &mut self.crowds {
-            c.update(dt, &self.terrain);
+            c.update_in_view(dt, &self.terrain, Some(&view));
         }
         self.write_instances();
     }
 
+    /// The image size frames are rendered at (default: the scene's `resolution`): what the
+    /// simulation LOD's view is.
+    pub fn set_view_size(&mut self, width: u32, height: u32) {
+        self.view_size = (width.max(1), height.max(1));
+    }
+
     fn write_instances(&mut self) {
+        use rayon::prelude::*;
         for (ci, c) in self.crowds.iter().enumerate() {
-            c.write_instances(&mut self.pairs);
             let out = &mut self.instances[ci];
             out.clear();
-            out.extend(self.pairs.iter().enumerate().zip(c.agents()).map(|((i, (w, l)), a)| InstanceGpu {
-                props: a.props,
-                regions: a.regions,
-                ..InstanceGpu::with_layers(*w, l, tint(i as u32 + ci as u32 * 7919))
-            }));
+            let one = |i: usize| {
+                let a = &c.agents()[i];
+                InstanceGpu {
+                    props: a.props,
+                    regions: a.regions,
+                    ..InstanceGpu::with_layers(c.world(i), &c.layers(i), tint(i as u32 + ci as u32 * 7919))
+                }
+            };
+            if c.len() >= crate::crowd::agents::PARALLEL_MIN {
+                out.par_extend((0..c.len()).into_par_iter().map(one));
+            } else {
+                out.extend((0..c.len()).map(one));
+            }
         }
     }
 
@@ -326,6 +348,7 @@ impl SceneRun {
         width: u32,
         height: u32,
     ) -> Result<Option<crate::frame::FrameTimes>> {
+        self.set_view_size(width, height);
         self.update(self.scene.time_step);
         self.solve_ik();
         let consts = self.frame_constants(width, height);

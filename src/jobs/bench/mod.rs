@@ -253,6 +253,7 @@ fn measure(
     want_image: bool,
 ) -> Result<Measured> {
     let memory = check_memory(ctx, run, w, h, a.memory_budget_mib, &opts)?;
+    run.set_view_size(w, h);
     let gpu_on = a.backend != BenchBackend::Cpu;
     let cpu_on = a.backend != BenchBackend::Gpu;
     let dt = run.scene.time_step;

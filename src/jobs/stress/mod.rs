@@ -162,6 +162,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
     }
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
+    run.set_view_size(w, h);
     run.ik_settings = Some(crate::crowd::foot_ik::IkSettings::default());
     let opts = ContextOptions { validate: a.validate, ..ContextOptions::from_env(a.gpu.device.clone(), a.validate) };
     if a.mode == StressMode::Churn {
