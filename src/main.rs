@@ -137,6 +137,10 @@ enum Cmd {
         /// Also write the posed meshes as Wavefront OBJ.
         #[arg(long, value_name = "OUT.obj")]
         obj: Option<PathBuf>,
+        /// Morph-target weights by hand, over the clip's: NAME=VALUE,... (target names as
+        /// `horde info` lists them; #K for target K), e.g. thin=1,angle=0.5.
+        #[arg(long, value_name = "NAME=VALUE,...")]
+        weights: Option<String>,
     },
     /// Render N instances of a character on a grid at one exact time to a PNG; or, given a
     /// scene file (.toml) and --frames, the scene over time as numbered PNGs in --out DIR
@@ -499,9 +503,10 @@ fn run(cli: Cli) -> horde::Result<()> {
             })
         }
         Cmd::Rig { asset, rig, json } => jobs::rig::run(&jobs::rig::RigArgs { asset, rig, json, load }),
-        Cmd::Pose { asset, clip, time, layers, props, backend, skinning, json, obj } => {
+        Cmd::Pose { asset, clip, time, layers, props, backend, skinning, json, obj, weights } => {
             let time = time.unwrap_or(0.0);
-            jobs::pose::run(&PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, gpu, load })
+            let args = PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, weights, gpu, load };
+            jobs::pose::run(&args)
         }
         Cmd::Render { asset, clip, time, layers, props, instances, size, out, skinning, frames, every, gif, ik } => {
             if asset.ends_with(".toml") {

@@ -375,13 +375,15 @@ fn chain(n: usize) -> Vec<u8> {
 }
 
 fn graph_cases(out: &mut Vec<Case>) {
-    // Within the node limit (256), a deep chain loads: the spec allows any depth.
+    // Within the node limit (1,024), a deep chain loads: the spec allows any depth. 300 is
+    // past the old limit of 256; 1,100 (+ SimpleSkin's 3 nodes) is past the current one.
     out.push(Case { name: "chain-200".into(), file: "chain200.gltf".into(), bytes: chain(200), expect: Expect::Ok });
+    out.push(Case { name: "chain-300".into(), file: "chain300.gltf".into(), bytes: chain(300), expect: Expect::Ok });
     out.push(Case {
-        name: "chain-300".into(),
-        file: "chain300.gltf".into(),
-        bytes: chain(300),
-        expect: Expect::Error("nodes"),
+        name: "chain-1100".into(),
+        file: "chain1100.gltf".into(),
+        bytes: chain(1100),
+        expect: Expect::Error("more than 1024 nodes"),
     });
     // 100,000 nested nodes: an error, not a stack overflow.
     out.push(Case {

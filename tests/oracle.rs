@@ -632,7 +632,7 @@ fn sample_clip_writes_animated_paths_over_the_rest_pose() {
         &[q4([0.0, 0.0, S45, S45]), q4([0.0, 0.0, 1.0, 0.0])],
     );
     rot.node = 1;
-    let clip = Clip { name: Some("c".into()), duration: 2.0, channels: vec![tr, rot] };
+    let clip = Clip { name: Some("c".into()), duration: 2.0, channels: vec![tr, rot], morph_weights: vec![] };
     let mut out = vec![Transform::IDENTITY; 2];
     sample_clip(&skel, &clip, 1.0, &mut out);
     close3("root t", out[0].translation, Vec3::new(1.0, 0.0, 0.0), EXACT);
@@ -659,7 +659,7 @@ fn local_to_model_refuses_a_local_array_of_the_wrong_size() {
 #[should_panic]
 fn sample_clip_refuses_an_output_of_the_wrong_size() {
     let skel = skeleton(vec![node("a", None, Transform::IDENTITY)]);
-    let clip = Clip { name: None, duration: 0.0, channels: vec![] };
+    let clip = Clip { name: None, duration: 0.0, channels: vec![], morph_weights: vec![] };
     sample_clip(&skel, &clip, 0.0, &mut [Transform::IDENTITY; 3]);
 }
 
@@ -985,7 +985,7 @@ fn cubic_rotation_through_zero_falls_back_to_identity() {
 #[test]
 fn empty_skeleton_runs_every_job_on_nothing() {
     let skel = Skeleton::default();
-    let clip = Clip { name: None, duration: 0.0, channels: vec![] };
+    let clip = Clip { name: None, duration: 0.0, channels: vec![], morph_weights: vec![] };
     let mut local: Vec<Transform> = vec![];
     sample_clip(&skel, &clip, 0.0, &mut local);
     let model = model_of(&skel, &local);

@@ -10,6 +10,7 @@ pub mod explicit;
 pub mod fk;
 pub mod ik;
 pub mod layers;
+pub mod morph;
 pub mod oct;
 pub mod quat;
 pub mod sample;

@@ -2,7 +2,7 @@
 //! Sampler Interpolation Modes"). Mirrors shaders/sample.wgsl.
 
 use super::quat::slerp_short;
-use crate::asset::{Channel, ChannelPath, Clip, Interpolation, Skeleton, Transform};
+use crate::asset::{Channel, ChannelPath, Clip, Interpolation, MorphWeightsChannel, Skeleton, Transform};
 use glam::{Quat, Vec3, Vec4};
 
 /// The time a clip is sampled at for a requested time: clips loop, so a time past the end
@@ -113,6 +113,41 @@ pub fn sample_clip(skel: &Skeleton, clip: &Clip, t: f32, out: &mut [Transform]) 
             ChannelPath::Translation => o.translation = Vec3::new(v.x, v.y, v.z),
             ChannelPath::Rotation => o.rotation = Quat::from_vec4(v),
             ChannelPath::Scale => o.scale = Vec3::new(v.x, v.y, v.z),
+        }
+    }
+}
+
+/// The weights of one morph-weights channel at time `t` (seconds, already wrapped) into
+/// `out` (`ch.targets` long), per glTF 2.0 Appendix C on each weight: STEP holds the key's
+/// value, LINEAR is `a + (b - a) u`, CUBICSPLINE the Hermite spline with tangents scaled by
+/// the key interval. Before the first key the first value, from the last key on the last
+/// value. Weights are not clamped (the spec leaves them unbounded).
+pub fn sample_morph_weights(ch: &MorphWeightsChannel, t: f32, out: &mut [f32]) {
+    let n = ch.targets as usize;
+    assert_eq!(out.len(), n, "sample_morph_weights: output size");
+    let (k, u) = find_key(&ch.times, t);
+    let last = ch.times.len() - 1;
+    match ch.interpolation {
+        Interpolation::Step => out.copy_from_slice(&ch.values[k * n..(k + 1) * n]),
+        Interpolation::Linear if k == last => out.copy_from_slice(&ch.values[k * n..(k + 1) * n]),
+        Interpolation::Linear => {
+            let (a, b) = (&ch.values[k * n..(k + 1) * n], &ch.values[(k + 1) * n..(k + 2) * n]);
+            for i in 0..n {
+                out[i] = a[i] + (b[i] - a[i]) * u;
+            }
+        }
+        // values per key: [in_0..in_n, v_0..v_n, out_0..out_n]
+        Interpolation::CubicSpline if k == last => out.copy_from_slice(&ch.values[(3 * k + 1) * n..(3 * k + 2) * n]),
+        Interpolation::CubicSpline => {
+            let dt = ch.times[k + 1] - ch.times[k];
+            let key = |j: usize, part: usize, i: usize| ch.values[(3 * j + part) * n + i];
+            let (u2, u3) = (u * u, u * u * u);
+            let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
+            for (i, o) in out.iter_mut().enumerate() {
+                let (v0, m0) = (key(k, 1, i), key(k, 2, i) * dt);
+                let (v1, m1) = (key(k + 1, 1, i), key(k + 1, 0, i) * dt);
+                *o = v0 * h00 + m0 * h10 + v1 * h01 + m1 * h11;
+            }
         }
     }
 }

@@ -249,7 +249,7 @@ pub(super) fn clip_from(name: &str, duration: f32, keys: usize, pose: impl Fn(f3
             values,
         });
     }
-    Clip { name: Some(name.into()), duration, channels }
+    Clip { name: Some(name.into()), duration, channels, morph_weights: Vec::new() }
 }
 
 pub(super) fn idle_clip() -> Clip {

@@ -477,7 +477,8 @@ fn build(
         }
     }
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "bvh".into());
-    let clip = Clip { name: Some(name), duration: times[frames - 1], channels: clip_channels };
+    let clip =
+        Clip { name: Some(name), duration: times[frames - 1], channels: clip_channels, morph_weights: Vec::new() };
     // Every node a joint of one skin, bound at the rest pose.
     let mut global = vec![Mat4::IDENTITY; nodes.len()];
     for (i, n) in nodes.iter().enumerate() {

@@ -117,6 +117,7 @@ pub fn twist_cylinder() -> Model {
             times,
             values,
         }],
+        morph_weights: Vec::new(),
     };
     let material = Material {
         name: "cylinder".into(),

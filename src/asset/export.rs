@@ -530,6 +530,7 @@ mod tests {
                     vec![Vec4::ZERO, Vec4::W, Vec4::ZERO, Vec4::ZERO, Vec4::W, Vec4::ZERO],
                 ),
             ],
+            morph_weights: Vec::new(),
         }
     }
 

@@ -17,6 +17,8 @@ use std::path::Path;
 
 #[path = "gltf_accessor.rs"]
 mod accessor;
+#[path = "gltf_morph.rs"]
+mod morph;
 
 /// Upper bound on one accessor's element count: far above any legal model (MAX_VERTICES) but
 /// low enough that a lying `count` on a view-less accessor cannot make us allocate gigabytes.
@@ -423,6 +425,7 @@ impl<'a> Ctx<'a> {
             }
         }
         self.read_tangents(prim, &label, normals_from_file, has_uvs, &mut p)?;
+        self.read_morphs(node, mesh, prim, &label, pos.count(), &mut p)?;
         note_ignored(prim, &mut p);
         Ok(p)
     }
@@ -580,10 +583,6 @@ fn note_ignored(prim: &gltf::Primitive, p: &mut Primitive) {
             p.attributes.push(format!("{} (ignored)", sem.to_string()));
         }
     }
-    let targets = prim.morph_targets().count();
-    if targets > 0 {
-        p.attributes.push(format!("{targets} morph targets (ignored)"));
-    }
 }
 
 /// Area-weighted vertex normals: each triangle adds its unnormalised cross product (length =
@@ -649,9 +648,9 @@ impl<'a> Ctx<'a> {
         Ok(())
     }
 
-    /// One animation. Channels on nodes outside the scene and morph-weight channels are
-    /// skipped, but their key times still count towards the duration, so the clip keeps the
-    /// length the file gives it.
+    /// One animation. Channels on nodes outside the scene are skipped, but their key times
+    /// still count towards the duration, so the clip keeps the length the file gives it.
+    /// Morph-weight channels go to [`Clip::morph_weights`].
     fn clip(&self, a: &gltf::Animation, map: &[Option<u32>]) -> Result<Clip> {
         let label = match a.name() {
             Some(n) if !n.is_empty() => format!("animation {} '{n}'", a.index()),
@@ -659,17 +658,12 @@ impl<'a> Ctx<'a> {
         };
         let mut duration = 0.0f32;
         let mut channels = Vec::new();
+        let mut morph_weights = Vec::new();
         for ch in a.channels() {
             let what = format!("{label} channel {}", ch.index());
             let s = ch.sampler();
             let times = self.key_times(&s.input(), &what)?;
             duration = duration.max(times[times.len() - 1]);
-            let path = match ch.target().property() {
-                gltf::animation::Property::Translation => ChannelPath::Translation,
-                gltf::animation::Property::Rotation => ChannelPath::Rotation,
-                gltf::animation::Property::Scale => ChannelPath::Scale,
-                gltf::animation::Property::MorphTargetWeights => continue,
-            };
             let Some(node) = map[ch.target().node().index()] else {
                 continue;
             };
@@ -678,11 +672,20 @@ impl<'a> Ctx<'a> {
                 gltf::animation::Interpolation::Linear => Interpolation::Linear,
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
+            let path = match ch.target().property() {
+                gltf::animation::Property::Translation => ChannelPath::Translation,
+                gltf::animation::Property::Rotation => ChannelPath::Rotation,
+                gltf::animation::Property::Scale => ChannelPath::Scale,
+                gltf::animation::Property::MorphTargetWeights => {
+                    morph_weights.push(self.weights_channel(&ch, node, interpolation, times, &what)?);
+                    continue;
+                }
+            };
             let values = self.key_values(&s.output(), path, interpolation, times.len(), &what)?;
             channels.push(Channel { node, path, interpolation, times, values });
         }
         let name = a.name().filter(|n| !n.is_empty()).map(String::from);
-        Ok(Clip { name, duration, channels })
+        Ok(Clip { name, duration, channels, morph_weights })
     }
 
     /// Sampler input: finite floats, never decreasing. (The spec says strictly increasing;

@@ -122,19 +122,20 @@ fn simple_skin_gets_default_material_and_normals() {
 }
 
 #[test]
-fn morph_cube_is_rigid_and_notes_targets() {
+fn morph_cube_is_rigid_and_imports_targets() {
     let m = load("AnimatedMorphCube/AnimatedMorphCube.glb");
     assert_eq!(m.vertex_count(), 24);
     assert!(!m.has_skin());
     let p = &m.primitives[0];
     assert!(!p.skinned);
     assert_eq!(m.skeleton.palette, [PaletteEntry::Rigid { node: p.joints[0][0] as u32 }]);
-    assert!(p.attributes.iter().any(|a| a == "2 morph targets (ignored)"), "{:?}", p.attributes);
+    assert!(p.attributes.iter().any(|a| a == "2 morph targets (20 vertex deltas)"), "{:?}", p.attributes);
     assert!(p.attributes.iter().any(|a| a == "TANGENT"));
     assert!(p.weights.iter().all(|w| *w == crate::asset::single_weight()));
-    // The only channel animates morph weights: skipped, but the clip keeps its length.
+    // The only channel animates morph weights (asset::gltf_morph's tests check its keys).
     assert_eq!(clip_names(&m), [Some("Square")]);
     assert!(m.clips[0].channels.is_empty() && approx(m.clips[0].duration, 4.2));
+    assert_eq!(m.clips[0].morph_weights.len(), 1);
 }
 
 #[test]

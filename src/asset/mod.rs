@@ -24,9 +24,15 @@ use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::path::{Path, PathBuf};
 
 /// Hard limits of the runtime. Documented in the README; exceeding them is an [`AssetError`].
-pub const MAX_NODES: usize = 256;
-/// Palette entries (skin joints plus rigid mesh nodes) per model.
-pub const MAX_PALETTE: usize = 256;
+/// Skeleton nodes per model (every node of the scene: joints, mesh and helper nodes). Facial
+/// rigs carry hundreds of joints, and real files have more than 256 nodes. Nothing on the GPU
+/// is sized by it (buffers follow the model's own node count).
+pub const MAX_NODES: usize = 1024;
+/// Palette entries (skin joints plus rigid mesh nodes) per model. Joint indices are 15 bits on
+/// the GPU (passes::types asserts the bound), so this could go higher.
+pub const MAX_PALETTE: usize = 1024;
+/// Morph targets per primitive (glTF: every primitive of a mesh has the same targets).
+pub const MAX_MORPH_TARGETS: usize = 256;
 /// Vertices per model (all primitives together).
 pub const MAX_VERTICES: usize = 1 << 22;
 /// Skin influences per vertex: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
@@ -184,9 +190,10 @@ impl Skeleton {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Interpolation {
     Step,
+    #[default]
     Linear,
     CubicSpline,
 }
@@ -212,13 +219,32 @@ pub struct Channel {
     pub values: Vec<Vec4>,
 }
 
-#[derive(Clone, Debug)]
+/// The morph-target weights of one mesh node (glTF path `weights`): `targets` floats per key.
+/// Sampled by [`crate::anim::sample::sample_morph_weights`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MorphWeightsChannel {
+    /// Skeleton node index of the mesh node; its primitives (`Primitive::source_node` is the
+    /// node's `source_node`) take these weights.
+    pub node: u32,
+    pub interpolation: Interpolation,
+    /// Key times in seconds, never decreasing.
+    pub times: Vec<f32>,
+    /// Targets of the node's mesh: the number of weights per key.
+    pub targets: u32,
+    /// Key values, key-major: `targets` weights per key; for CUBICSPLINE `3 * targets` per key
+    /// in glTF order: the in-tangents of all targets, their values, their out-tangents.
+    pub values: Vec<f32>,
+}
+
+#[derive(Clone, Debug, Default)]
 pub struct Clip {
     /// The clip's name in the file; `None` for unnamed clips (address them by index).
     pub name: Option<String>,
     /// Seconds: the largest key time over all channels.
     pub duration: f32,
     pub channels: Vec<Channel>,
+    /// Morph-weight channels (at most one per mesh node).
+    pub morph_weights: Vec<MorphWeightsChannel>,
 }
 
 impl Clip {
@@ -283,7 +309,37 @@ pub struct MorphTarget {
     pub tangents: Vec<Vec3>,
 }
 
+impl MorphTarget {
+    /// This target on a subset of the primitive's vertices (a LOD's: `subset[i]` is the
+    /// primitive vertex that subset vertex `i` is, asset::lod's `Lod::vertices`): the entries
+    /// of the vertices in the subset, renumbered into it, ascending.
+    pub fn subset(&self, subset: &[u32]) -> MorphTarget {
+        let mut order: Vec<(u32, u32)> = subset.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+        order.sort_unstable();
+        let mut entries: Vec<(u32, usize)> = Vec::new();
+        for (v, i) in order {
+            if let Ok(e) = self.vertices.binary_search(&v) {
+                entries.push((i, e));
+            }
+        }
+        entries.sort_unstable();
+        let pick = |d: &[Vec3]| if d.is_empty() { Vec::new() } else { entries.iter().map(|&(_, e)| d[e]).collect() };
+        MorphTarget {
+            name: self.name.clone(),
+            vertices: entries.iter().map(|&(i, _)| i).collect(),
+            positions: pick(&self.positions),
+            normals: pick(&self.normals),
+            tangents: pick(&self.tangents),
+        }
+    }
+}
+
 impl Primitive {
+    /// The index of the morph target named `name`.
+    pub fn morph_index(&self, name: &str) -> Option<usize> {
+        self.morphs.iter().position(|m| m.name == name)
+    }
+
     /// The most non-zero influences any vertex has (0 for an empty primitive).
     pub fn influences(&self) -> usize {
         self.weights.iter().map(|w| w.iter().filter(|&&x| x != 0.0).count()).max().unwrap_or(0)
@@ -536,6 +592,22 @@ impl Model {
                 return Err(err(format!("texture {ti} has {} bytes for {}x{} RGBA8", t.rgba.len(), t.width, t.height)));
             }
         }
+        for (ci, clip) in self.clips.iter().enumerate() {
+            for (i, ch) in clip.morph_weights.iter().enumerate() {
+                let file_node = self.skeleton.nodes[ch.node as usize].source_node;
+                let mut prims = self.primitives.iter().filter(|p| p.source_node == file_node).peekable();
+                if prims.peek().is_none() || prims.any(|p| p.morphs.len() != ch.targets as usize) {
+                    let msg = format!(
+                        "clip {}: morph-weights channel {i} has {} weights per key, but node {} '{}' has no primitive with that many morph targets",
+                        clip.label(ci),
+                        ch.targets,
+                        ch.node,
+                        self.skeleton.nodes[ch.node as usize].name
+                    );
+                    return Err(err(msg));
+                }
+            }
+        }
         let palette = self.skeleton.palette.len();
         for (pi, p) in self.primitives.iter().enumerate() {
             validate_primitive(p, palette, self.materials.len()).map_err(|m| err(format!("primitive {pi}: {m}")))?;
@@ -614,6 +686,23 @@ fn validate_clip(clip: &Clip, nodes: usize) -> std::result::Result<(), String> {
             return Err(format!("channel {i} has a non-finite value"));
         }
     }
+    for (i, ch) in clip.morph_weights.iter().enumerate() {
+        if ch.node as usize >= nodes {
+            return Err(format!("morph-weights channel {i} targets node {} of {nodes}", ch.node));
+        }
+        if ch.times.is_empty() || ch.times.iter().any(|t| !t.is_finite()) || ch.times.windows(2).any(|w| w[1] < w[0]) {
+            return Err(format!("morph-weights channel {i} has no keys, a non-finite or a decreasing key time"));
+        }
+        let per_key = if ch.interpolation == Interpolation::CubicSpline { 3 } else { 1 };
+        let want = ch.times.len() * ch.targets as usize * per_key;
+        if ch.targets == 0 || ch.values.len() != want {
+            let (n, k, t) = (ch.values.len(), ch.times.len(), ch.targets);
+            return Err(format!("morph-weights channel {i}: {n} values for {k} keys x {t} targets (x {per_key})"));
+        }
+        if ch.values.iter().any(|v| !v.is_finite()) {
+            return Err(format!("morph-weights channel {i} has a non-finite value"));
+        }
+    }
     Ok(())
 }
 
@@ -641,6 +730,39 @@ fn validate_primitive(p: &Primitive, palette: usize, materials: usize) -> std::r
         let sum: f32 = w.iter().sum();
         if w.iter().any(|x| !x.is_finite()) || (sum - 1.0).abs() > 1e-3 {
             return Err(format!("vertex {v} has weights {w:?} (must be finite and sum to 1)"));
+        }
+    }
+    validate_morphs(p)
+}
+
+/// Sparse targets well formed (ascending vertices in range, one delta per vertex, finite),
+/// within [`MAX_MORPH_TARGETS`], and default weights for each (or none).
+fn validate_morphs(p: &Primitive) -> std::result::Result<(), String> {
+    let n = p.positions.len();
+    if p.morphs.len() > MAX_MORPH_TARGETS {
+        return Err(format!("{} morph targets; the limit is {MAX_MORPH_TARGETS}", p.morphs.len()));
+    }
+    if !p.morph_weights.is_empty() && p.morph_weights.len() != p.morphs.len() {
+        return Err(format!("{} morph weights for {} morph targets", p.morph_weights.len(), p.morphs.len()));
+    }
+    if p.morph_weights.iter().any(|w| !w.is_finite()) {
+        return Err("a morph weight is not finite".into());
+    }
+    for (k, m) in p.morphs.iter().enumerate() {
+        let e = m.vertices.len();
+        if m.positions.len() != e || ![0, e].contains(&m.normals.len()) || ![0, e].contains(&m.tangents.len()) {
+            return Err(format!(
+                "morph target {k}: {e} vertices but {} / {} / {} position / normal / tangent deltas",
+                m.positions.len(),
+                m.normals.len(),
+                m.tangents.len()
+            ));
+        }
+        if m.vertices.windows(2).any(|w| w[1] <= w[0]) || m.vertices.last().is_some_and(|&v| v as usize >= n) {
+            return Err(format!("morph target {k}: vertices not ascending or outside the {n} vertices"));
+        }
+        if m.positions.iter().chain(&m.normals).chain(&m.tangents).any(|d| !d.is_finite()) {
+            return Err(format!("morph target {k} has a non-finite delta"));
         }
     }
     Ok(())

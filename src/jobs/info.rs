@@ -54,6 +54,7 @@ pub fn describe(m: &Model) -> String {
     for (i, c) in m.clips.iter().enumerate() {
         let mut kinds: Vec<String> =
             c.channels.iter().map(|ch| format!("{} {}", path_name(ch.path), interp_name(ch.interpolation))).collect();
+        kinds.extend(c.morph_weights.iter().map(|ch| format!("weights {}", interp_name(ch.interpolation))));
         kinds.sort();
         kinds.dedup();
         let name = c.name.clone().unwrap_or_else(|| "(unnamed)".into());
@@ -61,7 +62,7 @@ pub fn describe(m: &Model) -> String {
             s,
             "  {i}: {name}  duration {:.3} s, {} channels: {}",
             c.duration,
-            c.channels.len(),
+            c.channels.len() + c.morph_weights.len(),
             kinds.join(", ")
         );
     }
@@ -146,6 +147,25 @@ pub fn describe(m: &Model) -> String {
             if p.skinned { influences(p) } else { "rigid".into() },
             p.attributes.join(", ")
         );
+        if !p.morphs.is_empty() {
+            let targets: Vec<String> = p
+                .morphs
+                .iter()
+                .enumerate()
+                .map(|(k, t)| {
+                    let name = if t.name.is_empty() { format!("#{k}") } else { t.name.clone() };
+                    format!("{name} ({} vertices)", t.vertices.len())
+                })
+                .collect();
+            let w: Vec<String> = p.morph_weights.iter().map(|w| format!("{w}")).collect();
+            let _ = writeln!(
+                s,
+                "    morph targets: {} (default weights [{}]): {}",
+                p.morphs.len(),
+                w.join(", "),
+                targets.join(", ")
+            );
+        }
     }
     let ratios = crate::asset::lod::DEFAULT_LOD_RATIOS;
     let _ = m.primitives.is_empty()

@@ -32,6 +32,8 @@ pub struct PoseArgs {
     pub skinning: SkinningMode,
     pub json: PathBuf,
     pub obj: Option<PathBuf>,
+    /// `--weights name=value,...`: morph-target weights set by hand (over the clip's).
+    pub weights: Option<String>,
     pub gpu: GpuArgs,
     pub load: crate::asset::LoadOptions,
 }
@@ -49,6 +51,10 @@ pub struct MeshOut {
     pub mesh: usize,
     pub primitive: usize,
     pub vertex_count: usize,
+    /// false for a rigid (unskinned) mesh with morph targets: its node's transform applied.
+    pub skinned: bool,
+    /// The morph-target weights it was posed with, one per target (empty: none).
+    pub morph_weights: Vec<f32>,
     pub positions: Vec<f32>,
 }
 
@@ -96,10 +102,26 @@ pub struct PoseOut {
 pub struct Posed {
     pub model: Vec<Mat4>,
     pub positions: Vec<Vec<Vec3>>,
+    /// Morph weights per primitive (empty lists for primitives without targets).
+    pub morph_weights: Vec<Vec<f32>>,
 }
 
 /// The CPU oracle's pose: LBS, DQS, or explicit playback of `va` (LOD0, every primitive).
+/// Morph targets at the layers' weights ([`anim::morph::layer_morph_weights`]).
 pub fn pose_cpu(model: &Model, layers: &[anim::Layer], mode: SkinningMode, va: Option<&VertexAnim>) -> Posed {
+    let weights = anim::morph::layer_morph_weights(model, layers);
+    pose_cpu_weights(model, layers, mode, va, weights)
+}
+
+/// [`pose_cpu`] with the morph weights given (one list per primitive): each primitive is
+/// morphed, then skinned (a rigid one by its node's palette entry).
+pub fn pose_cpu_weights(
+    model: &Model,
+    layers: &[anim::Layer],
+    mode: SkinningMode,
+    va: Option<&VertexAnim>,
+    morph_weights: Vec<Vec<f32>>,
+) -> Posed {
     let p = cpu_pose_layers(model, layers, Mat4::IDENTITY);
     let mut out = anim::SkinnedVertices::default();
     if let (SkinningMode::Explicit, Some(va)) = (mode, va) {
@@ -110,7 +132,7 @@ pub fn pose_cpu(model: &Model, layers: &[anim::Layer], mode: SkinningMode, va: O
             positions.push(out.positions[at..at + prim.positions.len()].to_vec());
             at += prim.positions.len();
         }
-        return Posed { model: p.model, positions };
+        return Posed { model: p.model, positions, morph_weights };
     }
     let mut dq = Vec::new();
     if mode == SkinningMode::Dqs {
@@ -119,7 +141,15 @@ pub fn pose_cpu(model: &Model, layers: &[anim::Layer], mode: SkinningMode, va: O
     let positions = model
         .primitives
         .iter()
-        .map(|prim| {
+        .zip(&morph_weights)
+        .map(|(prim, w)| {
+            let morphed;
+            let prim = if prim.morphs.is_empty() {
+                prim
+            } else {
+                morphed = anim::morph::morphed(prim, w);
+                &morphed
+            };
             match mode {
                 SkinningMode::Dqs => anim::dqs::skin_primitive_dqs(prim, &p.palette, &dq, &mut out),
                 _ => anim::skin_primitive(prim, &p.palette, &mut out),
@@ -127,7 +157,7 @@ pub fn pose_cpu(model: &Model, layers: &[anim::Layer], mode: SkinningMode, va: O
             out.positions.clone()
         })
         .collect();
-    Posed { model: p.model, positions }
+    Posed { model: p.model, positions, morph_weights }
 }
 
 pub fn pose_gpu(
@@ -151,7 +181,8 @@ pub fn pose_gpu(
             positions.push(skinned[base..base + p.positions.len()].iter().map(|v| v.position()).collect());
             base += p.positions.len();
         }
-        Ok::<_, crate::Error>(Posed { model: globals, positions })
+        let morph_weights = model.primitives.iter().map(|_| Vec::new()).collect();
+        Ok::<_, crate::Error>(Posed { model: globals, positions, morph_weights })
     })();
     close_context(ctx)?;
     posed
@@ -159,14 +190,35 @@ pub fn pose_gpu(
 
 pub fn run(a: &PoseArgs) -> Result<()> {
     let mut model = crate::runtime::load_asset_with(&a.asset, &a.load)?;
-    if !model.has_skin() {
-        return Err(usage(format!("{}: has no skin, so there is no skinned pose to compute", a.asset)));
+    let morphs = model.primitives.iter().any(|p| !p.morphs.is_empty());
+    if !model.has_skin() && !morphs {
+        let msg = format!("{}: has no skin and no morph targets, so there is no pose to compute", a.asset);
+        return Err(usage(msg));
+    }
+    if a.weights.is_some() && !morphs {
+        return Err(usage(format!("--weights: {} has no morph targets", a.asset)));
     }
     super::attach_props(&mut model, &a.props)?;
     let (layers, clip) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
+    let mut weights = anim::morph::layer_morph_weights(&model, &layers);
+    if let Some(spec) = &a.weights {
+        set_weights(&model, spec, &mut weights)?;
+    }
+    if morphs && a.skinning == SkinningMode::Explicit {
+        let msg = "--skinning explicit plays the baked vertex animation, which has no morph targets; use lbs or dqs";
+        return Err(usage(msg));
+    }
+    if morphs && a.backend == Backend::Gpu {
+        // Honest about what exists: the morph stage of the skin pass has not landed yet.
+        let msg = format!(
+            "{}: has morph targets, which only the CPU oracle applies so far (no GPU morph stage yet): use --backend cpu",
+            a.asset
+        );
+        return Err(usage(msg));
+    }
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
-        Backend::Cpu => pose_cpu(&model, &layers, a.skinning, va.as_ref()),
+        Backend::Cpu => pose_cpu_weights(&model, &layers, a.skinning, va.as_ref(), weights),
         Backend::Gpu => pose_gpu(&model, &layers, a.skinning, va.as_ref(), &a.gpu)?,
     };
     let t = layers.first().map_or(0.0, |l| l.time);
@@ -200,12 +252,15 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
             }
         })
         .collect();
+    // Skinned primitives, and rigid ones with morph targets (in world space: their node's
+    // palette entry is its global transform).
     let meshes = model
         .primitives
         .iter()
         .zip(&posed.positions)
-        .filter(|(p, _)| p.skinned)
-        .map(|(p, pos)| {
+        .enumerate()
+        .filter(|(_, (p, _))| p.skinned || !p.morphs.is_empty())
+        .map(|(i, (p, pos))| {
             // The file's own vertices, in its order: copies the importer split are left out.
             let pos = &pos[..p.file_vertex_count()];
             MeshOut {
@@ -213,6 +268,8 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
                 mesh: p.source_mesh,
                 primitive: p.source_primitive,
                 vertex_count: pos.len(),
+                skinned: p.skinned,
+                morph_weights: posed.morph_weights.get(i).cloned().unwrap_or_default(),
                 positions: pos.iter().flat_map(|v| v.to_array()).collect(),
             }
         })
@@ -229,6 +286,48 @@ pub fn to_json(model: &Model, clip: Option<usize>, t: f32, backend: Backend, pos
         joints,
         meshes,
     }
+}
+
+/// `--weights name=value,...` over `weights` (one list per primitive): a name sets that
+/// target on every primitive that has it (a mesh's primitives share their targets); `#K`
+/// names target K. Unknown names and values that are not finite numbers are errors.
+pub fn set_weights(model: &Model, spec: &str, weights: &mut [Vec<f32>]) -> Result<()> {
+    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, value) = item
+            .split_once('=')
+            .ok_or_else(|| usage(format!("--weights {item}: expected NAME=VALUE, e.g. thin=0.5")))?;
+        let v: f32 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f32| v.is_finite())
+            .ok_or_else(|| usage(format!("--weights {item}: '{value}' is not a finite number")))?;
+        let name = name.trim();
+        let index = name.strip_prefix('#').and_then(|k| k.parse::<usize>().ok());
+        let mut found = false;
+        for (p, w) in model.primitives.iter().zip(weights.iter_mut()) {
+            let k = index.filter(|&k| k < p.morphs.len()).or_else(|| p.morph_index(name));
+            if let Some(k) = k {
+                w[k] = v;
+                found = true;
+            }
+        }
+        if !found {
+            let mut known: Vec<String> = model
+                .primitives
+                .iter()
+                .flat_map(|p| {
+                    p.morphs
+                        .iter()
+                        .enumerate()
+                        .map(|(k, m)| if m.name.is_empty() { format!("#{k}") } else { m.name.clone() })
+                })
+                .collect();
+            known.dedup();
+            return Err(usage(format!("--weights {item}: no morph target '{name}' (known: {})", known.join(", "))));
+        }
+    }
+    Ok(())
 }
 
 /// Every defined socket, then each attached prop's socket node.

@@ -233,5 +233,5 @@ pub fn plant_clip(model: &Model, clip: usize, feet: &Feet) -> Option<Clip> {
         .collect();
     channels.extend(moved.iter().map(|&n| super::rotation_channel(n, &times, &frames)));
     channels.extend(shifted.iter().map(|&n| super::translation_channel(n, &times, &frames)));
-    Some(Clip { name: src.name.clone(), duration: src.duration, channels })
+    Some(Clip { name: src.name.clone(), duration: src.duration, channels, morph_weights: Vec::new() })
 }

@@ -402,7 +402,7 @@ pub fn frames_to_clip(
     for &n in &tr {
         channels.push(translation_channel(n, times, frames));
     }
-    Clip { name: Some(name), duration: times.last().copied().unwrap_or(0.0), channels }
+    Clip { name: Some(name), duration: times.last().copied().unwrap_or(0.0), channels, morph_weights: Vec::new() }
 }
 
 /// A LINEAR rotation channel of node `n` keyed at `times` from per-time local poses, each key

@@ -73,6 +73,7 @@ pub fn two_key_clip(name: &str, node: u32, a: Quat, b: Quat) -> Clip {
             times: vec![0.0, 1.0],
             values: vec![Vec4::from(a), Vec4::from(b)],
         }],
+        morph_weights: Vec::new(),
     }
 }
 

@@ -99,6 +99,7 @@ fn forearm_twist(deg: f32) -> Result<(Model, u32, u32, Vec3)> {
             times,
             values,
         }],
+        morph_weights: Vec::new(),
     });
     let clip = m.clips.len() as u32 - 1;
     Ok((m, clip, fore, axis))
@@ -228,6 +229,7 @@ fn fast_swing() -> Result<(Model, u32)> {
             times,
             values,
         }],
+        morph_weights: Vec::new(),
     });
     let clip = m.clips.len() as u32 - 1;
     Ok((m, clip))
