@@ -601,3 +601,27 @@ fn gpu_props_at_sockets_match_oracle() {
     cesium.attach(&builtin_prop("hat").unwrap(), "crown").unwrap();
     check_cases("CesiumMan (props)", &cesium, &cases(&cesium));
 }
+
+#[test]
+fn gpu_matches_oracle_more_than_256_nodes() {
+    // The hand-built 8-influence chain with 300 static link nodes inserted above its root
+    // joint (each 1 mm up, a slight turn about Y), so 309 nodes: past the old limit of 256,
+    // and every joint's global matrix goes through all 300 links. Made by code.
+    let (mut j, bin) = common::glb_split(&common::eight_influence_glb());
+    const LINKS: usize = 300;
+    let base = j["nodes"].as_array().unwrap().len();
+    let root = j["scenes"][0]["nodes"][0].clone();
+    let (s, c) = (0.001f32.sin(), 0.001f32.cos());
+    for k in 0..LINKS {
+        let child = if k + 1 < LINKS { serde_json::json!([base + k + 1]) } else { serde_json::json!([root]) };
+        let link = serde_json::json!({"name": format!("link{k}"), "translation": [0.0, 0.001, 0.0],
+            "rotation": [0.0, s, 0.0, c], "children": child});
+        j["nodes"].as_array_mut().unwrap().push(link);
+    }
+    j["scenes"][0]["nodes"][0] = serde_json::json!(base);
+    let model = import_temp("links300", &common::glb_join(&j, &bin));
+    assert_eq!(model.skeleton.nodes.len(), base + LINKS);
+    assert!(model.skeleton.nodes.len() > 256);
+    let cases = cases(&model);
+    check_cases("links300", &model, &cases);
+}

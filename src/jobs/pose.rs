@@ -324,7 +324,12 @@ pub fn set_weights(model: &Model, spec: &str, weights: &mut [Vec<f32>]) -> Resul
                 })
                 .collect();
             known.dedup();
-            return Err(usage(format!("--weights {item}: no morph target '{name}' (known: {})", known.join(", "))));
+            let msg = format!(
+                "--weights {item}: {} has no morph target '{name}' (known: {})",
+                model.source,
+                known.join(", ")
+            );
+            return Err(usage(msg));
         }
     }
     Ok(())

@@ -1,0 +1,120 @@
+//! Morph targets end to end (issue 12, section 1): `info` lists them, `pose` applies them
+//! (by the clip, or `--weights` by hand) to AnimatedMorphCube, a rigid mesh with no skin,
+//! in world space; bad `--weights` are one-line errors.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn horde(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_horde")).args(args).env("HORDE_VALIDATE", "1").output().expect("run horde")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("horde-morph-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const CUBE: &str = "AnimatedMorphCube/AnimatedMorphCube.glb";
+
+fn pose(extra: &[&str], name: &str) -> Value {
+    let d = scratch(name);
+    let out = d.join("pose.json");
+    let a = common::asset(CUBE);
+    let o = horde(&[&["pose", a.as_str(), "--backend", "cpu", "--json", out.to_str().unwrap()], extra].concat());
+    assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
+}
+
+fn positions(mesh: &Value) -> Vec<Vec3> {
+    let p: Vec<f32> = mesh["positions"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32).collect();
+    p.chunks_exact(3).map(Vec3::from_slice).collect()
+}
+
+#[test]
+fn info_lists_targets_with_names_and_vertices_moved() {
+    let o = horde(&["info", &common::asset(CUBE)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8_lossy(&o.stdout);
+    let m = horde::asset::load(&common::asset(CUBE)).unwrap();
+    let (a, b) = (m.primitives[0].morphs[0].vertices.len(), m.primitives[0].morphs[1].vertices.len());
+    let want = format!("morph targets: 2 (default weights [0, 0]): thin ({a} vertices), angle ({b} vertices)");
+    assert!(s.contains(&want), "no '{want}' in:\n{s}");
+    assert!(s.contains("1 channels: weights LINEAR"), "{s}");
+}
+
+#[test]
+fn pose_applies_weights_by_hand_in_world_space_unskinned() {
+    let m = horde::asset::load(&common::asset(CUBE)).unwrap();
+    let p = &m.primitives[0];
+    // The node's TRS (rotation and scale 100), applied by hand.
+    let n = &m.skeleton.nodes[0];
+    let world = Mat4::from_scale_rotation_translation(n.rest.scale, n.rest.rotation, n.rest.translation);
+    let json = pose(&["--time", "0", "--weights", "thin=1,angle=0.5"], "hand");
+    let mesh = &json["meshes"][0];
+    assert_eq!(json["meshes"].as_array().unwrap().len(), 1);
+    assert_eq!(mesh["skinned"], false);
+    assert_eq!(mesh["morph_weights"], serde_json::json!([1.0, 0.5]));
+    assert!(json["joints"].as_array().unwrap().is_empty());
+    let got = positions(mesh);
+    assert_eq!(got.len(), 24);
+    let (thin, angle) = (&p.morphs[0], &p.morphs[1]);
+    let delta =
+        |t: &horde::asset::MorphTarget, v: u32| t.vertices.binary_search(&v).map_or(Vec3::ZERO, |e| t.positions[e]);
+    let mut moved = 0;
+    for v in 0..24u32 {
+        let local = p.positions[v as usize] + delta(thin, v) + 0.5 * delta(angle, v);
+        let want = world.transform_point3(local);
+        // Scale 100 on a 0.02-unit cube: positions near 1; f32 rounding of the two paths.
+        assert!((got[v as usize] - want).length() < 1e-5, "vertex {v}: {} vs {want}", got[v as usize]);
+        moved += (local != p.positions[v as usize]) as usize;
+    }
+    assert!(moved > 0 && moved < 24, "{moved} vertices moved");
+}
+
+#[test]
+fn pose_follows_the_clip_weights() {
+    let m = horde::asset::load(&common::asset(CUBE)).unwrap();
+    let ch = &m.clips[0].morph_weights[0];
+    // Between two keys of the 127 (LINEAR): the JSON's weights are the sampler's.
+    let t = 0.5 * (ch.times[40] + ch.times[41]);
+    let json = pose(&["--time", &t.to_string()], "clip");
+    let mut w = [0.0f32; 2];
+    horde::anim::sample::sample_morph_weights(ch, json["time"].as_f64().unwrap() as f32, &mut w);
+    let got: Vec<f32> =
+        json["meshes"][0]["morph_weights"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32).collect();
+    assert_eq!(got, w);
+    assert!(w.iter().any(|&x| x > 0.01), "the clip moves the cube at {t}: {w:?}");
+    let rest = pose(&["--time", &t.to_string(), "--weights", "thin=0,angle=0"], "rest");
+    let (a, b) = (positions(&json["meshes"][0]), positions(&rest["meshes"][0]));
+    assert!(a.iter().zip(&b).any(|(a, b)| (*a - *b).length() > 1e-3), "the clip's weights change the shape");
+}
+
+#[test]
+fn bad_weights_and_gpu_backend_are_one_line_errors() {
+    let d = scratch("bad");
+    let out = d.join("pose.json");
+    let a = common::asset(CUBE);
+    for (extra, needle) in [
+        (vec!["--weights", "wide=1"], "AnimatedMorphCube.glb has no morph target 'wide' (known: thin, angle)"),
+        (vec!["--weights", "thin=nan"], "is not a finite number"),
+        (vec!["--weights", "thin"], "expected NAME=VALUE"),
+        (vec!["--backend", "gpu"], "use --backend cpu"),
+    ] {
+        let backend = if extra.contains(&"--backend") { vec![] } else { vec!["--backend", "cpu"] };
+        let args =
+            [&["pose", a.as_str(), "--time", "0", "--json", out.to_str().unwrap()][..], &backend, &extra].concat();
+        let o = horde(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && !err.contains("panicked"), "{extra:?}: {err}");
+        let lines: Vec<_> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(lines.len(), 1, "{extra:?}: {err}");
+        assert!(lines[0].contains(needle), "{extra:?}: '{}' lacks '{needle}'", lines[0]);
+        assert!(!out.exists());
+    }
+}
