@@ -118,3 +118,61 @@ fn bad_weights_and_gpu_backend_are_one_line_errors() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn morph_applies_before_skinning_on_a_hand_built_skinned_file() {
+    // The 8-influence chain (tests/common) with one morph target added by hand: a sparse
+    // POSITION accessor moving every fourth vertex by (0.05, 0, 0.02) in bind space, and the
+    // mesh's default weight 0.8 (the clip animates joints only, so the default applies).
+    let (mut j, mut bin) = common::glb_split(&common::eight_influence_glb());
+    let n = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]
+        ["count"]
+        .as_u64()
+        .unwrap() as usize;
+    let moved: Vec<u16> = (0..n as u16).step_by(4).collect();
+    let delta = Vec3::new(0.05, 0.0, 0.02);
+    let mut view = |bytes: Vec<u8>, j: &mut Value| -> usize {
+        bin.resize(bin.len().div_ceil(4) * 4, 0);
+        let views = j["bufferViews"].as_array_mut().unwrap();
+        views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+        bin.extend_from_slice(&bytes);
+        views.len() - 1
+    };
+    let iv = view(moved.iter().flat_map(|i| i.to_le_bytes()).collect(), &mut j);
+    let vv = view(moved.iter().flat_map(|_| delta.to_array()).flat_map(|x| x.to_le_bytes()).collect(), &mut j);
+    let acc = j["accessors"].as_array().unwrap().len();
+    j["accessors"].as_array_mut().unwrap().push(serde_json::json!({"componentType": 5126, "count": n, "type": "VEC3",
+        "sparse": {"count": moved.len(), "indices": {"bufferView": iv, "componentType": 5123}, "values": {"bufferView": vv}}}));
+    j["meshes"][0]["primitives"][0]["targets"] = serde_json::json!([{"POSITION": acc}]);
+    j["meshes"][0]["weights"] = serde_json::json!([0.8]);
+    j["buffers"][0]["byteLength"] = bin.len().div_ceil(4).saturating_mul(4).into();
+    let d = scratch("skinned-morph");
+    let path = d.join("chain-morph.glb");
+    std::fs::write(&path, common::glb_join(&j, &bin)).unwrap();
+    let model = horde::asset::load(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    let p = &model.primitives[0];
+    assert!(p.skinned && p.morphs.len() == 1 && p.morph_weights == [0.8]);
+    assert_eq!(p.morphs[0].vertices, moved.iter().map(|&v| v as u32).collect::<Vec<_>>());
+    let layers = [horde::anim::Layer::new(0, 1.0, 1.0)];
+    let posed = horde::jobs::pose::pose_cpu(&model, &layers, horde::frame::SkinningMode::Lbs, None);
+    assert_eq!(posed.morph_weights[0], [0.8]);
+    // By hand: the delta is in bind space, so it turns with the joints: skin(base + w d).
+    let pose = horde::jobs::cpu_pose_layers(&model, &layers, Mat4::IDENTITY);
+    let mut bent = 0;
+    for v in 0..p.positions.len() {
+        let d = if v % 4 == 0 { 0.8 * delta } else { Vec3::ZERO };
+        let mut want = Vec3::ZERO;
+        for k in 0..8 {
+            want += p.weights[v][k] * pose.palette[p.joints[v][k] as usize].transform_point3(p.positions[v] + d);
+        }
+        // Sums of 8 weighted matrices in another order: f32 rounding on a 2 m chain.
+        let got = posed.positions[0][v];
+        assert!((got - want).length() < 1e-5, "vertex {v}: {got} vs {want}");
+        let mut after = d;
+        for k in 0..8 {
+            after += p.weights[v][k] * pose.palette[p.joints[v][k] as usize].transform_point3(p.positions[v]);
+        }
+        bent += ((got - after).length() > 1e-3) as usize;
+    }
+    assert!(bent > 0, "the clip bends the chain, so a delta added after skinning would differ");
+}
