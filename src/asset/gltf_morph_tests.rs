@@ -337,3 +337,41 @@ fn more_targets_than_the_limit_is_an_error() {
         &format!("has {over} morph targets; the limit is {MAX_MORPH_TARGETS}"),
     );
 }
+
+#[test]
+fn split_vertices_take_their_file_vertex_delta() {
+    // The grid with UVs mirrored at its middle row (v = |y - 1|): the triangles above and
+    // below give the middle row's vertices tangents of opposite handedness, so MikkTSpace
+    // splits them (as tests/corpus.rs does to SimpleSkin). Vertex 4, which "up" moves, is one.
+    let (mut j, mut bin) = split(&grid_glb(None, "LINEAR", &LINEAR_TIMES, &LINEAR_VALUES));
+    let uv: Vec<f32> = (0..GRID).flat_map(|i| [(i % 3) as f32 / 2.0, ((i / 3) as f32 - 1.0).abs()]).collect();
+    bin.resize(bin.len().div_ceil(4) * 4, 0);
+    let at = bin.len();
+    bin.extend(uv.iter().flat_map(|x| x.to_le_bytes()));
+    let views = j["bufferViews"].as_array_mut().unwrap();
+    views.push(json!({"buffer": 0, "byteOffset": at, "byteLength": uv.len() * 4}));
+    let view = views.len() - 1;
+    let accs = j["accessors"].as_array_mut().unwrap();
+    accs.push(json!({"bufferView": view, "componentType": 5126, "count": GRID, "type": "VEC2"}));
+    j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(accs.len() - 1);
+    j["buffers"][0]["byteLength"] = bin.len().into();
+    let m = import_ok("grid-split", &glb(&j, &bin));
+    let p = &m.primitives[0];
+    assert!(p.positions.len() > GRID, "MikkTSpace split vertices: {:?}", p.attributes);
+    let copies_of = |f: u32| (0..p.positions.len() as u32).filter(move |&v| p.file_vertex_of(v) == f);
+    assert!(copies_of(4).count() > 1, "vertex 4 is split");
+    // Each target lists every copy of the file vertices it moves, with their deltas.
+    let up: Vec<u32> = copies_of(4).collect();
+    assert_eq!(p.morphs[0].vertices, up);
+    assert!(p.morphs[0].positions.iter().all(|&d| d == Vec3::Z));
+    let side: Vec<u32> = {
+        let mut v: Vec<u32> = copies_of(1).chain(copies_of(7)).collect();
+        v.sort_unstable();
+        v
+    };
+    assert_eq!(p.morphs[1].vertices, side);
+    for (e, &v) in p.morphs[1].vertices.iter().enumerate() {
+        let want = if p.file_vertex_of(v) == 1 { Vec3::X } else { -Vec3::X };
+        assert_eq!(p.morphs[1].positions[e], want, "vertex {v}");
+    }
+}
