@@ -104,7 +104,7 @@ fn bad_weights_and_gpu_backend_are_one_line_errors() {
         (vec!["--weights", "wide=1"], "AnimatedMorphCube.glb has no morph target 'wide' (known: thin, angle)"),
         (vec!["--weights", "thin=nan"], "is not a finite number"),
         (vec!["--weights", "thin"], "expected NAME=VALUE"),
-        (vec!["--backend", "gpu"], "use --backend cpu"),
+        (vec!["--backend", "gpu", "--weights", "thin=0.5"], "non-zero morph weights"),
     ] {
         let backend = if extra.contains(&"--backend") { vec![] } else { vec!["--backend", "cpu"] };
         let args =
@@ -175,4 +175,27 @@ fn morph_applies_before_skinning_on_a_hand_built_skinned_file() {
         bent += ((got - after).length() > 1e-3) as usize;
     }
     assert!(bent > 0, "the clip bends the chain, so a delta added after skinning would differ");
+}
+
+#[test]
+fn pose_gpu_at_zero_weights_equals_cpu() {
+    // At time 0 the clip's weights are 0 and 0: the base shape, which the GPU passes compute
+    // too (the cube rigid on its node's palette entry); non-zero weights on the GPU are an
+    // error (bad_weights_and_gpu_backend_are_one_line_errors).
+    let d = scratch("gpu-zero");
+    let a = common::asset(CUBE);
+    let run = |backend: &str| -> Value {
+        let out = d.join(format!("{backend}.json"));
+        let o = horde(&["pose", a.as_str(), "--time", "0", "--backend", backend, "--json", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{backend}: {}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
+    };
+    let (gpu, cpu) = (run("gpu"), run("cpu"));
+    assert_eq!(gpu["meshes"][0]["morph_weights"], serde_json::json!([0.0, 0.0]));
+    assert_eq!(gpu["meshes"][0]["skinned"], false);
+    let (g, c) = (positions(&gpu["meshes"][0]), positions(&cpu["meshes"][0]));
+    assert_eq!(g.len(), 24);
+    // Positions near 1 (scale 100); the GPU's 3x4 palette product rounds differently.
+    let worst = g.iter().zip(&c).map(|(g, c)| (*g - *c).length()).fold(0.0, f32::max);
+    assert!(worst < 1e-5, "GPU and CPU differ by {worst}");
 }

@@ -204,14 +204,17 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     if let Some(spec) = &a.weights {
         set_weights(&model, spec, &mut weights)?;
     }
-    if morphs && a.skinning == SkinningMode::Explicit {
+    // Non-zero weights change the shape, which only the CPU oracle computes so far; at all
+    // zero the base shape is exact on every path.
+    let active = weights.iter().flatten().any(|&w| w != 0.0);
+    if active && a.skinning == SkinningMode::Explicit {
         let msg = "--skinning explicit plays the baked vertex animation, which has no morph targets; use lbs or dqs";
         return Err(usage(msg));
     }
-    if morphs && a.backend == Backend::Gpu {
-        // Honest about what exists: the morph stage of the skin pass has not landed yet.
+    if active && a.backend == Backend::Gpu {
+        // Honest about what exists: there is no GPU morph stage yet.
         let msg = format!(
-            "{}: has morph targets, which only the CPU oracle applies so far (no GPU morph stage yet): use --backend cpu",
+            "{}: non-zero morph weights, which only the CPU oracle applies so far (no GPU morph stage yet): use --backend cpu",
             a.asset
         );
         return Err(usage(msg));
@@ -219,7 +222,7 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
         Backend::Cpu => pose_cpu_weights(&model, &layers, a.skinning, va.as_ref(), weights),
-        Backend::Gpu => pose_gpu(&model, &layers, a.skinning, va.as_ref(), &a.gpu)?,
+        Backend::Gpu => Posed { morph_weights: weights, ..pose_gpu(&model, &layers, a.skinning, va.as_ref(), &a.gpu)? },
     };
     let t = layers.first().map_or(0.0, |l| l.time);
     let mut out = to_json(&model, clip, t, a.backend, &posed);
