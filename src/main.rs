@@ -106,7 +106,8 @@ enum Cmd {
         json: Option<PathBuf>,
     },
     /// The skinned pose at an exact time as JSON: world matrices of the skin joints and skinned
-    /// world-space positions per primitive. Clips loop: a time past the clip's end wraps
+    /// world-space positions per primitive (morph targets applied first, then skinning; a
+    /// rigid mesh with morph targets is listed too, on its node's transform). Clips loop: a time past the clip's end wraps
     /// (t mod duration); the end itself samples the last keys.
     Pose {
         asset: String,
