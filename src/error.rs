@@ -14,6 +14,8 @@ pub enum Error {
     Gpu(#[from] GpuError),
     #[error(transparent)]
     Bake(#[from] crate::bake::BakeError),
+    #[error(transparent)]
+    Lipsync(#[from] crate::lipsync::LipsyncError),
     #[error("{0}")]
     Usage(String),
     #[error("{path}: {msg}")]

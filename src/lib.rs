@@ -5,8 +5,8 @@
 //! Vulkan; [`gpu`] knows nothing of animation; [`passes`] joins them, one file per GPU pass;
 //! [`frame`] orders the passes; [`crowd`] simulates agents (steering, blend space, actions,
 //! props, variety, IK); [`runtime`] brings a scene to life and hands each frame from the crowd
-//! to the renderer (what `bench`, `stress` and `render` of a scene drive); [`jobs`] is what
-//! users run.
+//! to the renderer (what `bench`, `stress` and `render` of a scene drive); [`lipsync`] turns a
+//! spoken line into face-unit weights (no Vulkan, beside [`anim`]); [`jobs`] is what users run.
 
 pub mod anim;
 pub mod asset;
@@ -18,6 +18,7 @@ pub mod fsio;
 pub mod gpu;
 pub mod host_memory;
 pub mod jobs;
+pub mod lipsync;
 pub mod passes;
 pub mod retarget;
 pub mod runtime;

@@ -421,6 +421,49 @@ enum Cmd {
         #[arg(long, value_name = "OUT.hva")]
         out: PathBuf,
     },
+    /// Lip sync: a spoken line to a clip of face muscle-unit weights (the built-in face's morph
+    /// targets, or another model's through --map), as JSON. Timing from text through espeak-ng
+    /// (which also writes the matching audio with --wav-out), from a phoneme file (a timing file,
+    /// or a Papagayo/Moho .dat switch file), or, the fallback, from a WAV alone: jaw_drop and
+    /// lips_part then follow the loudness only. Phonemes become visemes, visemes unit weights,
+    /// with coarticulation (data/lipsync/*.toml; README, "lipsync").
+    /// horde lipsync --text "Hello world" --out hello.json --wav-out hello.wav
+    #[command(verbatim_doc_comment)]
+    Lipsync {
+        /// Words to speak (needs the espeak-ng library: apt-get install espeak-ng libespeak-ng-dev).
+        #[arg(long, conflicts_with = "phonemes")]
+        text: Option<String>,
+        /// A phoneme file: `START END PHONEME` lines in seconds (README, "Phoneme timing file"),
+        /// or a Papagayo/Moho switch file ending in .dat.
+        #[arg(long, value_name = "FILE")]
+        phonemes: Option<PathBuf>,
+        /// Audio: alone, the amplitude fallback (jaw and lips open with the loudness, no
+        /// visemes); with --phonemes, the clip lasts as long as the audio.
+        #[arg(long, value_name = "FILE.wav")]
+        wav: Option<PathBuf>,
+        /// The clip (.json; .glb is not supported yet).
+        #[arg(long, value_name = "OUT.json")]
+        out: PathBuf,
+        /// With --text: write the synthesised audio (mono 16-bit PCM, 22,050 Hz).
+        #[arg(long, value_name = "FILE.wav")]
+        wav_out: Option<PathBuf>,
+        /// Keys per second of the clip (closures add keys between frames).
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Frame rate of a .dat switch file.
+        #[arg(long, default_value_t = 24.0)]
+        dat_fps: f64,
+        /// espeak-ng voice (espeak-ng --voices lists them).
+        #[arg(long, default_value = "en-us")]
+        voice: String,
+        /// espeak-ng speaking rate, words a minute (80 to 450; default 175).
+        #[arg(long, value_name = "WPM")]
+        rate: Option<u32>,
+        /// TOML map, `[targets]` of `unit = "target name"`: write those targets' channels instead
+        /// of the face units (README, "Unit map").
+        #[arg(long, value_name = "MAP.toml")]
+        map: Option<PathBuf>,
+    },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
         out: PathBuf,
@@ -582,6 +625,20 @@ fn run(cli: Cli) -> horde::Result<()> {
             jobs::compare::run(&jobs::compare::CompareArgs { experiment, out, size, gpu })
         }
         Cmd::ExportBuiltin { out, name, influences } => jobs::export::run(&name, influences, &out),
+        Cmd::Lipsync { text, phonemes, wav, out, wav_out, fps, dat_fps, voice, rate, map } => {
+            jobs::lipsync::run(&jobs::lipsync::LipsyncArgs {
+                text,
+                phonemes,
+                wav,
+                out,
+                wav_out,
+                fps,
+                dat_fps,
+                voice,
+                rate,
+                map,
+            })
+        }
         Cmd::BakeVertexAnim { asset, clips, fps, quantize, skinning, out } => {
             jobs::bake_vertex_anim::run(&jobs::bake_vertex_anim::BakeVaArgs {
                 asset,

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod devices;
 pub mod export;
 pub mod info;
+pub mod lipsync;
 pub mod plot;
 pub mod pose;
 pub mod render;
