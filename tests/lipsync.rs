@@ -189,6 +189,7 @@ fn bad_input_is_one_line_error() {
     let bad_dat = d.join("bad.dat");
     std::fs::write(&bad_dat, "Moho\n1 rest\n").unwrap();
     let b_ = bad.to_str().unwrap().to_string();
+    let glb = d.join("o.glb").to_str().unwrap().to_string();
     let cases: Vec<(Vec<&str>, Vec<String>)> = vec![
         (vec!["--phonemes", &b_, "--out", o_], vec![format!("{b_}:3: end 'oops'")]),
         (
@@ -196,10 +197,7 @@ fn bad_input_is_one_line_error() {
             vec!["bad.dat:1: expected the header 'MohoSwitch1'".into()],
         ),
         (vec!["--phonemes", "/nonexistent/p.txt", "--out", o_], vec!["/nonexistent/p.txt".into()]),
-        (
-            vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", d.join("o.glb").to_str().unwrap()],
-            vec!["not yet supported".into()],
-        ),
+        (vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", &glb], vec!["not yet supported".into()]),
         (vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", o_, "--fps", "NaN"], vec!["--fps NaN".into()]),
         (
             vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", o_, "--wav-out", "x.wav"],
