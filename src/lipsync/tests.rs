@@ -148,8 +148,10 @@ fn every_shipped_espeak_english_phoneme_has_a_viseme() {
     let seen = "0 3 3: ; ? @ @- @2 @5 @L A: A@ D E I I# I2 IR N O2 O: O@ OI S T U U@ V VR Z _ _! _: a a# \
                 aI aI2 aI3 aI@ aU aa b d dZ e@ eI f g h i i: i@ i@3 j k l m n n- o@ oU p r r- s t t# t2 \
                 tS t[ u: v w w# x z";
+    // And those of the fr, es, de and it voices on a few sentences of each.
+    let other = "(es) (it) * ** A~ B C E: E~ O~ W W~ _| e e: l^ n^ o o: oI ss ts u w2 y y- z2";
     let t = VisemeTable::builtin();
-    for p in seen.split_whitespace() {
+    for p in seen.split_whitespace().chain(other.split_whitespace()) {
         assert!(t.lookup(p, Alphabet::Espeak).is_some(), "espeak-ng phoneme '{p}' has no viseme");
     }
 }
