@@ -190,7 +190,22 @@ fn bad_input_is_one_line_error() {
     std::fs::write(&bad_dat, "Moho\n1 rest\n").unwrap();
     let b_ = bad.to_str().unwrap().to_string();
     let glb = d.join("o.glb").to_str().unwrap().to_string();
+    // A 1 s WAV (silence) that the 1.7 s moon_pie.txt runs past.
+    let short = d.join("short.wav");
+    let mut w = b"RIFF\0\0\0\0WAVEfmt ".to_vec();
+    w.extend_from_slice(&[16, 0, 0, 0, 1, 0, 1, 0, 0x40, 0x1f, 0, 0, 0x80, 0x3e, 0, 0, 2, 0, 16, 0]);
+    w.extend_from_slice(b"data");
+    w.extend_from_slice(&16000u32.to_le_bytes());
+    w.resize(w.len() + 16000, 0);
+    std::fs::write(&short, &w).unwrap();
+    let s_ = short.to_str().unwrap().to_string();
+    let inputs = std::fs::read_dir(&d).unwrap().count();
     let cases: Vec<(Vec<&str>, Vec<String>)> = vec![
+        (
+            vec!["--phonemes", "tests/data/lipsync/moon_pie.txt", "--wav", &s_, "--out", o_],
+            vec!["moon_pie.txt: phonemes run to 1.700 s, past the end of".into(), "(1.000 s)".into()],
+        ),
+        (vec!["--text", "hi", "--out", o_, "--wav-out", "/nonexistent/dir/a.wav"], vec!["/nonexistent/dir".into()]),
         (vec!["--phonemes", &b_, "--out", o_], vec![format!("{b_}:3: end 'oops'")]),
         (
             vec!["--phonemes", bad_dat.to_str().unwrap(), "--out", o_],
@@ -216,6 +231,6 @@ fn bad_input_is_one_line_error() {
         for n in &needles {
             assert!(err.contains(n.as_str()), "{all:?}: '{}' lacks '{n}'", err.trim());
         }
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 2, "{all:?} left a file in {}", d.display());
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), inputs, "{all:?} left a file in {}", d.display());
     }
 }

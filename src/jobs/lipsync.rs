@@ -42,6 +42,13 @@ pub fn run(a: &LipsyncArgs) -> Result<()> {
     if a.wav_out.is_some() && a.text.is_none() {
         return Err(usage("--wav-out writes the audio espeak-ng synthesises: it needs --text"));
     }
+    // Both outputs' folders checked first, so a missing one never leaves the other written.
+    for p in std::iter::once(&a.out).chain(&a.wav_out) {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(usage(format!("{}: folder {} does not exist", p.display(), dir.display())));
+        }
+    }
     let map = a.map.as_deref().map(UnitMap::load).transpose()?;
     let table = VisemeTable::builtin();
     let coart = Coarticulation::builtin();

@@ -155,6 +155,13 @@ impl Coarticulation {
 
     /// Unit weights at time `t` over `keys` (sorted, covering the clip), by the model above.
     pub fn weights_at(&self, keys: &[VisemeKey], t: f64) -> UnitWeights {
+        // Only keys whose windows reach t count: from the first that has not finished
+        // releasing to the last that has begun its attack or anticipation (keys tile the
+        // clip, so their ends ascend). Keeps long lines linear in their length.
+        let lead = self.attack.max(self.anticipate);
+        let lo = keys.partition_point(|k| k.end + self.release < t);
+        let hi = lo + keys[lo..].partition_point(|k| k.start - lead <= t);
+        let keys = &keys[lo..hi];
         let mut acc = [0.0f64; UNITS.len()];
         let mut total = 0.0f64;
         for k in keys {
