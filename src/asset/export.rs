@@ -42,21 +42,27 @@ pub fn write_glb(model: &Model, path: &Path) -> std::io::Result<()> {
 pub fn to_glb_bytes(model: &Model) -> Vec<u8> {
     let mut bin = Bin::default();
     let doc = document(model, &mut bin);
-    let mut json = serde_json::to_vec(&doc).expect("JSON of plain values");
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.data.len();
+    glb_container(&doc, &bin.data)
+}
+
+/// A GLB container of a glTF JSON document and its binary chunk: the 12-byte header, the JSON
+/// chunk padded with spaces and the BIN chunk padded with zeros to 4 bytes.
+pub fn glb_container(doc: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut json = serde_json::to_vec(doc).expect("JSON of plain values");
+    json.resize(json.len().div_ceil(4) * 4, b' ');
+    let mut bin = bin.to_vec();
+    bin.resize(bin.len().div_ceil(4) * 4, 0);
+    let total = 12 + 8 + json.len() + 8 + bin.len();
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
+    for w in [2, total as u32, json.len() as u32] {
+        out.extend_from_slice(&w.to_le_bytes());
+    }
+    out.extend_from_slice(b"JSON");
     out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.data.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
-    out.extend_from_slice(&bin.data);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
     out
 }
 

@@ -10,21 +10,7 @@ use std::path::PathBuf;
 
 /// A GLB from JSON and a BIN chunk (both padded to 4 bytes).
 fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut j = serde_json::to_vec(doc).unwrap();
-    j.resize(j.len().div_ceil(4) * 4, b' ');
-    let mut bin = bin.to_vec();
-    bin.resize(bin.len().div_ceil(4) * 4, 0);
-    let total = (28 + j.len() + bin.len()) as u32;
-    let mut out = b"glTF".to_vec();
-    for w in [2, total, j.len() as u32] {
-        out.extend_from_slice(&w.to_le_bytes());
-    }
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    crate::asset::export::glb_container(doc, bin)
 }
 
 fn split(b: &[u8]) -> (Value, Vec<u8>) {

@@ -121,20 +121,29 @@ pub fn soak(
     // its own. Its allocator arena holds nothing else, so every block is fresh memory; from
     // the render thread, blocks were carved from the heap lavapipe's per-frame churn leaves
     // free, and a 64 KiB a frame leak measured anywhere from 0 to 60 KiB a frame.
+    // The render thread waits for each frame's block to be written, so a loaded machine that
+    // starves the thread cannot leave part of the leak for after the run (a run beside three
+    // builds measured 112 KiB a frame of a 256 KiB leak with a queue instead).
     let leaker = (leak_kib > 0).then(|| {
         let (tx, rx) = std::sync::mpsc::channel::<usize>();
+        let (done_tx, done) = std::sync::mpsc::channel::<()>();
         std::thread::spawn(move || {
             while let Ok(n) = rx.recv() {
                 std::hint::black_box(Vec::leak(vec![1u8; n]));
+                if done_tx.send(()).is_err() {
+                    break;
+                }
             }
         });
-        tx
+        (tx, done)
     });
     let mut times = Vec::new();
     loop {
         run.step(&mut r, w, h)?;
-        if let Some(tx) = &leaker {
-            let _ = tx.send(leak_kib as usize * 1024);
+        if let Some((tx, done)) = &leaker {
+            if tx.send(leak_kib as usize * 1024).is_ok() {
+                let _ = done.recv();
+            }
         }
         frames += 1;
         times.push(last.elapsed().as_secs_f64() * 1e3);
