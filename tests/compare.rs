@@ -310,3 +310,29 @@ fn retarget_cells_show_each_variant_with_the_reports_metrics() {
     let metres: f32 = f.split(", ").nth(1).and_then(|s| s.strip_suffix(" m")).unwrap().parse().unwrap();
     assert!(metres > 1.0, "walk stride: {f}");
 }
+
+/// Pixels where some channel differs by more than `by` between variants `a` and `b`.
+fn changed_pixels(x: &Experiment, a: usize, b: usize, by: u8) -> usize {
+    let (p, q) = (&x.variants[a].image, &x.variants[b].image);
+    p.pixels().zip(q.pixels()).filter(|(s, t)| (0..3).any(|c| s.0[c].abs_diff(t.0[c]) > by)).count()
+}
+
+#[test]
+fn face_draws_every_unit_and_expression_and_each_changes_the_face() {
+    use horde::asset::builtin::face::UNITS;
+    use horde::asset::expressions::FaceTable;
+    let x = run(horde::jobs::compare::face::face);
+    let exprs = FaceTable::builtin().expressions.len();
+    assert_eq!(x.variants.len(), 1 + UNITS.len() + exprs);
+    assert_eq!(x.variants[0].label, "rest");
+    for (i, v) in x.variants.iter().enumerate().skip(1) {
+        if i <= UNITS.len() {
+            assert_eq!(v.label, UNITS[i - 1]);
+        }
+        // At 192x192 the smallest unit (upper_lid_raiser, 2.2 mm) changes a few dozen pixels.
+        let n = changed_pixels(&x, 0, i, 24);
+        eprintln!("face: {} changes {n} pixels", v.label);
+        assert!(n >= 20, "{}: only {n} pixels differ from the rest shape", v.label);
+        assert_eq!(on_background(&x, 0, i).0, 0.0, "{}: background changed", v.label);
+    }
+}

@@ -23,6 +23,8 @@ use std::f32::consts::{PI, TAU};
 
 #[path = "builtin_actions.rs"]
 mod actions;
+#[path = "builtin_face.rs"]
+pub mod face;
 #[path = "builtin_motion.rs"]
 mod motion;
 #[cfg(test)]
@@ -75,7 +77,9 @@ pub fn build_humanoid() -> Model {
 pub fn build_humanoid_with(influences: usize) -> Model {
     let skeleton = skeleton();
     let mut prim = mesh(influences > 4);
+    let before = prim.positions.len();
     super::tangents::generate(&mut prim);
+    face::follow_splits(&mut prim, before);
     let mut clips = vec![idle_clip(), gait_clip("walk", &WALK), gait_clip("run", &RUN)];
     clips.extend(actions::action_clips());
     clips.extend(actions::additive_clips());
@@ -230,7 +234,7 @@ struct Ring {
 
 /// Which paint the texture uses for a piece (see [`paint`]).
 #[derive(Clone, Copy, PartialEq, Debug)]
-pub(crate) enum Paint {
+pub enum Paint {
     Torso,
     Neck,
     Head,
@@ -238,6 +242,10 @@ pub(crate) enum Paint {
     Hand,
     Leg,
     Foot,
+    /// The face mask over the front of the head ([`face`]).
+    Face,
+    /// An eyeball (front pole = pupil).
+    Eye,
 }
 
 struct Piece {
@@ -259,6 +267,9 @@ struct Piece {
     /// UV rectangle (u0, v0, u1, v1) in the atlas.
     rect: [f32; 4],
     paint: Paint,
+    /// A deformation of the welded positions before normals are taken (the head's front is
+    /// recessed under the face mask, [`face::recess`]).
+    dent: Option<fn(Vec3) -> Vec3>,
 }
 
 /// Frame for an axis: `e1` is `hint` made perpendicular to the axis, `e2 = axis x e1`.
@@ -316,6 +327,9 @@ fn welded(p: &Piece) -> (Vec<Vec3>, Vec<Vec3>) {
         pos.extend((0..s).map(|i| ring_point(p, r, i)));
     }
     pos.push(p.a + p.axis * p.t1 + p.e2 * p.rings[n - 1].o2);
+    if let Some(dent) = p.dent {
+        pos.iter_mut().for_each(|v| *v = dent(*v));
+    }
     let mut nrm = vec![Vec3::ZERO; pos.len()];
     for t in welded_triangles(n, s) {
         let f = (pos[t[1]] - pos[t[0]]).cross(pos[t[2]] - pos[t[0]]);
@@ -465,7 +479,7 @@ fn piece(
 ) -> Piece {
     let (axis, e1, e2) = frame(b - a, hint);
     let (rings, t0, t1) = profile((b - a).length(), table, rings[0], rings[1], caps[0], caps[1]);
-    Piece { a, axis, e1, e2, rings, t0, t1, segs, square: 2.0, first: ROOT, chain: vec![], rect, paint }
+    Piece { a, axis, e1, e2, rings, t0, t1, segs, square: 2.0, first: ROOT, chain: vec![], rect, paint, dent: None }
 }
 
 /// Torso, neck and head (centre line x = 0).
@@ -497,12 +511,35 @@ fn core_pieces() -> Vec<Piece> {
     );
     neck.first = CHEST;
     neck.chain = vec![(NECK, 0.07, 0.03), (HEAD, 0.17, 0.02)];
-    // Head seam at the back: e1 = -Z, so u = 0.5 is the face (+Z).
-    let head_t = [[0.0, 0.09, 0.08, 0.0], [0.5, 0.105, 0.095, 0.0], [1.0, 0.095, 0.085, 0.0]];
-    let (ha, hb) = (Vec3::new(0.0, 1.58, 0.01), Vec3::new(0.0, 1.74, 0.01));
-    let mut head = piece(ha, hb, -Vec3::Z, &head_t, [8, 4], [0.05, 0.06], 20, cell(4, 0, 6, 2), Paint::Head);
+    // Head seam at the back: e1 = -Z, so u = 0.5 is the face (+Z). Its front is recessed
+    // under the face mask, which lies on the undented surface.
+    let (ha, hb) = (HEAD_A, HEAD_A + Vec3::Y * HEAD_LEN);
+    let mut head = piece(ha, hb, -Vec3::Z, &HEAD_TABLE, [8, 4], HEAD_CAPS, 20, cell(4, 0, 6, 2), Paint::Head);
     head.first = HEAD;
-    vec![torso, neck, head]
+    head.dent = Some(face::recess);
+    let mut p = vec![torso, neck, head];
+    // Eyeballs: spheres (a 2 mm body between two hemispherical caps) looking along +Z.
+    for (s, rect) in [(0, cell(4, 6, 5, 7)), (1, cell(5, 6, 6, 7))] {
+        let c = face::eye_centre(s);
+        let r = face::EYE_R;
+        let t = [[0.0, r, r, 0.0], [1.0, r, r, 0.0]];
+        let mut e = piece(c - Vec3::Z * 0.001, c + Vec3::Z * 0.001, Vec3::X, &t, [1, 6], [r, r], 14, rect, Paint::Eye);
+        e.first = HEAD;
+        p.push(e);
+    }
+    p
+}
+
+/// The head piece: start of its axis, length, profile (s, depth along Z, half-width along X,
+/// 0) and cap depths; [`face`] evaluates the same surface.
+pub(crate) const HEAD_A: Vec3 = Vec3::new(0.0, 1.58, 0.01);
+pub(crate) const HEAD_LEN: f32 = 0.16;
+pub(crate) const HEAD_TABLE: [[f32; 4]; 3] =
+    [[0.0, 0.09, 0.08, 0.0], [0.5, 0.105, 0.095, 0.0], [1.0, 0.095, 0.085, 0.0]];
+pub(crate) const HEAD_CAPS: [f32; 2] = [0.05, 0.06];
+/// The face mask's atlas rectangle (64 texels tall, 128 wide: the face's height runs along u).
+pub(crate) fn face_rect() -> [f32; 4] {
+    cell(0, 6, 4, 8)
 }
 
 /// Arm (shoulder to wrist, one tube) and hand of side `s`.
@@ -604,8 +641,10 @@ fn leg_pieces(s: usize, j: &[(String, Option<usize>, Vec3)]) -> Vec<Piece> {
 
 /// Each piece's atlas rectangle, paint and ring count, in emission order (for
 /// [`super::builtin_high`]).
-pub(crate) fn piece_atlas() -> Vec<([f32; 4], Paint, usize)> {
-    pieces().iter().map(|p| (p.rect, p.paint, p.rings.len())).collect()
+pub fn piece_atlas() -> Vec<([f32; 4], Paint, usize)> {
+    let mut a: Vec<_> = pieces().iter().map(|p| (p.rect, p.paint, p.rings.len())).collect();
+    a.push((face_rect(), Paint::Face, face::rows()));
+    a
 }
 
 fn pieces() -> Vec<Piece> {
@@ -626,6 +665,8 @@ fn mesh(smooth: bool) -> Primitive {
     for p in pieces() {
         emit(&p, &mut prim, smooth.then_some(&defs[..]));
     }
+    // The face mask last, all on the head joint, with its muscle units as morph targets.
+    face::emit(&mut prim, face_rect(), HEAD as u16);
     prim.attributes =
         ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "TANGENT (generated)"].map(String::from).to_vec();
     if smooth {

@@ -455,6 +455,7 @@ fn scale(p: Paint) -> (f32, f32) {
         Paint::Hand => (0.20, 0.19),
         Paint::Leg => (0.40, 0.96),
         Paint::Foot => (0.30, 0.27),
+        Paint::Face | Paint::Eye => (0.13, 0.165),
     }
 }
 
@@ -472,6 +473,8 @@ pub(crate) fn height(p: Paint, u: f32, v: f32) -> f32 {
     let line = |c: f32| du(u, c) * su; // metres from a line u = c
     let s = |f: f32| (TAU * f).sin();
     match p {
+        // The face carries its shape in the low mesh; no detail on it or the eyes.
+        Paint::Face | Paint::Eye => 0.0,
         Paint::Torso => {
             // u = 0: left side (+X), 0.25: back, 0.5: right side, 0.75: front.
             let trousers = 1.0 - smoothstep(0.25, 0.27, v);
@@ -671,7 +674,14 @@ mod tests {
             })
             .collect();
         let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
-        for t in p.indices.chunks(3) {
+        // The face mask is an open sheet over the head (open where the low one is: its
+        // border and the eye slits), so it is left out; every other piece is closed.
+        let r = builtin::face_rect();
+        let on_face = |t: &[u32]| {
+            let c = t.iter().map(|&i| p.uvs[i as usize]).sum::<Vec2>() / 3.0;
+            c.x >= r[0] && c.x <= r[2] && c.y >= r[1] && c.y <= r[3]
+        };
+        for t in p.indices.chunks(3).filter(|t| !on_face(t)) {
             for q in 0..3 {
                 *edges.entry((w[t[q] as usize], w[t[(q + 1) % 3] as usize])).or_default() += 1;
             }

@@ -43,7 +43,7 @@ fn mesh_counts_weights_normals_uvs() {
     let p = &m.primitives[0];
     assert!(p.skinned);
     let tris = m.triangle_count();
-    assert!((2000..=8000).contains(&tris), "{tris} triangles");
+    assert!((2000..=12000).contains(&tris), "{tris} triangles (with the face)");
     let n = p.positions.len();
     for v in [p.normals.len(), p.uvs.len(), p.joints.len(), p.weights.len(), p.tangents.len()] {
         assert_eq!(v, n);
@@ -76,12 +76,22 @@ fn weld(p: &Primitive) -> Vec<usize> {
         .collect()
 }
 
+/// Whether a triangle belongs to the face mask (an open sheet over the head, its own tests
+/// in `builtin_face_tests`).
+fn on_face(p: &Primitive, t: &[u32]) -> bool {
+    let r = face_rect();
+    let c = t.iter().map(|&i| p.uvs[i as usize]).sum::<Vec2>() / 3.0;
+    c.x >= r[0] && c.x <= r[2] && c.y >= r[1] && c.y <= r[3]
+}
+
 #[test]
 fn pieces_closed_and_outward() {
     let p = &model().primitives[0];
     let w = weld(p);
     let mut edges: HashMap<(usize, usize), i32> = HashMap::new();
-    for t in p.indices.chunks(3) {
+    let body: Vec<&[u32]> = p.indices.chunks(3).filter(|t| !on_face(p, t)).collect();
+    assert!(body.len() < p.indices.len() / 3, "the face is there");
+    for t in body.iter().copied() {
         for k in 0..3 {
             let (a, b) = (w[t[k] as usize], w[t[(k + 1) % 3] as usize]);
             assert_ne!(a, b, "degenerate triangle");
@@ -102,30 +112,30 @@ fn pieces_closed_and_outward() {
         }
         x
     }
-    for t in p.indices.chunks(3) {
+    for t in body.iter().copied() {
         for k in 1..3 {
             let (a, b) = (root(&mut up, w[t[0] as usize]), root(&mut up, w[t[k] as usize]));
             up[a] = b;
         }
     }
     let mut vol: HashMap<usize, f64> = HashMap::new();
-    for t in p.indices.chunks(3) {
+    for t in body.iter().copied() {
         let [a, b, c] = [t[0], t[1], t[2]].map(|k| p.positions[k as usize].as_dvec3());
         *vol.entry(root(&mut up, w[t[0] as usize])).or_default() += a.dot(b.cross(c)) / 6.0;
     }
     for v in vol.values() {
-        assert!(*v > 1e-5, "piece volume {v}");
+        // The smallest pieces are the eyeballs, 7.2e-6 m³ each (radius 12 mm).
+        assert!(*v > 5e-6, "piece volume {v}");
     }
     let pieces = vol.len();
-    assert_eq!(pieces, 11);
+    assert_eq!(pieces, 13, "11 body pieces and two eyeballs");
 }
 
 #[test]
 fn atlas_rectangles_do_not_overlap() {
-    let ps = pieces();
-    for (i, a) in ps.iter().enumerate() {
-        for b in &ps[i + 1..] {
-            let (ra, rb) = (a.rect, b.rect);
+    let ps: Vec<[f32; 4]> = pieces().iter().map(|p| p.rect).chain([face_rect()]).collect();
+    for (i, &ra) in ps.iter().enumerate() {
+        for &rb in &ps[i + 1..] {
             let apart = ra[2] <= rb[0] || rb[2] <= ra[0] || ra[3] <= rb[1] || rb[3] <= ra[1];
             assert!(apart, "{ra:?} overlaps {rb:?}");
         }

@@ -37,6 +37,8 @@ fn paint(kind: Paint, u: f32, v: f32) -> [u8; 3] {
         // The sole is the bottom quarter of the cross-section (angle 3/4 turn, -e2 = down).
         Paint::Foot if (u - 0.75).abs() < 0.15 => [30, 26, 24],
         Paint::Foot => SHOE,
+        Paint::Face => face::paint(u, v).0,
+        Paint::Eye => face::eye_paint(u, v),
     }
 }
 
@@ -56,7 +58,9 @@ fn region(kind: Paint, u: f32, v: f32) -> u8 {
         Paint::Head if is_hair(u, v) => HAIR_R,
         Paint::Head => SKIN_R,
         Paint::Leg => TROUSERS_R,
-        Paint::Foot => 0,
+        Paint::Foot | Paint::Eye => 0,
+        Paint::Face if face::paint(u, v).1 => HAIR_R,
+        Paint::Face => SKIN_R,
     }
 }
 
@@ -70,14 +74,14 @@ pub(super) fn region_colours() -> [Vec3; 4] {
     [lin(SKIN), lin(SHIRT), lin(TROUSERS), lin(HAIR)]
 }
 
-/// Head: face at u = 0.5 (+Z), hair on top and at the back, two eyes.
+/// Head: face at u = 0.5 (+Z), under the face mask; hair on top and at the back. Where the
+/// head lies deep under the mask it is the dark inside of the mouth and eye sockets.
 fn head_paint(u: f32, v: f32) -> [u8; 3] {
     if is_hair(u, v) {
         return HAIR;
     }
-    let eye = ((u - 0.5).abs() - 0.055).abs() < 0.025 && (v - 0.56).abs() < 0.03;
-    if eye {
-        [30, 30, 40]
+    if face::head_is_inside(u, v) {
+        [52, 24, 28]
     } else {
         SKIN
     }
@@ -86,16 +90,20 @@ fn head_paint(u: f32, v: f32) -> [u8; 3] {
 pub(super) fn texture() -> Texture {
     let mut rgba = vec![128u8; (TEX * TEX * 4) as usize];
     let px = |f: f32| (f * TEX as f32).round() as i32;
-    for p in pieces() {
-        let [u0, v0, u1, v1] = p.rect;
+    let rects = pieces().iter().map(|p| (p.rect, p.paint)).chain([(face_rect(), Paint::Face)]).collect::<Vec<_>>();
+    for (rect, kind) in rects {
+        let [u0, v0, u1, v1] = rect;
         // Paint 2 texels past the rectangle (clamped) so filtering at its border stays inside.
         for y in (px(v0) - 2).max(0)..(px(v1) + 2).min(TEX as i32) {
             for x in (px(u0) - 2).max(0)..(px(u1) + 2).min(TEX as i32) {
                 let u = (((x as f32 + 0.5) / TEX as f32 - u0) / (u1 - u0)).clamp(0.0, 1.0);
                 let v = (((y as f32 + 0.5) / TEX as f32 - v0) / (v1 - v0)).clamp(0.0, 1.0);
-                let c = shade(paint(p.paint, u, v), 1.0 + 0.04 * hash(x as u32, y as u32));
+                // Fabric and skin grain, except on the face, whose texels are 8 times finer
+                // than the head's (grain there would outline the mask) and the eyes.
+                let grain = if matches!(kind, Paint::Face | Paint::Eye) { 0.0 } else { 0.04 };
+                let c = shade(paint(kind, u, v), 1.0 + grain * hash(x as u32, y as u32));
                 let o = ((y as u32 * TEX + x as u32) * 4) as usize;
-                rgba[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], region(p.paint, u, v)]);
+                rgba[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], region(kind, u, v)]);
             }
         }
     }

@@ -12,6 +12,7 @@ pub mod bvh;
 pub mod contain;
 pub mod cylinder;
 pub mod export;
+pub mod expressions;
 mod gltf_check;
 pub mod gltf_import;
 pub mod lod;

@@ -40,7 +40,7 @@ impl BakeError {
 
 /// Bumped whenever the high mesh, the baker or their options change what the built-in map
 /// looks like: part of the cache key.
-pub const BUILTIN_BAKE_VERSION: u32 = 3;
+pub const BUILTIN_BAKE_VERSION: u32 = 5;
 
 /// Options the built-in map is baked with (besides its size): rays reach 2 cm (the PN
 /// surface plus displacement stays within ~8 mm of the low mesh) and each piece only sees
@@ -59,6 +59,7 @@ pub fn bake_builtin_normal_map(size: u32) -> Texture {
 fn bake_builtin_with(low: &Model, high: &Model, size: u32) -> Result<BakeOutput, BakeError> {
     let mut t = bake_normals(&low.primitives[0], &[&high.primitives[0]], &builtin_options(&low.primitives[0], size))?;
     t.normal.name = format!("humanoid-normal-{size}");
+    flatten_face(&mut t.normal);
     Ok(t)
 }
 
@@ -85,6 +86,28 @@ pub fn cache_dir() -> PathBuf {
         return PathBuf::from(home).join(".cache").join("horde");
     }
     std::env::temp_dir().join("horde-cache")
+}
+
+/// The face mask and eyeballs get the flat normal: their shape is all in the low mesh, and
+/// their morph targets move it, which a map baked at the rest shape would not follow (it
+/// shows as ripples on a closed lid).
+fn flatten_face(tex: &mut Texture) {
+    let flat = baker::encode(glam::Vec3::Z);
+    let (w, h) = (tex.width as usize, tex.height as usize);
+    for (rect, paint, _) in asset::builtin::piece_atlas() {
+        if !matches!(paint, asset::builtin::Paint::Face | asset::builtin::Paint::Eye) {
+            continue;
+        }
+        // The rectangle and its 2-texel (at 256) padding, which the bake's dilation fills.
+        let pad = 2.0 / 256.0;
+        let px = |f: f32, n: usize| ((f * n as f32).round() as usize).min(n);
+        for y in px(rect[1] - pad, h)..px(rect[3] + pad, h) {
+            for x in px(rect[0] - pad, w)..px(rect[2] + pad, w) {
+                let o = (y * w + x) * 4;
+                tex.rgba[o..o + 4].copy_from_slice(&flat);
+            }
+        }
+    }
 }
 
 /// File name of the built-in map of `size` in the cache: keyed by a hash of the generator

@@ -110,7 +110,7 @@ fn close_view(model: &Model, clip: u32, t: f32, fraction: f32, aspect: f32) -> V
     frame_box(lo, hi, aspect)
 }
 
-fn finish(
+pub(super) fn finish(
     name: &'static str,
     title: &str,
     rows: Vec<Vec<Cell>>,

@@ -7,6 +7,7 @@
 //! index.html beside them.
 
 pub mod experiments;
+pub mod face;
 pub mod grid;
 pub mod html;
 pub mod interp;
@@ -107,6 +108,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "retarget",
         summary: "CMU walk, CMU hop and the built-in's run onto CesiumMan, the built-in and Gobot: naive vs adjusted vs + cleanup, over one stride",
         run: retarget::retarget,
+    },
+    ExperimentDef {
+        name: "face",
+        summary: "the built-in face close up: every muscle unit at weight 1, then the expressions of data/face.toml",
+        run: face::face,
     },
 ];
 
