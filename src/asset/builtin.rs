@@ -518,12 +518,23 @@ fn core_pieces() -> Vec<Piece> {
     head.first = HEAD;
     head.dent = Some(face::recess);
     let mut p = vec![torso, neck, head];
-    // Eyeballs: spheres (a 2 mm body between two hemispherical caps) looking along +Z.
+    // Eyeballs: spheres of radius r looking along +Z (a 2 mm body between two caps 1 mm
+    // shallower, so the front pole is r from the centre and stays under the lid shell).
     for (s, rect) in [(0, cell(4, 6, 5, 7)), (1, cell(5, 6, 6, 7))] {
         let c = face::eye_centre(s);
         let r = face::EYE_R;
         let t = [[0.0, r, r, 0.0], [1.0, r, r, 0.0]];
-        let mut e = piece(c - Vec3::Z * 0.001, c + Vec3::Z * 0.001, Vec3::X, &t, [1, 6], [r, r], 14, rect, Paint::Eye);
+        let mut e = piece(
+            c - Vec3::Z * 0.001,
+            c + Vec3::Z * 0.001,
+            Vec3::X,
+            &t,
+            [1, 6],
+            [r - 0.001, r - 0.001],
+            14,
+            rect,
+            Paint::Eye,
+        );
         e.first = HEAD;
         p.push(e);
     }
