@@ -97,8 +97,8 @@ fn tiny_benchmark_report_has_every_documented_key() {
     let parts: u64 =
         ["character", "per_frame", "skinned_vertices", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
     assert_eq!(parts, m["total"].as_u64().unwrap());
-    // The pool: 50 instances x 3,423 vertices (LOD0) x 20 bytes.
-    assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 3423 * 20);
+    // The pool: 50 instances x 5,836 vertices (LOD0, the built-in with its face) x 20 bytes.
+    assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 5836 * 20);
     let hm = &r["host_memory"];
     for k in ["start_bytes", "final_bytes", "peak_bytes"] {
         assert!(hm[k].as_u64().is_some_and(|b| b > 1 << 20), "host_memory.{k}: {hm}");

@@ -136,11 +136,13 @@ fn pool_shortage_demotes_instead_of_dropping() {
     let f = camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 1.0, 0.0), w, h);
     let ctx = common::context();
     {
-        // Four close instances all want LOD0 (3,423 vertices); the pool has room for one at
-        // LOD0 plus 2,625 vertices: then LOD1 (1,877), and LOD3 (343) twice.
-        let lod0 = 3423;
+        // Four close instances all want LOD0 (5,836 vertices); the pool has room for one at
+        // LOD0 plus 3,973 vertices: then LOD1 (3,173), and LOD3 (369) twice, as LOD2 (955)
+        // no longer fits in the 800 left.
+        let lod0 = 5836u64;
+        assert_eq!(model.vertex_count() as u64, lod0);
         let opts =
-            CullOptions { pool_vertices: Some(lod0 + 2625), lod_px: Some([10.0, 5.0, 2.0]), ..Default::default() };
+            CullOptions { pool_vertices: Some(lod0 + 3973), lod_px: Some([10.0, 5.0, 2.0]), ..Default::default() };
         let mut r = Renderer::with_characters(&ctx, &[(&model, 4)], w, h, opts).unwrap();
         let inst: Vec<InstanceGpu> = (0..4)
             .map(|i| InstanceGpu::new(Mat4::from_translation(Vec3::new(i as f32 * 0.01, 0.0, 0.0)), 1, 0.3, [1.0; 4]))
@@ -167,7 +169,7 @@ fn pool_ranges_never_overlap_when_the_pool_runs_short() {
     let ctx = common::context();
     {
         let n = 3000u32;
-        let pool = 3423 * n as u64 / 3 + 1500;
+        let pool = model.vertex_count() as u64 * n as u64 / 3 + 1500;
         let opts = CullOptions {
             frustum: false,
             pool_vertices: Some(pool),

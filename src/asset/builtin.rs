@@ -676,8 +676,11 @@ fn mesh(smooth: bool) -> Primitive {
     for p in pieces() {
         emit(&p, &mut prim, smooth.then_some(&defs[..]));
     }
-    // The face mask last, all on the head joint, with its muscle units as morph targets.
+    // The face mask last, all on the head joint, with its muscle units as morph targets; it
+    // is detail up to LOD1 (asset::Detail).
+    let first_index = prim.indices.len() as u32;
     face::emit(&mut prim, face_rect(), HEAD as u16);
+    prim.detail = Some(super::Detail { first_index, last_lod: 1 });
     prim.attributes =
         ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "TANGENT (generated)"].map(String::from).to_vec();
     if smooth {

@@ -279,7 +279,23 @@ fn attributes(prim: &Primitive, w: &Welded) -> Vec<f32> {
 /// LODs of `prim`, one per ratio (each simplified from the original, not from the previous
 /// LOD). Ratios are clamped to `0..=1`; a ratio of 1 (or a mesh with no triangles) gives the
 /// original triangles back.
+///
+/// A primitive with [`crate::asset::Detail`] keeps it up to its `last_lod`; the coarser LODs
+/// are made from the triangles before it, at the same ratios of those triangles.
 pub fn generate_lods_with(prim: &Primitive, ratios: &[f32], opts: &LodOptions) -> Vec<Lod> {
+    let Some(d) = prim.detail.filter(|d| (d.first_index as usize) < prim.indices.len()) else {
+        return simplify_levels(prim, ratios, opts);
+    };
+    let keep = (d.last_lod as usize).min(ratios.len());
+    let mut out = simplify_levels(prim, &ratios[..keep], opts);
+    if keep < ratios.len() {
+        let body = Primitive { indices: prim.indices[..d.first_index as usize].to_vec(), detail: None, ..prim.clone() };
+        out.extend(simplify_levels(&body, &ratios[keep..], opts));
+    }
+    out
+}
+
+fn simplify_levels(prim: &Primitive, ratios: &[f32], opts: &LodOptions) -> Vec<Lod> {
     let triangles = prim.indices.len() / 3;
     let welded = weld(prim);
     let attrs = attributes(prim, &welded);
@@ -671,11 +687,17 @@ mod tests {
         for (name, pi, model, lods) in all_lods() {
             let prim = &model.primitives[pi];
             let ids = position_ids(&prim.positions);
-            let original = open_edges(&ids, &prim.indices);
+            let whole = open_edges(&ids, &prim.indices);
             let seams = seam_edges(prim);
             total_seams += seams;
-            eprintln!("{name} prim {pi}: {seams} seam edges, {} open edges in position space", original.len());
+            eprintln!("{name} prim {pi}: {seams} seam edges, {} open edges in position space", whole.len());
             for (l, lod) in lods.iter().enumerate() {
+                // Past its detail's last LOD, a LOD is made from the triangles before the
+                // detail: their own borders are the ones to keep.
+                let original = match prim.detail {
+                    Some(d) if l + 1 > d.last_lod as usize => open_edges(&ids, &prim.indices[..d.first_index as usize]),
+                    _ => whole.clone(),
+                };
                 let open = open_edges(&ids, &lod.indices);
                 let cracks: Vec<_> = open.iter().filter(|e| original.binary_search(e).is_err()).collect();
                 assert!(

@@ -293,6 +293,19 @@ pub struct Primitive {
     /// Default weight per morph target (the mesh's `weights`, or the node's when it overrides
     /// them); empty means all 0. Same length as `morphs` otherwise.
     pub morph_weights: Vec<f32>,
+    /// Triangles drawn only at the finer LODs (the built-in's face): see [`Detail`].
+    pub detail: Option<Detail>,
+}
+
+/// Fine detail of a primitive: the triangles from `first_index` (an offset into `indices`,
+/// a multiple of 3) to the end are kept up to LOD `last_lod`; coarser LODs are simplified
+/// from the triangles before them alone. The built-in's face mask and eyes are detail up to
+/// LOD1: a few pixels tall, the head's own surface stands in for them, and they would cost a
+/// coarse LOD as many triangles as the rest of the body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Detail {
+    pub first_index: u32,
+    pub last_lod: u32,
 }
 
 /// One morph target of a primitive, sparse: only the vertices it moves, in ascending order.

@@ -170,18 +170,19 @@ mod tests {
 
     #[test]
     fn the_pool_is_split_into_equal_chunks_within_the_limit() {
-        // 5,000 built-ins at LOD0 need 5,000 x 3,423 x 20 = 342,300,000 bytes of pool: three
-        // 128 MiB chunks (lavapipe's maxStorageBufferRange) of 1,667, 1,667 and 1,666.
+        // 5,000 built-ins at LOD0 need 5,000 x 5,836 x 20 = 583,600,000 bytes of pool: five
+        // 128 MiB chunks (lavapipe's maxStorageBufferRange) of 1,000 (at most 1,149 fit one).
         let m = humanoid();
+        assert_eq!(m.vertex_count(), 5836, "the figures below are for the built-in with its face");
         let limit = 134_217_728;
         let p = ChunkPlan::new(&m, 5000, &CullOptions::off(), limit).unwrap();
-        assert_eq!((p.chunks(), p.per_chunk), (3, 1667));
-        assert_eq!(p.chunk_len(2), 5000 - 2 * 1667);
+        assert_eq!((p.chunks(), p.per_chunk), (5, 1000));
+        assert_eq!(p.chunk_len(4), 1000);
         assert!(p.pool_vertices * 20 <= limit);
-        assert!(p.pool_vertices >= 1667 * m.vertex_count() as u64, "each chunk holds all its instances at LOD0");
+        assert!(p.pool_vertices >= 1000 * m.vertex_count() as u64, "each chunk holds all its instances at LOD0");
         let est = estimate_memory(&[(&m, 5000)], 64, 64, &CullOptions::off(), limit).unwrap();
-        assert_eq!(est.chunks, 3);
-        assert!(est.skinned_vertices >= 342_300_000);
+        assert_eq!(est.chunks, 5);
+        assert!(est.skinned_vertices >= 583_600_000);
     }
 
     #[test]
