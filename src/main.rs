@@ -245,7 +245,7 @@ enum Cmd {
         #[arg(long, value_delimiter = ',')]
         anim_every: Option<Vec<u32>>,
         /// Skinned-vertex pool size in vertices (default: every instance at LOD0, capped at
-        /// 64 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
+        /// 32 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
         #[arg(long)]
         pool_vertices: Option<u64>,
         /// CPU IK corrections (two-bone foot placement on the terrain, heads turned to the

@@ -83,7 +83,11 @@ fn issue16_a_small_scene_split_into_chunks_renders_what_one_chunk_renders() {
     let (one, many) = (scratch("one"), scratch("many"));
     let png = |d: &Path| d.join("frame.png").to_string_lossy().into_owned();
     let a = bench_one_frame(Some(&small), &["--png", &png(&one), "--ik", "on"], &[], &one);
-    // 50 instances x 68,460 bytes of skinned vertices: 1 MiB holds 15, so 4 chunks.
+    // 50 instances x 116,720 bytes of skinned vertices (5,836 at LOD0 x 20): 1 MiB holds 8, so
+    // 7 chunks.
+    let per_instance = horde::asset::load("builtin:humanoid").unwrap().vertex_count() * 20;
+    let chunks = 50usize.div_ceil(1048576 / per_instance);
+    assert_eq!(chunks, 7);
     let b = bench_one_frame(
         Some(&small),
         &["--png", &png(&many), "--ik", "on"],
@@ -91,7 +95,7 @@ fn issue16_a_small_scene_split_into_chunks_renders_what_one_chunk_renders() {
         &many,
     );
     assert_eq!(a["memory"]["chunks"], 1);
-    assert_eq!(b["memory"]["chunks"], 4, "{}", b["memory"]);
+    assert_eq!(b["memory"]["chunks"], chunks as u64, "{}", b["memory"]);
     assert_eq!(a["lod"]["instances_per_lod"], b["lod"]["instances_per_lod"]);
     assert_eq!(a["lod"]["skinned_vertices"], b["lod"]["skinned_vertices"]);
     assert_eq!(a["cpu_ik"]["instances"], b["cpu_ik"]["instances"]);

@@ -51,8 +51,11 @@ use std::sync::Arc;
 pub const PASS_NAMES: [&str; 5] = ["cull", "sample", "fk", "skin", "draw"];
 /// Frames the CPU may have submitted before it waits for the oldest.
 pub const FRAMES_IN_FLIGHT: usize = 2;
-/// Default skinned-vertex pool when LOD selection is on: 64 Mi vertices (1.25 GiB).
-pub const DEFAULT_POOL_VERTICES: u64 = 64 << 20;
+/// Default skinned-vertex pool per character when LOD selection is on: 32 Mi vertices
+/// (640 MiB). (64 Mi until the built-in got its face: two crowds of 10,000 at LOD0 then
+/// needed 2.2 GiB, over lavapipe's 2 GiB heap; far crowds are mostly LOD2/3, and a pool that
+/// runs short demotes instances, it does not fail.)
+pub const DEFAULT_POOL_VERTICES: u64 = 32 << 20;
 
 /// How the cull_lod pass behaves.
 #[derive(Clone, Copy, Debug)]
