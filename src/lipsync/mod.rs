@@ -28,27 +28,9 @@ pub use coart::Coarticulation;
 pub use phonemes::{Alphabet, Phoneme};
 pub use visemes::{Viseme, VisemeKey, VisemeTable};
 
-/// The face muscle units, in the order the clip's channels take by default (the contract in
-/// the team's face_units notes: the built-in face has one morph target per unit, so named).
-pub const UNITS: [&str; 17] = [
-    "brow_inner_raiser",
-    "brow_outer_raiser",
-    "brow_lowerer",
-    "upper_lid_raiser",
-    "cheek_raiser",
-    "nose_wrinkler",
-    "upper_lip_raiser",
-    "lip_corner_puller_left",
-    "lip_corner_puller_right",
-    "lip_corner_depressor",
-    "lip_pucker",
-    "lip_stretcher",
-    "lip_funneler",
-    "lips_part",
-    "jaw_drop",
-    "blink_left",
-    "blink_right",
-];
+/// The face muscle units, in the order the clip's channels take by default: the built-in
+/// face's morph targets, one per unit and so named (one list serves both).
+pub const UNITS: &[&str] = crate::asset::builtin::face::UNITS;
 
 /// Index of a unit in [`UNITS`].
 pub fn unit_index(name: &str) -> Option<usize> {
