@@ -98,9 +98,11 @@ const LAYER_NONE: u32 = 0xffffu;
 // dynamic uniform buffer (host: passes::types::LodParamsGpu).
 struct LodParams {
     lod: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    // Morph targets of the character over all its primitives (0: none), and where the
+    // sorted vertex lists start in the skin pass's morph index.
+    morph_targets: u32,
+    morph_vertex_base: u32,
+    _pad: u32,
 }
 
 // One baked entry of a character's vertex animation (host: passes::explicit::VaClipGpu),
@@ -166,6 +168,11 @@ struct Instance {
     // Per texture region (skin, shirt, trousers, hair): colour ratios as half floats,
     // (r, g) and (b, 1) (crowd::variety).
     regions: array<vec2<u32>, 4>,
+    // Active morph targets: morph_count entries of the frame's compact list from morph_first
+    // (skin.wgsl); 0: the base shape.
+    morph_first: u32,
+    morph_count: u32,
+    _morph_pad: vec2<u32>,
 }
 
 // Linear invocation index over a 2-D grid of 64-wide workgroups (gpu::grid_for).

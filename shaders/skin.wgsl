@@ -1,6 +1,8 @@
-// Pass 3, skin: one invocation per (visible instance, vertex of its LOD). Linear blend skinning of position,
-// normal and tangent with up to 8 palette matrices into the skinned-vertex buffer the draw
-// pass pulls from. Oracle: anim::skin::skin_primitive.
+// Pass 3, skin: one invocation per (visible instance, vertex of its LOD). Morph targets first
+// (the `_morph` entry points, dispatched for the LODs up to the facial LOD), then linear blend
+// or dual-quaternion skinning of position, normal and tangent with up to 8 palette matrices
+// into the skinned-vertex buffer the draw pass pulls from. Oracles: anim::morph::morph_primitive,
+// anim::skin::skin_primitive, anim::dqs::skin_primitive_dqs.
 
 // Bind-pose vertex, scalar fields only (44 bytes, 4-byte aligned): every 32-bit value costs
 // on lavapipe, so normal and tangent are octahedral snorm16.
@@ -47,6 +49,35 @@ struct ExtraInfluences {
 @group(0) @binding(8) var<storage, read> extra: array<ExtraInfluences>;
 // DQS only (shaders/dq.wgsl): per palette entry real, dual, (scale, rigid flag, 0, 0).
 @group(0) @binding(9) var<storage, read> palette_dq: array<vec4<f32>>;
+
+// Morph targets (host: passes::morph). An instance's active targets (non-zero weight, in
+// ascending target order as anim::morph::compact gives them) are `morph_count` entries of
+// `morph_active` from its `morph_first`.
+struct MorphActive {
+    target_index: u32,
+    weight: f32,
+}
+
+// One entry of a sparse target: the deltas of one vertex it moves.
+struct MorphDelta {
+    px: f32,
+    py: f32,
+    pz: f32,
+    nx: f32,
+    ny: f32,
+    nz: f32,
+    tx: f32,
+    ty: f32,
+    tz: f32,
+}
+
+@group(0) @binding(10) var<storage, read> instances: array<Instance>;
+@group(0) @binding(11) var<storage, read> morph_active: array<MorphActive>;
+// Per (LOD, target) a record [first LOD vertex, last LOD vertex, first entry, entry count] at
+// (lod * morph_targets + target) * 4; from lod_params.morph_vertex_base, each entry's LOD
+// vertex, ascending within a record (so a vertex is found by binary search).
+@group(0) @binding(12) var<storage, read> morph_index: array<u32>;
+@group(0) @binding(13) var<storage, read> morph_deltas: array<MorphDelta>;
 
 // The blended 3x4 matrix (rows) of one vertex.
 struct Blend {
@@ -102,6 +133,9 @@ struct SkinTarget {
     v: SkinVertex,
     base: u32,
     idx: u32,
+    // The LOD vertex, and the instance (for its morph targets).
+    vi: u32,
+    instance: u32,
 }
 
 fn find_target(gid: vec3<u32>) -> SkinTarget {
@@ -118,14 +152,88 @@ fn find_target(gid: vec3<u32>) -> SkinTarget {
     t.v = vertices[frame.lod_vertex_offset[lod] + vi];
     t.base = k * frame.palette_count;
     t.idx = visible[k].skinned_base + vi;
+    t.vi = vi;
+    t.instance = visible[k].instance;
     return t;
 }
 
-fn write_lbs(v: SkinVertex, base: u32, idx: u32, wide_char: bool) {
+// A vertex's bind-pose attributes, after morphing.
+struct Bind {
+    p: vec3<f32>,
+    n: vec3<f32>,
+    t: vec3<f32>,
+}
+
+fn bind_attrs(v: SkinVertex) -> Bind {
+    return Bind(vec3<f32>(v.px, v.py, v.pz), oct_decode(v.normal), oct_decode(v.tangent));
+}
+
+// The entry of LOD vertex `vi` in record `r`, or 0xffffffff: a binary search of the record's
+// ascending vertex list (the [first, last] range test before it skips the vertices a target
+// does not reach, the whole body for a face's units, at two compares).
+fn morph_entry(r: u32, vi: u32) -> u32 {
+    if vi < morph_index[r] || vi > morph_index[r + 1u] {
+        return 0xffffffffu;
+    }
+    let vb = lod_params.morph_vertex_base;
+    var lo = morph_index[r + 2u];
+    var hi = lo + morph_index[r + 3u];
+    while lo < hi {
+        let mid = (lo + hi) / 2u;
+        if morph_index[vb + mid] < vi {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    if lo < morph_index[r + 2u] + morph_index[r + 3u] && morph_index[vb + lo] == vi {
+        return lo;
+    }
+    return 0xffffffffu;
+}
+
+// base + sum_k w_k * delta_k over the instance's active targets in their order (as
+// anim::morph::morph_primitive); normal and tangent renormalised only when a target moved
+// the vertex, so an untouched vertex keeps its base attributes exactly.
+fn apply_morphs(b: Bind, vi: u32, instance: u32) -> Bind {
+    let first = instances[instance].morph_first;
+    let count = instances[instance].morph_count;
+    var out = b;
+    var touched = false;
+    let rec = lod_params.lod * lod_params.morph_targets;
+    for (var a = 0u; a < count; a++) {
+        let act = morph_active[first + a];
+        let e = morph_entry((rec + act.target_index) * 4u, vi);
+        if e != 0xffffffffu {
+            let d = morph_deltas[e];
+            let w = act.weight;
+            out.p += w * vec3<f32>(d.px, d.py, d.pz);
+            out.n += w * vec3<f32>(d.nx, d.ny, d.nz);
+            out.t += w * vec3<f32>(d.tx, d.ty, d.tz);
+            touched = true;
+        }
+    }
+    if touched {
+        // normalize_or(base) in the oracle: a zero-length result keeps the base direction.
+        if dot(out.n, out.n) > 0.0 {
+            out.n = normalize(out.n);
+        } else {
+            out.n = b.n;
+        }
+        if dot(out.t, out.t) > 0.0 {
+            out.t = normalize(out.t);
+        } else {
+            out.t = b.t;
+        }
+    }
+    return out;
+}
+
+fn write_lbs(v: SkinVertex, a: Bind, base: u32, idx: u32, wide_char: bool) {
     let b = blend_lbs(v, base, wide_char);
-    let p = vec4<f32>(v.px, v.py, v.pz, 1.0);
-    let n = vec4<f32>(oct_decode(v.normal), 0.0);
-    let t = vec4<f32>(oct_decode(v.tangent), 0.0);
+    let p = vec4<f32>(a.p, 1.0);
+    let n = vec4<f32>(a.n, 0.0);
+    let t = vec4<f32>(a.t, 0.0);
     let sn = vec3<f32>(dot(b.r0, n), dot(b.r1, n), dot(b.r2, n));
     let st = vec3<f32>(dot(b.r0, t), dot(b.r1, t), dot(b.r2, t));
     var out: SkinnedVertex;
@@ -140,21 +248,36 @@ fn write_lbs(v: SkinVertex, base: u32, idx: u32, wide_char: bool) {
 // LBS of one vertex. `wide_char` is a constant of each entry point: false for characters
 // without any vertex of more than 4 influences, so that their shader carries no wide path at
 // all (lavapipe's SIMD code paid 13 % for the untaken branch, measured).
-fn skin_lbs(gid: vec3<u32>, wide_char: bool) {
+// `morph` likewise: true only in the entry points dispatched for LODs with morph targets.
+fn skin_lbs(gid: vec3<u32>, wide_char: bool, morph: bool) {
     let t = find_target(gid);
     if t.ok {
-        write_lbs(t.v, t.base, t.idx, wide_char);
+        var a = bind_attrs(t.v);
+        if morph {
+            a = apply_morphs(a, t.vi, t.instance);
+        }
+        write_lbs(t.v, a, t.base, t.idx, wide_char);
     }
 }
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    skin_lbs(gid, false);
+    skin_lbs(gid, false, false);
 }
 
 @compute @workgroup_size(64)
 fn main_wide(@builtin(global_invocation_id) gid: vec3<u32>) {
-    skin_lbs(gid, true);
+    skin_lbs(gid, true, false);
+}
+
+@compute @workgroup_size(64)
+fn main_morph(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_lbs(gid, false, true);
+}
+
+@compute @workgroup_size(64)
+fn main_wide_morph(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_lbs(gid, true, true);
 }
 
 // Dual-quaternion blend of one vertex (anim::dqs::blend): real, dual, scale; `ok` false when
@@ -187,12 +310,16 @@ fn dq_rotate(r: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     return v + 2.0 * cross(r.xyz, cross(r.xyz, v) + r.w * v);
 }
 
-fn skin_dqs(gid: vec3<u32>, wide_char: bool) {
+fn skin_dqs(gid: vec3<u32>, wide_char: bool, morph: bool) {
     let t = find_target(gid);
     if !t.ok {
         return;
     }
     let v = t.v;
+    var a = bind_attrs(v);
+    if morph {
+        a = apply_morphs(a, t.vi, t.instance);
+    }
     let j0 = v.joints01 & 0x7fffu;
     var b = DqBlend(true, palette_dq[(t.base + j0) * 3u], vec4<f32>(0.0), vec4<f32>(0.0), 0.0);
     add_dq(&b, t.base, j0, v.w0);
@@ -210,29 +337,39 @@ fn skin_dqs(gid: vec3<u32>, wide_char: bool) {
     }
     let len = length(b.r);
     if !b.ok || len <= 0.0 {
-        write_lbs(v, t.base, t.idx, wide_char);
+        write_lbs(v, a, t.base, t.idx, wide_char);
         return;
     }
     let r = b.r / len;
     let d = b.d / len;
-    let p = vec3<f32>(v.px, v.py, v.pz) * b.s;
+    let p = a.p * b.s;
     let tr = 2.0 * (r.w * d.xyz - d.w * r.xyz + cross(r.xyz, d.xyz));
     let q = dq_rotate(r, p) + tr;
     var out: SkinnedVertex;
     out.px = q.x;
     out.py = q.y;
     out.pz = q.z;
-    out.normal = oct_encode(normalize(dq_rotate(r, oct_decode(v.normal))));
-    out.tangent = oct_encode(normalize(dq_rotate(r, oct_decode(v.tangent))));
+    out.normal = oct_encode(normalize(dq_rotate(r, a.n)));
+    out.tangent = oct_encode(normalize(dq_rotate(r, a.t)));
     skinned[t.idx] = out;
 }
 
 @compute @workgroup_size(64)
 fn main_dqs(@builtin(global_invocation_id) gid: vec3<u32>) {
-    skin_dqs(gid, false);
+    skin_dqs(gid, false, false);
 }
 
 @compute @workgroup_size(64)
 fn main_dqs_wide(@builtin(global_invocation_id) gid: vec3<u32>) {
-    skin_dqs(gid, true);
+    skin_dqs(gid, true, false);
+}
+
+@compute @workgroup_size(64)
+fn main_dqs_morph(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_dqs(gid, false, true);
+}
+
+@compute @workgroup_size(64)
+fn main_dqs_wide_morph(@builtin(global_invocation_id) gid: vec3<u32>) {
+    skin_dqs(gid, true, true);
 }

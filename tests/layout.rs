@@ -64,14 +64,26 @@ fn visible_matches_wgsl() {
 
 #[test]
 fn lod_params_matches_wgsl() {
-    check("LodParams", host_layout!(LodParamsGpu { lod, _pad0, _pad1, _pad2 }));
+    check("LodParams", host_layout!(LodParamsGpu { lod, morph_targets, morph_vertex_base, _pad }));
 }
 
 #[test]
 fn instance_matches_wgsl() {
     check(
         "Instance",
-        host_layout!(InstanceGpu { world, tint, layers, ik, normal_layers, layer_count, props, regions }),
+        host_layout!(InstanceGpu {
+            world,
+            tint,
+            layers,
+            ik,
+            normal_layers,
+            layer_count,
+            props,
+            regions,
+            morph_first,
+            morph_count,
+            _morph_pad
+        }),
     );
 }
 
@@ -136,4 +148,10 @@ fn ik_entry_matches_wgsl() {
 #[test]
 fn ik_instance_matches_wgsl() {
     check("IkInstance", host_layout!(IkInstanceGpu { count, pelvis_node, _pad0, _pad1, pelvis_offset, entries }));
+}
+
+#[test]
+fn morph_structs_match_wgsl() {
+    check("MorphActive", host_layout!(MorphActiveGpu { target_index, weight }));
+    check("MorphDelta", host_layout!(MorphDeltaGpu { px, py, pz, nx, ny, nz, tx, ty, tz }));
 }

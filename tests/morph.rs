@@ -96,7 +96,7 @@ fn pose_follows_the_clip_weights() {
 }
 
 #[test]
-fn bad_weights_and_gpu_backend_are_one_line_errors() {
+fn bad_weights_are_one_line_errors() {
     let d = scratch("bad");
     let out = d.join("pose.json");
     let a = common::asset(CUBE);
@@ -104,7 +104,7 @@ fn bad_weights_and_gpu_backend_are_one_line_errors() {
         (vec!["--weights", "wide=1"], "AnimatedMorphCube.glb has no morph target 'wide' (known: thin, angle)"),
         (vec!["--weights", "thin=nan"], "is not a finite number"),
         (vec!["--weights", "thin"], "expected NAME=VALUE"),
-        (vec!["--backend", "gpu", "--weights", "thin=0.5"], "non-zero morph weights"),
+        (vec!["--skinning", "explicit", "--weights", "thin=0.5"], "has no morph targets; use lbs or dqs"),
     ] {
         let backend = if extra.contains(&"--backend") { vec![] } else { vec!["--backend", "cpu"] };
         let args =
@@ -121,34 +121,11 @@ fn bad_weights_and_gpu_backend_are_one_line_errors() {
 
 #[test]
 fn morph_applies_before_skinning_on_a_hand_built_skinned_file() {
-    // The 8-influence chain (tests/common) with one morph target added by hand: a sparse
-    // POSITION accessor moving every fourth vertex by (0.05, 0, 0.02) in bind space, and the
-    // mesh's default weight 0.8 (the clip animates joints only, so the default applies).
-    let (mut j, mut bin) = common::glb_split(&common::eight_influence_glb());
-    let n = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]
-        ["count"]
-        .as_u64()
-        .unwrap() as usize;
-    let moved: Vec<u16> = (0..n as u16).step_by(4).collect();
-    let delta = Vec3::new(0.05, 0.0, 0.02);
-    let mut view = |bytes: Vec<u8>, j: &mut Value| -> usize {
-        bin.resize(bin.len().div_ceil(4) * 4, 0);
-        let views = j["bufferViews"].as_array_mut().unwrap();
-        views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
-        bin.extend_from_slice(&bytes);
-        views.len() - 1
-    };
-    let iv = view(moved.iter().flat_map(|i| i.to_le_bytes()).collect(), &mut j);
-    let vv = view(moved.iter().flat_map(|_| delta.to_array()).flat_map(|x| x.to_le_bytes()).collect(), &mut j);
-    let acc = j["accessors"].as_array().unwrap().len();
-    j["accessors"].as_array_mut().unwrap().push(serde_json::json!({"componentType": 5126, "count": n, "type": "VEC3",
-        "sparse": {"count": moved.len(), "indices": {"bufferView": iv, "componentType": 5123}, "values": {"bufferView": vv}}}));
-    j["meshes"][0]["primitives"][0]["targets"] = serde_json::json!([{"POSITION": acc}]);
-    j["meshes"][0]["weights"] = serde_json::json!([0.8]);
-    j["buffers"][0]["byteLength"] = bin.len().div_ceil(4).saturating_mul(4).into();
+    // The hand-built chain with one sparse morph target (common::skinned_morph_glb).
+    let (glb, moved, delta) = common::skinned_morph_glb();
     let d = scratch("skinned-morph");
     let path = d.join("chain-morph.glb");
-    std::fs::write(&path, common::glb_join(&j, &bin)).unwrap();
+    std::fs::write(&path, glb).unwrap();
     let model = horde::asset::load(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
     let p = &model.primitives[0];
     assert!(p.skinned && p.morphs.len() == 1 && p.morph_weights == [0.8]);
@@ -178,24 +155,35 @@ fn morph_applies_before_skinning_on_a_hand_built_skinned_file() {
 }
 
 #[test]
-fn pose_gpu_at_zero_weights_equals_cpu() {
-    // At time 0 the clip's weights are 0 and 0: the base shape, which the GPU passes compute
-    // too (the cube rigid on its node's palette entry); non-zero weights on the GPU are an
-    // error (bad_weights_and_gpu_backend_are_one_line_errors).
-    let d = scratch("gpu-zero");
+fn pose_gpu_equals_cpu_at_clip_times_and_by_hand() {
+    // The GPU's morph stage against the oracle through `pose`: the clip's weights at time 0
+    // (both 0: the base shape), at a key, between keys, and weights set by hand.
+    let d = scratch("gpu");
     let a = common::asset(CUBE);
-    let run = |backend: &str| -> Value {
-        let out = d.join(format!("{backend}.json"));
-        let o = horde(&["pose", a.as_str(), "--time", "0", "--backend", backend, "--json", out.to_str().unwrap()]);
-        assert!(o.status.success(), "{backend}: {}", String::from_utf8_lossy(&o.stderr));
+    let run = |backend: &str, extra: &[&str], tag: &str| -> Value {
+        let out = d.join(format!("{backend}-{tag}.json"));
+        let o = horde(&[&["pose", a.as_str(), "--backend", backend, "--json", out.to_str().unwrap()], extra].concat());
+        assert!(o.status.success(), "{backend} {extra:?}: {}", String::from_utf8_lossy(&o.stderr));
         serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
     };
-    let (gpu, cpu) = (run("gpu"), run("cpu"));
-    assert_eq!(gpu["meshes"][0]["morph_weights"], serde_json::json!([0.0, 0.0]));
-    assert_eq!(gpu["meshes"][0]["skinned"], false);
-    let (g, c) = (positions(&gpu["meshes"][0]), positions(&cpu["meshes"][0]));
-    assert_eq!(g.len(), 24);
-    // Positions near 1 (scale 100); the GPU's 3x4 palette product rounds differently.
-    let worst = g.iter().zip(&c).map(|(g, c)| (*g - *c).length()).fold(0.0, f32::max);
-    assert!(worst < 1e-5, "GPU and CPU differ by {worst}");
+    for (k, extra) in [
+        vec!["--time", "0"],
+        vec!["--time", "1.25"],
+        vec!["--time", "2.9"],
+        vec!["--time", "0", "--weights", "thin=0.7,angle=-0.4"],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let tag = format!("case{k}");
+        let (gpu, cpu) = (run("gpu", extra, &tag), run("cpu", extra, &tag));
+        assert_eq!(gpu["meshes"][0]["morph_weights"], cpu["meshes"][0]["morph_weights"], "{extra:?}");
+        assert_eq!(gpu["meshes"][0]["skinned"], false);
+        let (g, c) = (positions(&gpu["meshes"][0]), positions(&cpu["meshes"][0]));
+        assert_eq!(g.len(), 24);
+        // Positions near 1 (scale 100); the GPU's 3x4 palette product and fused multiply-adds
+        // round differently from the oracle's.
+        let worst = g.iter().zip(&c).map(|(g, c)| (*g - *c).length()).fold(0.0, f32::max);
+        assert!(worst < 1e-5, "{extra:?}: GPU and CPU differ by {worst}");
+    }
 }

@@ -14,7 +14,7 @@ use super::{CharacterSpec, CullOptions, FRAMES_IN_FLIGHT};
 use crate::asset::Model;
 use crate::gpu::{GpuError, Result};
 use crate::passes::dqs::Skinning;
-use crate::passes::types::{IkInstanceGpu, InstanceGpu, SkinnedVertexGpu, VisibleGpu};
+use crate::passes::types::{IkInstanceGpu, InstanceGpu, MorphActiveGpu, SkinnedVertexGpu, VisibleGpu};
 use std::mem::size_of;
 
 /// Bytes per instance of a chunk's per-instance buffers, each bound as one storage
@@ -41,7 +41,15 @@ pub struct ChunkPlan {
     pub pool_vertices: u64,
     /// Capacity of the character's IK list (compact: only corrected instances have an entry).
     pub ik_capacity: u32,
+    /// Capacity of the character's list of active morph targets (compact: only instances
+    /// with non-zero weights have entries): every target of every instance, up to
+    /// [`MORPH_ACTIVE_CAP`] entries (1 for a character without targets).
+    pub morph_capacity: u32,
 }
+
+/// The most active morph-target entries one character's per-frame list holds (8 MiB): a
+/// thousand instances with every one of the built-in's 17 units active are 17,000.
+pub const MORPH_ACTIVE_CAP: u64 = 1 << 20;
 
 impl ChunkPlan {
     pub fn chunks(&self) -> u32 {
@@ -73,7 +81,10 @@ impl ChunkPlan {
         let per_chunk = (n as u64).div_ceil(chunks) as u32;
         let pool_vertices = (pool_total * per_chunk as u64).div_ceil(n as u64).min(limit / vsize).max(1);
         let ik_capacity = (n as u64).min(limit / size_of::<IkInstanceGpu>() as u64) as u32;
-        Ok(ChunkPlan { instances: n, per_chunk, pool_vertices, ik_capacity })
+        let targets: u64 = model.primitives.iter().map(|p| p.morphs.len() as u64).sum();
+        let morph_capacity =
+            (n as u64 * targets).min(MORPH_ACTIVE_CAP).min(limit / size_of::<MorphActiveGpu>() as u64).max(1) as u32;
+        Ok(ChunkPlan { instances: n, per_chunk, pool_vertices, ik_capacity, morph_capacity })
     }
 }
 
@@ -141,6 +152,7 @@ where
             m.skinned_vertices += plan.pool_vertices * size_of::<SkinnedVertexGpu>() as u64;
         }
         m.per_frame += plan.ik_capacity as u64 * size_of::<IkInstanceGpu>() as u64 * slots;
+        m.per_frame += plan.morph_capacity as u64 * size_of::<MorphActiveGpu>() as u64 * slots;
         if let Some(e) = spec.explicit {
             // The bake, its entry table, and a 128-byte header per instance (cull lists).
             m.vertex_animation += e.anim.bytes() + (model.clips.len() as u64 + 1) * 48 + n as u64 * 128;

@@ -38,7 +38,7 @@ use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::explicit::{ExplicitPass, GpuVertexAnim};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::sample::SamplePass;
-use crate::passes::skin::SkinPass;
+use crate::passes::skin::{SkinBuffers, SkinPass, SkinVariant};
 use crate::passes::terrain::TerrainPass;
 use crate::passes::types::*;
 use crate::passes::GpuCharacter;
@@ -78,6 +78,9 @@ pub struct CullOptions {
     /// Skinned-vertex pool size in vertices; None: enough for every instance at LOD0 when
     /// LOD is off, else min(that, [`DEFAULT_POOL_VERTICES`]).
     pub pool_vertices: Option<u64>,
+    /// The facial LOD: morph targets are applied at LOD0..=morph_lod; coarser LODs draw the
+    /// base shape (their vertices skip the morph stage).
+    pub morph_lod: u32,
 }
 
 impl Default for CullOptions {
@@ -90,6 +93,7 @@ impl Default for CullOptions {
             hysteresis: 0.1,
             anim_every: [1, 1, 2, 4],
             pool_vertices: None,
+            morph_lod: crate::passes::morph::DEFAULT_MORPH_LOD,
         }
     }
 }
@@ -111,6 +115,13 @@ impl CullOptions {
         let all = n * lod0_vertices;
         self.pool_vertices.unwrap_or(if self.lod { all.min(DEFAULT_POOL_VERTICES) } else { all }).max(1)
     }
+}
+
+/// The per-character compact lists of one frame ([`Renderer::submit_with`]).
+#[derive(Clone, Copy, Default)]
+pub struct FrameLists<'a> {
+    pub ik: Option<&'a [&'a [IkInstanceGpu]]>,
+    pub morphs: Option<&'a [&'a [MorphActiveGpu]]>,
 }
 
 /// GPU milliseconds per pass of one frame (timestamp queries), in [`PASS_NAMES`] order, and
@@ -178,6 +189,12 @@ struct Slot {
     /// IK overrides, compact (addressed by `InstanceGpu::ik`), one buffer per character,
     /// bound by every chunk of it.
     ik: Vec<Buffer>,
+    /// Active morph targets, compact (addressed by `InstanceGpu::morph_first`), one buffer
+    /// per character, bound by every chunk of it.
+    morphs: Vec<Buffer>,
+    /// Per character: does this frame's list have entries (else its LODs skip the morph
+    /// stage, so a crowd that does not talk pays nothing for its faces).
+    morphing: Vec<bool>,
     counts: Vec<u32>,
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
@@ -282,6 +299,14 @@ fn new_slot(
         b.mapped_mut().fill(0);
         ik.push(b);
     }
+    let mut morphs = Vec::new();
+    for (spec, c) in chars.iter().zip(characters) {
+        let bytes = c.plan.morph_capacity as u64 * std::mem::size_of::<MorphActiveGpu>() as u64;
+        let mut b =
+            host_buffer(ctx, format!("{}: active morph targets [{i}]", spec.model.source), bytes, storage, cpu)?;
+        b.mapped_mut().fill(0);
+        morphs.push(b);
+    }
     let mut frames = Vec::new();
     let mut instances = Vec::new();
     for b in batches {
@@ -308,7 +333,18 @@ fn new_slot(
         host_buffer(ctx, format!("cull counters read-back [{i}]"), (batches.len() * COUNTERS * 4) as u64, dst, back)?;
     let sync = crate::gpu::FrameCommands::new(ctx)?;
     let timestamps = Timestamps::new(ctx, 8)?;
-    Ok(Slot { frames, instances, ik, counts: vec![0; batches.len()], readback, stats, sync, timestamps })
+    Ok(Slot {
+        frames,
+        instances,
+        ik,
+        morphing: vec![false; morphs.len()],
+        morphs,
+        counts: vec![0; batches.len()],
+        readback,
+        stats,
+        sync,
+        timestamps,
+    })
 }
 
 impl Renderer {
@@ -380,8 +416,17 @@ impl Renderer {
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
         let materials: usize = characters.iter().map(|c| c.gpu.materials.len()).sum();
         let cull = CullPass::new(ctx, sets_per)?;
+        let variants: Vec<SkinVariant> = characters
+            .iter()
+            .filter(|c| c.explicit_from > 0)
+            .flat_map(|c| {
+                let (mode, wide) = (c.skinning, c.gpu.wide_influences);
+                let morph = c.gpu.morph_targets > 0;
+                [SkinVariant { mode, wide, morph: false }, SkinVariant { mode, wide, morph }]
+            })
+            .collect();
         let (sample, fk, skin) =
-            (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per)?);
+            (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per, &variants)?);
         let dq = DqPass::new(ctx, sets_per)?;
         let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
@@ -408,7 +453,19 @@ impl Renderer {
                     cull.bind(ctx, frame, inst, &b.cull, va.map(|v| &v.clips))?,
                     sample.bind(ctx, frame, inst, ch, &b.locals, &b.cull)?,
                     fk.bind(ctx, &fb, ch)?,
-                    skin.bind(ctx, frame, &b.palette, pdq, ch, &b.skinned, &b.cull)?,
+                    skin.bind(
+                        ctx,
+                        &SkinBuffers {
+                            frame,
+                            instances: inst,
+                            palette: &b.palette,
+                            palette_dq: pdq,
+                            skinned: &b.skinned,
+                            cull: &b.cull,
+                            morph_active: &s.morphs[b.character],
+                        },
+                        ch,
+                    )?,
                     draw.bind_frame(frame, &b.skinned, ch, inst, &b.cull)?,
                     dq_set,
                     match va {
@@ -558,6 +615,22 @@ impl Renderer {
         ik: Option<&[&[IkInstanceGpu]]>,
         draw: bool,
     ) -> Result<Option<FrameTimes>> {
+        self.submit_with(frame, instances, FrameLists { ik, morphs: None }, draw)
+    }
+
+    /// [`Renderer::submit`] with the per-character compact lists: IK overrides (as
+    /// [`Renderer::submit_with_ik`]) and active morph targets, `morphs[c]` for character c, an
+    /// instance's `morph_count` entries from its `InstanceGpu::morph_first`
+    /// ([`crate::passes::morph::MorphTables::push_active`] builds them). Without a list, every
+    /// instance must have `morph_count` 0.
+    pub fn submit_with(
+        &mut self,
+        frame: &FrameGpu,
+        instances: &[&[InstanceGpu]],
+        lists: FrameLists,
+        draw: bool,
+    ) -> Result<Option<FrameTimes>> {
+        let FrameLists { ik, morphs } = lists;
         assert_eq!(instances.len(), self.characters.len(), "one instance list per character");
         let k = self.next;
         let done = self.wait_slot(k)?;
@@ -574,6 +647,40 @@ impl Renderer {
                     )));
                 }
                 self.slots[k].ik[c].write(0, bytemuck::cast_slice(list));
+            }
+        }
+        if let Some(lists) = morphs {
+            for (c, list) in lists.iter().enumerate() {
+                let cap = self.characters[c].plan.morph_capacity as usize;
+                if list.len() > cap {
+                    return Err(GpuError::Limit(format!(
+                        "{} active morph targets for one character, more than its list holds ({cap}: instances x targets, at most {})",
+                        list.len(),
+                        chunks::MORPH_ACTIVE_CAP
+                    )));
+                }
+                let targets = self.characters[c].gpu.morph_targets;
+                if let Some(a) = list.iter().find(|a| a.target_index >= targets) {
+                    return Err(GpuError::Limit(format!(
+                        "active morph target {} of a character with {targets} targets",
+                        a.target_index
+                    )));
+                }
+                self.slots[k].morphs[c].write(0, bytemuck::cast_slice(list));
+            }
+        }
+        for c in 0..self.characters.len() {
+            self.slots[k].morphing[c] = morphs.is_some_and(|m| m.get(c).is_some_and(|l| !l.is_empty()));
+        }
+        for (c, inst) in instances.iter().enumerate() {
+            let n = morphs.map_or(0, |m| m.get(c).map_or(0, |l| l.len()));
+            if let Some(i) = inst.iter().position(|i| i.morph_count > 0 && (i.morph_first + i.morph_count) as usize > n)
+            {
+                return Err(GpuError::Limit(format!(
+                    "instance {i} reads morph entries {}..{} of a list of {n}",
+                    inst[i].morph_first,
+                    inst[i].morph_first + inst[i].morph_count
+                )));
             }
         }
         for (c, inst) in instances.iter().enumerate() {

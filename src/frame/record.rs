@@ -137,7 +137,13 @@ impl Renderer {
         for batch in &self.batches {
             let c = &self.characters[batch.character];
             let from = (c.explicit_from as usize).min(LOD_LEVELS);
-            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, c.skinning, c.gpu.wide_influences, 0..from);
+            // The facial LOD: morphs up to `morph_lod` (and not on explicit LODs).
+            let morph = match s.morphing[batch.character] {
+                true => 0..(self.options.morph_lod as usize + 1).min(from),
+                false => 0..0,
+            };
+            let (mode, wide) = (c.skinning, c.gpu.wide_influences);
+            self.skin.record(ctx, cmd, batch.sets[k][3], &batch.cull, mode, wide, 0..from, morph);
             if let Some(va) = &c.vertex_anim {
                 self.explicit.record(ctx, cmd, batch.sets[k][6], &batch.cull, va.quantize, from..LOD_LEVELS);
             }

@@ -6,7 +6,8 @@ use crate::anim;
 use crate::anim::explicit::VertexAnim;
 use crate::asset::{Model, PaletteEntry};
 use crate::error::{usage, write_atomic, Result};
-use crate::frame::{Renderer, SkinningMode};
+use crate::frame::{FrameLists, Renderer, SkinningMode};
+use crate::passes::morph::TargetNumbering;
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use bytemuck::Zeroable;
 use glam::{Mat4, Vec3};
@@ -160,19 +161,26 @@ pub fn pose_cpu_weights(
     Posed { model: p.model, positions, morph_weights }
 }
 
+/// The GPU's pose (LOD0, every primitive) with the morph weights given (one list per
+/// primitive, as [`pose_cpu_weights`]): the skin pass's morph stage applies them.
 pub fn pose_gpu(
     model: &Model,
     layers: &[anim::Layer],
     mode: SkinningMode,
     va: Option<&VertexAnim>,
+    morph_weights: Vec<Vec<f32>>,
     gpu: &GpuArgs,
 ) -> Result<Posed> {
     let ctx = open_context(gpu)?;
     let posed = (|| {
         let spec = super::character_spec(model, 1, mode, va);
         let mut r = Renderer::with_characters(&ctx, &[spec], 16, 16, crate::frame::CullOptions::off())?;
-        let inst = InstanceGpu::with_layers(Mat4::IDENTITY, layers, [1.0; 4]);
-        r.frame(&FrameGpu::zeroed(), &[inst], false)?;
+        let mut inst = InstanceGpu::with_layers(Mat4::IDENTITY, layers, [1.0; 4]);
+        let mut active = Vec::new();
+        (inst.morph_first, inst.morph_count) = TargetNumbering::new(model).push_active(&morph_weights, &mut active);
+        let lists = FrameLists { ik: None, morphs: Some(&[&active]) };
+        r.submit_with(&FrameGpu::zeroed(), &[&[inst]], lists, false)?;
+        r.wait_all()?;
         let globals = r.read_globals(1)?;
         let skinned = r.read_skinned(1)?;
         let mut positions = Vec::new();
@@ -181,7 +189,6 @@ pub fn pose_gpu(
             positions.push(skinned[base..base + p.positions.len()].iter().map(|v| v.position()).collect());
             base += p.positions.len();
         }
-        let morph_weights = model.primitives.iter().map(|_| Vec::new()).collect();
         Ok::<_, crate::Error>(Posed { model: globals, positions, morph_weights })
     })();
     close_context(ctx)?;
@@ -204,25 +211,16 @@ pub fn run(a: &PoseArgs) -> Result<()> {
     if let Some(spec) = &a.weights {
         set_weights(&model, spec, &mut weights)?;
     }
-    // Non-zero weights change the shape, which only the CPU oracle computes so far; at all
-    // zero the base shape is exact on every path.
+    // Explicit playback replays baked vertices, which carry no morphs.
     let active = weights.iter().flatten().any(|&w| w != 0.0);
     if active && a.skinning == SkinningMode::Explicit {
         let msg = "--skinning explicit plays the baked vertex animation, which has no morph targets; use lbs or dqs";
         return Err(usage(msg));
     }
-    if active && a.backend == Backend::Gpu {
-        // Honest about what exists: there is no GPU morph stage yet.
-        let msg = format!(
-            "{}: non-zero morph weights, which only the CPU oracle applies so far (no GPU morph stage yet): use --backend cpu",
-            a.asset
-        );
-        return Err(usage(msg));
-    }
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let posed = match a.backend {
         Backend::Cpu => pose_cpu_weights(&model, &layers, a.skinning, va.as_ref(), weights),
-        Backend::Gpu => Posed { morph_weights: weights, ..pose_gpu(&model, &layers, a.skinning, va.as_ref(), &a.gpu)? },
+        Backend::Gpu => pose_gpu(&model, &layers, a.skinning, va.as_ref(), weights, &a.gpu)?,
     };
     let t = layers.first().map_or(0.0, |l| l.time);
     let mut out = to_json(&model, clip, t, a.backend, &posed);

@@ -59,6 +59,12 @@ pub struct GpuCharacter {
     /// The same without props: the size whose projection picks the LOD.
     pub lod_radius: f32,
     pub materials: Vec<GpuMaterial>,
+    /// Morph targets (passes::morph): their count over all primitives, the (LOD, target) records and vertex lists, and the deltas (16-byte
+    /// placeholders when the character has none).
+    pub morph_targets: u32,
+    pub morph_vertex_base: u32,
+    pub morph_index: Buffer,
+    pub morph_deltas: Buffer,
     /// Bytes of device memory this character holds.
     pub bytes: u64,
 }
@@ -361,6 +367,11 @@ impl GpuCharacter {
         let lods = build_lods(model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
         let (verts, attrs, indices) = (&lods.verts, &lods.attrs, &lods.indices);
         let (bounds_centre, bounds_radius) = animated_bounds(model);
+        let morph = super::morph::MorphTables::new(model, &lods);
+        let mut morph_index = morph.index.clone();
+        morph_index.resize(morph_index.len().max(4), 0);
+        let mut morph_deltas = morph.deltas.clone();
+        morph_deltas.resize(morph_deltas.len().max(1), Default::default());
         let up =
             |name: &str, data: &[u8], usage| Buffer::with_data(ctx, &format!("{}: {name}", model.source), data, usage);
         let mut c = GpuCharacter {
@@ -388,6 +399,10 @@ impl GpuCharacter {
             bounds: [bounds_centre.x, bounds_centre.y, bounds_centre.z, bounds_radius],
             lod_radius: lod_radius(model),
             materials: Vec::new(),
+            morph_targets: morph.numbering.targets,
+            morph_vertex_base: morph.vertex_base(),
+            morph_index: up("morph index (all LODs)", cast_slice(&morph_index), STORAGE)?,
+            morph_deltas: up("morph deltas (all LODs)", cast_slice(&morph_deltas), STORAGE)?,
             bytes: 0,
         };
         c.materials = upload_materials(ctx, model)?;
@@ -405,6 +420,8 @@ impl GpuCharacter {
             &c.extra_influences,
             &c.attrs,
             &c.indices,
+            &c.morph_index,
+            &c.morph_deltas,
         ]
         .iter()
         .map(|b| b.size)

@@ -72,7 +72,12 @@ impl CullBuffers {
             Buffer::with_data(ctx, &format!("{name}: indirect arguments"), bytemuck::cast_slice(&words), usage)?;
         let mut params = vec![0u8; LOD_PARAMS_STRIDE as usize * LOD_LEVELS];
         for l in 0..LOD_LEVELS {
-            let p = LodParamsGpu { lod: l as u32, ..Default::default() };
+            let p = LodParamsGpu {
+                lod: l as u32,
+                morph_targets: ch.morph_targets,
+                morph_vertex_base: ch.morph_vertex_base,
+                _pad: 0,
+            };
             params[l * LOD_PARAMS_STRIDE as usize..][..16].copy_from_slice(bytemuck::bytes_of(&p));
         }
         let lod_params =

@@ -7,6 +7,7 @@ pub mod dqs;
 pub mod draw;
 pub mod explicit;
 pub mod fk;
+pub mod morph;
 pub mod sample;
 pub mod skin;
 pub mod terrain;

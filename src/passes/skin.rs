@@ -1,6 +1,8 @@
 //! Pass 3, skin (shaders/skin.wgsl): LBS (`main`) or DQS (`main_dqs`) of every visible
 //! instance's vertices at its LOD into its range of the skinned-vertex pool; one indirect
-//! dispatch per LOD. Oracles: [`crate::anim::skin_primitive`],
+//! dispatch per LOD. For the LODs up to the facial LOD of a character with morph targets, the
+//! `_morph` variants apply the instance's active targets first (passes::morph). Oracles:
+//! [`crate::anim::morph::morph_primitive`], [`crate::anim::skin_primitive`],
 //! [`crate::anim::dqs::skin_primitive_dqs`].
 
 use super::cull::{skin_args, CullBuffers, LOD_PARAMS_STRIDE};
@@ -15,14 +17,41 @@ use std::sync::Arc;
 
 pub struct SkinPass {
     layout: Layout,
-    /// LBS and DQS, each without and with the path for vertices of more than 4 influences
-    /// (a character uses the wide variant only when it has such vertices).
-    lbs: [Pipeline; 2],
-    dqs: [Pipeline; 2],
+    /// Per skinning (LBS, DQS), indexed by [`variant`]: without and with the path for
+    /// vertices of more than 4 influences (a character uses the wide variant only when it has
+    /// such vertices), and without and with the morph stage (only LODs that morph pay for
+    /// it). Only the variants some character uses are built (each costs a compile).
+    pipelines: [[Option<Pipeline>; 4]; 2],
+}
+
+/// One skin pipeline: how it skins, whether it has the wide path, whether it morphs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SkinVariant {
+    pub mode: Skinning,
+    pub wide: bool,
+    pub morph: bool,
+}
+
+fn variant(v: SkinVariant) -> (usize, usize) {
+    (matches!(v.mode, Skinning::Dqs) as usize, v.wide as usize + 2 * v.morph as usize)
+}
+
+/// The buffers one skin set reads and writes.
+pub struct SkinBuffers<'a> {
+    pub frame: &'a Buffer,
+    pub instances: &'a Buffer,
+    pub palette: &'a Buffer,
+    /// DQS: the dual-quaternion palette; LBS binds `palette` here and never reads it.
+    pub palette_dq: &'a Buffer,
+    pub skinned: &'a Buffer,
+    pub cull: &'a CullBuffers,
+    /// The frame's compact list of active morph targets of the character.
+    pub morph_active: &'a Buffer,
 }
 
 impl SkinPass {
-    pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
+    /// The pass with the pipelines of the `used` variants.
+    pub fn new(ctx: &Arc<Context>, max_sets: u32, used: &[SkinVariant]) -> Result<Self> {
         use vk::DescriptorType as T;
         let types = [
             T::UNIFORM_BUFFER,
@@ -35,54 +64,63 @@ impl SkinPass {
             T::UNIFORM_BUFFER_DYNAMIC,
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
+            T::STORAGE_BUFFER,
         ];
         let layout = Layout::new(ctx, "skin", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
-        let lbs = [
-            compute_pipeline(ctx, "skin", spirv::SKIN, c"main", &layout)?,
-            compute_pipeline(ctx, "skin (8 influences)", spirv::SKIN, c"main_wide", &layout)?,
-        ];
-        let dqs = [
-            compute_pipeline(ctx, "skin (DQS)", spirv::SKIN, c"main_dqs", &layout)?,
-            compute_pipeline(ctx, "skin (DQS, 8 influences)", spirv::SKIN, c"main_dqs_wide", &layout)?,
-        ];
-        Ok(SkinPass { layout, lbs, dqs })
+        let mut pipelines: [[Option<Pipeline>; 4]; 2] = Default::default();
+        for &v in used {
+            let (m, k) = variant(v);
+            if pipelines[m][k].is_some() {
+                continue;
+            }
+            let entry = [
+                [c"main", c"main_wide", c"main_morph", c"main_wide_morph"],
+                [c"main_dqs", c"main_dqs_wide", c"main_dqs_morph", c"main_dqs_wide_morph"],
+            ][m][k];
+            let name = format!(
+                "skin ({}{}{})",
+                ["LBS", "DQS"][m],
+                if v.wide { ", 8 influences" } else { "" },
+                if v.morph { ", morphs" } else { "" }
+            );
+            pipelines[m][k] = Some(compute_pipeline(ctx, &name, spirv::SKIN, entry, &layout)?);
+        }
+        Ok(SkinPass { layout, pipelines })
     }
 
-    /// Reads: frame, palette (and for DQS its dual quaternions; LBS binds the palette there
-    /// too and never reads it), bind-pose vertices of every LOD, the visible and per-LOD lists.
-    /// Writes: skinned vertices (the pool).
-    #[allow(clippy::too_many_arguments)]
-    pub fn bind(
-        &self,
-        ctx: &Context,
-        frame: &Buffer,
-        palette: &Buffer,
-        palette_dq: &Buffer,
-        ch: &GpuCharacter,
-        skinned: &Buffer,
-        cull: &CullBuffers,
-    ) -> Result<vk::DescriptorSet> {
+    /// Reads: frame, palette (and for DQS its dual quaternions), bind-pose vertices of every
+    /// LOD, the visible and per-LOD lists, the instances and morph tables. Writes: skinned
+    /// vertices (the pool).
+    pub fn bind(&self, ctx: &Context, b: &SkinBuffers, ch: &GpuCharacter) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
         let bufs = [
-            (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
-            (1, s, palette),
+            (0, vk::DescriptorType::UNIFORM_BUFFER, b.frame),
+            (1, s, b.palette),
             (2, s, &ch.vertices),
-            (3, s, skinned),
-            (4, s, &cull.visible),
-            (5, s, &cull.counters),
-            (6, s, &cull.lod_lists),
+            (3, s, b.skinned),
+            (4, s, &b.cull.visible),
+            (5, s, &b.cull.counters),
+            (6, s, &b.cull.lod_lists),
             (8, s, &ch.extra_influences),
-            (9, s, palette_dq),
+            (9, s, b.palette_dq),
+            (10, s, b.instances),
+            (11, s, b.morph_active),
+            (12, s, &ch.morph_index),
+            (13, s, &ch.morph_deltas),
         ];
         write_buffers(ctx, set, &bufs);
         // The LOD parameters: one 16-byte block per LOD, selected by dynamic offset.
-        write_dynamic_uniform(ctx, set, 7, &cull.lod_params, 16);
+        write_dynamic_uniform(ctx, set, 7, &b.cull.lod_params, 16);
         Ok(set)
     }
 
     /// One dispatch per skeletal LOD (`lods`), grids from the cull pass; `wide`: the
-    /// character has vertices with more than 4 influences.
+    /// character has vertices with more than 4 influences; LODs in `morph` apply morph
+    /// targets first.
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -93,12 +131,11 @@ impl SkinPass {
         mode: Skinning,
         wide: bool,
         lods: std::ops::Range<usize>,
+        morph: std::ops::Range<usize>,
     ) {
-        let p = match mode {
-            Skinning::Lbs => &self.lbs[wide as usize],
-            Skinning::Dqs => &self.dqs[wide as usize],
-        };
         for l in lods {
+            let (m, k) = variant(SkinVariant { mode, wide, morph: morph.contains(&l) });
+            let p = self.pipelines[m][k].as_ref().expect("the renderer built the skin variants its characters use");
             let off = [(l as u64 * LOD_PARAMS_STRIDE) as u32];
             dispatch_indirect(ctx, cmd, p, &self.layout, set, &off, &cull.indirect, skin_args(l));
         }

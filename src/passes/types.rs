@@ -93,6 +93,38 @@ pub struct InstanceGpu {
     /// Per texture region (skin, shirt, trousers, hair): the colour ratio the draw pass
     /// multiplies the texel by, as half floats (r, g) and (b, 1) (crowd::variety).
     pub regions: [u32; 8],
+    /// This instance's active morph targets: `morph_count` entries from `morph_first` in the
+    /// frame's compact list of its character ([`MorphActiveGpu`]); 0: the base shape.
+    pub morph_first: u32,
+    pub morph_count: u32,
+    pub _morph_pad: [u32; 2],
+}
+
+/// `MorphActive` in shaders/skin.wgsl: one target with a non-zero weight (anim::morph's
+/// ActiveTarget), `target_index` numbered over the character's primitives
+/// (passes::morph::MorphTables::prim_base).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct MorphActiveGpu {
+    /// The target (`target` is reserved in WGSL).
+    pub target_index: u32,
+    pub weight: f32,
+}
+
+/// `MorphDelta` in shaders/skin.wgsl: one entry of a sparse target (a vertex it moves):
+/// position, normal and tangent deltas, scalar fields (36 bytes, 4-byte aligned).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct MorphDeltaGpu {
+    pub px: f32,
+    pub py: f32,
+    pub pz: f32,
+    pub nx: f32,
+    pub ny: f32,
+    pub nz: f32,
+    pub tx: f32,
+    pub ty: f32,
+    pub tz: f32,
 }
 
 /// A non-negative f32 as IEEE half-float bits (round to nearest; tiny values flush to 0,
@@ -161,6 +193,9 @@ impl InstanceGpu {
             layer_count: n as u32,
             props: ALL_PROPS,
             regions: NEUTRAL_REGIONS,
+            morph_first: 0,
+            morph_count: 0,
+            _morph_pad: [0; 2],
         }
     }
 
@@ -185,9 +220,11 @@ pub struct VisibleGpu {
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct LodParamsGpu {
     pub lod: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// Morph targets of the character, over all its primitives (0: none).
+    pub morph_targets: u32,
+    /// Where the sorted vertex lists start in the morph index (after 4 LODs x targets records).
+    pub morph_vertex_base: u32,
+    pub _pad: u32,
 }
 
 /// Cull flag bits of `Frame::cull_flags`.

@@ -190,3 +190,34 @@ pub fn eight_influence_glb() -> Vec<u8> {
     });
     glb_join(&doc, &bin)
 }
+
+/// The 8-influence chain ([`eight_influence_glb`]) with one morph target added by hand: a
+/// sparse POSITION accessor moving every fourth vertex by (0.05, 0, 0.02) in bind space, and
+/// the mesh's default weight 0.8 (the clip animates joints only, so the default applies).
+/// Returns the file, the moved vertices and the delta.
+pub fn skinned_morph_glb() -> (Vec<u8>, Vec<u16>, glam::Vec3) {
+    use serde_json::Value;
+    let (mut j, mut bin) = glb_split(&eight_influence_glb());
+    let n = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]
+        ["count"]
+        .as_u64()
+        .unwrap() as usize;
+    let moved: Vec<u16> = (0..n as u16).step_by(4).collect();
+    let delta = glam::Vec3::new(0.05, 0.0, 0.02);
+    let mut view = |bytes: Vec<u8>, j: &mut Value| -> usize {
+        bin.resize(bin.len().div_ceil(4) * 4, 0);
+        let views = j["bufferViews"].as_array_mut().unwrap();
+        views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+        bin.extend_from_slice(&bytes);
+        views.len() - 1
+    };
+    let iv = view(moved.iter().flat_map(|i| i.to_le_bytes()).collect(), &mut j);
+    let vv = view(moved.iter().flat_map(|_| delta.to_array()).flat_map(|x| x.to_le_bytes()).collect(), &mut j);
+    let acc = j["accessors"].as_array().unwrap().len();
+    j["accessors"].as_array_mut().unwrap().push(serde_json::json!({"componentType": 5126, "count": n, "type": "VEC3",
+        "sparse": {"count": moved.len(), "indices": {"bufferView": iv, "componentType": 5123}, "values": {"bufferView": vv}}}));
+    j["meshes"][0]["primitives"][0]["targets"] = serde_json::json!([{"POSITION": acc}]);
+    j["meshes"][0]["weights"] = serde_json::json!([0.8]);
+    j["buffers"][0]["byteLength"] = bin.len().div_ceil(4).saturating_mul(4).into();
+    (glb_join(&j, &bin), moved, delta)
+}
