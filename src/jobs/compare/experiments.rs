@@ -48,6 +48,30 @@ pub(super) fn shoot(
     Ok((r.image(), t))
 }
 
+/// [`shoot`] with morph targets: instance i morphed by `weights[i]` (one list per primitive)
+/// on the GPU (the skin pass's morph stage).
+pub(super) fn shoot_morphs(
+    ctx: &Arc<Context>,
+    model: &Model,
+    (w, h): (u32, u32),
+    frame: &FrameGpu,
+    inst: &[InstanceGpu],
+    weights: &[Vec<Vec<f32>>],
+) -> Result<(RgbaImage, FrameTimes)> {
+    let numbering = crate::passes::morph::TargetNumbering::new(model);
+    let mut list = Vec::new();
+    let mut inst = inst.to_vec();
+    for (i, w) in inst.iter_mut().zip(weights) {
+        (i.morph_first, i.morph_count) = numbering.push_active(w, &mut list);
+    }
+    let mut r = Renderer::new(ctx, model, inst.len() as u32, w, h)?;
+    let lists = crate::frame::FrameLists { ik: None, morphs: Some(&[&list]) };
+    r.submit_with(frame, &[&inst], lists, true)?;
+    r.submit_with(frame, &[&inst], lists, true)?;
+    let t = r.wait_all()?.pop().unwrap_or_default();
+    Ok((r.image(), t))
+}
+
 fn draw_ms(t: &FrameTimes) -> f64 {
     t.pass_ms.get(4).copied().unwrap_or(0.0)
 }

@@ -1,44 +1,21 @@
 //! `horde compare face` (issue 12, section 4): every muscle unit of the built-in face at
 //! weight 1, close up, then the expressions of `data/face.toml`.
 //!
-//! Until the GPU morph stage lands, each cell is drawn from a model whose base mesh is the
-//! morphed mesh (base + Σ w·delta on the CPU, normals likewise and renormalised), through the
-//! ordinary renderer; the skin pass then poses it like any other mesh (idle at 0 s).
+//! Each cell is one instance posed at idle (0 s) whose morph weights the skin pass's morph
+//! stage applies on the GPU (`compare morph` checks that stage against the oracle).
 
-use super::experiments::{cell, shoot};
+use super::experiments::{cell, shoot_morphs};
 use super::grid::Cell;
 use super::{Experiment, Variant};
 use crate::asset::builtin::face::UNITS;
 use crate::asset::expressions::FaceTable;
-use crate::asset::{Model, Primitive};
+use crate::asset::Model;
 use crate::error::{usage, Result};
 use crate::gpu::Context;
 use crate::jobs::render::{frame_constants, View};
 use crate::passes::types::InstanceGpu;
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
-
-/// Base + Σ weights[k] · target k (positions and normals, normals renormalised).
-pub fn morphed(p: &Primitive, weights: &[f32]) -> Primitive {
-    let mut q = p.clone();
-    for (t, &w) in p.morphs.iter().zip(weights) {
-        if w == 0.0 {
-            continue;
-        }
-        for (k, &v) in t.vertices.iter().enumerate() {
-            q.positions[v as usize] += t.positions[k] * w;
-            if let Some(n) = t.normals.get(k) {
-                q.normals[v as usize] += *n * w;
-            }
-        }
-    }
-    for t in p.morphs.iter().zip(weights).filter(|(_, &w)| w != 0.0).map(|(t, _)| t) {
-        for &v in &t.vertices {
-            q.normals[v as usize] = q.normals[v as usize].normalize_or(p.normals[v as usize]);
-        }
-    }
-    q
-}
 
 /// A view of the face from slightly to its left and above, the head's pose applied.
 fn face_view(model: &Model, clip: u32, t: f32, aspect: f32) -> View {
@@ -52,7 +29,7 @@ fn face_view(model: &Model, clip: u32, t: f32, aspect: f32) -> View {
     View { eye: centre + dir * dist, target: centre, fov_y, near: dist * 0.3, far: dist * 3.0 }
 }
 
-fn shoot_weights(
+pub(super) fn shoot_weights(
     ctx: &Arc<Context>,
     base: &Model,
     (w, h): (u32, u32),
@@ -60,13 +37,13 @@ fn shoot_weights(
     label: &str,
     figures: String,
 ) -> Result<Variant> {
-    let mut m = base.clone();
-    m.primitives[0] = morphed(&base.primitives[0], weights);
-    let clip = m.find_clip("idle").ok_or_else(|| usage("builtin:humanoid: no clip 'idle'"))? as u32;
+    let clip = base.find_clip("idle").ok_or_else(|| usage("builtin:humanoid: no clip 'idle'"))? as u32;
     let aspect = w as f32 / h as f32;
-    let f = frame_constants(&face_view(&m, clip, 0.0, aspect), aspect);
+    let f = frame_constants(&face_view(base, clip, 0.0, aspect), aspect);
     let inst = [InstanceGpu::new(Mat4::IDENTITY, clip, 0.0, [1.0; 4])];
-    let (image, _) = shoot(ctx, &m, (w, h), &f, &inst, None)?;
+    let mut all: Vec<Vec<f32>> = base.primitives.iter().map(|_| Vec::new()).collect();
+    all[0] = weights.to_vec();
+    let (image, _) = shoot_morphs(ctx, base, (w, h), &f, &inst, &[all])?;
     eprintln!("  {label}: {figures}");
     Ok(Variant { label: label.into(), image, triangles: None, draw_ms: None, frame_ms: None, figures })
 }
@@ -99,9 +76,8 @@ pub fn face(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let rows: Vec<Vec<Cell>> = cells.chunks(6).map(|c| c.to_vec()).collect();
     let caption = format!(
         "The built-in humanoid's face close up (idle at 0 s): the rest shape, each of its {} muscle units at \
-         weight 1, then the expressions of data/face.toml as weighted sums of units. Each cell is the \
-         morphed mesh (base + weight × delta, on the CPU) drawn as the base mesh, since the GPU does not \
-         yet apply morph targets. Look for: lids that close onto the lower lid without passing through \
+         weight 1, then the expressions of data/face.toml as weighted sums of units, morphed on the GPU \
+         (the skin pass's morph stage, before skinning). Look for: lids that close onto the lower lid without passing through \
          the eye, a mouth that opens without tearing at the corners, lips closed at rest, left and right \
          units that mirror each other, no spikes or holes at the mask's border.",
         UNITS.len()
