@@ -336,3 +336,21 @@ fn face_draws_every_unit_and_expression_and_each_changes_the_face() {
         assert_eq!(on_background(&x, 0, i).0, 0.0, "{}: background changed", v.label);
     }
 }
+
+#[test]
+fn morph_gpu_equals_the_oracle_drawn_and_the_morph_is_visible() {
+    // Variants: base, GPU, oracle for the cube, then for the face. The GPU's and the oracle's
+    // images may differ by float rounding at a few edge pixels (the same triangles rasterised
+    // from positions 1e-6 apart): under 0.05 of 255 on average. The morph itself moves them
+    // by whole units (measured 23 for the cube, 4.3 for the face at 192 px).
+    let x = run(horde::jobs::compare::morph::morph);
+    assert_eq!(x.variants.len(), 6);
+    for (what, at) in [("cube", 0), ("face", 3)] {
+        let gpu_oracle = on_character(&x, at + 1, at + 2);
+        let morph = on_character(&x, at, at + 1);
+        eprintln!("morph {what}: |GPU - oracle| {gpu_oracle:.4}, |base - GPU| {morph:.2}");
+        assert!(gpu_oracle < 0.05, "{what}: the GPU's morph differs from the oracle's by {gpu_oracle}");
+        assert!(morph > 1.0, "{what}: the morph changes the image by only {morph}");
+        assert!(changed_pixels(&x, at, at + 1, 24) > 50);
+    }
+}

@@ -21,7 +21,7 @@ const WHITE: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
 /// Difference images amplify |a - b| this much.
 pub const DIFF_GAIN: f32 = 4.0;
 
-fn load(source: &str) -> Result<Model> {
+pub(super) fn load(source: &str) -> Result<Model> {
     eprintln!("  loading {source}");
     Ok(crate::runtime::load_asset(source)?)
 }
@@ -111,7 +111,7 @@ pub(super) fn cell(v: &Variant) -> Cell {
 
 /// The labelled difference cell of two variants, and its two mean differences (character
 /// pixels, shared background pixels).
-fn diff_cell(a: &Variant, b: &Variant) -> (Cell, f64, f64) {
+pub(super) fn diff_cell(a: &Variant, b: &Variant) -> (Cell, f64, f64) {
     let d = grid::diff_image(&a.image, &b.image, DIFF_GAIN);
     let ch = grid::mean_abs_diff(&a.image, &b.image, &grid::character_mask(&a.image, &b.image));
     let bg = grid::mean_abs_diff(&a.image, &b.image, &grid::shared_background_mask(&a.image, &b.image));

@@ -18,7 +18,7 @@ use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
 /// A view of the face from slightly to its left and above, the head's pose applied.
-fn face_view(model: &Model, clip: u32, t: f32, aspect: f32) -> View {
+pub(super) fn face_view(model: &Model, clip: u32, t: f32, aspect: f32) -> View {
     let pose = crate::jobs::cpu_pose(model, Some(clip as usize), t, Mat4::IDENTITY);
     let head = model.skeleton.find("head").map_or(Mat4::IDENTITY, |h| pose.palette[h as usize]);
     let centre = head.transform_point3(Vec3::new(0.0, 1.632, 0.10));

@@ -12,6 +12,7 @@ pub mod grid;
 pub mod html;
 pub mod interp;
 pub mod layers;
+pub mod morph;
 pub mod retarget;
 pub mod skinning;
 pub mod sticks;
@@ -113,6 +114,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "face",
         summary: "the built-in face close up: every muscle unit at weight 1, then the expressions of data/face.toml",
         run: face::face,
+    },
+    ExperimentDef {
+        name: "morph",
+        summary: "the GPU morph stage vs the oracle on AnimatedMorphCube and the built-in face, with the difference",
+        run: morph::morph,
     },
 ];
 

@@ -30,7 +30,7 @@ pub const VARIANTS: [&str; 3] = ["naive", "adjusted", "adjusted+cleanup"];
 
 /// A shared asset beside the repository (`../shared/assets/REL`); loading a missing one is an
 /// error naming this path.
-fn shared(rel: &str) -> String {
+pub(super) fn shared(rel: &str) -> String {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel).display().to_string()
 }
 
