@@ -32,6 +32,79 @@ impl Clip {
         self.weights.get(k).map(|row| row[c])
     }
 
+    /// The weights at time `t` (seconds, clamped to the clip), linear between keys, one per
+    /// name, into `out`.
+    pub fn sample(&self, t: f64, out: &mut Vec<f32>) {
+        out.clear();
+        out.resize(self.names.len(), 0.0);
+        let Some(last) = self.times.len().checked_sub(1) else { return };
+        let k = self.times.partition_point(|&x| x <= t);
+        let (a, b) = match k {
+            0 => (0, 0),
+            k if k > last => (last, last),
+            k => (k - 1, k),
+        };
+        let span = self.times[b] - self.times[a];
+        let f = if span > 0.0 { ((t - self.times[a]) / span).clamp(0.0, 1.0) as f32 } else { 0.0 };
+        for (o, (x, y)) in out.iter_mut().zip(self.weights[a].iter().zip(&self.weights[b])) {
+            *o = x + (y - x) * f;
+        }
+    }
+
+    /// A clip from its JSON form ([`Clip::to_json`]); `file` names it in errors. The viseme
+    /// keys are not read back (they are for people and `compare`).
+    pub fn from_json(bytes: &[u8], file: &str) -> Result<Clip> {
+        let v: serde_json::Value =
+            serde_json::from_slice(bytes).map_err(|e| LipsyncError(format!("{file}: not JSON ({e})")))?;
+        if v["format"] != FORMAT {
+            return err(format!("{file}: \"format\" is {}, expected \"{FORMAT}\"", v["format"]));
+        }
+        let num = |key: &str| -> Result<f64> {
+            v[key]
+                .as_f64()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| LipsyncError(format!("{file}: \"{key}\" must be a finite number")))
+        };
+        let (duration, fps) = (num("duration")?, num("fps")?);
+        let names: Vec<String> = v["names"]
+            .as_array()
+            .and_then(|a| a.iter().map(|n| n.as_str().map(String::from)).collect())
+            .ok_or_else(|| LipsyncError(format!("{file}: \"names\" must be a list of strings")))?;
+        let times: Vec<f64> = v["times"]
+            .as_array()
+            .and_then(|a| a.iter().map(|t| t.as_f64().filter(|x| x.is_finite())).collect())
+            .ok_or_else(|| LipsyncError(format!("{file}: \"times\" must be a list of finite numbers")))?;
+        if times.windows(2).any(|w| w[1] < w[0]) {
+            return err(format!("{file}: \"times\" must ascend"));
+        }
+        let rows =
+            v["weights"].as_array().ok_or_else(|| LipsyncError(format!("{file}: \"weights\" must be a list")))?;
+        if rows.len() != times.len() {
+            return err(format!("{file}: {} rows of \"weights\" for {} \"times\"", rows.len(), times.len()));
+        }
+        let mut weights = Vec::with_capacity(rows.len());
+        for (k, row) in rows.iter().enumerate() {
+            let r: Option<Vec<f32>> = row
+                .as_array()
+                .and_then(|a| a.iter().map(|w| w.as_f64().filter(|x| x.is_finite()).map(|x| x as f32)).collect());
+            match r {
+                Some(r) if r.len() == names.len() => weights.push(r),
+                _ => return err(format!("{file}: weights row {k} must hold {} finite numbers", names.len())),
+            }
+        }
+        if !(duration >= 0.0 && fps > 0.0) {
+            return err(format!("{file}: \"duration\" must be >= 0 and \"fps\" > 0"));
+        }
+        let source = v["source"].as_str().unwrap_or(file).to_string();
+        Ok(Clip { names, times, weights, duration, fps, visemes: Vec::new(), source })
+    }
+
+    /// [`Clip::from_json`] of a file.
+    pub fn load(path: &std::path::Path) -> Result<Clip> {
+        let bytes = std::fs::read(path).map_err(|e| LipsyncError(format!("{}: {e}", path.display())))?;
+        Clip::from_json(&bytes, &path.display().to_string())
+    }
+
     /// The clip as JSON (schema in the README, "Lip-sync clip JSON").
     pub fn to_json(&self) -> Vec<u8> {
         let visemes: Vec<serde_json::Value> = self

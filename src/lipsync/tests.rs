@@ -306,3 +306,43 @@ fn shipped_tables_cover_every_viseme_and_unit_names_are_the_contract() {
     let e = Coarticulation::parse(&typo, "u.toml").unwrap_err().0;
     assert!(e.contains("'jaw_dropp' is not a face unit"), "{e}");
 }
+
+#[test]
+fn clip_json_round_trips_and_samples_linearly() {
+    let keys = keys_of(MOON_PIE);
+    let clip = Coarticulation::builtin().clip(&keys, 1.7, 30.0);
+    let back = Clip::from_json(&clip.to_json(), "x.json").unwrap();
+    assert_eq!((&back.names, &back.weights), (&clip.names, &clip.weights));
+    // serde_json parses floats to within an ulp (its exact mode is a feature horde does not take).
+    assert!(back.times.iter().zip(&clip.times).all(|(a, b)| (a - b).abs() < 1e-12));
+    let mut w = Vec::new();
+    // At a key: that key's row; half-way between two keys: their mean; past the end: the last.
+    back.sample(back.times[5], &mut w);
+    assert_eq!(w, back.weights[5]);
+    back.sample(0.5 * (back.times[5] + back.times[6]), &mut w);
+    for (c, x) in w.iter().enumerate() {
+        let want = 0.5 * (back.weights[5][c] + back.weights[6][c]);
+        assert!((x - want).abs() < 1e-6, "channel {c}: {x} vs {want}");
+    }
+    back.sample(99.0, &mut w);
+    assert_eq!(&w, back.weights.last().unwrap());
+    for (text, needle) in [
+        ("{", "x.json: not JSON"),
+        (r#"{"format": "other"}"#, "expected \"horde-lipsync/1\""),
+        (
+            r#"{"format": "horde-lipsync/1", "duration": 1, "fps": 30, "names": ["a"], "times": [0, 1], "weights": [[0]]}"#,
+            "1 rows of \"weights\" for 2",
+        ),
+        (
+            r#"{"format": "horde-lipsync/1", "duration": 1, "fps": 30, "names": ["a"], "times": [1, 0], "weights": [[0], [0]]}"#,
+            "must ascend",
+        ),
+        (
+            r#"{"format": "horde-lipsync/1", "duration": 1, "fps": 30, "names": ["a"], "times": [0], "weights": [[0, 1]]}"#,
+            "row 0 must hold 1",
+        ),
+    ] {
+        let e = Clip::from_json(text.as_bytes(), "x.json").unwrap_err().to_string();
+        assert!(e.contains(needle) && !e.contains('\n'), "{text}: {e}");
+    }
+}
