@@ -13,6 +13,7 @@ pub mod scene;
 pub mod sim_lod;
 pub mod sliding;
 mod steering;
+pub mod talk;
 pub mod terrain;
 pub mod variety;
 

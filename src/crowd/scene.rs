@@ -359,6 +359,8 @@ pub struct CrowdDesc {
     pub props_max_lod: u32,
     /// `[crowd.variety]`: colour palettes per texture region and a height range.
     pub variety: Option<VarietyDesc>,
+    /// `[[crowd.talk]]`: agents near the camera speak lines (crowd::talk).
+    pub talk: Vec<TalkDesc>,
     /// Lines of keys whose values are checked against the character when it is loaded
     /// (`masks.NAME`, `actions#K.clip`, `actions#K.mask`), for `file:line` errors then.
     #[serde(skip)]
@@ -414,6 +416,46 @@ pub struct PropDesc {
     pub prop: String,
     pub socket: String,
     pub probability: f32,
+}
+
+/// `[[crowd.talk]]`: the agents of the crowd within `within` metres of the camera speak, one
+/// line after another with a pause between, and blink (crowd::talk). Lines are texts (timed
+/// by espeak-ng when the scene loads), phoneme timing or Papagayo files, or prepared clips
+/// (`horde lipsync --out X.json`); paths are relative to the scene file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TalkDesc {
+    /// Metres from the camera within which agents talk (and look at the camera).
+    pub within: f32,
+    /// Texts to speak (espeak-ng).
+    pub lines: Vec<String>,
+    /// Phoneme timing files (`START END PHONEME`) or Papagayo/Moho `.dat` files.
+    pub phonemes: Vec<String>,
+    /// Prepared lip-sync clips (`horde-lipsync/1` JSON).
+    pub clips: Vec<String>,
+    /// Seconds of silence between an agent's lines, `[min, max]`.
+    pub pause: [f32; 2],
+    /// Mean seconds between blinks (0: no blinks).
+    pub blink_every: f32,
+    /// espeak-ng voice for `lines`.
+    pub voice: String,
+    /// The heads of talking agents turn towards the camera (IK look-at).
+    pub look_at: bool,
+}
+
+impl Default for TalkDesc {
+    fn default() -> Self {
+        TalkDesc {
+            within: 12.0,
+            lines: Vec::new(),
+            phonemes: Vec::new(),
+            clips: Vec::new(),
+            pause: [0.6, 2.0],
+            blink_every: 4.0,
+            voice: "en".into(),
+            look_at: true,
+        }
+    }
 }
 
 /// `[[crowd.actions]]`: one action the crowd's agents can play (crowd::actions).
@@ -495,6 +537,7 @@ impl Default for CrowdDesc {
             props: Vec::new(),
             props_max_lod: 3,
             variety: None,
+            talk: Vec::new(),
             key_lines: Default::default(),
         }
     }
@@ -599,6 +642,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
         for k in 0..c.props.len() {
             keys.push(format!("props#{k}.prop"));
             keys.push(format!("props#{k}.socket"));
+        }
+        for k in 0..c.talk.len() {
+            keys.push(format!("talk#{k}.lines"));
+            keys.push(format!("talk#{k}.phonemes"));
+            keys.push(format!("talk#{k}.clips"));
         }
         for k in keys {
             let line = locate(text, &t, &k).0;

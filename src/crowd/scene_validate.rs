@@ -184,7 +184,40 @@ fn validate_crowd(c: &mut CrowdDesc, t: Table, base: &Path, half: f32) -> Result
     validate_clips(c, &t)?;
     validate_actions(c, &t)?;
     validate_variety(c, &t)?;
+    validate_talk(c, &t, base)?;
     validate_props(c, &t, base)
+}
+
+fn validate_talk(c: &mut CrowdDesc, t: &Table, base: &Path) -> Result<(), Invalid> {
+    for (k, d) in c.talk.iter_mut().enumerate() {
+        let key = |f: &str| format!("talk#{k}.{f}");
+        if !(d.within.is_finite() && d.within > 0.0) {
+            return Err(bad(t.clone(), &key("within"), "must be a distance in metres > 0"));
+        }
+        if d.lines.is_empty() && d.phonemes.is_empty() && d.clips.is_empty() {
+            return Err(bad(t.clone(), &key("lines"), "give lines (texts), phonemes (timing files) or clips"));
+        }
+        if let Some(l) = d.lines.iter().find(|l| l.trim().is_empty()) {
+            return Err(bad(t.clone(), &key("lines"), format!("{l:?} is an empty line")));
+        }
+        for (field, list) in [("phonemes", &mut d.phonemes), ("clips", &mut d.clips)] {
+            for f in list.iter_mut() {
+                let p = base.join(&*f);
+                if !p.is_file() {
+                    return Err(bad(t.clone(), &key(field), format!("no such file: {}", p.display())));
+                }
+                *f = p.display().to_string();
+            }
+        }
+        let p = d.pause;
+        if !(finite_all(&p) && p[0] >= 0.0 && p[0] <= p[1]) {
+            return Err(bad(t.clone(), &key("pause"), "must be [min, max] seconds with 0 <= min <= max"));
+        }
+        if !(d.blink_every.is_finite() && d.blink_every >= 0.0) {
+            return Err(bad(t.clone(), &key("blink_every"), "must be seconds >= 0 (0: no blinks)"));
+        }
+    }
+    Ok(())
 }
 
 fn validate_variety(c: &CrowdDesc, t: &Table) -> Result<(), Invalid> {

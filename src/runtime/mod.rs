@@ -26,8 +26,10 @@ pub fn tint(i: u32) -> [f32; 4] {
     let c = |s: u32| 0.88 + 0.24 * ((h >> s) & 0xff) as f32 / 255.0;
     [c(0), c(8), c(16), 1.0]
 }
+use crate::crowd::talk::Talk;
 use crate::frame::{CharacterSpec, Explicit};
-use crate::passes::types::{FrameGpu, IkInstanceGpu, InstanceGpu};
+use crate::passes::morph::TargetNumbering;
+use crate::passes::types::{FrameGpu, IkInstanceGpu, InstanceGpu, MorphActiveGpu};
 use bytemuck::Zeroable;
 use cpu_path::CpuInstance;
 use glam::{Mat4, Vec3};
@@ -96,6 +98,13 @@ pub struct SceneRun {
     /// Per crowd: why its character has no IK rig; said once, at the first frame with IK on.
     ik_missing: Vec<Option<String>>,
     pub ik_settings: Option<IkSettings>,
+    /// Per crowd: its talking agents (`[[crowd.talk]]`), the numbering of its character's
+    /// morph targets, and this frame's compact list of active targets.
+    talk: Vec<Option<Talk>>,
+    numbering: Vec<TargetNumbering>,
+    pub morphs: Vec<Vec<MorphActiveGpu>>,
+    /// Scene seconds simulated so far (the talk schedule's clock).
+    time: f64,
 }
 
 /// What one frame's IK cost: wall milliseconds (rayon workers) and instances solved.
@@ -114,6 +123,8 @@ impl SceneRun {
         let mut crowds = Vec::new();
         let mut vertex_anims = Vec::new();
         let mut rig_maps = Vec::new();
+        let mut talk = Vec::new();
+        let label = scene_label(scene.source.as_deref());
         for i in 0..scene.crowds.len() {
             let mut model = crate::runtime::load_asset(&scene.crowds[i].character)?;
             let map = resolve::crowd_rig(&model, &scene.crowds[i])?;
@@ -149,8 +160,14 @@ impl SceneRun {
                 Some(_) => Some(crate::bake::vertex_anim::cached(&model, &vertex_anim_options(desc))?),
                 None => None,
             });
+            talk.push(match desc.talk.is_empty() {
+                true => None,
+                false => Some(Talk::new(&model, &desc.talk, &format!("{label}: crowd[{i}]")).map_err(usage)?),
+            });
             models.push(model);
         }
+        let numbering = models.iter().map(TargetNumbering::new).collect();
+        let morphs = models.iter().map(|_| Vec::new()).collect();
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
         let found: Vec<std::result::Result<IkRig, String>> =
             models.iter().zip(&rig_maps).map(|(m, r)| IkRig::from_map_why(m, r)).collect();
@@ -172,6 +189,10 @@ impl SceneRun {
             ik_rigs,
             ik_missing,
             ik_settings: None,
+            talk,
+            numbering,
+            morphs,
+            time: 0.0,
         };
         run.camera = run.place_camera();
         run.view_size = (run.scene.resolution[0], run.scene.resolution[1]);
@@ -190,7 +211,39 @@ impl SceneRun {
         for c in &mut self.crowds {
             c.update_in_view(dt, &self.terrain, Some(&view));
         }
+        self.time += dt as f64;
         self.write_instances();
+    }
+
+    /// Agents talking this frame, over all crowds.
+    pub fn talking(&self) -> usize {
+        self.instances.iter().flatten().filter(|i| i.morph_count > 0).count()
+    }
+
+    /// This frame's morph weights of the talking agents into the compact lists, and their
+    /// instances pointed at them (the others keep morph_count 0).
+    fn write_morphs(&mut self) {
+        let eye = self.camera.0;
+        let mut w = Vec::new();
+        for (ci, talk) in self.talk.iter_mut().enumerate() {
+            let list = &mut self.morphs[ci];
+            list.clear();
+            let Some(talk) = talk else { continue };
+            let reach = talk.reach();
+            for (i, inst) in self.instances[ci].iter_mut().enumerate() {
+                let pos = Vec3::new(inst.world[3][0], inst.world[3][1], inst.world[3][2]);
+                if pos.distance(eye) > reach {
+                    continue;
+                }
+                if talk.weights(i as u32, pos, eye, self.time, &mut w) {
+                    (inst.morph_first, inst.morph_count) = self.numbering[ci].push_active(&w, list);
+                }
+            }
+        }
+    }
+
+    pub fn morph_slices(&self) -> Vec<&[MorphActiveGpu]> {
+        self.morphs.iter().map(|v| v.as_slice()).collect()
     }
 
     /// The image size frames are rendered at (default: the scene's `resolution`): what the
@@ -218,6 +271,7 @@ impl SceneRun {
                 out.extend((0..c.len()).map(one));
             }
         }
+        self.write_morphs();
     }
 
     /// The same inputs for the CPU path, crowd `ci`.
@@ -234,9 +288,18 @@ impl SceneRun {
 
     /// Solve the IK corrections of this frame's poses (on rayon's workers) for every crowd
     /// whose character has a rig; instances out of range get none. Heads look at the camera.
+    /// Without IK settings, crowds whose `[[crowd.talk]]` asks for it still turn their
+    /// talkers' heads to the camera (look-at only, within the talk distance).
     pub fn solve_ik(&mut self) -> IkFrame {
-        let Some(settings) = &self.ik_settings else { return IkFrame::default() };
-        let mut settings = *settings;
+        let talk_look =
+            |t: &Option<Talk>| t.as_ref().and_then(|t| t.groups.iter().any(|g| g.look_at).then(|| t.reach()));
+        let look_only: Vec<Option<f32>> = self.talk.iter().map(talk_look).collect();
+        let settings = match &self.ik_settings {
+            Some(s) => *s,
+            None if look_only.iter().any(|r| r.is_some()) => IkSettings { foot_ik: false, ..Default::default() },
+            None => return IkFrame::default(),
+        };
+        let mut settings = settings;
         settings.look_at = Some(self.camera.0);
         let t0 = std::time::Instant::now();
         let mut solved = 0;
@@ -248,8 +311,17 @@ impl SceneRun {
         for (ci, crowd) in self.crowds.iter().enumerate() {
             // A crowd that plays baked vertex animation at every LOD has no skeleton to correct.
             let all_explicit = self.scene.crowds[ci].explicit_from() == Some(0);
+            let mut settings = settings;
+            let skip = match (self.ik_settings.is_some(), look_only[ci]) {
+                (true, _) => false,
+                (false, Some(reach)) => {
+                    settings.range_m = reach;
+                    false
+                }
+                (false, None) => true,
+            };
             match &self.ik_rigs[ci] {
-                Some(rig) if !all_explicit => {
+                Some(rig) if !all_explicit && !skip => {
                     let st = solve_crowd(
                         &self.models[ci],
                         rig,
@@ -352,9 +424,21 @@ impl SceneRun {
         self.update(self.scene.time_step);
         self.solve_ik();
         let consts = self.frame_constants(width, height);
+        self.submit(r, &consts)
+    }
+
+    /// Submit this frame's instances to `r` with their IK and morph lists (see
+    /// `Renderer::submit_with`), without waiting.
+    pub fn submit(
+        &self,
+        r: &mut crate::frame::Renderer,
+        consts: &FrameGpu,
+    ) -> Result<Option<crate::frame::FrameTimes>> {
         let ik_lists = self.ik_slices();
-        let ik = self.ik_settings.is_some().then_some(ik_lists.as_slice());
-        Ok(r.submit_with_ik(&consts, &self.instance_slices(), ik, true)?)
+        let any_ik = self.ik_settings.is_some() || self.ik.iter().any(|l| !l.is_empty());
+        let morph_lists = self.morph_slices();
+        let lists = crate::frame::FrameLists { ik: any_ik.then_some(ik_lists.as_slice()), morphs: Some(&morph_lists) };
+        Ok(r.submit_with(consts, &self.instance_slices(), lists, true)?)
     }
 
     /// What the renderer needs per crowd: model, instances, skinning, vertex animation.

@@ -290,9 +290,7 @@ fn measure(
             let consts = run.frame_constants(w, h);
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
-            let ik_lists = run.ik_slices();
-            let ik = run.ik_settings.is_some().then_some(ik_lists.as_slice());
-            if let Some(t) = r.submit_with_ik(&consts, &run.instance_slices(), ik, true)? {
+            if let Some(t) = run.submit(r, &consts)? {
                 if f >= warmup + 2 {
                     gpu_times.push(t);
                 }
