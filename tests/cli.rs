@@ -311,6 +311,8 @@ fn msft_lod_levels_in_the_file_are_used() {
     json["accessors"].as_array_mut().unwrap().push(acc);
     let mut prim = prim0.clone();
     prim["indices"] = serde_json::json!(new_acc);
+    // The face's Detail (extras.hordeDetail) starts past this half list: not this LOD's.
+    prim.as_object_mut().unwrap().remove("extras");
     let new_mesh = json["meshes"].as_array().unwrap().len();
     json["meshes"].as_array_mut().unwrap().push(serde_json::json!({"name": "lod1", "primitives": [prim]}));
     let new_node = json["nodes"].as_array().unwrap().len();

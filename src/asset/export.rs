@@ -6,11 +6,12 @@
 //! their palette entry. Every accessor has its own tightly packed bufferView (no byteStride),
 //! textures are embedded as PNG. The material's metallic factor is written as 0 (the runtime
 //! model has no metallic / roughness; glTF's default metallic of 1 would look like chrome).
+//! Morph targets, morph-weight channels and [`super::Detail`] are written by `export_morph`.
 
 use super::{ChannelPath, Interpolation, Model, PaletteEntry, Primitive};
 use glam::{Vec3, Vec4};
 use serde_json::{json, Map, Value};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::Path;
 
@@ -19,6 +20,11 @@ const U16: u32 = 5123;
 const U32: u32 = 5125;
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+
+#[path = "export_morph.rs"]
+mod morph;
+pub use morph::mesh_node;
+pub(crate) use morph::DETAIL_EXTRAS;
 
 /// Write `model` to `path` as GLB. Goes through a temporary file in the same directory and a
 /// rename, so a failure never leaves a partial file at `path`.
@@ -128,9 +134,9 @@ impl Bin {
 /// The whole JSON document; fills `bin` as it goes.
 fn document(model: &Model, bin: &mut Bin) -> Value {
     let mut nodes = skeleton_nodes(model);
-    let meshes = meshes(model, bin, &mut nodes);
+    let (meshes, morph_nodes) = meshes(model, bin, &mut nodes);
     let skins = skins(model, bin);
-    let animations: Vec<Value> = model.clips.iter().map(|c| animation(c, bin)).collect();
+    let animations: Vec<Value> = model.clips.iter().map(|c| animation(model, c, &morph_nodes, bin)).collect();
     let (images, textures) = images(model, bin);
     let materials: Vec<Value> = model.materials.iter().map(material).collect();
     let roots: Vec<usize> = (0..nodes.len()).filter(|&i| !is_child(&nodes, i)).collect();
@@ -212,43 +218,93 @@ fn binding(model: &Model, p: &Primitive) -> Binding {
     }
 }
 
-/// One mesh per binding. Skinned meshes get a new root node with `mesh` and `skin`; rigid
-/// meshes are set on their node (appending a root node if the model has no nodes).
-fn meshes(model: &Model, bin: &mut Bin, nodes: &mut Vec<Value>) -> Vec<Value> {
-    let mut groups: BTreeMap<Binding, Vec<&Primitive>> = BTreeMap::new();
+/// What primitives share a glTF mesh: the binding, and for skinned primitives with morph
+/// targets the node they came from and their target count (every primitive of a glTF mesh has
+/// the same targets, and a `weights` channel animates one node's). Rigid primitives go on
+/// their palette node, which holds one mesh, so they are never split.
+type Group = (Binding, Option<(usize, usize)>);
+
+fn group(model: &Model, p: &Primitive) -> Group {
+    let b = binding(model, p);
+    let morphs = (matches!(b, Binding::Skin(_)) && !p.morphs.is_empty()).then(|| (p.source_node, p.morphs.len()));
+    (b, morphs)
+}
+
+/// Morphed primitives' source node -> the glTF nodes their meshes are on, with the mesh's
+/// target count (what a morph-weights channel on that source node targets).
+type MorphNodes = HashMap<usize, Vec<(usize, usize)>>;
+
+/// One mesh per [`Group`]. Skinned meshes go on a new root node with `mesh` and `skin`, or,
+/// for morphed ones, on the skeleton node they came from when there is one and it is no
+/// joint ([`mesh_node`] adds it to the built-in); rigid meshes are set on their node
+/// (appending a root node if the model has no nodes).
+fn meshes(model: &Model, bin: &mut Bin, nodes: &mut Vec<Value>) -> (Vec<Value>, MorphNodes) {
+    let mut groups: BTreeMap<Group, Vec<&Primitive>> = BTreeMap::new();
     for p in &model.primitives {
-        groups.entry(binding(model, p)).or_default().push(p);
+        groups.entry(group(model, p)).or_default().push(p);
     }
+    let joints = model.skeleton.joint_mask();
     let mut meshes = Vec::new();
-    for (b, prims) in groups {
+    let mut morph_nodes = MorphNodes::new();
+    for ((b, morph_key), prims) in groups {
         let skin = match b {
             Binding::Skin(s) => Some(&model.skeleton.skins[s as usize]),
             Binding::Rigid(_) => None,
         };
-        let body: Vec<Value> = prims.iter().map(|p| primitive(model, p, skin.is_some(), bin)).collect();
+        let targets = prims.iter().map(|p| p.morphs.len()).max().unwrap_or(0);
+        let body: Vec<Value> = prims.iter().map(|p| primitive(model, p, skin.is_some(), targets, bin)).collect();
         let m = meshes.len();
-        match b {
+        let node = match b {
             Binding::Skin(s) => {
                 let name = format!("{}_mesh", skin.map_or("skin", |k| k.name.as_str()));
-                meshes.push(json!({"name": name, "primitives": body}));
-                nodes.push(json!({"name": name, "mesh": m, "skin": s}));
+                let mut mesh = json!({"name": name, "primitives": body});
+                morph::mesh_fields(&prims, targets, &mut mesh);
+                meshes.push(mesh);
+                let own = morph_key.and_then(|(src, _)| {
+                    let i = model.skeleton.nodes.iter().position(|n| n.source_node == src)?;
+                    (!joints[i] && nodes[i].get("mesh").is_none()).then_some(i)
+                });
+                match own {
+                    Some(i) => {
+                        nodes[i]["mesh"] = json!(m);
+                        nodes[i]["skin"] = json!(s);
+                        i
+                    }
+                    None => {
+                        nodes.push(json!({"name": name, "mesh": m, "skin": s}));
+                        nodes.len() - 1
+                    }
+                }
             }
             Binding::Rigid(n) => {
-                meshes.push(json!({"primitives": body}));
+                let mut mesh = json!({"primitives": body});
+                morph::mesh_fields(&prims, targets, &mut mesh);
+                meshes.push(mesh);
                 if nodes.is_empty() {
                     nodes.push(json!({"name": "mesh"}));
                 }
                 let last = nodes.len() - 1;
-                nodes[(n as usize).min(last)]["mesh"] = json!(m);
+                let at = (n as usize).min(last);
+                nodes[at]["mesh"] = json!(m);
+                at
+            }
+        };
+        if targets > 0 {
+            for p in &prims {
+                let v = morph_nodes.entry(p.source_node).or_default();
+                if !v.contains(&(node, targets)) {
+                    v.push((node, targets));
+                }
             }
         }
     }
-    meshes
+    (meshes, morph_nodes)
 }
 
-/// A primitive's attributes and indices. Skinned joints are converted from palette indices to
-/// the skin's joint indices.
-fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Value {
+/// A primitive's attributes and indices, its `targets` (padded to the mesh's `targets`) and
+/// its [`super::Detail`]. Skinned joints are converted from palette indices to the skin's
+/// joint indices.
+fn primitive(model: &Model, p: &Primitive, skinned: bool, targets: usize, bin: &mut Bin) -> Value {
     let n = p.positions.len();
     let mut attr = Map::new();
     let pos: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
@@ -287,6 +343,12 @@ fn primitive(model: &Model, p: &Primitive, skinned: bool, bin: &mut Bin) -> Valu
     if p.material < model.materials.len() {
         v["material"] = json!(p.material);
     }
+    if targets > 0 {
+        v["targets"] = json!(morph::targets(p, targets, bin));
+    }
+    if let Some(e) = morph::detail_extras(p) {
+        v["extras"] = e;
+    }
     v
 }
 
@@ -322,8 +384,11 @@ fn skins(model: &Model, bin: &mut Bin) -> Vec<Value> {
         .collect()
 }
 
-/// One animation: a sampler per channel (times with min/max, values as given).
-fn animation(clip: &super::Clip, bin: &mut Bin) -> Value {
+/// One animation: a sampler per channel (times with min/max, values as given), then the
+/// morph-weight channels, on the nodes [`meshes`] put the animated primitives on (a channel
+/// whose node has no morphed primitive with its target count is left out: `Model::validate`
+/// refuses such a model).
+fn animation(model: &Model, clip: &super::Clip, morph_nodes: &MorphNodes, bin: &mut Bin) -> Value {
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
     for (i, ch) in clip.channels.iter().enumerate() {
@@ -342,6 +407,12 @@ fn animation(clip: &super::Clip, bin: &mut Bin) -> Value {
         };
         samplers.push(json!({"input": input, "output": output, "interpolation": interp}));
         channels.push(json!({"sampler": i, "target": {"node": ch.node, "path": path}}));
+    }
+    for ch in &clip.morph_weights {
+        let src = model.skeleton.nodes.get(ch.node as usize).map(|n| n.source_node);
+        let on = src.and_then(|s| morph_nodes.get(&s)).map(Vec::as_slice).unwrap_or_default();
+        let nodes: Vec<usize> = on.iter().filter(|&&(_, t)| t == ch.targets as usize).map(|&(n, _)| n).collect();
+        morph::weights_channel(ch, &nodes, bin, &mut samplers, &mut channels);
     }
     let mut v = json!({"samplers": samplers, "channels": channels});
     if let Some(n) = &clip.name {

@@ -17,6 +17,8 @@ use std::path::Path;
 
 #[path = "gltf_accessor.rs"]
 mod accessor;
+#[path = "gltf_extras.rs"]
+mod extras;
 #[path = "gltf_morph.rs"]
 mod morph;
 
@@ -426,6 +428,7 @@ impl<'a> Ctx<'a> {
         }
         self.read_tangents(prim, &label, normals_from_file, has_uvs, &mut p)?;
         self.read_morphs(node, mesh, prim, &label, pos.count(), &mut p)?;
+        p.detail = self.read_detail(prim, &label, p.indices.len())?;
         note_ignored(prim, &mut p);
         Ok(p)
     }
