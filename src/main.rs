@@ -427,12 +427,14 @@ enum Cmd {
         out: PathBuf,
     },
     /// Lip sync: a spoken line to a clip of face muscle-unit weights (the built-in face's morph
-    /// targets, or another model's through --map), as JSON. Timing from text through espeak-ng
+    /// targets, or another model's through --map), as JSON, or as a .glb of the built-in
+    /// humanoid (or --model) whose animation `lipsync` is the clip's morph weights. Timing from text through espeak-ng
     /// (which also writes the matching audio with --wav-out), from a phoneme file (a timing file,
     /// or a Papagayo/Moho .dat switch file), or, the fallback, from a WAV alone: jaw_drop and
     /// lips_part then follow the loudness only. Phonemes become visemes, visemes unit weights,
     /// with coarticulation (data/lipsync/*.toml; README, "lipsync").
     /// horde lipsync --text "Hello world" --out hello.json --wav-out hello.wav
+    /// horde lipsync --phonemes line.txt --out line.glb
     #[command(verbatim_doc_comment)]
     Lipsync {
         /// Words to speak (needs the espeak-ng library: apt-get install espeak-ng libespeak-ng-dev).
@@ -446,8 +448,9 @@ enum Cmd {
         /// visemes); with --phonemes, the clip lasts as long as the audio.
         #[arg(long, value_name = "FILE.wav")]
         wav: Option<PathBuf>,
-        /// The clip (.json; .glb is not supported yet).
-        #[arg(long, value_name = "OUT.json")]
+        /// The clip: .json (README, "Lip-sync clip JSON"), or .glb: the model with one
+        /// animation, `lipsync`, of morph-target weights (LINEAR, the clip's keys).
+        #[arg(long, value_name = "OUT.json|OUT.glb")]
         out: PathBuf,
         /// With --text: write the synthesised audio (mono 16-bit PCM, 22,050 Hz).
         #[arg(long, value_name = "FILE.wav")]
@@ -468,6 +471,10 @@ enum Cmd {
         /// of the face units (README, "Unit map").
         #[arg(long, value_name = "MAP.toml")]
         map: Option<PathBuf>,
+        /// With --out OUT.glb: the model written, whose morph targets the clip's channels name
+        /// (a .glb/.gltf file, e.g. with --map; default builtin:humanoid).
+        #[arg(long, value_name = "MODEL")]
+        model: Option<String>,
     },
     /// Write a built-in character as a glTF 2.0 binary (.glb).
     ExportBuiltin {
@@ -631,7 +638,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             jobs::compare::run(&jobs::compare::CompareArgs { experiment, out, size, gpu })
         }
         Cmd::ExportBuiltin { out, name, influences } => jobs::export::run(&name, influences, &out),
-        Cmd::Lipsync { text, phonemes, wav, out, wav_out, fps, dat_fps, voice, rate, map } => {
+        Cmd::Lipsync { text, phonemes, wav, out, wav_out, fps, dat_fps, voice, rate, map, model } => {
             jobs::lipsync::run(&jobs::lipsync::LipsyncArgs {
                 text,
                 phonemes,
@@ -643,6 +650,7 @@ fn run(cli: Cli) -> horde::Result<()> {
                 voice,
                 rate,
                 map,
+                model,
             })
         }
         Cmd::BakeVertexAnim { asset, clips, fps, quantize, skinning, out } => {

@@ -199,6 +199,9 @@ fn bad_input_is_one_line_error() {
     w.resize(w.len() + 16000, 0);
     std::fs::write(&short, &w).unwrap();
     let s_ = short.to_str().unwrap().to_string();
+    let map = d.join("map.toml");
+    std::fs::write(&map, "[targets]\njaw_drop = \"jawOpen\"\n").unwrap();
+    let m_ = map.to_str().unwrap().to_string();
     let inputs = std::fs::read_dir(&d).unwrap().count();
     let cases: Vec<(Vec<&str>, Vec<String>)> = vec![
         (
@@ -212,7 +215,15 @@ fn bad_input_is_one_line_error() {
             vec!["bad.dat:1: expected the header 'MohoSwitch1'".into()],
         ),
         (vec!["--phonemes", "/nonexistent/p.txt", "--out", o_], vec!["/nonexistent/p.txt".into()]),
-        (vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", &glb], vec!["not yet supported".into()]),
+        (
+            vec!["--phonemes", "tests/data/lipsync/hello.dat", "--map", &m_, "--out", &glb],
+            vec!["builtin:humanoid: no mesh has morph targets named".into(), "missing: jawOpen".into()],
+        ),
+        (vec!["--phonemes", "tests/data/lipsync/hello.dat", "--model", "x.glb", "--out", o_], vec!["--model".into()]),
+        (
+            vec!["--phonemes", "tests/data/lipsync/hello.dat", "--model", "/nonexistent/m.glb", "--out", &glb],
+            vec!["/nonexistent/m.glb".into()],
+        ),
         (vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", o_, "--fps", "NaN"], vec!["--fps NaN".into()]),
         (
             vec!["--phonemes", "tests/data/lipsync/hello.dat", "--out", o_, "--wav-out", "x.wav"],
@@ -233,4 +244,83 @@ fn bad_input_is_one_line_error() {
         }
         assert_eq!(std::fs::read_dir(&d).unwrap().count(), inputs, "{all:?} left a file in {}", d.display());
     }
+}
+
+/// The lip-sync clip (JSON) and the morph-weights channel of the .glb, read back by horde's
+/// importer: `(times, values)` per key and target, for `targets` (the glb mesh's target
+/// names) and the JSON's channel names.
+fn json_keys(j: &serde_json::Value) -> (Vec<String>, Vec<f32>, Vec<Vec<f32>>) {
+    let names = j["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap().to_string()).collect();
+    let times = j["times"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap() as f32).collect();
+    let rows = j["weights"].as_array().unwrap();
+    let rows =
+        rows.iter().map(|r| r.as_array().unwrap().iter().map(|w| w.as_f64().unwrap() as f32).collect()).collect();
+    (names, times, rows)
+}
+
+/// `horde lipsync ... --out OUT.glb` read back: one animation `lipsync`, one LINEAR weights
+/// channel whose keys equal the JSON clip's (times as f32, as glTF stores them; weights
+/// exactly), on the node of the primitive whose targets the channel drives; targets the JSON
+/// does not name stay at their default (0).
+fn assert_glb_matches_json(glb: &Path, json: &Path) -> horde::asset::Model {
+    let m = horde::asset::gltf_import::import(glb).unwrap_or_else(|e| panic!("{e}"));
+    m.validate().unwrap();
+    let (names, times, rows) = json_keys(&read_json(json));
+    assert_eq!(m.clips.len(), 1);
+    let c = &m.clips[0];
+    assert_eq!(c.name.as_deref(), Some("lipsync"));
+    assert!(c.channels.is_empty());
+    assert_eq!(c.morph_weights.len(), 1);
+    let ch = &c.morph_weights[0];
+    assert_eq!(ch.interpolation, horde::asset::Interpolation::Linear);
+    assert_eq!(ch.times, times);
+    assert_eq!(c.duration, *times.last().unwrap());
+    let src = m.skeleton.nodes[ch.node as usize].source_node;
+    let p = m.primitives.iter().find(|p| p.source_node == src).expect("the channel's mesh");
+    assert_eq!(ch.targets as usize, p.morphs.len());
+    let t = p.morphs.len();
+    for (k, row) in rows.iter().enumerate() {
+        for (i, target) in p.morphs.iter().enumerate() {
+            let want = names.iter().position(|n| *n == target.name).map_or(0.0, |c| row[c]);
+            assert_eq!(ch.values[k * t + i], want, "key {k} target {}", target.name);
+        }
+    }
+    m
+}
+
+#[test]
+fn lipsync_to_glb_keys_equal_the_json() {
+    let d = scratch("glb");
+    let (json, glb) = (d.join("moon.json"), d.join("moon.glb"));
+    let src = "tests/data/lipsync/moon_pie.txt";
+    ok(&["lipsync", "--phonemes", src, "--out", json.to_str().unwrap()]);
+    let said = ok(&["lipsync", "--phonemes", src, "--out", glb.to_str().unwrap()]);
+    assert!(said.contains("moon.glb"), "{said}");
+    let m = assert_glb_matches_json(&glb, &json);
+    // The built-in, whole: its 17 units in order, its mesh, skin and texture.
+    let p = &m.primitives[0];
+    let units: Vec<&str> = p.morphs.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(
+        units,
+        read_json(&json)["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect::<Vec<_>>()
+    );
+    assert_eq!(units.len(), 17);
+    assert!(m.has_skin() && m.textures.len() == 1 && p.detail.is_some());
+    let jaw = units.iter().position(|&u| u == "jaw_drop").unwrap();
+    let ch = &m.clips[0].morph_weights[0];
+    assert!((0..ch.times.len()).any(|k| ch.values[k * 17 + jaw] > 0.3), "the jaw opens");
+
+    // Another model through a map: AnimatedMorphCube's "thin" and "angle" driven by two units.
+    let cube =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/gltf/AnimatedMorphCube/AnimatedMorphCube.glb");
+    assert!(cube.is_file(), "test asset missing: {}", cube.display());
+    let map = d.join("cube.toml");
+    std::fs::write(&map, "[targets]\njaw_drop = \"thin\"\nlip_pucker = \"angle\"\n").unwrap();
+    let (mj, mg) = (d.join("cube.json"), d.join("cube.glb"));
+    let args = ["lipsync", "--phonemes", src, "--map", map.to_str().unwrap(), "--out"];
+    ok(&[&args[..], &[mj.to_str().unwrap()]].concat());
+    ok(&[&args[..], &[mg.to_str().unwrap(), "--model", cube.to_str().unwrap()]].concat());
+    let m = assert_glb_matches_json(&mg, &mj);
+    assert_eq!(m.primitives[0].morphs.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(), ["thin", "angle"]);
+    assert_eq!(m.primitives[0].positions.len(), 24);
 }

@@ -1,6 +1,8 @@
 //! `horde lipsync`: a spoken line (text through espeak-ng, a phoneme file, or audio alone)
 //! to a clip of face-unit weights. The work is in `crate::lipsync`; this checks the flags,
-//! runs it, and writes the outputs once everything has succeeded.
+//! runs it, and writes the outputs once everything has succeeded: the clip as JSON, or as a
+//! GLB of the model (the built-in humanoid, or `--model`) whose one animation, `lipsync`, is
+//! the clip's morph-weight channel.
 
 use crate::error::{usage, write_atomic, Result};
 use crate::lipsync::{self, espeak, phonemes, wav, Alphabet, Coarticulation, UnitMap, VisemeTable};
@@ -17,21 +19,22 @@ pub struct LipsyncArgs {
     pub voice: String,
     pub rate: Option<u32>,
     pub map: Option<PathBuf>,
+    /// For .glb output: the model whose morph targets the clip drives (`builtin:humanoid`
+    /// when `None`).
+    pub model: Option<String>,
 }
 
 pub fn run(a: &LipsyncArgs) -> Result<()> {
     if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 240.0) {
         return Err(usage(format!("--fps {}: must be more than 0 and at most 240", a.fps)));
     }
-    match a.out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
-        Some("json") => {}
-        Some("glb") => {
-            return Err(usage(format!(
-                "{}: .glb output is not yet supported (it needs the glTF morph-target export); write .json",
-                a.out.display()
-            )))
-        }
-        _ => return Err(usage(format!("{}: --out must end in .json", a.out.display()))),
+    let glb = match a.out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("json") => false,
+        Some("glb") => true,
+        _ => return Err(usage(format!("{}: --out must end in .json or .glb", a.out.display()))),
+    };
+    if a.model.is_some() && !glb {
+        return Err(usage("--model names the model a .glb clip is written with: give it with --out OUT.glb"));
     }
     if a.text.is_some() && (a.phonemes.is_some() || a.wav.is_some()) {
         return Err(usage("--text makes its own timing and audio: give it without --phonemes or --wav"));
@@ -50,6 +53,10 @@ pub fn run(a: &LipsyncArgs) -> Result<()> {
         }
     }
     let map = a.map.as_deref().map(UnitMap::load).transpose()?;
+    let model = match glb {
+        true => Some(crate::asset::load(a.model.as_deref().unwrap_or("builtin:humanoid"))?),
+        false => None,
+    };
     let table = VisemeTable::builtin();
     let coart = Coarticulation::builtin();
 
@@ -99,10 +106,14 @@ pub fn run(a: &LipsyncArgs) -> Result<()> {
     if let Some(m) = &map {
         clip = m.apply(&clip);
     }
+    let bytes = match model {
+        Some(m) => glb_bytes(&clip, m)?,
+        None => clip.to_json(),
+    };
     if let (Some(path), Some(bytes)) = (&a.wav_out, &audio_bytes) {
         write_atomic(path, bytes)?;
     }
-    write_atomic(&a.out, &clip.to_json())?;
+    write_atomic(&a.out, &bytes)?;
     println!(
         "lipsync: {:.3} s, {} viseme keys, {} weight keys ({} channels) at {} fps -> {}{}",
         clip.duration,
@@ -114,4 +125,14 @@ pub fn run(a: &LipsyncArgs) -> Result<()> {
         a.wav_out.as_ref().map_or(String::new(), |p| format!(", audio -> {}", p.display()))
     );
     Ok(())
+}
+
+/// The GLB of `model` (mesh, skin, materials, textures) with one animation, `lipsync`: the
+/// clip's morph-weight channel on the mesh whose targets the clip names. The model's own
+/// clips are left out, so a viewer plays the lip sync.
+fn glb_bytes(clip: &lipsync::Clip, mut model: crate::asset::Model) -> Result<Vec<u8>> {
+    let anim = lipsync::morph_clip(clip, &mut model, "lipsync")?;
+    model.clips = vec![anim];
+    model.validate()?;
+    Ok(crate::asset::export::to_glb_bytes(&model))
 }

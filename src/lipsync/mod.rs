@@ -8,7 +8,8 @@
 //! - [`coart`]: visemes to unit weights by `data/lipsync/units.toml`, with coarticulation
 //!   (overlap, bilabial closure, anticipated rounding), sampled into a [`Clip`];
 //! - [`wav`]: reading and writing WAV, and the amplitude fallback for audio alone;
-//! - [`clip`]: the clip, its JSON form and the `--map` file that renames units.
+//! - [`clip`]: the clip, its JSON form and the `--map` file that renames units;
+//! - [`morph_clip`]: the clip as a model's morph-weights animation (for `--out OUT.glb`).
 //!
 //! No Vulkan and nothing above `asset` is used: this sits beside `anim` at the bottom of the
 //! layers, and `jobs::lipsync` drives it.
@@ -16,6 +17,7 @@
 pub mod clip;
 pub mod coart;
 pub mod espeak;
+pub mod morph_clip;
 pub mod phonemes;
 pub mod visemes;
 pub mod wav;
@@ -25,6 +27,7 @@ mod tests;
 
 pub use clip::{Clip, UnitMap};
 pub use coart::Coarticulation;
+pub use morph_clip::morph_clip;
 pub use phonemes::{Alphabet, Phoneme};
 pub use visemes::{Viseme, VisemeKey, VisemeTable};
 
