@@ -226,7 +226,7 @@ type Group = (Binding, Option<(usize, usize)>);
 
 fn group(model: &Model, p: &Primitive) -> Group {
     let b = binding(model, p);
-    let morphs = (matches!(b, Binding::Skin(_)) && !p.morphs.is_empty()).then(|| (p.source_node, p.morphs.len()));
+    let morphs = (matches!(b, Binding::Skin(_)) && !p.morphs.is_empty()).then_some((p.source_node, p.morphs.len()));
     (b, morphs)
 }
 

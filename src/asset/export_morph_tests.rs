@@ -273,7 +273,7 @@ fn malformed_detail_extras_is_a_one_line_error() {
     let (mut json, bin) = chunks(&to_glb_bytes(&builtin::build_humanoid()));
     json["meshes"][0]["primitives"][0]["extras"]["hordeDetail"]["firstIndex"] = serde_json::json!(4);
     let bytes = crate::asset::export::glb_container(&json, &bin);
-    let e = import_bytes(Path::new("bad-detail.glb"), &bytes).err().expect("refused").to_string();
+    let e = import_bytes(Path::new("bad-detail.glb"), &bytes).expect_err("refused").to_string();
     assert!(e.starts_with("bad-detail.glb: primitive 0 of mesh 0"), "{e}");
     assert!(e.contains("hordeDetail") && e.contains("triangle boundary") && !e.contains('\n'), "{e}");
 }
