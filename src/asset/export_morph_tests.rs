@@ -277,3 +277,35 @@ fn malformed_detail_extras_is_a_one_line_error() {
     assert!(e.starts_with("bad-detail.glb: primitive 0 of mesh 0"), "{e}");
     assert!(e.contains("hordeDetail") && e.contains("triangle boundary") && !e.contains('\n'), "{e}");
 }
+
+/// Two skinned primitives on one skin with different targets (the built-in's face, and a copy
+/// from another node with only its first 3 units) need two glTF meshes (a mesh's primitives
+/// share their targets); each weight channel goes to its own mesh's node.
+#[test]
+fn skinned_primitives_with_different_targets_get_their_own_meshes() {
+    let mut m = with_weight_clips(builtin::build_humanoid());
+    let mut other = m.primitives[0].clone();
+    other.source_node = 99;
+    other.morphs.truncate(3);
+    other.morph_weights = vec![0.5, 0.0, 1.0];
+    m.primitives.push(other);
+    let node = mesh_node(&mut m, 99);
+    m.clips.push(weights_clip("other", node, 3, Interpolation::Linear));
+    m.validate().expect("test model");
+    check_gltf_crate(&m);
+    let (json, _) = chunks(&to_glb_bytes(&m));
+    assert_eq!(json["meshes"].as_array().unwrap().len(), 2);
+    let r = reimport(&m, "two meshes");
+    assert_eq!(r.primitives.len(), 2);
+    assert_ne!(r.primitives[0].source_node, r.primitives[1].source_node);
+    for (a, b) in m.primitives.iter().zip(&r.primitives) {
+        assert_same_targets(&a.morphs, &b.morphs, "two meshes");
+        assert_eq!(b.morph_weights, a.morph_weights);
+    }
+    for (i, (x, y)) in m.clips.iter().zip(&r.clips).enumerate() {
+        let p = if i + 1 == m.clips.len() { 1 } else { 0 };
+        if !x.morph_weights.is_empty() {
+            assert_same_channels(x, y, &r, r.primitives[p].source_node);
+        }
+    }
+}
