@@ -290,3 +290,80 @@ fn a_morph_list_that_does_not_fit_is_an_error_not_a_hang() {
     }
     common::finish(ctx);
 }
+
+/// A scene of `count` built-in humanoids around the camera, talking within `within` m.
+fn talk_scene(count: u32, within: f32, talk_extra: &str) -> String {
+    let moon = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/lipsync/moon_pie.txt");
+    format!(
+        r#"name = "talk-test"
+resolution = [160, 90]
+[camera]
+auto = false
+eye = [0.0, 1.7, -6.0]
+target = [0.0, 1.4, 0.0]
+[terrain]
+size = 60.0
+resolution = 8
+height = 0.0
+[[crowd]]
+character = "builtin:humanoid"
+count = {count}
+placement = "disc"
+spacing = 1.5
+speed = [0.5, 1.0]
+[[crowd.talk]]
+within = {within}
+phonemes = ["{moon}"]
+pause = [0.2, 0.4]
+{talk_extra}
+"#
+    )
+}
+
+#[test]
+fn a_talking_crowd_morphs_the_agents_near_the_camera_only() {
+    let text = talk_scene(60, 6.0, "");
+    let scene = horde::crowd::parse(&text, std::path::Path::new("talk-test.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let mut run = horde::runtime::SceneRun::new(scene).unwrap_or_else(|e| panic!("{e}"));
+    let ctx = common::context();
+    {
+        let mut r = Renderer::with_characters(&ctx, &run.characters(), 160, 90, CullOptions::default()).unwrap();
+        let eye = run.camera_eye();
+        let (mut talked, mut far) = (0, 0);
+        for _ in 0..40 {
+            run.step(&mut r, 160, 90).unwrap();
+            let (talking, active, deltas) = run.morph_load();
+            assert!(active >= talking && deltas >= active);
+            talked += talking;
+            for inst in &run.instances[0] {
+                let d = Vec3::new(inst.world[3][0], inst.world[3][1], inst.world[3][2]).distance(eye);
+                if d > 6.0 {
+                    far += 1;
+                    assert_eq!(inst.morph_count, 0, "an agent {d:.1} m away talks");
+                }
+            }
+        }
+        r.wait_all().unwrap();
+        assert!(talked > 40, "agents within 6 m talked {talked} agent-frames in 40 frames");
+        assert!(far > 0, "the test needs agents beyond the talk distance");
+    }
+    common::finish(ctx);
+}
+
+#[test]
+fn talk_errors_name_the_scene_line_or_the_character() {
+    let missing = talk_scene(4, 6.0, "").replace("moon_pie.txt", "no_such_file.txt");
+    let e = horde::crowd::parse(&missing, std::path::Path::new("t.toml")).unwrap_err().to_string();
+    assert!(e.contains("t.toml:") && e.contains("crowd.talk[0].phonemes") && e.contains("no such file"), "{e}");
+    let bad = talk_scene(4, -1.0, "");
+    let e = horde::crowd::parse(&bad, std::path::Path::new("t.toml")).unwrap_err().to_string();
+    assert!(e.contains("crowd.talk[0].within"), "{e}");
+    // A character without morph targets cannot talk: the error names it.
+    let fox = talk_scene(4, 6.0, "").replace("builtin:humanoid", &common::asset("Fox/Fox.glb")).replace(
+        "[[crowd.talk]]",
+        "[crowd.clips]\nidle = { name = \"Survey\" }\nwalk = { name = \"Walk\" }\nrun = { name = \"Run\" }\n[[crowd.talk]]",
+    );
+    let scene = horde::crowd::parse(&fox, std::path::Path::new("t.toml")).unwrap();
+    let e = horde::runtime::SceneRun::new(scene).err().expect("Fox has no morph targets").to_string();
+    assert!(e.contains("needs morph targets") && e.contains("Fox.glb") && !e.contains('\n'), "{e}");
+}

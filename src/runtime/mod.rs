@@ -215,9 +215,25 @@ impl SceneRun {
         self.write_instances();
     }
 
-    /// Agents talking this frame, over all crowds.
-    pub fn talking(&self) -> usize {
-        self.instances.iter().flatten().filter(|i| i.morph_count > 0).count()
+    /// Whether any crowd has `[[crowd.talk]]`.
+    pub fn talks(&self) -> bool {
+        self.talk.iter().any(|t| t.is_some())
+    }
+
+    /// This frame's morph load over all crowds: agents talking, active (instance, target)
+    /// pairs, and the vertex deltas those targets carry at LOD0.
+    pub fn morph_load(&self) -> (usize, usize, usize) {
+        let talking = self.instances.iter().flatten().filter(|i| i.morph_count > 0).count();
+        let active = self.morphs.iter().map(|l| l.len()).sum();
+        let mut deltas = 0;
+        for (ci, list) in self.morphs.iter().enumerate() {
+            let (m, n) = (&self.models[ci], &self.numbering[ci]);
+            for a in list {
+                let p = n.prim_base.partition_point(|&b| b <= a.target_index) - 1;
+                deltas += m.primitives[p].morphs[(a.target_index - n.prim_base[p]) as usize].vertices.len();
+            }
+        }
+        (talking, active, deltas)
     }
 
     /// This frame's morph weights of the talking agents into the compact lists, and their

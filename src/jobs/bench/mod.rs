@@ -269,6 +269,7 @@ fn measure(
     };
     let mut cpu_inst: Vec<CpuInstance> = Vec::new();
     let (mut ik_ms, mut ik_solved) = (Vec::new(), Vec::new());
+    let mut morph_load = Vec::new();
     let (mut gpu_times, mut starts, mut updates) = (Vec::<FrameTimes>::new(), Vec::new(), Vec::new());
     let mut cpu_stage: Vec<Vec<f64>> = vec![Vec::new(); CPU_STAGES.len()];
     let pb = progress((warmup + frames) as u64, format!("{} instances", run.total_instances()));
@@ -285,6 +286,7 @@ fn measure(
         if measured {
             ik_ms.push(ikf.ms);
             ik_solved.push(ikf.solved as f64);
+            morph_load.push(run.morph_load());
         }
         if let Some(r) = renderer.as_mut() {
             let consts = run.frame_constants(w, h);
@@ -384,6 +386,11 @@ fn measure(
         cpu: cpu_report,
         memory: MemoryReport::from(renderer.as_ref().map(|r| &r.memory).unwrap_or(&memory)),
         lod: lod_report(renderer.as_ref(), &gpu_times, &opts),
+        morphs: run.talks().then(|| {
+            let n = morph_load.len().max(1) as f64;
+            let mean = |f: fn(&(usize, usize, usize)) -> usize| morph_load.iter().map(f).sum::<usize>() as f64 / n;
+            report::MorphReport { talking: mean(|m| m.0), active_targets: mean(|m| m.1), deltas_lod0: mean(|m| m.2) }
+        }),
         host_memory: rss.report(),
     };
     Ok(Measured { point, image })
@@ -624,6 +631,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         memory: p.memory,
         host_memory: p.host_memory,
         lod: p.lod,
+        morphs: p.morphs,
         lod_off,
         lod_speedup,
         ik_overlap,

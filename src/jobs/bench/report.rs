@@ -62,8 +62,24 @@ pub struct PointReport {
     pub cpu: Option<CpuReport>,
     pub memory: MemoryReport,
     pub lod: LodReport,
+    /// Talking agents' morph targets (`[[crowd.talk]]`), means per measured frame; absent
+    /// when no crowd talks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub morphs: Option<MorphReport>,
     /// Resident host memory over the measured frames (None where /proc is missing).
     pub host_memory: Option<HostMemoryReport>,
+}
+
+/// The morph stage's load, averaged over the measured frames.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct MorphReport {
+    /// Agents with at least one active target.
+    pub talking: f64,
+    /// Active (instance, target) pairs: the entries of the compact lists.
+    pub active_targets: f64,
+    /// Vertex deltas those targets carry at LOD0 (an upper bound of what the GPU adds: a
+    /// talker drawn at LOD1 has fewer, one past the facial LOD none).
+    pub deltas_lod0: f64,
 }
 
 /// What the cull_lod pass decided, averaged over the measured frames.
@@ -213,6 +229,9 @@ pub struct Report {
     pub sweep: Vec<PointReport>,
     /// The cull_lod pass of the main run.
     pub lod: LodReport,
+    /// Talking agents' morph targets (`[[crowd.talk]]`); absent when no crowd talks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub morphs: Option<MorphReport>,
     /// With --lod compare: the same scene with culling and LOD off.
     pub lod_off: Option<PointReport>,
     /// Frame wall median with LOD off / with LOD on.
@@ -294,6 +313,12 @@ pub fn print_report(r: &Report) {
         );
     } else {
         println!("{:<18} {:>10} (IK off)", "cpu ik", "-");
+    }
+    if let Some(m) = &r.morphs {
+        println!(
+            "morphs: {:.1} talking agents, {:.1} active targets, {:.0} vertex deltas at LOD0 per frame",
+            m.talking, m.active_targets, m.deltas_lod0
+        );
     }
     let l = &r.lod;
     if l.lod_selection || l.frustum_culling {
