@@ -22,6 +22,12 @@ pub struct Clip {
     pub source: String,
 }
 
+/// The frames at `fps` that `duration` seconds take: one at every k / fps from 0 up to and
+/// including `duration` (a microsecond of slack, so 0.5 s at 12 fps is 7 frames, not 6).
+pub fn frame_count(duration: f64, fps: f64) -> u32 {
+    ((duration * fps + 1e-6).floor().max(0.0) as u32).saturating_add(1)
+}
+
 /// The JSON schema's identifier, written as `"format"`.
 pub const FORMAT: &str = "horde-lipsync/1";
 
@@ -126,5 +132,131 @@ impl UnitMap {
             })
             .collect();
         Clip { names, weights, ..clip.clone() }
+    }
+}
+
+impl Clip {
+    /// Read a clip written by [`Clip::to_json`] (the README's "Lip-sync clip JSON"); `file`
+    /// names it in errors. Checked: the format, names (none empty, none twice), times
+    /// (finite, ascending, from 0 or later), one row of finite weights per time and one weight
+    /// per name, a finite duration and fps > 0. `visemes` may be left out.
+    pub fn from_json(bytes: &[u8], file: &str) -> Result<Clip> {
+        #[derive(serde::Deserialize)]
+        struct RawKey {
+            start: f64,
+            end: f64,
+            viseme: String,
+            #[serde(default)]
+            phonemes: String,
+        }
+        #[derive(serde::Deserialize)]
+        struct Raw {
+            format: String,
+            #[serde(default)]
+            source: String,
+            duration: f64,
+            fps: f64,
+            names: Vec<String>,
+            times: Vec<f64>,
+            weights: Vec<Vec<f32>>,
+            #[serde(default)]
+            visemes: Vec<RawKey>,
+        }
+        let raw: Raw = serde_json::from_slice(bytes)
+            .map_err(|e| LipsyncError(format!("{file}: not a lip-sync clip ({FORMAT} JSON): {e}")))?;
+        if raw.format != FORMAT {
+            return err(format!("{file}: format '{}', expected '{FORMAT}'", raw.format));
+        }
+        if raw.names.is_empty() {
+            return err(format!("{file}: \"names\" is empty: a clip needs at least one channel"));
+        }
+        for (i, n) in raw.names.iter().enumerate() {
+            if n.trim().is_empty() {
+                return err(format!("{file}: names[{i}] is empty"));
+            }
+            if raw.names[..i].contains(n) {
+                return err(format!("{file}: channel '{n}' is named twice"));
+            }
+        }
+        if raw.times.is_empty() {
+            return err(format!("{file}: \"times\" is empty: a clip needs at least one key"));
+        }
+        if let Some(i) = raw.times.iter().position(|t| !(t.is_finite() && *t >= 0.0)) {
+            return err(format!("{file}: times[{i}] = {}: must be finite and >= 0", raw.times[i]));
+        }
+        if let Some(i) = raw.times.windows(2).position(|w| w[1] <= w[0]) {
+            return err(format!(
+                "{file}: times[{}] = {} is not after times[{i}] = {}",
+                i + 1,
+                raw.times[i + 1],
+                raw.times[i]
+            ));
+        }
+        if raw.weights.len() != raw.times.len() {
+            return err(format!("{file}: {} weight rows for {} times", raw.weights.len(), raw.times.len()));
+        }
+        for (k, row) in raw.weights.iter().enumerate() {
+            if row.len() != raw.names.len() {
+                return err(format!("{file}: weights[{k}] has {} values for {} names", row.len(), raw.names.len()));
+            }
+            if let Some(c) = row.iter().position(|w| !w.is_finite()) {
+                return err(format!("{file}: weights[{k}][{c}] ({}) is not finite", raw.names[c]));
+            }
+        }
+        if !(raw.duration.is_finite() && raw.duration >= 0.0) {
+            return err(format!("{file}: duration {} must be finite and >= 0", raw.duration));
+        }
+        if !(raw.fps.is_finite() && raw.fps > 0.0) {
+            return err(format!("{file}: fps {} must be finite and > 0", raw.fps));
+        }
+        let visemes = raw
+            .visemes
+            .into_iter()
+            .enumerate()
+            .map(|(i, k)| {
+                let viseme = super::Viseme::parse(&k.viseme)
+                    .ok_or_else(|| LipsyncError(format!("{file}: visemes[{i}]: '{}' is not a viseme", k.viseme)))?;
+                if !(k.start.is_finite() && k.end.is_finite() && k.start <= k.end) {
+                    return err(format!("{file}: visemes[{i}]: start {} and end {} out of order", k.start, k.end));
+                }
+                Ok(VisemeKey { start: k.start, end: k.end, viseme, phonemes: k.phonemes })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Clip {
+            names: raw.names,
+            times: raw.times,
+            weights: raw.weights,
+            duration: raw.duration,
+            fps: raw.fps,
+            visemes,
+            source: raw.source,
+        })
+    }
+
+    /// [`Clip::from_json`] of a file.
+    pub fn load(path: &std::path::Path) -> Result<Clip> {
+        let bytes = std::fs::read(path).map_err(|e| LipsyncError(format!("{}: {e}", path.display())))?;
+        Clip::from_json(&bytes, &path.display().to_string())
+    }
+
+    /// Every channel's weight at `t` seconds: linear between the keys around it, the first
+    /// key's before the first, the last key's after the last.
+    pub fn sample(&self, t: f64) -> Vec<f32> {
+        let k = self.times.partition_point(|&x| x <= t);
+        if k == 0 {
+            return self.weights[0].clone();
+        }
+        if k == self.times.len() {
+            return self.weights[k - 1].clone();
+        }
+        let (t0, t1) = (self.times[k - 1], self.times[k]);
+        let s = ((t - t0) / (t1 - t0)) as f32;
+        self.weights[k - 1].iter().zip(&self.weights[k]).map(|(a, b)| a + (b - a) * s).collect()
+    }
+
+    /// The viseme key that holds at `t` (the last one starting at or before it), if any.
+    pub fn viseme_at(&self, t: f64) -> Option<&VisemeKey> {
+        let k = self.visemes.partition_point(|v| v.start <= t);
+        self.visemes.get(k.checked_sub(1)?)
     }
 }

@@ -306,3 +306,65 @@ fn shipped_tables_cover_every_viseme_and_unit_names_are_the_contract() {
     let e = Coarticulation::parse(&typo, "u.toml").unwrap_err().0;
     assert!(e.contains("'jaw_dropp' is not a face unit"), "{e}");
 }
+
+#[test]
+fn clip_json_round_trips_and_samples_linearly() {
+    let keys = keys_of(MOON_PIE);
+    let clip = Coarticulation::builtin().clip(&keys, 1.7, 30.0);
+    let back = Clip::from_json(&clip.to_json(), "moon.json").unwrap();
+    assert_eq!(back.names, clip.names);
+    // serde_json's default float parsing may be off in the last bit of an f64.
+    assert_eq!(back.times.len(), clip.times.len());
+    assert!(back.times.iter().zip(&clip.times).all(|(a, b)| (a - b).abs() < 1e-12));
+    assert_eq!(back.weights.len(), clip.weights.len());
+    for (a, b) in back.weights.iter().flatten().zip(clip.weights.iter().flatten()) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    assert_eq!(back.visemes.len(), clip.visemes.len());
+    for (a, b) in back.visemes.iter().zip(&clip.visemes) {
+        assert!(a.viseme == b.viseme && a.phonemes == b.phonemes && (a.start - b.start).abs() < 1e-12);
+    }
+    // At a key: that key's row; halfway between two keys: their mean; outside: held.
+    let k = 10;
+    assert_eq!(back.sample(back.times[k]), back.weights[k]);
+    let mid = 0.5 * (back.times[k] + back.times[k + 1]);
+    for (c, w) in back.sample(mid).iter().enumerate() {
+        let want = 0.5 * (back.weights[k][c] + back.weights[k + 1][c]);
+        assert!((w - want).abs() < 1e-6, "channel {c}: {w} vs {want}");
+    }
+    assert_eq!(back.sample(-1.0), back.weights[0]);
+    assert_eq!(back.sample(99.0), *back.weights.last().unwrap());
+    assert_eq!(back.viseme_at(0.65).unwrap().viseme, Viseme::PP);
+}
+
+#[test]
+fn malformed_clip_json_is_a_one_line_error_naming_the_file() {
+    let good: serde_json::Value =
+        serde_json::from_slice(&Coarticulation::builtin().clip(&keys_of(MOON_PIE), 1.7, 30.0).to_json()).unwrap();
+    let with = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        f(&mut v);
+        Clip::from_json(&serde_json::to_vec(&v).unwrap(), "bad.json").unwrap_err().0
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (Clip::from_json(b"{ not json", "bad.json").unwrap_err().0, "not a lip-sync clip"),
+        (with(&|v| v["format"] = "horde-lipsync/9".into()), "format"),
+        (with(&|v| v["names"][1] = v["names"][0].clone()), "named twice"),
+        (with(&|v| v["times"][3] = 0.0.into()), "is not after"),
+        (with(&|v| v["weights"].as_array_mut().unwrap().truncate(2)), "weight rows"),
+        (with(&|v| v["weights"][0].as_array_mut().unwrap().truncate(2)), "values for"),
+        (with(&|v| v["fps"] = 0.0.into()), "fps"),
+        (with(&|v| v["visemes"][0]["viseme"] = "zz".into()), "not a viseme"),
+    ];
+    for (msg, needle) in cases {
+        assert!(msg.starts_with("bad.json") && msg.contains(needle) && !msg.contains('\n'), "{msg}");
+    }
+}
+
+#[test]
+fn frame_count_includes_both_ends() {
+    assert_eq!(clip::frame_count(0.0, 30.0), 1);
+    assert_eq!(clip::frame_count(0.5, 12.0), 7);
+    assert_eq!(clip::frame_count(0.92, 12.0), 12);
+    assert_eq!(clip::frame_count(1.7, 10.0), 18);
+}
