@@ -145,7 +145,10 @@ enum Cmd {
     },
     /// Render N instances of a character on a grid at one exact time to a PNG; or, given a
     /// scene file (.toml) and --frames, the scene over time as numbered PNGs in --out DIR
-    /// and/or an animated GIF (--gif), through the benchmark's runtime (crowd, IK, LOD).
+    /// and/or an animated GIF (--gif), through the benchmark's runtime (crowd, IK, LOD); or,
+    /// with --lipsync CLIP.json, a lip-sync clip played on the character's face as numbered
+    /// PNGs in --out DIR (morphed on the GPU, face close-up).
+    /// horde render builtin:humanoid --lipsync hello.json --out frames/
     Render {
         /// .glb / .gltf path or builtin:humanoid; or a scene .toml (with --frames).
         asset: String,
@@ -171,9 +174,25 @@ enum Cmd {
         /// How vertices move: lbs, dqs, or explicit (the baked vertex animation).
         #[arg(long, value_enum, default_value = "lbs")]
         skinning: SkinningMode,
-        /// Scene only: frames to simulate and render.
+        /// A scene: frames to simulate and render. With --lipsync: frames to render, at
+        /// k / fps seconds (default: the whole clip, from 0 to its end; fewer stops early,
+        /// with a note on stderr, and more hold the clip's last key).
         #[arg(long)]
         frames: Option<u32>,
+        /// Play a lip-sync clip (`horde lipsync` JSON) on the character's morph targets, as a
+        /// frame sequence: --out is then a folder of frame_NNNNN.png. Each channel drives the
+        /// target of the same name (a channel the model lacks is an error); the body plays
+        /// --clip from --time alongside. The camera defaults to --view face.
+        #[arg(long, value_name = "CLIP.json", conflicts_with = "gif")]
+        lipsync: Option<PathBuf>,
+        /// With --lipsync: frames per second (default: the clip's `fps`).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// The camera: full (every instance, from the front and above; the default) or face
+        /// (a close-up of the first instance's face, the region its morph targets move; the
+        /// default with --lipsync). Not for a scene (its [camera] decides).
+        #[arg(long, value_enum)]
+        view: Option<jobs::render::Framing>,
         /// Scene only: keep every K-th frame (the first always).
         #[arg(long, default_value_t = 1)]
         every: u32,
@@ -552,8 +571,30 @@ fn run(cli: Cli) -> horde::Result<()> {
             let args = PoseArgs { asset, clip, time, layers, props, backend, skinning, json, obj, weights, gpu, load };
             jobs::pose::run(&args)
         }
-        Cmd::Render { asset, clip, time, layers, props, instances, size, out, skinning, frames, every, gif, ik } => {
+        Cmd::Render {
+            asset,
+            clip,
+            time,
+            layers,
+            props,
+            instances,
+            size,
+            out,
+            skinning,
+            frames,
+            every,
+            gif,
+            ik,
+            lipsync,
+            fps,
+            view,
+        } => {
             if asset.ends_with(".toml") {
+                if lipsync.is_some() || fps.is_some() || view.is_some() {
+                    return Err(horde::error::usage(format!(
+                        "{asset}: --lipsync, --fps and --view are for a model; a scene's [camera] and crowds decide"
+                    )));
+                }
                 let Some(frames) = frames else {
                     return Err(horde::error::usage(format!("{asset}: a scene renders over time: give --frames N")));
                 };
@@ -561,14 +602,32 @@ fn run(cli: Cli) -> horde::Result<()> {
                 let scene = PathBuf::from(asset);
                 return jobs::render_scene::run(&SceneRenderArgs { scene, frames, every, out, gif, size, ik, gpu });
             }
-            if frames.is_some() || gif.is_some() {
+            if gif.is_some() || (frames.is_some() && lipsync.is_none()) {
                 return Err(horde::error::usage(format!(
-                    "--frames and --gif are for a scene file; {asset} is not one"
+                    "--frames and --gif are for a scene file (or --frames with --lipsync); {asset} is not one"
                 )));
             }
-            let Some(out) = out else { return Err(horde::error::usage("render: --out FILE.png is required")) };
+            let Some(out) = out else {
+                let what = if lipsync.is_some() { "DIR (the folder of frames)" } else { "FILE.png" };
+                return Err(horde::error::usage(format!("render: --out {what} is required")));
+            };
             let size = size.unwrap_or_else(|| "1280x720".into());
-            jobs::render::run(&RenderArgs { asset, clip, time, layers, props, instances, size, out, skinning, gpu })
+            jobs::render::run(&RenderArgs {
+                asset,
+                clip,
+                time,
+                layers,
+                props,
+                instances,
+                size,
+                out,
+                skinning,
+                view,
+                lipsync,
+                frames,
+                fps,
+                gpu,
+            })
         }
         Cmd::Bench {
             scene,

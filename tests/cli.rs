@@ -553,3 +553,178 @@ fn scene_sockets_props_and_variety_are_checked_and_a_gltf_prop_runs() {
     let o = horde(&["bench", scene.to_str().unwrap(), "--json", json.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// The lip-sync clip of tests/data/lipsync/moon_pie.txt, written by `horde lipsync`.
+fn moon_pie_clip(d: &Path) -> PathBuf {
+    let clip = d.join("moon.json");
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/lipsync/moon_pie.txt");
+    let o = horde(&["lipsync", "--phonemes", src.to_str().unwrap(), "--out", clip.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    clip
+}
+
+fn read_rgba(p: &Path) -> image::RgbaImage {
+    image::open(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).to_rgba8()
+}
+
+#[test]
+fn render_lipsync_writes_n_frames_that_move_the_mouth_and_rest_equals_plain_render() {
+    use glam::{Mat4, Vec4};
+    use horde::lipsync::Clip;
+    let d = scratch("render-lipsync");
+    let clip_path = moon_pie_clip(&d);
+    let clip = Clip::load(&clip_path).unwrap();
+    // The same clip with every weight 0: the same camera and body, no morphs.
+    let zero_path = d.join("zero.json");
+    let mut zero = clip.clone();
+    zero.weights.iter_mut().flatten().for_each(|w| *w = 0.0);
+    std::fs::write(&zero_path, zero.to_json()).unwrap();
+    let (fps, n, size) = (10.0, 9u32, 128u32);
+    let render = |clip: &Path, out: &Path| {
+        let o = horde(&[
+            "render",
+            "builtin:humanoid",
+            "--lipsync",
+            clip.to_str().unwrap(),
+            "--fps",
+            "10",
+            "--frames",
+            &n.to_string(),
+            "--size",
+            "128x128",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{err}");
+        err
+    };
+    let (a, z) = (d.join("talk"), d.join("still"));
+    let err = render(&clip_path, &a);
+    // 9 frames at 10 fps end at 0.8 s of the 1.7 s clip: said, with the count that covers it.
+    assert!(err.contains("note:") && err.contains("--frames 18"), "no note on the short sequence: {err}");
+    render(&zero_path, &z);
+    let mut names: Vec<String> =
+        std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    let want: Vec<String> = (0..n).map(horde::jobs::render_lipsync::frame_name).collect();
+    assert_eq!(names, want, "one PNG per frame and nothing else (no temporary files)");
+    let frame = |dir: &Path, k: u32| read_rgba(&dir.join(horde::jobs::render_lipsync::frame_name(k)));
+
+    // Frame 0 is silence (every weight 0, checked here so the comparison means something):
+    // it must equal `render --view face` of the same pose. The morph stage does not run
+    // for an empty list and everything else is the same pipeline, so the images should be
+    // identical; the bound of 1 level per channel allows only rounding in the PNG path.
+    assert!(clip.sample(0.0).iter().all(|&w| w == 0.0), "moon_pie's clip starts at rest");
+    let rest = d.join("rest.png");
+    let o =
+        horde(&["render", "builtin:humanoid", "--view", "face", "--size", "128x128", "--out", rest.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let max_diff = |p: &image::RgbaImage, q: &image::RgbaImage| {
+        p.pixels().zip(q.pixels()).map(|(s, t)| (0..3).map(|c| s.0[c].abs_diff(t.0[c])).max().unwrap()).max().unwrap()
+    };
+    let d0 = max_diff(&frame(&a, 0), &read_rgba(&rest));
+    eprintln!("lipsync frame 0 vs plain render --view face: max difference {d0}");
+    assert!(d0 <= 1, "frame 0 at rest differs from plain render by {d0} levels");
+
+    // Where frames differ from the all-zero clip's (same body pose and camera): only inside
+    // the mouth's box, the projection of every vertex the active targets move, before and
+    // after morphing, padded 2 px for rasterisation. Frames 3 (0.3 s, "ou" of M-UW) and 8
+    // (0.8 s, "aa" of AY) are different visemes: they differ from each other there too.
+    let model = horde::runtime::load_asset("builtin:humanoid").unwrap();
+    let prim = &model.primitives[0];
+    let names_ok = prim.morphs.iter().map(|t| t.name.as_str()).eq(clip.names.iter().map(|s| s.as_str()));
+    assert!(names_ok, "the clip's channels are the built-in's targets, in order");
+    let layers0 = [horde::anim::Layer::new(0, 0.0, 1.0)];
+    let view = horde::jobs::render::face_view(&model, &layers0, Mat4::IDENTITY, 1.0).unwrap();
+    let vp = Mat4::from_cols_array_2d(&horde::jobs::render::frame_constants(&view, 1.0).view_proj);
+    let mouth_box = |k: u32| {
+        let t = k as f64 / fps;
+        let w = clip.sample(t);
+        let dur = model.clips[0].duration;
+        let layers = [horde::anim::Layer::new(0, horde::anim::wrap_time(t, dur).unwrap(), 1.0)];
+        let pose = horde::jobs::cpu_pose_layers(&model, &layers, Mat4::IDENTITY);
+        let (mut base, mut moved) = (Default::default(), Default::default());
+        horde::anim::skin_primitive(prim, &pose.palette, &mut base);
+        horde::anim::skin_primitive(&horde::anim::morph::morphed(prim, &w), &pose.palette, &mut moved);
+        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        let base: horde::anim::SkinnedVertices = base;
+        let moved: horde::anim::SkinnedVertices = moved;
+        for (t, _) in prim.morphs.iter().zip(&w).filter(|(_, &w)| w != 0.0) {
+            for &v in &t.vertices {
+                for p in [base.positions[v as usize], moved.positions[v as usize]] {
+                    let c = vp * Vec4::new(p.x, p.y, p.z, 1.0);
+                    let xy = [((c.x / c.w) * 0.5 + 0.5) * size as f32, (0.5 - (c.y / c.w) * 0.5) * size as f32];
+                    for i in 0..2 {
+                        lo[i] = lo[i].min(xy[i] - 2.0);
+                        hi[i] = hi[i].max(xy[i] + 2.0);
+                    }
+                }
+            }
+        }
+        // The box must be a small part of the frame, or "nothing outside it" says little.
+        let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+        eprintln!("lipsync frame {k}: mouth box {:.0}x{:.0} px", hi[0] - lo[0], hi[1] - lo[1]);
+        assert!(area < 0.25 * (size * size) as f32, "frame {k}: mouth box of {area} px²");
+        move |x: u32, y: u32| (lo[0]..=hi[0]).contains(&(x as f32)) && (lo[1]..=hi[1]).contains(&(y as f32))
+    };
+    let changed = |p: &image::RgbaImage, q: &image::RgbaImage, inside: &dyn Fn(u32, u32) -> bool| {
+        let (mut inn, mut out) = (0, 0);
+        for (x, y, s) in p.enumerate_pixels() {
+            if (0..3).any(|c| s.0[c].abs_diff(q.get_pixel(x, y).0[c]) > 8) {
+                if inside(x, y) {
+                    inn += 1
+                } else {
+                    out += 1
+                }
+            }
+        }
+        (inn, out)
+    };
+    assert_eq!(changed(&frame(&a, 0), &frame(&z, 0), &|_, _| false), (0, 0), "frame 0 of both clips");
+    for k in [3, 8] {
+        let (inn, out) = changed(&frame(&a, k), &frame(&z, k), &mouth_box(k));
+        eprintln!("lipsync frame {k}: {inn} pixels changed by the morphs inside the mouth box, {out} outside");
+        assert!(inn >= 40, "frame {k}: only {inn} pixels moved");
+        assert_eq!(out, 0, "frame {k}: {out} pixels changed outside the mouth region");
+    }
+    let (b3, b8) = (mouth_box(3), mouth_box(8));
+    let (inn, _) = changed(&frame(&a, 3), &frame(&a, 8), &|x, y| b3(x, y) || b8(x, y));
+    assert!(inn >= 40, "ou and aa frames differ in only {inn} mouth pixels");
+}
+
+#[test]
+fn render_lipsync_errors_are_one_line_and_leave_no_folder() {
+    let d = scratch("render-lipsync-bad");
+    let clip = moon_pie_clip(&d);
+    let none = d.join("none");
+    std::fs::create_dir_all(&none).unwrap();
+    let out = none.join("frames");
+    let o = out.to_str().unwrap();
+    let run = |clip: &Path, extra: &[&str], needles: &[&str]| {
+        let mut args = vec!["render", "builtin:humanoid", "--lipsync", clip.to_str().unwrap(), "--out", o];
+        args.extend_from_slice(extra);
+        expect_error(&args, needles, &out);
+    };
+    run(&d.join("missing.json"), &[], &["missing.json"]);
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, b"{\"format\": \"horde-lipsync/1\", \"names\": [").unwrap();
+    run(&bad, &[], &["bad.json", "not a lip-sync clip"]);
+    // A clip made for another rig: its channels name targets the built-in lacks.
+    let other = d.join("arkit.json");
+    let text = std::fs::read_to_string(&clip).unwrap().replace("\"jaw_drop\"", "\"jawOpen\"");
+    std::fs::write(&other, text).unwrap();
+    run(&other, &[], &["arkit.json", "jawOpen", "not morph targets of builtin:humanoid"]);
+    run(&clip, &["--frames", "0"], &["--frames 0"]);
+    run(&clip, &["--fps", "0"], &["--fps 0"]);
+    run(&clip, &["--skinning", "explicit"], &["--skinning"]);
+    // A model without morph targets (a hand-built skinned glb) has nothing for it to drive.
+    let plain = d.join("plain.glb");
+    std::fs::write(&plain, common::eight_influence_glb()).unwrap();
+    expect_error(
+        &["render", plain.to_str().unwrap(), "--lipsync", clip.to_str().unwrap(), "--out", o],
+        &["moon.json", "no morph targets"],
+        &out,
+    );
+    expect_error(&["render", "builtin:humanoid", "--fps", "10", "--out", o], &["--lipsync"], &out);
+}

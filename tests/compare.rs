@@ -336,3 +336,49 @@ fn face_draws_every_unit_and_expression_and_each_changes_the_face() {
         assert_eq!(on_background(&x, 0, i).0, 0.0, "{}: background changed", v.label);
     }
 }
+
+#[test]
+fn visemes_draws_each_viseme_then_one_frame_per_twelfth_of_a_second_of_the_word() {
+    use horde::jobs::compare::visemes::{word_frames, WORD, WORD_FILE};
+    use horde::lipsync::{clip::frame_count, phonemes::parse_timing, Viseme};
+    let x = run(horde::jobs::compare::visemes::visemes);
+    // The frames follow the phoneme file: one every 1/12 s from 0 to its end (0.92 s: 12),
+    // each labelled with its time, the file's phoneme there and the viseme it maps to.
+    let file = parse_timing(WORD, WORD_FILE).unwrap();
+    let n = frame_count(file.duration, 12.0) as usize;
+    assert_eq!(n, 12);
+    assert_eq!(x.variants.len(), Viseme::ALL.len() + n);
+    for (v, want) in x.variants.iter().zip(Viseme::ALL) {
+        assert_eq!(v.label, want.name());
+    }
+    let frames = word_frames().unwrap();
+    assert_eq!(frames.len(), n);
+    for (k, (v, f)) in x.variants[Viseme::ALL.len()..].iter().zip(&frames).enumerate() {
+        let t = k as f64 / 12.0;
+        let p = file.phonemes.iter().find(|p| p.start <= t && t < p.end).map_or("(gap)", |p| p.name.as_str());
+        assert_eq!(v.label, format!("{t:.3} s  {p} → {}", f.viseme.name()), "frame {k}");
+    }
+    // sil and PP have no units: both the rest shape, to the pixel. Every other viseme opens
+    // or shapes the mouth: at 192x192 the smallest (nn, lips part 0.3) changes well over 50
+    // pixels by more than 24 levels, and never the background.
+    let pp = Viseme::PP as usize;
+    assert_eq!(changed_pixels(&x, 0, pp, 0), 0, "PP differs from sil");
+    for (i, v) in x.variants.iter().enumerate().take(Viseme::ALL.len()).skip(2) {
+        let n = changed_pixels(&x, 0, i, 24);
+        eprintln!("visemes: {} changes {n} pixels", v.label);
+        assert!(n >= 50, "{}: only {n} pixels differ from sil", v.label);
+        assert_eq!(on_background(&x, 0, i).0, 0.0, "{}: background changed", v.label);
+    }
+    // In the word: the P frame (0.25 s, in the closure's core) has jaw and lips-part at
+    // exactly 0 yet pucker already on (rounding anticipated); it differs from the open UW
+    // frame after it, and the first frame (silence) is the rest shape.
+    let at = |t: f64| frames.iter().position(|f| (f.time - t).abs() < 1e-9).unwrap();
+    let p = &frames[at(0.25)];
+    let unit = |n: &str| horde::lipsync::unit_index(n).unwrap();
+    assert_eq!((p.phoneme.as_str(), p.viseme), ("P", Viseme::PP));
+    assert_eq!((p.weights[unit("jaw_drop")], p.weights[unit("lips_part")]), (0.0, 0.0));
+    assert!(p.weights[unit("lip_pucker")] > 0.2, "P frame pucker {}", p.weights[unit("lip_pucker")]);
+    let base = Viseme::ALL.len();
+    assert_eq!(changed_pixels(&x, 0, base, 0), 0, "the word's first frame is not the rest shape");
+    assert!(changed_pixels(&x, base + at(0.25), base + at(0.5), 24) >= 50, "P and UW frames look alike");
+}

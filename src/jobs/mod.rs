@@ -11,6 +11,7 @@ pub mod lipsync;
 pub mod plot;
 pub mod pose;
 pub mod render;
+pub mod render_lipsync;
 pub mod render_scene;
 pub mod retarget;
 pub mod rig;

@@ -21,7 +21,24 @@ pub struct RenderArgs {
     pub size: String,
     pub out: PathBuf,
     pub skinning: crate::frame::SkinningMode,
+    /// The camera; None: [`Framing::Face`] with a lip-sync clip, else [`Framing::Full`].
+    pub view: Option<Framing>,
+    /// A lip-sync clip (`horde-lipsync/1` JSON): `out` is then a folder of frames
+    /// (see [`super::render_lipsync`]).
+    pub lipsync: Option<PathBuf>,
+    /// With `lipsync`: frames to render (None: the whole clip) and their rate (None: the clip's).
+    pub frames: Option<u32>,
+    pub fps: Option<f64>,
     pub gpu: GpuArgs,
+}
+
+/// What the camera frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Framing {
+    /// Every instance, from in front and above.
+    Full,
+    /// A close-up of the first instance's face: the region its morph targets move.
+    Face,
 }
 
 /// Where the camera is and what it sees.
@@ -103,6 +120,12 @@ pub fn grid_scene_layers(model: &Model, layers: &[Layer], n: u32, aspect: f32) -
 }
 
 pub fn run(a: &RenderArgs) -> Result<()> {
+    if a.lipsync.is_some() {
+        return super::render_lipsync::run(a);
+    }
+    if a.frames.is_some() || a.fps.is_some() {
+        return Err(usage("--frames and --fps render a sequence: they need --lipsync CLIP.json (or a scene file)"));
+    }
     let (w, h) = parse_size(&a.size)?;
     if a.instances == 0 {
         return Err(usage("--instances 0: need at least one instance to render"));
@@ -117,7 +140,10 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     super::attach_props(&mut model, &a.props)?;
     let (layers, _) = layer_stack(&mut model, a.clip.as_deref(), a.time, a.layers.as_deref())?;
     let aspect = w as f32 / h as f32;
-    let (instances, view) = grid_scene_layers(&model, &layers, a.instances, aspect);
+    let (instances, mut view) = grid_scene_layers(&model, &layers, a.instances, aspect);
+    if a.view == Some(Framing::Face) {
+        view = face_view(&model, &layers, Mat4::from_cols_array_2d(&instances[0].world), aspect)?;
+    }
     let va = super::vertex_anim_for(&model, a.skinning)?;
     let ctx = open_context(&a.gpu)?;
     let img = (|| {
@@ -129,6 +155,50 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     })();
     close_context(ctx)?;
     write_png(&a.out, &img?)
+}
+
+/// A close-up of one instance's face: the region its morph targets move (every target of
+/// every primitive, posed by `layers` at `world`), seen from in front (+Z), a little to its
+/// left and above, as `compare face` sees the built-in. An error for a model without targets.
+pub fn face_view(model: &Model, layers: &[Layer], world: Mat4, aspect: f32) -> Result<View> {
+    region_view(model, layers, world, aspect, &|_| true, 1.45)
+}
+
+/// [`face_view`] of the targets whose names `pick` accepts, `margin` times the region's
+/// larger extent high (`compare visemes` frames the mouth's targets).
+pub fn region_view(
+    model: &Model,
+    layers: &[Layer],
+    world: Mat4,
+    aspect: f32,
+    pick: &dyn Fn(&str) -> bool,
+    margin: f32,
+) -> Result<View> {
+    let pose = super::cpu_pose_layers(model, layers, world);
+    let mut skinned = crate::anim::SkinnedVertices::default();
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in model.primitives.iter().filter(|p| !p.morphs.is_empty()) {
+        crate::anim::skin_primitive(p, &pose.palette, &mut skinned);
+        for &v in p.morphs.iter().filter(|t| pick(&t.name)).flat_map(|t| &t.vertices) {
+            let x = skinned.positions[v as usize];
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+    }
+    if lo.x > hi.x {
+        return Err(usage(format!(
+            "{}: has no morph targets, so no face to frame (--view face frames the region they move)",
+            model.source
+        )));
+    }
+    let centre = (lo + hi) * 0.5;
+    let fov_y = 30f32.to_radians();
+    // Half the frame's height: the region's larger extent with a margin around it (wider
+    // frames keep the height; narrower ones keep the width).
+    let half = 0.5 * (hi - lo).x.max((hi - lo).y) * margin;
+    let dist = half / (fov_y * 0.5).tan() * aspect.recip().max(1.0);
+    let dir = Vec3::new(0.28, 0.10, 1.0).normalize();
+    Ok(View { eye: centre + dir * dist, target: centre, fov_y, near: dist * 0.3, far: dist * 3.0 })
 }
 
 pub fn format_times(ms: &[f64]) -> String {

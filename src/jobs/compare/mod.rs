@@ -15,6 +15,7 @@ pub mod layers;
 pub mod retarget;
 pub mod skinning;
 pub mod sticks;
+pub mod visemes;
 
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Error, Result};
@@ -113,6 +114,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "face",
         summary: "the built-in face close up: every muscle unit at weight 1, then the expressions of data/face.toml",
         run: face::face,
+    },
+    ExperimentDef {
+        name: "visemes",
+        summary: "the 15 visemes on the built-in face, then the frames of a spoken word (\"spoon\") at 12 fps with phoneme and viseme",
+        run: visemes::visemes,
     },
 ];
 
