@@ -168,7 +168,8 @@ enum Cmd {
         /// WIDTHxHEIGHT (default 1280x720; for a scene, its resolution).
         #[arg(long)]
         size: Option<String>,
-        /// The PNG to write; for a scene, the folder of frame_NNNNN.png (created if missing).
+        /// The PNG to write; for a scene or --lipsync, the folder of frame_NNNNN.png (created
+        /// if missing).
         #[arg(long, value_name = "FILE.png|DIR")]
         out: Option<PathBuf>,
         /// How vertices move: lbs, dqs, or explicit (the baked vertex animation).
