@@ -177,7 +177,7 @@ impl Talk {
                 let li = (first + k) % g.lines.len();
                 let d = g.lines[li].clip.duration;
                 if local < d {
-                    g.lines[li].clip.sample(local, &mut self.scratch);
+                    self.scratch = g.lines[li].clip.sample(local);
                     for (w, to) in self.scratch.iter().zip(&g.targets[li]) {
                         for &(p, tk) in to {
                             out[p][tk] += w;

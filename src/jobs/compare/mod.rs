@@ -16,6 +16,7 @@ pub mod morph;
 pub mod retarget;
 pub mod skinning;
 pub mod sticks;
+pub mod visemes;
 
 use super::{close_context, open_context, parse_size, GpuArgs};
 use crate::error::{usage, write_atomic, write_png, Error, Result};
@@ -119,6 +120,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         name: "morph",
         summary: "the GPU morph stage vs the oracle on AnimatedMorphCube and the built-in face, with the difference",
         run: morph::morph,
+    },
+    ExperimentDef {
+        name: "visemes",
+        summary: "the 15 visemes on the built-in face, then the frames of a spoken word (\"spoon\") at 12 fps with phoneme and viseme",
+        run: visemes::visemes,
     },
 ];
 
