@@ -1,26 +1,20 @@
-//! Facial expressions and visemes as weighted sums of the built-in face's muscle units
+//! Facial expressions as weighted sums of the built-in face's muscle units
 //! ([`crate::asset::builtin::face::UNITS`]), defined in data: `data/face.toml` (embedded), or
 //! any file of the same shape:
 //!
 //! ```toml
 //! [expressions]
 //! smile = { lip_corner_puller_left = 1.0, lip_corner_puller_right = 1.0, cheek_raiser = 0.7 }
-//! [visemes]
-//! aa = { jaw_drop = 0.9, lips_part = 0.5 }
 //! ```
 //!
-//! Weights lie in [0, 1]; units not named are 0. `[visemes]`, when present, must define
-//! exactly the 15 of [`VISEMES`]. Errors are one line naming the file, the line and the
-//! unknown unit, viseme or bad weight.
+//! Weights lie in [0, 1]; units not named are 0. Errors are one line naming the file, the
+//! line and the unknown unit or bad weight. The visemes are not here: lip sync's table,
+//! `data/lipsync/units.toml` ([`crate::lipsync::coart`]), is the one viseme-to-unit table.
 
 use super::builtin::face::UNITS;
 use super::{AssetError, Result};
 use std::path::Path;
 use std::sync::OnceLock;
-
-/// The 15-viseme set common in game engines (Oculus / Meta naming).
-pub const VISEMES: [&str; 15] =
-    ["sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou"];
 
 /// The built-in table, `data/face.toml`.
 pub const BUILTIN_TOML: &str = include_str!("../../data/face.toml");
@@ -43,11 +37,10 @@ impl Shape {
     }
 }
 
-/// Expressions and visemes, each list in name order.
+/// Expressions, in name order.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct FaceTable {
     pub expressions: Vec<Shape>,
-    pub visemes: Vec<Shape>,
 }
 
 impl FaceTable {
@@ -90,16 +83,14 @@ impl FaceTable {
             };
             let list = match section.as_str() {
                 "expressions" => &mut out.expressions,
-                "visemes" => &mut out.visemes,
-                _ => {
-                    return Err(err(sline, format!("unknown table [{section}] (expected [expressions] and [visemes])")))
+                "visemes" => {
+                    let msg = "[visemes] belong in lip sync's table (data/lipsync/units.toml), not in a face file";
+                    return Err(err(sline, msg.into()));
                 }
+                _ => return Err(err(sline, format!("unknown table [{section}] (expected [expressions])"))),
             };
             for (name, shape) in tab {
                 let l = line_of(name, sline);
-                if section == "visemes" && !VISEMES.contains(&name.as_str()) {
-                    return Err(err(l, format!("unknown viseme '{name}' (visemes: {})", VISEMES.join(", "))));
-                }
                 let Some(units) = shape.as_table() else {
                     return Err(err(l, format!("{name} must be a table of unit = weight")));
                 };
@@ -120,14 +111,6 @@ impl FaceTable {
                 }
                 list.push(s);
             }
-            if section == "visemes" {
-                if let Some(m) = VISEMES.iter().find(|v| !list.iter().any(|s| s.name == **v)) {
-                    return Err(err(
-                        sline,
-                        format!("[visemes] lacks '{m}' (it must define all of {})", VISEMES.join(", ")),
-                    ));
-                }
-            }
         }
         Ok(out)
     }
@@ -136,11 +119,6 @@ impl FaceTable {
     pub fn expression(&self, name: &str) -> Option<Vec<f32>> {
         self.expressions.iter().find(|s| s.name == name).map(Shape::weights)
     }
-
-    /// A viseme's weights per unit, or None for an unknown name.
-    pub fn viseme(&self, name: &str) -> Option<Vec<f32>> {
-        self.visemes.iter().find(|s| s.name == name).map(Shape::weights)
-    }
 }
 
 #[cfg(test)]
@@ -148,25 +126,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn builtin_table_parses_with_expressions_and_all_visemes() {
+    fn builtin_table_parses_with_its_expressions() {
         let t = FaceTable::builtin();
         for e in ["smile", "frown", "surprise", "anger"] {
             let w = t.expression(e).unwrap_or_else(|| panic!("{e}"));
             assert_eq!(w.len(), UNITS.len());
             assert!(w.iter().any(|&x| x > 0.0), "{e} moves something");
-        }
-        let names: Vec<&str> = t.visemes.iter().map(|s| s.name.as_str()).collect();
-        assert_eq!(names.len(), 15);
-        for v in VISEMES {
-            assert!(names.contains(&v), "{v}");
-        }
-        // Silence and bilabials keep the mouth closed: no opening unit.
-        let open = ["lips_part", "jaw_drop", "lip_funneler", "upper_lip_raiser"];
-        for v in ["sil", "PP"] {
-            let w = t.viseme(v).unwrap();
-            for u in open {
-                assert_eq!(w[UNITS.iter().position(|x| *x == u).unwrap()], 0.0, "{v} {u}");
-            }
         }
         assert_eq!(t.expression("nonesuch"), None);
         let smile = t.expression("smile").unwrap();
@@ -187,8 +152,7 @@ mod tests {
             ("[expressions]\nsmile = { jaw_drop = \"x\" }\n", "line 2", "must be a number"),
             ("[expressions]\nsmile = 3\n", "line 2", "must be a table"),
             ("[faces]\n", "line 1", "unknown table [faces]"),
-            ("[visemes]\nzz = {}\n", "line 2", "unknown viseme 'zz'"),
-            ("[visemes]\nsil = {}\n", "line 1", "lacks 'PP'"),
+            ("[visemes]\nsil = {}\n", "line 1", "belong in lip sync's table (data/lipsync/units.toml)"),
             ("[expressions\n", "line 1", ""),
         ];
         for (text, line, what) in cases {
