@@ -73,11 +73,15 @@ struct MorphDelta {
 
 @group(0) @binding(10) var<storage, read> instances: array<Instance>;
 @group(0) @binding(11) var<storage, read> morph_active: array<MorphActive>;
-// Per (LOD, target) a record [first LOD vertex, last LOD vertex, first entry, entry count] at
-// (lod * morph_targets + target) * 4; from lod_params.morph_vertex_base, each entry's LOD
-// vertex, ascending within a record (so a vertex is found by binary search).
+// Per LOD the [first, last] LOD vertex any target moves (at 2 * lod); then per (LOD, target) a
+// record [first LOD vertex, last LOD vertex, first entry, entry count] at
+// RECORDS + (lod * morph_targets + target) * 4; from lod_params.morph_vertex_base, each
+// entry's LOD vertex, ascending within a record (so a vertex is found by binary search).
 @group(0) @binding(12) var<storage, read> morph_index: array<u32>;
 @group(0) @binding(13) var<storage, read> morph_deltas: array<MorphDelta>;
+
+// passes::morph::RANGE_WORDS.
+const RECORDS: u32 = 8u;
 
 // The blended 3x4 matrix (rows) of one vertex.
 struct Blend {
@@ -196,14 +200,18 @@ fn morph_entry(r: u32, vi: u32) -> u32 {
 // anim::morph::morph_primitive); normal and tangent renormalised only when a target moved
 // the vertex, so an untouched vertex keeps its base attributes exactly.
 fn apply_morphs(b: Bind, vi: u32, instance: u32) -> Bind {
+    let lod = lod_params.lod;
+    if vi < morph_index[2u * lod] || vi > morph_index[2u * lod + 1u] {
+        return b; // no target of this LOD reaches the vertex
+    }
     let first = instances[instance].morph_first;
     let count = instances[instance].morph_count;
     var out = b;
     var touched = false;
-    let rec = lod_params.lod * lod_params.morph_targets;
+    let rec = lod * lod_params.morph_targets;
     for (var a = 0u; a < count; a++) {
         let act = morph_active[first + a];
-        let e = morph_entry((rec + act.target_index) * 4u, vi);
+        let e = morph_entry(RECORDS + (rec + act.target_index) * 4u, vi);
         if e != 0xffffffffu {
             let d = morph_deltas[e];
             let w = act.weight;

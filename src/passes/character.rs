@@ -369,7 +369,7 @@ impl GpuCharacter {
         let (bounds_centre, bounds_radius) = animated_bounds(model);
         let morph = super::morph::MorphTables::new(model, &lods);
         let mut morph_index = morph.index.clone();
-        morph_index.resize(morph_index.len().max(4), 0);
+        morph_index.resize(morph_index.len().max(super::morph::RANGE_WORDS), 0);
         let mut morph_deltas = morph.deltas.clone();
         morph_deltas.resize(morph_deltas.len().max(1), Default::default());
         let up =

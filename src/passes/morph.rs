@@ -22,6 +22,11 @@ pub const DEFAULT_MORPH_LOD: u32 = 1;
 /// entry count.
 pub const RECORD_WORDS: usize = 4;
 
+/// The morph index starts with, per LOD, the first and last LOD vertex any target moves
+/// (`RANGE_WORDS` words in all): a vertex outside skips the stage at one test (on the
+/// built-in, the whole body). The records follow (`RECORDS` in shaders/skin.wgsl).
+pub const RANGE_WORDS: usize = 2 * LOD_LEVELS;
+
 /// How a character's targets are numbered over its primitives.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct TargetNumbering {
@@ -63,8 +68,8 @@ impl TargetNumbering {
 #[derive(Clone, Debug, Default)]
 pub struct MorphTables {
     pub numbering: TargetNumbering,
-    /// Records (LOD_LEVELS x targets x [`RECORD_WORDS`]), then each entry's LOD vertex from
-    /// [`MorphTables::vertex_base`].
+    /// Per LOD the range any target moves ([`RANGE_WORDS`]), records (LOD_LEVELS x targets x
+    /// [`RECORD_WORDS`]), then each entry's LOD vertex from [`MorphTables::vertex_base`].
     pub index: Vec<u32>,
     /// One per entry, in the order of the vertex lists.
     pub deltas: Vec<MorphDeltaGpu>,
@@ -75,7 +80,7 @@ pub struct MorphTables {
 impl MorphTables {
     /// Where the vertex lists start in `index`.
     pub fn vertex_base(&self) -> u32 {
-        (LOD_LEVELS * self.numbering.targets as usize * RECORD_WORDS) as u32
+        (RANGE_WORDS + LOD_LEVELS * self.numbering.targets as usize * RECORD_WORDS) as u32
     }
 
     /// Tables for `model`'s LODs as `lods` packed them.
@@ -86,7 +91,10 @@ impl MorphTables {
         if targets == 0 {
             return t;
         }
-        let mut records = vec![0u32; LOD_LEVELS * targets as usize * RECORD_WORDS];
+        let mut records = vec![0u32; RANGE_WORDS + LOD_LEVELS * targets as usize * RECORD_WORDS];
+        for l in 0..LOD_LEVELS {
+            records[2 * l..2 * l + 2].copy_from_slice(&[1, 0]); // empty until a target reaches it
+        }
         let mut vertices = Vec::new();
         for (l, sources) in lods.sources.iter().enumerate().take(LOD_LEVELS) {
             // Per primitive: (its vertex, LOD vertex) pairs of this level, from LOD0's
@@ -110,11 +118,17 @@ impl MorphTables {
                         }
                     }
                     entries.sort_unstable_by_key(|&(lv, _)| lv);
-                    let r = (l * targets as usize + g) * RECORD_WORDS;
+                    let r = RANGE_WORDS + (l * targets as usize + g) * RECORD_WORDS;
                     let (lo, hi) = match (entries.first(), entries.last()) {
                         (Some(a), Some(b)) => (a.0, b.0),
                         _ => (1, 0), // empty: no vertex passes lo <= vi <= hi
                     };
+                    if lo <= hi {
+                        let (ulo, uhi) = (records[2 * l], records[2 * l + 1]);
+                        let empty = ulo > uhi;
+                        records[2 * l] = if empty { lo } else { ulo.min(lo) };
+                        records[2 * l + 1] = if empty { hi } else { uhi.max(hi) };
+                    }
                     records[r..r + RECORD_WORDS].copy_from_slice(&[
                         lo,
                         hi,
@@ -168,12 +182,13 @@ mod tests {
         assert!(t.entries[1] > 0, "LOD1 keeps part of the face");
         let vb = t.vertex_base() as usize;
         for l in 0..LOD_LEVELS {
+            let (ulo, uhi) = (t.index[2 * l], t.index[2 * l + 1]);
             for g in 0..targets {
-                let r = (l * targets + g) * RECORD_WORDS;
+                let r = RANGE_WORDS + (l * targets + g) * RECORD_WORDS;
                 let [lo, hi, first, count] = [t.index[r], t.index[r + 1], t.index[r + 2], t.index[r + 3]];
                 let list = &t.index[vb + first as usize..vb + (first + count) as usize];
                 assert!(list.windows(2).all(|w| w[0] < w[1]), "LOD{l} target {g}: not ascending");
-                assert!(list.iter().all(|&v| lo <= v && v <= hi));
+                assert!(list.iter().all(|&v| lo <= v && v <= hi && ulo <= v && v <= uhi));
                 for (j, &lv) in list.iter().enumerate() {
                     let s = lods.sources[l][lv as usize];
                     let prim = &model.primitives[s.prim as usize];
