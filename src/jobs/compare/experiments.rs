@@ -11,7 +11,7 @@ use crate::frame::{proj_scale, CullOptions, FrameTimes, Renderer};
 use crate::gpu::Context;
 use crate::jobs::posed_bounds;
 use crate::jobs::render::{frame_box, frame_constants, View};
-use crate::passes::types::{FrameGpu, InstanceGpu};
+use crate::passes::types::InstanceGpu;
 use glam::{Mat4, Quat, Vec3};
 use image::{Rgba, RgbaImage};
 use std::path::Path;
@@ -30,47 +30,7 @@ fn clip(model: &Model, name: &str) -> Result<u32> {
     model.find_clip(name).map(|c| c as u32).ok_or_else(|| usage(format!("{}: no clip '{name}'", model.source)))
 }
 
-/// Render one variant: a fresh renderer, a warm-up frame, then the measured frame.
-pub(super) fn shoot(
-    ctx: &Arc<Context>,
-    model: &Model,
-    (w, h): (u32, u32),
-    frame: &FrameGpu,
-    inst: &[InstanceGpu],
-    pal: Option<&[Mat4]>,
-) -> Result<(RgbaImage, FrameTimes)> {
-    let mut r = Renderer::new(ctx, model, inst.len() as u32, w, h)?;
-    if pal.is_some() {
-        r.set_palette_override(pal)?;
-    }
-    r.frame(frame, inst, true)?;
-    let t = r.frame(frame, inst, true)?;
-    Ok((r.image(), t))
-}
-
-/// [`shoot`] with morph targets: instance i morphed by `weights[i]` (one list per primitive)
-/// on the GPU (the skin pass's morph stage).
-pub(super) fn shoot_morphs(
-    ctx: &Arc<Context>,
-    model: &Model,
-    (w, h): (u32, u32),
-    frame: &FrameGpu,
-    inst: &[InstanceGpu],
-    weights: &[Vec<Vec<f32>>],
-) -> Result<(RgbaImage, FrameTimes)> {
-    let numbering = crate::passes::morph::TargetNumbering::new(model);
-    let mut list = Vec::new();
-    let mut inst = inst.to_vec();
-    for (i, w) in inst.iter_mut().zip(weights) {
-        (i.morph_first, i.morph_count) = numbering.push_active(w, &mut list);
-    }
-    let mut r = Renderer::new(ctx, model, inst.len() as u32, w, h)?;
-    let lists = crate::frame::FrameLists { ik: None, morphs: Some(&[&list]) };
-    r.submit_with(frame, &[&inst], lists, true)?;
-    r.submit_with(frame, &[&inst], lists, true)?;
-    let t = r.wait_all()?.pop().unwrap_or_default();
-    Ok((r.image(), t))
-}
+pub(super) use super::shoot::{shoot, shoot_morphs};
 
 fn draw_ms(t: &FrameTimes) -> f64 {
     t.pass_ms.get(4).copied().unwrap_or(0.0)

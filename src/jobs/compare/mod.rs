@@ -14,6 +14,7 @@ pub mod interp;
 pub mod layers;
 pub mod morph;
 pub mod retarget;
+mod shoot;
 pub mod skinning;
 pub mod sticks;
 pub mod visemes;
