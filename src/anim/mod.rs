@@ -9,6 +9,7 @@ pub mod dqs;
 pub mod explicit;
 pub mod fk;
 pub mod ik;
+pub mod impostor;
 pub mod layers;
 pub mod morph;
 pub mod oct;
