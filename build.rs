@@ -8,7 +8,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-const PASSES: &[&str] = &["cull", "sample", "fk", "dq", "skin", "explicit", "draw", "terrain"];
+const PASSES: &[&str] = &["cull", "sample", "fk", "dq", "skin", "explicit", "draw", "impostor", "terrain"];
 
 fn main() {
     let out = std::env::var("OUT_DIR").unwrap();

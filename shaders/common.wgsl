@@ -55,7 +55,9 @@ struct Frame {
     // Radius (model space) whose projection picks the LOD: the body's animated bounds
     // without props (LOD errors are relative to the body); 0: bounds.w.
     lod_radius: f32,
-    _pad2: u32,
+    // Projected radius (pixels, same measure as lod_px) at or below which an instance is
+    // drawn as an impostor (passes/impostor.rs); 0: the character has no impostors.
+    impostor_px: f32,
 }
 
 // World-space skinned vertex (20 bytes): written by the skin pass, pulled by the draw pass.
@@ -88,6 +90,10 @@ const C_CULLED: u32 = 8u;
 const C_UPDATE: u32 = 9u;
 // Visible instances whose skeleton runs (fk, dq): all but the explicit ones.
 const C_SKELETAL: u32 = 10u;
+// Instances drawn as impostors (no sample, fk or skin; not in the visible list).
+const C_IMPOSTOR: u32 = 11u;
+// The LOD state and level of an impostor (after the four mesh LODs).
+const IMPOSTOR: u32 = 4u;
 const COUNTERS: u32 = 16u;
 
 const MAX_LAYERS: u32 = 8u;

@@ -24,6 +24,15 @@
 // explicit instance plays (unused, and bound to a placeholder, for other characters).
 @group(0) @binding(9) var<storage, read> va_clips: array<VaClip>;
 @group(0) @binding(10) var<storage, read_write> headers: array<ExplicitHeader>;
+// Instances drawn as impostors this frame (placed-instance indices), compacted; the impostor
+// draw (shaders/impostor.wgsl) reads them by instance_index.
+@group(0) @binding(11) var<storage, read_write> impostor_list: array<u32>;
+
+// An impostor: no pool range, no sample, fk or skin; the draw pass reads the instance itself.
+fn as_impostor(i: u32) {
+    lod_state[i] = IMPOSTOR;
+    impostor_list[atomicAdd(&counters[C_IMPOSTOR], 1u)] = i;
+}
 
 // Entry c at time t at LOD lod: word offsets of the two samples around t, and the fraction
 // (anim::explicit::VertexAnim::frame_at).
@@ -91,26 +100,37 @@ fn explicit_header(i: u32, lod: u32) -> ExplicitHeader {
 
 const INDIRECT_DRAWS: u32 = 18u;
 
-// Mirrors passes::cull::select_lod.
+// The boundary below which an instance leaves level l for level l + 1: the three LOD
+// thresholds, then the impostor size.
+fn boundary(l: u32) -> f32 {
+    if l >= 3u {
+        return frame.impostor_px;
+    }
+    return frame.lod_px[l];
+}
+
+// Mirrors passes::cull::select_lod: LOD0..3 by threshold, the impostor level (4) at or below
+// frame.impostor_px when that is > 0; a change needs the size to pass the boundary next to
+// last frame's level by the hysteresis fraction.
 fn select_lod(px: f32, prev: u32) -> u32 {
     let t = frame.lod_px;
+    let top = select(3u, IMPOSTOR, frame.impostor_px > 0.0);
     var raw = 3u;
+    if frame.impostor_px > 0.0 && px <= frame.impostor_px { raw = IMPOSTOR; }
     if px > t.z { raw = 2u; }
     if px > t.y { raw = 1u; }
     if px > t.x { raw = 0u; }
-    if prev > 3u || raw == prev {
+    if prev > top || raw == prev {
         return raw;
     }
     let h = t.w;
-    // Moving to a coarser LOD: the size must fall below the boundary by the hysteresis.
+    // Moving to a coarser level: the size must fall below the boundary by the hysteresis.
     if raw > prev {
-        let boundary = t[prev];
-        if px > boundary * (1.0 - h) { return prev; }
+        if px > boundary(prev) * (1.0 - h) { return prev; }
         return raw;
     }
-    // Moving to a finer LOD: the size must rise above the boundary by the hysteresis.
-    let boundary = t[prev - 1u];
-    if px < boundary * (1.0 + h) { return prev; }
+    // Moving to a finer level: the size must rise above the boundary by the hysteresis.
+    if px < boundary(prev - 1u) * (1.0 + h) { return prev; }
     return raw;
 }
 
@@ -142,6 +162,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let rl = select(r, frame.lod_radius * max_scale(world), frame.lod_radius > 0.0);
         lod = select_lod(rl * frame.proj_scale / d, lod_state[i]);
     }
+    if lod == IMPOSTOR {
+        as_impostor(i);
+        return;
+    }
     // Take a pool range, falling back to coarser LODs when the pool is short. A range is
     // taken only if it fits, by compare-and-swap: an add that is undone when it overshoots
     // (as before) lets two instances get overlapping ranges when several overshoot at once.
@@ -163,6 +187,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             break;
         }
         lod += 1u;
+    }
+    if base == 0xffffffffu && frame.impostor_px > 0.0 {
+        // No room even at LOD3: an impostor needs none.
+        atomicAdd(&counters[C_DEMOTED], 1u);
+        as_impostor(i);
+        return;
     }
     if base == 0xffffffffu {
         atomicAdd(&counters[C_DROPPED], 1u);
@@ -224,6 +254,10 @@ fn finalize(@builtin(local_invocation_index) t: u32) {
         if n == 0u {
             indirect[at] = 0u;
         }
+    }
+    // The impostor draw (non-indexed, 6 vertices an instance) after the mesh draws.
+    if t == 0u {
+        indirect[INDIRECT_DRAWS + 20u * frame.prim_count + 1u] = atomicLoad(&counters[C_IMPOSTOR]);
     }
     // Draw commands: instance_count (word 1) of command (lod, prim) = that LOD's count.
     for (var c = t; c < 4u * frame.prim_count; c += 64u) {

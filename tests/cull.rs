@@ -67,6 +67,7 @@ fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {
                 match c {
                     CullResult::Culled => seen[4] += 1,
                     CullResult::Visible(l) => seen[*l as usize] += 1,
+                    CullResult::Impostor => unreachable!("no atlas was given"),
                 }
             }
         }
@@ -110,23 +111,50 @@ fn hysteresis_holds_near_a_boundary() {
     // Thresholds 100 / 50 / 20 px, 10 % band. A size wandering within the band around 50 px
     // keeps its LOD; it changes only when it leaves the band.
     let t = [100.0, 50.0, 20.0, 0.1];
-    let mut lod = select_lod(60.0, u32::MAX, t);
+    let mut lod = select_lod(60.0, u32::MAX, t, 0.0);
     assert_eq!(lod, 1);
     for px in [52.0, 49.0, 47.0, 51.0, 46.0, 53.0, 45.5] {
-        lod = select_lod(px, lod, t);
+        lod = select_lod(px, lod, t, 0.0);
         assert_eq!(lod, 1, "flickered at {px} px");
     }
-    lod = select_lod(44.0, lod, t);
+    lod = select_lod(44.0, lod, t, 0.0);
     assert_eq!(lod, 2, "did not switch below the band");
     for px in [46.0, 52.0, 54.0, 49.0] {
-        lod = select_lod(px, lod, t);
+        lod = select_lod(px, lod, t, 0.0);
         assert_eq!(lod, 2, "flickered back at {px} px");
     }
-    lod = select_lod(56.0, lod, t);
+    lod = select_lod(56.0, lod, t, 0.0);
     assert_eq!(lod, 1, "did not switch above the band");
     // From nothing (first frame) the raw rule applies.
-    assert_eq!(select_lod(150.0, u32::MAX, t), 0);
-    assert_eq!(select_lod(5.0, u32::MAX, t), 3);
+    assert_eq!(select_lod(150.0, u32::MAX, t, 0.0), 0);
+    assert_eq!(select_lod(5.0, u32::MAX, t, 0.0), 3);
+}
+
+#[test]
+fn hysteresis_holds_at_the_impostor_boundary() {
+    // LOD3 above 8 px, impostors at or below; 10 % band: 7.2 to 8.8 px.
+    let (t, imp) = ([100.0, 50.0, 20.0, 0.1], 8.0);
+    let mut lod = select_lod(12.0, u32::MAX, t, imp);
+    assert_eq!(lod, 3);
+    for px in [8.5, 7.9, 7.5, 8.7, 7.3] {
+        lod = select_lod(px, lod, t, imp);
+        assert_eq!(lod, 3, "flickered to an impostor at {px} px");
+    }
+    lod = select_lod(7.1, lod, t, imp);
+    assert_eq!(lod, 4, "did not become an impostor below the band");
+    for px in [7.5, 8.2, 8.7, 7.9] {
+        lod = select_lod(px, lod, t, imp);
+        assert_eq!(lod, 4, "flickered back to a mesh at {px} px");
+    }
+    lod = select_lod(8.9, lod, t, imp);
+    assert_eq!(lod, 3, "did not return to LOD3 above the band");
+    // From nothing: the raw rule (at the boundary itself: an impostor).
+    assert_eq!(select_lod(8.0, u32::MAX, t, imp), 4);
+    assert_eq!(select_lod(8.01, u32::MAX, t, imp), 3);
+    // A far jump from an impostor to LOD1 needs no band of its own.
+    assert_eq!(select_lod(70.0, 4, t, imp), 1);
+    // Without impostors (size 0) an old impostor state counts as none.
+    assert_eq!(select_lod(5.0, 4, t, 0.0), 3);
 }
 
 #[test]

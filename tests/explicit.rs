@@ -160,6 +160,7 @@ fn check_gpu_explicit(rel: &str, q: Quantize, only: &[&str]) {
             instances: n,
             skinning: Skinning::Lbs,
             explicit: Some(Explicit { anim: &va, from_lod: 0 }),
+            impostor: None,
         };
         let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).unwrap();
         let inst: Vec<InstanceGpu> = cases.iter().map(|(l, w)| InstanceGpu::with_layers(*w, l, [1.0; 4])).collect();
@@ -234,6 +235,7 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
             instances: n,
             skinning: Skinning::Lbs,
             explicit: Some(Explicit { anim: &va, from_lod: 2 }),
+            impostor: None,
         };
         let opts = CullOptions { anim_every: [1; 4], lod_px: Some([50.0, 30.0, 15.0]), ..Default::default() };
         let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();

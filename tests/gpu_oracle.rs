@@ -128,7 +128,7 @@ fn check_cases_skinned(
     let tol_pos = 1e-4 * diag;
     let n = cases.len() as u32;
     {
-        let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None };
+        let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None, impostor: None };
         let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).expect("renderer");
         let chunks = r.chunk_plan(0).chunks();
         assert!(chunks >= min_chunks, "{rel}: {n} instances in {chunks} chunks, wanted at least {min_chunks}");

@@ -52,7 +52,7 @@ fn frame_matches_wgsl() {
             instance_base,
             explicit_from,
             lod_radius,
-            _pad2
+            impostor_px
         }),
     );
 }
@@ -154,4 +154,14 @@ fn ik_instance_matches_wgsl() {
 fn morph_structs_match_wgsl() {
     check("MorphActive", host_layout!(MorphActiveGpu { target_index, weight }));
     check("MorphDelta", host_layout!(MorphDeltaGpu { px, py, pz, nx, ny, nz, tx, ty, tz }));
+}
+
+#[test]
+fn impostor_structs_match_wgsl() {
+    use horde::passes::impostor::{ImpostorClipGpu, ImpostorParamsGpu};
+    check(
+        "ImpostorParams",
+        host_layout!(ImpostorParamsGpu { centre, yaws, pitch_count, phases, cell, size, rest_entry, _pad, pitches }),
+    );
+    check("ImpostorClip", host_layout!(ImpostorClipGpu { entry, duration }));
 }

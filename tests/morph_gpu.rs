@@ -96,7 +96,7 @@ fn check(name: &str, model: &Model, cases: &[Case], mode: Skinning) -> usize {
     let mut moved = 0;
     {
         let n = cases.len() as u32;
-        let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None };
+        let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None, impostor: None };
         let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).expect("renderer");
         let (inst, list) = instances(model, cases);
         let lists = FrameLists { ik: None, morphs: Some(&[&list]) };

@@ -107,6 +107,8 @@ pub struct MemoryUse {
     pub skinned_vertices: u64,
     /// Baked vertex animation (explicit mode), every LOD's records.
     pub vertex_animation: u64,
+    /// Impostor atlases (both images) and their tables.
+    pub impostors: u64,
     /// Colour and depth targets and the read-backs.
     pub targets: u64,
     /// Chunks, over every character (1 per character when its buffers fit the limits).
@@ -115,7 +117,7 @@ pub struct MemoryUse {
 
 impl MemoryUse {
     pub fn total(&self) -> u64 {
-        self.character + self.per_frame + self.skinned_vertices + self.vertex_animation + self.targets
+        self.character + self.per_frame + self.skinned_vertices + self.vertex_animation + self.impostors + self.targets
     }
 }
 
@@ -123,9 +125,9 @@ impl MemoryUse {
 /// palette, cull lists).
 pub(super) fn chunk_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u64, u64) {
     let inst = n * size_of::<InstanceGpu>() as u64;
-    // LOD state, visible list, per-LOD lists, update list, skeletal list; counters, indirect
-    // arguments and LOD parameters fit in the 4 KiB.
-    let cull = n * (4 + 16 + 16 + 4 + 4) + 4096;
+    // LOD state, visible list, per-LOD lists, update list, skeletal list, impostor list;
+    // counters, indirect arguments and LOD parameters fit in the 4 KiB.
+    let cull = n * (4 + 16 + 16 + 4 + 4 + 4) + 4096;
     (inst, n * nodes * 48, n * nodes * 64, n * palette * 48, cull)
 }
 

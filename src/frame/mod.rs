@@ -39,6 +39,7 @@ use crate::passes::dqs::{DqPass, Skinning};
 use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::explicit::{ExplicitPass, GpuVertexAnim};
 use crate::passes::fk::{FkBuffers, FkPass};
+use crate::passes::impostor::{GpuImpostor, ImpostorPass};
 use crate::passes::sample::SamplePass;
 use crate::passes::skin::{SkinBuffers, SkinPass, SkinVariant};
 use crate::passes::terrain::TerrainPass;
@@ -83,6 +84,12 @@ pub struct CullOptions {
     /// The facial LOD: morph targets are applied at LOD0..=morph_lod; coarser LODs draw the
     /// base shape (their vertices skip the morph stage).
     pub morph_lod: u32,
+    /// Draw instances below the impostor size as impostors, for characters given an atlas
+    /// ([`CharacterSpec::impostor`]); needs `lod`.
+    pub impostors: bool,
+    /// Projected radius in pixels (the LOD measure) at or below which an instance is an
+    /// impostor; None: derived per character from its atlas (see [`impostor_threshold`]).
+    pub impostor_px: Option<f32>,
 }
 
 impl Default for CullOptions {
@@ -96,6 +103,8 @@ impl Default for CullOptions {
             anim_every: [1, 1, 2, 4],
             pool_vertices: None,
             morph_lod: crate::passes::morph::DEFAULT_MORPH_LOD,
+            impostors: true,
+            impostor_px: None,
         }
     }
 }
@@ -113,10 +122,25 @@ impl CullOptions {
         self.lod_px.unwrap_or_else(|| errors.map(|e| self.lod_error_px / (2.0 * e.max(1e-6))))
     }
 
+    /// The impostor size of a character with LOD thresholds `lod_px` and atlas `atlas`, whose
+    /// LOD radius (model space) is `lod_radius`: `impostor_px`, else [`impostor_threshold`].
+    pub fn impostor_size(&self, lod_px: [f32; 3], atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
+        self.impostor_px.unwrap_or_else(|| impostor_threshold(lod_px, atlas, lod_radius))
+    }
+
     fn pool(&self, n: u64, lod0_vertices: u64) -> u64 {
         let all = n * lod0_vertices;
         self.pool_vertices.unwrap_or(if self.lod { all.min(DEFAULT_POOL_VERTICES) } else { all }).max(1)
     }
+}
+
+/// The derived impostor size, in the LOD measure (projected pixels of the LOD radius): an
+/// impostor is used only where its atlas is not magnified, one texel per pixel or more
+/// (`cell / 2` pixels for the cell's half-size `atlas.radius`), and only in LOD3's band
+/// (at most LOD2's threshold `lod_px[2]`).
+pub fn impostor_threshold(lod_px: [f32; 3], atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
+    let r = if lod_radius > 0.0 { lod_radius } else { atlas.radius };
+    (atlas.layout.cell as f32 * 0.5 * r / atlas.radius.max(1e-6)).min(lod_px[2])
 }
 
 /// GPU milliseconds per pass of one frame (timestamp queries), in [`PASS_NAMES`] order, and
@@ -146,10 +170,13 @@ struct Character {
     /// Baked vertex animation and the first LOD that plays it (LOD_LEVELS: none).
     vertex_anim: Option<GpuVertexAnim>,
     explicit_from: u32,
+    /// Its impostor atlas and the atlas's descriptor set, and the impostor size (0: none).
+    impostor: Option<(GpuImpostor, vk::DescriptorSet)>,
+    impostor_px: f32,
 }
 
-/// Descriptor sets per batch and slot: cull, sample, fk, skin, draw, dq, explicit.
-const SETS: usize = 7;
+/// Descriptor sets per batch and slot: cull, sample, fk, skin, draw, dq, explicit, impostor.
+const SETS: usize = 8;
 
 /// One chunk of one character's instances (all of them when they fit the device's limits):
 /// its shared intermediates and its descriptor sets. See [`chunks`].
@@ -167,8 +194,8 @@ struct Batch {
     /// DQS crowds: the palette as dual quaternions (shaders/dq.wgsl), same size as `palette`.
     palette_dq: Option<Buffer>,
     skinned: Buffer,
-    /// Per slot: cull, sample, fk, skin, draw sets, the dq set (null for LBS crowds) and the
-    /// explicit set (null without vertex animation).
+    /// Per slot: cull, sample, fk, skin, draw sets, the dq set (null for LBS crowds), the
+    /// explicit set (null without vertex animation) and the impostor set (null without).
     sets: Vec<[vk::DescriptorSet; SETS]>,
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
@@ -210,6 +237,7 @@ pub struct Renderer {
     explicit: ExplicitPass,
     skin: SkinPass,
     draw: DrawPass,
+    impostor: ImpostorPass,
     terrain: Option<TerrainPass>,
     characters: Vec<Character>,
     batches: Vec<Batch>,
@@ -385,6 +413,18 @@ impl Renderer {
                 Some(e) => Some(GpuVertexAnim::new(ctx, m, e.anim)?),
                 None => None,
             };
+            let atlas = spec.impostor.filter(|_| options.impostors && options.lod);
+            let impostor_px = match atlas {
+                Some(a) => {
+                    let t = options.thresholds([gpu.lods[1].error, gpu.lods[2].error, gpu.lods[3].error]);
+                    options.impostor_size(t, a, gpu.lod_radius)
+                }
+                None => 0.0,
+            };
+            let impostor = match atlas {
+                Some(a) => Some(GpuImpostor::new(ctx, m, a)?),
+                None => None,
+            };
             characters.push(Character {
                 gpu,
                 plan,
@@ -393,6 +433,8 @@ impl Renderer {
                 skinning: spec.skinning,
                 explicit_from: if vertex_anim.is_some() { spec.explicit_from() } else { EXPLICIT_NEVER },
                 vertex_anim,
+                impostor: impostor.map(|g| (g, vk::DescriptorSet::null())),
+                impostor_px,
             });
         }
         let slots = (0..FRAMES_IN_FLIGHT)
@@ -425,6 +467,7 @@ impl Renderer {
         let dq = DqPass::new(ctx, sets_per)?;
         let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
+        let impostor = ImpostorPass::new(ctx, sets_per.max(characters.len() as u32), COLOR_FORMAT, DEPTH_FORMAT)?;
         for (bi, b) in batches.iter_mut().enumerate() {
             let ch = &characters[b.character].gpu;
             let va = characters[b.character].vertex_anim.as_ref();
@@ -467,14 +510,22 @@ impl Renderer {
                         Some(va) => explicit.bind(ctx, frame, inst, &b.cull, va, &b.skinned)?,
                         None => vk::DescriptorSet::null(),
                     },
+                    match characters[b.character].impostor.is_some() {
+                        true => impostor.bind_frame(frame, inst, &b.cull)?,
+                        false => vk::DescriptorSet::null(),
+                    },
                 ]);
             }
         }
         for c in &mut characters {
             c.material_sets = draw.bind_materials(&c.gpu)?;
+            if let Some((g, set)) = &mut c.impostor {
+                *set = impostor.bind_atlas(g)?;
+            }
         }
         let mut memory = estimate_memory::<CharacterSpec>(&chars, width, height, &options, limit)?;
         memory.character = characters.iter().map(|c| c.gpu.bytes).sum();
+        memory.impostors = characters.iter().filter_map(|c| c.impostor.as_ref()).map(|(g, _)| g.bytes).sum();
         memory.vertex_animation =
             characters.iter().filter_map(|c| c.vertex_anim.as_ref()).map(|v| v.bytes()).sum::<u64>()
                 + batches
@@ -493,6 +544,7 @@ impl Renderer {
             explicit,
             skin,
             draw,
+            impostor,
             terrain: None,
             characters,
             batches,
@@ -548,6 +600,11 @@ impl Renderer {
         self.characters[c].plan
     }
 
+    /// Character `c`'s impostor size in projected pixels (the LOD measure); 0: no impostors.
+    pub fn impostor_px(&self, c: usize) -> f32 {
+        self.characters[c].impostor_px
+    }
+
     /// Per LOD of character `c`: (vertices, triangles, simplifier error).
     pub fn lod_levels(&self, c: usize) -> Vec<(u32, u32, f32)> {
         self.characters[c].gpu.lods.iter().map(|l| (l.vertex_count, l.triangles, l.error)).collect()
@@ -589,6 +646,7 @@ impl Renderer {
             anim_every: o.anim_every,
             instance_base: batch.first,
             explicit_from: self.characters[batch.character].explicit_from,
+            impostor_px: if o.lod { self.characters[batch.character].impostor_px } else { 0.0 },
             ..*frame
         }
     }
@@ -644,6 +702,11 @@ impl Drop for Renderer {
         // The slots (command buffers, fences) and buffers are freed after this, as fields.
         self.ctx.wait_idle();
     }
+}
+
+/// Instances drawn as impostors in one frame's counters.
+pub fn impostor_count(c: &[u32; COUNTERS]) -> u32 {
+    c[C_IMPOSTOR]
 }
 
 /// How many instances of each LOD (and culled, demoted, dropped) one frame's counters say.

@@ -6,7 +6,7 @@
 use super::{Batch, Renderer};
 use crate::gpu::buffer::download;
 use crate::gpu::{Buffer, Result};
-use crate::passes::types::{SkinnedVertexGpu, VisibleGpu, COUNTERS, C_VISIBLE};
+use crate::passes::types::{SkinnedVertexGpu, VisibleGpu, COUNTERS, C_IMPOSTOR, C_VISIBLE};
 use ash::vk;
 use glam::Mat4;
 
@@ -89,6 +89,22 @@ impl Renderer {
         let mut out = Vec::new();
         for b in self.character_batches(0) {
             out.extend(self.chunk_visible(b)?.into_iter().map(|v| VisibleGpu { instance: v.instance + b.first, ..v }));
+        }
+        Ok(out)
+    }
+
+    /// Character 0's impostors after the last completed frame: their instance numbers, chunk
+    /// after chunk (GPU order within a chunk).
+    pub fn read_impostors(&self) -> Result<Vec<u32>> {
+        let mut out = Vec::new();
+        for b in self.character_batches(0) {
+            let counters: Vec<u32> =
+                bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.counters, 0, (COUNTERS * 4) as u64)?);
+            let n = counters[C_IMPOSTOR] as u64;
+            if n > 0 {
+                let local: Vec<u32> = bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.impostor_list, 0, n * 4)?);
+                out.extend(local.into_iter().map(|i| i + b.first));
+            }
         }
         Ok(out)
     }

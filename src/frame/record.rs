@@ -181,6 +181,14 @@ impl Renderer {
             let c = &self.characters[batch.character];
             self.draw.record(cmd, batch.sets[k][4], &c.material_sets, &c.gpu, &batch.cull);
         }
+        // Impostors after the meshes (they are far, so the near meshes' depth rejects most of
+        // what they hide).
+        for batch in &self.batches {
+            let c = &self.characters[batch.character];
+            if let Some((_, atlas_set)) = &c.impostor {
+                self.impostor.record(cmd, batch.sets[k][7], *atlas_set, &batch.cull, c.gpu.lods[0].draws.len());
+            }
+        }
         end_rendering(ctx, cmd);
         s.timestamps.mark(cmd);
         // The layout barrier right after the mark also makes lavapipe capture it here.

@@ -2,6 +2,7 @@
 //! how their vertices move (LBS, DQS, or baked vertex animation from some LOD on).
 
 use crate::anim::explicit::VertexAnim;
+use crate::anim::impostor::ImpostorAtlas;
 use crate::asset::Model;
 use crate::passes::dqs::Skinning;
 
@@ -15,6 +16,9 @@ pub struct CharacterSpec<'a> {
     pub skinning: Skinning,
     /// Baked vertex animation, played by the instances at LOD `from` and coarser.
     pub explicit: Option<Explicit<'a>>,
+    /// A baked impostor atlas: instances below the impostor size are drawn from it
+    /// (passes::impostor) when [`crate::frame::CullOptions::impostors`] is on.
+    pub impostor: Option<&'a ImpostorAtlas>,
 }
 
 /// The explicit part of a crowd: its bake, and the first LOD that plays it (0: every LOD).
@@ -34,13 +38,13 @@ impl CharacterSpec<'_> {
 
 impl<'a> From<(&'a Model, u32)> for CharacterSpec<'a> {
     fn from((model, instances): (&'a Model, u32)) -> Self {
-        CharacterSpec { model, instances, skinning: Skinning::Lbs, explicit: None }
+        CharacterSpec { model, instances, skinning: Skinning::Lbs, explicit: None, impostor: None }
     }
 }
 
 impl<'a> From<&(&'a Model, u32)> for CharacterSpec<'a> {
     fn from(&(model, instances): &(&'a Model, u32)) -> Self {
-        CharacterSpec { model, instances, skinning: Skinning::Lbs, explicit: None }
+        CharacterSpec { model, instances, skinning: Skinning::Lbs, explicit: None, impostor: None }
     }
 }
 

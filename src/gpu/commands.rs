@@ -210,6 +210,12 @@ pub(crate) fn draw_indexed_indirect(
     unsafe { ctx.device.cmd_draw_indexed_indirect(cmd, args.raw, offset, count, stride) };
 }
 
+pub(crate) fn draw_indirect(ctx: &Context, cmd: vk::CommandBuffer, args: &Buffer, offset: u64) {
+    // SAFETY: recording inside a rendering scope with a pipeline bound (module contract);
+    // `args` was created with INDIRECT_BUFFER and holds a VkDrawIndirectCommand at `offset`.
+    unsafe { ctx.device.cmd_draw_indirect(cmd, args.raw, offset, 1, 16) };
+}
+
 /// A sampler, destroyed when dropped.
 pub(crate) struct Sampler {
     ctx: Arc<Context>,

@@ -63,6 +63,8 @@ pub struct DeviceLimits {
     pub max_draw_indirect_count: u32,
     /// minStorageBufferOffsetAlignment, bytes.
     pub min_storage_buffer_offset_alignment: u64,
+    /// maxImageDimension2D, texels (impostor atlases are single 2-D images).
+    pub max_image_dimension_2d: u32,
     /// Set when a test lowered maxStorageBufferRange ([`ContextOptions::storage_range_override`]).
     pub storage_range_overridden: bool,
 }
@@ -90,6 +92,7 @@ impl DeviceLimits {
             max_compute_work_group_count: l.max_compute_work_group_count,
             max_draw_indirect_count: l.max_draw_indirect_count,
             min_storage_buffer_offset_alignment: l.min_storage_buffer_offset_alignment,
+            max_image_dimension_2d: l.max_image_dimension2_d,
             storage_range_overridden: range != real,
         }
     }

@@ -89,8 +89,22 @@ impl Image {
         rgba: &[u8],
         srgb: bool,
     ) -> Result<Image> {
+        Self::texture_rgba8_levels(ctx, name, width, height, rgba, srgb, true)
+    }
+
+    /// As [`Image::texture_rgba8`]; `mipmapped` false: level 0 only (an atlas of cells that
+    /// is always sampled at level 0).
+    pub fn texture_rgba8_levels(
+        ctx: &Arc<Context>,
+        name: &str,
+        width: u32,
+        height: u32,
+        rgba: &[u8],
+        srgb: bool,
+        mipmapped: bool,
+    ) -> Result<Image> {
         let format = if srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
-        let mips = 32 - width.max(height).max(1).leading_zeros();
+        let mips = if mipmapped { 32 - width.max(height).max(1).leading_zeros() } else { 1 };
         let usage =
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC;
         let img = Image::new(ctx, name, vk::Extent2D { width, height }, format, usage, mips)?;

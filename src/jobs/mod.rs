@@ -193,5 +193,6 @@ pub fn character_spec<'a>(
         instances,
         skinning: mode.skeletal(),
         explicit: va.map(|anim| crate::frame::Explicit { anim, from_lod: 0 }),
+        impostor: None,
     }
 }

@@ -4,7 +4,7 @@
 //! tests (the GPU lists are compared with it as sets, since atomics order them arbitrarily).
 
 use super::character::{GpuCharacter, LOD_LEVELS};
-use super::types::{FrameGpu, LodParamsGpu, VisibleGpu, COUNTERS, CULL_FRUSTUM, CULL_LOD};
+use super::types::{FrameGpu, LodParamsGpu, VisibleGpu, COUNTERS, CULL_FRUSTUM, CULL_LOD, IMPOSTOR_LEVEL};
 use super::{spirv, WORKGROUP};
 use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
 use crate::gpu::{grid_for, Buffer, Context, Result};
@@ -21,6 +21,11 @@ pub const FK_ARGS: u64 = 12;
 pub fn skin_args(lod: usize) -> u64 {
     24 + 12 * lod as u64
 }
+/// Word offset of the impostor draw (a `VkDrawIndirectCommand`) for `prims` primitives per
+/// LOD: after the mesh draws (as `finalize` in shaders/cull.wgsl writes it).
+pub fn impostor_draw_word(prims: usize) -> usize {
+    INDIRECT_DRAWS + 5 * LOD_LEVELS * prims
+}
 /// Dynamic-offset stride of the per-LOD skin parameters (>= minUniformBufferOffsetAlignment).
 pub const LOD_PARAMS_STRIDE: u64 = 256;
 
@@ -36,6 +41,8 @@ pub struct CullBuffers {
     pub update_list: Buffer,
     /// Visible slots whose skeleton runs (fk, dq): all but the explicit ones.
     pub fk_list: Buffer,
+    /// Placed-instance indices of this frame's impostors (`C_IMPOSTOR` of them).
+    pub impostor_list: Buffer,
     /// Per visible slot, what an explicit instance plays (`ExplicitHeaderGpu`); a 16-byte
     /// placeholder for characters without vertex animation.
     pub explicit_headers: Buffer,
@@ -54,7 +61,7 @@ impl CullBuffers {
             |what: &str, bytes: u64| Buffer::new(ctx, &format!("{name}: {what}"), bytes, SRC, MemoryLocation::GpuOnly);
         // Draw commands: the static fields now; instance counts are written by `finalize`.
         let prims = ch.lods[0].draws.len();
-        let mut words = vec![0u32; INDIRECT_DRAWS + 5 * LOD_LEVELS * prims];
+        let mut words = vec![0u32; impostor_draw_word(prims) + 4];
         for (l, level) in ch.lods.iter().enumerate() {
             for (p, d) in level.draws.iter().enumerate() {
                 let o = INDIRECT_DRAWS + 5 * (l * prims + p);
@@ -67,6 +74,8 @@ impl CullBuffers {
                 ]);
             }
         }
+        // The impostor draw: 6 vertices (two triangles) per instance; the count from finalize.
+        words[impostor_draw_word(prims)] = 6;
         let usage = SRC | vk::BufferUsageFlags::INDIRECT_BUFFER;
         let indirect =
             Buffer::with_data(ctx, &format!("{name}: indirect arguments"), bytemuck::cast_slice(&words), usage)?;
@@ -92,6 +101,7 @@ impl CullBuffers {
             lod_params,
             update_list: gpu("animation update list", n * 4)?,
             fk_list: gpu("skeletal visible list", n * 4)?,
+            impostor_list: gpu("impostor list", n * 4)?,
             explicit_headers: match explicit {
                 true => gpu("explicit headers", n * std::mem::size_of::<super::explicit::ExplicitHeaderGpu>() as u64)?,
                 false => gpu("explicit headers (none)", 16)?,
@@ -109,6 +119,7 @@ impl CullBuffers {
             &self.lod_params,
             &self.update_list,
             &self.fk_list,
+            &self.impostor_list,
             &self.explicit_headers,
         ]
         .iter()
@@ -125,7 +136,7 @@ pub struct CullPass {
 
 impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(11)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
         Ok(CullPass { layout, cull, finalize })
@@ -160,6 +171,7 @@ impl CullPass {
                 (8, s, &b.fk_list),
                 (9, s, va_clips.unwrap_or(&b.explicit_headers)),
                 (10, s, &b.explicit_headers),
+                (11, s, &b.impostor_list),
             ],
         );
         Ok(set)
@@ -183,26 +195,32 @@ pub fn frustum_planes(view_proj: Mat4) -> [[f32; 4]; 6] {
     planes.map(|p: Vec4| (p / p.truncate().length()).to_array())
 }
 
-/// The LOD rule, as `select_lod` in shaders/cull.wgsl: thresholds in projected pixels, and a
-/// hysteresis band around the boundary next to the previous LOD (`prev` > 3: none).
-pub fn select_lod(px: f32, prev: u32, t: [f32; 4]) -> u32 {
+/// The LOD rule, as `select_lod` in shaders/cull.wgsl: thresholds `t[0..3]` in projected
+/// pixels and the hysteresis `t[3]`; the impostor level ([`IMPOSTOR_LEVEL`]) at or below
+/// `impostor_px` when that is > 0. A change of level needs the size to pass the boundary next
+/// to the previous level by the hysteresis fraction (`prev` past the last level: none).
+pub fn select_lod(px: f32, prev: u32, t: [f32; 4], impostor_px: f32) -> u32 {
+    let boundary = |l: u32| if l >= 3 { impostor_px } else { t[l as usize] };
+    let top = if impostor_px > 0.0 { IMPOSTOR_LEVEL } else { 3 };
     let raw = if px > t[0] {
         0
     } else if px > t[1] {
         1
     } else if px > t[2] {
         2
+    } else if impostor_px > 0.0 && px <= impostor_px {
+        IMPOSTOR_LEVEL
     } else {
         3
     };
-    if prev > 3 || raw == prev {
+    if prev > top || raw == prev {
         return raw;
     }
     let h = t[3];
     if raw > prev {
-        return if px > t[prev as usize] * (1.0 - h) { prev } else { raw };
+        return if px > boundary(prev) * (1.0 - h) { prev } else { raw };
     }
-    if px < t[prev as usize - 1] * (1.0 + h) {
+    if px < boundary(prev - 1) * (1.0 + h) {
         prev
     } else {
         raw
@@ -213,7 +231,10 @@ pub fn select_lod(px: f32, prev: u32, t: [f32; 4]) -> u32 {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CullResult {
     Culled,
+    /// Drawn as a mesh at this LOD.
     Visible(u32),
+    /// Drawn as an impostor.
+    Impostor,
 }
 
 /// The cull pass's decision for every instance, on the CPU (no pool limit: pass a pool large
@@ -241,11 +262,14 @@ pub fn cull_lod_cpu(f: &FrameGpu, worlds: &[Mat4], prev: &mut [u32]) -> Vec<Cull
             }
             let lod = if f.cull_flags & CULL_LOD != 0 {
                 let rl = if f.lod_radius > 0.0 { f.lod_radius * s.sqrt() } else { r };
-                select_lod(rl * f.proj_scale / (c - cam).length().max(1e-3), *prev, f.lod_px)
+                select_lod(rl * f.proj_scale / (c - cam).length().max(1e-3), *prev, f.lod_px, f.impostor_px)
             } else {
                 0
             };
             *prev = lod;
+            if lod == IMPOSTOR_LEVEL {
+                return CullResult::Impostor;
+            }
             CullResult::Visible(lod)
         })
         .collect()

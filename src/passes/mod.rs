@@ -7,6 +7,7 @@ pub mod dqs;
 pub mod draw;
 pub mod explicit;
 pub mod fk;
+pub mod impostor;
 pub mod morph;
 pub mod sample;
 pub mod skin;
@@ -27,6 +28,7 @@ pub mod spirv {
     pub const EXPLICIT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/explicit.spv"));
     pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));
     pub const DRAW: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/draw.spv"));
+    pub const IMPOSTOR: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/impostor.spv"));
     pub const TERRAIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/terrain.spv"));
 }
 

@@ -38,7 +38,8 @@ pub struct FrameGpu {
     pub explicit_from: u32,
     /// Radius (model space) whose projection picks the LOD (0: `bounds[3]`).
     pub lod_radius: f32,
-    pub _pad2: u32,
+    /// Projected radius in pixels at or below which an instance is an impostor; 0: none.
+    pub impostor_px: f32,
 }
 
 /// `Layer` in shaders/common.wgsl (host side: [`crate::anim::Layer`]).
@@ -238,6 +239,10 @@ pub const C_VISIBLE: usize = 7;
 pub const C_CULLED: usize = 8;
 pub const C_UPDATE: usize = 9;
 pub const C_SKELETAL: usize = 10;
+/// Instances drawn as impostors this frame.
+pub const C_IMPOSTOR: usize = 11;
+/// The LOD level (and LOD state) of an impostor, after the four mesh LODs.
+pub const IMPOSTOR_LEVEL: u32 = 4;
 /// `explicit_from` meaning no LOD is explicit.
 pub const EXPLICIT_NEVER: u32 = 4;
 pub const COUNTERS: usize = 16;

@@ -81,6 +81,8 @@ pub struct SceneRun {
     pub models: Vec<Model>,
     /// Per crowd: its baked vertex animation when some of its LODs play it (explicit).
     pub vertex_anims: Vec<Option<VertexAnim>>,
+    /// Per crowd: its character's impostor atlas, when the scene draws far crowds as impostors.
+    pub impostors: Vec<Option<crate::anim::impostor::ImpostorAtlas>>,
     pub terrain: Terrain,
     pub crowds: Vec<Crowd>,
     /// Per crowd: GPU instance parameters of the current frame.
@@ -167,6 +169,7 @@ impl SceneRun {
             models.push(model);
         }
         let numbering = models.iter().map(TargetNumbering::new).collect();
+        let impostors = models.iter().map(|_| None).collect();
         let morphs = models.iter().map(|_| Vec::new()).collect();
         let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
         let found: Vec<std::result::Result<IkRig, String>> =
@@ -179,6 +182,7 @@ impl SceneRun {
             scene,
             models,
             vertex_anims,
+            impostors,
             terrain,
             crowds,
             instances,
@@ -469,6 +473,7 @@ impl SceneRun {
                     explicit: self.vertex_anims[i]
                         .as_ref()
                         .map(|anim| Explicit { anim, from_lod: desc.explicit_from().unwrap_or(0) }),
+                    impostor: self.impostors[i].as_ref(),
                 }
             })
             .collect()

@@ -42,7 +42,7 @@ fn shoot(
         How::Skeletal(s) => (s, None),
         How::Explicit(anim) => (Skinning::Lbs, Some(Explicit { anim, from_lod: 0 })),
     };
-    let spec = CharacterSpec { model, instances: 1, skinning, explicit };
+    let spec = CharacterSpec { model, instances: 1, skinning, explicit, impostor: None };
     let mut r = Renderer::with_characters(ctx, &[spec], w, h, CullOptions::off())?;
     let f = frame_constants(view, w as f32 / h as f32);
     let inst = [InstanceGpu::new(Mat4::IDENTITY, clip, t, [1.0; 4])];

@@ -1,0 +1,123 @@
+//! Impostors on the GPU: the cull pass's impostor choice against its CPU twin
+//! (passes::cull::cull_lod_cpu) along a camera move, hysteresis included; impostor instances
+//! skip sample, fk and skin; and an impostor draws where the mesh it replaces would.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use horde::anim::impostor::{ImpostorAtlas, ImpostorEntry, ImpostorLayout};
+use horde::frame::{CharacterSpec, CullOptions, Renderer};
+use horde::passes::cull::{cull_lod_cpu, CullResult};
+use horde::passes::types::{FrameGpu, C_IMPOSTOR, C_UPDATE, C_VISIBLE};
+use horde::runtime::{set_total_instances, SceneRun};
+
+fn camera(eye: Vec3, target: Vec3, w: u32, h: u32) -> FrameGpu {
+    let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
+    let fov = 50f32.to_radians();
+    let vp = Mat4::perspective_rh(fov, w as f32 / h as f32, 0.1, 500.0) * Mat4::look_at_rh(eye, target, Vec3::Y);
+    f.view_proj = vp.to_cols_array_2d();
+    f.camera_pos = eye.extend(1.0).to_array();
+    f.light_dir = Vec3::new(0.3, 0.8, 0.5).normalize().extend(0.0).to_array();
+    f.light_color = [1.0; 4];
+    f.ambient = [0.3; 4];
+    f.proj_scale = horde::frame::proj_scale(fov, h);
+    f
+}
+
+/// A small atlas of one grey entry whose every texel is covered: enough for the selection
+/// tests, which do not look at the image.
+fn flat_atlas() -> ImpostorAtlas {
+    let layout = ImpostorLayout { yaws: 4, pitches: vec![0.0], phases: 1, cell: 8 };
+    let entries = vec![ImpostorEntry { name: "rest".into(), clip: None, duration: 0.0 }];
+    let (width, height) = layout.extent(1);
+    let n = (width * height) as usize;
+    ImpostorAtlas {
+        layout,
+        centre: Vec3::new(0.0, 0.9, 0.0),
+        radius: 1.0,
+        entries,
+        width,
+        height,
+        albedo: [128u8, 128, 128, 255].repeat(n),
+        normal: [128u8, 128, 255, 0].repeat(n),
+    }
+}
+
+/// The GPU's decision per instance: culled, a mesh at a LOD, or an impostor.
+fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {
+    let mut out = vec![CullResult::Culled; n];
+    for v in r.read_visible().unwrap() {
+        assert_eq!(out[v.instance as usize], CullResult::Culled, "instance {} listed twice", v.instance);
+        out[v.instance as usize] = CullResult::Visible(v.lod);
+    }
+    for i in r.read_impostors().unwrap() {
+        assert_eq!(out[i as usize], CullResult::Culled, "instance {i} both a mesh and an impostor");
+        out[i as usize] = CullResult::Impostor;
+    }
+    out
+}
+
+#[test]
+fn gpu_impostor_choice_equals_the_cpu_rule_along_a_camera_move() {
+    let mut scene = horde::crowd::default_scene();
+    set_total_instances(&mut scene, 1500);
+    let run = SceneRun::new(scene).unwrap();
+    let inst = &run.instances[0];
+    let worlds: Vec<Mat4> = inst.iter().map(|i| Mat4::from_cols_array_2d(&i.world)).collect();
+    let atlas = flat_atlas();
+    let (w, h) = (320, 180);
+    let ctx = common::context();
+    {
+        let spec = CharacterSpec { impostor: Some(&atlas), ..run.characters()[0] };
+        // Small-target thresholds, so the move sees every level; impostors at or below 4 px.
+        let opts = CullOptions { lod_px: Some([30.0, 15.0, 6.0]), impostor_px: Some(4.0), ..Default::default() };
+        let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
+        assert_eq!(r.impostor_px(0), 4.0);
+        let mut prev = vec![u32::MAX; inst.len()];
+        let mut seen = [0usize; 6];
+        let mut flips = 0;
+        let mut last: Vec<CullResult> = Vec::new();
+        for step in 0..24 {
+            // Forward then back, so instances cross the impostor boundary both ways.
+            let s = if step < 14 { step } else { 27 - step } as f32;
+            let eye = Vec3::new(-40.0 + s * 1.5, 8.0, -60.0 + s * 1.5);
+            let f = camera(eye, eye + Vec3::new(0.6, -0.15, 1.0), w, h);
+            // Drawn, so the impostor pass runs under validation too.
+            let t = r.frame(&f, inst, true).unwrap();
+            let consts = r.batch_constants(0, &f, inst.len() as u32);
+            assert_eq!(consts.impostor_px, 4.0);
+            let cpu = cull_lod_cpu(&consts, &worlds, &mut prev);
+            let gpu = gpu_results(&r, inst.len());
+            let differ: Vec<usize> = (0..inst.len()).filter(|&i| cpu[i] != gpu[i]).collect();
+            assert!(
+                differ.is_empty(),
+                "step {step}: {} instances differ, e.g. {} cpu {:?} gpu {:?}",
+                differ.len(),
+                differ[0],
+                cpu[differ[0]],
+                gpu[differ[0]]
+            );
+            let c = &t.counters[0];
+            let impostors = cpu.iter().filter(|c| **c == CullResult::Impostor).count();
+            assert_eq!(c[C_IMPOSTOR] as usize, impostors);
+            // Impostors are not visible meshes and are never resampled.
+            assert_eq!(c[C_VISIBLE] as usize, cpu.iter().filter(|c| matches!(c, CullResult::Visible(_))).count());
+            assert!(c[C_UPDATE] <= c[C_VISIBLE]);
+            for (i, c) in cpu.iter().enumerate() {
+                match c {
+                    CullResult::Culled => seen[5] += 1,
+                    CullResult::Visible(l) => seen[*l as usize] += 1,
+                    CullResult::Impostor => seen[4] += 1,
+                }
+                if let Some(p) = last.get(i) {
+                    flips += (*p == CullResult::Impostor) as usize ^ (*c == CullResult::Impostor) as usize;
+                }
+            }
+            last = cpu;
+        }
+        eprintln!("decisions seen: LOD0..3 {:?}, impostor {}, culled {}; impostor switches {flips}", &seen[..4], seen[4], seen[5]);
+        // The move must have made impostors, meshes, and switches between them.
+        assert!(seen[4] > 100 && seen[3] > 100 && seen[5] > 0 && flips > 20, "{seen:?}, {flips} switches");
+    }
+    common::finish(ctx);
+}
