@@ -268,6 +268,17 @@ enum Cmd {
         /// 32 Mi vertices with LOD on); when it runs out instances drop to coarser LODs.
         #[arg(long)]
         pool_vertices: Option<u64>,
+        /// How instances below the impostor size are drawn: impostors (animated, from the
+        /// character's atlas, baked on first use and cached), mesh (LOD3), or compare
+        /// (impostors, then the same scene with meshes, and the ratio) (default: the scene's
+        /// [lod] impostors, true).
+        #[arg(long, value_enum)]
+        far: Option<jobs::bench::FarMode>,
+        /// Projected radius in pixels (the LOD measure) at or below which an instance is an
+        /// impostor (default: the scene's [lod] impostor_px, else derived from the atlas so
+        /// that it is never magnified, within LOD3's band).
+        #[arg(long)]
+        impostor_px: Option<f32>,
         /// CPU IK corrections (two-bone foot placement on the terrain, heads turned to the
         /// camera with CCD) for instances near the camera, computed one frame ahead while
         /// the GPU works; compare: also run without IK and report the overlap.
@@ -655,6 +666,8 @@ fn run(cli: Cli) -> horde::Result<()> {
             lod_error_px,
             anim_every,
             pool_vertices,
+            far,
+            impostor_px,
             ik,
             ik_range,
             ik_max,
@@ -683,6 +696,8 @@ fn run(cli: Cli) -> horde::Result<()> {
                 error_px: lod_error_px,
                 anim_every: fixed::<4, u32>("--anim-every", anim_every)?,
                 pool_vertices,
+                far,
+                impostor_px,
             },
             ik: (ik != IkMode::Off).then(|| horde::crowd::foot_ik::IkSettings {
                 range_m: ik_range,

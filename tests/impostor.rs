@@ -121,3 +121,71 @@ fn gpu_impostor_choice_equals_the_cpu_rule_along_a_camera_move() {
     }
     common::finish(ctx);
 }
+
+/// Pixels of `img` that differ from its top-left pixel (the clear colour).
+fn coverage(img: &image::RgbaImage) -> Vec<bool> {
+    let bg = *img.get_pixel(0, 0);
+    img.pixels().map(|p| *p != bg).collect()
+}
+
+#[test]
+fn impostor_covers_what_its_mesh_covers_at_the_switch_size() {
+    use horde::passes::types::InstanceGpu;
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let atlas = horde::bake::impostor::cached(&model, &Default::default()).unwrap();
+    let walk = model.find_clip("walk").unwrap() as u32;
+    let duration = model.clips[walk as usize].duration;
+    let (w, h) = (256, 256);
+    let ctx = common::context();
+    {
+        // The switch size the renderer derives for this character.
+        let probe = CharacterSpec { impostor: Some(&atlas), ..(&model, 1).into() };
+        let r = Renderer::with_characters(&ctx, &[probe], w, h, CullOptions::default()).unwrap();
+        let switch_px = r.impostor_px(0);
+        drop(r);
+        assert!(switch_px > 4.0, "switch size {switch_px} px");
+        let eye = Vec3::new(0.0, 3.0, 0.0);
+        let f0 = camera(eye, Vec3::new(0.0, 0.9, -10.0), w, h);
+        let lod_r = horde::passes::character::lod_radius(&model);
+        let d = lod_r * f0.proj_scale / switch_px;
+        let target = eye + (Vec3::new(0.0, 0.9, -10.0) - eye).normalize() * d;
+        let f = camera(eye, target, w, h);
+        let mut worst = (1.0f64, 0.0f64);
+        for k in 0..8 {
+            let yaw = k as f32 * 0.83;
+            let world = Mat4::from_translation(target - atlas.centre) * Mat4::from_rotation_y(yaw);
+            let inst = [InstanceGpu::new(world, walk, duration * k as f32 / 8.0, [1.0; 4])];
+            let mut shot = |impostors: bool| {
+                let spec = CharacterSpec { impostor: Some(&atlas), ..(&model, 1).into() };
+                let opts = CullOptions {
+                    frustum: false,
+                    lod_px: Some([f32::MAX; 3]),
+                    impostors,
+                    impostor_px: Some(f32::MAX),
+                    hysteresis: 0.0,
+                    ..Default::default()
+                };
+                let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
+                r.frame(&f, &inst, true).unwrap();
+                let t = r.frame(&f, &inst, true).unwrap();
+                assert_eq!(t.counters[0][C_IMPOSTOR], impostors as u32);
+                coverage(&r.image())
+            };
+            let (mesh, imp) = (shot(false), shot(true));
+            let both = mesh.iter().zip(&imp).filter(|(a, b)| **a && **b).count() as f64;
+            let either = mesh.iter().zip(&imp).filter(|(a, b)| **a || **b).count() as f64;
+            let (am, ai) = (mesh.iter().filter(|x| **x).count() as f64, imp.iter().filter(|x| **x).count() as f64);
+            let iou = both / either.max(1.0);
+            let area = ai / am.max(1.0);
+            eprintln!("yaw {yaw:.2}, phase {k}/8: mesh {am} px, impostor {ai} px, area ratio {area:.3}, IoU {iou:.3}");
+            assert!(am > 50.0, "the mesh covers only {am} px");
+            worst = (worst.0.min(iou), worst.1.max((area - 1.0).abs()));
+        }
+        eprintln!("worst IoU {:.3}, worst area difference {:.1} %", worst.0, worst.1 * 100.0);
+        // Bounds: see the README (impostors): at ~13 px radius a silhouette is ~25 px tall,
+        // and one pixel of edge disagreement all round is ~30 % of its area.
+        assert!(worst.0 >= 0.6, "IoU {:.3} below 0.6", worst.0);
+        assert!(worst.1 <= 0.25, "covered area differs by {:.1} %", worst.1 * 100.0);
+    }
+    common::finish(ctx);
+}

@@ -148,6 +148,12 @@ pub struct LodDesc {
     pub steer_every: u32,
     /// A visible agent shorter than this many pixels counts as far for the simulation LOD.
     pub steer_far_px: f32,
+    /// Far instances as animated impostors (passes::impostor), from an atlas baked on first
+    /// use and cached; false: LOD3 meshes all the way out.
+    pub impostors: bool,
+    /// Projected radius in pixels (the LOD measure) at or below which an instance is an
+    /// impostor; None: derived from the atlas (no magnification, within LOD3's band).
+    pub impostor_px: Option<f32>,
 }
 
 impl Default for LodDesc {
@@ -159,6 +165,8 @@ impl Default for LodDesc {
             animation_every: [1, 1, 2, 4],
             steer_every: sim.every,
             steer_far_px: sim.far_px,
+            impostors: true,
+            impostor_px: None,
         }
     }
 }

@@ -84,6 +84,11 @@ fn validate_lod(d: &LodDesc) -> Result<(), Invalid> {
     if !(d.steer_far_px.is_finite() && d.steer_far_px >= 0.0) {
         return Err(bad(t(), "steer_far_px", "must be a number of pixels >= 0"));
     }
+    if let Some(p) = d.impostor_px {
+        if !(p.is_finite() && p >= 0.0) {
+            return Err(bad(t(), "impostor_px", "must be a number of pixels >= 0"));
+        }
+    }
     Ok(())
 }
 

@@ -57,7 +57,10 @@ pub fn run(a: &SceneRenderArgs) -> Result<()> {
     }
     let ctx = open_context(&a.gpu)?;
     let kept = (|| {
-        let (opts, _) = super::bench::LodChoice::default().resolve(&run.scene)?;
+        let (opts, _, _) = super::bench::LodChoice::default().resolve(&run.scene)?;
+        if opts.impostors && opts.lod {
+            run.load_impostors()?;
+        }
         let mut r = Renderer::with_characters(&ctx, &run.characters(), w, h, opts)?;
         let mesh = run.terrain.mesh();
         r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices)?;

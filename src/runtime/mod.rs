@@ -461,6 +461,19 @@ impl SceneRun {
         Ok(r.submit_with(consts, &self.instance_slices(), lists, true)?)
     }
 
+    /// Every crowd's impostor atlas ([`SceneRun::impostors`]), from the cache or baked (on
+    /// first use, with a line on stderr; bake/impostor.rs). Crowds of the same character share
+    /// one cache entry.
+    pub fn load_impostors(&mut self) -> Result<()> {
+        let opts = crate::bake::impostor::ImpostorOptions::default();
+        for (i, m) in self.models.iter().enumerate() {
+            if self.impostors[i].is_none() {
+                self.impostors[i] = Some(crate::bake::impostor::cached(m, &opts)?);
+            }
+        }
+        Ok(())
+    }
+
     /// What the renderer needs per crowd: model, instances, skinning, vertex animation.
     pub fn characters(&self) -> Vec<CharacterSpec<'_>> {
         (0..self.models.len())

@@ -37,10 +37,23 @@ pub enum LodMode {
     Compare,
 }
 
+/// `bench --far`: how instances below the impostor size are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FarMode {
+    /// Animated impostors from the character's baked atlas (baked on first use, cached).
+    Impostors,
+    /// LOD3 meshes (impostors off).
+    Mesh,
+    /// Impostors (the main run), then the same scene with LOD3 meshes, in one process.
+    Compare,
+}
+
 /// What the command line says about culling and LOD; `None` fields defer to the scene.
 #[derive(Clone, Debug, Default)]
 pub struct LodChoice {
     pub mode: Option<LodMode>,
+    pub far: Option<FarMode>,
+    pub impostor_px: Option<f32>,
     pub lod_px: Option<[f32; 3]>,
     pub error_px: Option<f32>,
     pub anim_every: Option<[u32; 4]>,
@@ -48,12 +61,23 @@ pub struct LodChoice {
 }
 
 impl LodChoice {
-    /// The cull options for `scene`, and whether to also run with LOD off for comparison.
-    pub fn resolve(&self, scene: &crate::crowd::Scene) -> Result<(CullOptions, bool)> {
+    /// The cull options for `scene`, whether to also run with LOD off, and whether to also
+    /// run with the far field as meshes, for comparison.
+    pub fn resolve(&self, scene: &crate::crowd::Scene) -> Result<(CullOptions, bool, bool)> {
         let l = &scene.lod;
         let mode = self.mode.unwrap_or(if l.enabled { LodMode::On } else { LodMode::Off });
+        let far = self.far.unwrap_or(if l.impostors { FarMode::Impostors } else { FarMode::Mesh });
         if mode == LodMode::Off {
-            return Ok((CullOptions::off(), false));
+            if self.far == Some(FarMode::Compare) {
+                return Err(usage("--far compare needs LOD selection (impostors are a LOD): drop --lod off"));
+            }
+            return Ok((CullOptions::off(), false, false));
+        }
+        let impostor_px = self.impostor_px.or(l.impostor_px);
+        if let Some(p) = impostor_px {
+            if !(p.is_finite() && p >= 0.0) {
+                return Err(usage(format!("--impostor-px {p}: must be a number of pixels >= 0")));
+            }
         }
         let error_px = self.error_px.unwrap_or(l.error_px);
         if !(error_px.is_finite() && error_px > 0.0) {
@@ -68,9 +92,11 @@ impl LodChoice {
             lod_error_px: error_px,
             anim_every,
             pool_vertices: self.pool_vertices,
+            impostors: far != FarMode::Mesh,
+            impostor_px,
             ..Default::default()
         };
-        Ok((opts, mode == LodMode::Compare))
+        Ok((opts, mode == LodMode::Compare, far == FarMode::Compare))
     }
 }
 
@@ -407,6 +433,7 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
             for l in 0..4 {
                 rep.instances_per_lod[l] += per[l] as f64 / n;
             }
+            rep.impostors += crate::frame::impostor_count(c) as f64 / n;
             rep.culled += culled as f64 / n;
             rep.demoted += demoted as f64 / n;
             rep.dropped += dropped as f64 / n;
@@ -417,6 +444,7 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
         }
     }
     rep.pool_vertices = r.pool_vertices(0);
+    rep.impostor_px = r.impostor_px(0);
     rep.levels =
         levels.iter().map(|&(vertices, triangles, error)| LodLevelReport { vertices, triangles, error }).collect();
     rep
@@ -532,7 +560,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if a.sweep.contains(&0) {
         return Err(usage("--sweep: instance counts must be at least 1"));
     }
-    let (cull, compare_lod_off) = a.lod.resolve(&scene)?;
+    let (cull, compare_lod_off, compare_far) = a.lod.resolve(&scene)?;
     match a.skinning {
         Some(BenchSkinning::Lbs | BenchSkinning::Compare) => set_skinning(&mut scene, SkinningMode::Lbs, None),
         Some(BenchSkinning::Dqs) => set_skinning(&mut scene, SkinningMode::Dqs, None),
@@ -542,6 +570,18 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let base = scene.clone();
     let mut run = SceneRun::new(scene)?;
     run.ik_settings = a.ik;
+    // Impostor atlases: from the cache, or baked on first use.
+    let t_atlas = Instant::now();
+    if cull.impostors && cull.lod {
+        run.load_impostors()?;
+    }
+    let atlas_s = t_atlas.elapsed().as_secs_f64();
+    let atlases = run.impostors.clone();
+    let new_run = |sc: crate::crowd::Scene| -> Result<SceneRun> {
+        let mut r = SceneRun::new(sc)?;
+        r.impostors = atlases.clone();
+        Ok(r)
+    };
     let ctx = open_context(&a.gpu)?;
     let result = (|| {
         let main = measure(&ctx, &mut run, a, cull, frames, warmup, w, h, true)?;
@@ -549,12 +589,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         for &n in &a.sweep {
             let mut sc = base.clone();
             set_total_instances(&mut sc, n);
-            let mut r = SceneRun::new(sc)?;
+            let mut r = new_run(sc)?;
             sweep.push(measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
         }
         let ik_overlap = match (a.ik_compare, a.ik) {
             (true, Some(_)) => {
-                let mut r = SceneRun::new(base.clone())?;
+                let mut r = new_run(base.clone())?;
                 let without = measure(&ctx, &mut r, a, cull, frames, warmup, w, h, false)?.point;
                 let (with, ik_ms) = (main.point.frame_wall.median_ms, main.point.cpu_ik.median_ms);
                 let overlap = if ik_ms > 0.0 { 1.0 - (with - without.frame_wall.median_ms) / ik_ms } else { 1.0 };
@@ -569,7 +609,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         };
         let mut ik_sweep = Vec::new();
         for &n in &a.ik_sweep {
-            let mut r = SceneRun::new(base.clone())?;
+            let mut r = new_run(base.clone())?;
             r.ik_settings = Some(crate::crowd::foot_ik::IkSettings { max_instances: n, ..a.ik.unwrap_or_default() });
             let p = measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point;
             ik_sweep.push(IkSweepPoint {
@@ -585,6 +625,23 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         } else {
             None
         };
+        let far = if compare_far {
+            let mut r = new_run(base.clone())?;
+            r.ik_settings = a.ik;
+            let mesh = measure(&ctx, &mut r, a, CullOptions { impostors: false, ..cull }, frames, warmup, w, h, false)?.point;
+            let ratio = |m: f64, i: f64| m / i.max(1e-9);
+            Some(FarCompareReport {
+                frame_ratio: ratio(mesh.frame_wall.median_ms, main.point.frame_wall.median_ms),
+                pass_ratio: mesh
+                    .passes
+                    .iter()
+                    .map(|(k, s)| (k.clone(), ratio(s.median_ms, main.point.passes.get(k).map_or(0.0, |x| x.median_ms))))
+                    .collect(),
+                mesh,
+            })
+        } else {
+            None
+        };
         let mut skinning_compare = Vec::new();
         if a.skinning == Some(BenchSkinning::Compare) {
             let lbs_frame = main.point.frame_wall.median_ms;
@@ -594,17 +651,17 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             {
                 let mut sc = base.clone();
                 set_skinning(&mut sc, mode, from);
-                let mut r = SceneRun::new(sc)?;
+                let mut r = new_run(sc)?;
                 r.ik_settings = a.ik;
                 let p = measure(&ctx, &mut r, a, cull, frames, warmup, w, h, false)?.point;
                 skinning_compare.push(skinning_point(label, &p, lbs_frame, worst_vs_lbs_mm(&r)));
             }
         }
-        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep, skinning_compare))
+        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep, skinning_compare, far))
     })();
     let (info, device_limits) = (ctx.info.clone(), ctx.device_limits);
     close_context(ctx)?;
-    let (main, sweep, lod_off, ik_overlap, ik_sweep, skinning_compare) = result?;
+    let (main, sweep, lod_off, ik_overlap, ik_sweep, skinning_compare, far_compare) = result?;
     let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
     let p = main.point;
     let report = Report {
@@ -632,6 +689,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         host_memory: p.host_memory,
         lod: p.lod,
         morphs: p.morphs,
+        far: if cull.lod && cull.impostors && run.impostors.iter().any(|a| a.is_some()) { "impostors" } else { "mesh" }
+            .to_string(),
+        impostor_atlas: run.impostors.first().and_then(|a| a.as_ref()).filter(|_| cull.impostors && cull.lod).map(|a| {
+            AtlasReport {
+                entries: a.entries.iter().map(|e| e.name.clone()).collect(),
+                yaws: a.layout.yaws,
+                pitches: a.layout.pitches.clone(),
+                phases: a.layout.phases,
+                cell: a.layout.cell,
+                width: a.width,
+                height: a.height,
+                bytes: a.bytes(),
+                load_s: atlas_s,
+            }
+        }),
+        far_compare,
         lod_off,
         lod_speedup,
         ik_overlap,

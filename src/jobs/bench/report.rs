@@ -89,6 +89,11 @@ pub struct LodReport {
     pub lod_selection: bool,
     /// Mean instances drawn at LOD0..LOD3 per frame.
     pub instances_per_lod: [f64; 4],
+    /// Mean instances drawn as impostors per frame (the level after LOD3).
+    pub impostors: f64,
+    /// The first character's impostor size: projected radius in pixels (the LOD measure) at
+    /// or below which an instance is an impostor; 0: no impostors.
+    pub impostor_px: f32,
     /// Mean instances culled by the frustum per frame.
     pub culled: f64,
     /// Mean instances that got a coarser LOD than wanted because the pool was short.
@@ -150,6 +155,8 @@ pub struct MemoryReport {
     pub skinned_vertices: u64,
     /// Baked vertex animation (explicit LODs).
     pub vertex_animation: u64,
+    /// Impostor atlases.
+    pub impostors: u64,
     pub targets: u64,
     pub total: u64,
     /// Chunks the crowds were split into so that no storage buffer passes the device's limits
@@ -164,6 +171,7 @@ impl From<&MemoryUse> for MemoryReport {
             per_frame: m.per_frame,
             skinned_vertices: m.skinned_vertices,
             vertex_animation: m.vertex_animation,
+            impostors: m.impostors,
             targets: m.targets,
             total: m.total(),
             chunks: m.chunks,
@@ -232,6 +240,14 @@ pub struct Report {
     /// Talking agents' morph targets (`[[crowd.talk]]`); absent when no crowd talks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub morphs: Option<MorphReport>,
+    /// How far instances were drawn in the main run: `impostors` or `mesh` (LOD3).
+    pub far: String,
+    /// The first character's impostor atlas, when the main run drew impostors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub impostor_atlas: Option<AtlasReport>,
+    /// With --far compare: the same scene with the far field as meshes, and the ratio.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub far_compare: Option<FarCompareReport>,
     /// With --lod compare: the same scene with culling and LOD off.
     pub lod_off: Option<PointReport>,
     /// Frame wall median with LOD off / with LOD on.
@@ -246,6 +262,34 @@ pub struct Report {
     /// With --skinning compare: the scene all LBS (the main run), all DQS, and hybrid
     /// (LBS, explicit from LOD2), in one process.
     pub skinning_compare: Vec<SkinningPoint>,
+}
+
+/// An impostor atlas as the benchmark used it.
+#[derive(Clone, Debug, Serialize)]
+pub struct AtlasReport {
+    pub entries: Vec<String>,
+    pub yaws: u32,
+    pub pitches: Vec<f32>,
+    pub phases: u32,
+    pub cell: u32,
+    pub width: u32,
+    pub height: u32,
+    /// Both images, host bytes (the device holds the same).
+    pub bytes: u64,
+    /// Seconds to load it from the cache or bake it (first use).
+    pub load_s: f64,
+}
+
+/// `bench --far compare`: the main run (impostors) against the same scene with the far field
+/// drawn as LOD3 meshes, in one process.
+#[derive(Clone, Debug, Serialize)]
+pub struct FarCompareReport {
+    /// The run with impostors off.
+    pub mesh: PointReport,
+    /// Frame wall median with meshes / with impostors (above 1: impostors are faster).
+    pub frame_ratio: f64,
+    /// The same per pass (mesh / impostors).
+    pub pass_ratio: BTreeMap<String, f64>,
 }
 
 /// One variant of `bench --skinning compare`.
@@ -323,7 +367,34 @@ pub fn print_report(r: &Report) {
     let l = &r.lod;
     if l.lod_selection || l.frustum_culling {
         let per = l.instances_per_lod.map(|x| format!("{x:.0}")).join(" / ");
-        println!("lod: instances per LOD0..3 {per}, culled {:.0}, demoted {:.0}, dropped {:.0}; {:.0} skinned vertices, {:.0} triangles per frame", l.culled, l.demoted, l.dropped, l.skinned_vertices, l.triangles);
+        println!("lod: instances per LOD0..3 {per}, impostors {:.0}, culled {:.0}, demoted {:.0}, dropped {:.0}; {:.0} skinned vertices, {:.0} triangles per frame", l.impostors, l.culled, l.demoted, l.dropped, l.skinned_vertices, l.triangles);
+    }
+    if let Some(a) = &r.impostor_atlas {
+        println!(
+            "impostors: below {:.1} px; atlas {} x {} views x {} phases x {} entries ({}) of {} px cells, {}x{}, {:.1} MiB, loaded in {:.2} s",
+            r.lod.impostor_px,
+            a.yaws,
+            a.pitches.len(),
+            a.phases,
+            a.entries.len(),
+            a.entries.join(", "),
+            a.cell,
+            a.width,
+            a.height,
+            a.bytes as f64 / 1048576.0,
+            a.load_s
+        );
+    }
+    if let Some(f) = &r.far_compare {
+        let g = |n: &str| f.pass_ratio.get(n).copied().unwrap_or(0.0);
+        println!(
+            "far compare: frame {:.1} ms with LOD3 meshes vs {:.1} ms with impostors: {:.2}x (draw {:.2}x, skin {:.2}x)",
+            f.mesh.frame_wall.median_ms,
+            r.frame_wall.median_ms,
+            f.frame_ratio,
+            g("draw"),
+            g("skin")
+        );
     }
     if let (Some(off), Some(x)) = (&r.lod_off, r.lod_speedup) {
         println!(
@@ -379,11 +450,12 @@ pub fn print_report(r: &Report) {
     }
     let m = &r.memory;
     println!(
-        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, vertex animation {:.1}, targets {:.1}, total {:.1}; {} chunk{} within the storage-buffer limit",
+        "memory MiB: character {:.1}, per-frame {:.1}, skinned vertices {:.1}, vertex animation {:.1}, impostors {:.1}, targets {:.1}, total {:.1}; {} chunk{} within the storage-buffer limit",
         mib(m.character),
         mib(m.per_frame),
         mib(m.skinned_vertices),
         mib(m.vertex_animation),
+        mib(m.impostors),
         mib(m.targets),
         mib(m.total),
         m.chunks,

@@ -10,6 +10,7 @@ pub mod experiments;
 pub mod face;
 pub mod grid;
 pub mod html;
+pub mod impostor;
 pub mod interp;
 pub mod layers;
 pub mod morph;
@@ -65,6 +66,11 @@ pub const EXPERIMENTS: &[ExperimentDef] = &[
         run: experiments::long_arc,
     },
     ExperimentDef { name: "lod", summary: "LOD0..LOD3 side by side, and a crowd tinted by LOD", run: experiments::lod },
+    ExperimentDef {
+        name: "impostor",
+        summary: "a far crowd as LOD3 meshes vs animated impostors, and one instance at the switch size, with differences",
+        run: impostor::impostor,
+    },
     ExperimentDef {
         name: "ik",
         summary: "a group on a hillside with foot IK off (floating/sinking feet) and on",

@@ -94,7 +94,7 @@ pub fn chaos(
         let scene = crate::crowd::scene::parse(&text, &path)
             .map_err(|e| crate::error::usage(format!("chaos seed {s}: generated an invalid scene: {e}")))?;
         let (w, h) = (scene.resolution[0], scene.resolution[1]);
-        let (opts, _) = super::super::bench::LodChoice::default().resolve(&scene)?;
+        let (opts, _, _) = super::super::bench::LodChoice::default().resolve(&scene)?;
         let lod = opts.lod;
         let mut run = SceneRun::new(scene)?;
         run.ik_settings = ik.then(crate::crowd::foot_ik::IkSettings::default);

@@ -152,7 +152,7 @@ pub fn run(a: &StressArgs) -> Result<bool> {
         return Err(usage(format!("--minutes/--seconds: {seconds} is not a positive duration")));
     }
     let choice = super::bench::LodChoice { lod_px: a.lod_px, ..Default::default() };
-    let (cull, _) = choice.resolve(&scene)?;
+    let (cull, _, _) = choice.resolve(&scene)?;
     let frames = a.frames.unwrap_or(scene.frames.max(30));
     if a.mode == StressMode::Threads {
         return run_threads(a, &label, w, h, frames);
