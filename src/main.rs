@@ -425,6 +425,40 @@ enum Cmd {
         #[arg(long, default_value = "400x400")]
         size: String,
     },
+    /// Bake an asset's animated impostor atlas (views around the character x phase frames of
+    /// its locomotion clips and its rest pose, rasterised on the CPU from the CPU oracle's
+    /// poses; props left out) into a .hia file; the format is in the README.
+    /// horde bake-impostors builtin:humanoid --out humanoid.hia --png humanoid-impostor.png
+    #[command(verbatim_doc_comment)]
+    BakeImpostors {
+        /// .glb / .gltf path or builtin:humanoid.
+        asset: String,
+        #[arg(long, value_name = "OUT.hia")]
+        out: PathBuf,
+        /// Views around the character per pitch row [default: 12].
+        #[arg(long)]
+        yaws: Option<u32>,
+        /// Pitch of each row of views, degrees above the horizon, ascending, within -89 to 89
+        /// [default: 0,20,40].
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        pitches: Option<Vec<f32>>,
+        /// Phase frames per clip [default: 16].
+        #[arg(long)]
+        phases: Option<u32>,
+        /// Texels per cell side, at least 4 [default: 32].
+        #[arg(long)]
+        cell: Option<u32>,
+        /// Clips to bake (names or #index), comma-separated; default: idle, walk and run
+        /// (those the model has), else every clip.
+        #[arg(long, value_delimiter = ',')]
+        clips: Vec<String>,
+        /// The most both images may take, MiB [default: 32].
+        #[arg(long, value_name = "MIB")]
+        budget_mib: Option<f32>,
+        /// Also write a preview: the albedo over grey beside the normals.
+        #[arg(long, value_name = "PREVIEW.png")]
+        png: Option<PathBuf>,
+    },
     /// Bake an asset's clips as explicit vertex animation (every vertex of every LOD at every
     /// sample, through the CPU oracle) into a .hva file; the format is in the README. Scenes
     /// with skinning = "explicit" or explicit_from_lod bake on first use and cache instead.
@@ -711,6 +745,19 @@ fn run(cli: Cli) -> horde::Result<()> {
                 rate,
                 map,
                 model,
+            })
+        }
+        Cmd::BakeImpostors { asset, out, yaws, pitches, phases, cell, clips, budget_mib, png } => {
+            jobs::bake_impostors::run(&jobs::bake_impostors::BakeImpostorsArgs {
+                asset,
+                out,
+                yaws,
+                pitches,
+                phases,
+                cell,
+                clips,
+                budget_mib,
+                png,
             })
         }
         Cmd::BakeVertexAnim { asset, clips, fps, quantize, skinning, out } => {

@@ -9,6 +9,9 @@
 
 pub mod baker;
 pub mod bvh;
+pub mod impostor;
+mod impostor_file;
+mod impostor_raster;
 pub mod vertex_anim;
 
 pub use baker::{

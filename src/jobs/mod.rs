@@ -1,6 +1,7 @@
 //! What users run. Each job checks its inputs before it creates anything, and writes its
 //! outputs only once everything has succeeded.
 
+pub mod bake_impostors;
 pub mod bake_vertex_anim;
 pub mod bench;
 pub mod compare;
