@@ -2,8 +2,15 @@
 // list), drawn in the same render pass as the meshes. Each quad shows the character's baked
 // atlas (bake/impostor.rs; conventions in anim/impostor.rs): the nearest pitch row, the two
 // yaw views around the camera's direction blended, the phase frame of the instance's
-// dominant clip. Texels hold albedo + coverage and model-space normal + depth, so the quad is
-// lit like the meshes and writes the depth of the surface it shows.
+// dominant clip. Texels hold albedo + coverage and a model-space normal, so the quad is lit
+// like the meshes.
+//
+// Two draws (passes/impostor.rs): fs_depth writes the quad's depth where the blended
+// coverage is at least 1/2 (and discards elsewhere), then fs_main shades with depth test
+// EQUAL and no depth write, so only the pixel each impostor finally owns is shaded, with
+// lavapipe's early depth test (no discard, no depth output). Impostors overlap heavily in a
+// far crowd: shading every covered fragment, with its own depth, was 2.5x slower (README).
+// The depth is the quad's, a plane through the bounds' centre facing the camera.
 // Oracle: anim::impostor::{view_blend, phase_frame, oct8_decode, depth_decode}.
 
 // The atlas's layout and extent (host: passes::impostor::ImpostorParamsGpu).
@@ -19,6 +26,9 @@ struct ImpostorParams {
     // The rest pose's entry (the last).
     rest_entry: u32,
     _pad: u32,
+    // The part of every cell any texel covers: x0, y0, x1, y1 in 0..1 (y down); the quad
+    // spans only that.
+    rect: vec4<f32>,
     // Pitch of each row in degrees, 4 per vec4 (up to 8 rows).
     pitches: array<vec4<f32>, 2>,
 }
@@ -43,7 +53,8 @@ const TAU: f32 = 6.283185307;
 const SPECULAR: f32 = 0.25;
 
 struct VsOut {
-    @builtin(position) clip: vec4<f32>,
+    // Invariant: the depth pass and the shading pass must produce the same depth.
+    @builtin(position) @invariant clip: vec4<f32>,
     // Position on the quad in the cell, 0..1 (x right, y down).
     @location(0) local: vec2<f32>,
     @location(1) world: vec3<f32>,
@@ -154,11 +165,13 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
         vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
         vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
     );
-    let k = corner[vi % 6u];
+    let corner01 = corner[vi % 6u] * 0.5 + 0.5;
+    let local = vec2<f32>(mix(params.rect.x, params.rect.z, corner01.x), mix(params.rect.w, params.rect.y, corner01.y));
+    let k = vec2<f32>(local.x * 2.0 - 1.0, 1.0 - local.y * 2.0);
     let p = c + (right * k.x + up * k.y) * radius;
     var o: VsOut;
     o.clip = frame.view_proj * vec4<f32>(p, 1.0);
-    o.local = vec2<f32>(k.x * 0.5 + 0.5, 0.5 - k.y * 0.5);
+    o.local = local;
     o.world = p;
     o.origins = vec4<f32>(vb.y * cell, f32(row) * cell, vb.z * cell, f32(row) * cell);
     o.misc = vec4<f32>(vb.w, radius, f32(i), 0.0);
@@ -169,44 +182,47 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     return o;
 }
 
-struct FsOut {
-    @location(0) color: vec4<f32>,
-    @builtin(frag_depth) depth: f32,
+// The texel coordinates of this fragment in the two views' cells, half a texel inside the
+// cell so filtering never reads a neighbour.
+fn cell_uvs(in: VsOut) -> vec4<f32> {
+    let cell = f32(params.cell);
+    let l = clamp(in.local * cell, vec2<f32>(0.5), vec2<f32>(cell - 0.5));
+    return vec4<f32>((in.origins.xy + l) / params.size, (in.origins.zw + l) / params.size);
 }
 
+// Depth pass: the quad's depth where the blended coverage is at least 1/2.
 @fragment
-fn fs_main(in: VsOut) -> FsOut {
-    let cell = f32(params.cell);
-    // Stay half a texel inside the cell, so filtering never reads a neighbour.
-    let l = clamp(in.local * cell, vec2<f32>(0.5), vec2<f32>(cell - 0.5));
-    let uva = (in.origins.xy + l) / params.size;
-    let uvb = (in.origins.zw + l) / params.size;
-    let w = in.misc.x;
-    let a0 = textureSampleLevel(albedo_tex, samp, uva, 0.0);
-    let a1 = textureSampleLevel(albedo_tex, samp, uvb, 0.0);
-    let coverage = mix(a0.a, a1.a, w);
+fn fs_depth(in: VsOut) {
+    let uv = cell_uvs(in);
+    let coverage = mix(textureSampleLevel(albedo_tex, samp, uv.xy, 0.0).a, textureSampleLevel(albedo_tex, samp, uv.zw, 0.0).a, in.misc.x);
     if coverage < 0.5 {
         discard;
     }
-    let n0 = textureSampleLevel(normal_tex, samp, uva, 0.0);
-    let n1 = textureSampleLevel(normal_tex, samp, uvb, 0.0);
+}
+
+// Shading pass (depth EQUAL): only the fragments the depth pass kept and nothing nearer hid.
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let uv = cell_uvs(in);
+    let w = in.misc.x;
+    let a0 = textureSampleLevel(albedo_tex, samp, uv.xy, 0.0);
+    let a1 = textureSampleLevel(albedo_tex, samp, uv.zw, 0.0);
+    let n0 = textureSampleLevel(normal_tex, samp, uv.xy, 0.0);
+    let n1 = textureSampleLevel(normal_tex, samp, uv.zw, 0.0);
     let i = u32(in.misc.z);
     var albedo = mix(a0.rgb, a1.rgb, w) * instances[i].tint.rgb;
     // The variety region at the nearest texel of the nearer view (unfiltered, as draw.wgsl).
+    let cell = f32(params.cell);
+    let l = clamp(in.local * cell, vec2<f32>(0.5), vec2<f32>(cell - 0.5));
     let near = select(in.origins.xy, in.origins.zw, w >= 0.5);
-    let tc = vec2<i32>(near + l);
-    let code = i32(round(textureLoad(normal_tex, tc, 0).a * 4.0)) - 1;
+    let code = i32(round(textureLoad(normal_tex, vec2<i32>(near + l), 0).a * 4.0)) - 1;
     if code >= 0 && code < 4 {
         let q = instances[i].regions[code];
         albedo = albedo * vec3<f32>(unpack2x16float(q.x), unpack2x16float(q.y).x);
     }
     let nm = normalize(mix(oct8_decode(n0.xy), oct8_decode(n1.xy), w));
     let n = normalize(mat3x3<f32>(in.m0, in.m1, in.m2) * nm);
-    // The surface this texel shows is nearer the camera than the quad by the baked depth.
+    // Lit at the surface the texel shows (nearer the camera than the quad by its baked depth).
     let p = in.world + in.to_cam * ((mix(n0.z, n1.z, w) * 2.0 - 1.0) * in.misc.y);
-    let cp = frame.view_proj * vec4<f32>(p, 1.0);
-    var out: FsOut;
-    out.color = vec4<f32>(shade(albedo, n, p, SPECULAR), 1.0);
-    out.depth = clamp(cp.z / cp.w, 0.0, 1.0);
-    return out;
+    return vec4<f32>(shade(albedo, n, p, SPECULAR), 1.0);
 }

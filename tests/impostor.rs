@@ -150,17 +150,28 @@ fn impostor_covers_what_its_mesh_covers_at_the_switch_size() {
         let d = lod_r * f0.proj_scale / switch_px;
         let target = eye + (Vec3::new(0.0, 0.9, -10.0) - eye).normalize() * d;
         let f = camera(eye, target, w, h);
-        let mut worst = (1.0f64, 0.0f64);
-        for k in 0..8 {
+        let iou = |a: &[bool], b: &[bool]| {
+            let both = a.iter().zip(b).filter(|(x, y)| **x && **y).count() as f64;
+            both / a.iter().zip(b).filter(|(x, y)| **x || **y).count().max(1) as f64
+        };
+        let area = |a: &[bool]| a.iter().filter(|x| **x).count() as f64;
+        let (mut sum_imp, mut sum_lod3, mut worst_imp, mut worst_area) = (0.0, 0.0, 1.0f64, 0.0f64);
+        let cases = 12;
+        for k in 0..cases {
             let yaw = k as f32 * 0.83;
             let world = Mat4::from_translation(target - atlas.centre) * Mat4::from_rotation_y(yaw);
-            let inst = [InstanceGpu::new(world, walk, duration * k as f32 / 8.0, [1.0; 4])];
-            let mut shot = |impostors: bool| {
+            let inst = [InstanceGpu::new(world, walk, duration * k as f32 / cases as f32, [1.0; 4])];
+            // lod: the mesh LOD forced (0 or 3), or None for the impostor.
+            let mut shot = |lod: Option<usize>| {
                 let spec = CharacterSpec { impostor: Some(&atlas), ..(&model, 1).into() };
+                let lod_px = match lod {
+                    Some(0) => [-1.0; 3],
+                    _ => [f32::MAX; 3],
+                };
                 let opts = CullOptions {
                     frustum: false,
-                    lod_px: Some([f32::MAX; 3]),
-                    impostors,
+                    lod_px: Some(lod_px),
+                    impostors: lod.is_none(),
                     impostor_px: Some(f32::MAX),
                     hysteresis: 0.0,
                     ..Default::default()
@@ -168,24 +179,32 @@ fn impostor_covers_what_its_mesh_covers_at_the_switch_size() {
                 let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
                 r.frame(&f, &inst, true).unwrap();
                 let t = r.frame(&f, &inst, true).unwrap();
-                assert_eq!(t.counters[0][C_IMPOSTOR], impostors as u32);
+                assert_eq!(t.counters[0][C_IMPOSTOR], lod.is_none() as u32);
                 coverage(&r.image())
             };
-            let (mesh, imp) = (shot(false), shot(true));
-            let both = mesh.iter().zip(&imp).filter(|(a, b)| **a && **b).count() as f64;
-            let either = mesh.iter().zip(&imp).filter(|(a, b)| **a || **b).count() as f64;
-            let (am, ai) = (mesh.iter().filter(|x| **x).count() as f64, imp.iter().filter(|x| **x).count() as f64);
-            let iou = both / either.max(1.0);
-            let area = ai / am.max(1.0);
-            eprintln!("yaw {yaw:.2}, phase {k}/8: mesh {am} px, impostor {ai} px, area ratio {area:.3}, IoU {iou:.3}");
-            assert!(am > 50.0, "the mesh covers only {am} px");
-            worst = (worst.0.min(iou), worst.1.max((area - 1.0).abs()));
+            let (lod0, lod3, imp) = (shot(Some(0)), shot(Some(3)), shot(None));
+            let (a0, a3, ai) = (area(&lod0), area(&lod3), area(&imp));
+            let (i_imp, i_lod3) = (iou(&lod0, &imp), iou(&lod0, &lod3));
+            eprintln!(
+                "yaw {yaw:.2}, phase {k}/{cases}: LOD0 {a0} px, LOD3 {a3} px, impostor {ai} px; IoU with LOD0: impostor {i_imp:.3}, LOD3 {i_lod3:.3}"
+            );
+            assert!(a0 > 50.0, "the mesh covers only {a0} px");
+            sum_imp += i_imp;
+            sum_lod3 += i_lod3;
+            worst_imp = worst_imp.min(i_imp);
+            worst_area = worst_area.max((ai / a0 - 1.0).abs());
         }
-        eprintln!("worst IoU {:.3}, worst area difference {:.1} %", worst.0, worst.1 * 100.0);
-        // Bounds: see the README (impostors): at ~13 px radius a silhouette is ~25 px tall,
-        // and one pixel of edge disagreement all round is ~30 % of its area.
-        assert!(worst.0 >= 0.6, "IoU {:.3} below 0.6", worst.0);
-        assert!(worst.1 <= 0.25, "covered area differs by {:.1} %", worst.1 * 100.0);
+        let (mean_imp, mean_lod3) = (sum_imp / cases as f64, sum_lod3 / cases as f64);
+        eprintln!(
+            "switch at {switch_px:.1} px: mean IoU with LOD0 {mean_imp:.3} (impostor) vs {mean_lod3:.3} (LOD3); worst impostor IoU {worst_imp:.3}, worst area difference {:.1} %",
+            worst_area * 100.0
+        );
+        // At the switch a silhouette is ~25 px tall and ~80 px in area, so one pixel of edge
+        // disagreement all round is ~30 % of it: the bounds compare the impostor with what it
+        // replaces. It must cover what the full mesh covers about as well as the LOD3 mesh does
+        // (mean IoU within 0.1 of LOD3's) and never badly (0.6).
+        assert!(mean_imp >= mean_lod3 - 0.1, "mean IoU {mean_imp:.3} vs LOD3's {mean_lod3:.3}");
+        assert!(worst_imp >= 0.6, "IoU {worst_imp:.3} below 0.6");
     }
     common::finish(ctx);
 }

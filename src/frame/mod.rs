@@ -633,8 +633,11 @@ impl Renderer {
             max_instances: batch.max_instances,
             planes: frustum_planes(Mat4::from_cols_array_2d(&frame.view_proj)),
             lod_px: {
+                // An impostor size above a LOD threshold empties that LOD's band (the
+                // thresholds stay ordered, and impostors take every size at or below it).
                 let t = o.thresholds([ch.lods[1].error, ch.lods[2].error, ch.lods[3].error]);
-                [t[0], t[1], t[2], o.hysteresis]
+                let imp = if o.lod { self.characters[batch.character].impostor_px } else { 0.0 };
+                [t[0].max(imp), t[1].max(imp), t[2].max(imp), o.hysteresis]
             },
             bounds: ch.bounds,
             lod_radius: ch.lod_radius,

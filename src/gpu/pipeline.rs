@@ -168,7 +168,12 @@ pub struct GraphicsDesc<'a> {
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
     pub cull: vk::CullModeFlags,
+    /// Depth test (LESS for the mesh passes) and whether the pass writes depth and colour.
+    pub depth_compare: vk::CompareOp,
+    pub depth_write: bool,
+    pub color_write: bool,
 }
+
 
 /// A vertex-pulling graphics pipeline (no vertex input) for dynamic rendering, with dynamic
 /// viewport and scissor. Front faces are counter-clockwise (glTF), seen through a viewport
@@ -196,9 +201,10 @@ pub fn graphics_pipeline(ctx: &Arc<Context>, desc: &GraphicsDesc, layout: &Layou
     let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let ds = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
-        .depth_write_enable(true)
-        .depth_compare_op(vk::CompareOp::LESS);
-    let att = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
+        .depth_write_enable(desc.depth_write)
+        .depth_compare_op(desc.depth_compare);
+    let mask = if desc.color_write { vk::ColorComponentFlags::RGBA } else { vk::ColorComponentFlags::empty() };
+    let att = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(mask)];
     let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&att);
     let dyn_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dy = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dyn_states);

@@ -54,6 +54,9 @@ impl DrawPass {
             color_format: COLOR_FORMAT,
             depth_format: DEPTH_FORMAT,
             cull: vk::CullModeFlags::BACK,
+            depth_compare: vk::CompareOp::LESS,
+            depth_write: true,
+            color_write: true,
         };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
         let sci = vk::SamplerCreateInfo::default()

@@ -29,6 +29,7 @@ pub struct ImpostorParamsGpu {
     pub size: [f32; 2],
     pub rest_entry: u32,
     pub _pad: u32,
+    pub rect: [f32; 4],
     pub pitches: [[f32; 4]; 2],
 }
 
@@ -82,6 +83,7 @@ impl GpuImpostor {
             size: [w as f32, h as f32],
             rest_entry: atlas.entries.len() as u32 - 1,
             _pad: 0,
+            rect: covered_rect(atlas),
             pitches,
         };
         let mut table: Vec<ImpostorClipGpu> = (0..model.clips.len() as u32)
@@ -104,9 +106,31 @@ impl GpuImpostor {
     }
 }
 
+/// The part of every cell that any texel of the atlas covers, as (x0, y0, x1, y1) in 0..1 of
+/// a cell (y down), half a texel larger all round for filtering; the whole cell when nothing
+/// is covered. The impostor quad spans only this.
+pub fn covered_rect(atlas: &ImpostorAtlas) -> [f32; 4] {
+    let cell = atlas.layout.cell as usize;
+    let w = atlas.width as usize;
+    let (mut x0, mut y0, mut x1, mut y1) = (cell, cell, 0usize, 0usize);
+    for (i, px) in atlas.albedo.chunks_exact(4).enumerate() {
+        if px[3] != 0 {
+            let (x, y) = ((i % w) % cell, (i / w) % cell);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+        }
+    }
+    if x0 >= x1 {
+        return [0.0, 0.0, 1.0, 1.0];
+    }
+    let f = |t: usize, pad: f32| ((t as f32 + pad) / cell as f32).clamp(0.0, 1.0);
+    [f(x0, -0.5), f(y0, -0.5), f(x1, 0.5), f(y1, 0.5)]
+}
+
 pub struct ImpostorPass {
     ctx: Arc<Context>,
     layout: Layout,
+    /// Coverage into depth, then shading where the depth is equal (shaders/impostor.wgsl).
+    depth: Pipeline,
     pipeline: Pipeline,
     sampler: Sampler,
 }
@@ -119,15 +143,27 @@ impl ImpostorPass {
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let layout = Layout::new(ctx, "impostor", &[set0, set1], stages, max_sets)?;
         let desc = GraphicsDesc {
-            name: "impostor",
+            name: "impostor depth",
             spirv: spirv::IMPOSTOR,
             vs_entry: c"vs_main",
-            fs_entry: c"fs_main",
+            fs_entry: c"fs_depth",
             color_format: color,
             depth_format: depth,
             cull: vk::CullModeFlags::NONE,
+            depth_compare: vk::CompareOp::LESS,
+            depth_write: true,
+            color_write: false,
         };
-        let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
+        let depth_pipeline = graphics_pipeline(ctx, &desc, &layout)?;
+        let shade = GraphicsDesc {
+            name: "impostor",
+            fs_entry: c"fs_main",
+            depth_compare: vk::CompareOp::EQUAL,
+            depth_write: false,
+            color_write: true,
+            ..desc
+        };
+        let pipeline = graphics_pipeline(ctx, &shade, &layout)?;
         let sci = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::LINEAR)
             .min_filter(vk::Filter::LINEAR)
@@ -136,7 +172,7 @@ impl ImpostorPass {
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .max_lod(0.0);
         let sampler = Sampler::new(ctx, &sci)?;
-        Ok(ImpostorPass { ctx: ctx.clone(), layout, pipeline, sampler })
+        Ok(ImpostorPass { ctx: ctx.clone(), layout, depth: depth_pipeline, pipeline, sampler })
     }
 
     /// Set 0 of one chunk and slot: frame, instances, the chunk's impostor list.
@@ -173,8 +209,9 @@ impl ImpostorPass {
         Ok(set)
     }
 
-    /// The chunk's impostors: one indirect draw of 6 vertices per listed instance, inside the
-    /// render pass (the instance count comes from the cull pass's `finalize`).
+    /// The chunk's impostors, inside the render pass: the depth draw, then the shading draw,
+    /// each one indirect draw of 6 vertices per listed instance (the instance count comes
+    /// from the cull pass's `finalize`).
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -184,8 +221,11 @@ impl ImpostorPass {
         prims: usize,
     ) {
         let ctx = &self.ctx;
-        bind_graphics_pipeline(ctx, cmd, &self.pipeline);
+        let at = (impostor_draw_word(prims) * 4) as u64;
         bind_graphics_sets(ctx, cmd, &self.layout, 0, &[frame_set, atlas_set]);
-        draw_indirect(ctx, cmd, &cull.indirect, (impostor_draw_word(prims) * 4) as u64);
+        for p in [&self.depth, &self.pipeline] {
+            bind_graphics_pipeline(ctx, cmd, p);
+            draw_indirect(ctx, cmd, &cull.indirect, at);
+        }
     }
 }

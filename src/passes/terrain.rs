@@ -47,6 +47,9 @@ impl TerrainPass {
             color_format: COLOR_FORMAT,
             depth_format: DEPTH_FORMAT,
             cull: vk::CullModeFlags::BACK,
+            depth_compare: vk::CompareOp::LESS,
+            depth_write: true,
+            color_write: true,
         };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
         let verts: Vec<[f32; 6]> = positions.iter().zip(normals).map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z]).collect();
