@@ -21,7 +21,15 @@ use std::sync::Arc;
 
 const WHITE: [f32; 4] = [1.0; 4];
 
-/// Render `inst` with every instance at LOD3 (`impostors` false) or an impostor (true).
+/// How every instance of a shot is drawn.
+#[derive(Clone, Copy, PartialEq)]
+enum Far {
+    Lod0,
+    Lod3,
+    Impostor,
+}
+
+/// Render `inst` with every instance at LOD0, at LOD3 or as an impostor.
 fn shoot_far(
     ctx: &Arc<Context>,
     model: &Model,
@@ -29,8 +37,9 @@ fn shoot_far(
     (w, h): (u32, u32),
     f: &FrameGpu,
     inst: &[InstanceGpu],
-    impostors: bool,
+    how: Far,
 ) -> Result<(RgbaImage, FrameTimes)> {
+    let impostors = how == Far::Impostor;
     let spec = CharacterSpec {
         model,
         instances: inst.len() as u32,
@@ -41,8 +50,8 @@ fn shoot_far(
     let opts = CullOptions {
         frustum: false,
         lod: true,
-        // Every instance at LOD3, or below the impostor size.
-        lod_px: Some([f32::MAX; 3]),
+        // Every instance at LOD0, or LOD3, or below the impostor size.
+        lod_px: Some(if how == Far::Lod0 { [-1.0; 3] } else { [f32::MAX; 3] }),
         hysteresis: 0.0,
         impostors,
         impostor_px: Some(f32::MAX),
@@ -54,9 +63,14 @@ fn shoot_far(
     let t = r.frame(f, inst, true)?;
     let (lods, _, _, _) = crate::frame::lod_histogram(&t.counters[0]);
     let imp = crate::frame::impostor_count(&t.counters[0]) as usize;
-    let want = if impostors { (0, inst.len()) } else { (inst.len(), 0) };
-    if (lods[3] as usize, imp) != want {
-        return Err(usage(format!("impostor: wanted {want:?} (LOD3, impostors), the cull pass chose {} and {imp}", lods[3])));
+    let want = match how {
+        Far::Lod0 => [inst.len(), 0, 0],
+        Far::Lod3 => [0, inst.len(), 0],
+        Far::Impostor => [0, 0, inst.len()],
+    };
+    let got = [lods[0] as usize, lods[3] as usize, imp];
+    if got != want {
+        return Err(usage(format!("impostor: wanted {want:?} (LOD0, LOD3, impostors), the cull pass chose {got:?}")));
     }
     Ok((r.image(), t))
 }
@@ -110,14 +124,18 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     };
     let mut f = frame_constants(&view, aspect);
     f.proj_scale = proj_scale(view.fov_y, h);
-    let (mesh, tm) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, false)?;
-    let (imp, ti) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, true)?;
+    let (full, t0) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod0)?;
+    let (mesh, tm) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod3)?;
+    let (imp, ti) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Impostor)?;
     let n = crowd.len();
-    let lod3_tris = crate::passes::character::build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS).levels[3]
-        .triangles as usize;
+    let lods = crate::passes::character::build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
+    let (lod0_tris, lod3_tris) = (lods.levels[0].triangles as usize, lods.levels[3].triangles as usize);
+    let v0 = variant("LOD0 meshes (reference)", full, &t0, format!("{n} × {lod0_tris} tris"));
     let vm = variant("LOD3 meshes", mesh, &tm, format!("{n} × {lod3_tris} tris"));
     let vi = variant("impostors", imp, &ti, format!("{n} quads"));
     let (d1, far_ch, far_bg) = diff_cell(&vm, &vi);
+    let (d_lod3, lod3_ch, _) = diff_cell(&v0, &vm);
+    let (d_imp, imp_ch, _) = diff_cell(&v0, &vi);
     // Row 2: one instance at the switch size of the default derivation (frame::impostor_threshold).
     let t = {
         let gpu_lods = crate::passes::character::build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
@@ -145,8 +163,8 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         0.3 * duration,
         WHITE,
     )];
-    let (m1, tm1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, false)?;
-    let (i1, ti1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, true)?;
+    let (m1, tm1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, Far::Lod3)?;
+    let (i1, ti1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, Far::Impostor)?;
     // Crop around the instance's projected centre: 3 radii, enlarged to about the cell height.
     let cw = Mat4::from_cols_array_2d(&one[0].world).transform_point3(centre_m);
     let clip = Mat4::from_cols_array_2d(&f1.view_proj) * cw.extend(1.0);
@@ -161,18 +179,28 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     );
     let vi1 = variant("impostor at the switch", crop(&i1, c, side, k), &ti1, format!("{side}×{side} px crop, ×{k}"));
     let (d2, one_ch, _) = diff_cell(&vm1, &vi1);
-    eprintln!("  far crowd: mean |Δ| {far_ch:.2} on characters, {far_bg:.2} background; at the switch: {one_ch:.2}");
+    eprintln!(
+        "  far crowd: mean |Δ| LOD3 vs impostors {far_ch:.2} on characters ({far_bg:.2} background); against LOD0: LOD3 {lod3_ch:.2}, impostors {imp_ch:.2}; at the switch: {one_ch:.2}"
+    );
     let rows = vec![
-        vec![cell(&vm), cell(&vi), Cell { figures: format!("mean |Δ| {far_ch:.2} on characters"), ..d1.clone() }],
+        vec![cell(&v0), cell(&vm), cell(&vi)],
+        vec![
+            Cell { figures: format!("mean |Δ| {far_ch:.2} on characters"), ..d1.clone() },
+            Cell { figures: format!("mean |Δ| {lod3_ch:.2} on characters"), ..d_lod3 },
+            Cell { figures: format!("mean |Δ| {imp_ch:.2} on characters"), ..d_imp },
+        ],
         vec![cell(&vm1), cell(&vi1), Cell { figures: format!("mean |Δ| {one_ch:.2} on the character"), ..d2 }],
     ];
     let l = &atlas.layout;
     let caption = format!(
-        "Top: {n} walking built-in humanoids receding from 12 to 46 m, every one drawn as its LOD3 mesh \
-         ({lod3_tris} triangles), then every one as an animated impostor (one quad: the nearest of {} pitch \
-         rows, the two yaw views of {} around the camera's direction blended, the nearest of {} phase \
-         frames of its clip; lit from the baked model-space normals, writing the baked depth), and \
-         |mesh − impostor| × 4. Mean absolute difference over character pixels {far_ch:.2} of 255. Bottom: \
+        "Top: {n} walking built-in humanoids receding from 12 to 46 m, every one drawn as its full mesh \
+         (LOD0, {lod0_tris} triangles, the reference), as its LOD3 mesh ({lod3_tris} triangles), and as an \
+         animated impostor (one quad: the nearest of {} pitch rows, the two yaw views of {} around the \
+         camera's direction blended, the nearest of {} phase frames of its clip; lit from the baked \
+         model-space normals). Middle: |LOD3 − impostor| × 4 (mean over character pixels {far_ch:.2} of \
+         255), and each against the reference: LOD3 {lod3_ch:.2}, impostors {imp_ch:.2}. At these sizes \
+         (3 to 12 px radius) most character pixels are edge pixels, where a one-pixel shift of a \
+         silhouette is a full difference, so even LOD3 differs from LOD0 this much. Bottom: \
          one instance at the switch size ({switch_px:.1} px projected radius, derived so that the atlas's \
          {} px cells are never magnified), cropped and enlarged ×{k}: what changes when the cull pass \
          swaps the mesh for the impostor (a size threshold with 10 % hysteresis, no cross-fade); mean \
@@ -183,5 +211,5 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         l.phases,
         l.cell
     );
-    Ok(finish("impostor", "LOD3 meshes vs animated impostors", rows, Some(d1), caption, vec![vm, vi, vm1, vi1]))
+    Ok(finish("impostor", "LOD3 meshes vs animated impostors", rows, Some(d1), caption, vec![v0, vm, vi, vm1, vi1]))
 }
