@@ -274,8 +274,12 @@ fn bounding_sphere(poses: &[Vec<SkinnedVertices>]) -> Option<(Vec3, f32)> {
 /// The model's atlas for `o` from the cache folder ([`cache_dir`]), else baked and stored
 /// atomically (the bake time goes to the log).
 pub fn cached(model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeError> {
+    cached_in(&cache_dir(), model, o)
+}
+
+/// [`cached`] in the folder `dir`.
+pub(super) fn cached_in(dir: &std::path::Path, model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeError> {
     let key = fingerprint(model, o)?;
-    let dir = cache_dir();
     let path = dir.join(format!("impostor-{key:016x}.hia"));
     if let Ok(bytes) = std::fs::read(&path) {
         match from_bytes(&bytes, &path) {
@@ -294,7 +298,7 @@ pub fn cached(model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeE
         atlas.bytes() as f64 / 1048576.0,
         t0.elapsed().as_secs_f64()
     );
-    let write = std::fs::create_dir_all(&dir)
+    let write = std::fs::create_dir_all(dir)
         .map_err(|e| e.to_string())
         .and_then(|_| crate::fsio::write_atomic(&path, &to_bytes(&atlas, key)).map_err(|e| e.to_string()));
     if let Err(e) = write {

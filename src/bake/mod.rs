@@ -307,4 +307,6 @@ pub fn run_bake(
 }
 
 #[cfg(test)]
+mod impostor_tests;
+#[cfg(test)]
 mod tests;
