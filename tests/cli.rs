@@ -259,6 +259,48 @@ fn export_builtin_8_influences_and_bake_vertex_anim() {
 }
 
 #[test]
+fn bake_impostors_writes_atlas_and_preview_and_rejects_bad_flags() {
+    let d = scratch("impostors");
+    let (hia, png) = (d.join("h.hia"), d.join("h.png"));
+    let layout = ["--yaws", "4", "--pitches", "-10,30", "--phases", "2", "--cell", "16"];
+    let o = horde(
+        &[
+            &["bake-impostors", "builtin:humanoid", "--out", hia.to_str().unwrap()][..],
+            &layout,
+            &["--clips", "walk,idle", "--png", png.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("3 entries (walk, idle, rest)") && err.contains("atlas 64x192"), "{err}");
+    let (a, _) = horde::bake::impostor::from_bytes(&std::fs::read(&hia).unwrap(), &hia).unwrap();
+    assert_eq!(a.layout.pitches, vec![-10.0, 30.0]);
+    assert_eq!((a.width, a.height), (64, 192));
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (2 * 64 + 8, 192), "albedo, gap, normals; every row");
+    let bad: [(&[&str], &str); 6] = [
+        (&["--yaws", "0"], "--yaws"),
+        (&["--pitches", "0,95"], "-89 to 89"),
+        (&["--cell", "2"], "--cell"),
+        (&["--clips", "nope"], "no clip 'nope'"),
+        (&["--budget-mib", "0.5"], "--budget-mib"),
+        (&["--phases", "2000"], "--phases"),
+    ];
+    for (flags, needle) in bad {
+        let b = scratch("impostors-bad");
+        let (out, preview) = (b.join("x.hia"), b.join("x.png"));
+        let args = [
+            &["bake-impostors", "builtin:humanoid", "--out", out.to_str().unwrap()][..],
+            flags,
+            &["--png", preview.to_str().unwrap()],
+        ]
+        .concat();
+        expect_error(&args, &[needle], &out);
+    }
+}
+
+#[test]
 fn export_builtin_round_trips_through_the_importer() {
     let d = scratch("export");
     let glb = d.join("humanoid.glb");
