@@ -120,7 +120,8 @@ pub fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError>
     if names.is_empty() {
         let is_loco =
             |n: &Option<String>| n.as_deref().is_some_and(|n| LOCOMOTION.iter().any(|l| l.eq_ignore_ascii_case(n)));
-        let loco: Vec<u32> = (0..model.clips.len() as u32).filter(|&c| is_loco(&model.clips[c as usize].name)).collect();
+        let loco: Vec<u32> =
+            (0..model.clips.len() as u32).filter(|&c| is_loco(&model.clips[c as usize].name)).collect();
         return Ok(if loco.is_empty() { (0..model.clips.len() as u32).collect() } else { loco });
     }
     let mut out = Vec::new();
@@ -145,10 +146,14 @@ pub fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError>
 pub fn plan(model: &Model, o: &ImpostorOptions) -> Result<(Vec<u32>, (u32, u32)), BakeError> {
     validate_layout(&o.layout).map_err(BakeError::Mesh)?;
     if !(o.budget_mib.is_finite() && o.budget_mib > 0.0) {
-        return Err(BakeError::Mesh(format!("impostor budget {} MiB (--budget-mib) must be a positive number", o.budget_mib)));
+        return Err(BakeError::Mesh(format!(
+            "impostor budget {} MiB (--budget-mib) must be a positive number",
+            o.budget_mib
+        )));
     }
     let clips = clip_list(model, &o.clips)?;
-    let (w, h) = checked_extent(&o.layout, clips.len() + 1).map_err(|m| BakeError::Mesh(format!("{}: {m}", model.source)))?;
+    let (w, h) =
+        checked_extent(&o.layout, clips.len() + 1).map_err(|m| BakeError::Mesh(format!("{}: {m}", model.source)))?;
     let bytes = w as u64 * h as u64 * 8;
     if bytes as f64 > o.budget_mib as f64 * 1048576.0 {
         return Err(BakeError::Mesh(format!(
@@ -201,13 +206,20 @@ fn pose(scene: &Scene, clip: Option<u32>, t: f32) -> Vec<SkinnedVertices> {
 /// Bake `model`'s atlas for `o`. `progress(done, total)` is called after each batch of
 /// cells. Parallel over cells (rayon); every cell depends only on its own inputs, so the
 /// bytes are the same whatever the thread count.
-pub fn bake(model: &Model, o: &ImpostorOptions, progress: &mut dyn FnMut(usize, usize)) -> Result<ImpostorAtlas, BakeError> {
+pub fn bake(
+    model: &Model,
+    o: &ImpostorOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<ImpostorAtlas, BakeError> {
     let (clips, (w, h)) = plan(model, o)?;
     let l = &o.layout;
     let entries = entries(model, &clips);
     let scene = Scene::new(model);
     if scene.prims.iter().all(|&p| model.primitives[p].indices.len() < 3) {
-        return Err(BakeError::Mesh(format!("{}: no triangles to bake an impostor of (props are left out)", model.source)));
+        return Err(BakeError::Mesh(format!(
+            "{}: no triangles to bake an impostor of (props are left out)",
+            model.source
+        )));
     }
     // Poses: one per phase frame of each clip, one for the rest pose's frames.
     let mut poses: Vec<Vec<SkinnedVertices>> = Vec::new();

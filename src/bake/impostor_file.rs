@@ -183,9 +183,8 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(ImpostorAtlas, u64), Bak
     for e in 0..n_entries {
         let len = r.u32()? as usize;
         let padded = r.bytes(len.div_ceil(4).saturating_mul(4))?;
-        let name = std::str::from_utf8(&padded[..len])
-            .map_err(|_| bad(format!("entry {e}: name is not UTF-8")))?
-            .to_string();
+        let name =
+            std::str::from_utf8(&padded[..len]).map_err(|_| bad(format!("entry {e}: name is not UTF-8")))?.to_string();
         let clip = match r.u32()? {
             u32::MAX => None,
             c => Some(c),

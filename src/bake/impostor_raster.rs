@@ -195,7 +195,7 @@ fn rasterise(scene: &Scene, pose: &[SkinnedVertices], v: &CellView) -> Vec<Hit> 
                 continue;
             };
             let area = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
-            if !(area.abs() > 1e-12) {
+            if area.is_nan() || area.abs() <= 1e-12 {
                 continue;
             }
             let sign = area.signum();

@@ -209,11 +209,16 @@ fn impostor_coverage_matches_the_projected_vertices_in_every_cell() {
                     }
                     let got = covered_box(&cell_of(&a, &a.albedo, e as u32, f, p, j), l.cell)
                         .unwrap_or_else(|| panic!("{} frame {f} pitch {p} yaw {j}: nothing covered", entry.name));
-                    let what = format!("{} frame {f} pitch {p} yaw {j}: box {got:?}, vertices {lo:?} {hi:?}", entry.name);
+                    let what =
+                        format!("{} frame {f} pitch {p} yaw {j}: box {got:?}, vertices {lo:?} {hi:?}", entry.name);
                     // Inward distance of each side (positive: the covered box is inside).
                     let inward = [got[0] - lo[0], got[1] - lo[1], hi[0] - got[2], hi[1] - got[3]];
                     for s in 0..4 {
-                        let outer = if s < 2 { [lo[0], lo[1]][s].floor() - got[s] } else { got[s] - [hi[0], hi[1]][s - 2].ceil() };
+                        let outer = if s < 2 {
+                            [lo[0], lo[1]][s].floor() - got[s]
+                        } else {
+                            got[s] - [hi[0], hi[1]][s - 2].ceil()
+                        };
                         assert!(outer <= 1e-3, "side {s} outside the vertices: {what}");
                         assert!(inward[s] <= 1.5, "side {s} {:.2} texels in: {what}", inward[s]);
                         worst = worst.max(inward[s]);
@@ -285,7 +290,8 @@ fn impostor_texels_follow_the_formats() {
         assert!(front.iter().any(|t| t[3] == code), "region {code} missing from the front view");
     }
     // Front-facing normals and nearer-than-centre depths dominate a front view.
-    let inside: Vec<&[u8; 4]> = front.iter().zip(&front_albedo).filter(|(_, al)| al[3] == 255).map(|(n, _)| n).collect();
+    let inside: Vec<&[u8; 4]> =
+        front.iter().zip(&front_albedo).filter(|(_, al)| al[3] == 255).map(|(n, _)| n).collect();
     let facing = inside
         .iter()
         .filter(|t| crate::anim::impostor::oct8_decode(glam::Vec2::new(t[0] as f32, t[1] as f32) / 255.0).z > 0.3)
@@ -300,7 +306,8 @@ fn with_normal_map(m: &Model, scale: f32) -> Model {
     let mut m = m.clone();
     let mut rgba = Vec::new();
     for k in 0..16 {
-        let n = Vec3::new(if k % 2 == 0 { 0.6 } else { -0.6 }, if k / 4 % 2 == 0 { 0.3 } else { -0.3 }, 0.74).normalize();
+        let n =
+            Vec3::new(if k % 2 == 0 { 0.6 } else { -0.6 }, if k / 4 % 2 == 0 { 0.3 } else { -0.3 }, 0.74).normalize();
         let c = (n * 0.5 + 0.5) * 255.0;
         rgba.extend_from_slice(&[c.x.round() as u8, c.y.round() as u8, c.z.round() as u8, 255]);
     }
@@ -321,9 +328,12 @@ fn impostor_normal_map_is_applied_by_its_scale() {
     let full = bake_it(&with_normal_map(model(), 1.0), &o);
     assert_eq!(plain.albedo, full.albedo, "the normal map changes no colour");
     let step = |a: &ImpostorAtlas, k: usize| {
-        (plain.normal[k] as i32 - a.normal[k] as i32).abs().max((plain.normal[k + 1] as i32 - a.normal[k + 1] as i32).abs())
+        (plain.normal[k] as i32 - a.normal[k] as i32)
+            .abs()
+            .max((plain.normal[k + 1] as i32 - a.normal[k + 1] as i32).abs())
     };
-    let inside: Vec<usize> = (0..plain.albedo.len() / 4).filter(|&k| plain.albedo[k * 4 + 3] == 255).map(|k| k * 4).collect();
+    let inside: Vec<usize> =
+        (0..plain.albedo.len() / 4).filter(|&k| plain.albedo[k * 4 + 3] == 255).map(|k| k * 4).collect();
     assert!(inside.iter().all(|&k| step(&zero, k) <= 1), "scale 0 is not the flat map");
     let moved = inside.iter().filter(|&&k| step(&full, k) >= 4).count();
     assert!(moved * 2 > inside.len(), "only {moved} of {} texels moved", inside.len());
