@@ -221,39 +221,39 @@ pub fn bake(
             model.source
         )));
     }
-    // Poses: one per phase frame of each clip, one for the rest pose's frames.
-    let mut poses: Vec<Vec<SkinnedVertices>> = Vec::new();
-    let mut frame_pose: Vec<(u32, u32, usize)> = Vec::new();
-    for (e, entry) in entries.iter().enumerate() {
-        for f in 0..l.phases {
-            if entry.clip.is_none() && f > 0 {
-                frame_pose.push((e as u32, f, poses.len() - 1));
-                continue;
-            }
-            poses.push(pose(&scene, entry.clip, entry.duration * f as f32 / l.phases as f32));
-            frame_pose.push((e as u32, f, poses.len() - 1));
-        }
-    }
-    let (centre, radius) = bounding_sphere(&poses)
+    // The rest pose's frames all show its pose at time 0.
+    let time = |e: u32, f: u32| match entries[e as usize].clip {
+        Some(_) => entries[e as usize].duration * f as f32 / l.phases as f32,
+        None => 0.0,
+    };
+    let posed = |(e, f): (u32, u32)| pose(&scene, entries[e as usize].clip, time(e, f));
+    // Poses are made again where they are needed rather than kept (a long layout has
+    // thousands): for the sphere, the distinct ones, then each batch's.
+    let distinct: Vec<(u32, u32)> = (0..entries.len() as u32)
+        .flat_map(|e| (0..if entries[e as usize].clip.is_some() { l.phases } else { 1 }).map(move |f| (e, f)))
+        .collect();
+    let (centre, radius) = bounding_sphere(&distinct, &posed)
         .ok_or_else(|| BakeError::Mesh(format!("{}: the posed mesh has no finite extent to bake", model.source)))?;
+    let frames: Vec<(u32, u32)> = (0..entries.len() as u32).flat_map(|e| (0..l.phases).map(move |f| (e, f))).collect();
     let mut albedo = vec![0u8; w as usize * h as usize * 4];
     let mut normal = vec![0u8; albedo.len()];
     let per_pose = l.yaws as usize * l.pitches.len();
-    let total = frame_pose.len() * per_pose;
+    let total = frames.len() * per_pose;
     let mut done = 0;
     let texels = (l.cell * l.cell) as usize;
     // Batches of at least 64 cells, so both workers stay busy on small layouts too.
-    for batch in frame_pose.chunks((64 / per_pose).max(1)) {
-        let jobs: Vec<(u32, u32, usize, usize, u32)> = batch
-            .iter()
-            .flat_map(|&(e, f, pi)| (0..l.pitches.len()).flat_map(move |p| (0..l.yaws).map(move |j| (e, f, pi, p, j))))
+    for batch in frames.chunks((64 / per_pose).max(1)) {
+        let poses: Vec<Vec<SkinnedVertices>> = batch.par_iter().map(|&k| posed(k)).collect();
+        let jobs: Vec<(u32, u32, usize, usize, u32)> = (0..batch.len())
+            .flat_map(|i| (0..l.pitches.len()).flat_map(move |p| (0..l.yaws).map(move |j| (i, p, j))))
+            .map(|(i, p, j)| (batch[i].0, batch[i].1, i, p, j))
             .collect();
         let cells: Vec<(Vec<u8>, Vec<u8>)> = jobs
             .par_iter()
-            .map(|&(_, _, pi, p, j)| {
+            .map(|&(_, _, i, p, j)| {
                 let v = CellView::new(l.view_dir(j, p), centre, radius, l.cell);
                 let (mut a, mut n) = (vec![0u8; texels * 4], vec![0u8; texels * 4]);
-                render_cell(&scene, &poses[pi], &v, &mut a, &mut n);
+                render_cell(&scene, &poses[i], &v, &mut a, &mut n);
                 (a, n)
             })
             .collect();
@@ -272,13 +272,23 @@ pub fn bake(
     Ok(ImpostorAtlas { layout: l.clone(), centre, radius, entries, width: w, height: h, albedo, normal })
 }
 
-/// Centre (of the box) and radius (to the farthest vertex, plus 3 %) of every pose's
-/// vertices; None when there are none or they are not finite.
-fn bounding_sphere(poses: &[Vec<SkinnedVertices>]) -> Option<(Vec3, f32)> {
-    let all = || poses.iter().flatten().flat_map(|s| s.positions.iter().copied());
-    let (lo, hi) = all().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+/// Centre (of the box) and radius (to the farthest vertex, plus 3 %) of the vertices of the
+/// poses `posed` makes of `frames`; None when there are none or they are not finite. (Min
+/// and max are exact, so the parallel reduction gives the same sphere in any order.)
+fn bounding_sphere(
+    frames: &[(u32, u32)],
+    posed: &(dyn Fn((u32, u32)) -> Vec<SkinnedVertices> + Sync),
+) -> Option<(Vec3, f32)> {
+    let points = |k: (u32, u32)| posed(k).into_iter().flat_map(|s| s.positions);
+    let (lo, hi) = frames
+        .par_iter()
+        .map(|&k| points(k).fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p))))
+        .reduce(|| (Vec3::INFINITY, Vec3::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
     let centre = (lo + hi) * 0.5;
-    let far = all().map(|p| (p - centre).length()).fold(0.0f32, f32::max);
+    let far = frames
+        .par_iter()
+        .map(|&k| points(k).map(|p| (p - centre).length()).fold(0.0f32, f32::max))
+        .reduce(|| 0.0, f32::max);
     let radius = far * 1.03;
     (centre.is_finite() && radius.is_finite() && radius > 0.0).then_some((centre, radius))
 }
