@@ -298,6 +298,13 @@ fn bake_impostors_writes_atlas_and_preview_and_rejects_bad_flags() {
         .concat();
         expect_error(&args, &[needle], &out);
     }
+    // A preview that cannot be written: no atlas either.
+    let b = scratch("impostors-bad");
+    let out = b.join("x.hia");
+    let preview = b.join("missing").join("x.png");
+    let args =
+        ["bake-impostors", "builtin:humanoid", "--out", out.to_str().unwrap(), "--png", preview.to_str().unwrap()];
+    expect_error(&args, &["--png", "does not exist"], &out);
 }
 
 #[test]

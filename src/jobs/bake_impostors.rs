@@ -40,6 +40,14 @@ pub fn run(a: &BakeImpostorsArgs) -> Result<()> {
             return Err(usage(format!("--png {}: the preview cannot be the atlas file", png.display())));
         }
     }
+    // Both folders are checked first, so that a failed preview never leaves the atlas alone.
+    for (flag, path) in [("--out", Some(&a.out)), ("--png", a.png.as_ref())] {
+        let Some(path) = path else { continue };
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(usage(format!("{flag} {}: folder {} does not exist", path.display(), dir.display())));
+        }
+    }
     let model = crate::runtime::load_asset(&a.asset)?;
     // Every check that needs no pose before the bake starts.
     impostor::plan(&model, &o)?;
