@@ -39,7 +39,7 @@ use crate::asset::{Model, Transform};
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
-pub use super::impostor_file::{fingerprint, from_bytes, to_bytes, FORMAT_VERSION};
+pub use super::impostor_file::{fingerprint, from_bytes, to_bytes, BAKER_VERSION, FORMAT_VERSION};
 pub use super::impostor_raster::SUPERSAMPLE;
 
 /// The largest image side a GPU is sure to take (Vulkan's `maxImageDimension2D` on the

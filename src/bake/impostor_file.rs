@@ -11,10 +11,13 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"HORDEIA\0";
 pub const FORMAT_VERSION: u32 = 1;
+/// Bumped whenever the baker makes other bytes of the same inputs (rasteriser, texel
+/// rules, dilation): part of the fingerprint, so that caches bake again.
+pub const BAKER_VERSION: u32 = 1;
 
 /// A stable fingerprint of everything an atlas depends on: the skeleton and skins, the baked
 /// clips, the primitives drawn (props left out), their materials and textures, the layout,
-/// the clips asked for, the supersampling and the format version (not the budget, which
+/// the clips asked for, the supersampling, the baker and format versions (not the budget, which
 /// changes nothing in the bytes).
 pub fn fingerprint(model: &Model, o: &ImpostorOptions) -> Result<u64, BakeError> {
     let clips = clip_list(model, &o.clips)?;
@@ -84,6 +87,7 @@ pub fn fingerprint(model: &Model, o: &ImpostorOptions) -> Result<u64, BakeError>
     l.pitches.iter().copied().for_each(&mut f);
     f(clips.len() as f32);
     b.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    b.extend_from_slice(&BAKER_VERSION.to_le_bytes());
     Ok(fnv1a(&b))
 }
 
