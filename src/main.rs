@@ -433,6 +433,7 @@ enum Cmd {
     BakeImpostors {
         /// .glb / .gltf path or builtin:humanoid.
         asset: String,
+        /// The atlas file, written atomically.
         #[arg(long, value_name = "OUT.hia")]
         out: PathBuf,
         /// Views around the character per pitch row [default: 12].
