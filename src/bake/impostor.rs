@@ -39,7 +39,7 @@ use crate::asset::{Model, Transform};
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
-pub use super::impostor_file::{fingerprint, from_bytes, to_bytes, FORMAT_VERSION};
+pub use super::impostor_file::{fingerprint, from_bytes, to_bytes, BAKER_VERSION, FORMAT_VERSION};
 pub use super::impostor_raster::SUPERSAMPLE;
 
 /// The largest image side a GPU is sure to take (Vulkan's `maxImageDimension2D` on the
@@ -120,7 +120,8 @@ pub fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError>
     if names.is_empty() {
         let is_loco =
             |n: &Option<String>| n.as_deref().is_some_and(|n| LOCOMOTION.iter().any(|l| l.eq_ignore_ascii_case(n)));
-        let loco: Vec<u32> = (0..model.clips.len() as u32).filter(|&c| is_loco(&model.clips[c as usize].name)).collect();
+        let loco: Vec<u32> =
+            (0..model.clips.len() as u32).filter(|&c| is_loco(&model.clips[c as usize].name)).collect();
         return Ok(if loco.is_empty() { (0..model.clips.len() as u32).collect() } else { loco });
     }
     let mut out = Vec::new();
@@ -145,10 +146,14 @@ pub fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError>
 pub fn plan(model: &Model, o: &ImpostorOptions) -> Result<(Vec<u32>, (u32, u32)), BakeError> {
     validate_layout(&o.layout).map_err(BakeError::Mesh)?;
     if !(o.budget_mib.is_finite() && o.budget_mib > 0.0) {
-        return Err(BakeError::Mesh(format!("impostor budget {} MiB (--budget-mib) must be a positive number", o.budget_mib)));
+        return Err(BakeError::Mesh(format!(
+            "impostor budget {} MiB (--budget-mib) must be a positive number",
+            o.budget_mib
+        )));
     }
     let clips = clip_list(model, &o.clips)?;
-    let (w, h) = checked_extent(&o.layout, clips.len() + 1).map_err(|m| BakeError::Mesh(format!("{}: {m}", model.source)))?;
+    let (w, h) =
+        checked_extent(&o.layout, clips.len() + 1).map_err(|m| BakeError::Mesh(format!("{}: {m}", model.source)))?;
     let bytes = w as u64 * h as u64 * 8;
     if bytes as f64 > o.budget_mib as f64 * 1048576.0 {
         return Err(BakeError::Mesh(format!(
@@ -201,47 +206,54 @@ fn pose(scene: &Scene, clip: Option<u32>, t: f32) -> Vec<SkinnedVertices> {
 /// Bake `model`'s atlas for `o`. `progress(done, total)` is called after each batch of
 /// cells. Parallel over cells (rayon); every cell depends only on its own inputs, so the
 /// bytes are the same whatever the thread count.
-pub fn bake(model: &Model, o: &ImpostorOptions, progress: &mut dyn FnMut(usize, usize)) -> Result<ImpostorAtlas, BakeError> {
+pub fn bake(
+    model: &Model,
+    o: &ImpostorOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<ImpostorAtlas, BakeError> {
     let (clips, (w, h)) = plan(model, o)?;
     let l = &o.layout;
     let entries = entries(model, &clips);
     let scene = Scene::new(model);
     if scene.prims.iter().all(|&p| model.primitives[p].indices.len() < 3) {
-        return Err(BakeError::Mesh(format!("{}: no triangles to bake an impostor of (props are left out)", model.source)));
+        return Err(BakeError::Mesh(format!(
+            "{}: no triangles to bake an impostor of (props are left out)",
+            model.source
+        )));
     }
-    // Poses: one per phase frame of each clip, one for the rest pose's frames.
-    let mut poses: Vec<Vec<SkinnedVertices>> = Vec::new();
-    let mut frame_pose: Vec<(u32, u32, usize)> = Vec::new();
-    for (e, entry) in entries.iter().enumerate() {
-        for f in 0..l.phases {
-            if entry.clip.is_none() && f > 0 {
-                frame_pose.push((e as u32, f, poses.len() - 1));
-                continue;
-            }
-            poses.push(pose(&scene, entry.clip, entry.duration * f as f32 / l.phases as f32));
-            frame_pose.push((e as u32, f, poses.len() - 1));
-        }
-    }
-    let (centre, radius) = bounding_sphere(&poses)
+    // The rest pose's frames all show its pose at time 0.
+    let time = |e: u32, f: u32| match entries[e as usize].clip {
+        Some(_) => entries[e as usize].duration * f as f32 / l.phases as f32,
+        None => 0.0,
+    };
+    let posed = |(e, f): (u32, u32)| pose(&scene, entries[e as usize].clip, time(e, f));
+    // Poses are made again where they are needed rather than kept (a long layout has
+    // thousands): for the sphere, the distinct ones, then each batch's.
+    let distinct: Vec<(u32, u32)> = (0..entries.len() as u32)
+        .flat_map(|e| (0..if entries[e as usize].clip.is_some() { l.phases } else { 1 }).map(move |f| (e, f)))
+        .collect();
+    let (centre, radius) = bounding_sphere(&distinct, &posed)
         .ok_or_else(|| BakeError::Mesh(format!("{}: the posed mesh has no finite extent to bake", model.source)))?;
+    let frames: Vec<(u32, u32)> = (0..entries.len() as u32).flat_map(|e| (0..l.phases).map(move |f| (e, f))).collect();
     let mut albedo = vec![0u8; w as usize * h as usize * 4];
     let mut normal = vec![0u8; albedo.len()];
     let per_pose = l.yaws as usize * l.pitches.len();
-    let total = frame_pose.len() * per_pose;
+    let total = frames.len() * per_pose;
     let mut done = 0;
     let texels = (l.cell * l.cell) as usize;
     // Batches of at least 64 cells, so both workers stay busy on small layouts too.
-    for batch in frame_pose.chunks((64 / per_pose).max(1)) {
-        let jobs: Vec<(u32, u32, usize, usize, u32)> = batch
-            .iter()
-            .flat_map(|&(e, f, pi)| (0..l.pitches.len()).flat_map(move |p| (0..l.yaws).map(move |j| (e, f, pi, p, j))))
+    for batch in frames.chunks((64 / per_pose).max(1)) {
+        let poses: Vec<Vec<SkinnedVertices>> = batch.par_iter().map(|&k| posed(k)).collect();
+        let jobs: Vec<(u32, u32, usize, usize, u32)> = (0..batch.len())
+            .flat_map(|i| (0..l.pitches.len()).flat_map(move |p| (0..l.yaws).map(move |j| (i, p, j))))
+            .map(|(i, p, j)| (batch[i].0, batch[i].1, i, p, j))
             .collect();
         let cells: Vec<(Vec<u8>, Vec<u8>)> = jobs
             .par_iter()
-            .map(|&(_, _, pi, p, j)| {
+            .map(|&(_, _, i, p, j)| {
                 let v = CellView::new(l.view_dir(j, p), centre, radius, l.cell);
                 let (mut a, mut n) = (vec![0u8; texels * 4], vec![0u8; texels * 4]);
-                render_cell(&scene, &poses[pi], &v, &mut a, &mut n);
+                render_cell(&scene, &poses[i], &v, &mut a, &mut n);
                 (a, n)
             })
             .collect();
@@ -260,13 +272,23 @@ pub fn bake(model: &Model, o: &ImpostorOptions, progress: &mut dyn FnMut(usize, 
     Ok(ImpostorAtlas { layout: l.clone(), centre, radius, entries, width: w, height: h, albedo, normal })
 }
 
-/// Centre (of the box) and radius (to the farthest vertex, plus 3 %) of every pose's
-/// vertices; None when there are none or they are not finite.
-fn bounding_sphere(poses: &[Vec<SkinnedVertices>]) -> Option<(Vec3, f32)> {
-    let all = || poses.iter().flatten().flat_map(|s| s.positions.iter().copied());
-    let (lo, hi) = all().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+/// Centre (of the box) and radius (to the farthest vertex, plus 3 %) of the vertices of the
+/// poses `posed` makes of `frames`; None when there are none or they are not finite. (Min
+/// and max are exact, so the parallel reduction gives the same sphere in any order.)
+fn bounding_sphere(
+    frames: &[(u32, u32)],
+    posed: &(dyn Fn((u32, u32)) -> Vec<SkinnedVertices> + Sync),
+) -> Option<(Vec3, f32)> {
+    let points = |k: (u32, u32)| posed(k).into_iter().flat_map(|s| s.positions);
+    let (lo, hi) = frames
+        .par_iter()
+        .map(|&k| points(k).fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p))))
+        .reduce(|| (Vec3::INFINITY, Vec3::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
     let centre = (lo + hi) * 0.5;
-    let far = all().map(|p| (p - centre).length()).fold(0.0f32, f32::max);
+    let far = frames
+        .par_iter()
+        .map(|&k| points(k).map(|p| (p - centre).length()).fold(0.0f32, f32::max))
+        .reduce(|| 0.0, f32::max);
     let radius = far * 1.03;
     (centre.is_finite() && radius.is_finite() && radius > 0.0).then_some((centre, radius))
 }
@@ -274,8 +296,12 @@ fn bounding_sphere(poses: &[Vec<SkinnedVertices>]) -> Option<(Vec3, f32)> {
 /// The model's atlas for `o` from the cache folder ([`cache_dir`]), else baked and stored
 /// atomically (the bake time goes to the log).
 pub fn cached(model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeError> {
+    cached_in(&cache_dir(), model, o)
+}
+
+/// [`cached`] in the folder `dir`.
+pub(super) fn cached_in(dir: &std::path::Path, model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeError> {
     let key = fingerprint(model, o)?;
-    let dir = cache_dir();
     let path = dir.join(format!("impostor-{key:016x}.hia"));
     if let Ok(bytes) = std::fs::read(&path) {
         match from_bytes(&bytes, &path) {
@@ -294,7 +320,7 @@ pub fn cached(model: &Model, o: &ImpostorOptions) -> Result<ImpostorAtlas, BakeE
         atlas.bytes() as f64 / 1048576.0,
         t0.elapsed().as_secs_f64()
     );
-    let write = std::fs::create_dir_all(&dir)
+    let write = std::fs::create_dir_all(dir)
         .map_err(|e| e.to_string())
         .and_then(|_| crate::fsio::write_atomic(&path, &to_bytes(&atlas, key)).map_err(|e| e.to_string()));
     if let Err(e) = write {
