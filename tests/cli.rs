@@ -273,12 +273,12 @@ fn bake_impostors_writes_atlas_and_preview_and_rejects_bad_flags() {
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("3 entries (walk, idle, rest)") && err.contains("atlas 64x192"), "{err}");
+    assert!(err.contains("3 entries (walk, idle, rest)") && err.contains("atlas 64x160"), "{err}");
     let (a, _) = horde::bake::impostor::from_bytes(&std::fs::read(&hia).unwrap(), &hia).unwrap();
     assert_eq!(a.layout.pitches, vec![-10.0, 30.0]);
-    assert_eq!((a.width, a.height), (64, 192));
+    assert_eq!((a.width, a.height), (64, 160)); // (2 clips x 2 phases + 1 rest frame) x 2 pitches x 16
     let img = image::open(&png).unwrap();
-    assert_eq!((img.width(), img.height()), (2 * 64 + 8, 192), "albedo, gap, normals; every row");
+    assert_eq!((img.width(), img.height()), (2 * 64 + 8, 160), "albedo, gap, normals; every row");
     let bad: [(&[&str], &str); 6] = [
         (&["--yaws", "0"], "--yaws"),
         (&["--pitches", "0,95"], "-89 to 89"),

@@ -16,12 +16,14 @@
 //! One 2-D image per texel kind, cells in a grid: column `j` (yaw), row
 //! `(entry · phases + frame) · pitches + p`. `entry` indexes [`ImpostorAtlas::entries`] (one per
 //! baked clip, the rest pose last), `frame` the phase frames `0..phases` of that clip at times
-//! `duration · frame / phases`.
+//! `duration · frame / phases`. The rest pose, last, has one frame only (frame 0).
 //!
 //! # Texels
 //! * `albedo`, RGBA8: rgb the surface's base colour (texture × material factor) sRGB-encoded,
-//!   a coverage (255 inside the silhouette, 0 outside). Texels outside are filled from the
-//!   nearest inside texel (so filtering never pulls in black) and keep a = 0.
+//!   a the fraction of the texel the silhouette covers (0..255), so that the filtered
+//!   coverage tested against 1/2 traces the silhouette between texels. Texels with nothing in
+//!   them are filled from the nearest covered texel (so filtering never pulls in black) and
+//!   keep a = 0.
 //! * `normal`, RGBA8: rg the model-space shading normal (normal map applied) as
 //!   [`oct8_encode`]; b the depth towards the camera, `d · (p − centre)`, mapped from
 //!   `[−radius, radius]` to 0..255; a the variety region code of the texel as in a base
@@ -37,7 +39,7 @@ pub const NO_ENTRY: u32 = u32::MAX;
 pub struct ImpostorLayout {
     /// Yaw steps around the character (views per pitch row), at least 1.
     pub yaws: u32,
-    /// Pitch of each row of views, in degrees above the horizon, ascending, within [-90, 90].
+    /// Pitch of each row of views, in degrees above the horizon, ascending, within [-89, 89].
     pub pitches: Vec<f32>,
     /// Phase frames per baked clip, at least 1.
     pub phases: u32,
@@ -73,7 +75,7 @@ pub struct ImpostorAtlas {
     pub entries: Vec<ImpostorEntry>,
     /// Texels per row of the atlas images: `yaws · cell`.
     pub width: u32,
-    /// Rows: `entries · phases · pitches · cell`.
+    /// Rows: `((entries − 1) · phases + 1) · pitches · cell` (the rest pose has one frame).
     pub height: u32,
     /// `width · height · 4` bytes each (see the module's texel formats).
     pub albedo: Vec<u8>,
@@ -81,9 +83,17 @@ pub struct ImpostorAtlas {
 }
 
 impl ImpostorLayout {
-    /// Image width and height for `entries` baked entries.
+    /// Phase-frame rows of `entries` entries, the last the one-frame rest pose.
+    pub fn frames(&self, entries: usize) -> u64 {
+        (entries.max(1) as u64 - 1) * self.phases as u64 + 1
+    }
+
+    /// Image width and height for `entries` baked entries (the rest pose last). Saturates
+    /// at u32::MAX for absurd layouts (bake::impostor::checked_extent refuses those).
     pub fn extent(&self, entries: usize) -> (u32, u32) {
-        (self.yaws * self.cell, entries as u32 * self.phases * self.pitches.len() as u32 * self.cell)
+        let w = self.yaws as u64 * self.cell as u64;
+        let h = self.frames(entries) * self.pitches.len() as u64 * self.cell as u64;
+        (w.min(u32::MAX as u64) as u32, h.min(u32::MAX as u64) as u32)
     }
 
     /// The unit direction of view (yaw `j`, pitch row `p`), model space.

@@ -13,7 +13,7 @@
 //!
 //! ```text
 //! magic      8 bytes  "HORDEIA\0"
-//! version    u32      1
+//! version    u32      2
 //! model key  u64      fingerprint of the model, layout and clips (see `fingerprint`)
 //! yaws       u32
 //! phases     u32
@@ -25,7 +25,7 @@
 //! per entry: name_len u32, name (UTF-8, zero-padded to 4 bytes), clip u32 (0xFFFFFFFF:
 //!            the rest pose), duration f32
 //! width      u32      yaws * cell
-//! height     u32      entries * phases * pitches * cell
+//! height     u32      ((entries - 1) * phases + 1) * pitches * cell (the rest pose: 1 frame)
 //! albedo     width * height * 4 bytes (RGBA8, rows top to bottom)
 //! normal     width * height * 4 bytes (RGBA8)
 //! checksum   u64      FNV-1a 64 of every byte before it
@@ -96,7 +96,7 @@ pub fn validate_layout(l: &ImpostorLayout) -> Result<(), String> {
 pub fn checked_extent(l: &ImpostorLayout, entries: usize) -> Result<(u32, u32), String> {
     validate_layout(l)?;
     let w = l.yaws as u64 * l.cell as u64;
-    let h = entries as u64 * l.phases as u64 * l.pitches.len() as u64 * l.cell as u64;
+    let h = l.frames(entries) * l.pitches.len() as u64 * l.cell as u64;
     if w > MAX_DIMENSION as u64 {
         return Err(format!(
             "impostor atlas {w} texels wide (yaws {} x cell {}), over the {MAX_DIMENSION} an image may have; lower --yaws or --cell",
@@ -105,7 +105,8 @@ pub fn checked_extent(l: &ImpostorLayout, entries: usize) -> Result<(u32, u32), 
     }
     if h > MAX_DIMENSION as u64 {
         return Err(format!(
-            "impostor atlas {h} texels tall ({entries} entries x phases {} x {} pitches x cell {}), over the {MAX_DIMENSION} an image may have; lower --phases, --cell, the number of --pitches or of --clips",
+            "impostor atlas {h} texels tall ({} clips x phases {} + 1 rest frame, x {} pitches x cell {}), over the {MAX_DIMENSION} an image may have; lower --phases, --cell, the number of --pitches or of --clips",
+            entries.saturating_sub(1),
             l.phases,
             l.pitches.len(),
             l.cell
@@ -234,7 +235,8 @@ pub fn bake(
         .collect();
     let (centre, radius) = bounding_sphere(&distinct, &posed)
         .ok_or_else(|| BakeError::Mesh(format!("{}: the posed mesh has no finite extent to bake", model.source)))?;
-    let frames: Vec<(u32, u32)> = (0..entries.len() as u32).flat_map(|e| (0..l.phases).map(move |f| (e, f))).collect();
+    // Every cell the atlas has: the clips' phase frames, the rest pose's one frame.
+    let frames = distinct;
     let mut albedo = vec![0u8; w as usize * h as usize * 4];
     let mut normal = vec![0u8; albedo.len()];
     let per_pose = l.yaws as usize * l.pitches.len();

@@ -10,10 +10,10 @@ use glam::Vec3;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"HORDEIA\0";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Bumped whenever the baker makes other bytes of the same inputs (rasteriser, texel
 /// rules, dilation): part of the fingerprint, so that caches bake again.
-pub const BAKER_VERSION: u32 = 1;
+pub const BAKER_VERSION: u32 = 2;
 
 /// A stable fingerprint of everything an atlas depends on: the skeleton and skins, the baked
 /// clips, the primitives drawn (props left out), their materials and textures, the layout,

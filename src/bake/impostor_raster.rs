@@ -13,11 +13,11 @@
 //!
 //! A texel averages its covered samples (albedo in linear light, normals summed and
 //! normalised), keeps its nearest sample's depth and its samples' majority region code, and
-//! is inside (`a = 255`) when at least half its samples are covered. Texels with no covered
-//! sample are then grown into from their covered neighbours, ring by ring, until the cell is
-//! full (each takes the mean of its already filled 8-neighbours, so it carries the nearest
-//! covered texels' values); they, and partly covered texels under half, keep `a = 0` and
-//! region 0.
+//! stores the fraction of its samples covered as `a` (0..255), so that the filtered coverage
+//! against 1/2 traces the silhouette between texel centres. Texels with no covered sample
+//! are then grown into from their covered neighbours, ring by ring, until the cell is full
+//! (each takes the mean of its already filled 8-neighbours, so it carries the nearest
+//! covered texels' values); they keep `a = 0` and region 0.
 
 use crate::anim::impostor::{depth_encode, oct8_encode, view_basis};
 use crate::anim::SkinnedVertices;
@@ -283,7 +283,7 @@ pub(super) fn render_cell(scene: &Scene, pose: &[SkinnedVertices], v: &CellView,
     let mut nrm = vec![Vec3::ZERO; texels];
     let mut dep = vec![0f32; texels];
     let mut filled = vec![false; texels];
-    let mut inside = vec![false; texels];
+    let mut cover = vec![0f32; texels];
     let mut region = vec![0u8; texels];
     for ty in 0..cell {
         for tx in 0..cell {
@@ -311,8 +311,8 @@ pub(super) fn render_cell(scene: &Scene, pose: &[SkinnedVertices], v: &CellView,
             col[k] = c / count as f32;
             nrm[k] = nsum.normalize_or(near_normal);
             dep[k] = depth;
-            inside[k] = count * 2 >= ss * ss;
-            if inside[k] {
+            cover[k] = count as f32 / (ss * ss) as f32;
+            {
                 // The majority code; a tie goes to the nearest sample's code if it is among
                 // the tied, else to the lowest tied code.
                 let top = *votes.iter().max().unwrap();
@@ -324,7 +324,7 @@ pub(super) fn render_cell(scene: &Scene, pose: &[SkinnedVertices], v: &CellView,
     }
     dilate(cell, &mut filled, &mut col, &mut nrm, &mut dep, v.d);
     for k in 0..texels {
-        let a = if inside[k] { 255 } else { 0 };
+        let a = (cover[k] * 255.0).round() as u8;
         albedo[k * 4..k * 4 + 4].copy_from_slice(&[
             srgb_encode(col[k].x),
             srgb_encode(col[k].y),

@@ -162,7 +162,7 @@ fn impostor_file_truncations_flips_and_bad_fields_are_errors() {
 fn covered_box(texels: &[[u8; 4]], cell: u32) -> Option<[f32; 4]> {
     let mut b: Option<[f32; 4]> = None;
     for (k, t) in texels.iter().enumerate() {
-        if t[3] != 255 {
+        if t[3] < 128 {
             continue;
         }
         let (x, y) = ((k as u32 % cell) as f32, (k as u32 / cell) as f32);
@@ -192,7 +192,8 @@ fn impostor_coverage_matches_the_projected_vertices_in_every_cell() {
     let cell = l.cell as f32;
     let (mut worst, mut sum, mut sides, mut over1) = (0.0f32, 0.0f32, 0, 0);
     for (e, entry) in a.entries.iter().enumerate() {
-        for f in 0..l.phases {
+        // The rest pose has one frame.
+        for f in 0..if entry.clip.is_some() { l.phases } else { 1 } {
             let verts = oracle_vertices(m, entry.clip, entry.duration * f as f32 / l.phases as f32);
             for p in 0..l.pitches.len() {
                 for j in 0..l.yaws {
@@ -251,16 +252,16 @@ fn impostor_back_view_mirrors_the_front_and_neither_is_mirrored() {
     for e in 0..a.entries.len() as u32 {
         let front = cell_of(&a, &a.albedo, e, 0, 0, 0);
         let back = cell_of(&a, &a.albedo, e, 0, 0, 2);
-        let covered = front.iter().filter(|t| t[3] == 255).count();
+        let covered = front.iter().filter(|t| t[3] >= 128).count();
         let differ = (0..c * c).filter(|&k| front[k][3] != back[(k / c) * c + (c - 1 - k % c)][3]).count();
         eprintln!("entry {e}: {differ} of {covered} covered texels differ from the mirrored back view");
         assert!(covered > 50 && differ * 100 <= covered, "entry {e}: {differ} of {covered}");
     }
     // The highest covered row's texels: left half from the front, right half from the back.
     let top_x = |t: &[[u8; 4]]| {
-        let k = t.iter().position(|t| t[3] == 255).unwrap();
+        let k = t.iter().position(|t| t[3] >= 128).unwrap();
         let row = k / c;
-        let xs: Vec<usize> = (0..c).filter(|&x| t[row * c + x][3] == 255).collect();
+        let xs: Vec<usize> = (0..c).filter(|&x| t[row * c + x][3] >= 128).collect();
         xs.iter().sum::<usize>() as f32 / xs.len() as f32
     };
     let wave = a.entries.iter().position(|e| e.name == "wave").unwrap() as u32;
@@ -274,15 +275,20 @@ fn impostor_texels_follow_the_formats() {
     let a = bake_it(model(), &opts(4, &[0.0], 1, 32, &["idle"]));
     let rest = a.entries.len() as u32 - 1;
     let mut codes = [0usize; 256];
+    let mut partial = 0;
     for k in 0..a.albedo.len() / 4 {
         let (al, n) = (a.albedo[k * 4 + 3], a.normal[k * 4 + 3]);
-        assert!(al == 0 || al == 255, "coverage {al}");
-        assert!(al == 255 || n == 0, "an outside texel with region {n}");
+        // Coverage is the covered fraction of 16 samples: a multiple of 255/16, rounded.
+        assert!((0..=16).any(|c| al == (c as f32 * 255.0 / 16.0).round() as u8), "coverage {al}");
+        assert!(al > 0 || n == 0, "an empty texel with region {n}");
+        partial += (al > 0 && al < 255) as usize;
         codes[n as usize] += 1;
     }
     for (c, &n) in codes.iter().enumerate() {
         assert!(n == 0 || [0, 64, 128, 191, 255].contains(&c), "region code {c}");
     }
+    // Silhouette edges are partly covered texels.
+    assert!(partial > 100, "{partial} partly covered texels");
     // Skin, shirt, trousers and hair all show from the front.
     let front_albedo = cell_of(&a, &a.albedo, rest, 0, 0, 0);
     let front = cell_of(&a, &a.normal, rest, 0, 0, 0);
@@ -291,7 +297,7 @@ fn impostor_texels_follow_the_formats() {
     }
     // Front-facing normals and nearer-than-centre depths dominate a front view.
     let inside: Vec<&[u8; 4]> =
-        front.iter().zip(&front_albedo).filter(|(_, al)| al[3] == 255).map(|(n, _)| n).collect();
+        front.iter().zip(&front_albedo).filter(|(_, al)| al[3] >= 128).map(|(n, _)| n).collect();
     let facing = inside
         .iter()
         .filter(|t| crate::anim::impostor::oct8_decode(glam::Vec2::new(t[0] as f32, t[1] as f32) / 255.0).z > 0.3)
@@ -369,11 +375,12 @@ fn impostor_layout_and_budget_errors_name_the_knob() {
         let e = bake(m, &o, &mut |_, _| panic!("{want}: baked")).unwrap_err().to_string();
         assert!(e.contains(want) && !e.contains('\n'), "{want}: {e}");
     }
-    // The budget error names the model and the bytes (default layout: 384 x 6144 x 8).
+    // The budget error names the model and the bytes (default layout: 384 x 4704 x 8: three
+    // clips of 16 frames and one rest frame, 3 pitches of 32-texel cells).
     let e = bake(m, &ImpostorOptions { budget_mib: 1.0, ..ImpostorOptions::default() }, &mut |_, _| {})
         .unwrap_err()
         .to_string();
-    assert!(e.starts_with("builtin:humanoid") && e.contains(&(384 * 6144 * 8).to_string()), "{e}");
+    assert!(e.starts_with("builtin:humanoid") && e.contains(&(384 * 4704 * 8).to_string()), "{e}");
 }
 
 #[test]

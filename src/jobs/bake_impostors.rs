@@ -76,7 +76,7 @@ pub fn run(a: &BakeImpostorsArgs) -> Result<()> {
         atlas.entries.len(),
         names.join(", "),
         model.source,
-        atlas.entries.len() as u32 * l.phases * l.yaws * l.pitches.len() as u32,
+        l.frames(atlas.entries.len()) * (l.yaws * l.pitches.len() as u32) as u64,
         l.yaws,
         l.pitches.len(),
         l.phases,
