@@ -49,7 +49,7 @@ pub struct ImpostorLayout {
 
 impl Default for ImpostorLayout {
     fn default() -> Self {
-        ImpostorLayout { yaws: 12, pitches: vec![0.0, 20.0, 40.0], phases: 16, cell: 32 }
+        ImpostorLayout { yaws: 12, pitches: vec![0.0, 20.0, 40.0], phases: 16, cell: 48 }
     }
 }
 

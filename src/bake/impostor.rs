@@ -62,7 +62,7 @@ pub struct ImpostorOptions {
 
 impl Default for ImpostorOptions {
     fn default() -> Self {
-        ImpostorOptions { layout: ImpostorLayout::default(), clips: Vec::new(), budget_mib: 32.0 }
+        ImpostorOptions { layout: ImpostorLayout::default(), clips: Vec::new(), budget_mib: 64.0 }
     }
 }
 

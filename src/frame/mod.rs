@@ -122,10 +122,10 @@ impl CullOptions {
         self.lod_px.unwrap_or_else(|| errors.map(|e| self.lod_error_px / (2.0 * e.max(1e-6))))
     }
 
-    /// The impostor size of a character with LOD thresholds `lod_px` and atlas `atlas`, whose
-    /// LOD radius (model space) is `lod_radius`: `impostor_px`, else [`impostor_threshold`].
-    pub fn impostor_size(&self, lod_px: [f32; 3], atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
-        self.impostor_px.unwrap_or_else(|| impostor_threshold(lod_px, atlas, lod_radius))
+    /// The impostor size of a character with atlas `atlas` whose LOD radius (model space) is
+    /// `lod_radius`: `impostor_px`, else [`impostor_threshold`].
+    pub fn impostor_size(&self, atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
+        self.impostor_px.unwrap_or_else(|| impostor_threshold(atlas, lod_radius))
     }
 
     fn pool(&self, n: u64, lod0_vertices: u64) -> u64 {
@@ -134,13 +134,14 @@ impl CullOptions {
     }
 }
 
-/// The derived impostor size, in the LOD measure (projected pixels of the LOD radius): an
-/// impostor is used only where its atlas is not magnified, one texel per pixel or more
-/// (`cell / 2` pixels for the cell's half-size `atlas.radius`), and only in LOD3's band
-/// (at most LOD2's threshold `lod_px[2]`).
-pub fn impostor_threshold(lod_px: [f32; 3], atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
+/// The derived impostor size, in the LOD measure (projected pixels of the LOD radius): the
+/// largest size at which the atlas is not magnified, one texel per pixel or more (`cell / 2`
+/// pixels for the cell's half-size `atlas.radius`), the impostor's counterpart of a LOD's
+/// error bound. Above a LOD threshold it takes that LOD's band (the frame constants keep the
+/// thresholds ordered).
+pub fn impostor_threshold(atlas: &crate::anim::impostor::ImpostorAtlas, lod_radius: f32) -> f32 {
     let r = if lod_radius > 0.0 { lod_radius } else { atlas.radius };
-    (atlas.layout.cell as f32 * 0.5 * r / atlas.radius.max(1e-6)).min(lod_px[2])
+    atlas.layout.cell as f32 * 0.5 * r / atlas.radius.max(1e-6)
 }
 
 /// GPU milliseconds per pass of one frame (timestamp queries), in [`PASS_NAMES`] order, and
@@ -414,13 +415,7 @@ impl Renderer {
                 None => None,
             };
             let atlas = spec.impostor.filter(|_| options.impostors && options.lod);
-            let impostor_px = match atlas {
-                Some(a) => {
-                    let t = options.thresholds([gpu.lods[1].error, gpu.lods[2].error, gpu.lods[3].error]);
-                    options.impostor_size(t, a, gpu.lod_radius)
-                }
-                None => 0.0,
-            };
+            let impostor_px = atlas.map_or(0.0, |a| options.impostor_size(a, gpu.lod_radius));
             let impostor = match atlas {
                 Some(a) => Some(GpuImpostor::new(ctx, m, a)?),
                 None => None,

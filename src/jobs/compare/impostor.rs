@@ -24,8 +24,7 @@ const WHITE: [f32; 4] = [1.0; 4];
 /// How every instance of a shot is drawn.
 #[derive(Clone, Copy, PartialEq)]
 enum Far {
-    Lod0,
-    Lod3,
+    Lod(usize),
     Impostor,
 }
 
@@ -51,7 +50,10 @@ fn shoot_far(
         frustum: false,
         lod: true,
         // Every instance at LOD0, or LOD3, or below the impostor size.
-        lod_px: Some(if how == Far::Lod0 { [-1.0; 3] } else { [f32::MAX; 3] }),
+        lod_px: Some(match how {
+            Far::Lod(l) => std::array::from_fn(|i| if i < l { f32::MAX } else { -1.0 }),
+            Far::Impostor => [f32::MAX; 3],
+        }),
         hysteresis: 0.0,
         impostors,
         impostor_px: Some(f32::MAX),
@@ -63,14 +65,14 @@ fn shoot_far(
     let t = r.frame(f, inst, true)?;
     let (lods, _, _, _) = crate::frame::lod_histogram(&t.counters[0]);
     let imp = crate::frame::impostor_count(&t.counters[0]) as usize;
-    let want = match how {
-        Far::Lod0 => [inst.len(), 0, 0],
-        Far::Lod3 => [0, inst.len(), 0],
-        Far::Impostor => [0, 0, inst.len()],
-    };
-    let got = [lods[0] as usize, lods[3] as usize, imp];
+    let got = [lods[0] as usize, lods[1] as usize, lods[2] as usize, lods[3] as usize, imp];
+    let mut want = [0; 5];
+    want[match how {
+        Far::Lod(l) => l,
+        Far::Impostor => 4,
+    }] = inst.len();
     if got != want {
-        return Err(usage(format!("impostor: wanted {want:?} (LOD0, LOD3, impostors), the cull pass chose {got:?}")));
+        return Err(usage(format!("impostor: wanted {want:?} (LOD0..3, impostors), the cull pass chose {got:?}")));
     }
     Ok((r.image(), t))
 }
@@ -103,29 +105,37 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let walk = model.find_clip("walk").ok_or_else(|| usage(format!("{}: no clip 'walk'", model.source)))? as u32;
     let duration = model.clips[walk as usize].duration;
     let aspect = w as f32 / h as f32;
-    // Row 1: a crowd receding from a camera 3 m up, facing every way, mid-stride at
-    // different phases.
-    let (cols, rows_n, dx, dz) = (14usize, 18usize, 1.6f32, 2.0f32);
+    let lod_r = crate::passes::character::lod_radius(&model);
+    let switch_px = crate::frame::impostor_threshold(&atlas, lod_r);
+    // Row 1: the far field: a crowd receding from the distance where an instance shrinks to
+    // the switch size, seen from a camera 9 m up, facing every way, at different phases.
+    let fov = 30f32.to_radians();
+    let near_z = lod_r * proj_scale(fov, h) / switch_px;
+    let (cols, rows_n, dx, dz) = (16usize, 16usize, 1.6f32, 2.4f32);
     let crowd: Vec<InstanceGpu> = (0..cols * rows_n)
         .map(|i| {
             let (c, r) = ((i % cols) as f32, (i / cols) as f32);
-            let p = Vec3::new((c - (cols as f32 - 1.0) / 2.0) * dx + 0.5 * (r % 2.0), 0.0, -12.0 - r * dz);
+            let half = (cols as f32 - 1.0) / 2.0;
+            // A jittered grid, wider with distance so it fills the view.
+            let (jx, jz) = ((i as f32 * 0.618).fract() - 0.5, (i as f32 * 0.382 + 0.3).fract() - 0.5);
+            let spread = dx * (1.0 + r * dz / near_z);
+            let p = Vec3::new((c - half + jx) * spread, 0.0, 4.0 - near_z - (r + jz) * dz);
             let yaw = (i as f32 * 2.399).rem_euclid(std::f32::consts::TAU);
             let world = Mat4::from_translation(p) * Mat4::from_rotation_y(yaw);
             InstanceGpu::new(world, walk, (i as f32 * 0.137 * duration).rem_euclid(duration), WHITE)
         })
         .collect();
     let view = View {
-        eye: Vec3::new(0.0, 3.0, 4.0),
-        target: Vec3::new(0.0, 0.5, -30.0),
-        fov_y: 30f32.to_radians(),
+        eye: Vec3::new(0.0, 9.0, 4.0),
+        target: Vec3::new(0.0, 0.5, -near_z - 0.5 * rows_n as f32 * dz),
+        fov_y: fov,
         near: 0.1,
-        far: 200.0,
+        far: 500.0,
     };
     let mut f = frame_constants(&view, aspect);
     f.proj_scale = proj_scale(view.fov_y, h);
-    let (full, t0) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod0)?;
-    let (mesh, tm) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod3)?;
+    let (full, t0) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod(0))?;
+    let (mesh, tm) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Lod(3))?;
     let (imp, ti) = shoot_far(ctx, &model, &atlas, (w, h), &f, &crowd, Far::Impostor)?;
     let n = crowd.len();
     let lods = crate::passes::character::build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
@@ -137,13 +147,6 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let (d_lod3, lod3_ch, _) = diff_cell(&v0, &vm);
     let (d_imp, imp_ch, _) = diff_cell(&v0, &vi);
     // Row 2: one instance at the switch size of the default derivation (frame::impostor_threshold).
-    let t = {
-        let gpu_lods = crate::passes::character::build_lods(&model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
-        let e = [gpu_lods.levels[1].error, gpu_lods.levels[2].error, gpu_lods.levels[3].error];
-        CullOptions::default().thresholds(e)
-    };
-    let lod_r = crate::passes::character::lod_radius(&model);
-    let switch_px = crate::frame::impostor_threshold(t, &atlas, lod_r);
     let one_view = View {
         eye: Vec3::new(0.0, 1.6, 0.0),
         target: Vec3::new(0.0, 0.9, -10.0),
@@ -163,7 +166,10 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
         0.3 * duration,
         WHITE,
     )];
-    let (m1, tm1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, Far::Lod3)?;
+    // The mesh the instance had just before the switch (above the hysteresis band).
+    let t = CullOptions::default().thresholds([lods.levels[1].error, lods.levels[2].error, lods.levels[3].error]);
+    let before = (0..3).find(|&l| switch_px * 1.11 > t[l]).unwrap_or(3);
+    let (m1, tm1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, Far::Lod(before))?;
     let (i1, ti1) = shoot_far(ctx, &model, &atlas, (w, h), &f1, &one, Far::Impostor)?;
     // Crop around the instance's projected centre: 3 radii, enlarged to about the cell height.
     let cw = Mat4::from_cols_array_2d(&one[0].world).transform_point3(centre_m);
@@ -172,7 +178,7 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     let side = ((switch_px * 3.0).ceil() as u32).max(8);
     let k = (h / side).max(1);
     let vm1 = variant(
-        &format!("LOD3 mesh at {switch_px:.1} px"),
+        &format!("LOD{before} mesh at {switch_px:.1} px"),
         crop(&m1, c, side, k),
         &tm1,
         format!("{side}×{side} px crop, ×{k}"),
@@ -193,19 +199,23 @@ pub fn impostor(ctx: &Arc<Context>, w: u32, h: u32) -> Result<Experiment> {
     ];
     let l = &atlas.layout;
     let caption = format!(
-        "Top: {n} walking built-in humanoids receding from 12 to 46 m, every one drawn as its full mesh \
+        "Top: {n} walking built-in humanoids receding from {:.0} to {:.0} m (from the switch size \
+         outwards), every one drawn as its full mesh \
          (LOD0, {lod0_tris} triangles, the reference), as its LOD3 mesh ({lod3_tris} triangles), and as an \
          animated impostor (one quad: the nearest of {} pitch rows, the two yaw views of {} around the \
          camera's direction blended, the nearest of {} phase frames of its clip; lit from the baked \
          model-space normals). Middle: |LOD3 − impostor| × 4 (mean over character pixels {far_ch:.2} of \
          255), and each against the reference: LOD3 {lod3_ch:.2}, impostors {imp_ch:.2}. At these sizes \
-         (3 to 12 px radius) most character pixels are edge pixels, where a one-pixel shift of a \
+         (the switch size and below) most character pixels are edge pixels, where a one-pixel shift of a \
          silhouette is a full difference, so even LOD3 differs from LOD0 this much. Bottom: \
          one instance at the switch size ({switch_px:.1} px projected radius, derived so that the atlas's \
-         {} px cells are never magnified), cropped and enlarged ×{k}: what changes when the cull pass \
-         swaps the mesh for the impostor (a size threshold with 10 % hysteresis, no cross-fade); mean \
+         {} px cells are never magnified), as the LOD{before} mesh it has just before the switch and as \
+         its impostor, cropped and enlarged ×{k}: what changes when the cull pass swaps the mesh for \
+         the impostor (a size threshold with 10 % hysteresis, no cross-fade); mean \
          difference {one_ch:.2}. Look for silhouettes that thicken or thin, legs out of phase, and \
          shading that changes tone.",
+        near_z,
+        near_z + rows_n as f32 * dz,
         l.pitches.len(),
         l.yaws,
         l.phases,
