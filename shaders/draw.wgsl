@@ -49,6 +49,11 @@ const SPECULAR: f32 = 0.25;
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
+    return pull(vi, ii);
+}
+
+// One vertex of the skinned-vertex pool, transformed (vs_main and vs_noraster).
+fn pull(vi: u32, ii: u32) -> VsOut {
     // instance_index = firstInstance (lod * max_instances) + place in the LOD's list;
     // vertex_index = index + the primitive's base within the LOD (vertexOffset).
     let vis = visible[lod_lists[ii]];
@@ -74,6 +79,22 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
         o.vspec = t.spec;
     }
     return o;
+}
+
+// Draw-cost probes (passes::draw::DrawProbe, `horde bench --draw-probe`): the same vertex
+// pulling with every vertex sent behind the far plane (so no triangle is rasterised), and a
+// constant-colour fragment shader.
+@vertex
+fn vs_noraster(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
+    var o = pull(vi, ii);
+    // Depends on the pulled position, so the loads stay; always behind the far plane.
+    o.clip = vec4<f32>(o.clip.x * 1e-9, 0.0, 2.0 + abs(o.clip.w) * 1e-9, 1.0);
+    return o;
+}
+
+@fragment
+fn fs_flat(in: VsOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(0.5, 0.5, 0.5, 1.0);
 }
 
 // Tangent-space normal map to world space (glTF: bitangent = cross(normal, tangent) * w).

@@ -298,6 +298,11 @@ enum Cmd {
         /// LOD2, in one process: per-pass times, memory, frame ratio, error against LBS).
         #[arg(long, value_enum)]
         skinning: Option<BenchSkinning>,
+        /// Measure where the mesh draw's time goes: full (the real pass), flat (constant-colour
+        /// fragment shader), depth-only (no colour writes), no-raster (vertices pulled, then
+        /// sent behind the far plane), or compare (full, then the other three, in one process).
+        #[arg(long, value_enum)]
+        draw_probe: Option<jobs::bench::BenchDrawProbe>,
     },
     /// Stress tests of the Vulkan driver: verify (GPU results against the CPU oracle under
     /// load, every K-th frame, a random sample of instances at every LOD and with IK), soak
@@ -457,14 +462,14 @@ enum Cmd {
         /// Phase frames per clip [default: 16].
         #[arg(long)]
         phases: Option<u32>,
-        /// Texels per cell side, at least 4 [default: 32].
+        /// Texels per cell side, at least 4 [default: 48].
         #[arg(long)]
         cell: Option<u32>,
         /// Clips to bake (names or #index), comma-separated; default: idle, walk and run
         /// (those the model has), else every clip.
         #[arg(long, value_delimiter = ',')]
         clips: Vec<String>,
-        /// The most both images may take, MiB [default: 32].
+        /// The most both images may take, MiB [default: 64].
         #[arg(long, value_name = "MIB")]
         budget_mib: Option<f32>,
         /// Also write a preview: the albedo over grey beside the normals.
@@ -708,6 +713,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             ik_max,
             ik_sweep,
             skinning,
+            draw_probe,
         } => jobs::bench::run(&BenchArgs {
             scene,
             frames,
@@ -742,6 +748,7 @@ fn run(cli: Cli) -> horde::Result<()> {
             ik_compare: ik == IkMode::Compare,
             ik_sweep,
             skinning,
+            draw_probe,
             gpu,
         }),
         Cmd::Compare { experiment, out, size } => {

@@ -95,7 +95,11 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert!(cpu["threads"].as_u64().unwrap() >= 1);
     let m = &r["memory"];
     let parts: u64 =
-        ["character", "per_frame", "skinned_vertices", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
+        ["character", "per_frame", "skinned_vertices", "impostors", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
+    // Scenes draw far instances as impostors by default: the built-in's atlas is on the device.
+    assert!(m["impostors"].as_u64().unwrap() > 1 << 20, "impostor atlas: {m}");
+    assert_eq!(r["far"], "impostors");
+    assert!(r["impostor_atlas"]["bytes"].as_u64().unwrap() > 1 << 20);
     assert_eq!(parts, m["total"].as_u64().unwrap());
     // The pool: 50 instances x 5,836 vertices (LOD0, the built-in with its face) x 20 bytes.
     assert_eq!(m["skinned_vertices"].as_u64().unwrap(), 50 * 5836 * 20);
@@ -108,11 +112,16 @@ fn tiny_benchmark_report_has_every_documented_key() {
     let lod = &r["lod"];
     let per_lod: f64 = lod["instances_per_lod"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
     let culled = lod["culled"].as_f64().unwrap();
+    let impostors = lod["impostors"].as_f64().unwrap();
     assert!(
-        (per_lod + culled + lod["dropped"].as_f64().unwrap() - 50.0).abs() < 1e-6,
-        "instances per LOD {per_lod} + culled {culled} != 50"
+        (per_lod + impostors + culled + lod["dropped"].as_f64().unwrap() - 50.0).abs() < 1e-6,
+        "instances per LOD {per_lod} + impostors {impostors} + culled {culled} != 50"
     );
-    assert!(lod["skinned_vertices"].as_f64().unwrap() > 0.0);
+    assert!(lod["impostor_px"].as_f64().unwrap() > 0.0);
+    // At 320x180 most of the small scene is at or below the impostor size (22 px); what is
+    // drawn as a mesh was skinned.
+    assert!(impostors > 0.0, "no impostors at 320x180");
+    assert_eq!(lod["skinned_vertices"].as_f64().unwrap() > 0.0, per_lod > 0.0, "{lod}");
     assert_eq!(lod["levels"].as_array().unwrap().len(), 4);
     let fs = &r["foot_sliding"];
     assert!(fs["planted_samples"].as_u64().unwrap() > 0);
@@ -221,6 +230,37 @@ fn lod_and_ik_comparisons_report_their_keys() {
     let anim = r["animation_lod"].as_array().unwrap();
     assert_eq!(anim.len(), 2, "errors for every 2nd and every 4th frame");
     assert!(anim[1]["mean_m"].as_f64().unwrap() >= anim[0]["mean_m"].as_f64().unwrap(), "staler poses err more");
+}
+
+#[test]
+fn far_compare_runs_impostors_then_meshes() {
+    let d = scratch("far");
+    let json = d.join("bench.json");
+    let args = ["bench", &scene("small.toml"), "--frames", "2", "--warmup", "1", "--size", "320x180", "--ik", "off"];
+    let o = horde(&[&args[..], &["--far", "compare", "--json", json.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "bench failed: {}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let placed = |lod: &Value| {
+        let per: f64 = lod["instances_per_lod"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+        per + lod["impostors"].as_f64().unwrap() + lod["culled"].as_f64().unwrap()
+    };
+    assert_eq!(r["far"], "impostors");
+    assert!(r["lod"]["impostors"].as_f64().unwrap() > 0.0, "no impostors in the main run: {}", r["lod"]);
+    let f = &r["far_compare"];
+    assert_eq!(f["mesh"]["lod"]["impostors"].as_f64().unwrap(), 0.0, "the mesh run drew impostors");
+    assert_eq!(placed(&f["mesh"]["lod"]), placed(&r["lod"]), "both runs place every instance");
+    assert_eq!(f["mesh"]["memory"]["impostors"], 0);
+    let ratio = f["frame_ratio"].as_f64().unwrap();
+    let want = f["mesh"]["frame_wall"]["median_ms"].as_f64().unwrap() / r["frame_wall"]["median_ms"].as_f64().unwrap();
+    assert!((ratio - want).abs() < 1e-9 && f["pass_ratio"]["draw"].as_f64().unwrap() > 0.0, "{f}");
+    // --far compare needs LOD selection; --far mesh draws no impostors and loads no atlas.
+    let e = horde(&[&args[..], &["--far", "compare", "--lod", "off"]].concat());
+    assert!(!e.status.success() && String::from_utf8_lossy(&e.stderr).contains("--far compare needs LOD"));
+    let o = horde(&[&args[..], &["--far", "mesh", "--json", json.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "bench failed: {}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!((r["far"].as_str(), r["lod"]["impostors"].as_f64()), (Some("mesh"), Some(0.0)));
+    assert!(r.get("impostor_atlas").is_none() && r.get("far_compare").is_none());
 }
 
 #[test]

@@ -375,12 +375,12 @@ fn impostor_layout_and_budget_errors_name_the_knob() {
         let e = bake(m, &o, &mut |_, _| panic!("{want}: baked")).unwrap_err().to_string();
         assert!(e.contains(want) && !e.contains('\n'), "{want}: {e}");
     }
-    // The budget error names the model and the bytes (default layout: 384 x 4704 x 8: three
-    // clips of 16 frames and one rest frame, 3 pitches of 32-texel cells).
+    // The budget error names the model and the bytes (default layout: 576 x 7056 x 8: 12
+    // yaws of 48 texels; three clips of 16 frames and one rest frame, 3 pitches of 48).
     let e = bake(m, &ImpostorOptions { budget_mib: 1.0, ..ImpostorOptions::default() }, &mut |_, _| {})
         .unwrap_err()
         .to_string();
-    assert!(e.starts_with("builtin:humanoid") && e.contains(&(384 * 4704 * 8).to_string()), "{e}");
+    assert!(e.starts_with("builtin:humanoid") && e.contains(&(576 * 7056 * 8).to_string()), "{e}");
 }
 
 #[test]

@@ -90,6 +90,8 @@ pub struct CullOptions {
     /// Projected radius in pixels (the LOD measure) at or below which an instance is an
     /// impostor; None: derived per character from its atlas (see [`impostor_threshold`]).
     pub impostor_px: Option<f32>,
+    /// What the mesh draw runs (a measurement aid; `Full` is the real pass).
+    pub draw_probe: crate::passes::draw::DrawProbe,
 }
 
 impl Default for CullOptions {
@@ -105,6 +107,7 @@ impl Default for CullOptions {
             morph_lod: crate::passes::morph::DEFAULT_MORPH_LOD,
             impostors: true,
             impostor_px: None,
+            draw_probe: crate::passes::draw::DrawProbe::Full,
         }
     }
 }
@@ -461,7 +464,7 @@ impl Renderer {
             (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per, &variants)?);
         let dq = DqPass::new(ctx, sets_per)?;
         let explicit = ExplicitPass::new(ctx, sets_per)?;
-        let draw = DrawPass::new(ctx, sets_per.max(materials as u32))?;
+        let draw = DrawPass::new(ctx, sets_per.max(materials as u32), options.draw_probe)?;
         let impostor = ImpostorPass::new(ctx, sets_per.max(characters.len() as u32), COLOR_FORMAT, DEPTH_FORMAT)?;
         for (bi, b) in batches.iter_mut().enumerate() {
             let ch = &characters[b.character].gpu;

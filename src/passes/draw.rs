@@ -16,6 +16,36 @@ pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// Linear clear colour (a pale sky).
 pub const CLEAR: [f32; 4] = [0.42, 0.52, 0.64, 1.0];
 
+/// What the draw pass runs, for measuring where its time goes (`horde bench --draw-probe`):
+/// everything, or one part taken away.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DrawProbe {
+    /// The real pass: textured, normal-mapped, lit.
+    #[default]
+    Full,
+    /// A constant-colour fragment shader: the same vertices, triangles and pixels, no shading.
+    Flat,
+    /// Depth only: the constant fragment shader with colour writes off.
+    DepthOnly,
+    /// The vertex shader pulls and transforms every vertex, then sends it behind the far
+    /// plane: vertex work and primitive assembly, no rasterisation.
+    NoRaster,
+}
+
+impl DrawProbe {
+    pub const ALL: [DrawProbe; 4] = [DrawProbe::Full, DrawProbe::Flat, DrawProbe::DepthOnly, DrawProbe::NoRaster];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DrawProbe::Full => "full",
+            DrawProbe::Flat => "flat",
+            DrawProbe::DepthOnly => "depth-only",
+            DrawProbe::NoRaster => "no-raster",
+        }
+    }
+}
+
 pub struct DrawPass {
     ctx: Arc<Context>,
     layout: Layout,
@@ -24,7 +54,7 @@ pub struct DrawPass {
 }
 
 impl DrawPass {
-    pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
+    pub fn new(ctx: &Arc<Context>, max_sets: u32, probe: DrawProbe) -> Result<Self> {
         use vk::DescriptorType as T;
         let set0: &[T] = &[
             T::UNIFORM_BUFFER,
@@ -49,14 +79,14 @@ impl DrawPass {
         let desc = GraphicsDesc {
             name: "draw",
             spirv: spirv::DRAW,
-            vs_entry: c"vs_main",
-            fs_entry: c"fs_main",
+            vs_entry: if probe == DrawProbe::NoRaster { c"vs_noraster" } else { c"vs_main" },
+            fs_entry: if matches!(probe, DrawProbe::Flat | DrawProbe::DepthOnly) { c"fs_flat" } else { c"fs_main" },
             color_format: COLOR_FORMAT,
             depth_format: DEPTH_FORMAT,
             cull: vk::CullModeFlags::BACK,
             depth_compare: vk::CompareOp::LESS,
             depth_write: true,
-            color_write: true,
+            color_write: probe != DrawProbe::DepthOnly,
         };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
         let sci = vk::SamplerCreateInfo::default()

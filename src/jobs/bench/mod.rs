@@ -123,7 +123,20 @@ pub struct BenchArgs {
     pub ik_sweep: Vec<usize>,
     /// Every crowd's skinning over the scene's, or the three-way comparison.
     pub skinning: Option<BenchSkinning>,
+    /// What the mesh draw runs (a measurement aid), or every probe in one process.
+    pub draw_probe: Option<BenchDrawProbe>,
     pub gpu: GpuArgs,
+}
+
+/// `bench --draw-probe`: one probe of the draw pass (passes::draw::DrawProbe), or all four.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchDrawProbe {
+    Full,
+    Flat,
+    DepthOnly,
+    NoRaster,
+    /// The main run (full), then flat, depth-only and no-raster, each measured like it.
+    Compare,
 }
 
 /// `bench --skinning`.
@@ -560,7 +573,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if a.sweep.contains(&0) {
         return Err(usage("--sweep: instance counts must be at least 1"));
     }
-    let (cull, compare_lod_off, compare_far) = a.lod.resolve(&scene)?;
+    let (mut cull, compare_lod_off, compare_far) = a.lod.resolve(&scene)?;
+    use crate::passes::draw::DrawProbe;
+    cull.draw_probe = match a.draw_probe {
+        Some(BenchDrawProbe::Flat) => DrawProbe::Flat,
+        Some(BenchDrawProbe::DepthOnly) => DrawProbe::DepthOnly,
+        Some(BenchDrawProbe::NoRaster) => DrawProbe::NoRaster,
+        _ => DrawProbe::Full,
+    };
     match a.skinning {
         Some(BenchSkinning::Lbs | BenchSkinning::Compare) => set_skinning(&mut scene, SkinningMode::Lbs, None),
         Some(BenchSkinning::Dqs) => set_skinning(&mut scene, SkinningMode::Dqs, None),
@@ -642,6 +662,23 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         } else {
             None
         };
+        let mut draw_probes = Vec::new();
+        if a.draw_probe == Some(BenchDrawProbe::Compare) {
+            let point = |probe: DrawProbe, p: &PointReport| DrawProbePoint {
+                probe: probe.name().to_string(),
+                draw_ms: p.passes["draw"].median_ms,
+                draw_p95_ms: p.passes["draw"].p95_ms,
+                frame_ms: p.frame_wall.median_ms,
+                triangles: p.lod.triangles,
+            };
+            draw_probes.push(point(DrawProbe::Full, &main.point));
+            for probe in [DrawProbe::Flat, DrawProbe::DepthOnly, DrawProbe::NoRaster] {
+                let mut r = new_run(base.clone())?;
+                r.ik_settings = a.ik;
+                let p = measure(&ctx, &mut r, a, CullOptions { draw_probe: probe, ..cull }, frames, warmup, w, h, false)?;
+                draw_probes.push(point(probe, &p.point));
+            }
+        }
         let mut skinning_compare = Vec::new();
         if a.skinning == Some(BenchSkinning::Compare) {
             let lbs_frame = main.point.frame_wall.median_ms;
@@ -657,11 +694,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                 skinning_compare.push(skinning_point(label, &p, lbs_frame, worst_vs_lbs_mm(&r)));
             }
         }
-        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep, skinning_compare, far))
+        Ok::<_, crate::Error>((main, sweep, off, ik_overlap, ik_sweep, skinning_compare, far, draw_probes))
     })();
     let (info, device_limits) = (ctx.info.clone(), ctx.device_limits);
     close_context(ctx)?;
-    let (main, sweep, lod_off, ik_overlap, ik_sweep, skinning_compare, far_compare) = result?;
+    let (main, sweep, lod_off, ik_overlap, ik_sweep, skinning_compare, far_compare, draw_probes) = result?;
     let lod_speedup = lod_off.as_ref().map(|o| o.frame_wall.median_ms / main.point.frame_wall.median_ms.max(1e-9));
     let p = main.point;
     let report = Report {
@@ -705,6 +742,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             }
         }),
         far_compare,
+        draw_probe: cull.draw_probe.name().to_string(),
+        draw_probes,
         lod_off,
         lod_speedup,
         ik_overlap,

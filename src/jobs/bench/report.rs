@@ -248,6 +248,10 @@ pub struct Report {
     /// With --far compare: the same scene with the far field as meshes, and the ratio.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub far_compare: Option<FarCompareReport>,
+    /// What the main run's mesh draw ran (`full` unless --draw-probe said otherwise).
+    pub draw_probe: String,
+    /// With --draw-probe compare: the main run (full), then flat, depth-only and no-raster.
+    pub draw_probes: Vec<DrawProbePoint>,
     /// With --lod compare: the same scene with culling and LOD off.
     pub lod_off: Option<PointReport>,
     /// Frame wall median with LOD off / with LOD on.
@@ -262,6 +266,18 @@ pub struct Report {
     /// With --skinning compare: the scene all LBS (the main run), all DQS, and hybrid
     /// (LBS, explicit from LOD2), in one process.
     pub skinning_compare: Vec<SkinningPoint>,
+}
+
+/// One run of `bench --draw-probe compare`.
+#[derive(Clone, Debug, Serialize)]
+pub struct DrawProbePoint {
+    pub probe: String,
+    /// Median and p95 GPU ms of the draw pass (terrain and impostors included).
+    pub draw_ms: f64,
+    pub draw_p95_ms: f64,
+    pub frame_ms: f64,
+    /// Mean character triangles per frame.
+    pub triangles: f64,
 }
 
 /// An impostor atlas as the benchmark used it.
@@ -384,6 +400,21 @@ pub fn print_report(r: &Report) {
             a.bytes as f64 / 1048576.0,
             a.load_s
         );
+    }
+    if r.draw_probe != "full" {
+        println!("draw probe: {} (the draw pass is not the real one)", r.draw_probe);
+    }
+    if let Some(full) = r.draw_probes.first() {
+        for p in &r.draw_probes {
+            println!(
+                "draw probe {:<11} draw {:>8.2} ms (p95 {:>8.2}), {:>5.1} % of full; frame {:>8.2} ms",
+                p.probe,
+                p.draw_ms,
+                p.draw_p95_ms,
+                100.0 * p.draw_ms / full.draw_ms.max(1e-9),
+                p.frame_ms
+            );
+        }
     }
     if let Some(f) = &r.far_compare {
         let g = |n: &str| f.pass_ratio.get(n).copied().unwrap_or(0.0);
