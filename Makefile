@@ -17,7 +17,7 @@ build: setup
 run: build
 	mkdir -p out
 	./target/release/horde bench --json out/bench.json --png out/frame.png \
-		--sweep 1000,2000,5000,10000,20000 --plot out/sweep.png
+		--sweep 1000,2000,5000,10000,20000,50000,100000 --plot out/sweep.png
 
 test: setup
 	$(CARGO) test --release -- --test-threads=2

@@ -150,7 +150,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (frame.cull_flags & 1u) != 0u {
         for (var p = 0u; p < 6u; p++) {
             if dot(frame.planes[p].xyz, c) + frame.planes[p].w < -r {
-                atomicAdd(&counters[C_CULLED], 1u);
+                // Not counted here: atomics run one lane at a time on lavapipe, and most of a
+                // large crowd is culled. finalize derives the count from the others.
                 lod_state[i] = 0xffffffffu;
                 return;
             }
@@ -241,6 +242,9 @@ fn write_grid(at: u32, invocations: u32) {
 fn finalize(@builtin(local_invocation_index) t: u32) {
     let visible_count = atomicLoad(&counters[C_VISIBLE]);
     if t == 0u {
+        // Every placed instance is visible, an impostor, dropped or culled.
+        let placed = atomicLoad(&counters[C_VISIBLE]) + atomicLoad(&counters[C_IMPOSTOR]) + atomicLoad(&counters[C_DROPPED]);
+        atomicStore(&counters[C_CULLED], frame.instance_count - placed);
         write_grid(0u, atomicLoad(&counters[C_UPDATE]) * frame.node_count);
         write_grid(3u, atomicLoad(&counters[C_SKELETAL]));
     }

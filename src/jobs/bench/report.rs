@@ -339,6 +339,10 @@ pub fn write_sweep_plot(path: &std::path::Path, r: &Report) -> Result<()> {
         })
         .collect();
     series.push(Series {
+        name: "crowd update (CPU)".into(),
+        points: r.sweep.iter().map(|p| (p.instances as f64, p.cpu_crowd_update.median_ms)).collect(),
+    });
+    series.push(Series {
         name: "frame wall".into(),
         points: r.sweep.iter().map(|p| (p.instances as f64, p.frame_wall.median_ms)).collect(),
     });
