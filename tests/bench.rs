@@ -94,8 +94,10 @@ fn tiny_benchmark_report_has_every_documented_key() {
     }
     assert!(cpu["threads"].as_u64().unwrap() >= 1);
     let m = &r["memory"];
-    let parts: u64 =
-        ["character", "per_frame", "skinned_vertices", "impostors", "targets"].iter().map(|k| m[k].as_u64().unwrap()).sum();
+    let parts: u64 = ["character", "per_frame", "skinned_vertices", "impostors", "targets"]
+        .iter()
+        .map(|k| m[k].as_u64().unwrap())
+        .sum();
     // Scenes draw far instances as impostors by default: the built-in's atlas is on the device.
     assert!(m["impostors"].as_u64().unwrap() > 1 << 20, "impostor atlas: {m}");
     assert_eq!(r["far"], "impostors");

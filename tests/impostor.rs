@@ -115,7 +115,12 @@ fn gpu_impostor_choice_equals_the_cpu_rule_along_a_camera_move() {
             }
             last = cpu;
         }
-        eprintln!("decisions seen: LOD0..3 {:?}, impostor {}, culled {}; impostor switches {flips}", &seen[..4], seen[4], seen[5]);
+        eprintln!(
+            "decisions seen: LOD0..3 {:?}, impostor {}, culled {}; impostor switches {flips}",
+            &seen[..4],
+            seen[4],
+            seen[5]
+        );
         // The move must have made impostors, meshes, and switches between them.
         assert!(seen[4] > 100 && seen[3] > 100 && seen[5] > 0 && flips > 20, "{seen:?}, {flips} switches");
     }
@@ -165,7 +170,7 @@ fn impostor_covers_what_its_mesh_covers_at_the_switch_size() {
             let world = Mat4::from_translation(target - atlas.centre) * Mat4::from_rotation_y(yaw);
             let inst = [InstanceGpu::new(world, walk, duration * k as f32 / cases as f32, [1.0; 4])];
             // lod: the mesh LOD forced, or None for the impostor.
-            let mut shot = |lod: Option<usize>| {
+            let shot = |lod: Option<usize>| {
                 let spec = CharacterSpec { impostor: Some(&atlas), ..(&model, 1).into() };
                 let l = lod.unwrap_or(3);
                 let lod_px: [f32; 3] = std::array::from_fn(|i| if i < l { f32::MAX } else { -1.0 });

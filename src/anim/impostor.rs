@@ -204,10 +204,7 @@ impl ImpostorAtlas {
 
     /// The entry that plays the model's clip `clip`, else the rest pose's (the last).
     pub fn entry_of(&self, clip: u32) -> u32 {
-        self.entries
-            .iter()
-            .position(|e| e.clip == Some(clip))
-            .unwrap_or(self.entries.len().saturating_sub(1)) as u32
+        self.entries.iter().position(|e| e.clip == Some(clip)).unwrap_or(self.entries.len().saturating_sub(1)) as u32
     }
 }
 

@@ -102,7 +102,8 @@ impl Renderer {
                 bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.counters, 0, (COUNTERS * 4) as u64)?);
             let n = counters[C_IMPOSTOR] as u64;
             if n > 0 {
-                let local: Vec<u32> = bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.impostor_list, 0, n * 4)?);
+                let local: Vec<u32> =
+                    bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.cull.impostor_list, 0, n * 4)?);
                 out.extend(local.into_iter().map(|i| i + b.first));
             }
         }

@@ -174,7 +174,6 @@ pub struct GraphicsDesc<'a> {
     pub color_write: bool,
 }
 
-
 /// A vertex-pulling graphics pipeline (no vertex input) for dynamic rendering, with dynamic
 /// viewport and scissor. Front faces are counter-clockwise (glTF), seen through a viewport
 /// with negative height (y up in clip space, as in glTF/OpenGL).

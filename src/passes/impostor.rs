@@ -7,7 +7,9 @@ use super::cull::{impostor_draw_word, CullBuffers};
 use super::spirv;
 use crate::anim::impostor::ImpostorAtlas;
 use crate::asset::Model;
-use crate::gpu::commands::{bind_graphics_pipeline, bind_graphics_sets, draw_indirect, update_descriptor_sets, Sampler};
+use crate::gpu::commands::{
+    bind_graphics_pipeline, bind_graphics_sets, draw_indirect, update_descriptor_sets, Sampler,
+};
 use crate::gpu::pipeline::{graphics_pipeline, write_buffers, GraphicsDesc, Layout, Pipeline};
 use crate::gpu::{Buffer, Context, GpuError, Image, Result};
 use ash::vk;
