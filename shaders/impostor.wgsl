@@ -42,6 +42,10 @@ struct ImpostorClip {
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(0) @binding(2) var<storage, read> impostor_list: array<u32>;
+// The frame constants again as a storage buffer, for the values branches test (lavapipe
+// clones and recompiles a shader for every bind of a uniform a branch tests, and never frees
+// the clones: see draw.wgsl).
+@group(0) @binding(3) var<storage, read> frame_flags: Frame;
 
 @group(1) @binding(0) var<storage, read> params: ImpostorParams;
 @group(1) @binding(1) var<storage, read> clips: array<ImpostorClip>;
@@ -130,7 +134,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     let s = max(max(sx, sy), sz);
     let c = (m * vec4<f32>(params.centre.xyz, 1.0)).xyz;
     let radius = params.centre.w * s;
-    let to_cam = normalize(frame.camera_pos.xyz - c);
+    let to_cam = normalize(frame_flags.camera_pos.xyz - c);
     let rot = mat3x3<f32>(m[0].xyz / sx, m[1].xyz / sy, m[2].xyz / sz);
     // The camera's direction in model space picks the views.
     let dm = transpose(rot) * to_cam;
@@ -141,7 +145,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     var best = 0.0;
     for (var l = 0u; l < instances[i].normal_layers; l++) {
         let layer = instances[i].layers[l];
-        if layer.weight > best && layer.clip < frame.clip_count {
+        if layer.weight > best && layer.clip < frame_flags.clip_count {
             best = layer.weight;
             clip = layer.clip;
             t = layer.time;

@@ -7,7 +7,7 @@ mod common;
 use glam::{Mat4, Vec3};
 use horde::frame::{CullOptions, Renderer};
 use horde::passes::cull::{cull_lod_cpu, select_lod, CullResult};
-use horde::passes::types::{FrameGpu, InstanceGpu};
+use horde::passes::types::InstanceGpu;
 use horde::runtime::{set_total_instances, SceneRun};
 
 /// The GPU's decision per instance from the visible list: culled or visible at a LOD.
@@ -20,15 +20,7 @@ fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {
     out
 }
 
-fn camera(eye: Vec3, target: Vec3, w: u32, h: u32) -> FrameGpu {
-    let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
-    let fov = 50f32.to_radians();
-    let vp = Mat4::perspective_rh(fov, w as f32 / h as f32, 0.1, 500.0) * Mat4::look_at_rh(eye, target, Vec3::Y);
-    f.view_proj = vp.to_cols_array_2d();
-    f.camera_pos = eye.extend(1.0).to_array();
-    f.proj_scale = horde::frame::proj_scale(fov, h);
-    f
-}
+use common::camera;
 
 #[test]
 fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {

@@ -8,21 +8,10 @@ use glam::{Mat4, Vec3};
 use horde::anim::impostor::{ImpostorAtlas, ImpostorEntry, ImpostorLayout};
 use horde::frame::{CharacterSpec, CullOptions, Renderer};
 use horde::passes::cull::{cull_lod_cpu, CullResult};
-use horde::passes::types::{FrameGpu, C_IMPOSTOR, C_UPDATE, C_VISIBLE};
+use horde::passes::types::{C_IMPOSTOR, C_UPDATE, C_VISIBLE};
 use horde::runtime::{set_total_instances, SceneRun};
 
-fn camera(eye: Vec3, target: Vec3, w: u32, h: u32) -> FrameGpu {
-    let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
-    let fov = 50f32.to_radians();
-    let vp = Mat4::perspective_rh(fov, w as f32 / h as f32, 0.1, 500.0) * Mat4::look_at_rh(eye, target, Vec3::Y);
-    f.view_proj = vp.to_cols_array_2d();
-    f.camera_pos = eye.extend(1.0).to_array();
-    f.light_dir = Vec3::new(0.3, 0.8, 0.5).normalize().extend(0.0).to_array();
-    f.light_color = [1.0; 4];
-    f.ambient = [0.3; 4];
-    f.proj_scale = horde::frame::proj_scale(fov, h);
-    f
-}
+use common::camera;
 
 /// A small atlas of one grey entry whose every texel is covered: enough for the selection
 /// tests, which do not look at the image.

@@ -125,21 +125,7 @@ pub fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError>
             (0..model.clips.len() as u32).filter(|&c| is_loco(&model.clips[c as usize].name)).collect();
         return Ok(if loco.is_empty() { (0..model.clips.len() as u32).collect() } else { loco });
     }
-    let mut out = Vec::new();
-    for n in names {
-        let Some(c) = model.find_clip(n) else {
-            let known: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
-            return Err(BakeError::Mesh(format!(
-                "{}: no clip '{n}' to bake (clips: {})",
-                model.source,
-                if known.is_empty() { "none".to_string() } else { known.join(", ") }
-            )));
-        };
-        if !out.contains(&(c as u32)) {
-            out.push(c as u32);
-        }
-    }
-    Ok(out)
+    super::named_clips(model, names)
 }
 
 /// Everything [`bake`] checks before it poses anything: the layout, the clips, the image

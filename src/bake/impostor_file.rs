@@ -24,15 +24,7 @@ pub fn fingerprint(model: &Model, o: &ImpostorOptions) -> Result<u64, BakeError>
     let mut b: Vec<u8> = Vec::new();
     let mut f = |x: f32| b.extend_from_slice(&x.to_bits().to_le_bytes());
     let sk = &model.skeleton;
-    for n in &sk.nodes {
-        let r = &n.rest;
-        r.translation.to_array().into_iter().chain(r.rotation.to_array()).chain(r.scale.to_array()).for_each(&mut f);
-        f(n.parent.map_or(-1.0, |p| p as f32));
-    }
-    for s in &sk.skins {
-        s.inverse_bind.iter().flat_map(|m| m.to_cols_array()).for_each(&mut f);
-        s.joints.iter().for_each(|&j| f(j as f32));
-    }
+    super::hash_skeleton(sk, &mut f);
     for e in &sk.palette {
         match *e {
             PaletteEntry::Joint { skin, joint } => [0.0, skin as f32, joint as f32].into_iter().for_each(&mut f),

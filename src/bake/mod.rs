@@ -66,6 +66,40 @@ fn bake_builtin_with(low: &Model, high: &Model, size: u32) -> Result<BakeOutput,
     Ok(t)
 }
 
+/// Feed a skeleton to a bake fingerprint: every node's rest TRS and parent, every skin's
+/// inverse binds and joints (the part of a model every baked artefact depends on).
+pub(crate) fn hash_skeleton(sk: &crate::asset::Skeleton, f: &mut impl FnMut(f32)) {
+    for n in &sk.nodes {
+        let r = &n.rest;
+        r.translation.to_array().into_iter().chain(r.rotation.to_array()).chain(r.scale.to_array()).for_each(&mut *f);
+        f(n.parent.map_or(-1.0, |p| p as f32));
+    }
+    for s in &sk.skins {
+        s.inverse_bind.iter().flat_map(|m| m.to_cols_array()).for_each(&mut *f);
+        s.joints.iter().for_each(|&j| f(j as f32));
+    }
+}
+
+/// The model's clips named in `names` (names or `#index`), in that order, each once; a name
+/// it does not have is an error listing the clips it has.
+pub(crate) fn named_clips(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError> {
+    let mut out = Vec::new();
+    for n in names {
+        let Some(c) = model.find_clip(n) else {
+            let known: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
+            return Err(BakeError::Mesh(format!(
+                "{}: no clip '{n}' to bake (clips: {})",
+                model.source,
+                if known.is_empty() { "none".to_string() } else { known.join(", ") }
+            )));
+        };
+        if !out.contains(&(c as u32)) {
+            out.push(c as u32);
+        }
+    }
+    Ok(out)
+}
+
 /// FNV-1a, 64 bits (stable across runs and Rust versions, unlike `DefaultHasher`).
 pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

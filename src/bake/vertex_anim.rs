@@ -58,16 +58,7 @@ impl Default for VaOptions {
 pub fn fingerprint(model: &Model, lods: &LodMeshes, o: &VaOptions) -> u64 {
     let mut b: Vec<u8> = Vec::new();
     let mut f = |x: f32| b.extend_from_slice(&x.to_bits().to_le_bytes());
-    let sk = &model.skeleton;
-    for n in &sk.nodes {
-        let r = &n.rest;
-        r.translation.to_array().into_iter().chain(r.rotation.to_array()).chain(r.scale.to_array()).for_each(&mut f);
-        f(n.parent.map_or(-1.0, |p| p as f32));
-    }
-    for s in &sk.skins {
-        s.inverse_bind.iter().flat_map(|m| m.to_cols_array()).for_each(&mut f);
-        s.joints.iter().for_each(|&j| f(j as f32));
-    }
+    super::hash_skeleton(&model.skeleton, &mut f);
     for c in &model.clips {
         f(c.duration);
         for ch in &c.channels {
@@ -107,21 +98,7 @@ fn clip_list(model: &Model, names: &[String]) -> Result<Vec<u32>, BakeError> {
     if names.is_empty() {
         return Ok((0..model.clips.len() as u32).collect());
     }
-    let mut out = Vec::new();
-    for n in names {
-        let Some(c) = model.find_clip(n) else {
-            let known: Vec<String> = model.clips.iter().enumerate().map(|(i, c)| c.label(i)).collect();
-            return Err(BakeError::Mesh(format!(
-                "{}: no clip '{n}' to bake (clips: {})",
-                model.source,
-                known.join(", ")
-            )));
-        };
-        if !out.contains(&(c as u32)) {
-            out.push(c as u32);
-        }
-    }
-    Ok(out)
+    super::named_clips(model, names)
 }
 
 /// Bake `model`'s clips (and its rest pose) at every LOD level the renderer builds.

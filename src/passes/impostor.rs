@@ -140,7 +140,7 @@ pub struct ImpostorPass {
 impl ImpostorPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32, color: vk::Format, depth: vk::Format) -> Result<Self> {
         use vk::DescriptorType as T;
-        let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
+        let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
         let set1: &[T] = &[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let layout = Layout::new(ctx, "impostor", &[set0, set1], stages, max_sets)?;
@@ -184,7 +184,12 @@ impl ImpostorPass {
         write_buffers(
             &self.ctx,
             set,
-            &[(0, vk::DescriptorType::UNIFORM_BUFFER, frame), (1, s, instances), (2, s, &cull.impostor_list)],
+            &[
+                (0, vk::DescriptorType::UNIFORM_BUFFER, frame),
+                (1, s, instances),
+                (2, s, &cull.impostor_list),
+                (3, s, frame),
+            ],
         );
         Ok(set)
     }

@@ -221,3 +221,20 @@ pub fn skinned_morph_glb() -> (Vec<u8>, Vec<u16>, glam::Vec3) {
     j["buffers"][0]["byteLength"] = bin.len().div_ceil(4).saturating_mul(4).into();
     (glb_join(&j, &bin), moved, delta)
 }
+
+/// Frame constants for a camera at `eye` looking at `target` (50 degree vertical field of
+/// view, depth 0.1 to 500) on a `w` x `h` target, lit from above: what the cull and impostor
+/// tests draw with.
+pub fn camera(eye: glam::Vec3, target: glam::Vec3, w: u32, h: u32) -> horde::passes::types::FrameGpu {
+    use glam::{Mat4, Vec3};
+    let mut f: horde::passes::types::FrameGpu = bytemuck::Zeroable::zeroed();
+    let fov = 50f32.to_radians();
+    let vp = Mat4::perspective_rh(fov, w as f32 / h as f32, 0.1, 500.0) * Mat4::look_at_rh(eye, target, Vec3::Y);
+    f.view_proj = vp.to_cols_array_2d();
+    f.camera_pos = eye.extend(1.0).to_array();
+    f.light_dir = Vec3::new(0.3, 0.8, 0.5).normalize().extend(0.0).to_array();
+    f.light_color = [1.0; 4];
+    f.ambient = [0.3; 4];
+    f.proj_scale = horde::frame::proj_scale(fov, h);
+    f
+}
