@@ -275,8 +275,9 @@ enum Cmd {
         #[arg(long, value_enum)]
         far: Option<jobs::bench::FarMode>,
         /// Projected radius in pixels (the LOD measure) at or below which an instance is an
-        /// impostor (default: the scene's [lod] impostor_px, else derived from the atlas so
-        /// that it is never magnified, within LOD3's band).
+        /// impostor (default: the scene's [lod] impostor_px, else derived from the atlas: the
+        /// largest size at which it is not magnified; above a LOD threshold it takes that
+        /// LOD's band too).
         #[arg(long)]
         impostor_px: Option<f32>,
         /// CPU IK corrections (two-bone foot placement on the terrain, heads turned to the
@@ -420,6 +421,9 @@ enum Cmd {
     ///   lod            one character at LOD0..LOD3 with triangle counts and simplifier errors, and
     ///                  a crowd tinted by the LOD the GPU chose (red 0, yellow 1, green 2, blue 3).
     ///
+    ///   impostor       a far crowd as full meshes, LOD3 meshes and animated impostors, with
+    ///                  differences, and one instance at the switch size: mesh, impostor.
+    ///
     ///   ik             nine humanoids idling on a hillside with foot IK off (feet float or sink)
     ///                  and on (two-bone IK onto the terrain), with the planted feet's distance
     ///                  from the ground.
@@ -430,9 +434,34 @@ enum Cmd {
     ///   retarget       CMU walk, CMU hop and the built-in's run retargeted onto CesiumMan, the
     ///                  built-in and Gobot (naive, adjusted, adjusted + cleanup): five frames
     ///                  over one stride from the side, with `retarget --report`'s metrics.
+    ///
+    ///   skinning       LBS vs dual quaternions vs explicit playback on a twisted cylinder and a
+    ///                  forearm twisted 150 degrees.
+    ///
+    ///   explicit       explicit vertex keyframes at 30, 10 and 5 samples/s against the skeletal
+    ///                  pose on a fast swing.
+    ///
+    ///   layers         full-body aim while moving vs walk on the lower body + aim on the upper
+    ///                  vs + an additive lean, over one stride.
+    ///
+    ///   additive       an additive lean on the idle pose at weights 0, 0.5 and 1.
+    ///
+    ///   props          props at sockets: the built-in with a rifle, hat, backpack, box and
+    ///                  sword; CesiumMan with a sword and hat.
+    ///
+    ///   variety        the same 16 agents with per-agent colours and heights off and on.
+    ///
+    ///   face           the built-in face close up: every muscle unit at weight 1, then the
+    ///                  expressions of data/face.toml.
+    ///
+    ///   morph          the GPU morph stage vs the oracle on AnimatedMorphCube and the built-in
+    ///                  face, with the difference.
+    ///
+    ///   visemes        the 15 visemes on the built-in face, then the frames of a spoken word
+    ///                  ("spoon") at 12 fps with phoneme and viseme.
     #[command(verbatim_doc_comment)]
     Compare {
-        /// lighting, normal-map, interpolation, long-arc, lod, ik, ccd, retarget, ..., or all.
+        /// An experiment above (lighting, normal-map, ..., visemes), or all.
         experiment: String,
         /// Output folder (created if missing).
         #[arg(long, default_value = "out/compare", value_name = "DIR")]
