@@ -26,9 +26,6 @@ struct ImpostorParams {
     // The rest pose's entry (the last).
     rest_entry: u32,
     _pad: u32,
-    // The part of every cell any texel covers: x0, y0, x1, y1 in 0..1 (y down); the quad
-    // spans only that.
-    rect: vec4<f32>,
     // Pitch of each row in degrees, 4 per vec4 (up to 8 rows).
     pitches: array<vec4<f32>, 2>,
 }
@@ -52,6 +49,9 @@ struct ImpostorClip {
 @group(1) @binding(2) var albedo_tex: texture_2d<f32>;
 @group(1) @binding(3) var normal_tex: texture_2d<f32>;
 @group(1) @binding(4) var samp: sampler;
+// Per view (pitch row * yaws + yaw): the part of its cells any texel covers, x0, y0, x1, y1 in
+// 0..1 (y down); the quad spans the union of its two views' (passes::impostor::covered_rects).
+@group(1) @binding(5) var<storage, read> rects: array<vec4<f32>>;
 
 const TAU: f32 = 6.283185307;
 const SPECULAR: f32 = 0.25;
@@ -170,7 +170,10 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
         vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
     );
     let corner01 = corner[vi % 6u] * 0.5 + 0.5;
-    let local = vec2<f32>(mix(params.rect.x, params.rect.z, corner01.x), mix(params.rect.w, params.rect.y, corner01.y));
+    let ra = rects[u32(vb.x) * params.yaws + u32(vb.y)];
+    let rb = rects[u32(vb.x) * params.yaws + u32(vb.z)];
+    let rect = vec4<f32>(min(ra.xy, rb.xy), max(ra.zw, rb.zw));
+    let local = vec2<f32>(mix(rect.x, rect.z, corner01.x), mix(rect.w, rect.y, corner01.y));
     let k = vec2<f32>(local.x * 2.0 - 1.0, 1.0 - local.y * 2.0);
     let p = c + (right * k.x + up * k.y) * radius;
     var o: VsOut;

@@ -161,18 +161,7 @@ fn impostor_structs_match_wgsl() {
     use horde::passes::impostor::{ImpostorClipGpu, ImpostorParamsGpu};
     check(
         "ImpostorParams",
-        host_layout!(ImpostorParamsGpu {
-            centre,
-            yaws,
-            pitch_count,
-            phases,
-            cell,
-            size,
-            rest_entry,
-            _pad,
-            rect,
-            pitches
-        }),
+        host_layout!(ImpostorParamsGpu { centre, yaws, pitch_count, phases, cell, size, rest_entry, _pad, pitches }),
     );
     check("ImpostorClip", host_layout!(ImpostorClipGpu { entry, duration }));
 }

@@ -31,7 +31,6 @@ pub struct ImpostorParamsGpu {
     pub size: [f32; 2],
     pub rest_entry: u32,
     pub _pad: u32,
-    pub rect: [f32; 4],
     pub pitches: [[f32; 4]; 2],
 }
 
@@ -47,6 +46,8 @@ pub struct ImpostorClipGpu {
 pub struct GpuImpostor {
     pub params: Buffer,
     pub clips: Buffer,
+    /// Per view (pitch row · yaws + yaw), the part of its cells any texel covers.
+    pub rects: Buffer,
     pub albedo: Image,
     pub normal: Image,
     /// Device bytes of the images and tables.
@@ -85,7 +86,6 @@ impl GpuImpostor {
             size: [w as f32, h as f32],
             rest_entry: atlas.entries.len() as u32 - 1,
             _pad: 0,
-            rect: covered_rect(atlas),
             pitches,
         };
         let mut table: Vec<ImpostorClipGpu> = (0..model.clips.len() as u32)
@@ -103,29 +103,43 @@ impl GpuImpostor {
             Image::texture_rgba8_levels(ctx, &format!("{name}: impostor albedo"), w, h, &atlas.albedo, true, false)?;
         let normal =
             Image::texture_rgba8_levels(ctx, &format!("{name}: impostor normals"), w, h, &atlas.normal, false, false)?;
-        let bytes = params.size + clips.size + 2 * texels as u64;
-        Ok(GpuImpostor { params, clips, albedo, normal, bytes })
+        let rects = Buffer::with_data(
+            ctx,
+            &format!("{name}: impostor view rectangles"),
+            bytemuck::cast_slice(&covered_rects(atlas)),
+            s,
+        )?;
+        let bytes = params.size + clips.size + rects.size + 2 * texels as u64;
+        Ok(GpuImpostor { params, clips, rects, albedo, normal, bytes })
     }
 }
 
-/// The part of every cell that any texel of the atlas covers, as (x0, y0, x1, y1) in 0..1 of
-/// a cell (y down), half a texel larger all round for filtering; the whole cell when nothing
-/// is covered. The impostor quad spans only this.
-pub fn covered_rect(atlas: &ImpostorAtlas) -> [f32; 4] {
-    let cell = atlas.layout.cell as usize;
-    let w = atlas.width as usize;
-    let (mut x0, mut y0, mut x1, mut y1) = (cell, cell, 0usize, 0usize);
+/// Per view (pitch row `p`, yaw `j`, at `p * yaws + j`), the part of its cells (every entry
+/// and phase frame) that any texel covers, as (x0, y0, x1, y1) in 0..1 of a cell (y down),
+/// half a texel larger all round for filtering; the whole cell for a view with nothing
+/// covered. The impostor quad spans the union of its two views' rectangles (a front view is
+/// much narrower than a cell).
+pub fn covered_rects(atlas: &ImpostorAtlas) -> Vec<[f32; 4]> {
+    let l = &atlas.layout;
+    let (cell, w, pitches) = (l.cell as usize, atlas.width as usize, l.pitches.len());
+    let mut boxes = vec![(cell, cell, 0usize, 0usize); pitches * l.yaws as usize];
     for (i, px) in atlas.albedo.chunks_exact(4).enumerate() {
         if px[3] != 0 {
-            let (x, y) = ((i % w) % cell, (i / w) % cell);
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+            let (tx, ty) = (i % w, i / w);
+            let view = ((ty / cell) % pitches) * l.yaws as usize + tx / cell;
+            let (x, y) = (tx % cell, ty % cell);
+            let b = &mut boxes[view];
+            *b = (b.0.min(x), b.1.min(y), b.2.max(x + 1), b.3.max(y + 1));
         }
     }
-    if x0 >= x1 {
-        return [0.0, 0.0, 1.0, 1.0];
-    }
     let f = |t: usize, pad: f32| ((t as f32 + pad) / cell as f32).clamp(0.0, 1.0);
-    [f(x0, -0.5), f(y0, -0.5), f(x1, 0.5), f(y1, 0.5)]
+    boxes
+        .into_iter()
+        .map(|(x0, y0, x1, y1)| match x0 < x1 {
+            true => [f(x0, -0.5), f(y0, -0.5), f(x1, 0.5), f(y1, 0.5)],
+            false => [0.0, 0.0, 1.0, 1.0],
+        })
+        .collect()
 }
 
 pub struct ImpostorPass {
@@ -141,7 +155,8 @@ impl ImpostorPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32, color: vk::Format, depth: vk::Format) -> Result<Self> {
         use vk::DescriptorType as T;
         let set0: &[T] = &[T::UNIFORM_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER];
-        let set1: &[T] = &[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER];
+        let set1: &[T] =
+            &[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::SAMPLED_IMAGE, T::SAMPLED_IMAGE, T::SAMPLER, T::STORAGE_BUFFER];
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let layout = Layout::new(ctx, "impostor", &[set0, set1], stages, max_sets)?;
         let desc = GraphicsDesc {
@@ -198,7 +213,7 @@ impl ImpostorPass {
     pub fn bind_atlas(&self, atlas: &GpuImpostor) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(1)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
-        write_buffers(&self.ctx, set, &[(0, s, &atlas.params), (1, s, &atlas.clips)]);
+        write_buffers(&self.ctx, set, &[(0, s, &atlas.params), (1, s, &atlas.clips), (5, s, &atlas.rects)]);
         let img = |v: vk::ImageView| {
             [vk::DescriptorImageInfo::default().image_view(v).image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]
         };
