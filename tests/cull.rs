@@ -10,17 +10,7 @@ use horde::passes::cull::{cull_lod_cpu, select_lod, CullResult};
 use horde::passes::types::InstanceGpu;
 use horde::runtime::{set_total_instances, SceneRun};
 
-/// The GPU's decision per instance from the visible list: culled or visible at a LOD.
-fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {
-    let mut out = vec![CullResult::Culled; n];
-    for v in r.read_visible().unwrap() {
-        assert!(out[v.instance as usize] == CullResult::Culled, "instance {} listed twice", v.instance);
-        out[v.instance as usize] = CullResult::Visible(v.lod);
-    }
-    out
-}
-
-use common::camera;
+use common::{camera, gpu_results};
 
 #[test]
 fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {

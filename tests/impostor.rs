@@ -11,7 +11,7 @@ use horde::passes::cull::{cull_lod_cpu, CullResult};
 use horde::passes::types::{C_IMPOSTOR, C_UPDATE, C_VISIBLE};
 use horde::runtime::{set_total_instances, SceneRun};
 
-use common::camera;
+use common::{camera, gpu_results};
 
 /// A small atlas of one grey entry whose every texel is covered: enough for the selection
 /// tests, which do not look at the image.
@@ -30,20 +30,6 @@ fn flat_atlas() -> ImpostorAtlas {
         albedo: [128u8, 128, 128, 255].repeat(n),
         normal: [128u8, 128, 255, 0].repeat(n),
     }
-}
-
-/// The GPU's decision per instance: culled, a mesh at a LOD, or an impostor.
-fn gpu_results(r: &Renderer, n: usize) -> Vec<CullResult> {
-    let mut out = vec![CullResult::Culled; n];
-    for v in r.read_visible().unwrap() {
-        assert_eq!(out[v.instance as usize], CullResult::Culled, "instance {} listed twice", v.instance);
-        out[v.instance as usize] = CullResult::Visible(v.lod);
-    }
-    for i in r.read_impostors().unwrap() {
-        assert_eq!(out[i as usize], CullResult::Culled, "instance {i} both a mesh and an impostor");
-        out[i as usize] = CullResult::Impostor;
-    }
-    out
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The `.hia` file of an impostor atlas (format: [`super::impostor`]'s module doc) and the
 //! fingerprint that keys it to a model.
 
+use super::container::{header, open, put_name, put_u32, seal};
 use super::impostor::{checked_extent, clip_list, ImpostorOptions};
 use super::impostor_raster::SUPERSAMPLE;
 use super::{fnv1a, BakeError};
@@ -85,10 +86,8 @@ pub fn fingerprint(model: &Model, o: &ImpostorOptions) -> Result<u64, BakeError>
 
 /// The file bytes of an atlas with its model key (see the format).
 pub fn to_bytes(a: &ImpostorAtlas, key: u64) -> Vec<u8> {
-    let mut b = Vec::with_capacity(a.albedo.len() + a.normal.len() + 256);
-    let u = |b: &mut Vec<u8>, x: u32| b.extend_from_slice(&x.to_le_bytes());
-    b.extend_from_slice(MAGIC);
-    u(&mut b, FORMAT_VERSION);
+    let mut b = header(MAGIC, FORMAT_VERSION, a.albedo.len() + a.normal.len() + 256);
+    let u = put_u32;
     b.extend_from_slice(&key.to_le_bytes());
     let l = &a.layout;
     u(&mut b, l.yaws);
@@ -99,9 +98,7 @@ pub fn to_bytes(a: &ImpostorAtlas, key: u64) -> Vec<u8> {
     a.centre.to_array().into_iter().chain([a.radius]).for_each(|x| u(&mut b, x.to_bits()));
     u(&mut b, a.entries.len() as u32);
     for e in &a.entries {
-        u(&mut b, e.name.len() as u32);
-        b.extend_from_slice(e.name.as_bytes());
-        b.resize(b.len().div_ceil(4) * 4, 0);
+        put_name(&mut b, &e.name);
         u(&mut b, e.clip.unwrap_or(u32::MAX));
         u(&mut b, e.duration.to_bits());
     }
@@ -109,59 +106,18 @@ pub fn to_bytes(a: &ImpostorAtlas, key: u64) -> Vec<u8> {
     u(&mut b, a.height);
     b.extend_from_slice(&a.albedo);
     b.extend_from_slice(&a.normal);
-    let sum = fnv1a(&b);
-    b.extend_from_slice(&sum.to_le_bytes());
-    b
-}
-
-/// A little-endian cursor over a file's bytes; reads past the end are errors naming the byte.
-struct Reader<'a> {
-    b: &'a [u8],
-    at: usize,
-    path: &'a Path,
-}
-
-impl Reader<'_> {
-    fn bytes(&mut self, n: usize) -> Result<&[u8], BakeError> {
-        let at = self.at;
-        let s = self
-            .b
-            .get(at..at.saturating_add(n))
-            .ok_or_else(|| BakeError::file(self.path, format!("truncated at byte {at}")))?;
-        self.at += n;
-        Ok(s)
-    }
-    fn u32(&mut self) -> Result<u32, BakeError> {
-        Ok(u32::from_le_bytes(self.bytes(4)?.try_into().unwrap()))
-    }
-    fn f32(&mut self) -> Result<f32, BakeError> {
-        Ok(f32::from_bits(self.u32()?))
-    }
+    seal(b)
 }
 
 /// Read an atlas, checking every field: `path` names the file in errors. Returns the atlas
 /// and its model key.
 pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(ImpostorAtlas, u64), BakeError> {
     let bad = |m: String| BakeError::file(path, m);
-    if bytes.len() < 8 || &bytes[..8] != MAGIC {
-        return Err(bad("not a horde impostor atlas (bad magic)".into()));
-    }
-    if bytes.len() < 20 {
-        return Err(bad(format!("truncated: {} bytes", bytes.len())));
-    }
-    let (body, tail) = bytes.split_at(bytes.len() - 8);
-    let mut r = Reader { b: body, at: 8, path };
-    let version = r.u32()?;
-    if version != FORMAT_VERSION {
-        return Err(bad(format!("format version {version}; this horde reads version {FORMAT_VERSION}")));
-    }
-    if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
-        return Err(bad("checksum mismatch (truncated or corrupted)".into()));
-    }
-    let key = r.u32()? as u64 | (r.u32()? as u64) << 32;
+    let mut r = open(bytes, path, MAGIC, "impostor atlas", FORMAT_VERSION)?;
+    let key = r.u64()?;
     let (yaws, phases, cell) = (r.u32()?, r.u32()?, r.u32()?);
     let n_pitches = r.u32()? as usize;
-    if n_pitches > (body.len() - r.at) / 4 {
+    if n_pitches > r.left() / 4 {
         return Err(bad(format!("{n_pitches} pitches declared, the file is too short for them")));
     }
     let pitches = (0..n_pitches).map(|_| r.f32()).collect::<Result<Vec<f32>, _>>()?;
@@ -172,15 +128,12 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(ImpostorAtlas, u64), Bak
         return Err(bad(format!("centre {centre} / radius {radius}: must be finite, the radius positive")));
     }
     let n_entries = r.u32()? as usize;
-    if n_entries == 0 || n_entries > (body.len() - r.at) / 12 {
+    if n_entries == 0 || n_entries > r.left() / 12 {
         return Err(bad(format!("{n_entries} entries (needs at least the rest pose, and bytes for each)")));
     }
     let mut entries = Vec::new();
     for e in 0..n_entries {
-        let len = r.u32()? as usize;
-        let padded = r.bytes(len.div_ceil(4).saturating_mul(4))?;
-        let name =
-            std::str::from_utf8(&padded[..len]).map_err(|_| bad(format!("entry {e}: name is not UTF-8")))?.to_string();
+        let name = r.name(&format!("entry {e}"))?;
         let clip = match r.u32()? {
             u32::MAX => None,
             c => Some(c),
@@ -200,7 +153,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(ImpostorAtlas, u64), Bak
         return Err(bad(format!("atlas {width}x{height}, its layout and {n_entries} entries make {w}x{h}")));
     }
     let n = w as usize * h as usize * 4;
-    let rest = body.len() - r.at;
+    let rest = r.left();
     if rest != 2 * n {
         return Err(bad(format!("{} image bytes declared, {rest} present", 2 * n)));
     }

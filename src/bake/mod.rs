@@ -9,6 +9,7 @@
 
 pub mod baker;
 pub mod bvh;
+mod container;
 pub mod impostor;
 mod impostor_file;
 mod impostor_raster;

@@ -21,6 +21,7 @@
 //! Records (see `anim::explicit`): per entry, per LOD, per sample, per vertex, 4 words (Q16)
 //! or 5 (Q32), at `lod_offset[lod] + (sample * lod_vertices + vertex) * words`.
 
+use super::container::{header, open, put_name, put_u32, seal};
 use super::{cache_dir, fnv1a, BakeError};
 use crate::anim::explicit::{encode, BakedClip, Quantize, VertexAnim, BAKED_LODS};
 use crate::anim::{self, Layer};
@@ -226,10 +227,8 @@ fn too_big(model: &Model) -> BakeError {
 
 /// The file bytes of a bake (see the module's format).
 pub fn to_bytes(va: &VertexAnim, key: u64, skinning: Skinning) -> Vec<u8> {
-    let mut b = Vec::with_capacity(va.data.len() * 4 + 256);
-    let u = |b: &mut Vec<u8>, x: u32| b.extend_from_slice(&x.to_le_bytes());
-    b.extend_from_slice(MAGIC);
-    u(&mut b, FORMAT_VERSION);
+    let mut b = header(MAGIC, FORMAT_VERSION, va.data.len() * 4 + 256);
+    let u = put_u32;
     u(&mut b, va.quantize.bits());
     u(&mut b, va.fps.to_bits());
     u(&mut b, skinning as u32);
@@ -237,9 +236,7 @@ pub fn to_bytes(va: &VertexAnim, key: u64, skinning: Skinning) -> Vec<u8> {
     va.lod_vertices.iter().for_each(|&v| u(&mut b, v));
     u(&mut b, va.clips.len() as u32);
     for c in &va.clips {
-        u(&mut b, c.name.len() as u32);
-        b.extend_from_slice(c.name.as_bytes());
-        b.resize(b.len().div_ceil(4) * 4, 0);
+        put_name(&mut b, &c.name);
         u(&mut b, c.clip.map_or(u32::MAX, |c| c));
         u(&mut b, c.duration.to_bits());
         u(&mut b, c.frames);
@@ -250,52 +247,14 @@ pub fn to_bytes(va: &VertexAnim, key: u64, skinning: Skinning) -> Vec<u8> {
     for &w in &va.data {
         u(&mut b, w);
     }
-    let sum = fnv1a(&b);
-    b.extend_from_slice(&sum.to_le_bytes());
-    b
-}
-
-/// A little-endian cursor over a file's bytes; reads past the end are errors naming the byte.
-struct Reader<'a> {
-    b: &'a [u8],
-    at: usize,
-    path: &'a Path,
-}
-
-impl Reader<'_> {
-    fn bad(&self, m: String) -> BakeError {
-        BakeError::file(self.path, m)
-    }
-    fn bytes(&mut self, n: usize) -> Result<&[u8], BakeError> {
-        let at = self.at;
-        let s = self.b.get(at..at.saturating_add(n)).ok_or_else(|| self.bad(format!("truncated at byte {at}")))?;
-        self.at += n;
-        Ok(s)
-    }
-    fn u32(&mut self) -> Result<u32, BakeError> {
-        Ok(u32::from_le_bytes(self.bytes(4)?.try_into().unwrap()))
-    }
-    fn f32(&mut self) -> Result<f32, BakeError> {
-        Ok(f32::from_bits(self.u32()?))
-    }
+    seal(b)
 }
 
 /// Read a bake, checking every field: `path` names the file in errors. Returns the bake,
 /// the model key and the skinning it was made with.
 pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinning), BakeError> {
     let bad = |m: String| BakeError::file(path, m);
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(bad("not a horde vertex-animation file (bad magic)".into()));
-    }
-    let (body, tail) = bytes.split_at(bytes.len() - 8);
-    if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
-        return Err(bad("checksum mismatch (truncated or corrupted)".into()));
-    }
-    let mut r = Reader { b: body, at: 8, path };
-    let version = r.u32()?;
-    if version != FORMAT_VERSION {
-        return Err(bad(format!("format version {version}; this horde reads version {FORMAT_VERSION}")));
-    }
+    let mut r = open(bytes, path, MAGIC, "vertex-animation file", FORMAT_VERSION)?;
     let qb = r.u32()?;
     let quantize = Quantize::from_bits(qb).ok_or_else(|| bad(format!("quantize {qb}: must be 16 or 32")))?;
     let fps = r.f32()?;
@@ -307,7 +266,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinnin
         1 => Skinning::Dqs,
         s => return Err(bad(format!("skinning {s}: must be 0 (LBS) or 1 (DQS)"))),
     };
-    let key = r.u32()? as u64 | (r.u32()? as u64) << 32;
+    let key = r.u64()?;
     let mut lod_vertices = [0u32; BAKED_LODS];
     for v in &mut lod_vertices {
         *v = r.u32()?;
@@ -318,10 +277,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinnin
     }
     let mut heads = Vec::new();
     for e in 0..n_clips {
-        let len = r.u32()? as usize;
-        let name = std::str::from_utf8(r.bytes(len.div_ceil(4) * 4)?.get(..len).unwrap_or_default())
-            .map_err(|_| bad(format!("entry {e}: name is not UTF-8")))?
-            .to_string();
+        let name = r.name(&format!("entry {e}"))?;
         let clip = match r.u32()? {
             u32::MAX => None,
             c => Some(c),
@@ -353,11 +309,11 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(VertexAnim, u64, Skinnin
         return Err(bad("the last entry must be the rest pose".into()));
     }
     let words = r.u32()? as usize;
-    let rest = body.len() - r.at;
+    let rest = r.left();
     if rest != words * 4 {
         return Err(bad(format!("{words} record words declared, {rest} bytes present")));
     }
-    let data: Vec<u32> = body[r.at..].chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
+    let data: Vec<u32> = r.rest().chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
     let w = quantize.words() as u64;
     for (e, c) in heads.iter().enumerate() {
         for (l, &count) in lod_vertices.iter().enumerate() {

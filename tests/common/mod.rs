@@ -238,3 +238,19 @@ pub fn camera(eye: glam::Vec3, target: glam::Vec3, w: u32, h: u32) -> horde::pas
     f.proj_scale = horde::frame::proj_scale(fov, h);
     f
 }
+
+/// Character 0's GPU decision per instance after the last frame, from the visible and
+/// impostor lists: culled, a mesh at a LOD, or an impostor (each instance listed once).
+pub fn gpu_results(r: &horde::frame::Renderer, n: usize) -> Vec<horde::passes::cull::CullResult> {
+    use horde::passes::cull::CullResult;
+    let mut out = vec![CullResult::Culled; n];
+    for v in r.read_visible().unwrap() {
+        assert_eq!(out[v.instance as usize], CullResult::Culled, "instance {} listed twice", v.instance);
+        out[v.instance as usize] = CullResult::Visible(v.lod);
+    }
+    for i in r.read_impostors().unwrap() {
+        assert_eq!(out[i as usize], CullResult::Culled, "instance {i} both a mesh and an impostor");
+        out[i as usize] = CullResult::Impostor;
+    }
+    out
+}
