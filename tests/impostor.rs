@@ -191,3 +191,118 @@ fn impostor_covers_what_its_mesh_covers_at_the_switch_size() {
     }
     common::finish(ctx);
 }
+
+/// The 8-bit sRGB label of a cell: red the yaw, green the phase frame, blue the entry and the
+/// pitch row.
+fn label(j: u32, frame: u32, entry: u32, p: usize) -> [u8; 3] {
+    [10 + 20 * j as u8, 10 + 15 * frame as u8, 10 + 100 * entry as u8 + 30 * p as u8]
+}
+
+fn srgb_encode(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    255.0 * if x <= 0.003_130_8 { x * 12.92 } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+}
+
+#[test]
+fn gpu_view_and_phase_choice_equal_the_oracle() {
+    use horde::anim::impostor::{oct8_encode, phase_frame, view_blend};
+    use horde::passes::types::InstanceGpu;
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let walk = model.find_clip("walk").unwrap() as u32;
+    let duration = model.clips[walk as usize].duration;
+    // Every cell one flat colour that names it, normals straight up.
+    let layout = ImpostorLayout { yaws: 12, pitches: vec![5.0, 28.0, 45.0], phases: 16, cell: 8 };
+    let entries = vec![
+        ImpostorEntry { name: "walk".into(), clip: Some(walk), duration },
+        ImpostorEntry { name: "rest".into(), clip: None, duration: 0.0 },
+    ];
+    let (width, height) = layout.extent(entries.len());
+    let mut albedo = vec![0u8; (width * height * 4) as usize];
+    let n = oct8_encode(Vec3::Y);
+    let normal = [n[0], n[1], 128, 0].repeat((width * height) as usize);
+    for (e, entry) in entries.iter().enumerate() {
+        let frames = if entry.clip.is_some() { layout.phases } else { 1 };
+        for k in 0..frames {
+            for p in 0..layout.pitches.len() {
+                for j in 0..layout.yaws {
+                    let (x0, y0) = layout.cell_origin(e as u32, k, p, j);
+                    let c = label(j, k, e as u32, p);
+                    for y in y0..y0 + layout.cell {
+                        for x in x0..x0 + layout.cell {
+                            let o = ((y * width + x) * 4) as usize;
+                            albedo[o..o + 4].copy_from_slice(&[c[0], c[1], c[2], 255]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let atlas = ImpostorAtlas {
+        layout: layout.clone(),
+        centre: Vec3::new(0.0, 0.9, 0.0),
+        radius: 1.0,
+        entries,
+        width,
+        height,
+        albedo,
+        normal,
+    };
+    let (w, h) = (64, 64);
+    let ctx = common::context();
+    {
+        let spec = CharacterSpec { impostor: Some(&atlas), ..(&model, 1).into() };
+        let opts = CullOptions {
+            frustum: false,
+            lod_px: Some([f32::MAX; 3]),
+            impostor_px: Some(f32::MAX),
+            ..Default::default()
+        };
+        let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
+        let mut checked = 0;
+        for (case, (yaw, pitch_deg, phase)) in [
+            (0.0f32, 3.0f32, 0.3f32),
+            (0.4, 10.0, 2.3),
+            (1.3, 24.0, 5.6),
+            (2.61, 33.0, 8.2),
+            (3.3, 50.0, 11.4),
+            (4.0, 15.0, 13.7),
+            (5.2, 40.0, 15.2),
+            (6.1, 0.0, 7.9),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            // The camera 6 m from the bounds' centre at this pitch, looking at it.
+            let c = atlas.centre;
+            let eye = c + 6.0 * Vec3::new(0.0, pitch_deg.to_radians().sin(), pitch_deg.to_radians().cos());
+            let mut f = camera(eye, c, w, h);
+            // No direct light, an ambient that makes the sky hemisphere 1: the pixel is the albedo.
+            f.light_color = [0.0; 4];
+            f.ambient = [1.0 / 1.1, 1.0 / 1.1, 1.0 / 1.2, 0.0];
+            let world = Mat4::from_rotation_y(yaw);
+            let t = duration * phase / layout.phases as f32;
+            let inst = [InstanceGpu::new(world, walk, t, [1.0; 4])];
+            r.frame(&f, &inst, true).unwrap();
+            let img = r.image();
+            // The oracle: the camera's direction in model space, its views and phase frame.
+            let dm = world.inverse().transform_vector3((eye - c).normalize());
+            let vb = view_blend(&layout, dm);
+            let k = phase_frame(layout.phases, duration, t);
+            let (ca, cb) = (label(vb.yaw_a, k, 0, vb.pitch), label(vb.yaw_b, k, 0, vb.pitch));
+            let lin = |v: u8| horde::asset::srgb_to_linear(Vec3::splat(v as f32 / 255.0)).x;
+            let want: Vec<f32> = (0..3).map(|i| srgb_encode(lin(ca[i]) * (1.0 - vb.w) + lin(cb[i]) * vb.w)).collect();
+            let got = img.get_pixel(w / 2, h / 2);
+            let what = format!(
+                "case {case}: yaw {yaw}, pitch {pitch_deg}, frame {k}, oracle {vb:?}: want {want:?}, got {got:?}"
+            );
+            // 8-bit rounding of the texels, the blend and the target: within 2 of 255.
+            for i in 0..3 {
+                assert!((got[i] as f32 - want[i]).abs() <= 2.0, "{what}");
+            }
+            checked += (vb.w > 0.05 && vb.w < 0.95) as u32;
+        }
+        // Most cases sit between two views, so the blend weight is checked too.
+        assert!(checked >= 5, "only {checked} cases blend two views");
+    }
+    common::finish(ctx);
+}

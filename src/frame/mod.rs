@@ -530,6 +530,8 @@ impl Renderer {
         let ch = &self.characters[batch.character].gpu;
         let o = &self.options;
         let flags = if o.frustum { CULL_FRUSTUM } else { 0 } | if o.lod { CULL_LOD } else { 0 };
+        // The impostor size (0: none; impostors are a LOD, so none without LOD selection).
+        let imp = if o.lod { self.characters[batch.character].impostor_px } else { 0.0 };
         FrameGpu {
             instance_count: n,
             node_count: ch.node_count,
@@ -543,7 +545,6 @@ impl Renderer {
                 // An impostor size above a LOD threshold empties that LOD's band (the
                 // thresholds stay ordered, and impostors take every size at or below it).
                 let t = o.thresholds([ch.lods[1].error, ch.lods[2].error, ch.lods[3].error]);
-                let imp = if o.lod { self.characters[batch.character].impostor_px } else { 0.0 };
                 [t[0].max(imp), t[1].max(imp), t[2].max(imp), o.hysteresis]
             },
             bounds: ch.bounds,
@@ -556,7 +557,7 @@ impl Renderer {
             anim_every: o.anim_every,
             instance_base: batch.first,
             explicit_from: self.characters[batch.character].explicit_from,
-            impostor_px: if o.lod { self.characters[batch.character].impostor_px } else { 0.0 },
+            impostor_px: imp,
             ..*frame
         }
     }
