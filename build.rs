@@ -36,11 +36,14 @@ fn main() {
     }
     layouts.push_str("];\n");
     // The standalone lavapipe reproducer (tools/lvp_inline_leak.rs) has its shader here too.
-    let tool = "tools/lvp_inline_leak.wgsl";
-    println!("cargo:rerun-if-changed={tool}");
-    let src = std::fs::read_to_string(tool).unwrap_or_else(|e| panic!("{tool}: {e}"));
-    let (_, bytes) = compile(&src, tool, tool);
-    std::fs::write(Path::new(&out).join("lvp_inline_leak.spv"), bytes).unwrap();
+    // So has the memory-access measurement (tools/lvp_loads.rs).
+    for tool in ["lvp_inline_leak", "lvp_loads"] {
+        let path = format!("tools/{tool}.wgsl");
+        println!("cargo:rerun-if-changed={path}");
+        let src = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let (_, bytes) = compile(&src, &path, &path);
+        std::fs::write(Path::new(&out).join(format!("{tool}.spv")), bytes).unwrap();
+    }
     std::fs::write(Path::new(&out).join("shader_layouts.rs"), layouts).unwrap();
 }
 
