@@ -2,6 +2,11 @@
 
 const WG: u32 = 64u;
 
+// Texel i of a table (gpu::table, TABLE_WIDTH = 4096 texels per row).
+fn table_xy(i: u32) -> vec2<u32> {
+    return vec2<u32>(i & 4095u, i >> 12u);
+}
+
 // Per-frame constants, one uniform buffer read by every pass.
 struct Frame {
     view_proj: mat4x4<f32>,

@@ -17,21 +17,67 @@ struct ChannelRef {
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;
-// Index: (clip * node_count + node) * 3 + path (0 translation, 1 rotation, 2 scale).
-@group(0) @binding(2) var<storage, read> channels: array<ChannelRef>;
-@group(0) @binding(3) var<storage, read> times: array<f32>;
-@group(0) @binding(4) var<storage, read> values: array<vec4<f32>>;
-// Rest TRS: node * 3 + path.
-@group(0) @binding(5) var<storage, read> rest: array<vec4<f32>>;
+// The character's clip table (host: passes::character::clip_table; a storage image, which
+// lavapipe reads far faster than a storage buffer): texel 0 = first texel of the channel refs,
+// key times, key values and rest pose; texel 1 = those of the masks and additive references.
+// Channel refs: (clip * node_count + node) * 3 + path (0 translation, 1 rotation, 2 scale).
+// Rest TRS: node * 3 + path. Masks: mask * node_count + node, four per texel. Additive
+// reference poses: (pose * node_count + node) * 3 + path.
+@group(0) @binding(2) var clip_table: texture_storage_2d<rgba32uint, read>;
 // Output: (instance * node_count + node) * 3 + path, kept across frames (animation LOD).
-@group(0) @binding(6) var<storage, read_write> locals: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> locals: array<vec4<f32>>;
 // The instances to resample this frame (pass cull_lod) and their count.
-@group(0) @binding(7) var<storage, read> update_list: array<u32>;
-@group(0) @binding(8) var<storage, read> counters: array<u32, 16>;
-// The character's layer masks: mask * node_count + node (anim::mask).
-@group(0) @binding(9) var<storage, read> masks: array<f32>;
-// Additive reference poses: (pose * node_count + node) * 3 + path.
-@group(0) @binding(10) var<storage, read> additive_refs: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> update_list: array<u32>;
+@group(0) @binding(5) var<storage, read> counters: array<u32, 16>;
+
+fn texel(i: u32) -> vec4<u32> {
+    return textureLoad(clip_table, table_xy(i));
+}
+
+// Section starts (texels 0 and 1), read once per invocation.
+struct Bases {
+    channels: u32,
+    times: u32,
+    values: u32,
+    rest: u32,
+    masks: u32,
+    refs: u32,
+}
+
+var<private> bases: Bases;
+
+fn load_bases() {
+    let a = texel(0u);
+    let b = texel(1u);
+    bases = Bases(a.x, a.y, a.z, a.w, b.x, b.y);
+}
+
+fn channel(i: u32) -> ChannelRef {
+    let c = texel(bases.channels + i);
+    return ChannelRef(c.x, c.y, c.z, c.w);
+}
+
+fn key_time(i: u32) -> f32 {
+    let q = texel(bases.times + (i >> 2u));
+    return bitcast<f32>(select(select(q.w, q.z, (i & 3u) == 2u), select(q.y, q.x, (i & 3u) == 0u), (i & 3u) < 2u));
+}
+
+fn key_value(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(texel(bases.values + i));
+}
+
+fn rest_value(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(texel(bases.rest + i));
+}
+
+fn mask_weight(i: u32) -> f32 {
+    let q = texel(bases.masks + (i >> 2u));
+    return bitcast<f32>(select(select(q.w, q.z, (i & 3u) == 2u), select(q.y, q.x, (i & 3u) == 0u), (i & 3u) < 2u));
+}
+
+fn additive_ref(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(texel(bases.refs + i));
+}
 
 // Mirrors anim::quat::slerp_short.
 fn slerp_short(a: vec4<f32>, b_in: vec4<f32>, t: f32) -> vec4<f32> {
@@ -58,23 +104,23 @@ struct Key {
 }
 
 fn find_key(off: u32, n: u32, t: f32) -> Key {
-    if t <= times[off] {
+    if t <= key_time(off) {
         return Key(0u, 0.0);
     }
-    if t >= times[off + n - 1u] {
+    if t >= key_time(off + n - 1u) {
         return Key(n - 1u, 0.0);
     }
     var lo = 0u;
     var hi = n - 1u;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if times[off + mid] <= t {
+        if key_time(off + mid) <= t {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let u = (t - times[off + lo]) / (times[off + hi] - times[off + lo]);
+    let u = (t - key_time(off + lo)) / (key_time(off + hi) - key_time(off + lo));
     return Key(lo, u);
 }
 
@@ -84,33 +130,30 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
     return v0 * (2.0 * u3 - 3.0 * u2 + 1.0) + m0 * (u3 - 2.0 * u2 + u) + v1 * (-2.0 * u3 + 3.0 * u2) + m1 * (u3 - u2);
 }
 
+// One value load per key (two for CUBICSPLINE's tangents) whatever the interpolation:
+// lavapipe runs every branch under a mask, so loads in untaken branches cost as much as taken
+// ones. STEP and the last key interpolate with u = 0, which gives the key's value.
 fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
     let key = find_key(ch.time_offset, ch.key_count, t);
     let k = key.k;
     let last = ch.key_count - 1u;
     let vo = ch.value_offset;
+    let cubic = ch.interpolation == 2u;
+    let k1 = min(k + 1u, last);
+    // CUBICSPLINE keys are (in-tangent, value, out-tangent) triples.
+    let i0 = select(vo + k, vo + 3u * k + 1u, cubic);
+    let i1 = select(vo + k1, vo + 3u * k1 + 1u, cubic);
+    let v0 = key_value(i0);
+    let v1 = key_value(i1);
+    let u = select(key.u, 0.0, ch.interpolation == 0u || k == last);
     var v: vec4<f32>;
-    if ch.interpolation == 0u {
-        v = values[vo + k];
-    } else if ch.interpolation == 1u {
-        if k == last {
-            v = values[vo + k];
-        } else if rotation {
-            v = slerp_short(values[vo + k], values[vo + k + 1u], key.u);
-        } else {
-            v = mix(values[vo + k], values[vo + k + 1u], key.u);
-        }
+    if cubic {
+        let dt = key_time(ch.time_offset + k1) - key_time(ch.time_offset + k);
+        v = hermite(v0, key_value(i0 + 1u) * dt, v1, key_value(i1 - 1u) * dt, u);
+    } else if rotation {
+        v = slerp_short(v0, v1, u);
     } else {
-        if k == last {
-            v = values[vo + 3u * k + 1u];
-        } else {
-            let dt = times[ch.time_offset + k + 1u] - times[ch.time_offset + k];
-            let v0 = values[vo + 3u * k + 1u];
-            let m0 = values[vo + 3u * k + 2u] * dt;
-            let v1 = values[vo + 3u * (k + 1u) + 1u];
-            let m1 = values[vo + 3u * (k + 1u)] * dt;
-            v = hermite(v0, m0, v1, m1, key.u);
-        }
+        v = mix(v0, v1, u);
     }
     if rotation {
         let l = length(v);
@@ -125,9 +168,9 @@ fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
 
 // A node's path under one clip: its channel's sample, else the rest value.
 fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
-    let ch = channels[(clip * frame.node_count + node) * 3u + path];
+    let ch = channel((clip * frame.node_count + node) * 3u + path);
     if ch.key_count == 0u {
-        return rest[node * 3u + path];
+        return rest_value(node * 3u + path);
     }
     return sample_channel(ch, path == 1u, t);
 }
@@ -143,7 +186,7 @@ fn node_weight(layer: Layer, node: u32) -> f32 {
     if m == LAYER_NONE {
         return layer.weight;
     }
-    return layer.weight * masks[m * frame.node_count + node];
+    return layer.weight * mask_weight(m * frame.node_count + node);
 }
 
 // a / b per component, 1 where b is 0.
@@ -151,12 +194,15 @@ fn scale_ratio(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return select(a / b, vec4<f32>(1.0), b == vec4<f32>(0.0));
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+// `additive` is a constant of each entry point: batches without additive layers run
+// `main_no_additive`, which carries no additive stage (lavapipe runs every loop body at least
+// once under a mask, so an empty additive loop still cost its whole body).
+fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
     let idx = linear_index(gid, nwg);
     if idx >= counters[C_UPDATE] * frame.node_count {
         return;
     }
+    load_bases();
     let inst = update_list[idx / frame.node_count];
     let node = idx % frame.node_count;
     var total = 0.0;
@@ -182,17 +228,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             r += select(q, -q, dot(q, first) < 0.0) * w;
         }
     }
-    var ot = rest[node * 3u];
-    var orot = rest[node * 3u + 1u];
-    var os = rest[node * 3u + 2u];
+    var ot = rest_value(node * 3u);
+    var orot = rest_value(node * 3u + 1u);
+    var os = rest_value(node * 3u + 2u);
     if total > 0.0 {
         ot = t / total;
         orot = normalize(r);
         os = s / total;
     }
     // Additive layers, in order: the delta against the reference pose, scaled by weight.
-    let count = instances[inst].layer_count;
-    for (var l = normal; l < count; l++) {
+    var count = normal;
+    if additive {
+        count = instances[inst].layer_count;
+    }
+    for (var l = normal; additive && l < count; l++) {
         let layer = instances[inst].layers[l];
         let w = node_weight(layer, node);
         if w > 0.0 {
@@ -200,15 +249,25 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             let ct = layer_value(layer.clip, node, 0u, layer.time);
             let cq = layer_value(layer.clip, node, 1u, layer.time);
             let cs = layer_value(layer.clip, node, 2u, layer.time);
-            let rq = additive_refs[ro + 1u];
+            let rq = additive_ref(ro + 1u);
             let dq = normalize(qmul(vec4<f32>(-rq.xyz, rq.w), cq));
             orot = normalize(qmul(orot, slerp_short(vec4<f32>(0.0, 0.0, 0.0, 1.0), dq, w)));
-            ot += (ct - additive_refs[ro]) * w;
-            os *= vec4<f32>(1.0) + (scale_ratio(cs, additive_refs[ro + 2u]) - vec4<f32>(1.0)) * w;
+            ot += (ct - additive_ref(ro)) * w;
+            os *= vec4<f32>(1.0) + (scale_ratio(cs, additive_ref(ro + 2u)) - vec4<f32>(1.0)) * w;
         }
     }
     let o = (inst * frame.node_count + node) * 3u;
     locals[o] = vec4<f32>(ot.xyz, 0.0);
     locals[o + 1u] = orot;
     locals[o + 2u] = vec4<f32>(os.xyz, 0.0);
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true);
+}
+
+@compute @workgroup_size(64)
+fn main_no_additive(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false);
 }

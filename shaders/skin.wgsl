@@ -37,9 +37,27 @@ struct ExtraInfluences {
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> palette: array<vec4<f32>>;
-// Bind-pose vertices of every LOD, LOD l from frame.lod_vertex_offset[l].
-@group(0) @binding(2) var<storage, read> vertices: array<SkinVertex>;
+// Tables (gpu::table: storage images, which lavapipe reads far faster than storage buffers).
+// The palette, copied from fk's buffer: texel (slot * palette_count + entry) * 3 + row.
+@group(0) @binding(1) var palette_table: texture_storage_2d<rgba32uint, read>;
+// Bind-pose vertices of every LOD, LOD l from frame.lod_vertex_offset[l], three texels each
+// (host: SkinVertexGpu::texels).
+@group(0) @binding(2) var vertex_table: texture_storage_2d<rgba32uint, read>;
+
+fn palette_row(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(palette_table, table_xy(i)));
+}
+
+fn load_vertex(v: u32) -> SkinVertex {
+    let a = textureLoad(vertex_table, table_xy(3u * v));
+    let b = textureLoad(vertex_table, table_xy(3u * v + 1u));
+    let c = textureLoad(vertex_table, table_xy(3u * v + 2u));
+    return SkinVertex(
+        bitcast<f32>(a.x), bitcast<f32>(a.y), bitcast<f32>(a.z), a.w,
+        b.x, b.y, b.z, bitcast<f32>(b.w),
+        bitcast<f32>(c.x), bitcast<f32>(c.y), bitcast<f32>(c.z),
+    );
+}
 // Output: the pool; an instance's vertices start at its Visible.skinned_base.
 @group(0) @binding(3) var<storage, read_write> skinned: array<SkinnedVertex>;
 @group(0) @binding(4) var<storage, read> visible: array<Visible>;
@@ -110,9 +128,9 @@ fn blend_lbs(v: SkinVertex, base: u32, wide_char: bool) -> Blend {
         let wk = ws[k];
         if wk != 0.0 {
             let o = (base + js[k]) * 3u;
-            r0 += palette[o] * wk;
-            r1 += palette[o + 1u] * wk;
-            r2 += palette[o + 2u] * wk;
+            r0 += palette_row(o) * wk;
+            r1 += palette_row(o + 1u) * wk;
+            r2 += palette_row(o + 2u) * wk;
         }
     }
     if wide {
@@ -122,9 +140,9 @@ fn blend_lbs(v: SkinVertex, base: u32, wide_char: bool) -> Blend {
             let wk = wx[k];
             if wk != 0.0 {
                 let o = (base + jx[k]) * 3u;
-                r0 += palette[o] * wk;
-                r1 += palette[o + 1u] * wk;
-                r2 += palette[o + 2u] * wk;
+                r0 += palette_row(o) * wk;
+                r1 += palette_row(o + 1u) * wk;
+                r2 += palette_row(o + 2u) * wk;
             }
         }
     }
@@ -153,7 +171,7 @@ fn find_target(gid: vec3<u32>) -> SkinTarget {
         return t;
     }
     let k = lod_lists[lod * frame.max_instances + j];
-    t.v = vertices[frame.lod_vertex_offset[lod] + vi];
+    t.v = load_vertex(frame.lod_vertex_offset[lod] + vi);
     t.base = k * frame.palette_count;
     t.idx = visible[k].skinned_base + vi;
     t.vi = vi;

@@ -34,7 +34,7 @@ pub use spec::{CharacterSpec, Explicit, SkinningMode};
 pub use submit::FrameLists;
 
 use crate::asset::Model;
-use crate::gpu::{Buffer, Context, GpuError, Image, Result, Timestamps};
+use crate::gpu::{Buffer, Context, GpuError, Image, Result, Table, Timestamps};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::cull::{frustum_planes, CullBuffers, CullPass};
 use crate::passes::dqs::{DqPass, Skinning};
@@ -104,6 +104,8 @@ struct Batch {
     locals: Buffer,
     globals: Buffer,
     palette: Buffer,
+    /// The palette as the skin pass reads it (gpu::table), copied from `palette` after FK.
+    palette_table: Table,
     /// DQS crowds: the palette as dual quaternions (shaders/dq.wgsl), same size as `palette`.
     palette_dq: Option<Buffer>,
     skinned: Buffer,
@@ -130,6 +132,11 @@ struct Slot {
     /// Per character: does this frame's list have entries (else its LODs skip the morph
     /// stage, so a crowd that does not talk pays nothing for its faces).
     morphing: Vec<bool>,
+    /// Per character: does this frame's IK list have entries (else FK runs without IK).
+    ik_on: Vec<bool>,
+    /// Per batch: does any of its instances have an additive layer (else the sample pass
+    /// runs without the additive stage).
+    additive: Vec<bool>,
     counts: Vec<u32>,
     readback: Buffer,
     /// The cull counters of every batch, copied at the end of the frame.
@@ -162,6 +169,10 @@ pub struct Renderer {
     /// Test hook: after FK, overwrite visible slot 0's palette in the first batch with this
     /// value, as a driver bug would (`stress verify` must catch it).
     pub corrupt_palette: Option<f32>,
+    /// Keep every node's model matrix of every visible instance for read-back
+    /// ([`Renderer::read_globals`], [`Renderer::read_instance`]); off (the default), FK keeps
+    /// only the matrices it needs itself. Takes effect from the next frame.
+    pub keep_models: bool,
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
@@ -195,6 +206,7 @@ impl Batch {
             locals: gpu("local poses", locals)?,
             globals: gpu("model matrices", globals)?,
             palette: gpu("skinning palettes", palette)?,
+            palette_table: Table::new(ctx, &format!("{name}: skinning palettes (table)"), palette / 16)?,
             palette_dq: match spec.skinning {
                 Skinning::Dqs => Some(gpu("dual-quaternion palettes", palette)?),
                 Skinning::Lbs => None,
@@ -274,8 +286,10 @@ fn new_slot(
         instances,
         ik,
         morphing: vec![false; morphs.len()],
+        ik_on: vec![false; morphs.len()],
         morphs,
         counts: vec![0; batches.len()],
+        additive: vec![false; batches.len()],
         readback,
         stats,
         sync,
@@ -403,7 +417,7 @@ impl Renderer {
                         &SkinBuffers {
                             frame,
                             instances: inst,
-                            palette: &b.palette,
+                            palette: &b.palette_table,
                             palette_dq: pdq,
                             skinned: &b.skinned,
                             cull: &b.cull,
@@ -459,6 +473,7 @@ impl Renderer {
             next: 0,
             frame_index: 0,
             corrupt_palette: None,
+            keep_models: false,
             last_drawn: None,
             color,
             depth,
@@ -529,7 +544,9 @@ impl Renderer {
         let batch = &self.batches[b];
         let ch = &self.characters[batch.character].gpu;
         let o = &self.options;
-        let flags = if o.frustum { CULL_FRUSTUM } else { 0 } | if o.lod { CULL_LOD } else { 0 };
+        let flags = if o.frustum { CULL_FRUSTUM } else { 0 }
+            | if o.lod { CULL_LOD } else { 0 }
+            | if self.keep_models { FK_WRITE_MODELS } else { 0 };
         // The impostor size (0: none; impostors are a LOD, so none without LOD selection).
         let imp = if o.lod { self.characters[batch.character].impostor_px } else { 0.0 };
         FrameGpu {
@@ -570,12 +587,7 @@ fn check_static_limits(ctx: &Context, m: &Model, ch: &GpuCharacter) -> Result<()
     let l = &ctx.device_limits;
     let limit = l.storage_buffer_bytes();
     let named = [
-        ("bind-pose vertices", &ch.vertices),
         ("vertex attributes", &ch.attrs),
-        ("clip channels", &ch.channels),
-        ("key times", &ch.times),
-        ("key values", &ch.values),
-        ("inverse bind matrices", &ch.inverse_bind),
     ];
     for (what, b) in named {
         if b.size > limit {

@@ -134,8 +134,13 @@ impl Renderer {
             .collect())
     }
 
+    fn expect_models(&self) {
+        assert!(self.keep_models, "model matrices are read back only with Renderer::keep_models set before the frame");
+    }
+
     /// Model-space matrices of every node of instances 0..n of character 0 (instance-major).
     pub fn read_globals(&self, n: u32) -> Result<Vec<Mat4>> {
+        self.expect_models();
         let nodes = self.characters[0].gpu.node_count as u64;
         let mut out = Vec::new();
         for p in self.placed(n)? {
@@ -175,6 +180,7 @@ impl Renderer {
     /// matrices of every node and skinned vertices in its LOD's vertex order; None when it was
     /// culled or dropped. For `stress verify`.
     pub fn read_instance(&self, c: usize, i: u32) -> Result<Option<InstanceReadback>> {
+        self.expect_models();
         let ch = &self.characters[c];
         let batch = ch.first_batch + (i / ch.plan.per_chunk) as usize;
         let b = &self.batches[batch];

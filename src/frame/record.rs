@@ -106,13 +106,13 @@ impl Renderer {
         }
         s.timestamps.mark(cmd);
         cull_to_indirect(ctx, cmd);
-        for batch in &self.batches {
-            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull);
+        for (b, batch) in self.batches.iter().enumerate() {
+            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull, s.additive[b]);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {
-            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull);
+            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull, s.ik_on[batch.character]);
         }
         record_palette_overrides(ctx, &self.batches, cmd);
         if let (Some(v), Some(b)) = (self.corrupt_palette, self.batches.first()) {
@@ -124,6 +124,20 @@ impl Renderer {
             memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         }
         s.timestamps.mark(cmd);
+        // The palettes into the tables the skin pass reads (timed with the skin stage: it is
+        // the price of the table's faster reads).
+        memory_barrier(
+            ctx,
+            cmd,
+            S::COMPUTE_SHADER | S::TRANSFER,
+            A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE,
+            S::TRANSFER,
+            A::TRANSFER_READ,
+        );
+        for batch in &self.batches {
+            batch.palette_table.record_copy_from(ctx, cmd, &batch.palette, 0, batch.palette_table.texels);
+        }
+        memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         compute_to_compute(ctx, cmd);
         // DQS crowds: palettes to dual quaternions first (timed with the skin stage).
         let mut dq = false;

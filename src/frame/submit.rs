@@ -86,6 +86,7 @@ impl Renderer {
             }
         }
         for c in 0..self.characters.len() {
+            self.slots[k].ik_on[c] = ik.is_some_and(|m| m.get(c).is_some_and(|l| !l.is_empty()));
             self.slots[k].morphing[c] = morphs.is_some_and(|m| m.get(c).is_some_and(|l| !l.is_empty()));
         }
         for (c, inst) in instances.iter().enumerate() {
@@ -111,6 +112,7 @@ impl Renderer {
                 let s = &mut self.slots[k];
                 s.instances[b].write(0, bytemuck::cast_slice(part));
                 s.counts[b] = part.len() as u32;
+                s.additive[b] = part.iter().any(|i| i.layer_count > i.normal_layers);
                 s.frames[b].write(0, bytemuck::bytes_of(&f));
             }
         }

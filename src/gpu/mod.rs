@@ -11,12 +11,14 @@ pub(crate) mod commands;
 pub mod context;
 pub mod image;
 pub mod pipeline;
+pub mod table;
 pub mod timestamps;
 
 pub use buffer::Buffer;
 pub(crate) use commands::FrameCommands;
 pub use context::{Context, ContextOptions, DeviceInfo, DeviceLimits};
 pub use image::Image;
+pub use table::Table;
 pub use timestamps::Timestamps;
 
 use ash::vk;

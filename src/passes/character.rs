@@ -3,7 +3,7 @@
 
 use super::types::{oct_encode, ChannelRefGpu, ExtraInfluencesGpu, MaterialGpu, SkinVertexGpu, EXTRA_INFLUENCES_BIT};
 use crate::asset::{ChannelPath, Interpolation, Model};
-use crate::gpu::{Buffer, Context, Image, Result};
+use crate::gpu::{Buffer, Context, Image, Result, Table};
 use ash::vk;
 use bytemuck::cast_slice;
 use gpu_allocator::MemoryLocation;
@@ -32,18 +32,15 @@ pub struct GpuCharacter {
     pub vertex_count: u32,
     pub clip_count: u32,
     pub clip_durations: Vec<f32>,
-    pub channels: Buffer,
-    pub times: Buffer,
-    pub values: Buffer,
-    pub rest: Buffer,
+    /// Clips, rest pose, masks and additive references as the sample pass reads them
+    /// ([`clip_table`]).
+    pub clips: Table,
     /// Layer masks, mask * node_count + node (at least one value).
-    pub masks: Buffer,
     /// Additive reference poses, (pose * node_count + node) * 3 + path (at least one).
-    pub additive_refs: Buffer,
-    pub parents: Buffer,
-    pub palette_nodes: Buffer,
-    pub inverse_bind: Buffer,
-    pub vertices: Buffer,
+    /// The skeleton as FK reads it ([`skeleton_table`]).
+    pub skeleton: Table,
+    /// Bind-pose vertices of every LOD, three texels each (`SkinVertexGpu::texels`).
+    pub vertices: Table,
     /// Influences 4-7 of the vertices with more than 4 (passes::types::ExtraInfluencesGpu).
     pub extra_influences: Buffer,
     /// Whether any vertex has more than 4 influences (the skin pass's wide variant).
@@ -105,6 +102,43 @@ pub fn channel_table(model: &Model) -> (Vec<ChannelRefGpu>, Vec<f32>, Vec<[f32; 
         }
     }
     (table, times, values)
+}
+
+/// The sample pass's table (shaders/sample.wgsl): texel 0 holds the first texel of the
+/// channel refs, key times, key values and rest pose, texel 1 those of the masks and the
+/// additive references; then the sections: one texel per channel ref and per vec4 value, four
+/// key times and four mask weights per texel.
+pub fn clip_table(
+    channels: &[ChannelRefGpu],
+    times: &[f32],
+    values: &[[f32; 4]],
+    rest: &[[f32; 4]],
+    masks: &[f32],
+    refs: &[[f32; 4]],
+) -> Vec<[u32; 4]> {
+    let quads = |v: &[f32]| -> Vec<[u32; 4]> {
+        v.chunks(4).map(|c| std::array::from_fn(|i| c.get(i).copied().unwrap_or(0.0).to_bits())).collect()
+    };
+    let bits = |v: &[[f32; 4]]| -> Vec<[u32; 4]> { v.iter().map(|x| x.map(f32::to_bits)).collect() };
+    let sections: [Vec<[u32; 4]>; 6] = [
+        channels.iter().map(|c| [c.time_offset, c.value_offset, c.key_count, c.interpolation]).collect(),
+        quads(times),
+        bits(values),
+        bits(rest),
+        quads(masks),
+        bits(refs),
+    ];
+    let mut base = [0u32; 8];
+    let mut at = 2u32;
+    for (i, sec) in sections.iter().enumerate() {
+        base[i] = at;
+        at += sec.len() as u32;
+    }
+    let mut out = vec![[base[0], base[1], base[2], base[3]], [base[4], base[5], 0, 0]];
+    for sec in sections {
+        out.extend(sec);
+    }
+    out
 }
 
 /// LOD levels per character: LOD0 is the mesh as imported, LOD1..LOD3 come from
@@ -337,6 +371,50 @@ pub fn animated_bounds(model: &Model) -> (glam::Vec3, f32) {
     (centre, (r * 1.05).max(1e-4))
 }
 
+/// Node flags of [`skeleton_table`] (`FK_CHAIN`, `FK_STORE` in shaders/fk.wgsl): the node's
+/// parent is the node before it, so FK takes the parent's matrix from a register; the node has
+/// a child that is not the node after it, so FK keeps its matrix in memory.
+pub const FK_CHAIN: u32 = 1;
+pub const FK_STORE: u32 = 2;
+
+/// The skeleton as shaders/fk.wgsl reads it, one texel per node, `[parent (0xffffffff for a
+/// root), flags, first palette record, palette records]`, then five texels per palette record
+/// (the palette entries grouped by the node they follow, in node order): `[entry, 0, 0, 0]`
+/// and the rows of its inverse bind matrix as f32 bits.
+pub fn skeleton_table(skel: &crate::asset::Skeleton) -> Vec<[u32; 4]> {
+    let n = skel.nodes.len();
+    let mut by_node: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (e, &entry) in skel.palette.iter().enumerate() {
+        by_node[skel.palette_node(entry) as usize].push(e as u32);
+    }
+    let mut store = vec![false; n];
+    let parent = |i: usize| skel.nodes[i].parent.map(|p| p as usize);
+    for i in 0..n {
+        if let Some(p) = parent(i) {
+            if p + 1 != i {
+                store[p] = true;
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(n + 5 * skel.palette.len());
+    let mut first = 0u32;
+    for i in 0..n {
+        let chain = matches!(parent(i), Some(p) if p + 1 == i);
+        let flags = if chain { FK_CHAIN } else { 0 } | if store[i] { FK_STORE } else { 0 };
+        let p = parent(i).map_or(u32::MAX, |p| p as u32);
+        out.push([p, flags, first, by_node[i].len() as u32]);
+        first += by_node[i].len() as u32;
+    }
+    for &e in by_node.iter().flatten() {
+        out.push([e, 0, 0, 0]);
+        let ib = skel.palette_inverse_bind(skel.palette[e as usize]);
+        for r in 0..4 {
+            out.push(ib.row(r).to_array().map(f32::to_bits));
+        }
+    }
+    out
+}
+
 impl GpuCharacter {
     pub fn new(ctx: &Arc<Context>, model: &Model) -> Result<GpuCharacter> {
         let skel = &model.skeleton;
@@ -361,9 +439,6 @@ impl GpuCharacter {
             .flat_map(|t| [t.translation.extend(0.0).to_array(), t.rotation.to_array(), t.scale.extend(0.0).to_array()])
             .collect();
         refs.resize(refs.len().max(1), [0.0; 4]);
-        let parents: Vec<i32> = skel.nodes.iter().map(|n| n.parent.map(|p| p as i32).unwrap_or(-1)).collect();
-        let palette_nodes: Vec<u32> = skel.palette.iter().map(|&e| skel.palette_node(e)).collect();
-        let ibm: Vec<[f32; 16]> = skel.palette.iter().map(|&e| skel.palette_inverse_bind(e).to_cols_array()).collect();
         let lods = build_lods(model, &crate::asset::lod::DEFAULT_LOD_RATIOS);
         let (verts, attrs, indices) = (&lods.verts, &lods.attrs, &lods.indices);
         let (bounds_centre, bounds_radius) = animated_bounds(model);
@@ -380,16 +455,17 @@ impl GpuCharacter {
             vertex_count: lods.levels[0].vertex_count,
             clip_count: model.clips.len() as u32,
             clip_durations: model.clips.iter().map(|c| c.duration).collect(),
-            channels: up("channel table", cast_slice(&table), STORAGE)?,
-            times: up("key times", cast_slice(&times), STORAGE)?,
-            values: up("key values", cast_slice(&values), STORAGE)?,
-            rest: up("rest pose", cast_slice(&rest), STORAGE)?,
-            masks: up("layer masks", cast_slice(&masks), STORAGE)?,
-            additive_refs: up("additive reference poses", cast_slice(&refs), STORAGE)?,
-            parents: up("parents", cast_slice(&parents), STORAGE)?,
-            palette_nodes: up("palette nodes", cast_slice(&palette_nodes), STORAGE)?,
-            inverse_bind: up("inverse bind matrices", cast_slice(&ibm), STORAGE)?,
-            vertices: up("bind-pose vertices (all LODs)", cast_slice(verts), STORAGE)?,
+            clips: Table::with_data(
+                ctx,
+                &format!("{}: clips", model.source),
+                &clip_table(&table, &times, &values, &rest, &masks, &refs),
+            )?,
+            skeleton: Table::with_data(ctx, &format!("{}: skeleton", model.source), &skeleton_table(skel))?,
+            vertices: Table::with_data(
+                ctx,
+                &format!("{}: bind-pose vertices (all LODs)", model.source),
+                &verts.iter().flat_map(|v| v.texels()).collect::<Vec<_>>(),
+            )?,
             extra_influences: up("influences 4-7 (all LODs)", cast_slice(&lods.extra), STORAGE)?,
             wide_influences: lods.verts.iter().any(|v| v.joints01 & EXTRA_INFLUENCES_BIT != 0),
             attrs: up("vertex uv+sign (all LODs)", cast_slice(attrs), STORAGE)?,
@@ -407,16 +483,6 @@ impl GpuCharacter {
         };
         c.materials = upload_materials(ctx, model)?;
         c.bytes = [
-            &c.channels,
-            &c.times,
-            &c.values,
-            &c.rest,
-            &c.masks,
-            &c.additive_refs,
-            &c.parents,
-            &c.palette_nodes,
-            &c.inverse_bind,
-            &c.vertices,
             &c.extra_influences,
             &c.attrs,
             &c.indices,
@@ -426,6 +492,9 @@ impl GpuCharacter {
         .iter()
         .map(|b| b.size)
         .sum::<u64>()
+            + c.vertices.bytes()
+            + c.skeleton.bytes()
+            + c.clips.bytes()
             + model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 4 * 4 / 3).sum::<u64>();
         Ok(c)
     }

@@ -4,13 +4,16 @@
 use super::cull::{CullBuffers, FK_ARGS};
 use super::{spirv, GpuCharacter};
 use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch_indirect, write_buffers, Layout, Pipeline};
+use crate::gpu::table::write_tables;
 use crate::gpu::{Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
 
 pub struct FkPass {
     layout: Layout,
+    /// With the IK overrides, and without them (for frames whose character has none).
     pipeline: Pipeline,
+    no_ik: Pipeline,
 }
 
 pub struct FkBuffers<'a> {
@@ -25,37 +28,41 @@ pub struct FkBuffers<'a> {
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "fk", &[&compute_types(11)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let mut types = compute_types(10);
+        types[2] = vk::DescriptorType::STORAGE_IMAGE;
+        let layout = Layout::new(ctx, "fk", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
-        Ok(FkPass { layout, pipeline })
+        let no_ik = compute_pipeline(ctx, "fk (no IK)", spirv::FK, c"main_no_ik", &layout)?;
+        Ok(FkPass { layout, pipeline, no_ik })
     }
 
-    /// Reads: frame, instances, locals, the hierarchy and inverse binds, the visible list, the
-    /// IK overrides.
-    /// Writes: globals (scratch, kept for read-back), palette.
+    /// Reads: frame, instances, locals, the skeleton table, the visible list, the IK overrides.
+    /// Writes: globals (the model matrices FK keeps, every node's when the frame asks for
+    /// read-back), palette.
     pub fn bind(&self, ctx: &Context, b: &FkBuffers, ch: &GpuCharacter) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
         let bufs = [
             (0, vk::DescriptorType::UNIFORM_BUFFER, b.frame),
             (1, s, b.instances),
-            (2, s, &ch.parents),
             (3, s, b.locals),
             (4, s, b.globals),
-            (5, s, &ch.palette_nodes),
-            (6, s, &ch.inverse_bind),
-            (7, s, b.palette),
-            (8, s, &b.cull.visible),
-            (9, s, &b.cull.counters),
-            (10, s, b.ik),
-            (11, s, &b.cull.fk_list),
+            (5, s, b.palette),
+            (6, s, &b.cull.visible),
+            (7, s, &b.cull.counters),
+            (8, s, b.ik),
+            (9, s, &b.cull.fk_list),
+            (10, s, b.frame),
         ];
         write_buffers(ctx, set, &bufs);
+        write_tables(ctx, set, &[(2, &ch.skeleton)]);
         Ok(set)
     }
 
-    /// Grid from the cull pass: one invocation per visible skeletal instance.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers) {
-        dispatch_indirect(ctx, cmd, &self.pipeline, &self.layout, set, &[], &cull.indirect, FK_ARGS);
+    /// Grid from the cull pass: one invocation per visible skeletal instance. `ik`: the
+    /// frame has IK corrections for this character (else the variant without IK runs).
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers, ik: bool) {
+        let p = if ik { &self.pipeline } else { &self.no_ik };
+        dispatch_indirect(ctx, cmd, p, &self.layout, set, &[], &cull.indirect, FK_ARGS);
     }
 }

@@ -5,23 +5,30 @@
 use super::cull::{CullBuffers, SAMPLE_ARGS};
 use super::{spirv, GpuCharacter};
 use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch_indirect, write_buffers, Layout, Pipeline};
+use crate::gpu::table::write_tables;
 use crate::gpu::{Buffer, Context, Result};
 use ash::vk;
 use std::sync::Arc;
 
 pub struct SamplePass {
     layout: Layout,
+    /// With the additive stage, and without it (for batches without additive layers).
     pipeline: Pipeline,
+    no_additive: Pipeline,
 }
 
 impl SamplePass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "sample", &[&compute_types(10)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let mut types = compute_types(5);
+        types[2] = vk::DescriptorType::STORAGE_IMAGE;
+        let layout = Layout::new(ctx, "sample", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "sample", spirv::SAMPLE, c"main", &layout)?;
-        Ok(SamplePass { layout, pipeline })
+        let no_additive = compute_pipeline(ctx, "sample (no additive)", spirv::SAMPLE, c"main_no_additive", &layout)?;
+        Ok(SamplePass { layout, pipeline, no_additive })
     }
 
-    /// Reads: frame, instances, the character's clips and rest pose, the visible list.
+    /// Reads: frame, instances, the character's clip table (clips, rest pose, masks,
+    /// additive references), the update list.
     /// Writes: locals.
     pub fn bind(
         &self,
@@ -38,22 +45,19 @@ impl SamplePass {
         let bufs = [
             (0, u, frame),
             (1, s, instances),
-            (2, s, &ch.channels),
-            (3, s, &ch.times),
-            (4, s, &ch.values),
-            (5, s, &ch.rest),
-            (6, s, locals),
-            (7, s, &cull.update_list),
-            (8, s, &cull.counters),
-            (9, s, &ch.masks),
-            (10, s, &ch.additive_refs),
+            (3, s, locals),
+            (4, s, &cull.update_list),
+            (5, s, &cull.counters),
         ];
         write_buffers(ctx, set, &bufs);
+        write_tables(ctx, set, &[(2, &ch.clips)]);
         Ok(set)
     }
 
-    /// Grid from the cull pass: visible instances x nodes.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers) {
-        dispatch_indirect(ctx, cmd, &self.pipeline, &self.layout, set, &[], &cull.indirect, SAMPLE_ARGS);
+    /// Grid from the cull pass: visible instances x nodes. `additive`: some instance of the
+    /// batch has an additive layer (else the variant without the additive stage runs).
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers, additive: bool) {
+        let p = if additive { &self.pipeline } else { &self.no_additive };
+        dispatch_indirect(ctx, cmd, p, &self.layout, set, &[], &cull.indirect, SAMPLE_ARGS);
     }
 }

@@ -11,7 +11,8 @@ use super::{spirv, GpuCharacter};
 use crate::gpu::pipeline::{
     compute_pipeline, dispatch_indirect, write_buffers, write_dynamic_uniform, Layout, Pipeline,
 };
-use crate::gpu::{Buffer, Context, Result};
+use crate::gpu::table::write_tables;
+use crate::gpu::{Buffer, Context, Result, Table};
 use ash::vk;
 use std::sync::Arc;
 
@@ -40,7 +41,8 @@ fn variant(v: SkinVariant) -> (usize, usize) {
 pub struct SkinBuffers<'a> {
     pub frame: &'a Buffer,
     pub instances: &'a Buffer,
-    pub palette: &'a Buffer,
+    /// The palette as a table (copied from fk's buffer before the pass).
+    pub palette: &'a Table,
     /// DQS: the dual-quaternion palette; LBS binds `palette` here and never reads it.
     pub palette_dq: &'a Buffer,
     pub skinned: &'a Buffer,
@@ -55,8 +57,8 @@ impl SkinPass {
         use vk::DescriptorType as T;
         let types = [
             T::UNIFORM_BUFFER,
-            T::STORAGE_BUFFER,
-            T::STORAGE_BUFFER,
+            T::STORAGE_IMAGE,
+            T::STORAGE_IMAGE,
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
             T::STORAGE_BUFFER,
@@ -99,8 +101,6 @@ impl SkinPass {
         let s = vk::DescriptorType::STORAGE_BUFFER;
         let bufs = [
             (0, vk::DescriptorType::UNIFORM_BUFFER, b.frame),
-            (1, s, b.palette),
-            (2, s, &ch.vertices),
             (3, s, b.skinned),
             (4, s, &b.cull.visible),
             (5, s, &b.cull.counters),
@@ -113,6 +113,7 @@ impl SkinPass {
             (13, s, &ch.morph_deltas),
         ];
         write_buffers(ctx, set, &bufs);
+        write_tables(ctx, set, &[(1, b.palette), (2, &ch.vertices)]);
         // The LOD parameters: one 16-byte block per LOD, selected by dynamic offset.
         write_dynamic_uniform(ctx, set, 7, &b.cull.lod_params, 16);
         Ok(set)

@@ -231,6 +231,9 @@ pub struct LodParamsGpu {
 /// Cull flag bits of `Frame::cull_flags`.
 pub const CULL_FRUSTUM: u32 = 1;
 pub const CULL_LOD: u32 = 2;
+/// Not a cull flag: FK writes every node's model matrix for read-back (`FK_WRITE_MODELS` in
+/// shaders/fk.wgsl; `Renderer::keep_models`).
+pub const FK_WRITE_MODELS: u32 = 4;
 /// Counter slots written by the cull pass (`C_*` in shaders/common.wgsl).
 pub const C_POOL: usize = 4;
 pub const C_DEMOTED: usize = 5;
@@ -317,6 +320,20 @@ pub struct SkinVertexGpu {
     pub w1: f32,
     pub w2: f32,
     pub w3: f32,
+}
+
+impl SkinVertexGpu {
+    /// The vertex as the skin pass reads it: three texels of its bind-pose table
+    /// (gpu::table; `load_vertex` in shaders/skin.wgsl), `[px py pz normal] [tangent joints01
+    /// joints23 w0] [w1 w2 w3 0]`.
+    pub fn texels(&self) -> [[u32; 4]; 3] {
+        let f = f32::to_bits;
+        [
+            [f(self.px), f(self.py), f(self.pz), self.normal],
+            [self.tangent, self.joints01, self.joints23, f(self.w0)],
+            [f(self.w1), f(self.w2), f(self.w3), 0],
+        ]
+    }
 }
 
 /// Bit of `SkinVertexGpu::joints01` (joint 0's high bit; palettes stay below 32,768 entries)

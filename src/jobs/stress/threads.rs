@@ -50,6 +50,7 @@ pub fn child(
     dir: &Path,
 ) -> Result<()> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
+    r.keep_models = true;
     let mut times = Vec::new();
     for _ in 0..frames {
         let t0 = Instant::now();
