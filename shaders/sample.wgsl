@@ -6,13 +6,16 @@
 // deltas against their reference poses. Oracle: anim::blend::sample_layered (and
 // anim::sample::sample_channel).
 
-// A clip's channel for one (clip, node, path); key_count == 0: not animated (rest value).
-struct ChannelRef {
+// A clip's channel for one (clip, node, path), as decoded from its texel of the clip table;
+// key_count == 0: not animated (rest value).
+struct Channel {
     time_offset: u32,
     value_offset: u32,
     key_count: u32,
     // 0 STEP, 1 LINEAR, 2 CUBICSPLINE.
     interpolation: u32,
+    // Keys per second when the keys are evenly spaced (passes::character::key_grid), else 0.
+    key_rate: f32,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -29,6 +32,17 @@ struct ChannelRef {
 // The instances to resample this frame (pass cull_lod) and their count.
 @group(0) @binding(4) var<storage, read> update_list: array<u32>;
 @group(0) @binding(5) var<storage, read> counters: array<u32, 16>;
+// The instances again, as vec4 words, so that a layer is one load instead of four (Instance
+// is INSTANCE_VEC4S vec4 long, its layers from vec4 INSTANCE_LAYERS_VEC4; tests/layout.rs).
+@group(0) @binding(6) var<storage, read> instance_words: array<vec4<u32>>;
+
+const INSTANCE_VEC4S: u32 = 17u;
+const INSTANCE_LAYERS_VEC4: u32 = 5u;
+
+fn load_layer(inst: u32, l: u32) -> Layer {
+    let w = instance_words[inst * INSTANCE_VEC4S + INSTANCE_LAYERS_VEC4 + l];
+    return Layer(w.x, bitcast<f32>(w.y), bitcast<f32>(w.z), w.w);
+}
 
 fn texel(i: u32) -> vec4<u32> {
     return textureLoad(clip_table, table_xy(i));
@@ -52,9 +66,10 @@ fn load_bases() {
     bases = Bases(a.x, a.y, a.z, a.w, b.x, b.y);
 }
 
-fn channel(i: u32) -> ChannelRef {
+fn channel(i: u32) -> Channel {
+    // [time offset, value offset, key count | interpolation << 30, key rate] (clip_table).
     let c = texel(bases.channels + i);
-    return ChannelRef(c.x, c.y, c.z, c.w);
+    return Channel(c.x, c.y, c.z & 0x3fffffffu, c.z >> 30u, bitcast<f32>(c.w));
 }
 
 fn key_time(i: u32) -> f32 {
@@ -103,8 +118,15 @@ struct Key {
     u: f32,
 }
 
-fn find_key(off: u32, n: u32, t: f32) -> Key {
-    if t <= key_time(off) {
+// Evenly spaced keys (rate > 0) are found by their index from the time, corrected by one
+// key either way to the exact bracket the binary search gives (the host allows a quarter key
+// of unevenness), so the search below starts bracketed and runs no step.
+// `search` false (a constant of the entry point, for characters whose every channel is on a
+// grid): no binary search at all, since lavapipe would run its loop body once even when no
+// lane needs it.
+fn find_key(off: u32, n: u32, t: f32, rate: f32, search: bool) -> Key {
+    let t0 = key_time(off);
+    if t <= t0 {
         return Key(0u, 0.0);
     }
     if t >= key_time(off + n - 1u) {
@@ -112,7 +134,17 @@ fn find_key(off: u32, n: u32, t: f32) -> Key {
     }
     var lo = 0u;
     var hi = n - 1u;
-    while hi - lo > 1u {
+    if !search || rate > 0.0 {
+        var k = min(u32((t - t0) * rate), n - 2u);
+        if key_time(off + k + 1u) <= t {
+            k = k + 1u;
+        } else if key_time(off + k) > t {
+            k = k - 1u;
+        }
+        lo = k;
+        hi = k + 1u;
+    }
+    while search && hi - lo > 1u {
         let mid = (lo + hi) / 2u;
         if key_time(off + mid) <= t {
             lo = mid;
@@ -133,8 +165,8 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
 // One value load per key (two for CUBICSPLINE's tangents) whatever the interpolation:
 // lavapipe runs every branch under a mask, so loads in untaken branches cost as much as taken
 // ones. STEP and the last key interpolate with u = 0, which gives the key's value.
-fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
-    let key = find_key(ch.time_offset, ch.key_count, t);
+fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool) -> vec4<f32> {
+    let key = find_key(ch.time_offset, ch.key_count, t, ch.key_rate, search);
     let k = key.k;
     let last = ch.key_count - 1u;
     let vo = ch.value_offset;
@@ -167,12 +199,12 @@ fn sample_channel(ch: ChannelRef, rotation: bool, t: f32) -> vec4<f32> {
 }
 
 // A node's path under one clip: its channel's sample, else the rest value.
-fn layer_value(clip: u32, node: u32, path: u32, t: f32) -> vec4<f32> {
+fn layer_value(clip: u32, node: u32, path: u32, t: f32, search: bool) -> vec4<f32> {
     let ch = channel((clip * frame.node_count + node) * 3u + path);
     if ch.key_count == 0u {
         return rest_value(node * 3u + path);
     }
-    return sample_channel(ch, path == 1u, t);
+    return sample_channel(ch, path == 1u, t, search);
 }
 
 // Hamilton product a * b, quaternions as (x, y, z, w).
@@ -197,7 +229,9 @@ fn scale_ratio(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 // `additive` is a constant of each entry point: batches without additive layers run
 // `main_no_additive`, which carries no additive stage (lavapipe runs every loop body at least
 // once under a mask, so an empty additive loop still cost its whole body).
-fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
+// `scale` false (characters none of whose clips animate scale): every layer's scale is the
+// rest scale, so it is not sampled.
+fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scale: bool) {
     let idx = linear_index(gid, nwg);
     if idx >= counters[C_UPDATE] * frame.node_count {
         return;
@@ -211,16 +245,21 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
     var s = vec4<f32>(0.0);
     var first = vec4<f32>(0.0);
     var have_first = false;
+    let rest_scale = rest_value(node * 3u + 2u);
     // Normal layers: weighted mean (the host dropped zero-weight layers and put these first).
     let normal = instances[inst].normal_layers;
     for (var l = 0u; l < normal; l++) {
-        let layer = instances[inst].layers[l];
+        let layer = load_layer(inst, l);
         let w = node_weight(layer, node);
         if w > 0.0 {
             total += w;
-            t += layer_value(layer.clip, node, 0u, layer.time) * w;
-            s += layer_value(layer.clip, node, 2u, layer.time) * w;
-            let q = layer_value(layer.clip, node, 1u, layer.time);
+            t += layer_value(layer.clip, node, 0u, layer.time, search) * w;
+            if scale {
+                s += layer_value(layer.clip, node, 2u, layer.time, search) * w;
+            } else {
+                s += rest_scale * w;
+            }
+            let q = layer_value(layer.clip, node, 1u, layer.time, search);
             if !have_first {
                 first = q;
                 have_first = true;
@@ -230,7 +269,7 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
     }
     var ot = rest_value(node * 3u);
     var orot = rest_value(node * 3u + 1u);
-    var os = rest_value(node * 3u + 2u);
+    var os = rest_scale;
     if total > 0.0 {
         ot = t / total;
         orot = normalize(r);
@@ -242,13 +281,16 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
         count = instances[inst].layer_count;
     }
     for (var l = normal; additive && l < count; l++) {
-        let layer = instances[inst].layers[l];
+        let layer = load_layer(inst, l);
         let w = node_weight(layer, node);
         if w > 0.0 {
             let ro = ((layer.flags >> 16u) * frame.node_count + node) * 3u;
-            let ct = layer_value(layer.clip, node, 0u, layer.time);
-            let cq = layer_value(layer.clip, node, 1u, layer.time);
-            let cs = layer_value(layer.clip, node, 2u, layer.time);
+            let ct = layer_value(layer.clip, node, 0u, layer.time, search);
+            let cq = layer_value(layer.clip, node, 1u, layer.time, search);
+            var cs = rest_scale;
+            if scale {
+                cs = layer_value(layer.clip, node, 2u, layer.time, search);
+            }
             let rq = additive_ref(ro + 1u);
             let dq = normalize(qmul(vec4<f32>(-rq.xyz, rq.w), cq));
             orot = normalize(qmul(orot, slerp_short(vec4<f32>(0.0, 0.0, 0.0, 1.0), dq, w)));
@@ -262,12 +304,43 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool) {
     locals[o + 2u] = vec4<f32>(os.xyz, 0.0);
 }
 
+// Entry points sample_g{key grid}_a{additive}_s{scale}, each with its stages folded in.
 @compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, true);
+fn sample_g0_a0_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, false);
 }
 
 @compute @workgroup_size(64)
-fn main_no_additive(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, false);
+fn sample_g0_a0_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g0_a1_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g0_a1_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, true);
 }

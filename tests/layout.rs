@@ -92,9 +92,13 @@ fn layer_matches_wgsl() {
     check("Layer", host_layout!(LayerGpu { clip, time, weight, flags }));
 }
 
+/// shaders/sample.wgsl reads a layer as one vec4 of the instance buffer: `INSTANCE_VEC4S`
+/// and `INSTANCE_LAYERS_VEC4` there.
 #[test]
-fn channel_ref_matches_wgsl() {
-    check("ChannelRef", host_layout!(ChannelRefGpu { time_offset, value_offset, key_count, interpolation }));
+fn the_sample_pass_finds_the_layers_where_they_are() {
+    assert_eq!(std::mem::size_of::<InstanceGpu>(), 17 * 16);
+    assert_eq!(std::mem::offset_of!(InstanceGpu, layers), 5 * 16);
+    assert_eq!(std::mem::size_of::<LayerGpu>(), 16);
 }
 
 #[test]

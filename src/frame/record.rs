@@ -107,7 +107,8 @@ impl Renderer {
         s.timestamps.mark(cmd);
         cull_to_indirect(ctx, cmd);
         for (b, batch) in self.batches.iter().enumerate() {
-            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull, s.additive[b]);
+            let g = &self.characters[batch.character].gpu;
+            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull, g.key_grid, s.additive[b], g.animates_scale);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);

@@ -35,6 +35,11 @@ pub struct GpuCharacter {
     /// Clips, rest pose, masks and additive references as the sample pass reads them
     /// ([`clip_table`]).
     pub clips: Table,
+    /// Every channel's keys are evenly spaced ([`key_grid`]): the sample pass needs no key
+    /// search.
+    pub key_grid: bool,
+    /// Some clip animates a scale (else the sample pass takes every scale from the rest pose).
+    pub animates_scale: bool,
     /// Layer masks, mask * node_count + node (at least one value).
     /// Additive reference poses, (pose * node_count + node) * 3 + path (at least one).
     /// The skeleton as FK reads it ([`skeleton_table`]).
@@ -104,6 +109,24 @@ pub fn channel_table(model: &Model) -> (Vec<ChannelRefGpu>, Vec<f32>, Vec<[f32; 
     (table, times, values)
 }
 
+/// Keys per second of a channel whose keys are evenly spaced (each within a quarter key of
+/// its place on the grid, strictly increasing, at least 3 keys), else 0: the sample pass then
+/// finds a key from the time in one step (`find_key` in shaders/sample.wgsl) instead of a
+/// binary search, and lands on the same key.
+pub fn key_grid(times: &[f32]) -> f32 {
+    let n = times.len();
+    if n < 3 || times.windows(2).any(|w| w[1] <= w[0]) {
+        return 0.0;
+    }
+    let dt = (times[n - 1] - times[0]) / (n - 1) as f32;
+    let even = times.iter().enumerate().all(|(i, &t)| (t - (times[0] + i as f32 * dt)).abs() <= 0.25 * dt);
+    if even && dt > 0.0 && (1.0 / dt).is_finite() {
+        1.0 / dt
+    } else {
+        0.0
+    }
+}
+
 /// The sample pass's table (shaders/sample.wgsl): texel 0 holds the first texel of the
 /// channel refs, key times, key values and rest pose, texel 1 those of the masks and the
 /// additive references; then the sections: one texel per channel ref and per vec4 value, four
@@ -121,7 +144,13 @@ pub fn clip_table(
     };
     let bits = |v: &[[f32; 4]]| -> Vec<[u32; 4]> { v.iter().map(|x| x.map(f32::to_bits)).collect() };
     let sections: [Vec<[u32; 4]>; 6] = [
-        channels.iter().map(|c| [c.time_offset, c.value_offset, c.key_count, c.interpolation]).collect(),
+        channels
+            .iter()
+            .map(|c| {
+                let keys = &times[c.time_offset as usize..(c.time_offset + c.key_count) as usize];
+                [c.time_offset, c.value_offset, c.key_count | (c.interpolation << 30), key_grid(keys).to_bits()]
+            })
+            .collect(),
         quads(times),
         bits(values),
         bits(rest),
@@ -455,6 +484,12 @@ impl GpuCharacter {
             vertex_count: lods.levels[0].vertex_count,
             clip_count: model.clips.len() as u32,
             clip_durations: model.clips.iter().map(|c| c.duration).collect(),
+            animates_scale: model
+                .clips
+                .iter()
+                .flat_map(|c| &c.channels)
+                .any(|ch| matches!(ch.path, ChannelPath::Scale)),
+            key_grid: model.clips.iter().flat_map(|c| &c.channels).all(|ch| key_grid(&ch.times) > 0.0 || ch.times.len() <= 2),
             clips: Table::with_data(
                 ctx,
                 &format!("{}: clips", model.source),
@@ -549,4 +584,56 @@ fn upload_materials(ctx: &Arc<Context>, model: &Model) -> Result<Vec<GpuMaterial
         out.push(GpuMaterial { uniform, base, normal });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod key_grid_tests {
+    use super::key_grid;
+
+    #[test]
+    fn even_keys_have_a_rate_uneven_ones_none() {
+        let even: Vec<f32> = (0..31).map(|i| i as f32 / 30.0).collect();
+        assert!((key_grid(&even) - 30.0).abs() < 1e-3);
+        let mut uneven = even.clone();
+        uneven[10] += 0.5 / 30.0;
+        assert_eq!(key_grid(&uneven), 0.0, "half a key off the grid");
+        assert_eq!(key_grid(&[0.0, 1.0]), 0.0, "two keys need no grid");
+        assert_eq!(key_grid(&[0.0, 0.5, 0.5, 1.0]), 0.0, "not strictly increasing");
+    }
+
+    #[test]
+    fn the_builtin_clips_are_on_a_grid() {
+        let m = crate::asset::builtin::build_humanoid();
+        let on = m.clips.iter().flat_map(|c| &c.channels).filter(|ch| key_grid(&ch.times) > 0.0).count();
+        let all: usize = m.clips.iter().map(|c| c.channels.len()).sum();
+        assert_eq!(on, all, "channels of the built-in's clips on a key grid");
+    }
+}
+
+#[cfg(test)]
+mod clip_table_tests {
+    use super::*;
+
+    /// The texels shaders/sample.wgsl decodes: the section starts, then each section where
+    /// they say, a channel as [time offset, value offset, keys | interpolation << 30, rate].
+    #[test]
+    fn sections_sit_where_the_header_says() {
+        let ch = [ChannelRefGpu { time_offset: 0, value_offset: 0, key_count: 5, interpolation: 2 }];
+        let times = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let values = [[1.0f32; 4]; 15];
+        let rest = [[2.0f32; 4]; 3];
+        let masks = [0.5f32; 6];
+        let refs = [[3.0f32; 4]];
+        let t = clip_table(&ch, &times, &values, &rest, &masks, &refs);
+        let [c, tm, v, r] = t[0];
+        let [m, a, _, _] = t[1];
+        assert_eq!(t[c as usize], [0, 0, 5 | (2 << 30), 4.0f32.to_bits()]);
+        assert_eq!(t[tm as usize + 1], [1.0f32.to_bits(), 0, 0, 0], "the fifth key time, zero-padded");
+        assert_eq!(t[tm as usize][1], 0.25f32.to_bits());
+        assert_eq!(t[v as usize + 14], [1.0f32.to_bits(); 4]);
+        assert_eq!(t[r as usize], [2.0f32.to_bits(); 4]);
+        assert_eq!(t[m as usize + 1], [0.5f32.to_bits(), 0.5f32.to_bits(), 0, 0]);
+        assert_eq!(t[a as usize], [3.0f32.to_bits(); 4]);
+        assert_eq!(t.len(), a as usize + 1);
+    }
 }

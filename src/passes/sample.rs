@@ -12,19 +12,27 @@ use std::sync::Arc;
 
 pub struct SamplePass {
     layout: Layout,
-    /// With the additive stage, and without it (for batches without additive layers).
-    pipeline: Pipeline,
-    no_additive: Pipeline,
+    /// Indexed [grid][additive][scale]: with and without the binary key search (characters
+    /// whose every channel is on a key grid need none: `GpuCharacter::key_grid`), without and
+    /// with the additive stage (batches without additive layers skip it), without and with
+    /// sampled scales (`GpuCharacter::animates_scale`). lavapipe compiles a pipeline at its
+    /// first dispatch, so the unused ones cost nothing.
+    pipelines: Vec<Pipeline>,
 }
 
 impl SamplePass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let mut types = compute_types(5);
+        let mut types = compute_types(6);
         types[2] = vk::DescriptorType::STORAGE_IMAGE;
         let layout = Layout::new(ctx, "sample", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
-        let pipeline = compute_pipeline(ctx, "sample", spirv::SAMPLE, c"main", &layout)?;
-        let no_additive = compute_pipeline(ctx, "sample (no additive)", spirv::SAMPLE, c"main_no_additive", &layout)?;
-        Ok(SamplePass { layout, pipeline, no_additive })
+        let mut pipelines = Vec::new();
+        for i in 0..8 {
+            let (g, a, s) = (i >> 2, (i >> 1) & 1, i & 1);
+            let entry = std::ffi::CString::new(format!("sample_g{g}_a{a}_s{s}")).expect("no NUL");
+            let name = format!("sample (key grid {g}, additive {a}, scale {s})");
+            pipelines.push(compute_pipeline(ctx, &name, spirv::SAMPLE, &entry, &layout)?);
+        }
+        Ok(SamplePass { layout, pipelines })
     }
 
     /// Reads: frame, instances, the character's clip table (clips, rest pose, masks,
@@ -48,16 +56,29 @@ impl SamplePass {
             (3, s, locals),
             (4, s, &cull.update_list),
             (5, s, &cull.counters),
+            (6, s, instances),
         ];
         write_buffers(ctx, set, &bufs);
         write_tables(ctx, set, &[(2, &ch.clips)]);
         Ok(set)
     }
 
-    /// Grid from the cull pass: visible instances x nodes. `additive`: some instance of the
-    /// batch has an additive layer (else the variant without the additive stage runs).
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers, additive: bool) {
-        let p = if additive { &self.pipeline } else { &self.no_additive };
+    /// Grid from the cull pass: visible instances x nodes. `grid`: every channel of the
+    /// character is on a key grid; `additive`: some instance of the batch has an additive
+    /// layer (else the variant without the additive stage runs); `scale`: some clip of the
+    /// character animates scale.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        cull: &CullBuffers,
+        grid: bool,
+        additive: bool,
+        scale: bool,
+    ) {
+        let p = &self.pipelines[(grid as usize) << 2 | (additive as usize) << 1 | scale as usize];
         dispatch_indirect(ctx, cmd, p, &self.layout, set, &[], &cull.indirect, SAMPLE_ARGS);
     }
 }
