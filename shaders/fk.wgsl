@@ -16,7 +16,7 @@
 // record [entry, 0, 0, 0] and the rows of its inverse bind matrix (4 texels, f32 bits).
 @group(0) @binding(2) var skeleton: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(3) var<storage, read> locals: array<vec4<f32>>;
-// Model-space matrices, 4 vec4 per (visible slot * node_count + node): with FK_WRITE_MODELS
+// Model-space matrices, 4 vec4 per (visible slot * node_count + node): in `main_models`
 // every node's, as mat4 columns (read back by `horde pose`, stress verify and the tests);
 // without, only the FK_STORE nodes', as three rows.
 @group(0) @binding(4) var<storage, read_write> globals: array<vec4<f32>>;
@@ -24,15 +24,10 @@
 @group(0) @binding(5) var<storage, read_write> palette: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> visible: array<Visible>;
 @group(0) @binding(7) var<storage, read> counters: array<u32, 16>;
-// The frame constants again, for the values branches test (lavapipe inlines uniform values
-// that branches test and leaks the variant; see passes/draw.rs).
-@group(0) @binding(10) var<storage, read> frame_flags: Frame;
 
 const FK_CHAIN: u32 = 1u;
 const FK_STORE: u32 = 2u;
 const NO_PARENT: u32 = 0xffffffffu;
-// Frame::cull_flags bit (host: passes::types::FK_WRITE_MODELS).
-const FK_WRITE_MODELS: u32 = 4u;
 
 const MAX_IK_ENTRIES: u32 = 8u;
 
@@ -156,7 +151,9 @@ fn load_model(at: u32, columns: bool) -> Affine {
 // character runs `main_no_ik`, which carries no IK code at all (lavapipe runs both sides of
 // every branch under a mask, so untaken code inside the node loop still costs; measured 0.2 ms
 // of 1.1 at 1,000 instances).
-fn run_fk(gid: vec3<u32>, nwg: vec3<u32>, use_ik: bool) {
+// `columns` likewise: only `main_models` (frames whose renderer keeps every model matrix for
+// read-back) carries the column-major stores and loads.
+fn run_fk(gid: vec3<u32>, nwg: vec3<u32>, use_ik: bool, columns: bool) {
     let idx = linear_index(gid, nwg);
     if idx >= counters[C_SKELETAL] {
         return;
@@ -165,7 +162,6 @@ fn run_fk(gid: vec3<u32>, nwg: vec3<u32>, use_ik: bool) {
     let inst = visible[k].instance;
     let nodes = frame.node_count;
     let pal = frame.palette_count;
-    let columns = (frame_flags.cull_flags & FK_WRITE_MODELS) != 0u;
     let base = k * nodes;
     let slot = instances[inst].ik;
     var n_ik = 0u;
@@ -231,10 +227,15 @@ fn run_fk(gid: vec3<u32>, nwg: vec3<u32>, use_ik: bool) {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_fk(gid, nwg, true);
+    run_fk(gid, nwg, true, false);
 }
 
 @compute @workgroup_size(64)
 fn main_no_ik(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_fk(gid, nwg, false);
+    run_fk(gid, nwg, false, false);
+}
+
+@compute @workgroup_size(64)
+fn main_models(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_fk(gid, nwg, true, true);
 }

@@ -223,7 +223,7 @@ fn animation_lod_resamples_every_nth_frame_staggered() {
     {
         let opts = CullOptions { frustum: false, anim_every: [2; 4], ..Default::default() };
         let mut r = Renderer::with_characters(&ctx, &[(&model, 4)], w, h, opts).unwrap();
-        r.keep_models = true;
+        r.keep_model_matrices().unwrap();
         let inst = |t: f32| -> Vec<InstanceGpu> {
             (0..4)
                 .map(|i| InstanceGpu::new(Mat4::from_translation(Vec3::new(i as f32, 0.0, 0.0)), walk, t, [1.0; 4]))

@@ -239,7 +239,7 @@ fn hybrid_crowd_is_skeletal_near_and_explicit_from_lod2() {
         };
         let opts = CullOptions { anim_every: [1; 4], lod_px: Some([50.0, 30.0, 15.0]), ..Default::default() };
         let mut r = Renderer::with_characters(&ctx, &[spec], w, h, opts).unwrap();
-        r.keep_models = true;
+        r.keep_model_matrices().unwrap();
         let inst: Vec<InstanceGpu> =
             (0..n as usize).map(|i| InstanceGpu::with_layers(worlds[i], &layers[i], [1.0; 4])).collect();
         let t = r.frame(&f, &inst, true).unwrap();

@@ -130,7 +130,7 @@ fn check_cases_skinned(
     {
         let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None, impostor: None };
         let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).expect("renderer");
-        r.keep_models = true;
+        r.keep_model_matrices().unwrap();
         let chunks = r.chunk_plan(0).chunks();
         assert!(chunks >= min_chunks, "{rel}: {n} instances in {chunks} chunks, wanted at least {min_chunks}");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();

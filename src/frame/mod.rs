@@ -169,10 +169,9 @@ pub struct Renderer {
     /// Test hook: after FK, overwrite visible slot 0's palette in the first batch with this
     /// value, as a driver bug would (`stress verify` must catch it).
     pub corrupt_palette: Option<f32>,
-    /// Keep every node's model matrix of every visible instance for read-back
-    /// ([`Renderer::read_globals`], [`Renderer::read_instance`]); off (the default), FK keeps
-    /// only the matrices it needs itself. Takes effect from the next frame.
-    pub keep_models: bool,
+    /// Every node's model matrix of every visible instance is kept for read-back
+    /// ([`Renderer::keep_model_matrices`]).
+    keep_models: bool,
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
@@ -298,6 +297,15 @@ fn new_slot(
 }
 
 impl Renderer {
+    /// Keep every node's model matrix of every visible instance for read-back
+    /// ([`Renderer::read_globals`], [`Renderer::read_instance`]) from the next frame on; by
+    /// default FK keeps only the matrices it needs itself.
+    pub fn keep_model_matrices(&mut self) -> Result<()> {
+        self.fk.build_models(&self.ctx)?;
+        self.keep_models = true;
+        Ok(())
+    }
+
     /// A renderer for up to `max_instances` instances of one character, with culling and
     /// LOD off (every instance drawn at LOD0): what tests and `horde pose`/`render` use.
     pub fn new(ctx: &Arc<Context>, model: &Model, max_instances: u32, width: u32, height: u32) -> Result<Renderer> {
@@ -374,6 +382,9 @@ impl Renderer {
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
         let materials: usize = characters.iter().map(|c| c.gpu.materials.len()).sum();
         let cull = CullPass::new(ctx, sets_per)?;
+        // The sample variants the characters use (key grid, scale), each with and without the
+        // additive stage.
+        let sample_kinds: Vec<(bool, bool)> = characters.iter().map(|c| (c.gpu.key_grid, c.gpu.animates_scale)).collect();
         let variants: Vec<SkinVariant> = characters
             .iter()
             .filter(|c| c.explicit_from > 0)
@@ -384,7 +395,7 @@ impl Renderer {
             })
             .collect();
         let (sample, fk, skin) =
-            (SamplePass::new(ctx, sets_per)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per, &variants)?);
+            (SamplePass::new(ctx, sets_per, &sample_kinds)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per, &variants)?);
         let dq = DqPass::new(ctx, sets_per)?;
         let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32), options.draw_probe)?;
@@ -544,9 +555,7 @@ impl Renderer {
         let batch = &self.batches[b];
         let ch = &self.characters[batch.character].gpu;
         let o = &self.options;
-        let flags = if o.frustum { CULL_FRUSTUM } else { 0 }
-            | if o.lod { CULL_LOD } else { 0 }
-            | if self.keep_models { FK_WRITE_MODELS } else { 0 };
+        let flags = if o.frustum { CULL_FRUSTUM } else { 0 } | if o.lod { CULL_LOD } else { 0 };
         // The impostor size (0: none; impostors are a LOD, so none without LOD selection).
         let imp = if o.lod { self.characters[batch.character].impostor_px } else { 0.0 };
         FrameGpu {

@@ -113,7 +113,7 @@ impl Renderer {
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {
-            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull, s.ik_on[batch.character]);
+            self.fk.record(ctx, cmd, batch.sets[k][2], &batch.cull, s.ik_on[batch.character], self.keep_models);
         }
         record_palette_overrides(ctx, &self.batches, cmd);
         if let (Some(v), Some(b)) = (self.corrupt_palette, self.batches.first()) {

@@ -175,7 +175,7 @@ pub fn pose_gpu(
     let posed = (|| {
         let spec = super::character_spec(model, 1, mode, va);
         let mut r = Renderer::with_characters(&ctx, &[spec], 16, 16, crate::frame::CullOptions::off())?;
-        r.keep_models = true;
+        r.keep_model_matrices()?;
         let mut inst = InstanceGpu::with_layers(Mat4::IDENTITY, layers, [1.0; 4]);
         let mut active = Vec::new();
         (inst.morph_first, inst.morph_count) = TargetNumbering::new(model).push_active(&morph_weights, &mut active);

@@ -11,9 +11,11 @@ use std::sync::Arc;
 
 pub struct FkPass {
     layout: Layout,
-    /// With the IK overrides, and without them (for frames whose character has none).
+    /// With the IK overrides, without them (for frames whose character has none), and with
+    /// them writing every node's model matrix (for renderers that read them back).
     pipeline: Pipeline,
     no_ik: Pipeline,
+    models: Option<Pipeline>,
 }
 
 pub struct FkBuffers<'a> {
@@ -28,12 +30,21 @@ pub struct FkBuffers<'a> {
 
 impl FkPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let mut types = compute_types(10);
+        let mut types = compute_types(9);
         types[2] = vk::DescriptorType::STORAGE_IMAGE;
         let layout = Layout::new(ctx, "fk", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let pipeline = compute_pipeline(ctx, "fk", spirv::FK, c"main", &layout)?;
         let no_ik = compute_pipeline(ctx, "fk (no IK)", spirv::FK, c"main_no_ik", &layout)?;
-        Ok(FkPass { layout, pipeline, no_ik })
+        Ok(FkPass { layout, pipeline, no_ik, models: None })
+    }
+
+    /// Build the variant that keeps every model matrix (only renderers that read them back
+    /// pay for its creation).
+    pub fn build_models(&mut self, ctx: &Arc<Context>) -> Result<()> {
+        if self.models.is_none() {
+            self.models = Some(compute_pipeline(ctx, "fk (model matrices)", spirv::FK, c"main_models", &self.layout)?);
+        }
+        Ok(())
     }
 
     /// Reads: frame, instances, locals, the skeleton table, the visible list, the IK overrides.
@@ -52,7 +63,6 @@ impl FkPass {
             (7, s, &b.cull.counters),
             (8, s, b.ik),
             (9, s, &b.cull.fk_list),
-            (10, s, b.frame),
         ];
         write_buffers(ctx, set, &bufs);
         write_tables(ctx, set, &[(2, &ch.skeleton)]);
@@ -60,9 +70,23 @@ impl FkPass {
     }
 
     /// Grid from the cull pass: one invocation per visible skeletal instance. `ik`: the
-    /// frame has IK corrections for this character (else the variant without IK runs).
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cull: &CullBuffers, ik: bool) {
-        let p = if ik { &self.pipeline } else { &self.no_ik };
+    /// frame has IK corrections for this character (else the variant without IK runs);
+    /// `models`: keep every node's model matrix (`Renderer::keep_models`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        cull: &CullBuffers,
+        ik: bool,
+        models: bool,
+    ) {
+        let p = match (models, ik) {
+            (true, _) => self.models.as_ref().expect("Renderer::keep_model_matrices built it"),
+            (false, true) => &self.pipeline,
+            (false, false) => &self.no_ik,
+        };
         dispatch_indirect(ctx, cmd, p, &self.layout, set, &[], &cull.indirect, FK_ARGS);
     }
 }

@@ -15,22 +15,28 @@ pub struct SamplePass {
     /// Indexed [grid][additive][scale]: with and without the binary key search (characters
     /// whose every channel is on a key grid need none: `GpuCharacter::key_grid`), without and
     /// with the additive stage (batches without additive layers skip it), without and with
-    /// sampled scales (`GpuCharacter::animates_scale`). lavapipe compiles a pipeline at its
-    /// first dispatch, so the unused ones cost nothing.
-    pipelines: Vec<Pipeline>,
+    /// sampled scales (`GpuCharacter::animates_scale`). Only the kinds some character uses are
+    /// built.
+    pipelines: Vec<Option<Pipeline>>,
 }
 
 impl SamplePass {
-    pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
+    /// The pass with the variants of the `used` (key grid, animates scale) kinds, each with
+    /// and without the additive stage.
+    pub fn new(ctx: &Arc<Context>, max_sets: u32, used: &[(bool, bool)]) -> Result<Self> {
         let mut types = compute_types(6);
         types[2] = vk::DescriptorType::STORAGE_IMAGE;
         let layout = Layout::new(ctx, "sample", &[&types], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let mut pipelines = Vec::new();
         for i in 0..8 {
             let (g, a, s) = (i >> 2, (i >> 1) & 1, i & 1);
+            if !used.contains(&(g == 1, s == 1)) {
+                pipelines.push(None);
+                continue;
+            }
             let entry = std::ffi::CString::new(format!("sample_g{g}_a{a}_s{s}")).expect("no NUL");
             let name = format!("sample (key grid {g}, additive {a}, scale {s})");
-            pipelines.push(compute_pipeline(ctx, &name, spirv::SAMPLE, &entry, &layout)?);
+            pipelines.push(Some(compute_pipeline(ctx, &name, spirv::SAMPLE, &entry, &layout)?));
         }
         Ok(SamplePass { layout, pipelines })
     }
@@ -78,7 +84,9 @@ impl SamplePass {
         additive: bool,
         scale: bool,
     ) {
-        let p = &self.pipelines[(grid as usize) << 2 | (additive as usize) << 1 | scale as usize];
+        let p = self.pipelines[(grid as usize) << 2 | (additive as usize) << 1 | scale as usize]
+            .as_ref()
+            .expect("the renderer built the sample variants of its characters");
         dispatch_indirect(ctx, cmd, p, &self.layout, set, &[], &cull.indirect, SAMPLE_ARGS);
     }
 }

@@ -231,9 +231,6 @@ pub struct LodParamsGpu {
 /// Cull flag bits of `Frame::cull_flags`.
 pub const CULL_FRUSTUM: u32 = 1;
 pub const CULL_LOD: u32 = 2;
-/// Not a cull flag: FK writes every node's model matrix for read-back (`FK_WRITE_MODELS` in
-/// shaders/fk.wgsl; `Renderer::keep_models`).
-pub const FK_WRITE_MODELS: u32 = 4;
 /// Counter slots written by the cull pass (`C_*` in shaders/common.wgsl).
 pub const C_POOL: usize = 4;
 pub const C_DEMOTED: usize = 5;

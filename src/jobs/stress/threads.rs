@@ -50,7 +50,7 @@ pub fn child(
     dir: &Path,
 ) -> Result<()> {
     let mut r = super::scene_renderer(ctx, run, opts, w, h)?;
-    r.keep_models = true;
+    r.keep_model_matrices()?;
     let mut times = Vec::new();
     for _ in 0..frames {
         let t0 = Instant::now();

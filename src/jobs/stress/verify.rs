@@ -302,7 +302,7 @@ pub fn verify(
 ) -> crate::Result<VerifyReport> {
     let opts = CullOptions { anim_every: [1; 4], ..opts };
     let mut r = super::scene_renderer(ctx, run, opts, s.width, s.height)?;
-    r.keep_models = true;
+    r.keep_model_matrices()?;
     if s.corrupt_palette {
         r.corrupt_palette = Some(1.0e3);
     }
