@@ -52,7 +52,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut buffers = Vec::new();
         for (size, fill) in [(256u64, 0u8), (texels * 16, 1), (texels * 16, 0)] {
             let b = device.create_buffer(
-                &vk::BufferCreateInfo::default().size(size).usage(vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_BUFFER),
+                &vk::BufferCreateInfo::default()
+                    .size(size)
+                    .usage(vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_BUFFER),
                 None,
             )?;
             let req = device.get_buffer_memory_requirements(b);
@@ -114,7 +116,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let (sb, si, ti) =
             (vk::DescriptorType::STORAGE_BUFFER, vk::DescriptorType::STORAGE_IMAGE, vk::DescriptorType::SAMPLED_IMAGE);
-        let bindings = [binding(0, sb), binding(1, sb), binding(2, sb), binding(3, ti), binding(4, si), binding(5, si), binding(6, vk::DescriptorType::UNIFORM_BUFFER)];
+        let bindings = [
+            binding(0, sb),
+            binding(1, sb),
+            binding(2, sb),
+            binding(3, ti),
+            binding(4, si),
+            binding(5, si),
+            binding(6, vk::DescriptorType::UNIFORM_BUFFER),
+        ];
         let set_layout = device
             .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)?;
         let layouts = [set_layout];
@@ -135,7 +145,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|&(b, _, _)| [vk::DescriptorBufferInfo::default().buffer(b).offset(0).range(vk::WHOLE_SIZE)])
             .collect();
-        let iinfo = |view, _| [vk::DescriptorImageInfo::default().image_view(view).image_layout(vk::ImageLayout::GENERAL)];
+        let iinfo =
+            |view, _| [vk::DescriptorImageInfo::default().image_view(view).image_layout(vk::ImageLayout::GENERAL)];
         let (src_info, dst_info) = (iinfo(images[0].2, 0), iinfo(images[1].2, 0));
         let mut writes: Vec<vk::WriteDescriptorSet> = (0..3)
             .map(|b| {
@@ -146,9 +157,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .buffer_info(&binfo[b])
             })
             .collect();
-        writes.push(vk::WriteDescriptorSet::default().dst_set(set).dst_binding(3).descriptor_type(ti).image_info(&src_info));
-        writes.push(vk::WriteDescriptorSet::default().dst_set(set).dst_binding(4).descriptor_type(si).image_info(&dst_info));
-        writes.push(vk::WriteDescriptorSet::default().dst_set(set).dst_binding(5).descriptor_type(si).image_info(&src_info));
+        writes.push(
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(3).descriptor_type(ti).image_info(&src_info),
+        );
+        writes.push(
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(4).descriptor_type(si).image_info(&dst_info),
+        );
+        writes.push(
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(5).descriptor_type(si).image_info(&src_info),
+        );
         let uinfo = [vk::DescriptorBufferInfo::default().buffer(buffers[1].0).offset(0).range(1024)];
         writes.push(
             vk::WriteDescriptorSet::default()
@@ -180,8 +197,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ];
         let mut pipelines = Vec::new();
         for (e, _) in entries {
-            let stage =
-                vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::COMPUTE).module(module).name(e);
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::COMPUTE)
+                .module(module)
+                .name(e);
             let ci = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
             pipelines.push(device.create_compute_pipelines(vk::PipelineCache::null(), &ci, None).map_err(|e| e.1)?[0]);
         }
@@ -244,7 +263,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, qp, 1);
                 })?;
                 let mut ts = [0u64; 2];
-                device.get_query_pool_results(qp, 0, &mut ts, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)?;
+                device.get_query_pool_results(
+                    qp,
+                    0,
+                    &mut ts,
+                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                )?;
                 if it >= 3 {
                     times.push((ts[1] - ts[0]) as f64 * period * 1e-6);
                 }

@@ -384,7 +384,8 @@ impl Renderer {
         let cull = CullPass::new(ctx, sets_per)?;
         // The sample variants the characters use (key grid, scale), each with and without the
         // additive stage.
-        let sample_kinds: Vec<(bool, bool)> = characters.iter().map(|c| (c.gpu.key_grid, c.gpu.animates_scale)).collect();
+        let sample_kinds: Vec<(bool, bool)> =
+            characters.iter().map(|c| (c.gpu.key_grid, c.gpu.animates_scale)).collect();
         let variants: Vec<SkinVariant> = characters
             .iter()
             .filter(|c| c.explicit_from > 0)
@@ -394,8 +395,11 @@ impl Renderer {
                 [SkinVariant { mode, wide, morph: false }, SkinVariant { mode, wide, morph }]
             })
             .collect();
-        let (sample, fk, skin) =
-            (SamplePass::new(ctx, sets_per, &sample_kinds)?, FkPass::new(ctx, sets_per)?, SkinPass::new(ctx, sets_per, &variants)?);
+        let (sample, fk, skin) = (
+            SamplePass::new(ctx, sets_per, &sample_kinds)?,
+            FkPass::new(ctx, sets_per)?,
+            SkinPass::new(ctx, sets_per, &variants)?,
+        );
         let dq = DqPass::new(ctx, sets_per)?;
         let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32), options.draw_probe)?;
@@ -595,9 +599,7 @@ impl Renderer {
 fn check_static_limits(ctx: &Context, m: &Model, ch: &GpuCharacter) -> Result<()> {
     let l = &ctx.device_limits;
     let limit = l.storage_buffer_bytes();
-    let named = [
-        ("vertex attributes", &ch.attrs),
-    ];
+    let named = [("vertex attributes", &ch.attrs)];
     for (what, b) in named {
         if b.size > limit {
             return Err(GpuError::Limit(format!(

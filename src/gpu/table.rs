@@ -114,10 +114,11 @@ fn copy_regions(texels: u64, offset: u64) -> Vec<vk::BufferImageCopy> {
     let mut out = Vec::new();
     if full > 0 {
         out.push(
-            vk::BufferImageCopy::default()
-                .buffer_offset(offset)
-                .image_subresource(sub)
-                .image_extent(vk::Extent3D { width: TABLE_WIDTH, height: full as u32, depth: 1 }),
+            vk::BufferImageCopy::default().buffer_offset(offset).image_subresource(sub).image_extent(vk::Extent3D {
+                width: TABLE_WIDTH,
+                height: full as u32,
+                depth: 1,
+            }),
         );
     }
     if rest > 0 {
@@ -136,7 +137,9 @@ fn copy_regions(texels: u64, offset: u64) -> Vec<vk::BufferImageCopy> {
 pub fn write_tables(ctx: &Context, set: vk::DescriptorSet, tables: &[(u32, &Table)]) {
     let infos: Vec<[vk::DescriptorImageInfo; 1]> = tables
         .iter()
-        .map(|(_, t)| [vk::DescriptorImageInfo::default().image_view(t.image.view).image_layout(vk::ImageLayout::GENERAL)])
+        .map(|(_, t)| {
+            [vk::DescriptorImageInfo::default().image_view(t.image.view).image_layout(vk::ImageLayout::GENERAL)]
+        })
         .collect();
     let writes: Vec<_> = tables
         .iter()

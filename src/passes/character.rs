@@ -489,7 +489,11 @@ impl GpuCharacter {
                 .iter()
                 .flat_map(|c| &c.channels)
                 .any(|ch| matches!(ch.path, ChannelPath::Scale)),
-            key_grid: model.clips.iter().flat_map(|c| &c.channels).all(|ch| key_grid(&ch.times) > 0.0 || ch.times.len() <= 2),
+            key_grid: model
+                .clips
+                .iter()
+                .flat_map(|c| &c.channels)
+                .all(|ch| key_grid(&ch.times) > 0.0 || ch.times.len() <= 2),
             clips: Table::with_data(
                 ctx,
                 &format!("{}: clips", model.source),
@@ -517,16 +521,10 @@ impl GpuCharacter {
             bytes: 0,
         };
         c.materials = upload_materials(ctx, model)?;
-        c.bytes = [
-            &c.extra_influences,
-            &c.attrs,
-            &c.indices,
-            &c.morph_index,
-            &c.morph_deltas,
-        ]
-        .iter()
-        .map(|b| b.size)
-        .sum::<u64>()
+        c.bytes = [&c.extra_influences, &c.attrs, &c.indices, &c.morph_index, &c.morph_deltas]
+            .iter()
+            .map(|b| b.size)
+            .sum::<u64>()
             + c.vertices.bytes()
             + c.skeleton.bytes()
             + c.clips.bytes()
