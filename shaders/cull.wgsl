@@ -138,8 +138,11 @@ fn max_scale(m: mat4x4<f32>) -> f32 {
     return sqrt(max(max(dot(m[0].xyz, m[0].xyz), dot(m[1].xyz, m[1].xyz)), dot(m[2].xyz, m[2].xyz)));
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+// `with_explicit` is a constant of each entry point: characters without baked vertex animation
+// run `main_skeletal`, which carries no explicit header code (lavapipe runs it under a mask
+// for every lane otherwise, culled ones included; at 100,000 instances that was most of the
+// pass).
+fn run_cull(gid: vec3<u32>, nwg: vec3<u32>, with_explicit: bool) {
     let i = linear_index(gid, nwg);
     if i >= frame.instance_count {
         return;
@@ -208,8 +211,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // instance. Explicit instances (baked vertex animation) skip sample, fk and skin.
     let prev = lod_state[i];
     let every = max(frame.anim_every[lod], 1u);
-    let baked = lod >= frame.explicit_from;
-    let stale = prev > 3u || prev >= frame.explicit_from;
+    let baked = with_explicit && lod >= frame.explicit_from;
+    let stale = prev > 3u || (with_explicit && prev >= frame.explicit_from);
     if !baked && (stale || every == 1u || (frame.frame_index + frame.instance_base + i) % every == 0u) {
         update_list[atomicAdd(&counters[C_UPDATE], 1u)] = i;
     }
@@ -223,6 +226,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let j = atomicAdd(&counters[lod], 1u);
     lod_lists[lod * frame.max_instances + j] = k;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_cull(gid, nwg, true);
+}
+
+@compute @workgroup_size(64)
+fn main_skeletal(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_cull(gid, nwg, false);
 }
 
 // Grid for `invocations` 64-wide workgroups within the 65,535-per-dimension limit, as

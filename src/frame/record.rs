@@ -98,7 +98,8 @@ impl Renderer {
             A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
         );
         for (b, batch) in self.batches.iter().enumerate() {
-            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.counts[b]);
+            let explicit = self.characters[batch.character].vertex_anim.is_some();
+            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.counts[b], explicit);
         }
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {

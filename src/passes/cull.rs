@@ -130,7 +130,9 @@ impl CullBuffers {
 
 pub struct CullPass {
     layout: Layout,
+    /// For characters with baked vertex animation, and without (no explicit-header code).
     cull: Pipeline,
+    skeletal: Pipeline,
     finalize: Pipeline,
 }
 
@@ -138,8 +140,9 @@ impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
         let layout = Layout::new(ctx, "cull_lod", &[&compute_types(11)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
+        let skeletal = compute_pipeline(ctx, "cull_lod (no vertex animation)", spirv::CULL, c"main_skeletal", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
-        Ok(CullPass { layout, cull, finalize })
+        Ok(CullPass { layout, cull, skeletal, finalize })
     }
 
     /// Reads: frame, instances, the vertex animation's entry table (`va_clips`; None: the
@@ -177,8 +180,10 @@ impl CullPass {
         Ok(set)
     }
 
-    pub fn record_cull(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32) {
-        dispatch(ctx, cmd, &self.cull, &self.layout, set, grid_for(instances as u64, WORKGROUP));
+    /// `explicit`: the character has baked vertex animation.
+    pub fn record_cull(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32, explicit: bool) {
+        let p = if explicit { &self.cull } else { &self.skeletal };
+        dispatch(ctx, cmd, p, &self.layout, set, grid_for(instances as u64, WORKGROUP));
     }
 
     pub fn record_finalize(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet) {
