@@ -150,7 +150,10 @@ where
             (model.skeleton.nodes.len() as u64, model.skeleton.palette.len() as u64, model.vertex_count() as u64);
         for j in 0..plan.chunks() {
             let (inst, locals, globals, palette, cull) = chunk_sizes(nodes, pal, plan.chunk_len(j) as u64);
-            m.per_frame += inst * slots + locals + globals + palette * if dq { 2 } else { 1 } + cull;
+            // The palettes, their dual quaternions (DQS), and the table the skin pass reads
+            // (gpu::table: whole rows of 4,096 texels).
+            let table = palette.div_ceil(4096 * 16).max(1) * 4096 * 16;
+            m.per_frame += inst * slots + locals + globals + palette * if dq { 2 } else { 1 } + table + cull;
             m.skinned_vertices += plan.pool_vertices * size_of::<SkinnedVertexGpu>() as u64;
         }
         m.per_frame += plan.ik_capacity as u64 * size_of::<IkInstanceGpu>() as u64 * slots;
@@ -161,7 +164,9 @@ where
         }
         m.chunks += plan.chunks();
         let tex: u64 = model.textures.iter().map(|t| t.width as u64 * t.height as u64 * 16 / 3).sum();
-        m.character += (verts * 60 + model.triangle_count() as u64 * 12) * 4 / 3 + tex;
+        // Bind-pose vertices (a 48-byte table record) and attributes (16), indices, over the
+        // four LODs; the vertex, skeleton and clip tables round up to whole 64 KiB rows.
+        m.character += (verts * 64 + model.triangle_count() as u64 * 12) * 4 / 3 + tex + 3 * 4096 * 16;
     }
     Ok(m)
 }
