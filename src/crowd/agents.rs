@@ -76,6 +76,11 @@ pub struct Agent {
     drift: Vec2,
     /// The speed steering last asked for (m/s), braking included; `speed` approaches it.
     pub(super) steer_speed: f32,
+    /// Where the ground was last evaluated, its height there and its gradient: between its
+    /// steering frames a far agent's height follows that tangent plane (see `ground`).
+    ground_at: Vec2,
+    ground_h: f32,
+    ground_g: Vec2,
 }
 
 /// Crowd parameters from its description, in the units the update uses.
@@ -280,7 +285,7 @@ impl Crowd {
         self.separate(dt);
         let (space, actions, fade) = (&self.space, &self.actions, self.params.crossfade_s);
         let follow = |a: &mut Agent| {
-            a.y = terrain.height(a.pos.x, a.pos.y);
+            a.y = ground(a, terrain);
             animate(a, space, fade, dt);
             super::actions::step(&mut a.action, actions, a.props, &mut a.action_rng, dt);
         };
@@ -431,9 +436,10 @@ fn new_agent(
     let goal = random_goal(&mut rng, terrain.half_size() - p.margin);
     let mut weights = space.weights(speed);
     weights.iter_mut().skip(space.len()).for_each(|w| *w = 0.0);
+    let (ground_h, ground_g) = terrain.height_and_gradient(pos.x, pos.y);
     Agent {
         pos,
-        y: terrain.height(pos.x, pos.y),
+        y: ground_h,
         heading: rng.range(-PI, PI),
         speed,
         cruise,
@@ -455,7 +461,26 @@ fn new_agent(
         sep_dt: 0.0,
         drift: Vec2::ZERO,
         steer_speed: speed,
+        ground_at: pos,
+        ground_h,
+        ground_g,
     }
+}
+
+/// The ground height under an agent: exact on every frame it steers (every frame at full
+/// rate), on its last exact point's tangent plane in between. A far agent moves at most about
+/// 10 cm a frame, so over the 3 frames it coasts the plane is off by the hills' curvature
+/// times a few centimetres squared: under 2 mm on the test terrain, a hundredth of a pixel on
+/// an agent small enough to coast (`a_coasting_agent_stays_on_the_ground`); a far agent
+/// coming into view steers on that frame and lands on the exact height. The terrain's four
+/// octaves of noise are 16 hashes a call, paid now once per steering frame.
+fn ground(a: &mut Agent, terrain: &Terrain) -> f32 {
+    if a.sep_dt > 0.0 {
+        let (h, g) = terrain.height_and_gradient(a.pos.x, a.pos.y);
+        (a.ground_at, a.ground_h, a.ground_g) = (a.pos, h, g);
+        return h;
+    }
+    a.ground_h + a.ground_g.dot(a.pos - a.ground_at)
 }
 
 /// Blend weights follow the speed's weights, crossfaded at most `dt / crossfade_s` per frame;

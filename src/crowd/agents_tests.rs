@@ -301,6 +301,30 @@ fn sim_lod_keeps_phase_and_position_close_to_full_rate() {
 }
 
 #[test]
+fn a_coasting_agent_stays_on_the_ground() {
+    // Far agents take their height from the tangent plane of their last steering frame: over
+    // 3 s of the test terrain's hills every agent, on every frame, is within 5 mm of the exact
+    // height (measured 1.9 mm at 3 m/s; a far agent is at most 12 px tall, about 6 px per
+    // metre, so that is a hundredth of a pixel), and exactly on it on the frames it steers.
+    let s = scene("count = 100\nplacement = \"disc\"\nspacing = 3.0\nspeed = [1.0, 3.0]\n");
+    let (mut c, t) = crowd(&s, 21);
+    let v = all_far(4);
+    let mut worst = 0f32;
+    for _ in 0..90 {
+        c.update_in_view(DT, &t, Some(&v));
+        for a in c.agents() {
+            let exact = t.height(a.pos.x, a.pos.y);
+            if a.sep_dt > 0.0 {
+                assert_eq!(a.y, exact, "a steering agent is on the exact height");
+            }
+            worst = worst.max((a.y - exact).abs());
+        }
+    }
+    assert!(worst < 5e-3, "largest height error of a coasting agent: {worst} m");
+    assert!(worst > 0.0, "no agent coasted: the test would not see the plane");
+}
+
+#[test]
 fn sector_placement_fills_its_wedge_evenly() {
     let s = scene(
         "count = 2000\nplacement = \"sector\"\nheading_deg = 90.0\nhalf_angle_deg = 20.0\ninner_radius = 5.0\nradius = 25.0\n",
