@@ -8,7 +8,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-const PASSES: &[&str] = &["cull", "sample", "fk", "dq", "skin", "explicit", "draw", "impostor", "terrain"];
+const PASSES: &[&str] =
+    &["cull", "sample", "fk", "palette_table", "dq", "skin", "explicit", "draw", "impostor", "terrain"];
 
 fn main() {
     let out = std::env::var("OUT_DIR").unwrap();

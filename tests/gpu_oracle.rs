@@ -127,10 +127,16 @@ fn check_cases_skinned(
     let diag = (hi - lo).length();
     let tol_pos = 1e-4 * diag;
     let n = cases.len() as u32;
-    {
+    // Twice: with the FK variant that renders (it keeps only the model matrices it needs, so
+    // only the skinned vertices are compared), then with the one that keeps every node's
+    // model matrix for read-back (model matrices and skinned vertices compared).
+    for keep in [false, true] {
+        let rel = &format!("{rel}{}", if keep { ", model matrices kept" } else { "" });
         let spec = CharacterSpec { model, instances: n, skinning: mode, explicit: None, impostor: None };
         let mut r = Renderer::with_characters(&ctx, &[spec], 64, 64, CullOptions::off()).expect("renderer");
-        r.keep_model_matrices().unwrap();
+        if keep {
+            r.keep_model_matrices().unwrap();
+        }
         let chunks = r.chunk_plan(0).chunks();
         assert!(chunks >= min_chunks, "{rel}: {n} instances in {chunks} chunks, wanted at least {min_chunks}");
         let inst: Vec<_> = cases.iter().map(|c| InstanceGpu::with_layers(c.world, &c.layers, [1.0; 4])).collect();
@@ -145,14 +151,14 @@ fn check_cases_skinned(
         }
         r.submit_with_ik(&FrameGpu::zeroed(), &[&inst], Some(&[&ik]), true).expect("frame");
         r.wait_all().expect("frame");
-        let globals = r.read_globals(n).unwrap();
+        let globals = if keep { r.read_globals(n).unwrap() } else { Vec::new() };
         let skinned = r.read_skinned(n).unwrap();
         let nodes = model.skeleton.nodes.len();
         let verts = model.vertex_count();
         let (mut worst_m, mut worst_p, mut worst_n) = (0f32, 0f32, 0f32);
         for (i, c) in cases.iter().enumerate() {
             let (pose_model, pose_palette) = oracle_pose(model, c);
-            for j in 0..nodes {
+            for j in (0..nodes).filter(|_| keep) {
                 let (g, o) = (globals[i * nodes + j], pose_model[j]);
                 let (dr, dt) = matrix_diff(g, o);
                 assert!(dr <= 1e-4 && dt <= tol_pos, "{rel}: layers {:?} node {j} ({}): model matrix differs by {dr} (3x3) / {dt} (translation, tol {tol_pos})\ngpu {g:?}\ncpu {o:?}", c.layers, model.skeleton.nodes[j].name);

@@ -42,6 +42,7 @@ use crate::passes::draw::{DrawPass, COLOR_FORMAT, DEPTH_FORMAT};
 use crate::passes::explicit::{ExplicitPass, GpuVertexAnim};
 use crate::passes::fk::{FkBuffers, FkPass};
 use crate::passes::impostor::{GpuImpostor, ImpostorPass};
+use crate::passes::palette_table::PaletteTablePass;
 use crate::passes::sample::SamplePass;
 use crate::passes::skin::{SkinBuffers, SkinPass, SkinVariant};
 use crate::passes::terrain::TerrainPass;
@@ -89,7 +90,7 @@ struct Character {
 }
 
 /// Descriptor sets per batch and slot: cull, sample, fk, skin, draw, dq, explicit, impostor.
-const SETS: usize = 8;
+const SETS: usize = 9;
 
 /// One chunk of one character's instances (all of them when they fit the device's limits):
 /// its shared intermediates and its descriptor sets. See [`chunks`].
@@ -158,6 +159,7 @@ pub struct Renderer {
     skin: SkinPass,
     draw: DrawPass,
     impostor: ImpostorPass,
+    palette_table: PaletteTablePass,
     terrain: Option<TerrainPass>,
     characters: Vec<Character>,
     batches: Vec<Batch>,
@@ -404,6 +406,7 @@ impl Renderer {
         let explicit = ExplicitPass::new(ctx, sets_per)?;
         let draw = DrawPass::new(ctx, sets_per.max(materials as u32), options.draw_probe)?;
         let impostor = ImpostorPass::new(ctx, sets_per.max(characters.len() as u32), COLOR_FORMAT, DEPTH_FORMAT)?;
+        let palette_table = PaletteTablePass::new(ctx, sets_per)?;
         for (bi, b) in batches.iter_mut().enumerate() {
             let ch = &characters[b.character].gpu;
             let va = characters[b.character].vertex_anim.as_ref();
@@ -450,6 +453,7 @@ impl Renderer {
                         true => impostor.bind_frame(frame, inst, &b.cull)?,
                         false => vk::DescriptorSet::null(),
                     },
+                    palette_table.bind(ctx, frame, &b.palette, &b.palette_table, &b.cull)?,
                 ]);
             }
         }
@@ -481,6 +485,7 @@ impl Renderer {
             skin,
             draw,
             impostor,
+            palette_table,
             terrain: None,
             characters,
             batches,

@@ -126,20 +126,21 @@ impl Renderer {
             memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         }
         s.timestamps.mark(cmd);
-        // The palettes into the tables the skin pass reads (timed with the skin stage: it is
-        // the price of the table's faster reads).
+        // The visible palettes into the tables the skin pass reads (timed with the skin
+        // stage: it is the price of the table's faster reads). DQS crowds read their dual
+        // quaternions instead (a DQS vertex falls back to LBS only for non-rigid influences,
+        // and reads the table then), so every skeletal batch copies.
         memory_barrier(
             ctx,
             cmd,
             S::COMPUTE_SHADER | S::TRANSFER,
             A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE,
-            S::TRANSFER,
-            A::TRANSFER_READ,
+            S::COMPUTE_SHADER,
+            A::SHADER_STORAGE_READ,
         );
         for batch in &self.batches {
-            batch.palette_table.record_copy_from(ctx, cmd, &batch.palette, 0, batch.palette_table.texels);
+            self.palette_table.record(ctx, cmd, batch.sets[k][8], &batch.cull);
         }
-        memory_barrier(ctx, cmd, S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_STORAGE_READ);
         compute_to_compute(ctx, cmd);
         // DQS crowds: palettes to dual quaternions first (timed with the skin stage).
         let mut dq = false;

@@ -9,6 +9,7 @@ pub mod explicit;
 pub mod fk;
 pub mod impostor;
 pub mod morph;
+pub mod palette_table;
 pub mod sample;
 pub mod skin;
 pub mod terrain;
@@ -24,6 +25,7 @@ pub mod spirv {
     pub const CULL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cull.spv"));
     pub const SAMPLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/sample.spv"));
     pub const FK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fk.spv"));
+    pub const PALETTE_TABLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/palette_table.spv"));
     pub const DQ: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/dq.spv"));
     pub const EXPLICIT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/explicit.spv"));
     pub const SKIN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/skin.spv"));
