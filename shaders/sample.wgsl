@@ -226,8 +226,8 @@ fn scale_ratio(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return select(a / b, vec4<f32>(1.0), b == vec4<f32>(0.0));
 }
 
-// `additive` is a constant of each entry point: batches without additive layers run
-// `main_no_additive`, which carries no additive stage (lavapipe runs every loop body at least
+// `additive` is a constant of each entry point: batches without additive layers run a
+// `sample_g*_a0_*` entry point, which carries no additive stage (lavapipe runs every loop body at least
 // once under a mask, so an empty additive loop still cost its whole body).
 // `scale` false (characters none of whose clips animate scale): every layer's scale is the
 // rest scale, so it is not sampled.

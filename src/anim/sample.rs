@@ -47,6 +47,29 @@ pub fn find_key(times: &[f32], t: f32) -> (usize, f32) {
     (lo, u)
 }
 
+/// [`find_key`] by the key grid the sample pass uses (`find_key` in shaders/sample.wgsl, same
+/// arithmetic): keys per second `rate` (passes::character::key_grid: keys evenly spaced within
+/// a quarter key), the bracket from the time, corrected by one key either way. Must return
+/// exactly what [`find_key`] does.
+pub fn find_key_on_grid(times: &[f32], t: f32, rate: f32) -> (usize, f32) {
+    let n = times.len();
+    if n == 0 || t <= times[0] {
+        return (0, 0.0);
+    }
+    if t >= times[n - 1] {
+        return (n - 1, 0.0);
+    }
+    // As the shader: u32 conversion of a non-negative float truncates (saturating).
+    let mut k = (((t - times[0]) * rate) as u32 as usize).min(n - 2);
+    if times[k + 1] <= t {
+        k += 1;
+    } else if times[k] > t {
+        k -= 1;
+    }
+    let u = (t - times[k]) / (times[k + 1] - times[k]);
+    (k, u)
+}
+
 /// Hermite basis of the glTF cubic spline: p(u) = h00 v0 + h10 m0 + h01 v1 + h11 m1,
 /// with m0 = dt * out_tangent(k) and m1 = dt * in_tangent(k+1).
 fn hermite(v0: Vec4, m0: Vec4, v1: Vec4, m1: Vec4, u: f32) -> Vec4 {

@@ -468,14 +468,16 @@ fn new_agent(
 }
 
 /// The ground height under an agent: exact on every frame it steers (every frame at full
-/// rate), on its last exact point's tangent plane in between. A far agent moves at most about
-/// 10 cm a frame, so over the 3 frames it coasts the plane is off by the hills' curvature
+/// rate), on its last exact point's tangent plane in between, up to half a metre from it. A
+/// far agent moves at most about 10 cm a frame, so over the 3 frames it coasts by default the plane is off by the hills' curvature
 /// times a few centimetres squared: under 2 mm on the test terrain, a hundredth of a pixel on
 /// an agent small enough to coast (`a_coasting_agent_stays_on_the_ground`); a far agent
 /// coming into view steers on that frame and lands on the exact height. The terrain's four
 /// octaves of noise are 16 hashes a call, paid now once per steering frame.
 fn ground(a: &mut Agent, terrain: &Terrain) -> f32 {
-    if a.sep_dt > 0.0 {
+    // Exact again past half a metre from the last exact point (a long `steer_every`, or a
+    // position set from outside), where the plane's error would grow with the distance squared.
+    if a.sep_dt > 0.0 || a.pos.distance_squared(a.ground_at) > 0.25 {
         let (h, g) = terrain.height_and_gradient(a.pos.x, a.pos.y);
         (a.ground_at, a.ground_h, a.ground_g) = (a.pos, h, g);
         return h;

@@ -47,6 +47,9 @@ pub struct ChunkPlan {
     pub morph_capacity: u32,
 }
 
+/// The bytes a table holds on any Vulkan device: 4,096 rows of 4,096 texels of 16 bytes.
+const TABLE_MIN_BYTES: u64 = 4096 * 4096 * 16;
+
 /// The most active morph-target entries one character's per-frame list holds (8 MiB): a
 /// thousand instances with every one of the built-in's 17 units active are 17,000.
 pub const MORPH_ACTIVE_CAP: u64 = 1 << 20;
@@ -76,6 +79,9 @@ impl ChunkPlan {
             }
             k = k.min(limit / bytes.max(1));
         }
+        // The palette table (gpu::table) of a chunk must fit an image no taller than every
+        // device allows (maxImageDimension2D is at least 4,096): 256 MiB.
+        k = k.min(TABLE_MIN_BYTES / (pal * 48).max(1)).max(1);
         // As few chunks as the limit allows, equal in size.
         let chunks = (n as u64).div_ceil(k);
         let per_chunk = (n as u64).div_ceil(chunks) as u32;

@@ -135,7 +135,10 @@ impl Renderer {
     }
 
     fn expect_models(&self) {
-        assert!(self.keep_models, "model matrices are read back only with Renderer::keep_models set before the frame");
+        assert!(
+            self.keep_models,
+            "model matrices are read back only after Renderer::keep_model_matrices, from the next frame on"
+        );
     }
 
     /// Model-space matrices of every node of instances 0..n of character 0 (instance-major).

@@ -1,12 +1,12 @@
 //! Tables: arrays of 16-byte texels (`[u32; 4]`) kept in a 2-D `R32G32B32A32_UINT` storage
-//! image, read by shaders with `textureLoad` (`table_at` in shaders/common.wgsl). Texel `i` is
+//! image, read by shaders with `textureLoad` (`table_xy` in shaders/common.wgsl). Texel `i` is
 //! at `(i % TABLE_WIDTH, i / TABLE_WIDTH)`.
 //!
 //! Why: on lavapipe a storage-buffer load whose address differs per lane is a scalar loop
 //! over the lanes with a bounds check per 32-bit value, while a storage-image load is one
 //! gather per texel. `cargo run --release --example lvp_loads` measured, per lane and 16
 //! bytes, about 1.2 ns through a storage buffer against 0.1 ns through a storage image (the
-//! README's "Where lavapipe's time goes"). Writes stay in storage buffers (an image store
+//! README's lavapipe notes). Writes stay in storage buffers (an image store
 //! cost twice a buffer store there), so per-frame tables are filled by a copy.
 
 use super::{Buffer, Context, GpuError, Image, Result};

@@ -599,6 +599,46 @@ mod key_grid_tests {
         assert_eq!(key_grid(&[0.0, 0.5, 0.5, 1.0]), 0.0, "not strictly increasing");
     }
 
+    /// The shader's grid lookup (its CPU twin, anim::sample::find_key_on_grid) lands on the
+    /// binary search's key and fraction on every grid key_grid accepts: jittered keys, times
+    /// at keys, a float step either side of them, midpoints, the ends and beyond.
+    #[test]
+    fn the_grid_lookup_finds_the_binary_searchs_key() {
+        use crate::anim::sample::{find_key, find_key_on_grid};
+        let mut seed = 7u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let mut checked = 0;
+        for n in 3..40usize {
+            for trial in 0..6 {
+                let dt = [1.0 / 30.0, 1.0 / 24.0, 0.1, 1.0][trial % 4];
+                let jitter = if trial < 2 { 0.0 } else { 0.24 };
+                let t0 = rnd() * 2.0 - 1.0;
+                let times: Vec<f32> = (0..n)
+                    .map(|i| {
+                        t0 + i as f32 * dt + if i > 0 && i < n - 1 { (rnd() - 0.5) * 2.0 * jitter * dt } else { 0.0 }
+                    })
+                    .collect();
+                let rate = key_grid(&times);
+                if rate == 0.0 {
+                    continue;
+                }
+                let mut probes = vec![t0 - 1.0, times[n - 1] + 1.0];
+                for &k in &times {
+                    probes.extend([k, f32::from_bits(k.to_bits() - 1), f32::from_bits(k.to_bits() + 1)]);
+                }
+                probes.extend(times.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+                for t in probes {
+                    assert_eq!(find_key_on_grid(&times, t, rate), find_key(&times, t), "n {n}, t {t}, times {times:?}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked} probes");
+    }
+
     #[test]
     fn the_builtin_clips_are_on_a_grid() {
         let m = crate::asset::builtin::build_humanoid();
@@ -618,20 +658,28 @@ mod clip_table_tests {
     fn sections_sit_where_the_header_says() {
         let ch = [ChannelRefGpu { time_offset: 0, value_offset: 0, key_count: 5, interpolation: 2 }];
         let times = [0.0, 0.25, 0.5, 0.75, 1.0];
-        let values = [[1.0f32; 4]; 15];
-        let rest = [[2.0f32; 4]; 3];
-        let masks = [0.5f32; 6];
-        let refs = [[3.0f32; 4]];
+        // Distinct values everywhere, so a section read one texel off fails.
+        let values: Vec<[f32; 4]> = (0..15).map(|i| [i as f32, 0.5, 0.25, 0.125]).collect();
+        let rest: Vec<[f32; 4]> = (0..3).map(|i| [100.0 + i as f32, 1.0, 1.0, 1.0]).collect();
+        let masks: Vec<f32> = (0..6).map(|i| 0.1 * i as f32).collect();
+        let refs = [[3.0f32, 4.0, 5.0, 6.0], [7.0, 8.0, 9.0, 10.0]];
         let t = clip_table(&ch, &times, &values, &rest, &masks, &refs);
-        let [c, tm, v, r] = t[0];
+        let [c, tm, vb, rb] = t[0];
         let [m, a, _, _] = t[1];
         assert_eq!(t[c as usize], [0, 0, 5 | (2 << 30), 4.0f32.to_bits()]);
         assert_eq!(t[tm as usize + 1], [1.0f32.to_bits(), 0, 0, 0], "the fifth key time, zero-padded");
         assert_eq!(t[tm as usize][1], 0.25f32.to_bits());
-        assert_eq!(t[v as usize + 14], [1.0f32.to_bits(); 4]);
-        assert_eq!(t[r as usize], [2.0f32.to_bits(); 4]);
-        assert_eq!(t[m as usize + 1], [0.5f32.to_bits(), 0.5f32.to_bits(), 0, 0]);
-        assert_eq!(t[a as usize], [3.0f32.to_bits(); 4]);
-        assert_eq!(t.len(), a as usize + 1);
+        let bits = |v: [f32; 4]| v.map(f32::to_bits);
+        for (i, x) in values.iter().enumerate() {
+            assert_eq!(t[vb as usize + i], bits(*x), "value {i}");
+        }
+        for (i, x) in rest.iter().enumerate() {
+            assert_eq!(t[rb as usize + i], bits(*x), "rest {i}");
+        }
+        assert_eq!(t[m as usize], bits([masks[0], masks[1], masks[2], masks[3]]), "masks 0-3");
+        assert_eq!(t[m as usize + 1], [masks[4].to_bits(), masks[5].to_bits(), 0, 0], "masks 4-5, zero-padded");
+        assert_eq!(t[a as usize], bits(refs[0]));
+        assert_eq!(t[a as usize + 1], bits(refs[1]));
+        assert_eq!(t.len(), a as usize + 2);
     }
 }

@@ -181,7 +181,14 @@ impl CullPass {
     }
 
     /// `explicit`: the character has baked vertex animation.
-    pub fn record_cull(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet, instances: u32, explicit: bool) {
+    pub fn record_cull(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        instances: u32,
+        explicit: bool,
+    ) {
         let p = if explicit { &self.cull } else { &self.skeletal };
         dispatch(ctx, cmd, p, &self.layout, set, grid_for(instances as u64, WORKGROUP));
     }
