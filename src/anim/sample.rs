@@ -48,7 +48,7 @@ pub fn find_key(times: &[f32], t: f32) -> (usize, f32) {
 }
 
 /// [`find_key`] by the key grid the sample pass uses (`find_key` in shaders/sample.wgsl, same
-/// arithmetic): keys per second `rate` (passes::character::key_grid: keys evenly spaced within
+/// arithmetic): keys per second `rate` (passes::tables::key_grid: keys evenly spaced within
 /// a quarter key), the bracket from the time, corrected by one key either way. Must return
 /// exactly what [`find_key`] does.
 pub fn find_key_on_grid(times: &[f32], t: f32, rate: f32) -> (usize, f32) {

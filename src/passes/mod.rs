@@ -12,6 +12,7 @@ pub mod morph;
 pub mod palette_table;
 pub mod sample;
 pub mod skin;
+pub mod tables;
 pub mod terrain;
 pub mod types;
 
