@@ -6,8 +6,9 @@
 //! over the lanes with a bounds check per 32-bit value, while a storage-image load is one
 //! gather per texel. `cargo run --release --example lvp_loads` measured, per lane and 16
 //! bytes, about 1.2 ns through a storage buffer against 0.1 ns through a storage image (the
-//! README's lavapipe notes). Writes stay in storage buffers (an image store
-//! cost twice a buffer store there), so per-frame tables are filled by a copy.
+//! README's lavapipe notes). Passes write storage buffers (an image store cost twice a buffer
+//! store there); the per-frame palette table is filled from fk's buffer by
+//! passes/palette_table.rs.
 
 use super::{Buffer, Context, GpuError, Image, Result};
 use ash::vk;
@@ -88,7 +89,7 @@ impl Table {
 
     /// Record a copy of the first `texels` texels of `src` (from byte `offset`, a multiple of
     /// 16) into the table, with the layout changes around it (which order the copy after
-    /// earlier commands and before later ones, as barriers on every stage).
+    /// earlier commands and before later ones, as barriers on every stage). Used by uploads.
     pub fn record_copy_from(&self, ctx: &Context, cmd: vk::CommandBuffer, src: &Buffer, offset: u64, texels: u64) {
         let texels = texels.min(self.texels).min(src.size.saturating_sub(offset) / 16);
         if texels == 0 {
