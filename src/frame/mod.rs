@@ -308,6 +308,12 @@ impl Renderer {
         Ok(())
     }
 
+    /// Back to the FK variant that keeps only the matrices it needs, from the next frame on
+    /// (`stress verify` checks both); [`Renderer::read_instance`] then reads no model matrices.
+    pub fn release_model_matrices(&mut self) {
+        self.keep_models = false;
+    }
+
     /// A renderer for up to `max_instances` instances of one character, with culling and
     /// LOD off (every instance drawn at LOD0): what tests and `horde pose`/`render` use.
     pub fn new(ctx: &Arc<Context>, model: &Model, max_instances: u32, width: u32, height: u32) -> Result<Renderer> {

@@ -180,10 +180,10 @@ impl Renderer {
     }
 
     /// Instance `i` of character `c` after the last completed frame: its LOD, model-space
-    /// matrices of every node and skinned vertices in its LOD's vertex order; None when it was
-    /// culled or dropped. For `stress verify`.
+    /// matrices of every node (none unless that frame kept them:
+    /// [`Renderer::keep_model_matrices`]) and skinned vertices in its LOD's vertex order; None
+    /// when it was culled or dropped. For `stress verify`.
     pub fn read_instance(&self, c: usize, i: u32) -> Result<Option<InstanceReadback>> {
-        self.expect_models();
         let ch = &self.characters[c];
         let batch = ch.first_batch + (i / ch.plan.per_chunk) as usize;
         let b = &self.batches[batch];
@@ -191,8 +191,12 @@ impl Renderer {
         let Some(slot) = vis.iter().position(|v| v.instance + b.first == i) else { return Ok(None) };
         let v = vis[slot];
         let nodes = ch.gpu.node_count as u64;
-        let bytes = download(&self.ctx, &b.globals, slot as u64 * nodes * 64, nodes * 64)?;
-        let m: Vec<[f32; 16]> = bytemuck::pod_collect_to_vec(&bytes);
+        let m: Vec<[f32; 16]> = match self.keep_models {
+            true => {
+                bytemuck::pod_collect_to_vec(&download(&self.ctx, &b.globals, slot as u64 * nodes * 64, nodes * 64)?)
+            }
+            false => Vec::new(),
+        };
         let count = ch.gpu.lods[v.lod as usize].vertex_count as u64;
         Ok(Some(InstanceReadback {
             lod: v.lod,

@@ -7,8 +7,8 @@
 //!
 //! Fails when an iteration leaves a device allocation behind, a context's shutdown is not
 //! clean, or host memory grows to new highs: after a warm-up (a quarter, at least 48
-//! iterations), the second half's largest RSS minus the first half's, per second-half
-//! iteration, over 1 MiB. Why so loose: an iteration allocates and frees tens of MiB (the
+//! iterations), in each quarter of the second half its largest RSS minus the largest before
+//! it, per iteration of that quarter, the smaller of the two (as soak judges), over 1 MiB. Why so loose: an iteration allocates and frees tens of MiB (the
 //! small scene's renderer alone holds 13 MiB), and over 20-second runs here that noise
 //! reached 200 KiB per iteration with nothing leaking; what the bound must catch is a leaked
 //! renderer, character upload or context, each several MiB. Small leaks of Vulkan objects are
@@ -112,15 +112,48 @@ pub fn judge(rep: &mut ChurnReport) {
     if s.len() < 4 {
         return;
     }
+    // As soak judges it: each quarter of the second half, its largest RSS minus the largest
+    // before it, per iteration of that quarter; the smaller of the two. A leak sets new highs
+    // in both; RSS still settling after the warm-up (here it rose until iteration 70-90 in
+    // some runs, at the start commit too) steps up once and fails only the halves test this
+    // replaced (it failed two full runs of the stress suite in three, under its parallel load).
     let half = s.len() / 2;
+    let quarter = half + (s.len() - half) / 2;
     let max = |v: &[u64]| v.iter().copied().max().unwrap_or(0) as f64;
-    rep.second_half_new_high_bytes_per_iteration =
-        (max(&s[half..]) - max(&s[..half])).max(0.0) / (s.len() - half) as f64;
+    let rate = |from: usize, to: usize| (max(&s[from..to]) - max(&s[..from])).max(0.0) / (to - from) as f64;
+    rep.second_half_new_high_bytes_per_iteration = rate(half, quarter).min(rate(quarter, s.len()));
     if rep.second_half_new_high_bytes_per_iteration > HOST_BOUND_BYTES_PER_ITERATION {
         rep.failures.push(format!(
             "host memory grows: {:.0} KiB per iteration to new highs over the second half (bound {:.0} KiB)",
             rep.second_half_new_high_bytes_per_iteration / 1024.0,
             HOST_BOUND_BYTES_PER_ITERATION / 1024.0
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn judged(rss: impl Fn(u64) -> u64) -> ChurnReport {
+        let mut rep = ChurnReport { host_rss_bytes: (0..96).map(rss).collect(), ..Default::default() };
+        judge(&mut rep);
+        rep
+    }
+
+    #[test]
+    fn a_leak_fails_a_settling_step_passes() {
+        // A leaked renderer's worth, 4 MiB an iteration: a fail.
+        let leak = judged(|i| (150 << 20) + i * (4 << 20));
+        assert_eq!(leak.failures.len(), 1, "{:?}", leak.failures);
+        // 3 MiB every other iteration (a leak malloc hands out in steps): still a fail.
+        assert_eq!(judged(|i| (150 << 20) + (i / 2) * (3 << 20)).failures.len(), 1);
+        // One step of 40 MiB anywhere in the second half, flat after it (RSS settling): a pass.
+        for at in 48..96 {
+            let step = judged(|i| (150 << 20) + if i >= at { 40 << 20 } else { 0 });
+            assert!(step.failures.is_empty(), "step at {at}: {:?}", step.failures);
+        }
+        // A band: a pass.
+        assert!(judged(|i| (200 << 20) + (i % 5) * (8 << 20)).failures.is_empty());
     }
 }

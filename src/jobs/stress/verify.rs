@@ -302,16 +302,27 @@ pub fn verify(
 ) -> crate::Result<VerifyReport> {
     let opts = CullOptions { anim_every: [1; 4], ..opts };
     let mut r = super::scene_renderer(ctx, run, opts, s.width, s.height)?;
-    r.keep_model_matrices()?;
     if s.corrupt_palette {
         r.corrupt_palette = Some(1.0e3);
     }
     let diags: Vec<f32> = run.models.iter().map(diagonal).collect();
     let mut rng = Rng::new(s.seed, 0x5eed);
     let mut rep = VerifyReport { frames: s.frames, ..Default::default() };
+    let mut checks = 0u32;
     for f in 0..s.frames {
+        let checked = (f + 1) % s.every.max(1) == 0 || f + 1 == s.frames;
+        // Every other checked frame runs the FK variant that renders, which keeps only the
+        // model matrices it needs (its skinned vertices are checked); the others the read-back
+        // variant (model matrices and skinned vertices checked).
+        if checked {
+            match checks % 2 {
+                0 => r.keep_model_matrices()?,
+                _ => r.release_model_matrices(),
+            }
+            checks += 1;
+        }
         run.step(&mut r, s.width, s.height)?;
-        if (f + 1) % s.every.max(1) == 0 || f + 1 == s.frames {
+        if checked {
             r.wait_all()?;
             check_frame(&r, run, f, s.sample, &mut rng, &mut rep, &diags)?;
         }
