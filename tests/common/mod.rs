@@ -1,6 +1,8 @@
 //! Shared test helpers: asset paths, a validated Vulkan context.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use horde::gpu::{Context, ContextOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
