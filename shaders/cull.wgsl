@@ -1,4 +1,5 @@
-// Pass 0, cull_lod: one invocation per placed instance. Frustum test of the instance's
+// Pass 0, cull_lod: one invocation per candidate instance (the placed instances that the CPU's
+// conservative pre-test, passes::cull::precull, did not leave out). Frustum test of the instance's
 // conservative animated bounding sphere, LOD by projected radius with hysteresis, a range of
 // the skinned-vertex pool (coarser LOD when the pool is short), and compaction into the
 // visible list and the per-LOD lists. Then `finalize` (one workgroup) turns the counters
@@ -27,6 +28,9 @@
 // Instances drawn as impostors this frame (placed-instance indices), compacted; the impostor
 // draw (shaders/impostor.wgsl) reads them by instance_index.
 @group(0) @binding(11) var<storage, read_write> impostor_list: array<u32>;
+// The instances to test (host: passes::cull::precull): the count, then placed-instance indices.
+// The others are outside the frustum by a margin, and were already culled last frame.
+@group(0) @binding(12) var<storage, read> candidates: array<u32>;
 
 // An impostor: no pool range, no sample, fk or skin; the draw pass reads the instance itself.
 fn as_impostor(i: u32) {
@@ -143,10 +147,11 @@ fn max_scale(m: mat4x4<f32>) -> f32 {
 // for every lane otherwise, culled ones included; at 100,000 instances that was most of the
 // pass).
 fn run_cull(gid: vec3<u32>, nwg: vec3<u32>, with_explicit: bool) {
-    let i = linear_index(gid, nwg);
-    if i >= frame.instance_count {
+    let t = linear_index(gid, nwg);
+    if t >= candidates[0] {
         return;
     }
+    let i = candidates[t + 1u];
     let world = instances[i].world;
     let c = (world * vec4<f32>(frame.bounds.xyz, 1.0)).xyz;
     let r = frame.bounds.w * max_scale(world);

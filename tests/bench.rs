@@ -82,6 +82,8 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert!(r["frame_ms"]["median"].as_f64().unwrap() > 0.0);
     assert!(r["frame_ms"]["p95"].as_f64().unwrap() >= r["frame_ms"]["median"].as_f64().unwrap());
     assert_stats(&r["cpu_crowd_update"], "cpu_crowd_update");
+    assert_stats(&r["cpu_instance_upload"], "cpu_instance_upload");
+    assert!(r["cpu_instance_upload"]["median_ms"].as_f64().unwrap() > 0.0, "no upload time was measured");
     // IK is on by default for instances near the camera: the small scene's view has some.
     let ik = &r["cpu_ik"];
     assert_eq!(ik["enabled"], true);

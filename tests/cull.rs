@@ -1,6 +1,8 @@
 //! The GPU's culling and LOD choice against the same rule on the CPU
 //! (passes::cull::cull_lod_cpu), frame by frame along a slow camera move, on a real scene;
-//! an instance straddling the frustum edge is kept; hysteresis holds.
+//! an instance straddling the frustum edge is kept; hysteresis holds; an instance that leaves
+//! the view and returns has lost its LOD state, as the rule says, though the CPU's pre-test
+//! left it out while it was away.
 
 mod common;
 
@@ -27,12 +29,15 @@ fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {
         let mut r = Renderer::with_characters(&ctx, &run.characters(), w, h, opts).unwrap();
         let mut prev = vec![u32::MAX; inst.len()];
         let mut seen = [0usize; 5];
+        // Whether the CPU's pre-test (passes::cull::precull) left instances out of the GPU's.
+        let mut tested_fewer = false;
         // Walk the camera slowly into the crowd: instances cross LOD boundaries and the
         // frustum edges, and hysteresis state carries from frame to frame.
         for step in 0..24 {
             let eye = Vec3::new(-40.0 + step as f32 * 1.5, 8.0, -60.0 + step as f32 * 1.5);
             let f = camera(eye, eye + Vec3::new(0.6, -0.15, 1.0), w, h);
             r.frame(&f, inst, false).unwrap();
+            tested_fewer |= r.last_tested(0) < inst.len() as u32;
             let consts = r.batch_constants(0, &f, inst.len() as u32);
             let cpu = cull_lod_cpu(&consts, &worlds, &mut prev);
             let gpu = gpu_results(&r, inst.len());
@@ -56,6 +61,7 @@ fn gpu_cull_and_lod_equal_the_cpu_rule_along_a_camera_move() {
         // The move must have exercised culling and several LODs, or the test proves little.
         eprintln!("decisions seen: LOD0..3 {:?}, culled {}", &seen[..4], seen[4]);
         assert!(seen[4] > 0 && seen.iter().filter(|&&n| n > 0).count() >= 4, "{seen:?}");
+        assert!(tested_fewer, "the CPU pre-test never left an instance out");
     }
     common::finish(ctx);
 }
@@ -84,6 +90,47 @@ fn instance_straddling_the_frustum_edge_is_kept() {
         assert!(matches!(got[0], CullResult::Visible(_)), "straddling instance culled: {got:?}");
         assert_eq!(got[1], CullResult::Culled, "instance three radii outside was kept");
         assert!(matches!(got[2], CullResult::Visible(_)));
+    }
+    common::finish(ctx);
+}
+
+#[test]
+fn an_instance_back_in_view_has_no_stale_lod_state() {
+    let model = horde::asset::load("builtin:humanoid").unwrap();
+    let (w, h) = (256, 256);
+    let eye = Vec3::new(0.0, 1.0, 10.0);
+    let f = camera(eye, Vec3::new(0.0, 1.0, 0.0), w, h);
+    let ctx = common::context();
+    {
+        let mut r = Renderer::with_characters(&ctx, &[(&model, 1)], w, h, CullOptions::default()).unwrap();
+        let c = r.batch_constants(0, &f, 1);
+        let rl = if c.lod_radius > 0.0 { c.lod_radius } else { c.bounds[3] };
+        let centre = Vec3::new(c.bounds[0], c.bounds[1], c.bounds[2]);
+        // On the view axis at a projected size `px`: centre at eye + (0, 0, -d).
+        let at = |px: f32| {
+            let d = rl * c.proj_scale / px;
+            let p = eye - Vec3::Z * d - centre;
+            InstanceGpu::new(Mat4::from_translation(p), 1, 0.3, [1.0; 4])
+        };
+        let behind = InstanceGpu::new(Mat4::from_translation(eye + Vec3::Z * 30.0), 1, 0.3, [1.0; 4]);
+        let (t0, band) = (c.lod_px[0], c.lod_px[3]);
+        // Inside the band below LOD0's threshold: LOD0 holds there, a fresh instance is LOD1.
+        let inside_band = t0 * (1.0 - 0.5 * band);
+        assert_eq!(select_lod(inside_band, 0, c.lod_px, 0.0), 0);
+        assert_eq!(select_lod(inside_band, u32::MAX, c.lod_px, 0.0), 1);
+        let seq = [
+            (at(2.0 * t0), 1, CullResult::Visible(0)),
+            // Leaving: tested once more (the GPU resets its LOD state), then left out.
+            (behind, 1, CullResult::Culled),
+            (behind, 0, CullResult::Culled),
+            (behind, 0, CullResult::Culled),
+            (at(inside_band), 1, CullResult::Visible(1)),
+        ];
+        for (k, (inst, tested, want)) in seq.iter().enumerate() {
+            r.frame(&f, std::slice::from_ref(inst), false).unwrap();
+            assert_eq!(r.last_tested(0), *tested, "frame {k}: instances the GPU tested");
+            assert_eq!(gpu_results(&r, 1)[0], *want, "frame {k}");
+        }
     }
     common::finish(ctx);
 }

@@ -127,10 +127,10 @@ impl MemoryUse {
     }
 }
 
-/// Bytes of one chunk's per-frame buffers for `n` instances: (instances, locals, globals,
-/// palette, cull lists).
+/// Bytes of one chunk's per-frame buffers for `n` instances: (instances and the cull
+/// candidate list, per slot; locals, globals, palette, cull lists).
 pub(super) fn chunk_sizes(nodes: u64, palette: u64, n: u64) -> (u64, u64, u64, u64, u64) {
-    let inst = n * size_of::<InstanceGpu>() as u64;
+    let inst = n * size_of::<InstanceGpu>() as u64 + (n + 1) * 4;
     // LOD state, visible list, per-LOD lists, update list, skeletal list, impostor list;
     // counters, indirect arguments and LOD parameters fit in the 4 KiB.
     let cull = n * (4 + 16 + 16 + 4 + 4 + 4) + 4096;

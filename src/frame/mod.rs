@@ -22,6 +22,7 @@
 
 mod chunks;
 mod options;
+mod precull;
 mod readback;
 mod record;
 mod spec;
@@ -116,14 +117,19 @@ struct Batch {
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
     palette_override: Option<Buffer>,
+    /// Per instance: was it a candidate of the last frame's cull pass ([`precull`]).
+    tested: Vec<bool>,
 }
 
 /// What the CPU writes for one frame, and how it learns the frame is done.
 struct Slot {
     /// Frame constants, one buffer per batch (the counts differ per chunk).
     frames: Vec<Buffer>,
-    /// Instance parameters, one buffer per batch.
+    /// Instance parameters, one buffer per batch (only the candidates' records are written).
     instances: Vec<Buffer>,
+    /// The cull pass's candidates per batch (passes::cull::precull), and their counts.
+    candidates: Vec<Buffer>,
+    tested: Vec<u32>,
     /// IK overrides, compact (addressed by `InstanceGpu::ik`), one buffer per character,
     /// bound by every chunk of it.
     ik: Vec<Buffer>,
@@ -174,6 +180,10 @@ pub struct Renderer {
     /// Every node's model matrix of every visible instance is kept for read-back
     /// ([`Renderer::keep_model_matrices`]).
     keep_models: bool,
+    /// Scratch for one batch's candidate list; host time of this and the last submit.
+    precull_list: Vec<u32>,
+    host_ms: f64,
+    last_host_ms: f64,
     color: Image,
     depth: Image,
     pub memory: MemoryUse,
@@ -215,6 +225,7 @@ impl Batch {
             skinned: gpu("skinned-vertex pool", skinned)?,
             sets: Vec::new(),
             palette_override: None,
+            tested: vec![false; n as usize],
         })
     }
 }
@@ -258,6 +269,7 @@ fn new_slot(
     }
     let mut frames = Vec::new();
     let mut instances = Vec::new();
+    let mut candidates = Vec::new();
     for b in batches {
         let c = &characters[b.character];
         let name = match c.plan.chunks() {
@@ -274,6 +286,8 @@ fn new_slot(
         )?);
         let bytes = b.max_instances as u64 * std::mem::size_of::<InstanceGpu>() as u64;
         instances.push(host_buffer(ctx, format!("{name}: instances [{i}]"), bytes, storage, cpu)?);
+        let words = (b.max_instances as u64 + 1) * 4;
+        candidates.push(host_buffer(ctx, format!("{name}: cull candidates [{i}]"), words, storage, cpu)?);
     }
     let (dst, back) = (vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
     let readback =
@@ -285,6 +299,8 @@ fn new_slot(
     Ok(Slot {
         frames,
         instances,
+        tested: vec![0; candidates.len()],
+        candidates,
         ik,
         morphing: vec![false; morphs.len()],
         ik_on: vec![false; morphs.len()],
@@ -433,7 +449,7 @@ impl Renderer {
                 };
                 let pdq = b.palette_dq.as_ref().unwrap_or(&b.palette);
                 b.sets.push([
-                    cull.bind(ctx, frame, inst, &b.cull, va.map(|v| &v.clips))?,
+                    cull.bind(ctx, frame, inst, &b.cull, va.map(|v| &v.clips), &s.candidates[bi])?,
                     sample.bind(ctx, frame, inst, ch, &b.locals, &b.cull)?,
                     fk.bind(ctx, &fb, ch)?,
                     skin.bind(
@@ -500,6 +516,9 @@ impl Renderer {
             frame_index: 0,
             corrupt_palette: None,
             keep_models: false,
+            precull_list: Vec::new(),
+            host_ms: 0.0,
+            last_host_ms: 0.0,
             last_drawn: None,
             color,
             depth,

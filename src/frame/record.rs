@@ -99,7 +99,7 @@ impl Renderer {
         );
         for (b, batch) in self.batches.iter().enumerate() {
             let explicit = self.characters[batch.character].vertex_anim.is_some();
-            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.counts[b], explicit);
+            self.cull.record_cull(ctx, cmd, batch.sets[k][0], s.tested[b], explicit);
         }
         compute_to_compute(ctx, cmd);
         for batch in &self.batches {

@@ -100,22 +100,24 @@ impl Renderer {
                 )));
             }
         }
+        self.host_ms = 0.0;
         for (c, inst) in instances.iter().enumerate() {
-            let ch = &self.characters[c];
-            assert!(inst.len() <= ch.plan.instances as usize, "more instances than the renderer was built for");
-            for j in 0..ch.plan.chunks() as usize {
-                let b = ch.first_batch + j;
+            let (plan, first_batch) = (&self.characters[c].plan, self.characters[c].first_batch);
+            assert!(inst.len() <= plan.instances as usize, "more instances than the renderer was built for");
+            for j in 0..plan.chunks() as usize {
+                let b = first_batch + j;
                 let first = self.batches[b].first as usize;
                 let part =
                     &inst[first.min(inst.len())..(first + self.batches[b].max_instances as usize).min(inst.len())];
                 let f = self.chunk_constants(b, frame, part.len() as u32);
+                self.write_batch_instances(k, b, &f, part);
                 let s = &mut self.slots[k];
-                s.instances[b].write(0, bytemuck::cast_slice(part));
                 s.counts[b] = part.len() as u32;
                 s.additive[b] = part.iter().any(|i| i.layer_count > i.normal_layers);
                 s.frames[b].write(0, bytemuck::bytes_of(&f));
             }
         }
+        self.last_host_ms = self.host_ms;
         self.record_and_submit(k, draw)?;
         if draw {
             self.last_drawn = Some(k);

@@ -4,7 +4,7 @@
 //! tests (the GPU lists are compared with it as sets, since atomics order them arbitrarily).
 
 use super::character::{GpuCharacter, LOD_LEVELS};
-use super::types::{FrameGpu, LodParamsGpu, VisibleGpu, COUNTERS, CULL_FRUSTUM, CULL_LOD, IMPOSTOR_LEVEL};
+use super::types::{FrameGpu, InstanceGpu, LodParamsGpu, VisibleGpu, COUNTERS, CULL_FRUSTUM, CULL_LOD, IMPOSTOR_LEVEL};
 use super::{spirv, WORKGROUP};
 use crate::gpu::pipeline::{compute_pipeline, compute_types, dispatch, write_buffers, Layout, Pipeline};
 use crate::gpu::{grid_for, Buffer, Context, Result};
@@ -138,7 +138,7 @@ pub struct CullPass {
 
 impl CullPass {
     pub fn new(ctx: &Arc<Context>, max_sets: u32) -> Result<Self> {
-        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(11)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
+        let layout = Layout::new(ctx, "cull_lod", &[&compute_types(12)], vk::ShaderStageFlags::COMPUTE, max_sets)?;
         let cull = compute_pipeline(ctx, "cull_lod", spirv::CULL, c"main", &layout)?;
         let skeletal = compute_pipeline(ctx, "cull_lod (no vertex animation)", spirv::CULL, c"main_skeletal", &layout)?;
         let finalize = compute_pipeline(ctx, "cull_lod finalize", spirv::CULL, c"finalize", &layout)?;
@@ -146,7 +146,7 @@ impl CullPass {
     }
 
     /// Reads: frame, instances, the vertex animation's entry table (`va_clips`; None: the
-    /// character has none). Writes: LOD state, counters, visible list, per-LOD lists,
+    /// character has none), the candidate list ([`precull`]). Writes: LOD state, counters, visible list, per-LOD lists,
     /// indirect arguments, explicit headers.
     pub fn bind(
         &self,
@@ -155,6 +155,7 @@ impl CullPass {
         instances: &Buffer,
         b: &CullBuffers,
         va_clips: Option<&Buffer>,
+        candidates: &Buffer,
     ) -> Result<vk::DescriptorSet> {
         let set = self.layout.alloc(0)?;
         let s = vk::DescriptorType::STORAGE_BUFFER;
@@ -175,6 +176,7 @@ impl CullPass {
                 (9, s, va_clips.unwrap_or(&b.explicit_headers)),
                 (10, s, &b.explicit_headers),
                 (11, s, &b.impostor_list),
+                (12, s, candidates),
             ],
         );
         Ok(set)
@@ -196,6 +198,56 @@ impl CullPass {
     pub fn record_finalize(&self, ctx: &Context, cmd: vk::CommandBuffer, set: vk::DescriptorSet) {
         dispatch(ctx, cmd, &self.finalize, &self.layout, set, [1, 1, 1]);
     }
+}
+
+/// The CPU side of the cull pass: the placed instances the GPU tests this frame. An instance
+/// whose bounding sphere lies outside a frustum plane by more than [`precull_margin`] is left
+/// out, so the GPU neither reads nor tests it and the host writes no record for it: at
+/// 100,000 placed and a tenth in view that is most of the cull pass and of the instance
+/// upload. The test is conservative: an instance it leaves out the GPU's rule would cull (the
+/// margin covers the two sides' rounding), so the result is the GPU's own.
+///
+/// `was[i]` says whether instance i was tested last frame. One that was, and is out now, is
+/// tested once more, so that the GPU culls it and resets its LOD state (hysteresis and the
+/// animation LOD's staleness read it when it returns). `out` gets the count, then the
+/// indices in ascending order (the layout of the cull pass's `candidates` binding).
+pub fn precull(f: &FrameGpu, instances: &[InstanceGpu], was: &mut [bool], out: &mut Vec<u32>) {
+    out.clear();
+    out.push(0);
+    let all = f.cull_flags & CULL_FRUSTUM == 0;
+    let planes = f.planes.map(|p| Vec4::from_array(p));
+    let b = Vec3::new(f.bounds[0], f.bounds[1], f.bounds[2]);
+    for (i, (inst, was)) in instances.iter().zip(was.iter_mut()).enumerate() {
+        let inside = all || !sphere_outside(&planes, b, f.bounds[3], &inst.world);
+        if inside || *was {
+            out.push(i as u32);
+        }
+        *was = inside;
+    }
+    out[0] = (out.len() - 1) as u32;
+}
+
+/// The slack [`precull`] allows a sphere at distance `d` outside a plane with offset `w`:
+/// f32 rounding of the GPU's sums is a few ulps of the largest term, so 1e-4 of their
+/// magnitudes (0.1 mm at 1 m, 10 cm at 1 km) is ample, and costs a few more instances tested.
+pub fn precull_margin(c: Vec3, r: f32, w: f32) -> f32 {
+    1e-4 * (1.0 + c.abs().element_sum() + r + w.abs())
+}
+
+/// The GPU's sphere (shaders/cull.wgsl: centre `world * bounds.xyz`, radius `bounds.w` times
+/// the largest axis scale) lies outside one of `planes` by more than [`precull_margin`].
+fn sphere_outside(planes: &[Vec4; 6], b: Vec3, radius: f32, world: &[[f32; 4]; 4]) -> bool {
+    let w = Mat4::from_cols_array_2d(world);
+    let c = w.transform_point3(b);
+    let s = w
+        .x_axis
+        .truncate()
+        .length_squared()
+        .max(w.y_axis.truncate().length_squared())
+        .max(w.z_axis.truncate().length_squared());
+    let r = radius * s.sqrt();
+    // A NaN anywhere fails every comparison: such an instance is tested, as the GPU would.
+    planes.iter().any(|p| p.truncate().dot(c) + p.w < -r - precull_margin(c, r, p.w))
 }
 
 /// World-space frustum planes of a view-projection matrix with depth in [0, 1]
@@ -285,4 +337,103 @@ pub fn cull_lod_cpu(f: &FrameGpu, worlds: &[Mat4], prev: &mut [u32]) -> Vec<Cull
             CullResult::Visible(lod)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    /// A frame looking along +z from far off the origin (large coordinates, where rounding is
+    /// largest), culling on.
+    fn frame() -> FrameGpu {
+        let eye = Vec3::new(400.0, 10.0, -300.0);
+        let v = Mat4::look_at_rh(eye, eye + Vec3::new(0.2, -0.1, 1.0), Vec3::Y);
+        let p = Mat4::perspective_rh(30f32.to_radians(), 16.0 / 9.0, 0.5, 600.0);
+        let mut f: FrameGpu = bytemuck::Zeroable::zeroed();
+        f.planes = frustum_planes(p * v);
+        f.bounds = [0.0, 0.9, 0.0, 1.1];
+        f.cull_flags = CULL_FRUSTUM;
+        f.camera_pos = [eye.x, eye.y, eye.z, 1.0];
+        f
+    }
+
+    /// Instances whose spheres sit within a few millimetres of a frustum plane, inside and
+    /// outside, at random rotations and scales, plus some far outside.
+    fn instances(f: &FrameGpu, n: usize) -> Vec<InstanceGpu> {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut unit = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let eye = Vec3::from_slice(&f.camera_pos[..3]);
+        (0..n)
+            .map(|i| {
+                let s = 0.5 + unit();
+                let q = Quat::from_rotation_y(unit() * 6.28);
+                let r = f.bounds[3] * s;
+                let p = Vec4::from_array(f.planes[i % 6]);
+                // A point in front of the camera, moved along the plane's normal so that the
+                // sphere's signed distance is -r + delta, delta within +-3 mm (or -50 m).
+                let c0 = eye + Vec3::new(unit() - 0.5, unit() - 0.5, 0.0) * 200.0 + Vec3::Z * (50.0 + 400.0 * unit());
+                let delta = if i % 7 == 0 { -50.0 } else { (unit() - 0.5) * 6e-3 };
+                let n3 = p.truncate();
+                let c = c0 + n3 * (-r + delta - (n3.dot(c0) + p.w));
+                let world = Mat4::from_scale_rotation_translation(
+                    Vec3::splat(s),
+                    q,
+                    c - q * (Vec3::from_slice(&f.bounds[..3]) * s),
+                );
+                InstanceGpu::new(world, 0, 0.0, [1.0; 4])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn precull_leaves_out_only_what_the_gpu_rule_culls() {
+        let f = frame();
+        let inst = instances(&f, 6000);
+        let worlds: Vec<Mat4> = inst.iter().map(|i| Mat4::from_cols_array_2d(&i.world)).collect();
+        let rule = cull_lod_cpu(&f, &worlds, &mut vec![u32::MAX; inst.len()]);
+        let mut was = vec![false; inst.len()];
+        let mut list = Vec::new();
+        precull(&f, &inst, &mut was, &mut list);
+        assert_eq!(list[0] as usize, list.len() - 1);
+        assert!(list[1..].windows(2).all(|w| w[0] < w[1]), "ascending");
+        let tested: std::collections::HashSet<u32> = list[1..].iter().copied().collect();
+        let mut left_out = 0;
+        for (i, r) in rule.iter().enumerate() {
+            if !tested.contains(&(i as u32)) {
+                left_out += 1;
+                assert_eq!(*r, CullResult::Culled, "instance {i} left out but the GPU rule keeps it");
+            }
+        }
+        // The far-outside ones (one in seven) at least, and not everything the rule culls
+        // within the margin.
+        let culled = rule.iter().filter(|r| **r == CullResult::Culled).count();
+        assert!(left_out >= inst.len() / 7, "{left_out} left out");
+        assert!(left_out < culled, "the margin keeps spheres within rounding of a plane");
+    }
+
+    #[test]
+    fn precull_tests_a_leaving_instance_once_more() {
+        let f = frame();
+        let eye = Vec3::from_slice(&f.camera_pos[..3]);
+        let at = |p: Vec3| InstanceGpu::new(Mat4::from_translation(p), 0, 0.0, [1.0; 4]);
+        let ahead = eye + Vec3::new(0.2, -0.1, 1.0).normalize() * 50.0;
+        let behind = eye - Vec3::Z * 50.0;
+        let (mut was, mut list) = (vec![false; 2], Vec::new());
+        precull(&f, &[at(ahead), at(behind)], &mut was, &mut list);
+        assert_eq!(list, [1, 0]);
+        // Instance 0 leaves the view: tested once more (the GPU resets its LOD state), then not.
+        precull(&f, &[at(behind), at(behind)], &mut was, &mut list);
+        assert_eq!(list, [1, 0]);
+        precull(&f, &[at(behind), at(behind)], &mut was, &mut list);
+        assert_eq!(list, [0]);
+        // With frustum culling off everything is tested.
+        let mut off = f;
+        off.cull_flags = 0;
+        precull(&off, &[at(behind), at(ahead)], &mut was, &mut list);
+        assert_eq!(list, [2, 0, 1]);
+    }
 }

@@ -271,6 +271,7 @@ fn measure(
     let (mut ik_ms, mut ik_solved) = (Vec::new(), Vec::new());
     let mut morph_load = Vec::new();
     let (mut gpu_times, mut starts, mut updates) = (Vec::<FrameTimes>::new(), Vec::new(), Vec::new());
+    let mut uploads = Vec::new();
     let mut cpu_stage: Vec<Vec<f64>> = vec![Vec::new(); CPU_STAGES.len()];
     let pb = progress((warmup + frames) as u64, format!("{} instances", run.total_instances()));
     let mut rss = RssSampler::new(frames as usize);
@@ -296,6 +297,9 @@ fn measure(
                 if f >= warmup + 2 {
                     gpu_times.push(t);
                 }
+            }
+            if measured {
+                uploads.push(r.last_host_ms());
             }
         }
         if cpu_on {
@@ -372,6 +376,7 @@ fn measure(
         frame_ms: FrameMs { median: wall.median_ms, p95: wall.p95_ms },
         frame_wall: wall,
         cpu_crowd_update: stats(&updates),
+        cpu_instance_upload: stats(&uploads),
         cpu_ik: {
             let st = stats(&ik_ms);
             let n = ik_solved.iter().sum::<f64>() / ik_solved.len().max(1) as f64;
@@ -593,6 +598,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         frame_ms: p.frame_ms,
         frame_wall: p.frame_wall,
         cpu_crowd_update: p.cpu_crowd_update,
+        cpu_instance_upload: p.cpu_instance_upload,
         cpu_ik: p.cpu_ik,
         cpu: p.cpu,
         memory: p.memory,

@@ -58,6 +58,7 @@ pub struct PointReport {
     pub frame_ms: FrameMs,
     pub frame_wall: Stats,
     pub cpu_crowd_update: Stats,
+    pub cpu_instance_upload: Stats,
     pub cpu_ik: IkReport,
     pub cpu: Option<CpuReport>,
     pub memory: MemoryReport,
@@ -225,6 +226,9 @@ pub struct Report {
     pub frame_ms: FrameMs,
     pub frame_wall: Stats,
     pub cpu_crowd_update: Stats,
+    /// Host time of the renderer's frustum pre-test and the upload of the tested instances'
+    /// records (passes::cull::precull), per frame.
+    pub cpu_instance_upload: Stats,
     pub cpu_ik: IkReport,
     pub cpu: Option<CpuReport>,
     pub memory: MemoryReport,
@@ -369,6 +373,7 @@ pub fn print_report(r: &Report) {
     row("gpu total", &r.gpu_total);
     row("frame wall", &r.frame_wall);
     row("cpu crowd update", &r.cpu_crowd_update);
+    row("cpu upload", &r.cpu_instance_upload);
     let ik = &r.cpu_ik;
     if ik.enabled {
         println!(
