@@ -14,7 +14,7 @@ use super::sim_lod::SimView;
 use super::steering::{advance, decide, random_goal, steer, Near, AVOID_RANGE, FAR_NEIGHBOURS};
 use super::terrain::Terrain;
 use crate::anim::{Layer, MAX_LAYERS};
-use glam::{Mat4, Quat, Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 use std::f32::consts::{PI, TAU};
 
@@ -33,8 +33,11 @@ pub struct Agent {
     pub pos: Vec2,
     /// Ground height at `pos` (m), updated with it.
     pub y: f32,
-    /// Radians about +Y; 0 faces +Z, pi/2 faces +X.
+    /// Radians about +Y; 0 faces +Z, pi/2 faces +X (set by steering, with `dir`).
     pub heading: f32,
+    /// `forward(heading)`, kept with it: the move, the neighbours' velocities and the world
+    /// matrix read it every frame, steering changes it only when the agent steers.
+    pub(super) dir: Vec2,
     /// Current speed along the heading (m/s).
     pub speed: f32,
     /// This agent's cruising speed (m/s), drawn from the crowd's range.
@@ -239,7 +242,7 @@ impl Crowd {
         self.scratch.clear();
         self.scratch.extend(self.agents.iter().map(|a| a.pos));
         self.vel.clear();
-        self.vel.extend(self.agents.iter().map(|a| forward(a.heading) * a.speed));
+        self.vel.extend(self.agents.iter().map(|a| a.dir * a.speed));
         // One grid of the start positions serves both queries: avoidance looks within its
         // cell size, and separation (closer than `min_dist` after the move) finds every pair
         // in the 3x3 cells as long as a cell is at least `min_dist` plus one frame's move.
@@ -330,13 +333,17 @@ impl Crowd {
         }
     }
 
-    /// World matrix of agent `i`: T(x, ground, z) * R_y(heading) * S(scale).
+    /// World matrix of agent `i`: T(x, ground, z) * R_y(heading) * S(scale), the rotation's
+    /// sine and cosine taken from the agent's direction.
     pub fn world(&self, i: usize) -> Mat4 {
         let a = &self.agents[i];
-        Mat4::from_scale_rotation_translation(
-            Vec3::splat(self.params.scale * a.height),
-            Quat::from_rotation_y(a.heading),
-            Vec3::new(a.pos.x, a.y, a.pos.y),
+        let s = self.params.scale * a.height;
+        let (sin, cos) = (a.dir.x * s, a.dir.y * s);
+        Mat4::from_cols(
+            Vec4::new(cos, 0.0, -sin, 0.0),
+            Vec4::new(0.0, s, 0.0, 0.0),
+            Vec4::new(sin, 0.0, cos, 0.0),
+            Vec4::new(a.pos.x, a.y, a.pos.y, 1.0),
         )
     }
 
@@ -437,10 +444,12 @@ fn new_agent(
     let mut weights = space.weights(speed);
     weights.iter_mut().skip(space.len()).for_each(|w| *w = 0.0);
     let (ground_h, ground_g) = terrain.height_and_gradient(pos.x, pos.y);
+    let heading = rng.range(-PI, PI);
     Agent {
         pos,
         y: ground_h,
-        heading: rng.range(-PI, PI),
+        heading,
+        dir: forward(heading),
         speed,
         cruise,
         target_speed: speed,

@@ -1,20 +1,37 @@
-//! A uniform spatial hash grid over the ground plane (x, z) for neighbour queries: cells of a
-//! fixed size (m) hashed into a table about twice the number of points, filled by counting
-//! sort. Building is O(n); a query visits the 3x3 cells around a point.
+//! A uniform grid over the ground plane (x, z) for neighbour queries: cells of a fixed size
+//! (m), filled by counting sort. Building is O(n); a query visits the 3x3 cells around a
+//! point.
+//!
+//! Where the points' bounding box holds at most a few cells per point (a crowd on its
+//! terrain), the cells are a dense row-major array over the box, so a query's three cells of
+//! a row are one contiguous run of points: three runs a query, no hashing, no collisions.
+//! Otherwise (a sparse crowd spread far, or coordinates too large for the array) the cells are
+//! hashed into a table about twice the number of points, and a query checks each point's cell.
 
 use glam::Vec2;
 
-#[derive(Clone, Debug, Default)]
-pub struct SpatialGrid {
+/// Dense cells per point allowed before the grid hashes instead.
+const DENSE_CELLS_PER_POINT: usize = 4;
+
+/// Where a point's cell is kept.
+#[derive(Clone, Copy, Debug, Default)]
+struct Layout {
     /// Cell side (m).
     cell: f32,
-    /// Bucket count minus one (a power of two minus one).
+    /// Dense layout: the box's corner and its size in cells; `None`: hashed.
+    dense: Option<(Vec2, i32, i32)>,
+    /// Hashed layout: bucket count minus one (a power of two minus one).
     mask: usize,
-    /// `start[b]..start[b + 1]` indexes `items` for bucket b.
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct SpatialGrid {
+    layout: Layout,
+    /// `start[b]..start[b + 1]` indexes `items` for cell (dense) or bucket (hashed) b.
     start: Vec<u32>,
-    /// Point indices sorted by bucket.
+    /// Point indices sorted by cell or bucket, ascending within one.
     items: Vec<u32>,
-    /// Cell coordinates of every point (to skip hash collisions).
+    /// Hashed layout: cell coordinates of every point (to skip hash collisions).
     cells: Vec<(i32, i32)>,
 }
 
@@ -23,44 +40,82 @@ fn bucket(c: (i32, i32), mask: usize) -> usize {
     (h.wrapping_mul(0x9E37_79B1) >> 7) as usize & mask
 }
 
+impl Layout {
+    /// Cell coordinates: from the box's corner when dense (a NaN lands in cell 0).
+    fn cell_of(&self, p: Vec2) -> (i32, i32) {
+        let q = match self.dense {
+            Some((lo, _, _)) => (p - lo) / self.cell,
+            None => p / self.cell,
+        };
+        (q.x.floor() as i32, q.y.floor() as i32)
+    }
+
+    /// The slot of a point's own cell (inside the box when dense: built from the points).
+    fn slot(&self, c: (i32, i32)) -> usize {
+        match self.dense {
+            Some((_, w, h)) => (c.1.clamp(0, h - 1) * w + c.0.clamp(0, w - 1)) as usize,
+            None => bucket(c, self.mask),
+        }
+    }
+}
+
 impl SpatialGrid {
     /// Rebuild for `points` with cells of `cell` metres.
     pub fn build(&mut self, points: &[Vec2], cell: f32) {
-        self.cell = cell;
-        let buckets = (2 * points.len()).next_power_of_two().max(16);
-        self.mask = buckets - 1;
-        let cells: Vec<(i32, i32)> = points.iter().map(|p| self.cell_of(*p)).collect();
-        self.cells = cells;
+        let (lo, hi) =
+            points.iter().fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let span = ((hi - lo) / cell).floor() + 1.0;
+        let cap = (DENSE_CELLS_PER_POINT * points.len()).max(1024) as f32;
+        let dense = (span.is_finite() && span.x >= 1.0 && span.y >= 1.0 && span.x * span.y <= cap)
+            .then(|| (lo, span.x as i32, span.y as i32));
+        let slots = match dense {
+            Some((_, w, h)) => (w * h) as usize,
+            None => (2 * points.len()).next_power_of_two().max(16),
+        };
+        let l = Layout { cell, dense, mask: slots - 1 };
+        self.layout = l;
+        self.cells.clear();
+        self.cells.extend(points.iter().map(|p| l.cell_of(*p)));
         self.start.clear();
-        self.start.resize(buckets + 1, 0);
+        self.start.resize(slots + 1, 0);
         for &c in &self.cells {
-            self.start[bucket(c, self.mask) + 1] += 1;
+            self.start[l.slot(c) + 1] += 1;
         }
-        for b in 0..buckets {
+        for b in 0..slots {
             self.start[b + 1] += self.start[b];
         }
         let mut fill = self.start.clone();
         self.items.clear();
         self.items.resize(points.len(), 0);
         for (i, &c) in self.cells.iter().enumerate() {
-            let b = bucket(c, self.mask);
+            let b = l.slot(c);
             self.items[fill[b] as usize] = i as u32;
             fill[b] += 1;
         }
     }
 
-    fn cell_of(&self, p: Vec2) -> (i32, i32) {
-        ((p.x / self.cell).floor() as i32, (p.y / self.cell).floor() as i32)
-    }
-
     /// Call `f(j)` for every point j in the 3x3 cells around `p` (a superset of those within
     /// one cell size of `p`), in a deterministic order.
     pub fn for_each_near(&self, p: Vec2, mut f: impl FnMut(usize)) {
-        let (cx, cz) = self.cell_of(p);
+        let (cx, cz) = self.layout.cell_of(p);
+        if let Some((_, w, h)) = self.layout.dense {
+            let (x0, x1) = ((cx - 1).max(0), (cx + 1).min(w - 1));
+            if x0 > x1 {
+                return;
+            }
+            for z in (cz - 1).max(0)..=(cz + 1).min(h - 1) {
+                let row = (z * w) as usize;
+                let run = self.start[row + x0 as usize] as usize..self.start[row + x1 as usize + 1] as usize;
+                for &j in &self.items[run] {
+                    f(j as usize);
+                }
+            }
+            return;
+        }
         for dz in -1..=1 {
             for dx in -1..=1 {
                 let c = (cx + dx, cz + dz);
-                let b = bucket(c, self.mask);
+                let b = bucket(c, self.layout.mask);
                 for &j in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
                     if self.cells[j as usize] == c {
                         f(j as usize);
@@ -69,6 +124,12 @@ impl SpatialGrid {
             }
         }
     }
+
+    /// Whether the last build used the dense layout (for tests).
+    #[cfg(test)]
+    fn is_dense(&self) -> bool {
+        self.layout.dense.is_some()
+    }
 }
 
 #[cfg(test)]
@@ -76,22 +137,64 @@ mod tests {
     use super::*;
     use crate::crowd::rng::Rng;
 
+    /// Every point within `r` of each query point, by the grid and by brute force.
+    fn check(pts: &[Vec2], queries: &[Vec2], r: f32, dense: bool) {
+        let mut g = SpatialGrid::default();
+        g.build(pts, r);
+        assert_eq!(g.is_dense(), dense);
+        for q in queries {
+            let mut near = Vec::new();
+            g.for_each_near(*q, |j| {
+                if pts[j].distance(*q) < r {
+                    near.push(j)
+                }
+            });
+            let n = near.len();
+            near.sort();
+            near.dedup();
+            assert_eq!(n, near.len(), "a point was visited twice");
+            let brute: Vec<usize> = (0..pts.len()).filter(|&j| pts[j].distance(*q) < r).collect();
+            assert_eq!(near, brute, "query {q}");
+        }
+    }
+
     #[test]
     fn grid_finds_exactly_the_brute_force_neighbours() {
         let mut r = Rng::new(5, 0);
         let pts: Vec<Vec2> = (0..500).map(|_| Vec2::new(r.range(-20.0, 20.0), r.range(-20.0, 20.0))).collect();
+        // Queries at the points, and outside the points' box (the dense grid's edges).
+        let mut queries = pts.clone();
+        queries.extend([Vec2::new(-21.0, 0.0), Vec2::new(20.9, 20.9), Vec2::new(0.0, -25.0), Vec2::new(90.0, 0.0)]);
+        check(&pts, &queries, 1.5, true);
+    }
+
+    #[test]
+    fn a_sparse_spread_hashes_and_finds_the_same() {
+        let mut r = Rng::new(6, 0);
+        // 300 points over 10 km: far more cells than points.
+        let pts: Vec<Vec2> = (0..300)
+            .map(|i| {
+                let c = Vec2::new(r.range(-5000.0, 5000.0), r.range(-5000.0, 5000.0));
+                // Clusters of three, so that some queries find neighbours.
+                c + Vec2::splat((i % 3) as f32 * 0.4)
+            })
+            .collect();
+        check(&pts, &pts, 1.5, false);
+    }
+
+    #[test]
+    fn non_finite_points_neither_panic_nor_hide_the_others() {
+        let mut pts = vec![Vec2::new(0.0, 0.0), Vec2::new(0.5, 0.0), Vec2::new(f32::NAN, 1.0)];
         let mut g = SpatialGrid::default();
-        g.build(&pts, 1.5);
-        for (i, p) in pts.iter().enumerate() {
-            let mut near = Vec::new();
-            g.for_each_near(*p, |j| {
-                if j != i && pts[j].distance(*p) < 1.5 {
-                    near.push(j)
-                }
-            });
-            near.sort();
-            let brute: Vec<usize> = (0..pts.len()).filter(|&j| j != i && pts[j].distance(*p) < 1.5).collect();
-            assert_eq!(near, brute);
-        }
+        g.build(&pts, 1.0);
+        let mut n = 0;
+        g.for_each_near(Vec2::ZERO, |j| n += (j < 2) as usize);
+        assert_eq!(n, 2);
+        pts.push(Vec2::new(f32::INFINITY, 0.0));
+        g.build(&pts, 1.0);
+        assert!(!g.is_dense(), "an infinite box cannot be dense");
+        let mut n = 0;
+        g.for_each_near(Vec2::ZERO, |j| n += (j < 2) as usize);
+        assert_eq!(n, 2);
     }
 }

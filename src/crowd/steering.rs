@@ -117,16 +117,26 @@ pub(super) fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, frames: u3
     let sigma = WANDER_SIGMA * (2.0 / WANDER_TAU_S).sqrt();
     let moving = !a.stopped || a.speed > 0.05;
     for _ in 0..frames.max(1) {
-        let fwd = forward(a.heading);
         let wanted = match p.behaviour {
             Behaviour::Wander => {
                 let n = a.rng.range(-1.0, 1.0) * 3f32.sqrt();
                 a.wander += -a.wander * dt / WANDER_TAU_S + sigma * dt.sqrt() * n;
                 a.wander = a.wander.clamp(-WANDER_MAX, WANDER_MAX);
+                if extra == Vec2::ZERO {
+                    // Nothing else pulls: the wanted direction is the heading turned by
+                    // wander / TURN_GAIN (under 0.15 rad), so the controller's turn below is
+                    // the wander rate itself, without the sines and arctangent (most of a far
+                    // agent's coasted frames, which steering replays one by one).
+                    if moving {
+                        let turn = a.wander.clamp(-p.turn_rate, p.turn_rate);
+                        a.heading = angle_diff(a.heading + turn * dt, 0.0);
+                    }
+                    continue;
+                }
                 forward(a.heading + a.wander / TURN_GAIN)
             }
-            Behaviour::Goals => (a.goal - a.pos).try_normalize().unwrap_or(fwd),
-            Behaviour::Idle => fwd,
+            Behaviour::Goals => (a.goal - a.pos).try_normalize().unwrap_or(forward(a.heading)),
+            Behaviour::Idle => forward(a.heading),
         };
         if let Some(d) = (wanted + extra).try_normalize() {
             if moving {
@@ -135,6 +145,7 @@ pub(super) fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, frames: u3
             }
         }
     }
+    a.dir = forward(a.heading);
     // Braking never slows a walker below a comfortable stroll (a shuffle would slide).
     a.steer_speed = (a.target_speed * brake).max(a.target_speed.min(p.stroll));
 }
@@ -144,7 +155,7 @@ pub(super) fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, frames: u3
 /// then the agent moves along its heading.
 pub(super) fn advance(a: &mut Agent, accel: f32, dt: f32) {
     a.speed = approach(a.speed, a.steer_speed, accel * dt).max(0.0);
-    a.pos += forward(a.heading) * a.speed * dt;
+    a.pos += a.dir * a.speed * dt;
 }
 
 /// Inward push near the terrain edge, 0 farther than `margin` (m) inside, growing to 2.
@@ -162,7 +173,7 @@ pub(super) fn edge_push(pos: Vec2, half: f32, margin: f32) -> Vec2 {
 /// how deep and how soon. Brake: a neighbour ahead inside personal space slows the agent.
 /// At most `cap` neighbours in range are weighed, the first in the grid's order.
 pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usize) -> (Vec2, f32) {
-    let (fwd, me, my_v) = (forward(a.heading), near.pos[i], near.vel[i]);
+    let (fwd, me, my_v) = (a.dir, near.pos[i], near.vel[i]);
     let (mut push, mut brake) = (Vec2::ZERO, 1.0f32);
     let range = AVOID_RANGE * p.space;
     let mut weighed = 0;
@@ -187,4 +198,32 @@ pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usiz
         }
     });
     (push, brake)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wander shortcut in `steer` (no other pull: the turn is the wander rate itself) is
+    /// the trigonometric path's turn up to rounding, at every heading (across the +-pi wrap)
+    /// and wander rate, clamped or not.
+    #[test]
+    fn the_wander_shortcut_turns_as_the_trigonometric_path() {
+        let mut worst = 0f32;
+        for hi in -400..=400 {
+            let h = hi as f32 / 400.0 * PI;
+            for wi in -30..=30 {
+                let w = wi as f32 / 30.0 * WANDER_MAX;
+                for rate in [0.2f32, 2.0] {
+                    let d = forward(h + w / TURN_GAIN).try_normalize().unwrap();
+                    let trig = (angle_diff(heading_of(d), h) * TURN_GAIN).clamp(-rate, rate);
+                    let short = w.clamp(-rate, rate);
+                    worst = worst.max((trig - short).abs());
+                }
+            }
+        }
+        // Rounding of sin, cos and atan2 near pi, times TURN_GAIN: a few microradians per
+        // second of turn, under 1e-7 rad a frame.
+        assert!(worst < 5e-6, "worst difference {worst} rad/s");
+    }
 }
