@@ -97,6 +97,15 @@ impl SpatialGrid {
     /// Call `f(j)` for every point j in the 3x3 cells around `p` (a superset of those within
     /// one cell size of `p`), in a deterministic order.
     pub fn for_each_near(&self, p: Vec2, mut f: impl FnMut(usize)) {
+        self.visit_near(p, |j| {
+            f(j);
+            true
+        });
+    }
+
+    /// [`SpatialGrid::for_each_near`] until `f` returns false (a query that needs only the
+    /// first few, as a far agent's steering does, stops there).
+    pub fn visit_near(&self, p: Vec2, mut f: impl FnMut(usize) -> bool) {
         let (cx, cz) = self.layout.cell_of(p);
         if let Some((_, w, h)) = self.layout.dense {
             let (x0, x1) = ((cx - 1).max(0), (cx + 1).min(w - 1));
@@ -107,7 +116,9 @@ impl SpatialGrid {
                 let row = (z * w) as usize;
                 let run = self.start[row + x0 as usize] as usize..self.start[row + x1 as usize + 1] as usize;
                 for &j in &self.items[run] {
-                    f(j as usize);
+                    if !f(j as usize) {
+                        return;
+                    }
                 }
             }
             return;
@@ -117,8 +128,8 @@ impl SpatialGrid {
                 let c = (cx + dx, cz + dz);
                 let b = bucket(c, self.layout.mask);
                 for &j in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
-                    if self.cells[j as usize] == c {
-                        f(j as usize);
+                    if self.cells[j as usize] == c && !f(j as usize) {
+                        return;
                     }
                 }
             }
@@ -166,6 +177,27 @@ mod tests {
         let mut queries = pts.clone();
         queries.extend([Vec2::new(-21.0, 0.0), Vec2::new(20.9, 20.9), Vec2::new(0.0, -25.0), Vec2::new(90.0, 0.0)]);
         check(&pts, &queries, 1.5, true);
+    }
+
+    #[test]
+    fn a_visit_stops_when_asked_and_keeps_the_order() {
+        let mut r = Rng::new(7, 0);
+        let pts: Vec<Vec2> = (0..400).map(|_| Vec2::new(r.range(-5.0, 5.0), r.range(-5.0, 5.0))).collect();
+        for dense in [true, false] {
+            let mut g = SpatialGrid::default();
+            // Cells of 1 m over 10 m (dense), or of 0.01 m (too many cells: hashed).
+            g.build(&pts, if dense { 1.0 } else { 0.01 });
+            assert_eq!(g.is_dense(), dense);
+            let mut all = Vec::new();
+            g.for_each_near(Vec2::ZERO, |j| all.push(j));
+            let mut first = Vec::new();
+            g.visit_near(Vec2::ZERO, |j| {
+                first.push(j);
+                first.len() < 3
+            });
+            let n = all.len().min(3);
+            assert_eq!(first, all[..n], "dense {dense}");
+        }
     }
 
     #[test]

@@ -177,11 +177,11 @@ pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usiz
     let (mut push, mut brake) = (Vec2::ZERO, 1.0f32);
     let range = AVOID_RANGE * p.space;
     let mut weighed = 0;
-    near.grid.for_each_near(me, |j| {
+    near.grid.visit_near(me, |j| {
         let dp = near.pos[j] - me;
         let d = dp.length();
-        if j == i || d >= range || d <= 1e-6 || weighed >= cap {
-            return;
+        if j == i || d >= range || d <= 1e-6 {
+            return true;
         }
         weighed += 1;
         let dv = near.vel[j] - my_v;
@@ -196,6 +196,8 @@ pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usiz
             let k = ((d - p.min_dist) / (p.space - p.min_dist)).clamp(0.0, 1.0);
             brake = brake.min(BRAKE_FLOOR + (1.0 - BRAKE_FLOOR) * k);
         }
+        // The rest would not be weighed: stop the query.
+        weighed < cap
     });
     (push, brake)
 }
