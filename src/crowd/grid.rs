@@ -108,11 +108,12 @@ impl SpatialGrid {
     pub fn visit_near(&self, p: Vec2, mut f: impl FnMut(usize) -> bool) {
         let (cx, cz) = self.layout.cell_of(p);
         if let Some((_, w, h)) = self.layout.dense {
-            let (x0, x1) = ((cx - 1).max(0), (cx + 1).min(w - 1));
+            // Saturating: a query at an infinite or huge coordinate has a cell at i32's ends.
+            let (x0, x1) = (cx.saturating_sub(1).max(0), cx.saturating_add(1).min(w - 1));
             if x0 > x1 {
                 return;
             }
-            for z in (cz - 1).max(0)..=(cz + 1).min(h - 1) {
+            for z in cz.saturating_sub(1).max(0)..=cz.saturating_add(1).min(h - 1) {
                 let row = (z * w) as usize;
                 let run = self.start[row + x0 as usize] as usize..self.start[row + x1 as usize + 1] as usize;
                 for &j in &self.items[run] {
@@ -125,7 +126,7 @@ impl SpatialGrid {
         }
         for dz in -1..=1 {
             for dx in -1..=1 {
-                let c = (cx + dx, cz + dz);
+                let c = (cx.saturating_add(dx), cz.saturating_add(dz));
                 let b = bucket(c, self.layout.mask);
                 for &j in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
                     if self.cells[j as usize] == c && !f(j as usize) {
@@ -228,5 +229,12 @@ mod tests {
         let mut n = 0;
         g.for_each_near(Vec2::ZERO, |j| n += (j < 2) as usize);
         assert_eq!(n, 2);
+        // Queries at the ends of i32's cells, in both layouts (debug builds check overflow).
+        for pts in [vec![Vec2::ZERO, Vec2::ONE], pts] {
+            g.build(&pts, 1.0);
+            for q in [Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY), Vec2::splat(3e9), Vec2::NAN] {
+                g.for_each_near(q, |_| {});
+            }
+        }
     }
 }

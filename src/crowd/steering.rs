@@ -123,13 +123,10 @@ pub(super) fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, frames: u3
                 a.wander += -a.wander * dt / WANDER_TAU_S + sigma * dt.sqrt() * n;
                 a.wander = a.wander.clamp(-WANDER_MAX, WANDER_MAX);
                 if extra == Vec2::ZERO {
-                    // Nothing else pulls: the wanted direction is the heading turned by
-                    // wander / TURN_GAIN (under 0.15 rad), so the controller's turn below is
-                    // the wander rate itself, without the sines and arctangent (most of a far
-                    // agent's coasted frames, which steering replays one by one).
+                    // Nothing else pulls: see `wander_turn` (most of a far agent's coasted
+                    // frames, which steering replays one by one).
                     if moving {
-                        let turn = a.wander.clamp(-p.turn_rate, p.turn_rate);
-                        a.heading = angle_diff(a.heading + turn * dt, 0.0);
+                        a.heading = angle_diff(a.heading + wander_turn(a.wander, p.turn_rate) * dt, 0.0);
                     }
                     continue;
                 }
@@ -140,14 +137,26 @@ pub(super) fn steer(a: &mut Agent, i: usize, near: &Near, p: &Params, frames: u3
         };
         if let Some(d) = (wanted + extra).try_normalize() {
             if moving {
-                let turn = (angle_diff(heading_of(d), a.heading) * TURN_GAIN).clamp(-p.turn_rate, p.turn_rate);
-                a.heading = angle_diff(a.heading + turn * dt, 0.0);
+                a.heading = angle_diff(a.heading + turn_towards(a.heading, d, p.turn_rate) * dt, 0.0);
             }
         }
     }
     a.dir = forward(a.heading);
     // Braking never slows a walker below a comfortable stroll (a shuffle would slide).
     a.steer_speed = (a.target_speed * brake).max(a.target_speed.min(p.stroll));
+}
+
+/// The heading controller: turn rate (rad/s) from `heading` towards direction `d`, at most
+/// `rate`.
+fn turn_towards(heading: f32, d: Vec2, rate: f32) -> f32 {
+    (angle_diff(heading_of(d), heading) * TURN_GAIN).clamp(-rate, rate)
+}
+
+/// [`turn_towards`] for a wandering agent that nothing else pulls: the wanted direction is
+/// the heading turned by `wander / TURN_GAIN` (under 0.15 rad), so the turn is the wander rate
+/// itself, clamped, without the sines and arctangent (tested against `turn_towards`).
+fn wander_turn(wander: f32, rate: f32) -> f32 {
+    wander.clamp(-rate, rate)
 }
 
 /// One frame of `dt` seconds: the speed approaches what steering last asked for (at most
@@ -175,6 +184,9 @@ pub(super) fn edge_push(pos: Vec2, half: f32, margin: f32) -> Vec2 {
 pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usize) -> (Vec2, f32) {
     let (fwd, me, my_v) = (a.dir, near.pos[i], near.vel[i]);
     let (mut push, mut brake) = (Vec2::ZERO, 1.0f32);
+    if cap == 0 {
+        return (push, brake);
+    }
     let range = AVOID_RANGE * p.space;
     let mut weighed = 0;
     near.grid.visit_near(me, |j| {
@@ -206,9 +218,9 @@ pub(super) fn neighbours(a: &Agent, i: usize, near: &Near, p: &Params, cap: usiz
 mod tests {
     use super::*;
 
-    /// The wander shortcut in `steer` (no other pull: the turn is the wander rate itself) is
-    /// the trigonometric path's turn up to rounding, at every heading (across the +-pi wrap)
-    /// and wander rate, clamped or not.
+    /// The wander shortcut `steer` takes (no other pull: the turn is the wander rate itself)
+    /// is the heading controller's turn towards the wandered direction up to rounding, at every
+    /// heading (across the +-pi wrap) and wander rate, clamped or not.
     #[test]
     fn the_wander_shortcut_turns_as_the_trigonometric_path() {
         let mut worst = 0f32;
@@ -218,8 +230,8 @@ mod tests {
                 let w = wi as f32 / 30.0 * WANDER_MAX;
                 for rate in [0.2f32, 2.0] {
                     let d = forward(h + w / TURN_GAIN).try_normalize().unwrap();
-                    let trig = (angle_diff(heading_of(d), h) * TURN_GAIN).clamp(-rate, rate);
-                    let short = w.clamp(-rate, rate);
+                    let trig = turn_towards(h, d, rate);
+                    let short = wander_turn(w, rate);
                     worst = worst.max((trig - short).abs());
                 }
             }

@@ -120,7 +120,7 @@ struct Batch {
     /// A palette computed on the CPU for visible slot 0, copied over the FK result (for
     /// comparisons of interpolation methods the GPU does not implement).
     palette_override: Option<Buffer>,
-    /// Per instance: was it a candidate of the last frame's cull pass ([`precull`]).
+    /// Per instance: was it not outside last frame ([`crate::passes::cull::precull`]'s `was`).
     tested: Vec<bool>,
 }
 

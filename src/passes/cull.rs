@@ -207,10 +207,12 @@ impl CullPass {
 /// upload. The test is conservative: an instance it leaves out the GPU's rule would cull (the
 /// margin covers the two sides' rounding), so the result is the GPU's own.
 ///
-/// `was[i]` says whether instance i was tested last frame. One that was, and is out now, is
+/// `was[i]` says whether instance i was not outside last frame (so the GPU may hold a LOD state
+/// for it); it is updated to this frame's answer. One that was not and is outside now is
 /// tested once more, so that the GPU culls it and resets its LOD state (hysteresis and the
-/// animation LOD's staleness read it when it returns). `out` gets the count, then the
-/// indices in ascending order (the layout of the cull pass's `candidates` binding).
+/// animation LOD's staleness read it when it returns); after that it is left out. `out` gets
+/// the count, then the indices in ascending order (the layout of the cull pass's `candidates`
+/// binding).
 pub fn precull(f: &FrameGpu, instances: &[InstanceGpu], was: &mut [bool], out: &mut Vec<u32>) {
     out.clear();
     out.push(0);
@@ -227,11 +229,26 @@ pub fn precull(f: &FrameGpu, instances: &[InstanceGpu], was: &mut [bool], out: &
     out[0] = (out.len() - 1) as u32;
 }
 
-/// The slack [`precull`] allows a sphere at distance `d` outside a plane with offset `w`:
-/// f32 rounding of the GPU's sums is a few ulps of the largest term, so 1e-4 of their
-/// magnitudes (0.1 mm at 1 m, 10 cm at 1 km) is ample, and costs a few more instances tested.
-pub fn precull_margin(c: Vec3, r: f32, w: f32) -> f32 {
-    1e-4 * (1.0 + c.abs().element_sum() + r + w.abs())
+/// The slack [`precull`] allows, for a test whose terms have magnitudes summing to `mag`
+/// ([`test_magnitude`]): f32 rounding of the GPU's products and sums is a few ulps of the
+/// largest term (1.2e-7 each), so 1e-4 of the magnitudes (0.3 mm for an agent 1 m from the
+/// origin, 10 cm at 1 km) is ample, and costs a few more instances tested.
+pub fn precull_margin(mag: f32) -> f32 {
+    1e-4 * (1.0 + mag)
+}
+
+/// What the GPU's test of a sphere against plane `p` sums, in magnitude: the world matrix's
+/// translation, its axes times the bounds centre (`world * bounds.xyz`, which cancel when the
+/// centre is far from the model's origin), the radius and the plane's offset (its normal is a
+/// unit vector).
+pub fn test_magnitude(world: &Mat4, scale: f32, b: Vec3, r: f32, p: Vec4) -> f32 {
+    world.w_axis.truncate().abs().element_sum() + 3.0 * scale * b.abs().element_sum() + r + p.w.abs()
+}
+
+/// The largest scale of a world matrix's three axes (`max_scale` in shaders/cull.wgsl).
+fn max_axis_scale(w: &Mat4) -> f32 {
+    let l = |v: Vec4| v.truncate().length_squared();
+    l(w.x_axis).max(l(w.y_axis)).max(l(w.z_axis)).sqrt()
 }
 
 /// The GPU's sphere (shaders/cull.wgsl: centre `world * bounds.xyz`, radius `bounds.w` times
@@ -239,15 +256,10 @@ pub fn precull_margin(c: Vec3, r: f32, w: f32) -> f32 {
 fn sphere_outside(planes: &[Vec4; 6], b: Vec3, radius: f32, world: &[[f32; 4]; 4]) -> bool {
     let w = Mat4::from_cols_array_2d(world);
     let c = w.transform_point3(b);
-    let s = w
-        .x_axis
-        .truncate()
-        .length_squared()
-        .max(w.y_axis.truncate().length_squared())
-        .max(w.z_axis.truncate().length_squared());
-    let r = radius * s.sqrt();
+    let s = max_axis_scale(&w);
+    let r = radius * s;
     // A NaN anywhere fails every comparison: such an instance is tested, as the GPU would.
-    planes.iter().any(|p| p.truncate().dot(c) + p.w < -r - precull_margin(c, r, p.w))
+    planes.iter().any(|p| p.truncate().dot(c) + p.w < -r - precull_margin(test_magnitude(&w, s, b, r, *p)))
 }
 
 /// World-space frustum planes of a view-projection matrix with depth in [0, 1]
@@ -311,13 +323,8 @@ pub fn cull_lod_cpu(f: &FrameGpu, worlds: &[Mat4], prev: &mut [u32]) -> Vec<Cull
         .zip(prev.iter_mut())
         .map(|(w, prev)| {
             let c = w.transform_point3(b);
-            let s = w
-                .x_axis
-                .truncate()
-                .length_squared()
-                .max(w.y_axis.truncate().length_squared())
-                .max(w.z_axis.truncate().length_squared());
-            let r = f.bounds[3] * s.sqrt();
+            let s = max_axis_scale(w);
+            let r = f.bounds[3] * s;
             if f.cull_flags & CULL_FRUSTUM != 0
                 && f.planes.iter().any(|p| Vec3::new(p[0], p[1], p[2]).dot(c) + p[3] < -r)
             {
@@ -325,7 +332,7 @@ pub fn cull_lod_cpu(f: &FrameGpu, worlds: &[Mat4], prev: &mut [u32]) -> Vec<Cull
                 return CullResult::Culled;
             }
             let lod = if f.cull_flags & CULL_LOD != 0 {
-                let rl = if f.lod_radius > 0.0 { f.lod_radius * s.sqrt() } else { r };
+                let rl = if f.lod_radius > 0.0 { f.lod_radius * s } else { r };
                 select_lod(rl * f.proj_scale / (c - cam).length().max(1e-3), *prev, f.lod_px, f.impostor_px)
             } else {
                 0
@@ -358,8 +365,8 @@ mod tests {
         f
     }
 
-    /// Instances whose spheres sit within a few millimetres of a frustum plane, inside and
-    /// outside, at random rotations and scales, plus some far outside.
+    /// Instances whose spheres sit within twice the pre-test's margin of a frustum plane,
+    /// inside and outside, at random rotations and scales, plus some far outside.
     fn instances(f: &FrameGpu, n: usize) -> Vec<InstanceGpu> {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut unit = move || {
@@ -374,9 +381,15 @@ mod tests {
                 let r = f.bounds[3] * s;
                 let p = Vec4::from_array(f.planes[i % 6]);
                 // A point in front of the camera, moved along the plane's normal so that the
-                // sphere's signed distance is -r + delta, delta within +-3 mm (or -50 m).
-                let c0 = eye + Vec3::new(unit() - 0.5, unit() - 0.5, 0.0) * 200.0 + Vec3::Z * (50.0 + 400.0 * unit());
-                let delta = if i % 7 == 0 { -50.0 } else { (unit() - 0.5) * 6e-3 };
+                // sphere's signed distance is -r + delta, delta within twice the margin
+                // (about 8 cm here) either side (or -50 m).
+                // From well inside (on the view axis, 100-300 m ahead): near that plane only.
+                let ahead = Vec3::new(0.2, -0.1, 1.0).normalize() * (100.0 + 200.0 * unit());
+                let c0 = eye + ahead + Vec3::new(unit() - 0.5, unit() - 0.5, 0.0) * 10.0;
+                // The margin as documented (1e-4 of the magnitudes), not precull_margin's
+                // own, so that a margin much wider than stated fails the test too.
+                let m = 1e-4 * (1.0 + c0.abs().element_sum() + r + p.w.abs());
+                let delta = if i % 7 == 0 { -50.0 } else { (unit() - 0.5) * 4.0 * m };
                 let n3 = p.truncate();
                 let c = c0 + n3 * (-r + delta - (n3.dot(c0) + p.w));
                 let world = Mat4::from_scale_rotation_translation(
@@ -406,13 +419,28 @@ mod tests {
             if !tested.contains(&(i as u32)) {
                 left_out += 1;
                 assert_eq!(*r, CullResult::Culled, "instance {i} left out but the GPU rule keeps it");
+                // Not only this CPU's rounding: in exact arithmetic (f64 on the same f32
+                // inputs) the sphere is outside some plane by more than 1e-6 of the test's
+                // magnitudes (8 ulps), so a GPU that rounds or fuses differently culls it too.
+                let w = worlds[i].as_dmat4();
+                let b = Vec3::from_slice(&f.bounds[..3]).as_dvec3();
+                let c = w.transform_point3(b);
+                let l = |v: glam::DVec4| v.truncate().length_squared();
+                let s = l(w.x_axis).max(l(w.y_axis)).max(l(w.z_axis)).sqrt();
+                let r = f.bounds[3] as f64 * s;
+                let clear = f.planes.iter().any(|p| {
+                    let p = Vec4::from_array(*p);
+                    let mag = test_magnitude(&worlds[i], s as f32, b.as_vec3(), r as f32, p) as f64;
+                    p.truncate().as_dvec3().dot(c) + p.w as f64 + r < -1e-6 * mag
+                });
+                assert!(clear, "instance {i} left out within rounding of the plane");
             }
         }
-        // The far-outside ones (one in seven) at least, and not everything the rule culls
-        // within the margin.
+        // The far-outside ones (one in seven) and some near a plane, but not everything the
+        // rule culls: the margin keeps spheres just outside.
         let culled = rule.iter().filter(|r| **r == CullResult::Culled).count();
-        assert!(left_out >= inst.len() / 7, "{left_out} left out");
-        assert!(left_out < culled, "the margin keeps spheres within rounding of a plane");
+        assert!(left_out > inst.len() / 7 + inst.len() / 10, "{left_out} left out");
+        assert!(left_out + inst.len() / 10 < culled, "{left_out} left out of {culled} culled");
     }
 
     #[test]
