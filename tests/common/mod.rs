@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod cli;
+pub mod oracle;
 
 use horde::gpu::{Context, ContextOptions};
 use std::path::PathBuf;
