@@ -292,3 +292,51 @@ fn animation_lod_resamples_every_nth_frame_staggered() {
     }
     common::finish(ctx);
 }
+
+/// `SceneRun::advance` leaves the records of agents the renderer's pre-test drops partial
+/// (world matrix only) and completes the rest in `submit`: the frames must be the frames of
+/// whole records, pixel for pixel, while some records really are partial.
+#[test]
+fn partial_records_render_the_frames_of_whole_ones() {
+    let mut scene = horde::crowd::default_scene();
+    set_total_instances(&mut scene, 3000);
+    let (w, h) = (320, 180);
+    let ctx = common::context();
+    {
+        let mut whole = SceneRun::new(scene.clone()).unwrap();
+        let mut lazy = SceneRun::new(scene).unwrap();
+        let opts = CullOptions::default();
+        let mut rw = Renderer::with_characters(&ctx, &whole.characters(), w, h, opts.clone()).unwrap();
+        let mut rl = Renderer::with_characters(&ctx, &lazy.characters(), w, h, opts).unwrap();
+        let mut stale_seen = 0;
+        for frame in 0..6 {
+            let dt = whole.scene.time_step;
+            whole.set_view_size(w, h);
+            lazy.set_view_size(w, h);
+            whole.update(dt);
+            lazy.advance(dt);
+            whole.solve_ik();
+            lazy.solve_ik();
+            let consts = whole.frame_constants(w, h);
+            whole.submit(&mut rw, &consts).unwrap();
+            lazy.submit(&mut rl, &consts).unwrap();
+            rw.wait_all().unwrap();
+            rl.wait_all().unwrap();
+            let (a, b) = (&whole.instances[0], &lazy.instances[0]);
+            assert!(
+                a.iter().zip(b).all(|(x, y)| x.world == y.world && x.ik == y.ik),
+                "frame {frame}: worlds or IK differ"
+            );
+            stale_seen += a.iter().zip(b).filter(|(x, y)| bytemuck::bytes_of(*x) != bytemuck::bytes_of(*y)).count();
+            assert!(rw.image() == rl.image(), "frame {frame}: the images differ");
+            let mut vw: Vec<u32> = rw.read_visible().unwrap().iter().map(|v| v.instance).collect();
+            let mut vl: Vec<u32> = rl.read_visible().unwrap().iter().map(|v| v.instance).collect();
+            vw.sort();
+            vl.sort();
+            assert_eq!(vw, vl, "frame {frame}: visible instances differ");
+        }
+        assert!(stale_seen > 0, "no record was left partial: the test proves nothing");
+        eprintln!("records left partial over 6 frames: {stale_seen}");
+    }
+    common::finish(ctx);
+}

@@ -4,7 +4,7 @@
 //! of view cost a sphere test each on the CPU instead of a 272-byte record and a cull lane.
 
 use super::{Renderer, Slot};
-use crate::passes::cull::precull;
+use crate::passes::cull::{precull, PreTest};
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use std::time::Instant;
 
@@ -33,6 +33,28 @@ impl Renderer {
             s.instances[b].write(start * size, bytemuck::cast_slice(&part[start..end]));
         }
         self.host_ms += t0.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Per character, the instances of `instances` whose whole record the GPU may read in a
+    /// frame submitted with `frame` ([`crate::passes::cull::PreTest`], with each chunk's own
+    /// constants): the others' records are read for their world matrix at most. A caller that
+    /// builds records lazily (`runtime::SceneRun`) completes these before submitting.
+    pub fn instances_read(&self, frame: &FrameGpu, instances: &[&[InstanceGpu]]) -> Vec<Vec<u32>> {
+        let mut out = vec![Vec::new(); instances.len()];
+        for (c, inst) in instances.iter().enumerate() {
+            let ch = &self.characters[c];
+            for j in 0..ch.plan.chunks() as usize {
+                let b = ch.first_batch + j;
+                let first = self.batches[b].first as usize;
+                let end = (first + self.batches[b].max_instances as usize).min(inst.len());
+                let part = &inst[first.min(inst.len())..end];
+                let test = PreTest::new(&self.chunk_constants(b, frame, part.len() as u32));
+                out[c].extend(
+                    part.iter().enumerate().filter(|(_, x)| test.keeps(&x.world)).map(|(i, _)| (first + i) as u32),
+                );
+            }
+        }
+        out
     }
 
     /// Host milliseconds the last [`Renderer::submit_with`] spent pre-culling and writing

@@ -216,17 +216,42 @@ impl CullPass {
 pub fn precull(f: &FrameGpu, instances: &[InstanceGpu], was: &mut [bool], out: &mut Vec<u32>) {
     out.clear();
     out.push(0);
-    let all = f.cull_flags & CULL_FRUSTUM == 0;
-    let planes = f.planes.map(|p| Vec4::from_array(p));
-    let b = Vec3::new(f.bounds[0], f.bounds[1], f.bounds[2]);
+    let test = PreTest::new(f);
     for (i, (inst, was)) in instances.iter().zip(was.iter_mut()).enumerate() {
-        let inside = all || !sphere_outside(&planes, b, f.bounds[3], &inst.world);
+        let inside = test.keeps(&inst.world);
         if inside || *was {
             out.push(i as u32);
         }
         *was = inside;
     }
     out[0] = (out.len() - 1) as u32;
+}
+
+/// [`precull`]'s test for one frame's constants: whether an instance with this world matrix
+/// is kept (not outside a plane by the margin; everything, with frustum culling off). Only
+/// the instances it keeps are read by the GPU beyond their world matrix (one that leaves is
+/// tested once more, and culled from its world matrix alone).
+#[derive(Clone, Copy, Debug)]
+pub struct PreTest {
+    planes: [Vec4; 6],
+    centre: Vec3,
+    radius: f32,
+    all: bool,
+}
+
+impl PreTest {
+    pub fn new(f: &FrameGpu) -> PreTest {
+        PreTest {
+            planes: f.planes.map(Vec4::from_array),
+            centre: Vec3::new(f.bounds[0], f.bounds[1], f.bounds[2]),
+            radius: f.bounds[3],
+            all: f.cull_flags & CULL_FRUSTUM == 0,
+        }
+    }
+
+    pub fn keeps(&self, world: &[[f32; 4]; 4]) -> bool {
+        self.all || !sphere_outside(&self.planes, self.centre, self.radius, world)
+    }
 }
 
 /// The slack [`precull`] allows, for a test whose terms have magnitudes summing to `mag`
@@ -377,7 +402,7 @@ mod tests {
         (0..n)
             .map(|i| {
                 let s = 0.5 + unit();
-                let q = Quat::from_rotation_y(unit() * 6.28);
+                let q = Quat::from_rotation_y(unit() * std::f32::consts::TAU);
                 let r = f.bounds[3] * s;
                 let p = Vec4::from_array(f.planes[i % 6]);
                 // A point in front of the camera, moved along the plane's normal so that the

@@ -4,6 +4,7 @@
 
 pub mod cpu_path;
 pub mod load;
+mod records;
 pub use load::{load_asset, load_asset_with};
 mod resolve;
 
@@ -85,8 +86,15 @@ pub struct SceneRun {
     pub impostors: Vec<Option<crate::anim::impostor::ImpostorAtlas>>,
     pub terrain: Terrain,
     pub crowds: Vec<Crowd>,
-    /// Per crowd: GPU instance parameters of the current frame.
+    /// Per crowd: GPU instance parameters of the current frame. After [`SceneRun::update`]
+    /// every record is whole; after [`SceneRun::advance`] only the world matrices, IK and
+    /// morph fields are, and [`SceneRun::submit`] completes the records the renderer reads
+    /// (records.rs).
     pub instances: Vec<Vec<InstanceGpu>>,
+    /// Per crowd: are some of its records partial ([`SceneRun::advance`]); and the view
+    /// (view-projection matrix) whose read records have been completed this frame.
+    partial: Vec<bool>,
+    completed_for: Option<[[f32; 4]; 4]>,
     /// Image size the simulation LOD's view is for.
     view_size: (u32, u32),
     /// Camera eye and target (world), fixed at the start.
@@ -171,7 +179,7 @@ impl SceneRun {
         let numbering = models.iter().map(TargetNumbering::new).collect();
         let impostors = models.iter().map(|_| None).collect();
         let morphs = models.iter().map(|_| Vec::new()).collect();
-        let instances = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
+        let instances: Vec<Vec<InstanceGpu>> = crowds.iter().map(|c| Vec::with_capacity(c.len())).collect();
         let found: Vec<std::result::Result<IkRig, String>> =
             models.iter().zip(&rig_maps).map(|(m, r)| IkRig::from_map_why(m, r)).collect();
         let ik_rigs = found.iter().map(|r| r.as_ref().ok().copied()).collect();
@@ -185,6 +193,8 @@ impl SceneRun {
             impostors,
             terrain,
             crowds,
+            partial: vec![false; instances.len()],
+            completed_for: None,
             instances,
             view_size: (0, 0),
             camera: (Vec3::ZERO, Vec3::ONE),
@@ -208,6 +218,20 @@ impl SceneRun {
     /// agents (for the view of [`SceneRun::set_view_size`]) steer less often: the scene's
     /// `[lod] steer_every`.
     pub fn update(&mut self, dt: f32) {
+        self.move_crowds(dt);
+        self.write_instances();
+    }
+
+    /// [`SceneRun::update`] for a frame that goes to a renderer next ([`SceneRun::submit`]):
+    /// the records get their world matrices (and IK and morph fields) now, and the rest only
+    /// for the agents the renderer's pre-test keeps, in `submit`. At 100,000 agents and a tenth
+    /// in view that is most of the records' cost (27 MB a frame written otherwise).
+    pub fn advance(&mut self, dt: f32) {
+        self.move_crowds(dt);
+        self.write_worlds();
+    }
+
+    fn move_crowds(&mut self, dt: f32) {
         let (w, h) = self.view_size;
         let f = self.frame_constants(w, h);
         let view =
@@ -216,7 +240,6 @@ impl SceneRun {
             c.update_in_view(dt, &self.terrain, Some(&view));
         }
         self.time += dt as f64;
-        self.write_instances();
     }
 
     /// Whether any crowd has `[[crowd.talk]]`.
@@ -272,30 +295,10 @@ impl SceneRun {
         self.view_size = (width.max(1), height.max(1));
     }
 
-    fn write_instances(&mut self) {
-        use rayon::prelude::*;
-        for (ci, c) in self.crowds.iter().enumerate() {
-            let out = &mut self.instances[ci];
-            out.clear();
-            let one = |i: usize| {
-                let a = &c.agents()[i];
-                InstanceGpu {
-                    props: a.props,
-                    regions: a.regions,
-                    ..InstanceGpu::with_layers(c.world(i), &c.layers(i), tint(i as u32 + ci as u32 * 7919))
-                }
-            };
-            if c.len() >= crate::crowd::agents::PARALLEL_MIN {
-                out.par_extend((0..c.len()).into_par_iter().map(one));
-            } else {
-                out.extend((0..c.len()).map(one));
-            }
-        }
-        self.write_morphs();
-    }
-
-    /// The same inputs for the CPU path, crowd `ci`.
-    pub fn cpu_instances(&self, ci: usize, out: &mut Vec<CpuInstance>) {
+    /// The same inputs for the CPU path, crowd `ci` (every record completed first, after
+    /// [`SceneRun::advance`]).
+    pub fn cpu_instances(&mut self, ci: usize, out: &mut Vec<CpuInstance>) {
+        self.complete_all();
         out.clear();
         out.extend(self.instances[ci].iter().map(|g| CpuInstance {
             world: Mat4::from_cols_array_2d(&g.world),
@@ -441,19 +444,21 @@ impl SceneRun {
         height: u32,
     ) -> Result<Option<crate::frame::FrameTimes>> {
         self.set_view_size(width, height);
-        self.update(self.scene.time_step);
+        self.advance(self.scene.time_step);
         self.solve_ik();
         let consts = self.frame_constants(width, height);
         self.submit(r, &consts)
     }
 
     /// Submit this frame's instances to `r` with their IK and morph lists (see
-    /// `Renderer::submit_with`), without waiting.
+    /// `Renderer::submit_with`), without waiting; after [`SceneRun::advance`], first complete
+    /// the records `r` will read.
     pub fn submit(
-        &self,
+        &mut self,
         r: &mut crate::frame::Renderer,
         consts: &FrameGpu,
     ) -> Result<Option<crate::frame::FrameTimes>> {
+        self.complete_read(r, consts);
         let ik_lists = self.ik_slices();
         let any_ik = self.ik_settings.is_some() || self.ik.iter().any(|l| !l.is_empty());
         let morph_lists = self.morph_slices();

@@ -279,8 +279,14 @@ fn measure(
         let measured = f >= warmup;
         let t0 = Instant::now();
         starts.push(t0);
-        run.update(dt);
-        let t_update = t0.elapsed().as_secs_f64() * 1e3;
+        // A frame for the GPU alone builds whole records only where the renderer reads them
+        // (completed in submit, timed with the update below); the CPU path reads them all.
+        if cpu_on {
+            run.update(dt);
+        } else {
+            run.advance(dt);
+        }
+        let mut t_update = t0.elapsed().as_secs_f64() * 1e3;
         // The IK for this frame runs while the GPU still works on the previous one (two
         // frames in flight): that is the overlap the report measures.
         let ikf = run.solve_ik();
@@ -291,6 +297,9 @@ fn measure(
         }
         if let Some(r) = renderer.as_mut() {
             let consts = run.frame_constants(w, h);
+            let t1 = Instant::now();
+            run.complete_read(r, &consts);
+            t_update += t1.elapsed().as_secs_f64() * 1e3;
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
             if let Some(t) = run.submit(r, &consts)? {

@@ -1,0 +1,107 @@
+//! The instance records the renderer reads, per crowd and frame. [`SceneRun::update`] builds
+//! every record whole. [`SceneRun::advance`], what a frame bound for a renderer uses, writes
+//! every agent's world matrix (and clears its IK and morph fields) and leaves the rest of the
+//! record from an earlier frame; [`SceneRun::submit`] then completes the records of the agents
+//! the renderer's own pre-test keeps (`Renderer::instances_read`, with each chunk's constants),
+//! the only ones the GPU reads beyond the world matrix.
+
+use super::{tint, SceneRun};
+use crate::crowd::agents::{Crowd, PARALLEL_MIN};
+use crate::passes::types::{FrameGpu, InstanceGpu, NO_IK};
+use rayon::prelude::*;
+
+/// Agent `i`'s whole record in crowd `ci`.
+fn record(c: &Crowd, ci: usize, i: usize) -> InstanceGpu {
+    let a = &c.agents()[i];
+    InstanceGpu {
+        props: a.props,
+        regions: a.regions,
+        ..InstanceGpu::with_layers(c.world(i), &c.layers(i), tint(i as u32 + ci as u32 * 7919))
+    }
+}
+
+impl SceneRun {
+    /// Every agent's whole record, and this frame's morph lists.
+    pub(super) fn write_instances(&mut self) {
+        for (ci, c) in self.crowds.iter().enumerate() {
+            let out = &mut self.instances[ci];
+            out.clear();
+            if c.len() >= PARALLEL_MIN {
+                out.par_extend((0..c.len()).into_par_iter().map(|i| record(c, ci, i)));
+            } else {
+                out.extend((0..c.len()).map(|i| record(c, ci, i)));
+            }
+            self.partial[ci] = false;
+        }
+        self.completed_for = None;
+        self.write_morphs();
+    }
+
+    /// Every agent's world matrix, with its IK and morph fields cleared (solve_ik and the morph
+    /// lists fill them), the rest of each record left as it was; a crowd whose record count
+    /// does not match its agents is written whole. Then this frame's morph lists.
+    pub(super) fn write_worlds(&mut self) {
+        for (ci, c) in self.crowds.iter().enumerate() {
+            let out = &mut self.instances[ci];
+            if out.len() != c.len() {
+                out.clear();
+                out.extend((0..c.len()).map(|i| record(c, ci, i)));
+                self.partial[ci] = false;
+                continue;
+            }
+            let one = |(i, g): (usize, &mut InstanceGpu)| {
+                g.world = c.world(i).to_cols_array_2d();
+                g.ik = NO_IK;
+                (g.morph_first, g.morph_count) = (0, 0);
+            };
+            if c.len() >= PARALLEL_MIN {
+                out.par_iter_mut().enumerate().for_each(one);
+            } else {
+                out.iter_mut().enumerate().for_each(one);
+            }
+            self.partial[ci] = true;
+        }
+        self.completed_for = None;
+        self.write_morphs();
+    }
+
+    /// Complete the records of agents `ids` of crowd `ci`: everything but the world matrix,
+    /// IK and morph fields, which are this frame's already.
+    fn complete(&mut self, ci: usize, ids: &[u32]) {
+        let (c, out) = (&self.crowds[ci], &mut self.instances[ci]);
+        for &i in ids {
+            let g = &mut out[i as usize];
+            let (world, ik, morph) = (g.world, g.ik, (g.morph_first, g.morph_count));
+            *g = record(c, ci, i as usize);
+            (g.world, g.ik) = (world, ik);
+            (g.morph_first, g.morph_count) = morph;
+        }
+    }
+
+    /// Complete every partial record (for readers of all of them: the CPU path).
+    pub(super) fn complete_all(&mut self) {
+        for ci in 0..self.crowds.len() {
+            if self.partial[ci] {
+                let ids: Vec<u32> = (0..self.instances[ci].len() as u32).collect();
+                self.complete(ci, &ids);
+                self.partial[ci] = false;
+            }
+        }
+    }
+
+    /// Complete the records that `r` reads in a frame submitted with `consts` (once per frame
+    /// and view: [`SceneRun::submit`] calls it, and the benchmark before that, to time it with
+    /// the update).
+    pub fn complete_read(&mut self, r: &crate::frame::Renderer, consts: &FrameGpu) {
+        if !self.partial.iter().any(|&p| p) || self.completed_for == Some(consts.view_proj) {
+            return;
+        }
+        self.completed_for = Some(consts.view_proj);
+        let read = r.instances_read(consts, &self.instance_slices());
+        for (ci, ids) in read.iter().enumerate() {
+            if self.partial[ci] {
+                self.complete(ci, ids);
+            }
+        }
+    }
+}
