@@ -305,10 +305,13 @@ fn partial_records_render_the_frames_of_whole_ones() {
     {
         let mut whole = SceneRun::new(scene.clone()).unwrap();
         let mut lazy = SceneRun::new(scene).unwrap();
+        // IK on, so that completing a record must keep its IK slot.
+        whole.ik_settings = Some(horde::crowd::foot_ik::IkSettings { range_m: 500.0, ..Default::default() });
+        lazy.ik_settings = whole.ik_settings;
         let opts = CullOptions::default();
         let mut rw = Renderer::with_characters(&ctx, &whole.characters(), w, h, opts.clone()).unwrap();
         let mut rl = Renderer::with_characters(&ctx, &lazy.characters(), w, h, opts).unwrap();
-        let mut stale_seen = 0;
+        let (mut stale_seen, mut ik_seen) = (0, 0);
         for frame in 0..6 {
             let dt = whole.scene.time_step;
             whole.set_view_size(w, h);
@@ -324,10 +327,20 @@ fn partial_records_render_the_frames_of_whole_ones() {
             rl.wait_all().unwrap();
             let (a, b) = (&whole.instances[0], &lazy.instances[0]);
             assert!(
-                a.iter().zip(b).all(|(x, y)| x.world == y.world && x.ik == y.ik),
-                "frame {frame}: worlds or IK differ"
+                a.iter().zip(b).all(|(x, y)| x.world == y.world && x.ik == y.ik && x.morph_count == y.morph_count),
+                "frame {frame}: worlds, IK or morph fields differ"
             );
+            ik_seen += b.iter().filter(|x| x.ik != horde::passes::types::NO_IK).count();
             stale_seen += a.iter().zip(b).filter(|(x, y)| bytemuck::bytes_of(*x) != bytemuck::bytes_of(*y)).count();
+            // Every record the renderer reads is whole, byte for byte, agents that walked into
+            // view since the last frame included.
+            for &i in &rl.instances_read(&consts, &lazy.instance_slices())[0] {
+                let i = i as usize;
+                assert!(
+                    bytemuck::bytes_of(&a[i]) == bytemuck::bytes_of(&b[i]),
+                    "frame {frame}: agent {i}'s record is read but not whole"
+                );
+            }
             assert!(rw.image() == rl.image(), "frame {frame}: the images differ");
             let mut vw: Vec<u32> = rw.read_visible().unwrap().iter().map(|v| v.instance).collect();
             let mut vl: Vec<u32> = rl.read_visible().unwrap().iter().map(|v| v.instance).collect();
@@ -336,6 +349,7 @@ fn partial_records_render_the_frames_of_whole_ones() {
             assert_eq!(vw, vl, "frame {frame}: visible instances differ");
         }
         assert!(stale_seen > 0, "no record was left partial: the test proves nothing");
+        assert!(ik_seen > 0, "no agent had IK: the IK slot's survival is untested");
         eprintln!("records left partial over 6 frames: {stale_seen}");
     }
     common::finish(ctx);

@@ -229,8 +229,10 @@ pub fn precull(f: &FrameGpu, instances: &[InstanceGpu], was: &mut [bool], out: &
 
 /// [`precull`]'s test for one frame's constants: whether an instance with this world matrix
 /// is kept (not outside a plane by the margin; everything, with frustum culling off). Only
-/// the instances it keeps are read by the GPU beyond their world matrix (one that leaves is
-/// tested once more, and culled from its world matrix alone).
+/// the instances it keeps are read by the GPU beyond their world matrix: one that leaves is
+/// tested once more, and the cull pass culls it from its world matrix alone, since the margin
+/// makes the GPU's own test fail too (runtime::SceneRun leaves such records partial; were the
+/// margin ever too thin, the record would be last frame's, completed then).
 #[derive(Clone, Copy, Debug)]
 pub struct PreTest {
     planes: [Vec4; 6],

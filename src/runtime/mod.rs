@@ -91,10 +91,8 @@ pub struct SceneRun {
     /// morph fields are, and [`SceneRun::submit`] completes the records the renderer reads
     /// (records.rs).
     pub instances: Vec<Vec<InstanceGpu>>,
-    /// Per crowd: are some of its records partial ([`SceneRun::advance`]); and the view
-    /// (view-projection matrix) whose read records have been completed this frame.
+    /// Per crowd: are some of its records partial ([`SceneRun::advance`]).
     partial: Vec<bool>,
-    completed_for: Option<[[f32; 4]; 4]>,
     /// Image size the simulation LOD's view is for.
     view_size: (u32, u32),
     /// Camera eye and target (world), fixed at the start.
@@ -194,7 +192,6 @@ impl SceneRun {
             terrain,
             crowds,
             partial: vec![false; instances.len()],
-            completed_for: None,
             instances,
             view_size: (0, 0),
             camera: (Vec3::ZERO, Vec3::ONE),
@@ -459,6 +456,16 @@ impl SceneRun {
         consts: &FrameGpu,
     ) -> Result<Option<crate::frame::FrameTimes>> {
         self.complete_read(r, consts);
+        self.submit_completed(r, consts)
+    }
+
+    /// [`SceneRun::submit`] without completing the records: only after
+    /// [`SceneRun::complete_read`] with the same renderer and constants (or after `update`).
+    pub fn submit_completed(
+        &self,
+        r: &mut crate::frame::Renderer,
+        consts: &FrameGpu,
+    ) -> Result<Option<crate::frame::FrameTimes>> {
         let ik_lists = self.ik_slices();
         let any_ik = self.ik_settings.is_some() || self.ik.iter().any(|l| !l.is_empty());
         let morph_lists = self.morph_slices();

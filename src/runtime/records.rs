@@ -33,7 +33,6 @@ impl SceneRun {
             }
             self.partial[ci] = false;
         }
-        self.completed_for = None;
         self.write_morphs();
     }
 
@@ -61,7 +60,6 @@ impl SceneRun {
             }
             self.partial[ci] = true;
         }
-        self.completed_for = None;
         self.write_morphs();
     }
 
@@ -89,14 +87,13 @@ impl SceneRun {
         }
     }
 
-    /// Complete the records that `r` reads in a frame submitted with `consts` (once per frame
-    /// and view: [`SceneRun::submit`] calls it, and the benchmark before that, to time it with
-    /// the update).
+    /// Complete the records that `r` reads in a frame submitted with `consts`:
+    /// [`SceneRun::submit`] does, and the benchmark does it before
+    /// [`SceneRun::submit_completed`], to time it with the update.
     pub fn complete_read(&mut self, r: &crate::frame::Renderer, consts: &FrameGpu) {
-        if !self.partial.iter().any(|&p| p) || self.completed_for == Some(consts.view_proj) {
+        if !self.partial.iter().any(|&p| p) {
             return;
         }
-        self.completed_for = Some(consts.view_proj);
         let read = r.instances_read(consts, &self.instance_slices());
         for (ci, ids) in read.iter().enumerate() {
             if self.partial[ci] {

@@ -302,7 +302,7 @@ fn measure(
             t_update += t1.elapsed().as_secs_f64() * 1e3;
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
-            if let Some(t) = run.submit(r, &consts)? {
+            if let Some(t) = run.submit_completed(r, &consts)? {
                 if f >= warmup + 2 {
                     gpu_times.push(t);
                 }
