@@ -332,13 +332,15 @@ fn partial_records_render_the_frames_of_whole_ones() {
             );
             ik_seen += b.iter().filter(|x| x.ik != horde::passes::types::NO_IK).count();
             stale_seen += a.iter().zip(b).filter(|(x, y)| bytemuck::bytes_of(*x) != bytemuck::bytes_of(*y)).count();
-            // Every record the renderer reads is whole, byte for byte, agents that walked into
+            // Every record the GPU drew from is whole, byte for byte, agents that walked into
             // view since the last frame included.
-            for &i in &rl.instances_read(&consts, &lazy.instance_slices())[0] {
+            let mut drawn: Vec<u32> = rl.read_visible().unwrap().iter().map(|v| v.instance).collect();
+            drawn.extend(rl.read_impostors().unwrap());
+            for i in drawn {
                 let i = i as usize;
                 assert!(
                     bytemuck::bytes_of(&a[i]) == bytemuck::bytes_of(&b[i]),
-                    "frame {frame}: agent {i}'s record is read but not whole"
+                    "frame {frame}: agent {i}'s record is drawn but not whole"
                 );
             }
             assert!(rw.image() == rl.image(), "frame {frame}: the images differ");

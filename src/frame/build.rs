@@ -189,6 +189,7 @@ impl Renderer {
                 impostor_px,
             });
         }
+        let nb = batches.len();
         let slots = (0..FRAMES_IN_FLIGHT)
             .map(|i| new_slot(ctx, i, &chars, &characters, &batches, extent))
             .collect::<Result<Vec<_>>>()?;
@@ -315,7 +316,9 @@ impl Renderer {
             frame_index: 0,
             corrupt_palette: None,
             keep_models: false,
-            precull_list: Vec::new(),
+            candidates: vec![Vec::new(); nb],
+            prepared_for: None,
+            prepared_len: vec![0; nb],
             host_ms: 0.0,
             last_host_ms: 0.0,
             last_drawn: None,

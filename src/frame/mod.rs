@@ -183,8 +183,12 @@ pub struct Renderer {
     /// Every node's model matrix of every visible instance is kept for read-back
     /// ([`Renderer::keep_model_matrices`]).
     keep_models: bool,
-    /// Scratch for one batch's candidate list; host time of this and the last submit.
-    precull_list: Vec<u32>,
+    /// Per batch, this frame's candidate list (count, then indices), and, after
+    /// [`Renderer::prepare`], the view and instance counts it was made for; host time of this
+    /// and the last submit.
+    candidates: Vec<Vec<u32>>,
+    prepared_for: Option<[[f32; 4]; 4]>,
+    prepared_len: Vec<usize>,
     host_ms: f64,
     last_host_ms: f64,
     color: Image,

@@ -4,18 +4,68 @@
 //! of view cost a sphere test each on the CPU instead of a 272-byte record and a cull lane.
 
 use super::{Renderer, Slot};
-use crate::passes::cull::{precull, PreTest};
+use crate::passes::cull::precull;
 use crate::passes::types::{FrameGpu, InstanceGpu};
 use std::time::Instant;
 
 impl Renderer {
-    /// Slot `k`, batch `b`: test `part` against `f`'s frustum, write the candidate list and
-    /// the candidates' records (in runs of consecutive indices: with everything in view that
-    /// is one copy, as before the pre-test).
-    pub(super) fn write_batch_instances(&mut self, k: usize, b: usize, f: &FrameGpu, part: &[InstanceGpu]) {
+    /// Batch `b`'s share of its character's `instances`.
+    pub(super) fn batch_part<'a>(&self, b: usize, instances: &'a [InstanceGpu]) -> &'a [InstanceGpu] {
+        let first = (self.batches[b].first as usize).min(instances.len());
+        let end = (first + self.batches[b].max_instances as usize).min(instances.len());
+        &instances[first..end]
+    }
+
+    /// Batch `b`'s candidate list for `part` (the pre-test, which updates its flags) into
+    /// `self.candidates[b]`: count first, then the indices.
+    fn precull_batch(&mut self, b: usize, f: &FrameGpu, part: &[InstanceGpu]) {
         let t0 = Instant::now();
-        let list = &mut self.precull_list;
-        precull(f, part, &mut self.batches[b].tested[..part.len()], list);
+        precull(f, part, &mut self.batches[b].tested[..part.len()], &mut self.candidates[b]);
+        self.host_ms += t0.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Run the next frame's pre-test now, for a caller that builds records lazily
+    /// (`runtime::SceneRun`): per character, the instances the cull pass will test, the only
+    /// ones whose records the GPU reads at all (and beyond their world matrix, only those that
+    /// are not leaving the view). Only the world matrices of `instances` need be this frame's
+    /// here; the next [`Renderer::submit_with`] must get the same `frame` and counts, and uses
+    /// these lists instead of testing again.
+    pub fn prepare(&mut self, frame: &FrameGpu, instances: &[&[InstanceGpu]]) -> Vec<Vec<u32>> {
+        self.host_ms = 0.0;
+        let mut out = vec![Vec::new(); instances.len()];
+        for (c, inst) in instances.iter().enumerate() {
+            let ch = &self.characters[c];
+            let (first_batch, chunks) = (ch.first_batch, ch.plan.chunks() as usize);
+            for b in first_batch..first_batch + chunks {
+                let part = self.batch_part(b, inst);
+                self.precull_batch(b, &self.chunk_constants(b, frame, part.len() as u32), part);
+                let first = self.batches[b].first;
+                out[c].extend(self.candidates[b][1..].iter().map(|&i| first + i));
+                self.prepared_len[b] = part.len();
+            }
+        }
+        self.prepared_for = Some(frame.view_proj);
+        out
+    }
+
+    /// Slot `k`, batch `b`: the candidate list ([`Renderer::prepare`]'s, or tested now against
+    /// `f`'s frustum) and the candidates' records (in runs of consecutive indices: with
+    /// everything in view that is one copy, as before the pre-test).
+    pub(super) fn write_batch_instances(
+        &mut self,
+        k: usize,
+        b: usize,
+        f: &FrameGpu,
+        part: &[InstanceGpu],
+        prepared: bool,
+    ) {
+        if prepared {
+            assert!(self.prepared_len[b] == part.len(), "submit_with after prepare must get the counts prepare got");
+        } else {
+            self.precull_batch(b, f, part);
+        }
+        let t0 = Instant::now();
+        let list = &self.candidates[b];
         let s: &mut Slot = &mut self.slots[k];
         s.candidates[b].write(0, bytemuck::cast_slice(list));
         s.tested[b] = list[0];
@@ -35,30 +85,9 @@ impl Renderer {
         self.host_ms += t0.elapsed().as_secs_f64() * 1e3;
     }
 
-    /// Per character, the instances of `instances` whose whole record the GPU may read in a
-    /// frame submitted with `frame` ([`crate::passes::cull::PreTest`], with each chunk's own
-    /// constants): the others' records are read for their world matrix at most. A caller that
-    /// builds records lazily (`runtime::SceneRun`) completes these before submitting.
-    pub fn instances_read(&self, frame: &FrameGpu, instances: &[&[InstanceGpu]]) -> Vec<Vec<u32>> {
-        let mut out = vec![Vec::new(); instances.len()];
-        for (c, inst) in instances.iter().enumerate() {
-            let ch = &self.characters[c];
-            for j in 0..ch.plan.chunks() as usize {
-                let b = ch.first_batch + j;
-                let first = self.batches[b].first as usize;
-                let end = (first + self.batches[b].max_instances as usize).min(inst.len());
-                let part = &inst[first.min(inst.len())..end];
-                let test = PreTest::new(&self.chunk_constants(b, frame, part.len() as u32));
-                out[c].extend(
-                    part.iter().enumerate().filter(|(_, x)| test.keeps(&x.world)).map(|(i, _)| (first + i) as u32),
-                );
-            }
-        }
-        out
-    }
-
-    /// Host milliseconds the last [`Renderer::submit_with`] spent pre-culling and writing
-    /// instance records (not waiting for its slot, not recording).
+    /// Host milliseconds the last [`Renderer::submit_with`] (with its [`Renderer::prepare`],
+    /// if any) spent pre-culling and writing instance records (not waiting for its slot, not
+    /// recording).
     pub fn last_host_ms(&self) -> f64 {
         self.last_host_ms
     }

@@ -100,17 +100,22 @@ impl Renderer {
                 )));
             }
         }
-        self.host_ms = 0.0;
+        // A prepared frame (Renderer::prepare) has its candidate lists, and their time counted.
+        let prepared = self.prepared_for.take().is_some_and(|vp| {
+            assert!(vp == frame.view_proj, "submit_with after prepare must get the frame prepare got");
+            true
+        });
+        if !prepared {
+            self.host_ms = 0.0;
+        }
         for (c, inst) in instances.iter().enumerate() {
             let (plan, first_batch) = (&self.characters[c].plan, self.characters[c].first_batch);
             assert!(inst.len() <= plan.instances as usize, "more instances than the renderer was built for");
             for j in 0..plan.chunks() as usize {
                 let b = first_batch + j;
-                let first = self.batches[b].first as usize;
-                let part =
-                    &inst[first.min(inst.len())..(first + self.batches[b].max_instances as usize).min(inst.len())];
+                let part = self.batch_part(b, inst);
                 let f = self.chunk_constants(b, frame, part.len() as u32);
-                self.write_batch_instances(k, b, &f, part);
+                self.write_batch_instances(k, b, &f, part, prepared);
                 let s = &mut self.slots[k];
                 s.counts[b] = part.len() as u32;
                 s.additive[b] = part.iter().any(|i| i.layer_count > i.normal_layers);

@@ -459,8 +459,8 @@ impl SceneRun {
         self.submit_completed(r, consts)
     }
 
-    /// [`SceneRun::submit`] without completing the records: only after
-    /// [`SceneRun::complete_read`] with the same renderer and constants (or after `update`).
+    /// [`SceneRun::submit`] without completing the records: only right after
+    /// [`SceneRun::complete_read`] with the same renderer and constants.
     pub fn submit_completed(
         &self,
         r: &mut crate::frame::Renderer,

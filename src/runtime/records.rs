@@ -1,9 +1,9 @@
 //! The instance records the renderer reads, per crowd and frame. [`SceneRun::update`] builds
 //! every record whole. [`SceneRun::advance`], what a frame bound for a renderer uses, writes
 //! every agent's world matrix (and clears its IK and morph fields) and leaves the rest of the
-//! record from an earlier frame; [`SceneRun::submit`] then completes the records of the agents
-//! the renderer's own pre-test keeps (`Renderer::instances_read`, with each chunk's constants),
-//! the only ones the GPU reads beyond the world matrix.
+//! record from an earlier frame; [`SceneRun::submit`] then runs the renderer's pre-test
+//! (`Renderer::prepare`, with each chunk's constants; the submit uses its lists) and completes
+//! the records of the instances it will test, the only ones the GPU reads.
 
 use super::{tint, SceneRun};
 use crate::crowd::agents::{Crowd, PARALLEL_MIN};
@@ -87,18 +87,18 @@ impl SceneRun {
         }
     }
 
-    /// Complete the records that `r` reads in a frame submitted with `consts`:
-    /// [`SceneRun::submit`] does, and the benchmark does it before
-    /// [`SceneRun::submit_completed`], to time it with the update.
-    pub fn complete_read(&mut self, r: &crate::frame::Renderer, consts: &FrameGpu) {
-        if !self.partial.iter().any(|&p| p) {
-            return;
-        }
-        let read = r.instances_read(consts, &self.instance_slices());
-        for (ci, ids) in read.iter().enumerate() {
+    /// Run `r`'s pre-test for a frame submitted with `consts` ([`crate::frame::Renderer::prepare`])
+    /// and complete the records of the instances it will test: [`SceneRun::submit`] does, and
+    /// the benchmark does it before [`SceneRun::submit_completed`]. Returns the milliseconds
+    /// the completion took (the pre-test's count as the renderer's upload time).
+    pub fn complete_read(&mut self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> f64 {
+        let tested = r.prepare(consts, &self.instance_slices());
+        let t0 = std::time::Instant::now();
+        for (ci, ids) in tested.iter().enumerate() {
             if self.partial[ci] {
                 self.complete(ci, ids);
             }
         }
+        t0.elapsed().as_secs_f64() * 1e3
     }
 }

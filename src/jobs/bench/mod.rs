@@ -297,9 +297,9 @@ fn measure(
         }
         if let Some(r) = renderer.as_mut() {
             let consts = run.frame_constants(w, h);
-            let t1 = Instant::now();
-            run.complete_read(r, &consts);
-            t_update += t1.elapsed().as_secs_f64() * 1e3;
+            // The records' completion counts with the update; the pre-test it runs first with
+            // the upload (cpu_instance_upload).
+            t_update += run.complete_read(r, &consts);
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
             if let Some(t) = run.submit_completed(r, &consts)? {
