@@ -356,3 +356,67 @@ fn partial_records_render_the_frames_of_whole_ones() {
     }
     common::finish(ctx);
 }
+
+/// IK only for the instances the renderer's pre-test keeps (`SceneRun::prepare_read`, then
+/// `solve_ik_among`, as `step` and the benchmark run it) renders the frames of IK for every
+/// agent in range, pixel for pixel, while agents in range but out of view really go without.
+#[test]
+fn ik_for_the_instances_in_view_renders_the_frames_of_ik_for_all() {
+    let mut scene = horde::crowd::default_scene();
+    set_total_instances(&mut scene, 2000);
+    // From inside the crowd, looking along +z: agents behind and beside the camera are in IK
+    // range but out of view.
+    scene.camera.auto = false;
+    scene.camera.eye = [0.0, 2.5, 0.0];
+    scene.camera.target = [0.0, 1.0, 12.0];
+    scene.camera.fov_y_deg = 50.0;
+    let (w, h) = (320, 180);
+    let ctx = common::context();
+    {
+        let ik =
+            Some(horde::crowd::foot_ik::IkSettings { range_m: 30.0, max_instances: 100_000, ..Default::default() });
+        let mut all = SceneRun::new(scene.clone()).unwrap();
+        let mut seen = SceneRun::new(scene).unwrap();
+        (all.ik_settings, seen.ik_settings) = (ik, ik);
+        let opts = CullOptions::default();
+        let mut ra = Renderer::with_characters(&ctx, &all.characters(), w, h, opts.clone()).unwrap();
+        let mut rs = Renderer::with_characters(&ctx, &seen.characters(), w, h, opts).unwrap();
+        let (mut solved_all, mut solved_seen) = (0, 0);
+        for frame in 0..4 {
+            let dt = all.scene.time_step;
+            all.set_view_size(w, h);
+            seen.set_view_size(w, h);
+            all.advance(dt);
+            seen.advance(dt);
+            let consts = all.frame_constants(w, h);
+            solved_all += all.solve_ik().solved;
+            all.submit(&mut ra, &consts).unwrap();
+            let read = seen.prepare_read(&mut rs, &consts);
+            let s = seen.solve_ik_among(Some(&read));
+            solved_seen += s.solved;
+            seen.complete(&read);
+            seen.submit_completed(&mut rs, &consts).unwrap();
+            ra.wait_all().unwrap();
+            rs.wait_all().unwrap();
+            assert!(ra.image() == rs.image(), "frame {frame}: the images differ");
+            // Only instances the renderer tests got IK; every drawn one got the same as with
+            // IK for all.
+            for &a in &seen.ik_agents[0] {
+                assert!(read[0].binary_search(&a).is_ok(), "frame {frame}: agent {a} got IK out of view");
+            }
+            let mut drawn: Vec<u32> = rs.read_visible().unwrap().iter().map(|v| v.instance).collect();
+            drawn.extend(rs.read_impostors().unwrap());
+            for i in drawn {
+                let i = i as usize;
+                assert!(
+                    bytemuck::bytes_of(&all.ik_of(0, i)) == bytemuck::bytes_of(&seen.ik_of(0, i)),
+                    "frame {frame}: drawn agent {i}'s IK differs"
+                );
+            }
+        }
+        eprintln!("IK solved over 4 frames: {solved_all} for all in range, {solved_seen} in view");
+        assert!(solved_seen > 0, "nothing in view got IK: the test proves nothing");
+        assert!(solved_seen < solved_all, "no agent in range was out of view: the test proves nothing");
+    }
+    common::finish(ctx);
+}

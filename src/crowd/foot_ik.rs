@@ -467,23 +467,36 @@ pub struct CrowdIkStats {
 }
 
 /// Which agents [`solve_crowd`] solves: the first `max_instances`, in agent order, whose root
-/// is within `range_m` of `camera`.
-pub fn select_in_range(crowd: &Crowd, camera: Vec3, settings: &IkSettings, out: &mut Vec<bool>) -> usize {
+/// is within `range_m` of `camera`, and, given `among` (ascending agent indices: the ones the
+/// renderer can draw this frame, `frame::Renderer::prepare`), only agents in it. An agent the
+/// renderer leaves out is outside the view, so its IK would change no pixel.
+pub fn select_in_range(
+    crowd: &Crowd,
+    camera: Vec3,
+    settings: &IkSettings,
+    among: Option<&[u32]>,
+    out: &mut Vec<bool>,
+) -> usize {
     out.clear();
+    out.resize(crowd.len(), false);
     let r2 = settings.range_m * settings.range_m;
     let mut taken = 0;
-    for i in 0..crowd.len() {
-        let near = crowd.world(i).w_axis.truncate().distance_squared(camera) <= r2;
-        let pick = near && taken < settings.max_instances;
-        taken += pick as usize;
-        out.push(pick);
+    let mut consider = |i: usize| {
+        if taken < settings.max_instances && crowd.world(i).w_axis.truncate().distance_squared(camera) <= r2 {
+            out[i] = true;
+            taken += 1;
+        }
+    };
+    match among {
+        Some(ids) => ids.iter().filter(|&&i| (i as usize) < crowd.len()).for_each(|&i| consider(i as usize)),
+        None => (0..crowd.len()).for_each(consider),
     }
     taken
 }
 
-/// IK overrides of the agents [`select_in_range`] picks, compact: `out[k]` for agent
-/// `agents[k]` (ascending), nothing for the rest, so the cost follows the solved agents, not
-/// the crowd. Parallel over chunks (rayon); every result depends only on its own inputs, so
+/// IK overrides of the agents [`select_in_range`] picks (with `among`), compact: `out[k]` for
+/// agent `agents[k]` (ascending), nothing for the rest, so the cost follows the solved agents,
+/// not the crowd. Parallel over chunks (rayon); every result depends only on its own inputs, so
 /// the output is the same as a sequential loop's, bit for bit.
 pub fn solve_crowd(
     model: &Model,
@@ -492,11 +505,12 @@ pub fn solve_crowd(
     terrain: &Terrain,
     camera: Vec3,
     settings: &IkSettings,
+    among: Option<&[u32]>,
     out: &mut Vec<IkInstanceGpu>,
     agents: &mut Vec<u32>,
 ) -> CrowdIkStats {
     let mut selected = Vec::with_capacity(crowd.len());
-    let solved = select_in_range(crowd, camera, settings, &mut selected);
+    let solved = select_in_range(crowd, camera, settings, among, &mut selected);
     agents.clear();
     agents.extend(selected.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| i as u32));
     out.clear();

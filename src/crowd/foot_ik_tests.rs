@@ -294,15 +294,15 @@ fn foot_ik_crowd_is_deterministic_and_matches_sequential() {
     let camera = Vec3::new(2.0, 3.0, -1.0);
     let settings = IkSettings { look_at: Some(camera), ..IkSettings::default() };
     let (mut a, mut b, mut ids_a, mut ids_b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let sa = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut a, &mut ids_a);
-    let sb = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut b, &mut ids_b);
+    let sa = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, None, &mut a, &mut ids_a);
+    let sb = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, None, &mut b, &mut ids_b);
     assert_eq!((a.len(), ids_a.len()), (sa.solved, sa.solved));
     assert_eq!(ids_a, ids_b);
     assert!(sa.solved > 20 && sa.solved == sb.solved, "{sa:?}");
     let bytes = |v: &[IkInstanceGpu]| bytemuck::cast_slice::<IkInstanceGpu, u8>(v).to_vec();
     assert_eq!(bytes(&a), bytes(&b));
     let mut sel = Vec::new();
-    select_in_range(&crowd, camera, &settings, &mut sel);
+    select_in_range(&crowd, camera, &settings, None, &mut sel);
     let mut scratch = IkScratch::new(&model);
     let seq: Vec<IkInstanceGpu> = (0..crowd.len())
         .filter(|&i| sel[i])
@@ -324,12 +324,12 @@ fn foot_ik_out_of_range_is_none() {
     crowd.update(DT, &terrain);
     let (mut out, mut ids) = (Vec::new(), Vec::new());
     let far = Vec3::new(1e4, 0.0, 1e4);
-    let st = solve_crowd(&model, &rig, &crowd, &terrain, far, &IkSettings::default(), &mut out, &mut ids);
+    let st = solve_crowd(&model, &rig, &crowd, &terrain, far, &IkSettings::default(), None, &mut out, &mut ids);
     assert_eq!((st.solved, out.len(), ids.len()), (0, 0, 0));
     // Camera on agent 0 with a 6 m range: only agents within 6 m are solved.
     let camera = crowd.world(0).w_axis.truncate();
     let settings = IkSettings { range_m: 6.0, ..IkSettings::default() };
-    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out, &mut ids);
+    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, None, &mut out, &mut ids);
     assert!(st.solved >= 1);
     for i in 0..crowd.len() {
         let d = crowd.world(i).w_axis.truncate().distance(camera);
@@ -340,8 +340,37 @@ fn foot_ik_out_of_range_is_none() {
     }
     // max_instances: only the first 3 in range.
     let settings = IkSettings { range_m: 1e3, max_instances: 3, ..IkSettings::default() };
-    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, &mut out, &mut ids);
+    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, None, &mut out, &mut ids);
     assert_eq!(st.solved, 3);
     assert_eq!(ids, [0, 1, 2], "the first three in range, in agent order");
     assert!(out.iter().all(|o| o.count > 0));
+}
+
+#[test]
+fn foot_ik_solves_only_agents_among_those_the_renderer_can_draw() {
+    let (model, rig, _s, terrain, mut crowd) = hilly();
+    crowd.update(DT, &terrain);
+    let camera = crowd.world(0).w_axis.truncate();
+    let (mut out, mut ids) = (Vec::new(), Vec::new());
+    // Every other agent is "in view"; one index past the crowd is ignored.
+    let n = crowd.len() as u32;
+    let among: Vec<u32> = (0..n).step_by(2).chain([n]).collect();
+    let settings = IkSettings { range_m: 1e3, ..IkSettings::default() };
+    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, Some(&among), &mut out, &mut ids);
+    assert_eq!(ids, among[..among.len() - 1], "in range and among, in agent order");
+    assert_eq!(st.solved, ids.len());
+    // The cap counts only agents among them: the first three even ones.
+    let capped = IkSettings { max_instances: 3, ..settings };
+    solve_crowd(&model, &rig, &crowd, &terrain, camera, &capped, Some(&among), &mut out, &mut ids);
+    assert_eq!(ids, [0, 2, 4]);
+    // Each solved agent's corrections are those of a solve over everyone.
+    let (mut all, mut all_ids) = (Vec::new(), Vec::new());
+    solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, None, &mut all, &mut all_ids);
+    for (k, &i) in ids.iter().enumerate() {
+        let j = all_ids.iter().position(|&a| a == i).unwrap();
+        assert_eq!(bytemuck::bytes_of(&out[k]), bytemuck::bytes_of(&all[j]), "agent {i}");
+    }
+    // Among none: nothing solved.
+    let st = solve_crowd(&model, &rig, &crowd, &terrain, camera, &settings, Some(&[]), &mut out, &mut ids);
+    assert_eq!((st.solved, out.len()), (0, 0));
 }

@@ -306,11 +306,19 @@ impl SceneRun {
         }));
     }
 
+    /// [`SceneRun::solve_ik_among`] for every instance.
+    pub fn solve_ik(&mut self) -> IkFrame {
+        self.solve_ik_among(None)
+    }
+
     /// Solve the IK corrections of this frame's poses (on rayon's workers) for every crowd
-    /// whose character has a rig; instances out of range get none. Heads look at the camera.
+    /// whose character has a rig; instances out of range get none, and given `among` (per
+    /// crowd, ascending: the instances the renderer will test, [`SceneRun::prepare_read`]),
+    /// so do the instances not in it, which are out of view (IK there changes no pixel).
+    /// Heads look at the camera.
     /// Without IK settings, crowds whose `[[crowd.talk]]` asks for it still turn their
     /// talkers' heads to the camera (look-at only, within the talk distance).
-    pub fn solve_ik(&mut self) -> IkFrame {
+    pub fn solve_ik_among(&mut self, among: Option<&[Vec<u32>]>) -> IkFrame {
         let talk_look =
             |t: &Option<Talk>| t.as_ref().and_then(|t| t.groups.iter().any(|g| g.look_at).then(|| t.reach()));
         let look_only: Vec<Option<f32>> = self.talk.iter().map(talk_look).collect();
@@ -349,6 +357,7 @@ impl SceneRun {
                         &self.terrain,
                         self.camera.0,
                         &settings,
+                        among.map(|r| r[ci].as_slice()),
                         &mut self.ik[ci],
                         &mut self.ik_agents[ci],
                     );
@@ -431,8 +440,8 @@ impl SceneRun {
         f
     }
 
-    /// One frame of the runtime: advance the crowds by the scene's time step, solve their IK
-    /// (when on) and submit the frame to `r` with the IK lists, without waiting. Returns the
+    /// One frame of the runtime: advance the crowds by the scene's time step, run the
+    /// renderer's pre-test, solve the IK (when on) of the instances it keeps and submit the frame to `r` with the IK lists, without waiting. Returns the
     /// times of the frame that last used the slot (see `Renderer::submit`).
     pub fn step(
         &mut self,
@@ -442,9 +451,11 @@ impl SceneRun {
     ) -> Result<Option<crate::frame::FrameTimes>> {
         self.set_view_size(width, height);
         self.advance(self.scene.time_step);
-        self.solve_ik();
         let consts = self.frame_constants(width, height);
-        self.submit(r, &consts)
+        let read = self.prepare_read(r, &consts);
+        self.solve_ik_among(Some(&read));
+        self.complete(&read);
+        self.submit_completed(r, &consts)
     }
 
     /// Submit this frame's instances to `r` with their IK and morph lists (see
@@ -460,7 +471,8 @@ impl SceneRun {
     }
 
     /// [`SceneRun::submit`] without completing the records: only right after
-    /// [`SceneRun::complete_read`] with the same renderer and constants.
+    /// [`SceneRun::complete_read`], or [`SceneRun::prepare_read`] and [`SceneRun::complete`],
+    /// with the same renderer and constants.
     pub fn submit_completed(
         &self,
         r: &mut crate::frame::Renderer,

@@ -1,9 +1,10 @@
 //! The instance records the renderer reads, per crowd and frame. [`SceneRun::update`] builds
 //! every record whole. [`SceneRun::advance`], what a frame bound for a renderer uses, writes
 //! every agent's world matrix (and clears its IK and morph fields) and leaves the rest of the
-//! record from an earlier frame; [`SceneRun::submit`] then runs the renderer's pre-test
-//! (`Renderer::prepare`, with each chunk's constants; the submit uses its lists) and completes
-//! the records of the instances it will test, the only ones the GPU reads.
+//! record from an earlier frame; [`SceneRun::prepare_read`] then runs the renderer's
+//! pre-test (`Renderer::prepare`, with each chunk's constants; the submit uses its lists), and
+//! [`SceneRun::complete`] completes the records of the instances it will test, the only ones
+//! the GPU reads ([`SceneRun::submit`] does both).
 
 use super::{tint, SceneRun};
 use crate::crowd::agents::{Crowd, PARALLEL_MIN};
@@ -65,7 +66,7 @@ impl SceneRun {
 
     /// Complete the records of agents `ids` of crowd `ci`: everything but the world matrix,
     /// IK and morph fields, which are this frame's already.
-    fn complete(&mut self, ci: usize, ids: &[u32]) {
+    fn complete_ids(&mut self, ci: usize, ids: &[u32]) {
         let (c, out) = (&self.crowds[ci], &mut self.instances[ci]);
         for &i in ids {
             let g = &mut out[i as usize];
@@ -81,24 +82,37 @@ impl SceneRun {
         for ci in 0..self.crowds.len() {
             if self.partial[ci] {
                 let ids: Vec<u32> = (0..self.instances[ci].len() as u32).collect();
-                self.complete(ci, &ids);
+                self.complete_ids(ci, &ids);
                 self.partial[ci] = false;
             }
         }
     }
 
-    /// Run `r`'s pre-test for a frame submitted with `consts` ([`crate::frame::Renderer::prepare`])
-    /// and complete the records of the instances it will test: [`SceneRun::submit`] does, and
-    /// the benchmark does it before [`SceneRun::submit_completed`]. Returns the milliseconds
-    /// the completion took (the pre-test's count as the renderer's upload time).
-    pub fn complete_read(&mut self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> f64 {
-        let tested = r.prepare(consts, &self.instance_slices());
+    /// Run `r`'s pre-test for a frame submitted with `consts` ([`crate::frame::Renderer::prepare`];
+    /// its host time counts as the renderer's upload time): per crowd, the instances the cull
+    /// pass will test, the only ones whose records the GPU reads ([`SceneRun::complete`]) and
+    /// whose IK can show ([`SceneRun::solve_ik_among`]). The next submit to `r` must be this
+    /// frame's, with `consts`.
+    pub fn prepare_read(&mut self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> Vec<Vec<u32>> {
+        r.prepare(consts, &self.instance_slices())
+    }
+
+    /// Complete the partial records of `read`'s instances ([`SceneRun::prepare_read`]'s lists).
+    /// Returns the milliseconds it took.
+    pub fn complete(&mut self, read: &[Vec<u32>]) -> f64 {
         let t0 = std::time::Instant::now();
-        for (ci, ids) in tested.iter().enumerate() {
+        for (ci, ids) in read.iter().enumerate() {
             if self.partial[ci] {
-                self.complete(ci, ids);
+                self.complete_ids(ci, ids);
             }
         }
         t0.elapsed().as_secs_f64() * 1e3
+    }
+
+    /// [`SceneRun::prepare_read`], then [`SceneRun::complete`]: what [`SceneRun::submit`] does
+    /// before [`SceneRun::submit_completed`].
+    pub fn complete_read(&mut self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> f64 {
+        let read = self.prepare_read(r, consts);
+        self.complete(&read)
     }
 }

@@ -287,19 +287,21 @@ fn measure(
             run.advance(dt);
         }
         let mut t_update = t0.elapsed().as_secs_f64() * 1e3;
+        let consts = run.frame_constants(w, h);
+        // The renderer's pre-test (timed with the upload, cpu_instance_upload): which
+        // instances it reads, the only ones worth IK or a whole record.
+        let read = renderer.as_mut().map(|r| run.prepare_read(r, &consts));
         // The IK for this frame runs while the GPU still works on the previous one (two
         // frames in flight): that is the overlap the report measures.
-        let ikf = run.solve_ik();
+        let ikf = run.solve_ik_among(read.as_deref());
         if measured {
             ik_ms.push(ikf.ms);
             ik_solved.push(ikf.solved as f64);
             morph_load.push(run.morph_load());
         }
         if let Some(r) = renderer.as_mut() {
-            let consts = run.frame_constants(w, h);
-            // The records' completion counts with the update; the pre-test it runs first with
-            // the upload (cpu_instance_upload).
-            t_update += run.complete_read(r, &consts);
+            // The records' completion counts with the update.
+            t_update += run.complete(read.as_deref().unwrap_or_default());
             // A frame's times arrive when its slot is reused (two frames in flight), or at the
             // final wait; frame f's submit returns frame f-2's times.
             if let Some(t) = run.submit_completed(r, &consts)? {
