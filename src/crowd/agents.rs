@@ -252,7 +252,7 @@ impl Crowd {
         let (half, frame) = (self.half, self.frame);
         let every = view.map_or(1, SimView::every) as u64;
         let near = Near { pos: &self.scratch, vel: &self.vel, grid: &self.grid };
-        let steer_one = |(i, a): (usize, &mut Agent)| {
+        let steer_one = |(i, (a, moved)): (usize, (&mut Agent, &mut Vec2))| {
             a.pending += dt;
             let full = match view {
                 None => true,
@@ -279,37 +279,30 @@ impl Crowd {
                 a.sep_dt = 0.0;
             }
             advance(a, p.accel, dt);
+            // The moved position, which separation reads for every agent.
+            *moved = a.pos;
         };
+        self.moved.resize(self.agents.len(), Vec2::ZERO);
         if self.agents.len() >= PARALLEL_MIN {
-            self.agents.par_iter_mut().enumerate().for_each(steer_one);
+            self.agents.par_iter_mut().zip(self.moved.par_iter_mut()).enumerate().for_each(steer_one);
         } else {
-            self.agents.iter_mut().enumerate().for_each(steer_one);
+            self.agents.iter_mut().zip(self.moved.iter_mut()).enumerate().for_each(steer_one);
         }
-        self.separate(dt);
-        let (space, actions, fade) = (&self.space, &self.actions, self.params.crossfade_s);
-        let follow = |a: &mut Agent| {
-            a.y = ground(a, terrain);
-            animate(a, space, fade, dt);
-            super::actions::step(&mut a.action, actions, a.props, &mut a.action_rng, dt);
-        };
-        if self.agents.len() >= PARALLEL_MIN {
-            self.agents.par_iter_mut().for_each(follow);
-        } else {
-            self.agents.iter_mut().for_each(follow);
-        }
+        self.separate(dt, terrain);
     }
 
     /// Separation: agents that steered this step and are closer than `min_dist` apart take a
     /// push (half the overlap each, at most [`PUSH_MPS`] * scale per second of their step) as
     /// a drift velocity until they next steer, so a far agent's push is spread over the frames
-    /// it coasts; then everyone is clamped inside the terrain. The grid holds the start
-    /// positions (see `update_in_view`).
-    fn separate(&mut self, dt: f32) {
-        self.moved.clear();
-        self.moved.extend(self.agents.iter().map(|a| a.pos));
+    /// it coasts; then everyone is clamped inside the terrain, follows the ground and advances
+    /// its animation state (one pass over the agents: those steps read only the agent's own
+    /// state). The grid holds the start positions (see `update_in_view`), `moved` the
+    /// positions after the move.
+    fn separate(&mut self, dt: f32, terrain: &Terrain) {
         let (min_d, rate) = (self.params.min_dist, PUSH_MPS * self.params.scale.max(0.3));
         let inner = self.half - 0.25 * self.params.margin;
         let (grid, moved) = (&self.grid, &self.moved);
+        let (space, actions, fade) = (&self.space, &self.actions, self.params.crossfade_s);
         let push_one = |(i, a): (usize, &mut Agent)| {
             let p = moved[i];
             if a.sep_dt > 0.0 {
@@ -325,6 +318,9 @@ impl Crowd {
                 a.drift = push.clamp_length_max(rate * a.sep_dt) / a.sep_dt;
             }
             a.pos = (p + a.drift * dt).clamp(Vec2::splat(-inner), Vec2::splat(inner));
+            a.y = ground(a, terrain);
+            animate(a, space, fade, dt);
+            super::actions::step(&mut a.action, actions, a.props, &mut a.action_rng, dt);
         };
         if self.agents.len() >= PARALLEL_MIN {
             self.agents.par_iter_mut().enumerate().for_each(push_one);
