@@ -72,6 +72,7 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert!(r["scene"].as_str().unwrap().ends_with("small.toml"));
     assert_eq!(r["instances"], 50);
     assert_eq!(r["frames"], 5);
+    assert_eq!(r["terrain_m"], 40.0, "small.toml's terrain, which holds its 50 agents");
     assert_eq!(r["resolution"], serde_json::json!([320, 180]));
     for p in ["cull", "sample", "fk", "skin", "draw"] {
         assert_stats(&r["passes"][p], &format!("passes.{p}"));
@@ -135,6 +136,7 @@ fn tiny_benchmark_report_has_every_documented_key() {
     assert_eq!(sweep[0]["instances"], 10);
     assert_eq!(sweep[1]["instances"], 30);
     for p in sweep {
+        assert_eq!(p["terrain_m"], 40.0);
         assert_stats(&p["passes"]["skin"], "sweep.passes.skin");
         assert!(p["memory"]["total"].as_u64().unwrap() > 0);
     }
@@ -345,4 +347,19 @@ fn explicit_bake_over_the_memory_budget_is_refused_before_allocating() {
     // The same budget is enough without the bake.
     let o = horde(&[&args[..], &["--skinning", "lbs", "--memory-budget", &budget][..]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn more_instances_than_the_terrain_holds_grow_it_with_a_note() {
+    // small.toml: 50 agents on a 40 m terrain; 2,000 at its spacing need about 100 m.
+    let d = scratch("fit-terrain");
+    let json = d.join("bench.json");
+    let args = ["bench", &scene("small.toml"), "--instances", "2000", "--frames", "1", "--size", "64x36"];
+    let o = horde(&[&args[..], &["--json", json.to_str().unwrap()][..]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("note: --instances 2000: terrain.size 40 -> "), "{err}");
+    let r: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let side = r["terrain_m"].as_f64().unwrap();
+    assert!(side > 90.0 && side < 130.0, "terrain {side} m");
 }

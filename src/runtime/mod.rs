@@ -3,6 +3,8 @@
 //! with its IK; and the CPU path beside it. `bench`, `stress` and `render` of a scene drive it.
 
 pub mod cpu_path;
+mod fit;
+pub use fit::{fit_terrain, set_total_instances};
 pub mod load;
 mod records;
 pub use load::{load_asset, load_asset_with};
@@ -62,18 +64,6 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     match path {
         Some(p) => crate::crowd::scene::load(p).map_err(|e| usage(e.to_string())),
         None => Ok(crate::crowd::scene::default_scene()),
-    }
-}
-
-/// Scale the crowds' counts so they add up to `total` (each crowd keeps its share, at least 1).
-pub fn set_total_instances(scene: &mut Scene, total: u32) {
-    let sum: u64 = scene.crowds.iter().map(|c| c.count as u64).sum::<u64>().max(1);
-    let mut left = total;
-    let n = scene.crowds.len();
-    for (i, c) in scene.crowds.iter_mut().enumerate() {
-        let share = if i + 1 == n { left } else { ((c.count as u64 * total as u64) / sum).max(1) as u32 };
-        c.count = share.min(left).max(1);
-        left = left.saturating_sub(c.count);
     }
 }
 

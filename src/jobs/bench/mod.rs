@@ -382,6 +382,7 @@ fn measure(
     let point = PointReport {
         instances: run.total_instances(),
         frames,
+        terrain_m: run.scene.terrain.size,
         passes,
         gpu_total: stats(&totals),
         frame_ms: FrameMs { median: wall.median_ms, p95: wall.p95_ms },
@@ -447,7 +448,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         if n == 0 {
             return Err(usage("--instances 0: need at least one instance"));
         }
-        set_total_instances(&mut scene, n);
+        if let Some((from, to)) = set_total_instances(&mut scene, n) {
+            eprintln!(
+                "note: --instances {n}: terrain.size {from:.0} -> {to:.0} m (resolution {}), so that the crowds fit at their spacing",
+                scene.terrain.resolution
+            );
+        }
     }
     let (w, h) = match &a.size {
         Some(s) => parse_size(s)?,
@@ -602,6 +608,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         backend: a.backend,
         instances: p.instances,
         frames,
+        terrain_m: p.terrain_m,
         warmup,
         resolution: [w, h],
         passes: p.passes,

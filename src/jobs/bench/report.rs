@@ -53,6 +53,9 @@ pub struct CpuReport {
 pub struct PointReport {
     pub instances: u32,
     pub frames: u32,
+    /// Side of the terrain the run's crowds stood on (m): the scene's, or grown so that the
+    /// crowds fit at their spacing (`runtime::fit_terrain`).
+    pub terrain_m: f32,
     pub passes: BTreeMap<String, Stats>,
     pub gpu_total: Stats,
     pub frame_ms: FrameMs,
@@ -219,6 +222,8 @@ pub struct Report {
     pub backend: BenchBackend,
     pub instances: u32,
     pub frames: u32,
+    /// The main run's terrain side (m), as in [`PointReport::terrain_m`].
+    pub terrain_m: f32,
     pub warmup: u32,
     pub resolution: [u32; 2],
     pub passes: BTreeMap<String, Stats>,
@@ -529,17 +534,22 @@ pub fn print_report(r: &Report) {
     }
     if !r.sweep.is_empty() {
         println!("sweep (median ms):");
-        println!("{:>10} {:>9} {:>9} {:>9} {:>9} {:>10}", "instances", "sample", "fk", "skin", "draw", "frame");
+        println!(
+            "{:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+            "instances", "sample", "fk", "skin", "draw", "update", "frame", "terrain m"
+        );
         for p in &r.sweep {
             let g = |n: &str| p.passes.get(n).map(|s| s.median_ms).unwrap_or(0.0);
             println!(
-                "{:>10} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2}",
+                "{:>10} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2} {:>10.0}",
                 p.instances,
                 g("sample"),
                 g("fk"),
                 g("skin"),
                 g("draw"),
-                p.frame_wall.median_ms
+                p.cpu_crowd_update.median_ms,
+                p.frame_wall.median_ms,
+                p.terrain_m
             );
         }
     }
