@@ -165,12 +165,14 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
 // One value load per key (two for CUBICSPLINE's tangents) whatever the interpolation:
 // lavapipe runs every branch under a mask, so loads in untaken branches cost as much as taken
 // ones. STEP and the last key interpolate with u = 0, which gives the key's value.
-fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool) -> vec4<f32> {
+// `cubic` false (a constant of the entry point, for characters with no CUBICSPLINE channel):
+// no Hermite stage, whose tangent loads and arithmetic every sample paid (14 % of the pass).
+fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool, cubic_on: bool) -> vec4<f32> {
     let key = find_key(ch.time_offset, ch.key_count, t, ch.key_rate, search);
     let k = key.k;
     let last = ch.key_count - 1u;
     let vo = ch.value_offset;
-    let cubic = ch.interpolation == 2u;
+    let cubic = cubic_on && ch.interpolation == 2u;
     let k1 = min(k + 1u, last);
     // CUBICSPLINE keys are (in-tangent, value, out-tangent) triples.
     let i0 = select(vo + k, vo + 3u * k + 1u, cubic);
@@ -179,7 +181,7 @@ fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool) -> vec4<f32
     let v1 = key_value(i1);
     let u = select(key.u, 0.0, ch.interpolation == 0u || k == last);
     var v: vec4<f32>;
-    if cubic {
+    if cubic_on && cubic {
         let dt = key_time(ch.time_offset + k1) - key_time(ch.time_offset + k);
         v = hermite(v0, key_value(i0 + 1u) * dt, v1, key_value(i1 - 1u) * dt, u);
     } else if rotation {
@@ -199,12 +201,12 @@ fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool) -> vec4<f32
 }
 
 // A node's path under one clip: its channel's sample, else the rest value.
-fn layer_value(clip: u32, node: u32, path: u32, t: f32, search: bool) -> vec4<f32> {
+fn layer_value(clip: u32, node: u32, path: u32, t: f32, search: bool, cubic: bool) -> vec4<f32> {
     let ch = channel((clip * frame.node_count + node) * 3u + path);
     if ch.key_count == 0u {
         return rest_value(node * 3u + path);
     }
-    return sample_channel(ch, path == 1u, t, search);
+    return sample_channel(ch, path == 1u, t, search, cubic);
 }
 
 // Hamilton product a * b, quaternions as (x, y, z, w).
@@ -230,8 +232,8 @@ fn scale_ratio(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 // `sample_g*_a0_*` entry point, which carries no additive stage (lavapipe runs every loop body at least
 // once under a mask, so an empty additive loop still cost its whole body).
 // `scale` false (characters none of whose clips animate scale): every layer's scale is the
-// rest scale, so it is not sampled.
-fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scale: bool) {
+// rest scale, so it is not sampled. `cubic` false: see `sample_channel`.
+fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scale: bool, cubic: bool) {
     let idx = linear_index(gid, nwg);
     if idx >= counters[C_UPDATE] * frame.node_count {
         return;
@@ -253,13 +255,13 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scal
         let w = node_weight(layer, node);
         if w > 0.0 {
             total += w;
-            t += layer_value(layer.clip, node, 0u, layer.time, search) * w;
+            t += layer_value(layer.clip, node, 0u, layer.time, search, cubic) * w;
             if scale {
-                s += layer_value(layer.clip, node, 2u, layer.time, search) * w;
+                s += layer_value(layer.clip, node, 2u, layer.time, search, cubic) * w;
             } else {
                 s += rest_scale * w;
             }
-            let q = layer_value(layer.clip, node, 1u, layer.time, search);
+            let q = layer_value(layer.clip, node, 1u, layer.time, search, cubic);
             if !have_first {
                 first = q;
                 have_first = true;
@@ -285,11 +287,11 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scal
         let w = node_weight(layer, node);
         if w > 0.0 {
             let ro = ((layer.flags >> 16u) * frame.node_count + node) * 3u;
-            let ct = layer_value(layer.clip, node, 0u, layer.time, search);
-            let cq = layer_value(layer.clip, node, 1u, layer.time, search);
+            let ct = layer_value(layer.clip, node, 0u, layer.time, search, cubic);
+            let cq = layer_value(layer.clip, node, 1u, layer.time, search, cubic);
             var cs = rest_scale;
             if scale {
-                cs = layer_value(layer.clip, node, 2u, layer.time, search);
+                cs = layer_value(layer.clip, node, 2u, layer.time, search, cubic);
             }
             let rq = additive_ref(ro + 1u);
             let dq = normalize(qmul(vec4<f32>(-rq.xyz, rq.w), cq));
@@ -304,43 +306,84 @@ fn run_sample(gid: vec3<u32>, nwg: vec3<u32>, additive: bool, search: bool, scal
     locals[o + 2u] = vec4<f32>(os.xyz, 0.0);
 }
 
-// Entry points sample_g{key grid}_a{additive}_s{scale}, each with its stages folded in.
+// Entry points sample_g{key grid}_a{additive}_s{scale}_c{cubic}, each with its stages folded in.
+
 @compute @workgroup_size(64)
-fn sample_g0_a0_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, false, true, false);
+fn sample_g0_a0_s0_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, false, false);
 }
 
 @compute @workgroup_size(64)
-fn sample_g0_a0_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, false, true, true);
+fn sample_g0_a0_s0_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, false, true);
 }
 
 @compute @workgroup_size(64)
-fn sample_g0_a1_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, true, true, false);
+fn sample_g0_a0_s1_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, true, false);
 }
 
 @compute @workgroup_size(64)
-fn sample_g0_a1_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, true, true, true);
+fn sample_g0_a0_s1_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, true, true, true);
 }
 
 @compute @workgroup_size(64)
-fn sample_g1_a0_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, false, false, false);
+fn sample_g0_a1_s0_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, false, false);
 }
 
 @compute @workgroup_size(64)
-fn sample_g1_a0_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, false, false, true);
+fn sample_g0_a1_s0_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, false, true);
 }
 
 @compute @workgroup_size(64)
-fn sample_g1_a1_s0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, true, false, false);
+fn sample_g0_a1_s1_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, true, false);
 }
 
 @compute @workgroup_size(64)
-fn sample_g1_a1_s1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    run_sample(gid, nwg, true, false, true);
+fn sample_g0_a1_s1_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, true, true, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s0_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, false, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s0_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, false, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s1_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, true, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a0_s1_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, false, false, true, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s0_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, false, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s0_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, false, true);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s1_c0(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, true, false);
+}
+
+@compute @workgroup_size(64)
+fn sample_g1_a1_s1_c1(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    run_sample(gid, nwg, true, false, true, true);
 }

@@ -3,6 +3,7 @@
 //! them together, after checking the device's limits.
 
 use super::*;
+use crate::passes::sample::SampleKind;
 impl Batch {
     /// Chunk `j` of character `c`, whose static data is `ch`.
     fn new(
@@ -206,10 +207,8 @@ impl Renderer {
         let sets_per = (FRAMES_IN_FLIGHT * batches.len()) as u32;
         let materials: usize = characters.iter().map(|c| c.gpu.materials.len()).sum();
         let cull = CullPass::new(ctx, sets_per)?;
-        // The sample variants the characters use (key grid, scale), each with and without the
-        // additive stage.
-        let sample_kinds: Vec<(bool, bool)> =
-            characters.iter().map(|c| (c.gpu.key_grid, c.gpu.animates_scale)).collect();
+        // The sample variants the characters use, each with and without the additive stage.
+        let sample_kinds: Vec<SampleKind> = characters.iter().map(|c| SampleKind::of(&c.gpu)).collect();
         let variants: Vec<SkinVariant> = characters
             .iter()
             .filter(|c| c.explicit_from > 0)

@@ -9,6 +9,7 @@ use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{Context, Image, Result};
 use crate::passes::character::LOD_LEVELS;
 use crate::passes::draw::{begin_rendering, end_rendering, COLOR_FORMAT, DEPTH_FORMAT};
+use crate::passes::sample::SampleKind;
 use crate::passes::types::COUNTERS;
 use ash::vk;
 
@@ -109,7 +110,7 @@ impl Renderer {
         cull_to_indirect(ctx, cmd);
         for (b, batch) in self.batches.iter().enumerate() {
             let g = &self.characters[batch.character].gpu;
-            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull, g.key_grid, s.additive[b], g.animates_scale);
+            self.sample.record(ctx, cmd, batch.sets[k][1], &batch.cull, SampleKind::of(g), s.additive[b]);
         }
         s.timestamps.mark(cmd);
         compute_to_compute(ctx, cmd);

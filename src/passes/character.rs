@@ -41,6 +41,9 @@ pub struct GpuCharacter {
     pub key_grid: bool,
     /// Some clip animates a scale (else the sample pass takes every scale from the rest pose).
     pub animates_scale: bool,
+    /// Some channel is CUBICSPLINE (else the sample pass runs its variant without the
+    /// Hermite stage).
+    pub cubic: bool,
     /// Layer masks, mask * node_count + node (at least one value).
     /// Additive reference poses, (pose * node_count + node) * 3 + path (at least one).
     /// The skeleton as FK reads it ([`skeleton_table`]).
@@ -385,6 +388,11 @@ impl GpuCharacter {
                 .iter()
                 .flat_map(|c| &c.channels)
                 .any(|ch| matches!(ch.path, ChannelPath::Scale)),
+            cubic: model
+                .clips
+                .iter()
+                .flat_map(|c| &c.channels)
+                .any(|ch| matches!(ch.interpolation, Interpolation::CubicSpline)),
             key_grid: model
                 .clips
                 .iter()
