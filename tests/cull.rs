@@ -420,3 +420,24 @@ fn ik_for_the_instances_in_view_renders_the_frames_of_ik_for_all() {
     }
     common::finish(ctx);
 }
+
+/// A terrain mesh larger than the device binds is a one-line `Limit` error naming the terrain
+/// and its key, before anything is drawn (and the memory estimate counts the terrain).
+#[test]
+fn a_terrain_over_the_storage_buffer_limit_is_refused() {
+    let mut scene = horde::crowd::default_scene();
+    set_total_instances(&mut scene, 10);
+    // 601 x 601 vertices of 24 bytes: 8.7 MB, over an 8 MiB limit.
+    scene.terrain.resolution = 600;
+    let run = SceneRun::new(scene).unwrap();
+    let ctx = common::context_with_storage_range(Some(8 << 20));
+    {
+        let mut r = Renderer::with_characters(&ctx, &run.characters(), 64, 36, CullOptions::default()).unwrap();
+        let mesh = run.terrain.mesh();
+        let e = r.set_terrain(&mesh.positions, &mesh.normals, &mesh.indices).unwrap_err().to_string();
+        assert!(e.contains("terrain") && e.contains("terrain.resolution"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(horde::passes::terrain::terrain_bytes(600) > 8 << 20);
+    }
+    common::finish(ctx);
+}

@@ -4,7 +4,7 @@
 use super::draw::{COLOR_FORMAT, DEPTH_FORMAT};
 use super::spirv;
 use crate::gpu::pipeline::{graphics_pipeline, write_buffers, GraphicsDesc, Layout, Pipeline};
-use crate::gpu::{Buffer, Context, Result};
+use crate::gpu::{Buffer, Context, GpuError, Result};
 use ash::vk;
 use glam::Vec3;
 use std::sync::Arc;
@@ -19,6 +19,14 @@ pub struct TerrainPass {
     index_count: u32,
     sets: Vec<vk::DescriptorSet>,
     pub bytes: u64,
+}
+
+/// Device bytes of the terrain mesh of `resolution` cells a side ([`TerrainPass::new`]'s
+/// buffers: 24-byte vertices, 32-bit indices), for the memory estimate made before anything
+/// is allocated.
+pub fn terrain_bytes(resolution: u32) -> u64 {
+    let n = resolution as u64;
+    (n + 1) * (n + 1) * 24 + n * n * 6 * 4
 }
 
 impl TerrainPass {
@@ -52,6 +60,14 @@ impl TerrainPass {
             color_write: true,
         };
         let pipeline = graphics_pipeline(ctx, &desc, &layout)?;
+        let limit = ctx.device_limits.storage_buffer_bytes();
+        let vertex_bytes = positions.len() as u64 * 24;
+        if vertex_bytes > limit {
+            return Err(GpuError::Limit(format!(
+                "the terrain's {} vertices take {vertex_bytes} bytes, more than the largest storage buffer this device binds ({limit} bytes); lower terrain.resolution",
+                positions.len()
+            )));
+        }
         let verts: Vec<[f32; 6]> = positions.iter().zip(normals).map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z]).collect();
         let vertices = Buffer::with_data(
             ctx,

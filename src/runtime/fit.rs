@@ -21,26 +21,29 @@ pub fn set_total_instances(scene: &mut Scene, total: u32) -> Option<(f32, f32)> 
 /// Largest terrain resolution [`fit_terrain`] sets (cells per side).
 const FIT_MAX_RESOLUTION: u32 = 1024;
 
-/// Grow the terrain, if it must, so that every crowd's start area fits on it with a spacing
-/// (or 2 m) to spare, the rule a scene file is held to (`terrain.size`). Without this a crowd
-/// given more agents at the same spacing (`--instances`, the sweep) reaches past the edge,
-/// and the agents there are all moved onto the edge line: a pile-up that a real scene cannot
-/// have, whose neighbour queries made the sweep's 100,000-agent frame 0.4 s of crowd update.
-/// The resolution grows with the side (the cell size stays, at most
-/// [`FIT_MAX_RESOLUTION`] cells), the hills stay as they are. Returns (old, new) side when
-/// it grew.
+/// Grow the terrain when a crowd's start area no longer fits on it, the rule a scene file is
+/// held to (`scene_validate`: the area within `terrain.size / 2` of the origin), to hold it
+/// with a spacing (or 2 m) to spare. Without this a crowd given more agents at the same
+/// spacing (`--instances`, the sweep) reaches past the edge, and the agents there are all
+/// moved onto the edge line: a pile-up that a real scene cannot have, whose neighbour queries
+/// made the sweep's 100,000-agent frame 0.4 s of crowd update. A scene that passes the rule
+/// is left as it is. The resolution grows with the side (the cell size stays, at most
+/// [`FIT_MAX_RESOLUTION`] cells); the hills keep their size (the gentle tilt across the
+/// terrain is relative to its side, so it flattens). Returns (old, new) side when it grew.
 pub fn fit_terrain(scene: &mut Scene) -> Option<(f32, f32)> {
     let t = &mut scene.terrain;
-    let need = scene
-        .crowds
-        .iter()
-        .map(|c| c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs()) + c.spacing.max(2.0))
-        .fold(0.0f32, f32::max);
+    let reach =
+        |c: &crate::crowd::scene::CrowdDesc| c.placement_half_extent() + c.centre[0].abs().max(c.centre[1].abs());
+    let fits = scene.crowds.iter().all(|c| reach(c) <= 0.5 * t.size);
+    let need = scene.crowds.iter().map(|c| reach(c) + c.spacing.max(2.0)).fold(0.0f32, f32::max);
     let old = t.size;
-    if !(need.is_finite() && 2.0 * need > old) {
+    if fits || !need.is_finite() {
         return None;
     }
     let size = (2.0 * need).ceil().min(100_000.0);
+    if size <= old {
+        return None;
+    }
     let cells = (t.resolution as f64 * size as f64 / old.max(1.0) as f64).ceil();
     t.resolution = (cells as u32).clamp(t.resolution, FIT_MAX_RESOLUTION.max(t.resolution));
     t.size = size;
@@ -69,6 +72,10 @@ mod tests {
         assert_eq!(fit_terrain(&mut scene.clone()), None);
         assert!(on_edge(&scene) <= 2);
         assert_eq!(set_total_instances(&mut scene.clone(), 2000), None, "fewer agents: the terrain stays");
+        // A crowd whose start area just fits (as scene files may) is left alone.
+        let mut tight = scene.clone();
+        tight.terrain.size = 2.0 * tight.crowds[0].placement_half_extent() + 0.1;
+        assert_eq!(fit_terrain(&mut tight), None);
         // 100,000 at the default spacing (2.2 m): a 317-agent grid, 697 m a side.
         let mut big = scene.clone();
         big.crowds[0].count = 100_000;

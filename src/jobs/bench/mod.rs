@@ -205,7 +205,9 @@ pub(crate) fn check_memory(
     budget_mib: Option<u64>,
     opts: &CullOptions,
 ) -> Result<MemoryUse> {
-    let need = estimate_memory(&run.characters(), w, h, opts, ctx.device_limits.storage_buffer_bytes())?;
+    let mut need = estimate_memory(&run.characters(), w, h, opts, ctx.device_limits.storage_buffer_bytes())?;
+    // The terrain, which the renderer counts with the characters once uploaded.
+    need.character += crate::passes::terrain::terrain_bytes(run.scene.terrain.resolution);
     let heap = ctx.device_local_heap();
     let budget = budget_mib.map(|m| m << 20).unwrap_or(heap / 10 * 9);
     if need.total() > budget {
@@ -444,6 +446,8 @@ fn lod_report(r: Option<&Renderer>, times: &[FrameTimes], opts: &CullOptions) ->
 pub fn run(a: &BenchArgs) -> Result<()> {
     let mut scene = load_scene(a.scene.as_deref())?;
     let label = scene_label(a.scene.as_deref());
+    // The scene's own terrain, which each sweep point fits afresh (not the main run's).
+    let scene_terrain = scene.terrain.clone();
     if let Some(n) = a.instances {
         if n == 0 {
             return Err(usage("--instances 0: need at least one instance"));
@@ -499,6 +503,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         let mut sweep = Vec::new();
         for &n in &a.sweep {
             let mut sc = base.clone();
+            sc.terrain = scene_terrain.clone();
             set_total_instances(&mut sc, n);
             let mut r = new_run(sc)?;
             sweep.push(measure(&ctx, &mut r, a, cull, a.sweep_frames.max(1), warmup.min(2), w, h, false)?.point);
