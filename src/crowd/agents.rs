@@ -84,6 +84,11 @@ pub struct Agent {
     ground_at: Vec2,
     ground_h: f32,
     ground_g: Vec2,
+    /// The clip speed (`speed / height`) at which `weights` last reached the speed's own
+    /// weights (NaN: not settled), and the locomotion rate they give: while the speed stays
+    /// there, `animate` has nothing to blend or recompute (most agents, most frames).
+    settled_v: f32,
+    settled_rate: f32,
 }
 
 /// Crowd parameters from its description, in the units the update uses.
@@ -469,6 +474,8 @@ fn new_agent(
         ground_at: pos,
         ground_h,
         ground_g,
+        settled_v: f32::NAN,
+        settled_rate: 0.0,
     }
 }
 
@@ -496,11 +503,31 @@ fn animate(a: &mut Agent, space: &BlendSpace, crossfade_s: f32, dt: f32) {
     // A taller agent's stride is longer: its clips play as for speed / height, so the
     // planted foot stays fixed at the agent's real speed.
     let v = a.speed / a.height;
-    let target = space.weights(v);
-    crossfade(&mut a.weights, &target, dt / crossfade_s);
-    let rate = space.cycle_rate(v, &a.weights);
-    a.phase = (a.phase + rate * dt).rem_euclid(1.0);
-    a.idle_t = (a.idle_t + dt).rem_euclid(space.entries[0].duration);
+    // Weights that reached the speed's weights stay there (crossfade returns the target),
+    // and the rate is a function of the two: the same arithmetic's result, kept.
+    let rate = if v == a.settled_v {
+        a.settled_rate
+    } else {
+        let target = space.weights(v);
+        crossfade(&mut a.weights, &target, dt / crossfade_s);
+        let rate = space.cycle_rate(v, &a.weights);
+        (a.settled_v, a.settled_rate) = (if a.weights == target { v } else { f32::NAN }, rate);
+        rate
+    };
+    a.phase = wrap(a.phase + rate * dt, 1.0);
+    a.idle_t = wrap(a.idle_t + dt, space.entries[0].duration);
+}
+
+/// `x.rem_euclid(d)` for `d > 0`, without the `fmod` call where `x` is in [0, 2d) (a clock
+/// advanced by less than its period): there `x - d` is exact (Sterbenz), as `fmod` is.
+fn wrap(x: f32, d: f32) -> f32 {
+    if x >= 0.0 && x < d {
+        x
+    } else if x >= d && x < d + d {
+        x - d
+    } else {
+        x.rem_euclid(d)
+    }
 }
 
 #[cfg(test)]

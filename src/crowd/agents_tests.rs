@@ -345,3 +345,20 @@ fn sector_placement_fills_its_wedge_evenly() {
     assert!((960..=1040).contains(&near_half), "{near_half} of 2000 inside the area's median radius");
     assert!((960..=1040).contains(&left), "{left} of 2000 left of the heading");
 }
+
+/// `wrap` is `rem_euclid` bit for bit: on [0, 2d) by Sterbenz's lemma, elsewhere by calling it.
+#[test]
+fn wrap_is_rem_euclid_bit_for_bit() {
+    let mut r = crate::crowd::rng::Rng::new(9, 0);
+    for d in [1.0f32, 0.8, 1.1333, 2.5, 1e-3] {
+        for k in 0..20_000 {
+            let x = match k % 4 {
+                0 => r.range(0.0, 2.0 * d),
+                1 => r.range(-3.0 * d, 5.0 * d),
+                2 => d * (k as f32 / 10_000.0),
+                _ => f32::from_bits(d.to_bits().wrapping_add(k as u32 % 7).wrapping_sub(3)),
+            };
+            assert_eq!(super::wrap(x, d).to_bits(), x.rem_euclid(d).to_bits(), "x {x}, d {d}");
+        }
+    }
+}
