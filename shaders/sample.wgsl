@@ -181,7 +181,7 @@ fn sample_channel(ch: Channel, rotation: bool, t: f32, search: bool, cubic_on: b
     let v1 = key_value(i1);
     let u = select(key.u, 0.0, ch.interpolation == 0u || k == last);
     var v: vec4<f32>;
-    if cubic_on && cubic {
+    if cubic {
         let dt = key_time(ch.time_offset + k1) - key_time(ch.time_offset + k);
         v = hermite(v0, key_value(i0 + 1u) * dt, v1, key_value(i1 - 1u) * dt, u);
     } else if rotation {

@@ -293,6 +293,22 @@ fn animation_lod_resamples_every_nth_frame_staggered() {
     common::finish(ctx);
 }
 
+/// Two runs of `scene` with IK `ik`, each with its own renderer (default culling) at `w` x `h`.
+fn twin_runs(
+    ctx: &std::sync::Arc<horde::gpu::Context>,
+    scene: &horde::crowd::Scene,
+    ik: horde::crowd::foot_ik::IkSettings,
+    w: u32,
+    h: u32,
+) -> [(SceneRun, Renderer); 2] {
+    [0, 1].map(|_| {
+        let mut run = SceneRun::new(scene.clone()).unwrap();
+        run.ik_settings = Some(ik);
+        let r = Renderer::with_characters(ctx, &run.characters(), w, h, CullOptions::default()).unwrap();
+        (run, r)
+    })
+}
+
 /// `SceneRun::advance` leaves the records of agents the renderer's pre-test drops partial
 /// (world matrix only) and completes the rest in `submit`: the frames must be the frames of
 /// whole records, pixel for pixel, while some records really are partial.
@@ -303,14 +319,9 @@ fn partial_records_render_the_frames_of_whole_ones() {
     let (w, h) = (320, 180);
     let ctx = common::context();
     {
-        let mut whole = SceneRun::new(scene.clone()).unwrap();
-        let mut lazy = SceneRun::new(scene).unwrap();
         // IK on, so that completing a record must keep its IK slot.
-        whole.ik_settings = Some(horde::crowd::foot_ik::IkSettings { range_m: 500.0, ..Default::default() });
-        lazy.ik_settings = whole.ik_settings;
-        let opts = CullOptions::default();
-        let mut rw = Renderer::with_characters(&ctx, &whole.characters(), w, h, opts.clone()).unwrap();
-        let mut rl = Renderer::with_characters(&ctx, &lazy.characters(), w, h, opts).unwrap();
+        let ik = horde::crowd::foot_ik::IkSettings { range_m: 500.0, ..Default::default() };
+        let [(mut whole, mut rw), (mut lazy, mut rl)] = twin_runs(&ctx, &scene, ik, w, h);
         let (mut stale_seen, mut ik_seen) = (0, 0);
         for frame in 0..6 {
             let dt = whole.scene.time_step;
@@ -373,14 +384,8 @@ fn ik_for_the_instances_in_view_renders_the_frames_of_ik_for_all() {
     let (w, h) = (320, 180);
     let ctx = common::context();
     {
-        let ik =
-            Some(horde::crowd::foot_ik::IkSettings { range_m: 30.0, max_instances: 100_000, ..Default::default() });
-        let mut all = SceneRun::new(scene.clone()).unwrap();
-        let mut seen = SceneRun::new(scene).unwrap();
-        (all.ik_settings, seen.ik_settings) = (ik, ik);
-        let opts = CullOptions::default();
-        let mut ra = Renderer::with_characters(&ctx, &all.characters(), w, h, opts.clone()).unwrap();
-        let mut rs = Renderer::with_characters(&ctx, &seen.characters(), w, h, opts).unwrap();
+        let ik = horde::crowd::foot_ik::IkSettings { range_m: 30.0, max_instances: 100_000, ..Default::default() };
+        let [(mut all, mut ra), (mut seen, mut rs)] = twin_runs(&ctx, &scene, ik, w, h);
         let (mut solved_all, mut solved_seen) = (0, 0);
         for frame in 0..4 {
             let dt = all.scene.time_step;

@@ -466,32 +466,27 @@ pub struct CrowdIkStats {
     pub micros_total: f64,
 }
 
-/// Which agents [`solve_crowd`] solves: the first `max_instances`, in agent order, whose root
-/// is within `range_m` of `camera`, and, given `among` (ascending agent indices: the ones the
-/// renderer can draw this frame, `frame::Renderer::prepare`), only agents in it. An agent the
-/// renderer leaves out is outside the view, so its IK would change no pixel.
+/// Which agents [`solve_crowd`] solves, into `out` (ascending): the first `max_instances`, in
+/// agent order, whose root is within `range_m` of `camera`, and, given `among` (ascending
+/// agent indices: the ones the renderer can draw this frame, `frame::Renderer::prepare`),
+/// only agents in it. An agent the renderer leaves out is outside the view, so its IK would
+/// change no pixel. Returns how many.
 pub fn select_in_range(
     crowd: &Crowd,
     camera: Vec3,
     settings: &IkSettings,
     among: Option<&[u32]>,
-    out: &mut Vec<bool>,
+    out: &mut Vec<u32>,
 ) -> usize {
     out.clear();
-    out.resize(crowd.len(), false);
     let r2 = settings.range_m * settings.range_m;
-    let mut taken = 0;
-    let mut consider = |i: usize| {
-        if taken < settings.max_instances && crowd.world(i).w_axis.truncate().distance_squared(camera) <= r2 {
-            out[i] = true;
-            taken += 1;
-        }
-    };
+    let near = |i: &u32| crowd.world(*i as usize).w_axis.truncate().distance_squared(camera) <= r2;
+    let cap = settings.max_instances;
     match among {
-        Some(ids) => ids.iter().filter(|&&i| (i as usize) < crowd.len()).for_each(|&i| consider(i as usize)),
-        None => (0..crowd.len()).for_each(consider),
+        Some(ids) => out.extend(ids.iter().copied().filter(|&i| (i as usize) < crowd.len()).filter(near).take(cap)),
+        None => out.extend((0..crowd.len() as u32).filter(near).take(cap)),
     }
-    taken
+    out.len()
 }
 
 /// IK overrides of the agents [`select_in_range`] picks (with `among`), compact: `out[k]` for
@@ -509,10 +504,7 @@ pub fn solve_crowd(
     out: &mut Vec<IkInstanceGpu>,
     agents: &mut Vec<u32>,
 ) -> CrowdIkStats {
-    let mut selected = Vec::with_capacity(crowd.len());
-    let solved = select_in_range(crowd, camera, settings, among, &mut selected);
-    agents.clear();
-    agents.extend(selected.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| i as u32));
+    let solved = select_in_range(crowd, camera, settings, among, agents);
     out.clear();
     out.resize(agents.len(), IkInstanceGpu::NONE);
     let micros_total = out

@@ -304,12 +304,17 @@ fn foot_ik_crowd_is_deterministic_and_matches_sequential() {
     let mut sel = Vec::new();
     select_in_range(&crowd, camera, &settings, None, &mut sel);
     let mut scratch = IkScratch::new(&model);
-    let seq: Vec<IkInstanceGpu> = (0..crowd.len())
-        .filter(|&i| sel[i])
+    let seq: Vec<IkInstanceGpu> = sel
+        .iter()
+        .map(|&i| i as usize)
         .map(|i| solve(&model, &rig, crowd.world(i), &crowd.layers(i), &terrain, &settings, &mut scratch).0)
         .collect();
-    let seq_ids: Vec<u32> = (0..crowd.len() as u32).filter(|&i| sel[i as usize]).collect();
-    assert_eq!(ids_a, seq_ids);
+    // The selection is the first agents in range, in agent order.
+    let r2 = settings.range_m * settings.range_m;
+    let near = |i: &u32| crowd.world(*i as usize).w_axis.truncate().distance_squared(camera) <= r2;
+    let in_range: Vec<u32> = (0..crowd.len() as u32).filter(near).take(settings.max_instances).collect();
+    assert_eq!(sel, in_range);
+    assert_eq!(ids_a, sel);
     assert_eq!(bytes(&a), bytes(&seq));
     println!(
         "crowd: {} solved, {:.1} us per instance (rayon, release, shared machine)",

@@ -66,8 +66,11 @@ impl SpatialGrid {
             points.iter().fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
         let span = ((hi - lo) / cell).floor() + 1.0;
         let cap = (DENSE_CELLS_PER_POINT * points.len()).max(1024) as f32;
-        let dense = (span.is_finite() && span.x >= 1.0 && span.y >= 1.0 && span.x * span.y <= cap)
-            .then(|| (lo, span.x as i32, span.y as i32));
+        let dense = (span.is_finite() && span.x >= 1.0 && span.y >= 1.0 && span.x * span.y <= cap).then_some((
+            lo,
+            span.x as i32,
+            span.y as i32,
+        ));
         let slots = match dense {
             Some((_, w, h)) => (w * h) as usize,
             None => (2 * points.len()).next_power_of_two().max(16),

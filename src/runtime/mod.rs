@@ -431,8 +431,9 @@ impl SceneRun {
     }
 
     /// One frame of the runtime: advance the crowds by the scene's time step, run the
-    /// renderer's pre-test, solve the IK (when on) of the instances it keeps and submit the frame to `r` with the IK lists, without waiting. Returns the
-    /// times of the frame that last used the slot (see `Renderer::submit`).
+    /// renderer's pre-test, solve the IK (when on) of the instances it keeps and submit the
+    /// frame to `r` with the IK lists, without waiting. Returns the times of the frame that
+    /// last used the slot (see `Renderer::submit`).
     pub fn step(
         &mut self,
         r: &mut crate::frame::Renderer,

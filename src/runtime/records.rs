@@ -93,7 +93,7 @@ impl SceneRun {
     /// pass will test, the only ones whose records the GPU reads ([`SceneRun::complete`]) and
     /// whose IK can show ([`SceneRun::solve_ik_among`]). The next submit to `r` must be this
     /// frame's, with `consts`.
-    pub fn prepare_read(&mut self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> Vec<Vec<u32>> {
+    pub fn prepare_read(&self, r: &mut crate::frame::Renderer, consts: &FrameGpu) -> Vec<Vec<u32>> {
         r.prepare(consts, &self.instance_slices())
     }
 
